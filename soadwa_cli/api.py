@@ -6,14 +6,14 @@ from concurrent.futures import Executor
 from pathlib import Path
 from typing import Callable
 
-from soadwa_cli.config import ExperimentConfig, check_endpoints, load_config
+from soadwa_cli.experiments.config import ExperimentConfig, check_endpoints, load_config
 from soadwa_cli.errors import InputError
-from soadwa_cli.experiments import ExperimentRun, run_experiment
+from soadwa_cli.experiments.runner import ExperimentRun, run_experiment
 from soadwa_cli.global_planning import plan_global
-from soadwa_cli.gridmap import load_map
+from soadwa_cli.grids.grid import load_map
 from soadwa_cli.metrics import MetricThresholds, measure_path
-from soadwa_cli.reporting import write_run
-from soadwa_cli.resources import resolve_path
+from soadwa_cli.analysis.reporting import write_run
+from soadwa_cli.experiments.resources import resolve_path
 
 ABLATIONS = {"astar": "table3_ablation_astar", "dwa": "table4_ablation_dwa"}
 
@@ -77,9 +77,9 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     """
     from dataclasses import replace
 
-    from soadwa_cli.algorithms import get_algorithm
-    from soadwa_cli.config import MapSpec, ScenarioConfig, validate_scenario
-    from soadwa_cli.experiments import TrialKey, run_trial
+    from soadwa_cli.experiments.registry import get_algorithm
+    from soadwa_cli.experiments.config import MapSpec, ScenarioConfig, validate_scenario
+    from soadwa_cli.experiments.runner import TrialKey, run_trial
 
     try:
         spec = get_algorithm(algorithm)

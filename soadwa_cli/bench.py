@@ -17,10 +17,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from soadwa_cli.algorithms import get_algorithm
-from soadwa_cli.config import load_config
-from soadwa_cli.experiments import TrialKey, run_trial
-from soadwa_cli.local_planning.distance_field import DistanceField
+from soadwa_cli.experiments.registry import get_algorithm
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.runner import TrialKey, run_trial
+from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotState
 
@@ -41,8 +41,8 @@ def _median_ms(fn, repeats: int) -> float:
 def _episode_states(cfg, setup, waypoints):
     """Replay states of one SOA-DWA episode at which some pedestrian is within sensor range."""
     from soadwa_cli.local_planning.guidance import WaypointGuidance
-    from soadwa_cli.simulation import run_episode
-    from soadwa_cli.world import Sensor
+    from soadwa_cli.sim.episode import run_episode
+    from soadwa_cli.sim.world import Sensor
 
     spec = get_algorithm("soa_dwa")
     guidance = WaypointGuidance(waypoints, cfg.simulation.switch_radius_m)
@@ -63,7 +63,7 @@ def _episode_states(cfg, setup, waypoints):
 
 def run_bench(step_repeats: int = 3, episodes: int = 5) -> dict:
     """The three figures of the module docstring, plus what they were measured on."""
-    from soadwa_cli.experiments import build_episode_setup, guidance_waypoints, scenario_map, trial_seed_sequence
+    from soadwa_cli.experiments.runner import build_episode_setup, guidance_waypoints, scenario_map, trial_seed_sequence
     from soadwa_cli.global_planning import plan_global
 
     cfg = load_config(BENCH_CONFIG)

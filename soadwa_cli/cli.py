@@ -132,7 +132,7 @@ def stats(results: Path = typer.Argument(..., help="A results folder or a trials
     """ANOVA, Kruskal-Wallis and pairwise tests (Welch, paired t, Mann-Whitney, Wilcoxon; Holm)."""
     import pandas as pd
 
-    from soadwa_cli.stats import stats_rich_table, write_stats
+    from soadwa_cli.analysis.stats import stats_rich_table, write_stats
 
     if reference is None:
         reference = api.configured_reference(results)
@@ -147,7 +147,7 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
               quick: bool = typer.Option(False, "--quick", help="A small run for CI (3 trials per scenario)."),
               out: Path = typer.Option(Path("results/reproduction"), help="Output folder.")):
     """Rerun every table of the article, its statistics and claims, and write a report."""
-    from soadwa_cli.reproduce import reproduce as run_reproduction
+    from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
 
     if trials is not None and trials < 1:
         raise InputError(f"--trials: must be at least 1, got {trials}")
@@ -174,7 +174,7 @@ def plot(results: Path = typer.Argument(..., help="A results folder (with trials
          out: Optional[Path] = typer.Option(None, help="Folder for the PNGs (default: RESULTS/figures)."),
          trials: int = typer.Option(1, help="Trajectory figures for the first N kept trials of each scenario.")):
     """Draw trajectory figures and per-scenario box plots (PNG) from a results folder."""
-    from soadwa_cli.plots import plot_results
+    from soadwa_cli.analysis.plots import plot_results
 
     paths = plot_results(results, out_dir=out, trials=trials)
     where = out if out is not None else results / "figures"

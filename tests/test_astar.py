@@ -12,7 +12,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from soadwa_cli.global_planning.astar import AStarResult, PlanStatus, astar
-from soadwa_cli.gridmap import GridMap, load_movingai, movingai_cell, random_map
+from soadwa_cli.grids.grid import GridMap, load_movingai, movingai_cell, random_map
 
 SQRT2 = math.sqrt(2.0)
 

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from soadwa_cli import resources
-from soadwa_cli.gridmap import load_map
+from soadwa_cli.experiments import resources
+from soadwa_cli.grids.grid import load_map
 from soadwa_cli.metrics import METRIC_NAMES
 
 BASE = textwrap.dedent("""\

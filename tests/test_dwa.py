@@ -21,11 +21,11 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from soadwa_cli.geometry import point_clearance
-from soadwa_cli.gridmap import GridMap, load_map
-from soadwa_cli.local_planning.distance_field import DistanceField
+from soadwa_cli.grids.geometry import point_clearance
+from soadwa_cli.grids.grid import GridMap, load_map
+from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner, Obstacles, window
-from soadwa_cli.resources import resolve_path
+from soadwa_cli.experiments.resources import resolve_path
 from soadwa_cli.robot import RobotConfig, RobotState, rollout
 
 ALL_TERMS = ("heading", "velocity", "clearance", "path_distance", "path_heading", "dynamic")

@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 
 from soadwa_cli import api
-from soadwa_cli.config import load_config
-from soadwa_cli.experiments import TIMING_COLUMNS, run_experiment, trial_seed, trial_seed_sequence
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.runner import TIMING_COLUMNS, run_experiment, trial_seed, trial_seed_sequence
 from soadwa_cli.metrics import MetricThresholds
 
 REQUIRED_COLUMNS = ["scenario", "map", "algorithm", "trial", "seed", "success", "outcome", "path_points",
@@ -188,7 +188,8 @@ def test_overrides(config_path: Path, tmp_path: Path):
 def test_an_interrupted_write_leaves_no_results_folder(tmp_path, monkeypatch):
     """A failure half-way through writing (here: while summarising) leaves neither the target
     folder nor a staging folder; an existing complete folder is left as it was."""
-    from soadwa_cli import api, reporting
+    from soadwa_cli import api
+    from soadwa_cli.analysis import reporting
 
     target = tmp_path / "res"
 

@@ -1,4 +1,4 @@
-"""Tests for soadwa_cli.geometry: exact point/segment clearance against a brute-force check."""
+"""Tests for soadwa_cli.grids.geometry: exact point/segment clearance against a brute-force check."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from soadwa_cli.geometry import (
+from soadwa_cli.grids.geometry import (
     point_clearance,
     polyline_clearance,
     segment_clearance,
     segment_is_free,
     segments_clearance,
 )
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.grids.grid import GridMap
 
 SAMPLES = 3000
 

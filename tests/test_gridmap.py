@@ -1,4 +1,4 @@
-"""Tests for soadwa_cli.gridmap: file formats and their orientation, random maps, inflation,
+"""Tests for soadwa_cli.grids.grid: file formats and their orientation, random maps, inflation,
 the MovingAI loader."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from soadwa_cli.errors import InputError
-from soadwa_cli.geometry import point_clearance
-from soadwa_cli.gridmap import (
+from soadwa_cli.grids.geometry import point_clearance
+from soadwa_cli.grids.grid import (
     GridMap,
     format_text_map,
     load_map,

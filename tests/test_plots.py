@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from soadwa_cli import api
-from soadwa_cli.config import load_config
+from soadwa_cli.experiments.config import load_config
 from soadwa_cli.errors import InputError
-from soadwa_cli.plots import _unique_stems, plot_results, safe_name
+from soadwa_cli.analysis.plots import _unique_stems, plot_results, safe_name
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 CLOSED_LOOP_SCENARIOS = ("s1_static_unknown", "s1_dynamic_unknown")

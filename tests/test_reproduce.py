@@ -7,8 +7,8 @@ import json
 import pandas as pd
 import pytest
 
-from soadwa_cli import paper
-from soadwa_cli.reproduce import EXPERIMENTS, reproduce
+from soadwa_cli.analysis import paper
+from soadwa_cli.analysis.reproduce import EXPERIMENTS, reproduce
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -10,15 +10,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from soadwa_cli.config import load_config
-from soadwa_cli.experiments import TIMING_COLUMNS, TrialKey, run_experiment, run_trial
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_experiment, run_trial
+from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner
 from soadwa_cli.local_planning.guidance import GoalGuidance
 from soadwa_cli.metrics import measure_path
 from soadwa_cli.robot import RobotConfig, RobotState
-from soadwa_cli.simulation import Outcome, SimulationConfig, run_episode
-from soadwa_cli.world import Pedestrian, World
+from soadwa_cli.sim.episode import Outcome, SimulationConfig, run_episode
+from soadwa_cli.sim.world import Pedestrian, World
 
 CLASSIC = ("heading", "velocity", "clearance")
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from soadwa_cli import resources
-from soadwa_cli.config import load_config, load_scenario_map
-from soadwa_cli.geometry import polyline_clearance, segment_clearance
+from soadwa_cli.experiments import resources
+from soadwa_cli.experiments.config import load_config, load_scenario_map
+from soadwa_cli.grids.geometry import polyline_clearance, segment_clearance
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.global_planning.bspline import (
@@ -21,7 +21,7 @@ from soadwa_cli.global_planning.bspline import (
     smooth_path,
 )
 from soadwa_cli.global_planning.pruning import prune_path
-from soadwa_cli.gridmap import GridMap, load_map, random_map
+from soadwa_cli.grids.grid import GridMap, load_map, random_map
 from soadwa_cli.metrics import MetricThresholds, measure_path, path_length
 
 RADIUS = 0.3

@@ -1,4 +1,4 @@
-"""Tests for soadwa_cli.stats: values against direct scipy calls and hand formulas,
+"""Tests for soadwa_cli.analysis.stats: values against direct scipy calls and hand formulas,
 Holm adjustment, failed-trial handling, degenerate cases and file output."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from rich.table import Table
 from scipy import stats as sps
 
 from soadwa_cli.errors import InputError
-from soadwa_cli.stats import (
+from soadwa_cli.analysis.stats import (
     ANOVA_COLUMNS,
     DEFAULT_METRICS,
     PAIRWISE_COLUMNS,

@@ -11,17 +11,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from soadwa_cli.algorithms import get_algorithm
-from soadwa_cli.config import load_config
-from soadwa_cli.experiments import (TrialKey, build_episode_setup, guidance_waypoints, run_trial, scenario_map,
+from soadwa_cli.experiments.registry import get_algorithm
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.runner import (TrialKey, build_episode_setup, guidance_waypoints, run_trial, scenario_map,
                                     trial_seed_sequence)
 from soadwa_cli.global_planning import plan_global
-from soadwa_cli.gridmap import GridMap
-from soadwa_cli.local_planning.distance_field import DistanceField
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import WaypointGuidance
-from soadwa_cli.simulation import Outcome, run_episode
-from soadwa_cli.world import Crowd, Pedestrian, Sensor, World, WorldView
+from soadwa_cli.sim.episode import Outcome, run_episode
+from soadwa_cli.sim.world import Crowd, Pedestrian, Sensor, World, WorldView
 
 
 # ----------------------------------------------------------------------------- pedestrians

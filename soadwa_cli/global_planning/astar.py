@@ -19,7 +19,7 @@ from enum import Enum
 
 import numpy as np
 
-from soadwa_cli.gridmap import Cell, GridMap
+from soadwa_cli.grids.grid import Cell, GridMap
 
 
 class PlanStatus(str, Enum):

@@ -28,8 +28,8 @@ from enum import Enum
 
 import numpy as np
 
-from soadwa_cli.geometry import point_clearance, segments_clearance
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.grids.geometry import point_clearance, segments_clearance
+from soadwa_cli.grids.grid import GridMap
 
 DEGREE = 3
 MIN_HUG_M = 0.02  # a corner hugged closer than this cannot be tightened further

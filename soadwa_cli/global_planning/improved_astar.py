@@ -19,7 +19,7 @@ import numpy as np
 from soadwa_cli.global_planning.astar import PlanStatus, astar
 from soadwa_cli.global_planning.bspline import SmoothingStatus, smooth_path
 from soadwa_cli.global_planning.pruning import prune_path
-from soadwa_cli.gridmap import Cell, GridMap
+from soadwa_cli.grids.grid import Cell, GridMap
 
 GLOBAL_METHODS = ("astar", "astar_pruned", "improved_astar")
 

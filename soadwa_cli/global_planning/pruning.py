@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from soadwa_cli.geometry import segments_clearance
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.grids.geometry import segments_clearance
+from soadwa_cli.grids.grid import GridMap
 
 
 PRUNING_METHODS = ("shortest", "two_pass")
@@ -73,7 +73,7 @@ class LineOfSight:
     """
 
     def __init__(self, grid: GridMap, radius: float, subdivision: int = 10):
-        from soadwa_cli.local_planning.distance_field import DistanceField
+        from soadwa_cli.grids.distance_field import DistanceField
 
         self.grid = grid
         self.radius = radius

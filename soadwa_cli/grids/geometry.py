@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.grids.grid import GridMap
 
 
 def _boxes_near(grid: GridMap, lo: np.ndarray, hi: np.ndarray, margin: float) -> np.ndarray:

@@ -216,7 +216,7 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
                 handles.append(line)
 
             # the global paths that guide closed-loop algorithms (dotted, one line per distinct path)
-            from soadwa_cli.algorithms import ALGORITHMS
+            from soadwa_cli.experiments.registry import ALGORITHMS
 
             guide = _group_point_sets([(a, art["path"]) for a, art in closed.items() if "path" in art])
             for owners, p in guide:
@@ -453,7 +453,7 @@ def plot_results(results_dir: str | Path, out_dir: str | Path | None = None, tri
     trajectories.npz (skipped when that file is missing) and one box-plot figure. Returns the
     PNG paths written, sorted.
     """
-    from soadwa_cli.trajectories import load_artifacts
+    from soadwa_cli.analysis.trajectories import load_artifacts
 
     results_dir = Path(results_dir)
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 0:

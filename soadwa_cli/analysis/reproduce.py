@@ -28,13 +28,12 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli import paper
-from soadwa_cli.api import run_config
-from soadwa_cli.config import load_config
-from soadwa_cli.experiments import make_executor
+from soadwa_cli.analysis import paper
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.runner import make_executor, run_experiment
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
-from soadwa_cli.reporting import StagedFolder, format_mean_std, git_commit, package_versions, summarise
-from soadwa_cli.stats import write_stats
+from soadwa_cli.analysis.reporting import StagedFolder, format_mean_std, git_commit, package_versions, summarise, write_run
+from soadwa_cli.analysis.stats import write_stats
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
                ("Table 4", "table4_ablation_dwa"), ("Table 5", "table5_soa_dwa"),
@@ -246,7 +245,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
 def reproduce(out: str | Path = "results/reproduction", trials: int | None = None, quick: bool = False,
               workers: int | None = None, executor: Executor | None = None, alpha: float = 0.05,
               progress: Callable[[str, int, int], None] | None = None, figures: bool = True) -> Reproduction:
-    from soadwa_cli.plots import plot_results
+    from soadwa_cli.analysis.plots import plot_results
 
     n_trials = trials if trials is not None else (QUICK_TRIALS if quick else None)
     t0 = time.perf_counter()
@@ -258,8 +257,9 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         with StagedFolder(out) as stage:
             for label, name in EXPERIMENTS:
                 cb = (lambda done, total, _l=label: progress(_l, done, total)) if progress else None
-                run, folder = run_config(name, trials=n_trials, out=stage / name, executor=pool, progress=cb,
-                                         workers=workers, command=f"reproduce ({label})")
+                cfg = load_config(name).with_overrides(trials=n_trials)
+                run = run_experiment(cfg, executor=pool, workers=workers, progress=cb)
+                folder = write_run(run, stage / name, f"reproduce ({label})")
                 cfg = run.config
                 a_path, p_path = write_stats(folder, reference=cfg.reference_algorithm, alpha=alpha)
                 folders[name] = out / name

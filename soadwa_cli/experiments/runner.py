@@ -19,16 +19,16 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.algorithms import get_algorithm
-from soadwa_cli.config import ExperimentConfig, ScenarioConfig, load_scenario_map, unknown_mask
+from soadwa_cli.experiments.registry import get_algorithm
+from soadwa_cli.experiments.config import ExperimentConfig, ScenarioConfig, load_scenario_map, unknown_mask
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
-from soadwa_cli.gridmap import GridMap, random_map
+from soadwa_cli.grids.grid import GridMap, random_map
 from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import METRIC_NAMES, measure_path
 from soadwa_cli.robot import RobotState
-from soadwa_cli.simulation import Outcome, WorldFields, geodesic_to_goal, run_episode
-from soadwa_cli.world import Pedestrian, World
+from soadwa_cli.sim.episode import Outcome, WorldFields, geodesic_to_goal, run_episode
+from soadwa_cli.sim.world import Pedestrian, World
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg",

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.grids.grid import GridMap
 
 
 class DistanceField:

@@ -24,12 +24,12 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from soadwa_cli.geometry import segments_clearance
-from soadwa_cli.gridmap import GridMap
-from soadwa_cli.local_planning.distance_field import DistanceField
+from soadwa_cli.grids.geometry import segments_clearance
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotState, step
-from soadwa_cli.world import Sensor, World, WorldView
+from soadwa_cli.sim.world import Sensor, World, WorldView
 
 
 class Outcome(str, Enum):

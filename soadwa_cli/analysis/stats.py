@@ -53,8 +53,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from .errors import InputError
-from .fileio import atomic_write_csv
+from soadwa_cli.errors import InputError
+from soadwa_cli.fileio import atomic_write_csv
 
 __all__ = [
     "DEFAULT_METRICS",

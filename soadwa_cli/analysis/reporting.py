@@ -166,7 +166,7 @@ class StagedFolder:
 def write_run(run, out_dir: str | Path, command: str, extra_manifest: dict | None = None,
               extra_files: dict[str, str] | None = None) -> Path:
     """Write trials.csv, summary.csv, summary.md and manifest.json (last) into `out_dir`."""
-    from soadwa_cli.trajectories import save_artifacts
+    from soadwa_cli.analysis.trajectories import save_artifacts
 
     out_dir = Path(out_dir)
     with StagedFolder(out_dir) as stage:

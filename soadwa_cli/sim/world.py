@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from soadwa_cli.gridmap import GridMap
+from soadwa_cli.grids.grid import GridMap
 
 
 @dataclass(frozen=True)

@@ -13,14 +13,14 @@ from typing import Literal
 
 import yaml
 
-from soadwa_cli import schema
+from soadwa_cli.experiments import schema
 from soadwa_cli.errors import InputError
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.robot import RobotConfig
-from soadwa_cli.simulation import SimulationConfig
-from soadwa_cli.gridmap import GridMap, load_map, reachable
+from soadwa_cli.sim.episode import SimulationConfig
+from soadwa_cli.grids.grid import GridMap, load_map, reachable
 from soadwa_cli.metrics import MetricThresholds
-from soadwa_cli.resources import resolve_path
+from soadwa_cli.experiments.resources import resolve_path
 
 ScenarioKind = Literal["static_known", "static_unknown", "dynamic_unknown"]
 
@@ -122,7 +122,7 @@ class ExperimentConfig:
 
     def scenario_algorithms(self, sc: ScenarioConfig) -> list[str]:
         """The algorithms that run in `sc`: global-only planners only where the map is all there is."""
-        from soadwa_cli.algorithms import get_algorithm
+        from soadwa_cli.experiments.registry import get_algorithm
 
         return [a for a in self.algorithms if (sc.algorithms is None or a in sc.algorithms)
                 and (sc.kind == "static_known" or get_algorithm(a).closed_loop)]
@@ -168,7 +168,7 @@ def resolve_config_path(value: str | Path) -> Path:
 
 def load_config(path: str | Path, validate_maps: bool = True) -> ExperimentConfig:
     """Read, validate and type a scenario config (a path, or a bundled config's name)."""
-    from soadwa_cli.algorithms import check_algorithm_names
+    from soadwa_cli.experiments.registry import check_algorithm_names
 
     path = resolve_config_path(path)
     data = read_yaml(path)

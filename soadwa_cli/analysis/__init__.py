@@ -1,0 +1,1 @@
+"""Analysis: summaries and result files, statistics, the article's numbers, figures and the reproduction."""

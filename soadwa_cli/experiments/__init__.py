@@ -1,0 +1,1 @@
+"""Experiments: configs and their schema, the algorithm registry, the trial runner."""
