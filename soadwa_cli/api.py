@@ -10,7 +10,7 @@ from soadwa_cli.experiments.config import ExperimentConfig, check_endpoints, loa
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.runner import ExperimentRun, run_experiment
 from soadwa_cli.global_planning import plan_global
-from soadwa_cli.grids.grid import load_map
+from soadwa_cli.grids.formats import load_map
 from soadwa_cli.metrics import MetricThresholds, measure_path
 from soadwa_cli.analysis.reporting import write_run
 from soadwa_cli.experiments.resources import resolve_path

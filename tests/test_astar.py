@@ -12,7 +12,9 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from soadwa_cli.global_planning.astar import AStarResult, PlanStatus, astar
-from soadwa_cli.grids.grid import GridMap, load_movingai, movingai_cell, random_map
+from soadwa_cli.grids.formats import load_movingai, movingai_cell
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.random_maps import random_map
 
 SQRT2 = math.sqrt(2.0)
 

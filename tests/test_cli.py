@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from soadwa_cli.experiments import resources
-from soadwa_cli.grids.grid import load_map
+from soadwa_cli.grids.formats import load_map
 from soadwa_cli.metrics import METRIC_NAMES
 
 BASE = textwrap.dedent("""\

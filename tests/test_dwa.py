@@ -22,7 +22,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from soadwa_cli.grids.geometry import point_clearance
-from soadwa_cli.grids.grid import GridMap, load_map
+from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner, Obstacles, window
 from soadwa_cli.experiments.resources import resolve_path

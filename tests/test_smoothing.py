@@ -21,7 +21,9 @@ from soadwa_cli.global_planning.bspline import (
     smooth_path,
 )
 from soadwa_cli.global_planning.pruning import prune_path
-from soadwa_cli.grids.grid import GridMap, load_map, random_map
+from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.metrics import MetricThresholds, measure_path, path_length
 
 RADIUS = 0.3

@@ -18,7 +18,8 @@ from soadwa_cli.errors import InputError
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.robot import RobotConfig
 from soadwa_cli.sim.episode import SimulationConfig
-from soadwa_cli.grids.grid import GridMap, load_map, reachable
+from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.grid import GridMap, reachable
 from soadwa_cli.metrics import MetricThresholds
 from soadwa_cli.experiments.resources import resolve_path
 

@@ -22,7 +22,8 @@ import pandas as pd
 from soadwa_cli.experiments.registry import get_algorithm
 from soadwa_cli.experiments.config import ExperimentConfig, ScenarioConfig, load_scenario_map, unknown_mask
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
-from soadwa_cli.grids.grid import GridMap, random_map
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import METRIC_NAMES, measure_path

@@ -10,17 +10,9 @@ import pytest
 
 from soadwa_cli.errors import InputError
 from soadwa_cli.grids.geometry import point_clearance
-from soadwa_cli.grids.grid import (
-    GridMap,
-    format_text_map,
-    load_map,
-    load_movingai,
-    movingai_cell,
-    parse_text_map,
-    random_map,
-    reachable,
-    save_map,
-)
+from soadwa_cli.grids.formats import format_text_map, load_map, load_movingai, movingai_cell, parse_text_map, save_map
+from soadwa_cli.grids.grid import GridMap, reachable
+from soadwa_cli.grids.random_maps import random_map
 
 # 4 wide, 3 high. Top text line is y = 2. Occupied: (0, 2), (3, 2), (1, 1), (2, 0).
 ASYM_TEXT = "#..#\n.#..\n..#.\n"
