@@ -179,7 +179,7 @@ def test_bundled_maps_have_the_article_counts():
 def test_improved_astar_on_fixed_maps(index):
     sc, grid, cfg = _fixed_maps()[index]
     radius = cfg.robot.radius_m
-    plans = {m: plan_global(grid, sc.start, sc.goal, m, cfg.global_planner.connectivity, radius)
+    plans = {m: plan_global(grid, sc.start, sc.goal, m, cfg.global_planner.connectivity, radius, pruning="shortest")
              for m in ("astar", "astar_pruned", "improved_astar")}
     for m, plan in plans.items():
         assert plan.found, (sc.name, m, plan.status)
@@ -190,7 +190,7 @@ def test_improved_astar_on_fixed_maps(index):
     metrics = measure_path(smooth.path, smooth.output_points, MetricThresholds())
     assert metrics.nonsmooth_turning_points == 0
     assert metrics.turning_points >= 1
-    assert smooth.output_points == len(smooth.control_points)
+    assert smooth.output_points == len(smooth.key_points)  # the article's path points: the curve's key points
     # each stage shortens or keeps the A* path; smoothing runs inside the key-point corners
     lengths = {m: path_length(p.path) for m, p in plans.items()}
     assert lengths["astar_pruned"] <= lengths["astar"] + 1e-9

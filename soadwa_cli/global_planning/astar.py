@@ -36,7 +36,7 @@ class AStarResult:
     cells: tuple[Cell, ...]  # start..goal inclusive; empty unless FOUND
     cost: float  # in cells (multiply by resolution for metres); inf unless FOUND
     expanded: int
-    time_s: float
+    time_s: float  # CPU time of this thread (time.thread_time)
 
     @property
     def found(self) -> bool:
@@ -58,12 +58,12 @@ def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     """
     if connectivity not in (4, 8):
         raise ValueError("connectivity must be 4 or 8")
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     occ_arr = grid.occupancy if blocked is None else np.asarray(blocked, dtype=bool)
     width, height = grid.width, grid.height
 
     def done(status: PlanStatus, cells=(), cost=math.inf, expanded=0) -> AStarResult:
-        return AStarResult(status, tuple(cells), cost, expanded, time.perf_counter() - t0)
+        return AStarResult(status, tuple(cells), cost, expanded, time.thread_time() - t0)
 
     for cell in (start, goal):
         if not grid.in_bounds(cell):

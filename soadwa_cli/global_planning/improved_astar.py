@@ -3,7 +3,15 @@
 * ``astar``: grid A* (4-connected in the article); the path is the cell centres.
 * ``astar_pruned``: A*, then redundant-node removal (SPEC 3.2); the path is the key points.
 * ``improved_astar``: A*, pruning, then the clamped cubic B-spline (SPEC 3.3); the path is the
-  sampled curve and its output points are the B-spline control points.
+  sampled curve and its output points are the key points the curve is built from (the article's
+  sense of "path points"); the control points are reported on their own.
+
+``smoothing`` picks the smoother: ``"bspline"`` is the article's clamped cubic B-spline with
+corner hugging (:mod:`bspline`), ``"curvature"`` the curvature-aware B-spline whose control
+points are optimised for a minimum turning radius (:mod:`curvature_smoothing`).
+
+``time_s`` is the CPU time of this thread spent planning (``time.thread_time``), so that it does
+not grow when the machine is busy with other work; ``expanded`` is A*'s deterministic work count.
 
 A robot of radius r >= half a cell plans on the grid inflated by r, so the A* path itself keeps
 the clearance; pruning and smoothing check exact clearance against the occupied squares.
@@ -22,6 +30,7 @@ from soadwa_cli.global_planning.pruning import prune_path
 from soadwa_cli.grids.grid import Cell, GridMap
 
 GLOBAL_METHODS = ("astar", "astar_pruned", "improved_astar")
+SMOOTHING_METHODS = ("bspline", "curvature")
 
 
 @dataclass(frozen=True)
@@ -29,7 +38,7 @@ class GlobalPlan:
     method: str
     status: str  # a PlanStatus value, or "smoothing_failed"
     path: np.ndarray  # (M, 2) metres: what the planner outputs as its path
-    output_points: int  # SPEC 7 "path points": cells, key points or control points
+    output_points: int  # SPEC 7 "path points": cells, or key points (pruned, and the curve's key points)
     cells: tuple[Cell, ...]
     key_points: np.ndarray  # (K, 2) pruned key points (the cells for plain A*)
     control_points: np.ndarray  # (N, 2) B-spline control points (empty unless smoothed)
@@ -45,7 +54,8 @@ class GlobalPlan:
 def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_astar",
                 connectivity: int = 4, robot_radius: float = 0.3, safety_margin: float = 0.05,
                 spline_step: float = 0.01, prefer_straight: bool = True,
-                pruning: str = "shortest") -> GlobalPlan:
+                pruning: str = "two_pass", smoothing: str = "bspline",
+                min_turning_radius: float = 0.5) -> GlobalPlan:
     """Plan with `method`; pruning and smoothing keep ``robot_radius + safety_margin`` clear.
 
     The margin leaves room between the pruned polyline and the obstacles for the B-spline,
@@ -53,24 +63,31 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
     """
     if method not in GLOBAL_METHODS:
         raise ValueError(f"unknown global method {method!r}; choose from {GLOBAL_METHODS}")
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     blocked = grid.inflated(robot_radius)
     result = astar(grid, start, goal, connectivity, blocked=blocked, prefer_straight=prefer_straight)
     empty = np.empty((0, 2))
     if not result.found:
         return GlobalPlan(method, result.status.value, empty, 0, (), empty, empty, result.expanded,
-                          time.perf_counter() - t0, float("inf"))
+                          time.thread_time() - t0, float("inf"))
     cells_xy = grid.cells_to_world(np.array(result.cells))
     cost_m = result.cost * grid.resolution
     if method == "astar":
         return GlobalPlan(method, PlanStatus.FOUND.value, cells_xy, len(cells_xy), result.cells, cells_xy, empty,
-                          result.expanded, time.perf_counter() - t0, cost_m)
+                          result.expanded, time.thread_time() - t0, cost_m)
     clearance = robot_radius + safety_margin
     keys = prune_path(grid, cells_xy, clearance, pruning)
     if method == "astar_pruned":
         return GlobalPlan(method, PlanStatus.FOUND.value, keys, len(keys), result.cells, keys, empty,
-                          result.expanded, time.perf_counter() - t0, cost_m)
-    smooth = smooth_path(grid, keys, robot_radius, step=spline_step)
+                          result.expanded, time.thread_time() - t0, cost_m)
+    if smoothing == "bspline":
+        smooth = smooth_path(grid, keys, robot_radius, step=spline_step)
+    elif smoothing == "curvature":
+        from soadwa_cli.global_planning.curvature_smoothing import smooth_curvature
+
+        smooth = smooth_curvature(grid, keys, robot_radius, min_turning_radius, step=spline_step)
+    else:
+        raise ValueError(f"unknown smoothing {smoothing!r}; choose from {SMOOTHING_METHODS}")
     status = PlanStatus.FOUND.value if smooth.status is SmoothingStatus.SMOOTHED else smooth.status.value
-    return GlobalPlan(method, status, smooth.curve, len(smooth.control_points), result.cells, keys,
-                      smooth.control_points, result.expanded, time.perf_counter() - t0, cost_m)
+    return GlobalPlan(method, status, smooth.curve, len(keys), result.cells, keys,
+                      smooth.control_points, result.expanded, time.thread_time() - t0, cost_m)

@@ -140,10 +140,10 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
 
     local_time = 0.0
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     static_field = fields.known.copy()  # what the planner knows; lowered as the sensor reveals cells
     static_field.add_cells(sensor.sense(world, view, start.x, start.y))
-    local_time += time.perf_counter() - t0
+    local_time += time.thread_time() - t0
 
     state = start
     t = 0.0
@@ -159,7 +159,7 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         gap0 = min(gap0, float((np.hypot(*(peds_now - [state.x, state.y]).T) - ped_radius - radius).min()))
     clear.append(gap0)
     for k in range(1, max_steps + 1):
-        t_plan = time.perf_counter()
+        t_plan = time.thread_time()
         revealed = sensor.sense(world, view, state.x, state.y)
         if len(revealed):
             static_field.add_cells(revealed)
@@ -167,7 +167,7 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
             peds_now, peds_now, ped_radius)
         seg_start, local_goal = guidance.update(np.array([state.x, state.y]), static_field, radius)
         decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
-        local_time += time.perf_counter() - t_plan
+        local_time += time.thread_time() - t_plan
         braking += decision.braking
 
         new = step(state, decision.v, decision.omega, dt)
