@@ -7,8 +7,11 @@
 * the chosen (v, omega) rollout never touches a static obstacle (checked against the distance
   field the planner used and against the exact geometry) nor a predicted pedestrian;
 * Va: admissible pairs satisfy v <= sqrt(2 dist a_v) and |omega| <= sqrt(2 dist a_w), dist being
-  the arc length before the rollout first touches something (checked independently); with a
-  horizon shorter than the stopping time, Va alone keeps the robot able to stop before a wall.
+  the free arc length along the candidate's arc, past the horizon up to d_cap (followed
+  independently along the exact arc); next to a wall the yaw part drops tight arcs that Vd allows;
+  with a horizon shorter than the stopping time, the speed part keeps the robot able to stop;
+* the curvature limit keeps every moving candidate on an arc no tighter than r_min and turns in
+  place only when no moving candidate is admissible.
 """
 
 from __future__ import annotations
@@ -269,25 +272,95 @@ def independent_contact(field, state, v, w, cfg, peds=NO_PEDS):
     return np.where(first >= 0, v[:, None] * cfg.dt * first, np.inf)
 
 
-@settings(max_examples=200, deadline=None)
-@given(x=st.floats(0.0, 29.0), y=st.floats(0.0, 29.0), theta=st.floats(-math.pi, math.pi),
-       v0=st.floats(0.0, 1.0), w0=st.floats(-2.0, 2.0))
-def test_va_admissible_pairs_can_stop_before_contact(x, y, theta, v0, w0):
+def independent_free_arc(grid, state, v, w, robot, limit, ds=0.005):
+    """(nv, nw) Va distance followed independently: the exact unicycle arc from the start pose (not
+    the planner's Euler rollout plus extension) in steps of `ds`, with EXACT clearance to the
+    occupied squares (not the distance field), up to d_cap; the arc length of the first point whose
+    clearance is below `limit`."""
+    cap = max(robot.max_speed ** 2 / (2 * robot.max_accel), robot.max_yaw_rate ** 2 / (2 * robot.max_yaw_accel))
+    s = np.arange(1, int(np.ceil(cap / ds)) + 1) * ds
+    vv, ww = np.meshgrid(v, w, indexing="ij")
+    moving = vv > 1e-9
+    t = s[None, None, :] / np.where(moving, vv, 1.0)[..., None]
+    turning = np.abs(ww) > 1e-9
+    k = np.where(turning, ww, 1.0)[..., None]
+    th = state.theta
+    x = np.where(turning[..., None], state.x + (np.sin(th + k * t) - np.sin(th)) * vv[..., None] / k,
+                 state.x + np.cos(th) * s[None, None, :])
+    y = np.where(turning[..., None], state.y + (np.cos(th) - np.cos(th + k * t)) * vv[..., None] / k,
+                 state.y + np.sin(th) * s[None, None, :])
+    clear = point_clearance(grid, np.column_stack([x.ravel(), y.ravel()]), reach=1.0).reshape(x.shape)
+    hit = clear < limit
+    out = np.where(hit.any(axis=2), s[hit.argmax(axis=2)], cap)
+    return np.where(moving, out, cap), cap
+
+
+# States next to the walls of scenario1, slow and turning: where the free arc past a 2 s horizon
+# matters (a fast rollout is 2 m long, far beyond d_cap = 0.5 m).
+def _near_wall_states():
     grid, field = scenario1()
-    assume(field.at(x, y) >= REACH + 0.01)
+    rng = np.random.default_rng(11)
+    states = []
+    while len(states) < 60:
+        x, y = rng.uniform(0, 29, 2)
+        if REACH + 0.02 <= field.at(x, y) <= REACH + 0.4:
+            states.append(RobotState(x, y, rng.uniform(-math.pi, math.pi), rng.uniform(0.0, 0.3),
+                                     rng.uniform(-2.0, 2.0)))
+    return states
+
+
+def test_va_admissible_pairs_can_stop_before_contact():
+    """Every admissible pair satisfies both inequalities of Va, with dist followed independently
+    along the exact arc with exact clearance; and the test is not vacuous: some clear pairs are
+    excluded by Va. The planner reads clearance off a 5 cm distance field and samples the arc
+    every 5 cm, so it is held to contacts at least two field cells deep (such a contact spans
+    more than 10 cm of arc, which its samples cannot skip), plus one sample of arc."""
+    grid, field = scenario1()
     planner = DWAPlanner(ROBOT, CFG, ALL_TERMS)
-    state = RobotState(x, y, theta, v0, w0)
-    cands, admissible = planner.candidates(state, no_peds(field), np.array([29.0, 29.0]), np.array([x, y]))
-    dist = independent_contact(field, state, cands.v, cands.omega, CFG)
-    vv = np.broadcast_to(cands.v[:, None], dist.shape)
-    ww = np.broadcast_to(np.abs(cands.omega)[None, :], dist.shape)
-    ok = admissible
-    assert np.all(vv[ok] <= np.sqrt(2 * dist[ok] * ROBOT.max_accel) + 1e-12)
-    assert np.all(ww[ok] <= np.sqrt(2 * dist[ok] * ROBOT.max_yaw_accel) + 1e-12)
-    # With the default horizon (2 s >= v_max / (2 a_v) = 0.5 s) the clear part of an admissible
-    # rollout is longer than the stopping distance v^2 / (2 a_v): the robot could still stop.
-    clear_arc = np.where(np.isinf(dist), vv * CFG.horizon_s, dist)
-    assert np.all(vv[ok] ** 2 / (2 * ROBOT.max_accel) <= clear_arc[ok] + 1e-9)
+    excluded = 0
+    for state in _near_wall_states():
+        cands, admissible = planner.candidates(state, no_peds(field), np.array([29.0, 29.0]),
+                                               np.array([state.x, state.y]))
+        dist, cap = independent_free_arc(grid, state, cands.v, cands.omega, ROBOT, REACH - 2 * field.h)
+        dist = dist + 0.05
+        vv = np.broadcast_to(cands.v[:, None], dist.shape)
+        ww = np.broadcast_to(np.abs(cands.omega)[None, :], dist.shape)
+        assert np.all(vv[admissible] <= np.sqrt(2 * dist[admissible] * ROBOT.max_accel) + 1e-9)
+        assert np.all(ww[admissible] <= np.sqrt(2 * dist[admissible] * ROBOT.max_yaw_accel) + 1e-9)
+        excluded += sum(cands.excluded)
+    assert excluded > 0
+
+
+def test_va_yaw_part_excludes_fast_turning_next_to_a_wall():
+    """Slow and turning towards a wall 0.2 m away: the tight arcs are clear over the horizon (and
+    allowed by Vd) but reach the wall soon after it, and |omega| <= sqrt(2 dist a_w) drops them."""
+    occ = np.zeros((12, 12), bool)
+    occ[6:, :] = True  # a wall whose face is y = 5.5
+    grid = GridMap(occ)
+    field = DistanceField(grid, occ)
+    robot = RobotConfig(max_yaw_accel=1.0)
+    cfg = DWAConfig(omega_samples=9, v_samples=5)
+    planner = DWAPlanner(robot, cfg, ALL_TERMS)
+    gap = 0.2
+    state = RobotState(5.0, 5.5 - REACH - gap, 0.0, 0.1, 0.8)  # heading along the wall, turning towards it
+    cands, admissible = planner.candidates(state, no_peds(field), np.array([10.0, 3.0]), np.array([2.0, 3.0]))
+    v_lo, v_hi, w_lo, w_hi = window(robot, state.v, state.omega, cfg.dt)
+    assert w_hi == pytest.approx(0.9)  # Vd allows turning at 0.9 rad/s
+    i = int(np.argmin(np.abs(cands.v - 0.1)))
+    j = int(np.argmax(cands.omega))
+    xs, ys, _ = rollout(state.x, state.y, state.theta, cands.v[i:i + 1], cands.omega[j:j + 1], cfg.dt, cfg.steps)
+    assert point_clearance(grid, np.column_stack([xs.ravel(), ys.ravel()])).min() > REACH  # clear over the horizon
+    dist, _ = independent_free_arc(grid, state, cands.v[i:i + 1], cands.omega[j:j + 1], robot, REACH)
+    assert dist[0, 0] < 0.3  # but the arc reaches the wall soon after
+    assert cands.omega[j] > math.sqrt(2 * (dist[0, 0] + 0.05) * robot.max_yaw_accel)
+    assert cands.v[i] <= math.sqrt(2 * dist[0, 0] * robot.max_accel)  # the speed part holds
+    assert not admissible[i, j]
+    assert cands.excluded[1] > 0
+    # without the wall the same pair is admissible
+    free = GridMap(np.zeros((12, 12), bool))
+    cands2, admissible2 = planner.candidates(state, no_peds(DistanceField(free, free.occupancy)),
+                                             np.array([10.0, 3.0]), np.array([2.0, 3.0]))
+    assert admissible2[i, j]
 
 
 def test_admissible_pairs_are_exactly_those_clear_over_the_horizon():
@@ -329,3 +402,42 @@ def test_va_short_horizon_still_requires_stopping_distance():
     too_fast = cands.v > math.sqrt(2 * gap * ROBOT.max_accel)
     assert too_fast.all()
     assert not admissible[too_fast, straight].any()
+
+
+def test_curvature_limit_keeps_arcs_no_tighter_than_r_min():
+    grid, field = scenario1()
+    cfg = DWAConfig(min_turning_radius_m=0.5)
+    planner = DWAPlanner(ROBOT, cfg, ALL_TERMS)
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(200):
+        x, y = rng.uniform(0, 29, 2)
+        if field.at(x, y) < REACH + 0.02:
+            continue
+        state = RobotState(x, y, rng.uniform(-math.pi, math.pi), rng.uniform(0, 1), rng.uniform(-2, 2))
+        cands, admissible = planner.candidates(state, no_peds(field), np.array([29.0, 29.0]), np.array([x, y]))
+        vv = np.broadcast_to(cands.v[:, None], admissible.shape)
+        ww = np.broadcast_to(np.abs(cands.omega)[None, :], admissible.shape)
+        moving = admissible & (vv > 1e-9)
+        assert np.all(ww[moving] <= vv[moving] / 0.5 + 1e-9)
+        if admissible.any() and not moving.any():
+            assert np.all(vv[admissible] <= 1e-9)  # turning in place, only when no arc is admissible
+        checked += int(moving.any())
+    assert checked > 50
+
+
+def test_curvature_limit_turns_in_place_when_no_arc_is_admissible():
+    """At rest facing a wall, every moving arc within r_min reaches the wall: turning in place is
+    then the only admissible kind of motion; without the limit, tight arcs would be used."""
+    occ = np.zeros((12, 12), bool)
+    occ[:, 7:] = True  # wall face at x = 6.5
+    grid = GridMap(occ)
+    field = DistanceField(grid, occ)
+    state = RobotState(6.5 - REACH - 0.05, 6.0, 0.0, 0.0, 0.0)
+    limited = DWAPlanner(ROBOT, DWAConfig(min_turning_radius_m=0.5, horizon_s=5.0), ALL_TERMS)
+    cands, admissible = limited.candidates(state, no_peds(field), np.array([1.0, 6.0]), np.array([6.0, 6.0]))
+    assert admissible.any()
+    assert np.all(np.broadcast_to(cands.v[:, None], admissible.shape)[admissible] <= 1e-9)
+    free = DWAPlanner(ROBOT, DWAConfig(horizon_s=5.0), ALL_TERMS)
+    cands, admissible = free.candidates(state, no_peds(field), np.array([1.0, 6.0]), np.array([6.0, 6.0]))
+    assert (admissible & (cands.v[:, None] > 0)).any()  # without the limit: creeping away on tight arcs

@@ -21,6 +21,7 @@ from soadwa_cli.sim.episode import SimulationConfig
 from soadwa_cli.grids.formats import load_map
 from soadwa_cli.grids.grid import GridMap, reachable
 from soadwa_cli.metrics import MetricThresholds
+from soadwa_cli.experiments.profiles import PROFILE_NAMES, PROFILE_SECTIONS, profile_defaults
 from soadwa_cli.experiments.resources import resolve_path
 
 ScenarioKind = Literal["static_known", "static_unknown", "dynamic_unknown"]
@@ -48,9 +49,12 @@ class MapSpec:
 
 @dataclass(frozen=True)
 class GlobalPlannerConfig:
+    """The defaults are the article profile's (see experiments/profiles.py)."""
+
     connectivity: Literal[4, 8] = 4
     tie_break: Literal["straight", "first"] = "straight"  # among equal-cost A* paths: fewer turns, or first found
-    pruning: Literal["shortest", "two_pass"] = "shortest"  # see global_planning/pruning.py
+    pruning: Literal["shortest", "two_pass"] = "two_pass"  # see global_planning/pruning.py
+    smoothing: Literal["bspline", "curvature"] = "bspline"  # see global_planning/improved_astar.py
     safety_margin_m: float = field(default=0.05, metadata={"min": 0.0})
     spline_step: float = field(default=0.01, metadata={"min": 1e-4, "max": 0.5})
 
@@ -111,6 +115,7 @@ class ExperimentConfig:
     trials: int = field(default=30, metadata={"min": 1})
     base_seed: int = field(default=0, metadata={"min": 0})
     reference_algorithm: str | None = None
+    profile: Literal["article", "soadwa"] = "article"  # a named set of defaults (experiments/profiles.py)
     robot: RobotConfig = RobotConfig()
     global_planner: GlobalPlannerConfig = GlobalPlannerConfig()
     dwa: DWAConfig = DWAConfig()
@@ -174,6 +179,7 @@ def load_config(path: str | Path, validate_maps: bool = True) -> ExperimentConfi
     path = resolve_config_path(path)
     data = read_yaml(path)
     data = _expand_scenario_names(data, path)
+    data = apply_profile(data, str(path))
     cfg = schema.build(ExperimentConfig, {k: v for k, v in data.items() if k not in ("source", "base_dir")},
                        "", str(path))
     if "source" in data or "base_dir" in data:
@@ -185,6 +191,10 @@ def load_config(path: str | Path, validate_maps: bool = True) -> ExperimentConfi
     if len(set(names)) != len(names):
         raise InputError("key 'scenarios': scenario names must be unique", source=str(path))
     check_algorithm_names(cfg.algorithms, "algorithms", str(path))
+    from soadwa_cli.experiments.registry import get_algorithm
+
+    for name in cfg.algorithms:
+        algorithm_settings(cfg, get_algorithm(name))
     if cfg.reference_algorithm is not None and cfg.reference_algorithm not in cfg.algorithms:
         raise InputError(f"key 'reference_algorithm': {cfg.reference_algorithm!r} is not among 'algorithms'",
                          source=str(path))
@@ -192,6 +202,39 @@ def load_config(path: str | Path, validate_maps: bool = True) -> ExperimentConfi
         for i, sc in enumerate(cfg.scenarios):
             validate_scenario(cfg, sc, f"scenarios[{i}]")
     return cfg
+
+
+def apply_profile(data: dict, source: str) -> dict:
+    """Fill in the keys that the config's profile (default: article) sets and the config leaves out."""
+    profile = data.get("profile", "article")
+    if profile not in PROFILE_NAMES:
+        raise InputError(f"key 'profile': expected one of {', '.join(PROFILE_NAMES)}, got {profile!r}", source=source)
+    out = dict(data)
+    for section in PROFILE_SECTIONS:
+        given = data.get(section)
+        if given is not None and not isinstance(given, dict):
+            continue  # the schema reports the wrong type
+        out[section] = {**profile_defaults(profile, section), **(given or {})}
+    return out
+
+
+def algorithm_settings(cfg: "ExperimentConfig", spec) -> tuple[GlobalPlannerConfig, DWAConfig]:
+    """The global-planner and DWA settings that algorithm `spec` runs with in `cfg`.
+
+    From the least to the most specific: the config's sections (its profile filled in), the
+    algorithm's own profile, the algorithm's own overrides. Validated like the config itself.
+    """
+    out = []
+    for section, cls in (("global_planner", GlobalPlannerConfig), ("dwa", DWAConfig)):
+        base = schema.to_dict(getattr(cfg, section))
+        if spec.profile is not None:
+            base.update(profile_defaults(spec.profile, section))
+        overrides = dict(getattr(spec, section))
+        if "weights" in overrides and isinstance(overrides["weights"], dict):
+            overrides["weights"] = {**base.get("weights", {}), **overrides["weights"]}
+        base.update(overrides)
+        out.append(schema.build(cls, base, f"algorithms.{spec.name}.{section}", cfg.source or "<config>"))
+    return out[0], out[1]
 
 
 SCENARIO_LIBRARY = "scenarios.yaml"

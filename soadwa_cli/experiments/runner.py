@@ -20,7 +20,8 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli.experiments.registry import get_algorithm
-from soadwa_cli.experiments.config import ExperimentConfig, ScenarioConfig, load_scenario_map, unknown_mask
+from soadwa_cli.experiments.config import (ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings,
+                                           load_scenario_map, unknown_mask)
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
@@ -32,9 +33,13 @@ from soadwa_cli.sim.episode import Outcome, WorldFields, geodesic_to_goal, run_e
 from soadwa_cli.sim.world import Pedestrian, World
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
-                 "path_points", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg",
-                 "path_length_m", "planning_time_s", "global_planning_time_s", "local_planning_time_s",
-                 "travel_time_s", "min_clearance_m", "steps", "failure_reason"]
+                 "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
+                 "total_turning_angle_deg", "path_length_m", "planning_time_s", "global_planning_time_s",
+                 "local_planning_time_s", "travel_time_s", "min_clearance_m", "steps", "astar_expanded",
+                 "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason"]
+# Planning times are CPU seconds of the planner calls (time.thread_time): they do not grow with the
+# machine's load the way wall time does, but still vary a little from run to run. Everything else
+# in a row is a pure function of (config, scenario, trial).
 TIMING_COLUMNS = ["planning_time_s", "global_planning_time_s", "local_planning_time_s"]
 
 
@@ -81,25 +86,29 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     grid = scenario_map(cfg, sc, rng)
     names = cfg.scenario_algorithms(sc)
     specs = [get_algorithm(n) for n in names]
-    plans: dict[str, GlobalPlan] = {}
+    plans: dict[tuple[str, GlobalPlannerConfig], GlobalPlan] = {}
 
-    def plan_for(method: str) -> GlobalPlan:
-        if method not in plans:
-            gp = cfg.global_planner
-            plans[method] = plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
-                                        gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
-                                        pruning=gp.pruning)
-        return plans[method]
+    def plan_for(method: str, gp: GlobalPlannerConfig | None = None) -> GlobalPlan:
+        """The global plan of `method` with settings `gp` (default: the config's), planned once a trial."""
+        gp = cfg.global_planner if gp is None else gp
+        if (method, gp) not in plans:
+            plans[method, gp] = plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
+                                            gp.safety_margin_m, gp.spline_step,
+                                            prefer_straight=gp.tie_break == "straight", pruning=gp.pruning,
+                                            smoothing=gp.smoothing,
+                                            min_turning_radius=cfg.metrics.min_turning_radius_m)
+        return plans[method, gp]
 
     setup = build_episode_setup(cfg, sc, grid, rng, plan_for) if any(s.closed_loop for s in specs) else None
     rows, artifacts = [], {}
     base = {"scenario": sc.name, "scenario_kind": sc.kind, "map": grid.name, "trial": key.trial,
             "seed": trial_seed(seq)}
     for spec in specs:
+        gp, dwa = algorithm_settings(cfg, spec)
         if spec.closed_loop:
-            row, artifact = _run_closed_loop(cfg, sc, spec, setup, plan_for)
+            row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa)
         else:
-            row, artifact = _global_row(cfg, plan_for(spec.global_method))
+            row, artifact = _global_row(cfg, plan_for(spec.global_method, gp))
         rows.append({**base, "algorithm": spec.name, **row})
         if keep_artifacts:
             artifacts[spec.name] = artifact
@@ -113,7 +122,8 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
 
 def _global_row(cfg: ExperimentConfig, plan: GlobalPlan) -> tuple[dict, dict]:
     row = {"success": plan.found, "outcome": plan.status, "failure_reason": "" if plan.found else plan.status,
-           "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s, "local_planning_time_s": 0.0}
+           "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s, "local_planning_time_s": 0.0,
+           "control_points": len(plan.control_points), "astar_expanded": plan.expanded}
     if plan.found:
         row.update(measure_path(plan.path, plan.output_points, cfg.metrics).as_dict())
     else:
@@ -205,9 +215,10 @@ def resample_by_arc_length(curve: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: EpisodeSetup,
-                     plan_for) -> tuple[dict, dict]:
+                     plan_for, dwa) -> tuple[dict, dict]:
     world = setup.world
     global_time = 0.0
+    expanded = 0
     if spec.guidance == "goal":
         guidance = GoalGuidance(np.array([setup.start.x, setup.start.y]), setup.goal)
         global_path = None
@@ -217,20 +228,25 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         if not plan.found:
             row = {"success": False, "outcome": plan.status, "failure_reason": f"global planner: {plan.status}",
                    "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s,
-                   "local_planning_time_s": 0.0, **dict.fromkeys(METRIC_NAMES, np.nan)}
+                   "local_planning_time_s": 0.0, "astar_expanded": plan.expanded,
+                   **dict.fromkeys(METRIC_NAMES, np.nan)}
             return row, {}
-        t0 = time.perf_counter()  # the plan is cached by now: this times only the waypoint extraction
+        t0 = time.thread_time()  # the plan is cached by now: this times only the waypoint extraction
         waypoints = guidance_waypoints(cfg, spec, plan_for, world.known)
-        global_time = plan.time_s + (time.perf_counter() - t0)
+        global_time = plan.time_s + (time.thread_time() - t0)
+        expanded = plan.expanded
         guidance = WaypointGuidance(waypoints, cfg.simulation.switch_radius_m)
         global_path = plan.path
-    planner = DWAPlanner(cfg.robot, cfg.dwa, spec.terms)
+    planner = DWAPlanner(cfg.robot, dwa, spec.terms)
     ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields)
     reached = ep.outcome is Outcome.REACHED
     row = {"success": reached, "outcome": ep.outcome.value, "failure_reason": ep.reason,
            "planning_time_s": global_time + ep.local_time_s, "global_planning_time_s": global_time,
            "local_planning_time_s": ep.local_time_s, "travel_time_s": ep.travel_time_s,
-           "min_clearance_m": ep.min_clearance_m, "steps": ep.steps}
+           "min_clearance_m": ep.min_clearance_m, "steps": ep.steps,
+           "astar_expanded": expanded if spec.guidance != "goal" else 0,
+           "dwa_candidates_scored": ep.candidates_scored, "va_excluded_speed": ep.va_excluded_speed,
+           "va_excluded_yaw": ep.va_excluded_yaw}
     row.update(measure_path(ep.poses[:, :2], len(ep.poses), cfg.metrics).as_dict())
     artifact = {"trajectory": ep.poses, "times": ep.times}
     if global_path is not None:

@@ -34,9 +34,9 @@ def build(cls: type, data: Any, key: str, source: str) -> Any:
             values[name] = convert(hints[name], data[name], sub, source)
             bounds = f.metadata
             v = values[name]
-            if "min" in bounds and v < bounds["min"]:
+            if v is not None and "min" in bounds and v < bounds["min"]:
                 raise InputError(f"key '{sub}': must be >= {bounds['min']}, got {v}", source=source)
-            if "max" in bounds and v > bounds["max"]:
+            if v is not None and "max" in bounds and v > bounds["max"]:
                 raise InputError(f"key '{sub}': must be <= {bounds['max']}, got {v}", source=source)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise InputError(f"missing key '{sub}'", source=source)

@@ -44,6 +44,7 @@ class Candidates:
     segment_start: np.ndarray  # (2,) previous local goal
     pedestrian_velocity: np.ndarray | None  # (2,) of the nearest visible pedestrian, or None
     rollouts: tuple | None = None  # the planner's rollout arrays, kept for braking (see DWAPlanner)
+    excluded: tuple[int, int] = (0, 0)  # clear rollouts excluded by Va's speed part, by its yaw part
 
 
 def _wrap_abs(angle: np.ndarray) -> np.ndarray:

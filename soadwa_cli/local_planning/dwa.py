@@ -4,17 +4,33 @@ Window (SPEC 4.2): the sampled velocities are Vs ∩ Vd ∩ Va with
 
     Vs = [v_min, v_max] x [-omega_max, omega_max]
     Vd = [v0 - a_v dt, v0 + a_v dt] x [omega0 - a_w dt, omega0 + a_w dt]
-    Va = { (v, omega) : v <= sqrt(2 dist(v, omega) a_v), |omega| <= sqrt(2 dist(v, omega) a_w) }
+    Va = { (v, omega) : v <= sqrt(2 dist(v, omega) a_v),  |omega| <= sqrt(2 dist(v, omega) a_w) }
 
-where dist(v, omega) is the arc length driven before the rollout first touches an obstacle
-(when it stays clear over the horizon: the horizon's arc length plus the clearance of its last
-state, since nothing is known beyond it). Vs ∩ Vd is sampled on an n_v x n_omega grid;
-each pair is rolled out for horizon / dt steps with the unicycle model, the clearance of every
-rollout state comes from the distance field (static) and from the constant-velocity prediction
-of every visible pedestrian, a rollout that touches anything is dropped (SPEC 4.3), the rest are
-scored by :func:`critics.score`. With no admissible pair the robot brakes at full deceleration
-(the lowest speed of the window) and turns to the omega whose rollout touches an obstacle
-latest: it never accelerates into an obstacle.
+as the article writes Va. dist(v, omega) is the free arc length along the candidate's arc: the
+distance driven before the robot's disc (radius + safety margin) first touches a known or sensed
+static obstacle. Over the horizon it is read off the rollout; past the horizon the same arc is
+followed on (a circle of radius v / omega, or a straight line) in steps of at most 5 cm, as the
+classic DWA does, up to the cap
+
+    d_cap = max(v_max^2 / (2 a_v), omega_max^2 / (2 a_w)),
+
+beyond which neither inequality can bind (0.5 with the default robot). A candidate with v = 0 does
+not move along any arc, so nothing lies on it: dist = d_cap. Note that the second inequality mixes
+units (a yaw rate against the square root of a length times an angular acceleration); we apply it
+as written, with dist in metres.
+
+Vs ∩ Vd is sampled on an n_v x n_omega grid; each pair is rolled out for horizon / dt steps with
+the unicycle model, the clearance of every rollout state comes from the distance field (static)
+and from the constant-velocity prediction of every visible pedestrian, a rollout that touches
+anything is dropped (SPEC 4.3), the rest that satisfy Va are scored by :func:`critics.score`.
+
+Optional curvature limit (``min_turning_radius_m``, off in the article profile): the window keeps
+|omega| <= v / r_min, so every moving candidate follows an arc of radius at least r_min; turning in
+place (v = 0) is allowed only when no moving candidate is admissible.
+
+With no admissible pair the robot brakes at full deceleration (the lowest speed of the window)
+and turns to the omega whose rollout touches an obstacle latest: it never accelerates into an
+obstacle.
 """
 
 from __future__ import annotations
@@ -54,6 +70,7 @@ class DWAConfig:
     safety_margin_m: float = field(default=0.05, metadata={"min": 0.0})  # planning radius = robot radius + this
     normalization: Literal["sum", "minmax"] = "sum"
     prefer_motion: bool = True  # stand still only when no moving candidate is admissible
+    min_turning_radius_m: float | None = field(default=None, metadata={"min": 0.0})  # curvature limit; None: off
     weights: DWAWeights = DWAWeights()
 
     @property
@@ -66,7 +83,9 @@ class Decision:
     v: float
     omega: float
     braking: bool
-    admissible: int  # how many sampled pairs were admissible
+    admissible: int  # how many sampled pairs were admissible (and scored)
+    va_excluded_speed: int = 0  # clear rollouts that fail v <= sqrt(2 dist a_v)
+    va_excluded_yaw: int = 0  # clear rollouts that pass it but fail |omega| <= sqrt(2 dist a_w)
 
 
 @dataclass(frozen=True)
@@ -109,6 +128,8 @@ class DWAPlanner:
         self.config = config
         self.weights = config.weights.restricted(terms)
         self.times = ((np.arange(config.steps) + 1) * config.dt).astype(np.float32)
+        self.va_cap = max(robot.max_speed ** 2 / (2 * robot.max_accel),
+                          robot.max_yaw_rate ** 2 / (2 * robot.max_yaw_accel))
 
     def candidates(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
                    segment_start: np.ndarray) -> tuple[Candidates, np.ndarray]:
@@ -143,21 +164,66 @@ class DWAPlanner:
         # are dropped, so only their existence matters here (where they first touch is worked out
         # in `_first_contact`, for braking, when nothing is admissible).
         collides = gap < allowed
-        # Va for the clear rollouts: nothing is known past the horizon, so the free arc length is
-        # at least the horizon's arc plus the last state's clearance. (For a touching rollout Va
-        # would use the length before contact, but such a rollout is dropped anyway.)
-        dist = v[:, None] * (cfg.dt * cfg.steps) + np.maximum(static[-1] - reach, 0.0)
-        admissible = ~collides & (v[:, None] <= np.sqrt(2 * dist * robot.max_accel))
-        if self.config.prefer_motion:
-            moving = admissible & (v[:, None] > 1e-9)
-            if moving.any():
-                admissible = moving
+        dist = self._free_arc(v, w, xs, ys, end_theta, collides, obstacles, reach + allowed)
+        speed_ok = v[:, None] <= np.sqrt(2 * dist * robot.max_accel)
+        yaw_ok = np.abs(w)[None, :] <= np.sqrt(2 * dist * robot.max_yaw_accel)
+        clear = ~collides
+        excluded_speed = int((clear & ~speed_ok).sum())
+        excluded_yaw = int((clear & speed_ok & ~yaw_ok).sum())
+        admissible = clear & speed_ok & yaw_ok
+        moving = v[:, None] > 1e-9
+        if cfg.min_turning_radius_m:
+            arcs = admissible & (np.abs(w)[None, :] <= v[:, None] / cfg.min_turning_radius_m + 1e-9)
+            # arcs no tighter than r_min; turning in place only when no such arc is admissible
+            admissible = arcs if (arcs & moving).any() else admissible & ~moving
+        if cfg.prefer_motion and (admissible & moving).any():
+            admissible = admissible & moving
         cands = Candidates(v=v, omega=w, end_x=xs[-1], end_y=ys[-1], end_theta=end_theta,
                            clearance=np.minimum(gap, cfg.clearance_cap_m), robot_theta=state.theta,
                            local_goal=np.asarray(local_goal, float), segment_start=np.asarray(segment_start, float),
                            pedestrian_velocity=nearest_vel,
-                           rollouts=(xs, ys, static, allowed, reach, ped_reach))
+                           rollouts=(xs, ys, static, allowed, reach, ped_reach),
+                           excluded=(excluded_speed, excluded_yaw))
         return cands, admissible
+
+    def _free_arc(self, v, w, xs, ys, end_theta, collides, obstacles, limit) -> np.ndarray:
+        """dist(v, omega) of Va, capped at d_cap, for every candidate (nv, nw).
+
+        A clear rollout has no contact over the horizon, so its free arc is at least the horizon's
+        arc v T; where that is shorter than d_cap the arc is followed on, at most 5 cm a sample,
+        and dist is the arc length of the last sample before the first one whose static clearance
+        is below `limit` (conservative by less than a sample). Touching rollouts are dropped
+        anyway and get 0.
+        """
+        cap = self.va_cap
+        horizon_arc = v * (self.config.dt * self.config.steps)  # (nv,)
+        dist = np.where(collides, 0.0, cap)
+        short = np.nonzero((horizon_arc < cap) & (v > 1e-9))[0]
+        if len(short) == 0:
+            return dist
+        start_arc = horizon_arc[short]  # (r,)
+        ds = min(0.05, cap / 4)
+        n = int(np.ceil((cap - start_arc.min()) / ds))
+        extra = np.arange(1, n + 1) * ds  # arc length beyond the horizon, (n,)
+        vs = v[short][:, None, None]  # (r, 1, 1)
+        ws = w[None, :, None]  # (1, nw, 1)
+        t = extra[None, None, :] / vs  # time along the arc, (r, 1, n)
+        th0 = end_theta[None, :, None]
+        turning = np.abs(ws) > 1e-9
+        safe_w = np.where(turning, ws, 1.0)
+        # the exact unicycle arc from the rollout's end pose with the same (v, omega)
+        dx = np.where(turning, (np.sin(th0 + ws * t) - np.sin(th0)) * vs / safe_w, np.cos(th0) * vs * t)
+        dy = np.where(turning, (np.cos(th0) - np.cos(th0 + ws * t)) * vs / safe_w, np.sin(th0) * vs * t)
+        ex = (xs[-1, short][:, :, None] + dx).astype(np.float32)
+        ey = (ys[-1, short][:, :, None] + dy).astype(np.float32)
+        touching = obstacles.static_clearance(ex, ey) < limit  # (r, nw, n)
+        first = np.where(touching.any(axis=2), touching.argmax(axis=2), n)  # index of the first contact
+        # arc length at the sample before it: index 0 is the horizon's end
+        arcs = start_arc[:, None] + np.concatenate([[0.0], extra])[None, :]  # (r, n + 1)
+        before = np.take_along_axis(arcs, first, axis=1)  # (r, nw)
+        reached_cap = first >= n
+        dist[short] = np.where(collides[short], 0.0, np.where(reached_cap, cap, np.minimum(before, cap)))
+        return dist
 
     def _first_contact(self, cands: Candidates, obstacles: Obstacles, row: int) -> np.ndarray:
         """Steps before each rollout of speed row `row` first touches something (steps + 1: never)."""
@@ -181,7 +247,7 @@ class DWAPlanner:
             # with the latest first contact on that speed's rollouts.
             ttc = self._first_contact(cands, obstacles, 0)
             j = int(np.argmax(ttc + 1e-3 * cands.clearance[0]))
-            return Decision(float(cands.v[0]), float(cands.omega[j]), True, 0)
+            return Decision(float(cands.v[0]), float(cands.omega[j]), True, 0, *cands.excluded)
         g = score(cands, self.weights, admissible, self.config.normalization)
         i, j = np.unravel_index(int(np.argmax(g)), g.shape)
-        return Decision(float(cands.v[i]), float(cands.omega[j]), False, n_ok)
+        return Decision(float(cands.v[i]), float(cands.omega[j]), False, n_ok, *cands.excluded)

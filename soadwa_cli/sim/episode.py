@@ -58,8 +58,11 @@ class Episode:
     velocities: np.ndarray  # (N, 2) v, omega commanded for the step that starts at each pose
     times: np.ndarray  # (N,)
     clearance: np.ndarray  # (N,) gap between the robot disc and the nearest true obstacle/pedestrian
-    local_time_s: float
+    local_time_s: float  # CPU time of the local planner (time.thread_time)
     braking_steps: int
+    candidates_scored: int = 0  # admissible (v, omega) pairs scored over the episode: a work count
+    va_excluded_speed: int = 0  # clear rollouts dropped by Va's speed part, summed over the steps
+    va_excluded_yaw: int = 0  # ... by its yaw-rate part
 
     @property
     def steps(self) -> int:
@@ -149,6 +152,7 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
     t = 0.0
     poses, vels, times, clear = [[state.x, state.y, state.theta]], [], [0.0], []
     braking = 0
+    scored = excluded_speed = excluded_yaw = 0
     best_progress, best_time = np.inf, 0.0
     outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
     max_steps = int(np.ceil(sim.max_time_s / dt))
@@ -169,6 +173,9 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
         local_time += time.thread_time() - t_plan
         braking += decision.braking
+        scored += decision.admissible
+        excluded_speed += decision.va_excluded_speed
+        excluded_yaw += decision.va_excluded_yaw
 
         new = step(state, decision.v, decision.omega, dt)
         vels.append([decision.v, decision.omega])
@@ -207,4 +214,4 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
             break
     vels.append([state.v, state.omega])
     return Episode(outcome, reason, np.array(poses), np.array(vels), np.array(times), np.array(clear),
-                   local_time, braking)
+                   local_time, braking, scored, excluded_speed, excluded_yaw)

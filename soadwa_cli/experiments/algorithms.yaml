@@ -1,0 +1,74 @@
+# The built-in algorithms (SPEC 5), as data: each entry is an AlgorithmSpec (experiments/registry.py).
+#
+#   global_method  the global path: astar | astar_pruned | improved_astar, or null (none)
+#   guidance       null: a global-only algorithm, its path is the result; otherwise how the DWA is
+#                  guided: goal (the final goal only) | key_points (the pruned key points) |
+#                  astar_turns (the cells where the A* path turns) | spline_samples (points sampled
+#                  along a B-spline of the A* path)
+#   terms          the DWA evaluation terms (their weights come from dwa.weights)
+#   profile        a method profile (experiments/profiles.py) whose settings this algorithm uses,
+#                  whatever the config's own profile
+#   global_planner, dwa   overrides of the config's sections for this algorithm alone
+#
+# The "_plus" entries are soadwa's improved method beside the article's rows: never the article's.
+
+astar:
+  description: "traditional A*: grid path, cell centres"
+  global_method: astar
+astar_pruned:
+  description: "A* + redundant-node removal (key points)"
+  global_method: astar_pruned
+improved_astar:
+  description: "A* + pruning + cubic B-spline smoothing"
+  global_method: improved_astar
+dwa:
+  description: "traditional DWA: heads for the final goal; heading + velocity + clearance"
+  guidance: goal
+  terms: [heading, velocity, clearance]
+dwa_baseline:
+  description: "DWA ablation baseline: improved A* key points as local goals; classic terms"
+  global_method: improved_astar
+  guidance: key_points
+  terms: [heading, velocity, clearance]
+dwa_path_terms:
+  description: "baseline + path distance + path heading terms"
+  global_method: improved_astar
+  guidance: key_points
+  terms: [heading, velocity, clearance, path_distance, path_heading]
+dwa_dynamic_term:
+  description: "baseline + dynamic (pedestrian direction) term"
+  global_method: improved_astar
+  guidance: key_points
+  terms: [heading, velocity, clearance, dynamic]
+soa_dwa:
+  description: "SOA-DWA: improved A* key points, all six terms"
+  global_method: improved_astar
+  guidance: key_points
+  terms: [heading, velocity, clearance, path_distance, path_heading, dynamic]
+fusion_keynode:
+  description: "stand-in for fusion [24]: A* turning nodes as DWA local goals; classic terms"
+  global_method: astar
+  guidance: astar_turns
+  terms: [heading, velocity, clearance]
+fusion_bspline:
+  description: "stand-in for fusion [25]: A* path smoothed by a B-spline, DWA tracks points sampled along it; classic terms"
+  global_method: astar
+  guidance: spline_samples
+  terms: [heading, velocity, clearance]
+
+# soadwa's method (profile soadwa): shortest-subsequence pruning, curvature-aware smoothing and,
+# for SOA-DWA, the curvature-limited window.
+astar_pruned_plus:
+  description: "soadwa: A* + shortest-subsequence pruning"
+  global_method: astar_pruned
+  profile: soadwa
+improved_astar_plus:
+  description: "soadwa: A* + shortest-subsequence pruning + curvature-aware B-spline"
+  global_method: improved_astar
+  profile: soadwa
+soa_dwa_plus:
+  description: "soadwa: SOA-DWA on the improved A* of soadwa's method, with the curvature-limited window"
+  global_method: improved_astar
+  guidance: key_points
+  terms: [heading, velocity, clearance, path_distance, path_heading, dynamic]
+  profile: soadwa

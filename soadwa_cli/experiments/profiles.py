@@ -1,0 +1,33 @@
+"""Method profiles: named sets of defaults for existing config keys (SPEC 4.5).
+
+* ``article`` runs SPEC 3 and 4 as the article writes them: the two passes of pruning, the plain
+  clamped cubic B-spline, Va as in SPEC 4.2 and no curvature limit. It is the default.
+* ``soadwa`` is the project's improved method: shortest-subsequence pruning, the curvature-aware
+  B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
+  max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold).
+
+A profile only fills in keys that a config (or an algorithm's own overrides) leaves out, so any
+single key can still be set by hand.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+PROFILES = MappingProxyType({
+    "article": MappingProxyType({
+        "global_planner": MappingProxyType({"pruning": "two_pass", "smoothing": "bspline"}),
+        "dwa": MappingProxyType({"min_turning_radius_m": None}),
+    }),
+    "soadwa": MappingProxyType({
+        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature"}),
+        "dwa": MappingProxyType({"min_turning_radius_m": 0.5}),
+    }),
+})
+PROFILE_NAMES = tuple(PROFILES)
+PROFILE_SECTIONS = ("global_planner", "dwa")
+
+
+def profile_defaults(profile: str, section: str) -> dict:
+    """The keys that `profile` sets in config `section` (an empty dict for other sections)."""
+    return dict(PROFILES[profile].get(section, {}))
