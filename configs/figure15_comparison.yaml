@@ -5,7 +5,10 @@ name: figure15_comparison
 description: "Figure 15: SOA-DWA vs fusion [24] (key nodes) and fusion [25] (B-spline) with unknown obstacles and pedestrians"
 trials: 30
 base_seed: 2025
-algorithms: [fusion_keynode, fusion_bspline, soa_dwa]
+# The article's procedure (profile: article); rows named *_plus are soadwa's improved method
+# (profile soadwa), shown beside the article's rows, never in their place.
+profile: article
+algorithms: [fusion_keynode, fusion_bspline, soa_dwa, soa_dwa_plus]
 reference_algorithm: soa_dwa
 scenarios:
   - s1_comparison

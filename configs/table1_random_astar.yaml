@@ -4,7 +4,10 @@ name: table1_random_astar
 description: "Table 1: traditional vs improved A* on random 30 x 30 maps"
 trials: 30
 base_seed: 2025
-algorithms: [astar, improved_astar]
+# The article's procedure (profile: article); rows named *_plus are soadwa's improved method
+# (profile soadwa), shown beside the article's rows, never in their place.
+profile: article
+algorithms: [astar, improved_astar, improved_astar_plus]
 robot:
   radius_m: 0.3
 global_planner:

@@ -4,7 +4,10 @@ name: table3_ablation_astar
 description: "Table 3: A* ablation on scenario 1 and scenario 2 (static known)"
 trials: 30
 base_seed: 2025
-algorithms: [astar, astar_pruned, improved_astar]
+# The article's procedure (profile: article); rows named *_plus are soadwa's improved method
+# (profile soadwa), shown beside the article's rows, never in their place.
+profile: article
+algorithms: [astar, astar_pruned, improved_astar, astar_pruned_plus, improved_astar_plus]
 robot:
   radius_m: 0.3
 global_planner:

@@ -5,6 +5,7 @@ name: table4_ablation_dwa
 description: "Table 4: DWA ablation (baseline, + global path terms, + dynamic term) in the dynamic unknown scenarios"
 trials: 30
 base_seed: 2025
+profile: article  # the article's procedure (see experiments/profiles.py)
 algorithms: [dwa_baseline, dwa_path_terms, dwa_dynamic_term]
 reference_algorithm: dwa_baseline
 scenarios:

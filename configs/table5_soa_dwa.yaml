@@ -4,7 +4,10 @@ name: table5_soa_dwa
 description: "Table 5: A*, DWA and SOA-DWA in static known, static unknown and dynamic unknown scenarios"
 trials: 30
 base_seed: 2025
-algorithms: [astar, dwa, soa_dwa]
+# The article's procedure (profile: article); rows named *_plus are soadwa's improved method
+# (profile soadwa), shown beside the article's rows, never in their place.
+profile: article
+algorithms: [astar, dwa, soa_dwa, soa_dwa_plus]
 reference_algorithm: soa_dwa
 scenarios:
   - s1_static_known

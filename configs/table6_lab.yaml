@@ -4,7 +4,10 @@ name: table6_lab
 description: "Table 6: SOA-DWA vs the fusion stand-ins in a lab-like indoor map (simulated)"
 trials: 30
 base_seed: 2025
-algorithms: [fusion_keynode, fusion_bspline, soa_dwa]
+# The article's procedure (profile: article); rows named *_plus are soadwa's improved method
+# (profile soadwa), shown beside the article's rows, never in their place.
+profile: article
+algorithms: [fusion_keynode, fusion_bspline, soa_dwa, soa_dwa_plus]
 reference_algorithm: soa_dwa
 scenarios:
   - lab
