@@ -30,6 +30,8 @@ ALG_STYLE = {
     "dwa": ("tab:orange", "-"), "dwa_baseline": ("tab:brown", "-"), "dwa_path_terms": ("tab:pink", "-"),
     "dwa_dynamic_term": ("tab:cyan", "-"), "soa_dwa": ("tab:red", "-"),
     "fusion_keynode": ("tab:purple", "-"), "fusion_bspline": ("tab:green", "-"),
+    "astar_pruned_plus": ("darkolivegreen", ":"), "improved_astar_plus": ("navy", "--"),
+    "soa_dwa_plus": ("darkred", "--"),
 }
 _FALLBACK_COLORS = ("black", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
 GLOBAL_LABEL = {"astar": "A*", "astar_pruned": "pruned A*", "improved_astar": "improved A*"}

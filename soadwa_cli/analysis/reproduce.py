@@ -1,20 +1,17 @@
 """`soadwa reproduce`: every table of the article, its statistics and its claims, from our runs.
 
-For each experiment (Tables 1, 3, 4, 5, 6 and Figure 15) this runs the bundled config into its own
-results folder, writes its statistics, draws its figures, and then compares:
+For each experiment (Tables 1, 3, 4, 5, 6, Figure 15 and one experiment beyond the article) this
+runs the bundled config into its own results folder, writes its statistics, draws its figures, and
+then compares (see :mod:`soadwa_cli.analysis.claims` for the rules):
 
 * ``comparison.csv``: every cell of the article's tables beside our value (mean, std, n, success
-  rate) and the difference in percent, ``100 (ours - paper) / paper``;
+  rate) and the difference in percent, ``100 (ours - paper) / paper``, for the article's method
+  and, where a run has them, for soadwa's ``*_plus`` rows;
 * ``claims.csv``: every claim of the article with its change in percent, ours, whether the
-  direction holds and whether the difference is significant in our statistics (Holm-adjusted
-  Welch p < alpha for every pair the claim covers);
-* ``report.md``: one page with the tables, the claims that hold and those that do not, the
-  parameters and the figures.
-
-Our change of a claim is the mean over the (scenario, baseline) pairs it covers of
-``100 (ours - baseline) / baseline``; for "smoothness" it is the improvement in total turning
-angle, ``100 (baseline - ours) / baseline``. A claim of -100 % (nothing left) holds when our mean
-is exactly 0 in every scenario it covers.
+  direction holds, whether it is significant, the success rates it rests on, and the same with
+  soadwa's method (``soadwa_*`` columns);
+* ``report.md``: one page with the tables, the claims and the reasons of those that fail, every
+  figure, and the parameters.
 """
 
 from __future__ import annotations
@@ -28,7 +25,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.analysis import paper
+from soadwa_cli.analysis.claims import compare_tables, evaluate_claims
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.runner import make_executor, run_experiment
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
@@ -37,9 +34,9 @@ from soadwa_cli.analysis.stats import write_stats
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
                ("Table 4", "table4_ablation_dwa"), ("Table 5", "table5_soa_dwa"),
-               ("Figure 15", "figure15_comparison"), ("Table 6", "table6_lab")]
+               ("Figure 15", "figure15_comparison"), ("Table 6", "table6_lab"),
+               ("Beyond the article: local minima", "rooms_local_minima")]
 QUICK_TRIALS = 3
-CLAIM_METRICS = ["path_length_m", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg"]
 
 
 @dataclass
@@ -51,142 +48,25 @@ class Reproduction:
     wall_time_s: float
 
 
-def _summary_lookup(trials: pd.DataFrame) -> pd.DataFrame:
-    """(scenario, algorithm, metric) -> n, mean, std, success rate: the run's own summary."""
-    return summarise(trials).set_index(["scenario", "algorithm", "metric"])
-
-
-def compare_tables(trials_by_config: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    lookups = {name: _summary_lookup(t) for name, t in trials_by_config.items()}
-    rows = []
-    for cell in paper.paper_tables().itertuples(index=False):
-        ours = paper.locate(cell.table, cell.scenario_type, cell.scenario, cell.algorithm, cell.metric)
-        lut = lookups.get(ours.config)
-        key = (ours.scenario, ours.algorithm, ours.metric)
-        hit = lut.loc[key] if lut is not None and key in lut.index else None
-        mean = float(hit["mean"]) if hit is not None else np.nan
-        rows.append({"table": cell.table, "scenario_type": cell.scenario_type, "scenario": cell.scenario,
-                     "algorithm": cell.algorithm, "metric": cell.metric, "paper_mean": cell.mean,
-                     "paper_std": cell.std, "our_config": ours.config, "our_scenario": ours.scenario,
-                     "our_algorithm": ours.algorithm, "our_metric": ours.metric,
-                     "our_n": int(hit["n"]) if hit is not None else 0, "our_mean": mean,
-                     "our_std": float(hit["std"]) if hit is not None else np.nan,
-                     "our_success_rate": float(hit["success_rate"]) if hit is not None else np.nan,
-                     "diff_pct": 100 * (mean - cell.mean) / cell.mean if cell.mean not in (0, 0.0) else np.nan})
-    return pd.DataFrame(rows)
-
-
-# ----------------------------------------------------------------------------- claims
-
-def _claim_scope(claim, trials_by_config) -> tuple[str, list[str], list[str]]:
-    """(config, our scenarios, our baselines) that a claim covers."""
-    source = claim.source
-    if source in ("table1", "table4", "table5", "figure15"):
-        config = paper.TABLE_CONFIGS[int(source[5:]) if source.startswith("table") else "figure15"]
-    else:  # abstract / section 5.2: Table 5's scenarios
-        config = paper.TABLE_CONFIGS[5]
-    trials = trials_by_config.get(config)
-    if trials is None:
-        return config, [], []
-    kinds = trials.drop_duplicates("scenario").set_index("scenario")["scenario_kind"]
-    if claim.scenario != "all":
-        table = int(source[5:]) if source.startswith("table") else source
-        scenarios = [paper.our_scenario(table, claim.scenario_type, claim.scenario)]
-    elif claim.scenario_type == "all":
-        scenarios = list(kinds.index)
-    elif claim.scenario_type == "static":
-        scenarios = [s for s, k in kinds.items() if k in ("static_known", "static_unknown")]
-    else:
-        scenarios = [s for s, k in kinds.items() if k == claim.scenario_type]
-    base = paper.ALGORITHM_NAMES.get(claim.baseline, claim.baseline)
-    baselines = ["astar", "dwa"] if claim.baseline == "traditional" else ([base] if base else [])
-    return config, scenarios, baselines
-
-
-def _pair_significant(pairwise: pd.DataFrame, scenario: str, metric: str, a: str, b: str) -> float:
-    if pairwise is None or pairwise.empty:
-        return np.nan
-    sel = pairwise[(pairwise["scenario"] == scenario) & (pairwise["metric"] == metric) &
-                   (((pairwise["reference"] == a) & (pairwise["algorithm"] == b)) |
-                    ((pairwise["reference"] == b) & (pairwise["algorithm"] == a)))]
-    return float(sel["p_welch_holm"].iloc[0]) if len(sel) else np.nan
-
-
-def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], pairwise_by_config: dict[str, pd.DataFrame],
-                    anova_by_config: dict[str, pd.DataFrame], alpha: float = 0.05) -> pd.DataFrame:
-    rows = []
-    for claim in paper.paper_claims().itertuples(index=False):
-        config, scenarios, baselines = _claim_scope(claim, trials_by_config)
-        row = {"claim": claim.claim, "source": claim.source, "statement": claim.statement,
-               "algorithm": claim.algorithm, "baseline": claim.baseline, "metric": claim.metric,
-               "our_config": config, "our_scenarios": " ".join(scenarios),
-               "paper_change_pct": claim.paper_change_pct, "our_change_pct": np.nan,
-               "direction_holds": None, "significant": None, "n_pairs": 0, "note": ""}
-        if claim.claim == "c33" or claim.metric == "all":
-            row.update(_significance_claim(config, scenarios, pairwise_by_config.get(config),
-                                           anova_by_config.get(config), alpha))
-            rows.append(row)
-            continue
-        trials = trials_by_config.get(config)
-        if trials is None:
-            row["note"] = f"{config} was not run"
-            rows.append(row)
-            continue
-        metric = paper.METRIC_NAMES.get(claim.metric, claim.metric)
-        alg = paper.ALGORITHM_NAMES.get(claim.algorithm, claim.algorithm)
-        lut = _summary_lookup(trials)
-        changes, pvals, zeros, missing = [], [], [], []
-        for scen in scenarios:
-            for base in baselines:
-                a, b = (scen, alg, metric), (scen, base, metric)
-                if b not in lut.index and claim.baseline == "traditional":
-                    continue  # that traditional algorithm does not run there (A* in unknown scenarios)
-                if a not in lut.index or b not in lut.index:
-                    missing.append(f"{base if a in lut.index else alg} not run in {scen}")
-                    continue
-                if lut.loc[a, "n"] == 0 or lut.loc[b, "n"] == 0:
-                    missing.append(f"{base if lut.loc[a, 'n'] else alg} in {scen}")
-                    continue
-                ma, mb = float(lut.loc[a, "mean"]), float(lut.loc[b, "mean"])
-                zeros.append(ma == 0.0)
-                if mb != 0:
-                    change = 100 * (mb - ma) / mb if claim.metric == "smoothness" else 100 * (ma - mb) / mb
-                    changes.append(change)
-                pvals.append(_pair_significant(pairwise_by_config.get(config), scen, metric, alg, base))
-        row["n_pairs"] = len(zeros)
-        if missing:
-            row["note"] = "no successful trials for " + ", ".join(missing)
-        if zeros:
-            row["our_change_pct"] = float(np.mean(changes)) if changes else np.nan
-            expected = np.sign(claim.paper_change_pct) if not np.isnan(claim.paper_change_pct) else -1.0
-            if claim.paper_change_pct == -100:
-                row["direction_holds"] = bool(all(zeros))
-            elif changes:
-                row["direction_holds"] = bool(np.sign(row["our_change_pct"]) == expected)
-            finite = [p for p in pvals if not np.isnan(p)]
-            row["significant"] = bool(len(finite) == len(pvals) and all(p < alpha for p in finite))
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _significance_claim(config, scenarios, pairwise, anova, alpha) -> dict:
-    """c33: ANOVA across algorithms and t-tests of SOA-DWA against each other algorithm, four metrics."""
-    if pairwise is None or anova is None:
-        return {"note": f"no statistics for {config}"}
-    a = anova[anova["metric"].isin(CLAIM_METRICS) & anova["scenario"].isin(scenarios)]
-    p = pairwise[pairwise["metric"].isin(CLAIM_METRICS) & pairwise["scenario"].isin(scenarios)
-                 & (pairwise["reference"] == "soa_dwa")]
-    n_a, n_p = int((a["anova_p"] < alpha).sum()), int((p["p_welch_holm"] < alpha).sum())
-    return {"significant": bool(len(a) and len(p) and n_a == len(a) and n_p == len(p)),
-            "n_pairs": len(p),
-            "note": f"ANOVA p < {alpha} in {n_a} of {len(a)} (scenario, metric) cells; Welch (Holm) p < {alpha} "
-                    f"in {n_p} of {len(p)} SOA-DWA pairs"}
-
-
 # ----------------------------------------------------------------------------- report
 
 def _fmt(v, digits=2) -> str:
     return "n/a" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.{digits}f}"
+
+
+def _tally(claims: pd.DataFrame, prefix: str = "") -> tuple[int, int, int]:
+    holds = claims[f"{prefix}direction_holds"]
+    held = int((holds == True).sum())  # noqa: E712  (None: not decidable)
+    notheld = int((holds == False).sum())  # noqa: E712
+    return held, notheld, len(claims) - held - notheld
+
+
+def _verdict(value) -> str:
+    return {True: "yes", False: "**no**"}.get(value, "n/a")
+
+
+def _rate(value) -> str:
+    return "n/a" if value is None or (isinstance(value, float) and np.isnan(value)) else f"{value:.0%}"
 
 
 def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]]) -> str:
@@ -196,21 +76,40 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
              f"in {rep.wall_time_s:.0f} s; git commit {git_commit() or 'unknown'}; "
              f"versions: " + ", ".join(f"{k} {v}" for k, v in package_versions().items() if k != 'platform') + ".",
              "Each experiment's folder holds its trials, summary, statistics, manifest (config and seeds) and figures.",
-             ""]
-    held = claims["direction_holds"] == True  # noqa: E712  (None means not decidable)
-    notheld = claims["direction_holds"] == False  # noqa: E712
+             "",
+             "## Two methods", "",
+             "Every table runs the article's own procedure (profile `article`: the two passes of pruning, the "
+             "plain clamped cubic B-spline, Va with both parts, no curvature limit). The rows named `*_plus` run "
+             "soadwa's improved method beside it (profile `soadwa`: shortest-subsequence pruning, the "
+             "curvature-aware B-spline and, for SOA-DWA, the curvature-limited window). Each claim gets two "
+             "verdicts: with the article's method (the reproduction) and with soadwa's method (what our "
+             "improvements change). Planning times are CPU seconds of the planner calls.", ""]
+    a_held, a_not, a_undecided = _tally(claims)
+    s_rows = claims[claims["soadwa_note"].fillna("").str.contains("no soadwa rows|not run") == False]  # noqa: E712
+    s_held, s_not, s_undecided = _tally(s_rows, "soadwa_")
     lines += ["## Claims", "",
-              f"Of {len(claims)} claims: direction holds for {int(held.sum())}, does not hold for "
-              f"{int(notheld.sum())}, cannot be decided for {int((~held & ~notheld).sum())} "
-              "(no data or a significance-only claim); "
-              f"significant in our statistics: {int((claims['significant'] == True).sum())}.", "",  # noqa: E712
-              "| claim | statement | paper % | ours % | holds | significant | note |", "|---|---|---|---|---|---|---|"]
+              f"With the article's method, of {len(claims)} claim readings the direction holds for {a_held}, does not "
+              f"hold for {a_not} and cannot be decided for {a_undecided} (no data, or a significance-only claim). "
+              f"With soadwa's method, of the {len(s_rows)} claims it bears on: holds {s_held}, does not hold "
+              f"{s_not}, undecided {s_undecided}. c31 is read twice: on travel time (the time to reach the goal) "
+              "and on planning time (`c31-planning`). A claim is *weak* when the algorithm or a baseline succeeds "
+              "in under half of the trials of a scenario it rests on.", "",
+              "| claim | statement | paper % | ours % | holds | significant | success (alg / base) | weak | "
+              "soadwa % | holds | significant | note |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in claims.itertuples(index=False):
-        holds = {True: "yes", False: "**no**"}.get(c.direction_holds, "n/a")
         sig = {True: "yes", False: "no"}.get(c.significant, "n/a")
+        s_sig = {True: "yes", False: "no"}.get(c.soadwa_significant, "n/a")
         lines.append(f"| {c.claim} | {c.statement} | {_fmt(c.paper_change_pct, 1)} | {_fmt(c.our_change_pct, 1)} | "
-                     f"{holds} | {sig} | {c.note} |")
-    lines += [""]
+                     f"{_verdict(c.direction_holds)} | {sig} | {_rate(c.algorithm_success_rate)} / "
+                     f"{_rate(c.baseline_success_rate)} | {'weak' if c.weak else ''} | "
+                     f"{_fmt(c.soadwa_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
+    lines += ["", "### Claims that do not hold or cannot be decided (article method)", ""]
+    for c in claims.itertuples(index=False):
+        if c.direction_holds is not True and c.metric != "all":
+            reason = c.note or "measured change " + _fmt(c.our_change_pct, 1) + " %"
+            lines.append(f"- **{c.claim}** ({c.statement}): ours {_fmt(c.our_change_pct, 1)} % against the "
+                         f"article's {_fmt(c.paper_change_pct, 1)} %. {reason}.")
+    lines.append("")
     for label, name in EXPERIMENTS:
         folder = rep.folders.get(name)
         if folder is None:
@@ -219,26 +118,31 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
         lines += [f"## {label}: {name}", ""]
         sub = cmp_[cmp_["our_config"] == name]
         if len(sub):
-            lines += ["Ours (mean ± std over successful trials, success rate) beside the article's value.", "",
+            lines += ["Ours (mean ± std over successful trials, and the success rate) beside the article's value; "
+                      "`*_plus` rows are soadwa's method.", "",
                       "| scenario | algorithm | metric | ours | success | paper | diff % |", "|---|---|---|---|---|---|---|"]
-            for r in sub.itertuples(index=False):
+            for r in sub.sort_values(["our_scenario", "metric"], kind="stable").itertuples(index=False):
                 ours = format_mean_std(r.our_mean, r.our_std, r.our_metric)
                 paper_v = f"{r.paper_mean:g}" + ("" if np.isnan(r.paper_std) else f" ± {r.paper_std:g}")
                 lines.append(f"| {r.our_scenario} | {r.our_algorithm} | {r.our_metric} | {ours} | "
-                             f"{_fmt(r.our_success_rate, 2)} | {paper_v} | {_fmt(r.diff_pct, 1)} |")
+                             f"{_rate(r.our_success_rate)} | {paper_v} | {_fmt(r.diff_pct, 1)} |")
             lines.append("")
         elif table is None:
-            lines += ["The article gives this comparison as percentages only (see the claims above); "
-                      f"our full table is in `{name}/summary.md`.", ""]
-        for fig in figures.get(name, [])[:4]:
-            rel = fig.relative_to(rep.out_dir)
-            lines.append(f"![{fig.stem}]({rel.as_posix()})")
-        lines.append("")
+            lines += ["The article gives no table for this experiment (Figure 15 gives percentages only; see the "
+                      f"claims above); our full table is in `{name}/summary.md`.", ""]
+        figs = figures.get(name, [])
+        for kind, title in (("traj_", "Trajectories"), ("box_", "Box plots")):
+            chosen = [f for f in figs if f.name.startswith(kind)]
+            if chosen:
+                lines += [f"{title}:", ""]
+                lines += [f"![{f.stem}]({f.relative_to(rep.out_dir).as_posix()})" for f in chosen]
+                lines.append("")
     cfg = load_config(EXPERIMENTS[3][1])
     lines += ["## Parameters", "",
               f"- robot: {asdict(cfg.robot)}", f"- DWA: {asdict(cfg.dwa)}", f"- simulation: {asdict(cfg.simulation)}",
               f"- global planner: {asdict(cfg.global_planner)}", f"- metric thresholds: {cfg.metrics.as_dict()}",
-              "- statistics: successful trials only; Welch t-test p-values Holm-adjusted per table; alpha 0.05", ""]
+              "- statistics: successful trials only; Welch t-test p-values Holm-adjusted per table (over the "
+              "article's algorithms, or over soadwa's method in its place, for the claims); alpha 0.05", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -252,7 +156,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     out = Path(out)
     own = executor is None
     pool = make_executor(workers) if own else executor
-    folders, trials_by, pairwise_by, anova_by, figs = {}, {}, {}, {}, {}
+    folders, trials_by, figs, references = {}, {}, {}, {}
     try:
         with StagedFolder(out) as stage:
             for label, name in EXPERIMENTS:
@@ -261,15 +165,14 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                 run = run_experiment(cfg, executor=pool, workers=workers, progress=cb)
                 folder = write_run(run, stage / name, f"reproduce ({label})")
                 cfg = run.config
-                a_path, p_path = write_stats(folder, reference=cfg.reference_algorithm, alpha=alpha)
+                references[name] = cfg.reference_algorithm
+                write_stats(folder, reference=cfg.reference_algorithm, alpha=alpha)
                 folders[name] = out / name
                 trials_by[name] = run.trials
-                anova_by[name] = pd.read_csv(a_path)
-                pairwise_by[name] = pd.read_csv(p_path)
                 if figures:
                     figs[name] = [out / name / p.relative_to(folder) for p in plot_results(folder)]
             comparison = compare_tables(trials_by)
-            claims = evaluate_claims(trials_by, pairwise_by, anova_by, alpha)
+            claims = evaluate_claims(trials_by, alpha, references)
             atomic_write_csv(stage / "comparison.csv", comparison)
             atomic_write_csv(stage / "claims.csv", claims)
             for label, name in EXPERIMENTS:

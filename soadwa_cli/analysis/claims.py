@@ -1,0 +1,289 @@
+"""The article's claims and table cells, decided on our trials (pure functions of trial tables).
+
+Two views of a run: ``article`` keeps the article's algorithms and drops soadwa's ``*_plus`` rows;
+``soadwa`` puts each ``*_plus`` row in the place of its article twin (``soa_dwa_plus`` answers for
+``soa_dwa``), so every claim gets a second verdict "with soadwa's method".
+
+A claim covers (scenario, baseline) pairs of one of our configs (:func:`claim_scope`). For each pair
+with successful trials on both sides, our change in percent is
+
+    change = 100 (m_alg - m_base) / m_base            (smaller is better: length, points, time)
+    change = 100 (m_base - m_alg) / m_base            ("smoothness": the cut in total turning)
+
+and the claim's change is the mean over its pairs. Its direction holds when that mean has the
+sign the article claims (a claim without a number claims a decrease). A claim of -100 % ("none
+remain") is about the algorithm alone: it holds when the algorithm's mean is exactly 0 in every
+covered scenario where it has successful trials, whatever its baselines did. It is significant
+when Welch's test, Holm-adjusted over the view's pairwise table, gives p < alpha for every pair.
+A claim is weak when the algorithm or a baseline succeeds in fewer than half of the trials of a
+scenario it rests on. Failed trials never enter a mean; the success rates sit beside every mean.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from soadwa_cli.analysis import paper
+from soadwa_cli.analysis.reporting import summarise
+from soadwa_cli.analysis.stats import compute_stats
+
+PLUS_SUFFIX = "_plus"
+METHODS = ("article", "soadwa")
+CLAIM_METRICS = ["path_length_m", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg"]
+WEAK_SUCCESS = 0.5
+# The article's "time for search" (Table 4, claim c31) is read two ways: as the time to reach the
+# goal (our travel time, the main verdict) and as the planners' computation time.
+C31_READINGS = {"c31": "travel_time_s", "c31-planning": "planning_time_s"}
+
+
+def method_view(trials: pd.DataFrame, method: str) -> pd.DataFrame:
+    """The trials of the article's algorithms (``article``) or with each ``*_plus`` algorithm in the
+    place of its twin (``soadwa``)."""
+    algs = trials["algorithm"].astype(str)
+    plus = algs.str.endswith(PLUS_SUFFIX)
+    if method == "article":
+        return trials[~plus].copy()
+    if method != "soadwa":
+        raise ValueError(f"unknown method {method!r}")
+    twins = set(algs[plus].str[: -len(PLUS_SUFFIX)])
+    out = trials[~algs.isin(twins)].copy()
+    out["algorithm"] = out["algorithm"].astype(str).str.replace(f"{PLUS_SUFFIX}$", "", regex=True)
+    return out
+
+
+def has_soadwa_rows(trials: pd.DataFrame) -> bool:
+    return bool(trials["algorithm"].astype(str).str.endswith(PLUS_SUFFIX).any())
+
+
+def summary_lookup(trials: pd.DataFrame) -> pd.DataFrame:
+    """(scenario, algorithm, metric) -> n, mean, std, success rate: the run's own summary."""
+    metrics = [m for m in set(CLAIM_METRICS) | {"path_points", "planning_time_s", "travel_time_s",
+                                                 "global_planning_time_s", "local_planning_time_s", "steps",
+                                                 "min_clearance_m"} if m in trials.columns]
+    return summarise(trials, metrics).set_index(["scenario", "algorithm", "metric"])
+
+
+# ----------------------------------------------------------------------------- the table cells
+
+def compare_tables(trials_by_config: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Every cell of the article's tables beside ours, for each method our runs have."""
+    rows = []
+    for method in METHODS:
+        lookups = {name: summary_lookup(method_view(t, method)) for name, t in trials_by_config.items()
+                   if method == "article" or has_soadwa_rows(t)}
+        for cell in paper.paper_tables().itertuples(index=False):
+            ours = paper.locate(cell.table, cell.scenario_type, cell.scenario, cell.algorithm, cell.metric)
+            lut = lookups.get(ours.config)
+            if method == "soadwa":
+                plus = ours.algorithm + PLUS_SUFFIX
+                if lut is None or plus not in set(trials_by_config[ours.config]["algorithm"]):
+                    continue  # no soadwa twin of this algorithm in that run
+            key = (ours.scenario, ours.algorithm, ours.metric)
+            hit = lut.loc[key] if lut is not None and key in lut.index else None
+            mean = float(hit["mean"]) if hit is not None else np.nan
+            our_alg = ours.algorithm + (PLUS_SUFFIX if method == "soadwa" else "")
+            rows.append({"method": method, "table": cell.table, "scenario_type": cell.scenario_type,
+                         "scenario": cell.scenario, "algorithm": cell.algorithm, "metric": cell.metric,
+                         "paper_mean": cell.mean, "paper_std": cell.std, "our_config": ours.config,
+                         "our_scenario": ours.scenario, "our_algorithm": our_alg, "our_metric": ours.metric,
+                         "our_n": int(hit["n"]) if hit is not None else 0,
+                         "our_n_trials": int(hit["n_trials"]) if hit is not None else 0,
+                         "our_success_rate": float(hit["success_rate"]) if hit is not None else np.nan,
+                         "our_mean": mean, "our_std": float(hit["std"]) if hit is not None else np.nan,
+                         "diff_pct": 100 * (mean - cell.mean) / cell.mean if cell.mean != 0 else np.nan})
+    return pd.DataFrame(rows)
+
+
+# ----------------------------------------------------------------------------- claims
+
+def claim_scope(claim, trials: pd.DataFrame | None) -> tuple[str, list[str], list[str]]:
+    """(config, our scenarios, our baselines) that a claim covers."""
+    source = claim.source
+    if source in ("table1", "table4", "table5", "figure15"):
+        config = paper.TABLE_CONFIGS[int(source[5:]) if source.startswith("table") else "figure15"]
+    else:  # abstract / section 5.2: Table 5's scenarios
+        config = paper.TABLE_CONFIGS[5]
+    if trials is None:
+        return config, [], []
+    kinds = trials.drop_duplicates("scenario").set_index("scenario")["scenario_kind"]
+    if claim.scenario != "all":
+        table = int(source[5:]) if source.startswith("table") else source
+        scenarios = [paper.our_scenario(table, claim.scenario_type, claim.scenario)]
+    elif claim.scenario_type == "all":
+        scenarios = list(kinds.index)
+    elif claim.scenario_type == "static":
+        scenarios = [s for s, k in kinds.items() if k in ("static_known", "static_unknown")]
+    else:
+        scenarios = [s for s, k in kinds.items() if k == claim.scenario_type]
+    if claim.baseline == "traditional":
+        baselines = ["astar", "dwa"]  # "the traditional algorithms": A* and DWA
+    elif claim.baseline == "others":
+        baselines = []
+    else:
+        baselines = [paper.ALGORITHM_NAMES.get(claim.baseline, claim.baseline)]
+    return config, scenarios, baselines
+
+
+def _welch_holm(pairwise: pd.DataFrame, scenario: str, metric: str, a: str, b: str) -> float:
+    sel = pairwise[(pairwise["scenario"] == scenario) & (pairwise["metric"] == metric) &
+                   (((pairwise["reference"] == a) & (pairwise["algorithm"] == b)) |
+                    ((pairwise["reference"] == b) & (pairwise["algorithm"] == a)))]
+    return float(sel["p_welch_holm"].iloc[0]) if len(sel) else np.nan
+
+
+def _change(claim_metric: str, ma: float, mb: float) -> float:
+    if mb == 0:
+        return np.nan
+    return 100 * (mb - ma) / mb if claim_metric == "smoothness" else 100 * (ma - mb) / mb
+
+
+def _timing_breakdown(lut: pd.DataFrame, scenarios: list[str], alg: str, base: str) -> str:
+    """Measured reason for a planning-time verdict: global and local CPU time and steps, both sides."""
+    parts = []
+    for scen in scenarios:
+        vals = {}
+        for a in (alg, base):
+            try:
+                vals[a] = tuple(float(lut.loc[(scen, a, m), "mean"]) for m in
+                                ("global_planning_time_s", "local_planning_time_s", "steps"))
+            except KeyError:
+                break
+        if len(vals) == 2 and not any(np.isnan(v) for t in vals.values() for v in t):
+            (ga, la, sa), (gb, lb, sb) = vals[alg], vals[base]
+            per_a = 1000 * la / sa if sa else np.nan
+            per_b = 1000 * lb / sb if sb else np.nan
+            parts.append(f"{scen}: global {1000 * ga:.1f} vs {1000 * gb:.1f} ms CPU, local {per_a:.3f} vs "
+                         f"{per_b:.3f} ms per step over {sa:.0f} vs {sb:.0f} steps")
+    return "; ".join(parts)
+
+
+def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd.DataFrame | None,
+                   anova: pd.DataFrame | None, alpha: float, method: str = "article") -> dict:
+    """One claim's verdict on one view of our trials (see the module docstring)."""
+    config, scenarios, baselines = claim_scope(claim, trials)
+    alg = paper.ALGORITHM_NAMES.get(claim.algorithm, claim.algorithm)
+    out = {"our_config": config, "our_scenarios": " ".join(scenarios), "our_metric": metric,
+           "our_algorithm": alg + (PLUS_SUFFIX if method == "soadwa" else ""),
+           "our_baselines": " ".join(baselines), "our_change_pct": np.nan, "direction_holds": None,
+           "significant": None, "n_pairs": 0, "algorithm_success_rate": np.nan,
+           "baseline_success_rate": np.nan, "weak": None, "note": ""}
+    if trials is None:
+        out["note"] = f"{config} was not run"
+        return out
+    if claim.metric == "all":
+        out.update(_significance_claim(scenarios, pairwise, anova, alg, alpha))
+        return out
+    lut = summary_lookup(trials)
+    notes, changes, pvals, alg_rates, base_rates = [], [], [], [], []
+    zero_everywhere, alg_scenarios = True, 0
+    for scen in scenarios:
+        a = (scen, alg, metric)
+        if a not in lut.index:
+            notes.append(f"{alg} not run in {scen}")
+            continue
+        alg_rates.append(float(lut.loc[a, "success_rate"]))
+        if lut.loc[a, "n"] == 0:
+            notes.append(f"no successful trials for {alg} in {scen}")
+            continue
+        ma = float(lut.loc[a, "mean"])
+        alg_scenarios += 1
+        zero_everywhere &= ma == 0.0
+        for base in baselines:
+            b = (scen, base, metric)
+            if b not in lut.index:
+                if claim.baseline != "traditional":  # A* does not run in the unknown scenarios
+                    notes.append(f"{base} not run in {scen}")
+                continue
+            base_rates.append(float(lut.loc[b, "success_rate"]))
+            if lut.loc[b, "n"] == 0:
+                notes.append(f"no successful trials for {base} in {scen}")
+                continue
+            mb = float(lut.loc[b, "mean"])
+            changes.append(_change(claim.metric, ma, mb))
+            pvals.append(_welch_holm(pairwise, scen, metric, alg, base) if pairwise is not None else np.nan)
+    finite_changes = [c for c in changes if not np.isnan(c)]
+    out["n_pairs"] = len(changes)
+    out["algorithm_success_rate"] = min(alg_rates) if alg_rates else np.nan
+    out["baseline_success_rate"] = min(base_rates) if base_rates else np.nan
+    if finite_changes:
+        out["our_change_pct"] = float(np.mean(finite_changes))
+    expected = np.sign(claim.paper_change_pct) if not np.isnan(claim.paper_change_pct) else -1.0
+    if claim.paper_change_pct == -100:
+        if alg_scenarios:
+            out["direction_holds"] = bool(zero_everywhere)
+    elif finite_changes:
+        out["direction_holds"] = bool(np.sign(out["our_change_pct"]) == expected)
+    if pvals:
+        out["significant"] = bool(all(np.isfinite(p) and p < alpha for p in pvals))
+    rates = [r for r in alg_rates + base_rates if not np.isnan(r)]
+    if rates:
+        out["weak"] = bool(min(rates) < WEAK_SUCCESS)
+        if out["weak"]:
+            notes.append(f"weak: a success rate of {min(rates):.0%} in a scenario the claim rests on")
+    if metric == "planning_time_s" and baselines:
+        breakdown = _timing_breakdown(lut, scenarios, alg, baselines[0])
+        if breakdown:
+            notes.append(breakdown)
+    out["note"] = "; ".join(notes)
+    return out
+
+
+def _significance_claim(scenarios, pairwise, anova, alg, alpha) -> dict:
+    """c33: ANOVA across algorithms and t-tests of SOA-DWA against each other algorithm, four metrics."""
+    if pairwise is None or anova is None:
+        return {"note": "no statistics"}
+    a = anova[anova["metric"].isin(CLAIM_METRICS) & anova["scenario"].isin(scenarios)]
+    p = pairwise[pairwise["metric"].isin(CLAIM_METRICS) & pairwise["scenario"].isin(scenarios)
+                 & (pairwise["reference"] == alg)]
+    n_a = int((a["anova_p"] < alpha).sum())
+    n_p = int((p["p_welch_holm"] < alpha).sum())
+    degenerate = int(a["anova_p"].isna().sum() + p["p_welch_holm"].isna().sum())
+    return {"significant": bool(len(a) and len(p) and n_a == len(a) and n_p == len(p)), "n_pairs": len(p),
+            "note": f"ANOVA p < {alpha} in {n_a} of {len(a)} (scenario, metric) cells; Welch (Holm) p < {alpha} "
+                    f"in {n_p} of {len(p)} {alg} pairs; {degenerate} degenerate (no test possible)"}
+
+
+def claim_readings(claim) -> list[tuple[str, str]]:
+    """(row id, our metric) for each way a claim is read (c31 is read two ways)."""
+    if claim.claim == "c31":
+        return list(C31_READINGS.items())
+    return [(claim.claim, paper.METRIC_NAMES.get(claim.metric, claim.metric))]
+
+
+def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.05,
+                    references: dict[str, str | None] | None = None) -> pd.DataFrame:
+    """Every claim of the article: its article-method verdict and, where our runs have soadwa's
+    rows, the verdict with soadwa's method (columns prefixed ``soadwa_``)."""
+    references = references or {}
+    views: dict[tuple[str, str], tuple] = {}
+
+    def view(config: str, method: str):
+        if (config, method) not in views:
+            t = trials_by_config.get(config)
+            if t is None or (method == "soadwa" and not has_soadwa_rows(t)):
+                views[config, method] = (None, None, None)
+            else:
+                v = method_view(t, method)
+                anova, pairwise = compute_stats(v, reference=references.get(config), alpha=alpha)
+                views[config, method] = (v, pairwise, anova)
+        return views[config, method]
+
+    rows = []
+    for claim in paper.paper_claims().itertuples(index=False):
+        for row_id, metric in claim_readings(claim):
+            config, _, _ = claim_scope(claim, None)
+            row = {"claim": row_id, "source": claim.source, "statement": claim.statement,
+                   "algorithm": claim.algorithm, "baseline": claim.baseline, "metric": claim.metric,
+                   "paper_change_pct": claim.paper_change_pct}
+            row.update(evaluate_claim(claim, metric, *view(config, "article"), alpha, "article"))
+            plus = evaluate_claim(claim, metric, *view(config, "soadwa"), alpha, "soadwa")
+            if view(config, "soadwa")[0] is None:
+                plus = {k: None for k in plus} | {"note": "no soadwa rows in this experiment"}
+            elif not (set(trials_by_config[config]["algorithm"]) >= {plus["our_algorithm"]}):
+                plus = {k: None for k in plus} | {"note": f"{plus['our_algorithm']} not run"}
+            for k in ("our_algorithm", "our_change_pct", "direction_holds", "significant", "n_pairs",
+                      "algorithm_success_rate", "baseline_success_rate", "weak", "note"):
+                row[f"soadwa_{k}"] = plus.get(k)
+            rows.append(row)
+    return pd.DataFrame(rows)

@@ -1,0 +1,181 @@
+"""The layer that turns trials into the article's verdicts, on small synthetic trial tables with
+hand-computed answers: summaries never average failed trials, a claim's change has the right sign,
+direction, significance and -100 % rule, c14 is about SOA-DWA alone, weak claims are marked, and
+soadwa's rows answer for their article twins."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from soadwa_cli.analysis import paper
+from soadwa_cli.analysis.claims import (claim_scope, compare_tables, evaluate_claim, evaluate_claims,
+                                        method_view)
+from soadwa_cli.analysis.reporting import summarise
+from soadwa_cli.analysis.stats import compute_stats
+
+KINDS = {"s1_static_known": "static_known", "s2_static_known": "static_known",
+         "s1_static_unknown": "static_unknown", "s2_static_unknown": "static_unknown",
+         "s1_dynamic_unknown": "dynamic_unknown", "s2_dynamic_unknown": "dynamic_unknown"}
+
+
+def trials_frame(values: dict, n: int = 10, success: dict | None = None, spread: float = 1.0) -> pd.DataFrame:
+    """values[(scenario, algorithm)] = {metric: mean}; every trial adds a small deterministic offset
+    (-spread .. +spread, mean 0) so that means are exact; success[(scenario, algorithm)] = list of
+    failed trial indices (their metric values are set to 1e6, which no mean may ever include)."""
+    rows = []
+    offsets = np.linspace(-spread, spread, n)
+    for (scen, alg), metrics in values.items():
+        failed = set((success or {}).get((scen, alg), []))
+        for i in range(n):
+            row = {"scenario": scen, "scenario_kind": KINDS.get(scen, "static_known"), "map": scen.split("_")[0],
+                   "algorithm": alg, "trial": i, "seed": 1000 + i, "success": i not in failed,
+                   "outcome": "failed" if i in failed else "reached"}
+            for m, v in metrics.items():
+                row[m] = 1e6 if i in failed else v + (offsets[i] if v else 0.0)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def claim(cid: str):
+    return next(c for c in paper.paper_claims().itertuples(index=False) if c.claim == cid)
+
+
+def test_summary_leaves_failed_trials_out_and_counts_them():
+    t = trials_frame({("s1_static_known", "dwa"): {"path_length_m": 40.0}}, n=10,
+                     success={("s1_static_known", "dwa"): [2, 7]})
+    s = summarise(t).set_index("metric").loc["path_length_m"]
+    assert s["n"] == 8 and s["n_trials"] == 10 and s["n_failed"] == 2
+    assert s["success_rate"] == pytest.approx(0.8)
+    ok = t[t["success"]]["path_length_m"]
+    assert s["mean"] == pytest.approx(ok.mean()) and s["mean"] < 100  # the 1e6 of failed trials never enter
+    assert s["std"] == pytest.approx(ok.std(ddof=1))
+
+
+def test_summary_success_rate_zero_when_nothing_succeeds():
+    t = trials_frame({("s2_static_known", "dwa"): {"path_length_m": 40.0}}, n=4,
+                     success={("s2_static_known", "dwa"): [0, 1, 2, 3]})
+    s = summarise(t).set_index("metric").loc["path_length_m"]
+    assert s["success_rate"] == 0 and s["n"] == 0 and np.isnan(s["mean"])
+
+
+def _evaluate(cid, t, metric=None, config="table5_soa_dwa", method="article"):
+    c = claim(cid)
+    view = method_view(t, method)
+    anova, pairwise = compute_stats(view)
+    return evaluate_claim(c, metric or paper.METRIC_NAMES.get(c.metric, c.metric), view, pairwise, anova, 0.05, method)
+
+
+def test_change_sign_and_direction_by_hand():
+    # c13: SOA-DWA shorter than DWA among pedestrians in scenario2 (paper -3.9 %)
+    t = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": 45.0},
+                      ("s2_dynamic_unknown", "dwa"): {"path_length_m": 50.0}})
+    out = _evaluate("c13", t)
+    assert out["our_change_pct"] == pytest.approx(-10.0)  # 100 (45 - 50) / 50
+    assert out["direction_holds"] is True and out["significant"] is True
+    # the other way round the direction does not hold
+    t2 = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": 55.0},
+                       ("s2_dynamic_unknown", "dwa"): {"path_length_m": 50.0}})
+    out2 = _evaluate("c13", t2)
+    assert out2["our_change_pct"] == pytest.approx(10.0) and out2["direction_holds"] is False
+
+
+def test_smoothness_is_an_improvement_in_turning():
+    # c27: smoother than fusion [24] in scenario1 (+26 %): 100 (400 - 300) / 400 = +25 %
+    t = trials_frame({("s1_comparison", "soa_dwa"): {"total_turning_angle_deg": 300.0},
+                      ("s1_comparison", "fusion_keynode"): {"total_turning_angle_deg": 400.0}})
+    out = _evaluate("c27", t, config="figure15_comparison")
+    assert out["our_change_pct"] == pytest.approx(25.0) and out["direction_holds"] is True
+
+
+def test_not_significant_when_the_difference_is_within_the_noise():
+    t = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": 49.9},
+                      ("s2_dynamic_unknown", "dwa"): {"path_length_m": 50.0}}, spread=5.0)
+    out = _evaluate("c13", t)
+    assert out["direction_holds"] is True and out["significant"] is False
+
+
+def test_minus_100_rule_is_about_the_algorithm_alone():
+    """c14: no non-smooth points for SOA-DWA in any scenario. DWA failing everywhere in scenario2
+    must not drop scenario2 from the verdict."""
+    values = {(s, a): {"nonsmooth_turning_points": v} for s in KINDS for a, v in (("soa_dwa", 0.0), ("dwa", 1.0))}
+    failed = {(s, "dwa"): list(range(10)) for s in KINDS if s.startswith("s2")}
+    out = _evaluate("c14", trials_frame(values, success=failed))
+    assert out["direction_holds"] is True
+    assert "no successful trials for dwa in s2_static_known" in out["note"]
+    # one non-smooth point for SOA-DWA in a scenario where DWA never succeeds: the claim fails
+    values[("s2_static_unknown", "soa_dwa")] = {"nonsmooth_turning_points": 1.0}
+    out = _evaluate("c14", trials_frame(values, success=failed))
+    assert out["direction_holds"] is False
+
+
+def test_claims_resting_on_rare_successes_are_weak():
+    t = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": 45.0},
+                      ("s2_dynamic_unknown", "dwa"): {"path_length_m": 50.0}},
+                     success={("s2_dynamic_unknown", "dwa"): [0, 1, 2, 3, 4, 5]})
+    out = _evaluate("c13", t)
+    assert out["baseline_success_rate"] == pytest.approx(0.4) and out["algorithm_success_rate"] == 1.0
+    assert out["weak"] is True and "weak" in out["note"]
+
+
+def test_traditional_baselines_are_astar_and_dwa_where_they_run():
+    c = claim("c15")  # static scenarios, shorter than the traditional algorithms
+    t = trials_frame({("s1_static_known", "soa_dwa"): {"path_length_m": 40.0},
+                      ("s1_static_known", "astar"): {"path_length_m": 50.0},
+                      ("s1_static_known", "dwa"): {"path_length_m": 80.0},
+                      ("s1_static_unknown", "soa_dwa"): {"path_length_m": 45.0},
+                      ("s1_static_unknown", "dwa"): {"path_length_m": 60.0}})
+    config, scenarios, baselines = claim_scope(c, t)
+    assert scenarios == ["s1_static_known", "s1_static_unknown"] and baselines == ["astar", "dwa"]
+    out = _evaluate("c15", t)
+    # mean of -20 % (vs A*), -50 % (vs DWA) and -25 % (vs DWA, unknown): A* does not run there
+    assert out["n_pairs"] == 3 and out["our_change_pct"] == pytest.approx((-20 - 50 - 25) / 3)
+
+
+def test_soadwa_rows_answer_for_their_twins():
+    t = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": 55.0},
+                      ("s2_dynamic_unknown", "soa_dwa_plus"): {"path_length_m": 45.0},
+                      ("s2_dynamic_unknown", "dwa"): {"path_length_m": 50.0}})
+    article = method_view(t, "article")
+    assert set(article["algorithm"]) == {"soa_dwa", "dwa"}
+    plus = method_view(t, "soadwa")
+    assert set(plus["algorithm"]) == {"soa_dwa", "dwa"}
+    assert plus[plus["algorithm"] == "soa_dwa"]["path_length_m"].mean() == pytest.approx(45.0)
+    claims = evaluate_claims({"table5_soa_dwa": t}).set_index("claim")
+    assert claims.loc["c13", "direction_holds"] == False  # noqa: E712  (55 vs 50)
+    assert claims.loc["c13", "soadwa_direction_holds"] == True  # noqa: E712  (45 vs 50)
+    assert claims.loc["c13", "soadwa_our_algorithm"] == "soa_dwa_plus"
+    assert claims.loc["c13", "our_change_pct"] == pytest.approx(10.0)
+    assert claims.loc["c13", "soadwa_our_change_pct"] == pytest.approx(-10.0)
+
+
+def test_c31_is_read_on_travel_time_and_on_planning_time():
+    t = trials_frame({(s, a): {"travel_time_s": tt, "planning_time_s": pt}
+                      for s in ("s1_dynamic_unknown", "s2_dynamic_unknown")
+                      for a, tt, pt in (("dwa_dynamic_term", 50.0, 0.2), ("dwa_baseline", 48.0, 0.3))})
+    claims = evaluate_claims({"table4_ablation_dwa": t}).set_index("claim")
+    assert claims.loc["c31", "our_metric"] == "travel_time_s"
+    assert claims.loc["c31", "our_change_pct"] == pytest.approx(100 * 2 / 48)
+    assert claims.loc["c31", "direction_holds"] == False  # noqa: E712
+    assert claims.loc["c31-planning", "our_metric"] == "planning_time_s"
+    assert claims.loc["c31-planning", "direction_holds"] == True  # noqa: E712
+    assert list(claims.index[:3]) == ["c01", "c02", "c03"]
+    assert [c for c in claims.index if not c.startswith("c31-")] == list(paper.paper_claims()["claim"])
+
+
+def test_comparison_rows_for_both_methods_with_success_rates():
+    t = trials_frame({("s1_static_known", a): {"path_length_m": v, "turning_points": 3.0,
+                                               "nonsmooth_turning_points": 0.0, "total_turning_angle_deg": 100.0}
+                      for a, v in (("astar", 58.0), ("dwa", 60.0), ("soa_dwa", 50.0), ("soa_dwa_plus", 45.0))},
+                     success={("s1_static_known", "dwa"): [0, 1, 2]})
+    cmp_ = compare_tables({"table5_soa_dwa": t})
+    cell = cmp_[(cmp_["table"] == 5) & (cmp_["scenario_type"] == "static_known") & (cmp_["scenario"] == "scenario1")
+                & (cmp_["metric"] == "path_length_m")]
+    by = cell.set_index(["method", "our_algorithm"])
+    assert by.loc[("article", "soa_dwa"), "our_mean"] == pytest.approx(50.0)
+    assert by.loc[("soadwa", "soa_dwa_plus"), "our_mean"] == pytest.approx(45.0)
+    assert by.loc[("article", "dwa"), "our_success_rate"] == pytest.approx(0.7)
+    assert ("soadwa", "dwa_plus") not in by.index  # no twin, no soadwa row
+    paper_mean = by.loc[("article", "soa_dwa"), "paper_mean"]
+    assert by.loc[("article", "soa_dwa"), "diff_pct"] == pytest.approx(100 * (50.0 - paper_mean) / paper_mean)
