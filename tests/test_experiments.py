@@ -90,13 +90,24 @@ def test_trials_content(runs):
     for alg in ALGORITHMS:
         vals = fixed[fixed["algorithm"] == alg][["path_points", "turning_points", "path_length_m"]]
         assert (vals.nunique() == 1).all()
-    # the seeds follow the documented SeedSequence scheme
+    # the seeds follow the documented scheme, written out by hand here (not through the runner's
+    # own seed function): SeedSequence(base_seed).spawn(n_scenarios)[s].spawn(trials)[i], first word
     cfg = run.config
     for s in range(2):
         for i in range(4):
-            expected = trial_seed(trial_seed_sequence(cfg.base_seed, 2, s, 4, i))
+            chain = np.random.SeedSequence(7).spawn(2)[s].spawn(4)[i]
+            expected = int(chain.generate_state(1, dtype=np.uint32)[0])
             got = t[(t["scenario"] == cfg.scenarios[s].name) & (t["trial"] == i)]["seed"].iloc[0]
             assert got == expected
+    # and the random map of trial i is the one its stream draws first
+    from soadwa_cli.grids.random_maps import random_map
+
+    rng = np.random.default_rng(np.random.SeedSequence(7).spawn(2)[0].spawn(4)[2])
+    grid = random_map(12, 12, 20, (0, 0), (11, 11), rng, clearance=0.3)
+    astar_len = rnd[(rnd["trial"] == 2) & (rnd["algorithm"] == "astar")]["path_length_m"].iloc[0]
+    from soadwa_cli.global_planning import plan_global
+
+    assert plan_global(grid, (0, 0), (11, 11), "astar", 4, 0.3).astar_cost_m == pytest.approx(astar_len)
 
 
 def test_result_files(runs):
@@ -139,7 +150,9 @@ def test_summary_std_ddof1(runs):
     rnd = summary[(summary["scenario"] == "random_small") & (summary["metric"] == "path_length_m")
                   & (summary["algorithm"] == "improved_astar")]
     assert rnd["std"].iloc[0] > 0
-    assert set(summary["success_rate"]) == {1.0}
+    for (scen, alg), g in trials.groupby(["scenario", "algorithm"]):  # (the failing case: test_claims.py)
+        rate = summary[(summary["scenario"] == scen) & (summary["algorithm"] == alg)]["success_rate"]
+        assert (rate == g["success"].mean()).all()
 
 
 def test_manifest(runs):

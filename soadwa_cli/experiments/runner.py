@@ -203,7 +203,7 @@ def turning_nodes(path: np.ndarray) -> np.ndarray:
     if len(path) <= 2:
         return path.copy()
     d = np.diff(path, axis=0)
-    turn = np.abs(np.cross(d[:-1], d[1:])) > 1e-9
+    turn = np.abs(d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]) > 1e-9  # the direction changes
     return np.vstack([path[0], path[1:-1][turn], path[-1]])
 
 
