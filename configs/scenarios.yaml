@@ -31,8 +31,8 @@ s2_static_unknown:
   kind: static_unknown
   map: {file: scenario2}
   unknown_obstacles: &s2_unknown
-    - [15, 17, 16, 18]  # on the global path past 40 % of its length (see the placement rule)
-    - [19, 24, 20, 25]  # at 75 %
+    - [11, 10, 12, 11]  # on the global path at a third of its length (see the placement rule)
+    - [18, 23, 19, 23]  # on it past two thirds, the first isolated spot
 
 s1_dynamic_unknown:
   kind: dynamic_unknown

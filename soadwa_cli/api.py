@@ -109,8 +109,9 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
         index = names.index(scenario) if scenario else 0
-        if algorithm not in cfg.algorithms:
-            cfg = replace(cfg, algorithms=[*cfg.algorithms, algorithm])
+        # only this algorithm runs; the world of a trial does not depend on which algorithms run
+        cfg = replace(cfg, algorithms=[algorithm],
+                      scenarios=[replace(s, algorithms=None) for s in cfg.scenarios])
         if trial >= cfg.trials:
             cfg = replace(cfg, trials=trial + 1)
     result = run_trial(cfg, TrialKey(index, trial), keep_artifacts=True)

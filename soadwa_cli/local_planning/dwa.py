@@ -24,6 +24,10 @@ the unicycle model, the clearance of every rollout state comes from the distance
 and from the constant-velocity prediction of every visible pedestrian, a rollout that touches
 anything is dropped (SPEC 4.3), the rest that satisfy Va are scored by :func:`critics.score`.
 
+``va`` selects the inequalities that apply (``both``, as the article writes Va; ``speed``,
+``yaw_rate`` or ``off``, for measuring what each part changes); the counts of clear rollouts that
+each part would exclude are reported whatever it is set to.
+
 Optional curvature limit (``min_turning_radius_m``, off in the article profile): the window keeps
 |omega| <= v / r_min, so every moving candidate follows an arc of radius at least r_min; turning in
 place (v = 0) is allowed only when no moving candidate is admissible.
@@ -71,6 +75,7 @@ class DWAConfig:
     normalization: Literal["sum", "minmax"] = "sum"
     prefer_motion: bool = True  # stand still only when no moving candidate is admissible
     min_turning_radius_m: float | None = field(default=None, metadata={"min": 0.0})  # curvature limit; None: off
+    va: Literal["both", "speed", "yaw_rate", "off"] = "both"  # which inequalities of Va apply (article: both)
     weights: DWAWeights = DWAWeights()
 
     @property
@@ -170,7 +175,11 @@ class DWAPlanner:
         clear = ~collides
         excluded_speed = int((clear & ~speed_ok).sum())
         excluded_yaw = int((clear & speed_ok & ~yaw_ok).sum())
-        admissible = clear & speed_ok & yaw_ok
+        admissible = clear.copy()
+        if cfg.va in ("both", "speed"):
+            admissible &= speed_ok
+        if cfg.va in ("both", "yaw_rate"):
+            admissible &= yaw_ok
         moving = v[:, None] > 1e-9
         if cfg.min_turning_radius_m:
             arcs = admissible & (np.abs(w)[None, :] <= v[:, None] / cfg.min_turning_radius_m + 1e-9)
