@@ -7,14 +7,14 @@ raise :class:`~soadwa_cli.errors.InputError` naming the file and the key or the 
 
 from __future__ import annotations
 
+import unicodedata
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
-import yaml
-
 from soadwa_cli.experiments import schema
-from soadwa_cli.errors import InputError
+from soadwa_cli.errors import InputError, short
+from soadwa_cli.experiments.yaml_loader import read_yaml_file
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.robot import RobotConfig
 from soadwa_cli.sim.episode import SimulationConfig
@@ -145,22 +145,33 @@ class ExperimentConfig:
 # ----------------------------------------------------------------------------- loading
 
 def read_yaml(path: Path) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("config file not found", source=str(path)) from None
-    except (IsADirectoryError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read config ({exc})", source=str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"malformed YAML{where}: {problem}", source=str(path)) from None
+    """A config file's top-level mapping (see :mod:`soadwa_cli.experiments.yaml_loader`)."""
+    data = read_yaml_file(path)
     if not isinstance(data, dict):
         raise InputError("the config must be a YAML mapping at the top level", source=str(path))
     return data
+
+
+MAX_NAME_BYTES = 120
+
+
+def check_name(name: str, key: str, source: str | None, folder: bool = True) -> None:
+    """A name that is safe as one folder or file name: no path separators, no `..`, no hidden
+    name (a leading dot), no control or format characters, at most MAX_NAME_BYTES bytes."""
+    if not name.strip():
+        raise InputError(f"key '{key}': must not be empty", source=source)
+    bad = next((c for c in name if unicodedata.category(c) in ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp")), None)
+    if bad is not None:
+        raise InputError(f"key '{key}': contains the character U+{ord(bad):04X}, which is not allowed in a name",
+                         source=source)
+    if len(name.encode("utf-8")) > MAX_NAME_BYTES:
+        raise InputError(f"key '{key}': longer than {MAX_NAME_BYTES} bytes, got {short(name)}", source=source)
+    if folder:
+        if "/" in name or "\\" in name:
+            raise InputError(f"key '{key}': must not contain a path separator, got {short(name)}", source=source)
+        if name.startswith("."):
+            raise InputError(f"key '{key}': must not start with a dot (no '..' and no hidden folders), "
+                             f"got {short(name)}", source=source)
 
 
 def resolve_config_path(value: str | Path) -> Path:
@@ -179,9 +190,12 @@ def load_config(path: str | Path, validate_maps: bool = True) -> ExperimentConfi
     if "source" in data or "base_dir" in data:
         raise InputError("unknown key 'source'" if "source" in data else "unknown key 'base_dir'", source=str(path))
     cfg = replace(cfg, name=cfg.name or path.stem, source=str(path), base_dir=str(path.parent.resolve()))
+    check_name(cfg.name, "name", str(path))
     if not cfg.scenarios:
         raise InputError("key 'scenarios': needs at least one scenario", source=str(path))
     names = [s.name for s in cfg.scenarios]
+    for i, name in enumerate(names):
+        check_name(name, f"scenarios[{i}].name", str(path), folder=False)
     if len(set(names)) != len(names):
         raise InputError("key 'scenarios': scenario names must be unique", source=str(path))
     check_algorithm_names(cfg.algorithms, "algorithms", str(path))
@@ -240,19 +254,43 @@ def load_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
         return load_map(path, resolution=sc.map.resolution)
     except InputError as exc:  # name the config key that points at the bad file, too
         raise InputError(f"{exc} (scenario '{sc.name}', key 'map.file' of {cfg.source})") from None
+    except MemoryError:
+        raise InputError(f"not enough memory to read the map (scenario '{sc.name}', key 'map.file' of "
+                         f"{cfg.source})", source=str(path)) from None
 
 
-def check_endpoints(grid: GridMap, start, goal, radius: float, source: str, where: str) -> None:
-    """Start and goal inside the map, free, and joined for a robot of `radius`."""
+def check_endpoints(grid: GridMap, start, goal, radius: float, source: str, where: str,
+                    require_reachable: bool = True) -> None:
+    """Start and goal inside the map, free, different, and (with `require_reachable`) joined for a
+    robot of `radius`."""
     for label, cell in (("start", start), ("goal", goal)):
         if not grid.in_bounds(cell):
             raise InputError(f"{where}.{label}: cell {tuple(cell)} is outside the {grid.width} x {grid.height} map",
                              source=source)
         if not grid.is_free(cell):
             raise InputError(f"{where}.{label}: cell {tuple(cell)} is inside an obstacle", source=source)
-    if not reachable(grid, start, goal, radius):
+    check_distinct(start, goal, source, where)
+    if require_reachable and not reachable(grid, start, goal, radius):
         raise InputError(f"{where}: goal cell {tuple(goal)} is unreachable from start cell {tuple(start)} "
                          f"for a robot of radius {radius} m", source=source)
+
+
+def check_distinct(start, goal, source: str | None, where: str) -> None:
+    """start == goal is refused: there is nothing to plan (a choice; see the README)."""
+    if tuple(start) == tuple(goal):
+        raise InputError(f"{where}: start and goal are the same cell {tuple(start)}; there is nothing to plan",
+                         source=source)
+
+
+def check_scenario_memory(cfg: "ExperimentConfig", sc: "ScenarioConfig", width: int, height: int, where: str,
+                          workers: int = 1) -> None:
+    """Refuse a map too large for the memory limit (see :mod:`soadwa_cli.memory`)."""
+    from soadwa_cli.experiments.registry import get_algorithm
+    from soadwa_cli.memory import check_map_memory
+
+    closed = any(get_algorithm(a).closed_loop for a in cfg.scenario_algorithms(sc))
+    check_map_memory(width, height, closed_loop=closed, field_subdivision=cfg.simulation.field_subdivision,
+                     workers=workers, where=f"{where}.map", source=cfg.source)
 
 
 def unknown_mask(grid: GridMap, sc: ScenarioConfig, source: str, where: str):
@@ -282,11 +320,14 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
             if not (0 <= cell[0] < r.width and 0 <= cell[1] < r.height):
                 raise InputError(f"{where}.{label}: cell {tuple(cell)} is outside the {r.width} x {r.height} map",
                                  source=cfg.source)
+        check_distinct(sc.start, sc.goal, cfg.source, where)
         if r.obstacles > r.width * r.height - 2:
             raise InputError(f"{where}.map.random.obstacles: {r.obstacles} leaves no room for start and goal",
                              source=cfg.source)
+        check_scenario_memory(cfg, sc, r.width, r.height, where)
         return
     grid = load_scenario_map(cfg, sc)
+    check_scenario_memory(cfg, sc, grid.width, grid.height, where)
     check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, cfg.source, where)
     unknown = unknown_mask(grid, sc, cfg.source, where)
     for label, cell in (("start", sc.start), ("goal", sc.goal)):
