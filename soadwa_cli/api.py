@@ -7,13 +7,14 @@ from pathlib import Path
 from typing import Callable
 
 from soadwa_cli.experiments.config import ExperimentConfig, check_endpoints, load_config
-from soadwa_cli.errors import InputError
-from soadwa_cli.experiments.runner import ExperimentRun, run_experiment
+from soadwa_cli.errors import InputError, short
+from soadwa_cli.experiments.runner import ExperimentRun
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.grids.formats import load_map
 from soadwa_cli.metrics import MetricThresholds, measure_path
-from soadwa_cli.analysis.reporting import write_run
+from soadwa_cli.analysis.runs import run_into
 from soadwa_cli.experiments.resources import resolve_path
+from soadwa_cli.outputs import ResultsFolder
 
 ABLATIONS = {"astar": "table3_ablation_astar", "dwa": "table4_ablation_dwa"}
 
@@ -24,15 +25,30 @@ def default_out_dir(cfg: ExperimentConfig) -> Path:
 
 def run_config(config: str | Path | ExperimentConfig, trials: int | None = None, seed: int | None = None,
                workers: int | None = None, out: str | Path | None = None, executor: Executor | None = None,
-               progress: Callable[[int, int], None] | None = None, command: str = "run") -> tuple[ExperimentRun, Path]:
-    """Load (if needed), run and write one experiment; returns the run and its results folder."""
+               progress: Callable[[int, int], None] | None = None, command: str = "run", *, force: bool = False,
+               resume: bool = False, notify: Callable[[str], None] | None = None,
+               argv: list[str] | None = None) -> tuple[ExperimentRun, Path]:
+    """Load (if needed), run and write one experiment; returns the run and its results folder.
+
+    The target folder is checked and locked before any trial runs (see :mod:`soadwa_cli.outputs`;
+    `force` replaces a results folder that holds files soadwa did not write, keeping them).
+    Finished trials go to a checkpoint in the staging folder as they complete; with `resume`, an
+    interrupted run to the same folder continues from there (the config, trials and seed must be
+    the same). An interrupt raises :class:`~soadwa_cli.errors.Interrupted`. `notify` receives
+    one-line notes (a discarded checkpoint, a fresh start on --resume); `argv` is the command
+    line recorded in the manifest (default: ``sys.argv``).
+    """
     cfg = config if isinstance(config, ExperimentConfig) else load_config(config)
     cfg = cfg.with_overrides(trials=trials, base_seed=seed)
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    run = run_experiment(cfg, executor=executor, workers=workers, progress=progress)
     out_dir = Path(out) if out is not None else default_out_dir(cfg)
-    write_run(run, out_dir, command)
+    say = notify or (lambda message: None)
+    with ResultsFolder(out_dir, force=force, resume=resume, notify=say) as rf:
+        if resume and not rf.resumed:
+            say(f"note: no interrupted run to resume in {out_dir}; starting from the beginning")
+        run = run_into(rf, cfg, command, executor=executor, workers=workers, progress=progress, argv=argv)
+        rf.commit()
     return run, out_dir
 
 
@@ -40,21 +56,41 @@ def parse_cell(text: str, option: str) -> tuple[int, int]:
     try:
         x, y = (int(v) for v in text.split(","))
     except ValueError:
-        raise InputError(f"{option}: expected X,Y (two whole numbers), got {text!r}") from None
+        raise InputError(f"{option}: expected X,Y (two whole numbers), got {short(text)}") from None
     return (x, y)
+
+
+def check_number(value: float, option: str, low: float, high: float, low_open: bool = False) -> float:
+    """A finite number in [low, high] (or (low, high] with `low_open`), else InputError."""
+    import math
+
+    ok = isinstance(value, (int, float)) and math.isfinite(value) and value <= high and (
+        value > low if low_open else value >= low)
+    if not ok:
+        span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+        raise InputError(f"{option}: must be a finite number in {span}, got {short(value)}")
+    return float(value)
 
 
 def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algorithm: str = "improved_astar",
               connectivity: int = 4, robot_radius: float = 0.3, resolution: float = 1.0,
               thresholds: MetricThresholds = MetricThresholds()) -> dict:
-    """Plan one global path and return it with its metrics (the `soadwa plan` JSON)."""
-    if not resolution > 0:
-        raise InputError(f"--resolution: must be a positive number of metres per cell, got {resolution}")
-    if robot_radius < 0:
-        raise InputError(f"--robot-radius: must not be negative, got {robot_radius}")
+    """Plan one global path and return it with its metrics (the `soadwa plan` JSON).
+
+    A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
+    start or goal outside the map, inside an obstacle, or equal, are errors (InputError).
+    """
+    from soadwa_cli.memory import check_map_memory
+
+    check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
+    check_number(robot_radius, "--robot-radius", 0.0, 10.0)
     path = resolve_path(map_file, "maps", (".txt", ".npy", ".map"))
-    grid = load_map(path, resolution=resolution)
-    check_endpoints(grid, start, goal, robot_radius, str(path), "plan")
+    try:
+        grid = load_map(path, resolution=resolution)
+    except MemoryError:
+        raise InputError("not enough memory to read the map", source=str(path)) from None
+    check_map_memory(grid.width, grid.height, where="--map", source=str(path))
+    check_endpoints(grid, start, goal, robot_radius, str(path), "plan", require_reachable=False)
     plan = plan_global(grid, start, goal, algorithm, connectivity, robot_radius)
     out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "start": list(start), "goal": list(goal),
            "path": plan.path.round(6).tolist(), "key_points": plan.key_points.round(6).tolist(),
@@ -87,13 +123,12 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         raise InputError(f"--algorithm: {exc}") from None
     if not spec.closed_loop:
         raise InputError(f"--algorithm: {algorithm!r} is a global planner; use 'soadwa plan' for it")
-    if trial < 0:
-        raise InputError(f"--trial: must not be negative, got {trial}")
+    if not 0 <= trial < 100_000:
+        raise InputError(f"--trial: must be a whole number in [0, 99999], got {trial}")
     if map_file is not None:
         if start is None or goal is None:
             raise InputError("--map needs --start and --goal")
-        if not resolution > 0:
-            raise InputError(f"--resolution: must be positive, got {resolution}")
+        check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
         path = resolve_path(map_file, "maps", (".txt", ".npy", ".map"))
         if not path.is_file():
             raise InputError("map file not found", source=str(path))
@@ -145,3 +180,107 @@ def configured_reference(results: str | Path) -> str | None:
         return json.loads(manifest.read_text()).get("config", {}).get("reference_algorithm")
     except (OSError, ValueError):
         return None
+
+
+def stats_files(results: str | Path, reference: str | None = None, alpha: float = 0.05) -> tuple[Path, Path, str | None]:
+    """Write the statistics of a results folder (or trials.csv); returns both paths and the
+    reference used. A given reference must be an algorithm of the table."""
+    import pandas as pd
+
+    from soadwa_cli.analysis.stats import write_stats
+
+    check_number(alpha, "--alpha", 0.0, 1.0, low_open=True)
+    if alpha >= 1.0:
+        raise InputError(f"--alpha: must be below 1, got {alpha}")
+    folder = Path(results)
+    table = folder if folder.suffix == ".csv" else folder / "trials.csv"
+    algorithms: list[str] = []
+    if table.is_file():
+        try:
+            algorithms = [str(a) for a in pd.unique(pd.read_csv(table, usecols=["algorithm"])["algorithm"])]
+        except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError):
+            algorithms = []  # write_stats reports the unreadable table
+    if reference is not None and algorithms and reference not in algorithms:
+        raise InputError(f"--reference: {short(reference)} is not an algorithm of {table} "
+                         f"(algorithms: {', '.join(algorithms)})")
+    if reference is None:
+        configured = configured_reference(results)
+        reference = configured if configured in algorithms else None
+    anova_path, pairwise_path = write_stats(results, reference=reference, alpha=alpha)
+    return anova_path, pairwise_path, reference
+
+
+# ----------------------------------------------------------------------------- bundled configs and maps
+
+def bundled_listing() -> dict[str, list[dict]]:
+    """The bundled configs (name, description) and maps (name, size)."""
+    from soadwa_cli.experiments.resources import bundled_dir
+
+    configs = []
+    for path in sorted(bundled_dir("configs").glob("*.y*ml")):
+        description = ""
+        try:
+            from soadwa_cli.experiments.config import read_yaml
+
+            data = read_yaml(path)
+            description = str(data.get("description", "")) if "algorithms" in data else "the scenario library"
+        except InputError:
+            pass
+        configs.append({"name": path.stem, "file": str(path), "description": description})
+    maps = []
+    for path in sorted(bundled_dir("maps").iterdir()):
+        if path.suffix not in (".txt", ".npy", ".map"):
+            continue
+        try:
+            grid = load_map(path)
+            description = (f"{grid.width} x {grid.height} cells, {grid.obstacle_count} occupied "
+                           f"({100 * grid.coverage:.1f} %)")
+        except InputError as exc:
+            description = f"unreadable: {exc}"
+        maps.append({"name": path.stem, "file": str(path), "description": description})
+    return {"configs": configs, "maps": maps}
+
+
+def bundled_file(name: str) -> Path:
+    """The bundled config or map called `name` (with or without its suffix)."""
+    from soadwa_cli.experiments.resources import bundled_dir
+
+    for kind, suffixes in (("configs", (".yaml", ".yml")), ("maps", (".txt", ".npy", ".map"))):
+        folder = bundled_dir(kind)
+        for candidate in [name] + [name + s for s in suffixes]:
+            path = folder / candidate
+            if "/" not in name and "\\" not in name and path.suffix in suffixes and path.is_file():
+                return path
+    known = [c["name"] for c in bundled_listing()["configs"]] + [m["name"] for m in bundled_listing()["maps"]]
+    raise InputError(f"no bundled config or map named {short(name)} (bundled: {', '.join(known)})")
+
+
+def bundled_text(name: str) -> str:
+    path = bundled_file(name)
+    if path.suffix == ".npy":
+        from soadwa_cli.grids.formats import format_text_map
+
+        return format_text_map(load_map(path).occupancy)
+    return path.read_text(encoding="utf-8")
+
+
+def copy_bundled(name: str, dest: str | Path, force: bool = False) -> Path:
+    """Copy a bundled config or map to `dest` (a file, or an existing folder); never overwrites an
+    existing file unless `force`. Returns the file written."""
+    from soadwa_cli.fileio import atomic_write_bytes
+
+    src = bundled_file(name)
+    dest = Path(dest)
+    if dest.is_dir():
+        dest = dest / src.name
+    if dest.is_dir():
+        raise InputError(f"{dest}: is a folder")
+    if (dest.exists() or dest.is_symlink()) and not force:
+        raise InputError(f"{dest}: already exists; use --force to overwrite it")
+    if not dest.parent.is_dir():
+        raise InputError(f"{dest}: the folder {dest.parent} does not exist")
+    try:
+        atomic_write_bytes(dest, src.read_bytes())
+    except OSError as exc:
+        raise InputError(f"{dest}: cannot write ({exc.strerror or exc})") from None
+    return dest

@@ -169,13 +169,21 @@ def test_no_leftover_partial_folders(runs, module_tmp: Path):
 
 
 def test_rerun_replaces_results(config_path: Path, tmp_path: Path):
+    """A results folder is replaced by the next run to it; one holding a file soadwa did not
+    write is refused, and with force replaced while that file is kept."""
+    from soadwa_cli.errors import InputError
+
     out = tmp_path / "again"
     api.run_config(config_path, workers=1, trials=1, out=out)
-    (out / "stale.txt").write_text("from the first run")
     run, folder = api.run_config(config_path, workers=1, trials=2, out=out)
-    assert folder == out
-    assert not (out / "stale.txt").exists()
-    assert len(pd.read_csv(out / "trials.csv")) == 2 * 2 * 3
+    assert folder == out and len(pd.read_csv(out / "trials.csv")) == 2 * 2 * 3
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="notes.txt"):
+        api.run_config(config_path, workers=1, trials=1, out=out)
+    assert len(pd.read_csv(out / "trials.csv")) == 2 * 2 * 3  # untouched
+    api.run_config(config_path, workers=1, trials=1, out=out, force=True)
+    assert (out / "notes.txt").read_text() == "mine"
+    assert len(pd.read_csv(out / "trials.csv")) == 1 * 2 * 3
     assert [p.name for p in tmp_path.iterdir()] == ["again"]
 
 
@@ -186,10 +194,12 @@ def test_overrides(config_path: Path, tmp_path: Path):
 
 
 def test_an_interrupted_write_leaves_no_results_folder(tmp_path, monkeypatch):
-    """A failure half-way through writing (here: while summarising) leaves neither the target
-    folder nor a staging folder; an existing complete folder is left as it was."""
+    """An interrupt half-way through writing (here: while summarising) leaves no target folder,
+    only the hidden staging folder with the checkpoint (for --resume); an existing folder that is
+    not soadwa's is refused before anything runs and left as it was."""
     from soadwa_cli import api
     from soadwa_cli.analysis import reporting
+    from soadwa_cli.errors import InputError
 
     target = tmp_path / "res"
 
@@ -200,11 +210,16 @@ def test_an_interrupted_write_leaves_no_results_folder(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         api.run_config("table3_ablation_astar", trials=1, workers=1, out=target)
     assert not target.exists()
-    assert not list(tmp_path.iterdir())  # no staging leftovers either
-
-    target.mkdir()
-    (target / "trials.csv").write_text("old, complete\n")
-    with pytest.raises(KeyboardInterrupt):
-        api.run_config("table3_ablation_astar", trials=1, workers=1, out=target)
-    assert (target / "trials.csv").read_text() == "old, complete\n"
+    assert [p.name for p in tmp_path.iterdir()] == [".res.partial"]
+    assert (tmp_path / ".res.partial" / ".soadwa" / "checkpoint.jsonl").is_file()
+    monkeypatch.undo()
+    api.run_config("table3_ablation_astar", trials=1, workers=1, out=target, resume=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "trials.csv").write_text("old, complete\n")
+    with pytest.raises(InputError, match="not a soadwa results folder"):
+        api.run_config("table3_ablation_astar", trials=1, workers=1, out=other)
+    assert (other / "trials.csv").read_text() == "old, complete\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other", "res"]

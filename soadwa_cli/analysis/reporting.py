@@ -1,17 +1,20 @@
 """Result files of a run: trials.csv, summary.csv, summary.md and manifest.json.
 
 All files of a run are written into a hidden staging folder next to the target and the folder is
-then renamed into place, so an interrupted run leaves either the previous complete results or
-nothing under the final name, never a mix or a half-written file.
+then renamed into place (:mod:`soadwa_cli.outputs`), so an interrupted run leaves either the
+previous complete results or nothing under the final name, never a mix or a half-written file.
+The manifest, written last, lists every file of the folder, which is how a later run knows what
+it may replace.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 import platform
-import shutil
+import shlex
 import subprocess
 import sys
-import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Iterable
@@ -21,6 +24,7 @@ import pandas as pd
 
 from soadwa_cli import __version__
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_text
+from soadwa_cli.outputs import MANIFEST, ResultsFolder, walk_files
 
 SUMMARY_METRICS = ["path_points", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg",
                    "path_length_m", "planning_time_s", "travel_time_s", "min_clearance_m"]
@@ -119,13 +123,56 @@ def git_commit() -> str | None:
     return out.stdout.strip() + ("-dirty" if dirty else "")
 
 
-def manifest(run, command: str, extra: dict | None = None) -> dict:
+def package_sha256() -> str:
+    """SHA-256 over the installed package's files (paths and bytes, bytecode caches left out) and
+    the bundled configs and maps: identifies the code when there is no git checkout."""
+    from soadwa_cli.experiments.resources import bundled_dir
+
+    package = Path(__file__).resolve().parents[1]
+    roots = [("soadwa_cli", package)]
+    for name in ("configs", "maps"):
+        try:
+            folder = bundled_dir(name)
+        except FileNotFoundError:
+            continue
+        if package not in folder.parents:
+            roots.append((name, folder))
+    digest = hashlib.sha256()
+    for label, root in roots:
+        for rel in walk_files(root):
+            if "__pycache__" in rel or rel.endswith((".pyc", ".pyo")):
+                continue
+            digest.update(f"{label}/{rel}\0".encode("utf-8", "surrogateescape"))
+            try:
+                digest.update((root / rel).read_bytes())
+            except OSError:
+                digest.update(b"<unreadable>")
+            digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def command_line(argv: list[str] | None = None) -> str:
+    """The command line, as a shell would take it, with the program named by its base name."""
+    argv = list(sys.argv if argv is None else argv)
+    if not argv:
+        return ""
+    prog = Path(argv[0]).name
+    if prog in ("__main__.py", "-m", "-c"):
+        prog = "python -m soadwa_cli"
+    else:
+        prog = shlex.quote(prog)
+    return " ".join([prog, *(shlex.quote(a) for a in argv[1:])])
+
+
+def manifest(run, command: str, extra: dict | None = None, argv: list[str] | None = None) -> dict:
     cfg = run.config
     seeds = {}
     for (scen, trial), grp in run.trials.groupby(["scenario", "trial"], sort=False):
         seeds.setdefault(scen, []).append(int(grp["seed"].iloc[0]))
+    argv = list(sys.argv if argv is None else argv)
     return {
         "tool": "soadwa", "version": __version__, "command": command,
+        "command_line": command_line(argv), "argv": argv, "cwd": _cwd(),
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "config_file": cfg.source, "config": cfg.as_dict(),
         "seeding": "trial i of scenario s: numpy SeedSequence(base_seed).spawn(n_scenarios)[s].spawn(trials)[i]; "
@@ -133,51 +180,49 @@ def manifest(run, command: str, extra: dict | None = None) -> dict:
         "base_seed": cfg.base_seed, "trials": cfg.trials, "trial_seeds": seeds,
         "metric_thresholds": cfg.metrics.as_dict(),
         "workers": run.workers, "wall_time_s": round(run.wall_time_s, 3),
-        "git_commit": git_commit(), "versions": package_versions(), **(extra or {}),
+        "git_commit": git_commit(), "package_sha256": package_sha256(), "versions": package_versions(),
+        **(extra or {}),
     }
 
 
-class StagedFolder:
-    """Write a results folder under a temporary name, then move it into place on success."""
+def _cwd() -> str | None:
+    try:
+        return os.getcwd()
+    except OSError:
+        return None
 
-    def __init__(self, target: str | Path):
-        self.target = Path(target)
-        self.path: Path | None = None
 
-    def __enter__(self) -> Path:
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".partial", dir=self.target.parent))
-        return self.path
+def write_results(run, folder: str | Path, command: str, extra_manifest: dict | None = None,
+                  extra_files: dict[str, str] | None = None, argv: list[str] | None = None) -> Path:
+    """Write trials.csv, summary.csv, summary.md, trajectories.npz and manifest.json (last, with
+    the list of files) into the existing folder `folder` (a staging folder)."""
+    from soadwa_cli.analysis.trajectories import save_artifacts
 
-    def __exit__(self, exc_type, exc, tb) -> None:
-        assert self.path is not None
-        if exc_type is not None:
-            shutil.rmtree(self.path, ignore_errors=True)
-            return
-        old = None
-        if self.target.exists():
-            old = self.target.with_name(f".{self.target.name}.old-{self.path.name.split('.')[-2]}")
-            self.target.rename(old)
-        self.path.rename(self.target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+    folder = Path(folder)
+    atomic_write_csv(folder / "trials.csv", run.trials)
+    summary = summarise(run.trials)
+    atomic_write_csv(folder / "summary.csv", summary)
+    atomic_write_text(folder / "summary.md", summary_markdown(summary, f"{run.config.name}: summary",
+                                                              run.config.metrics.as_dict()))
+    if run.artifacts:
+        save_artifacts(folder / "trajectories.npz", run.artifacts)
+    for name, text in (extra_files or {}).items():
+        atomic_write_text(folder / name, text)
+    write_manifest(folder, manifest(run, command, extra_manifest, argv))
+    return folder
+
+
+def write_manifest(folder: Path, data: dict) -> None:
+    """Write manifest.json last, recording every file of `folder` (the checkpoint left out)."""
+    files = sorted(set(walk_files(folder)) | {MANIFEST})
+    atomic_write_json(folder / MANIFEST, {**data, "files": files})
 
 
 def write_run(run, out_dir: str | Path, command: str, extra_manifest: dict | None = None,
-              extra_files: dict[str, str] | None = None) -> Path:
-    """Write trials.csv, summary.csv, summary.md and manifest.json (last) into `out_dir`."""
-    from soadwa_cli.analysis.trajectories import save_artifacts
-
-    out_dir = Path(out_dir)
-    with StagedFolder(out_dir) as stage:
-        atomic_write_csv(stage / "trials.csv", run.trials)
-        summary = summarise(run.trials)
-        atomic_write_csv(stage / "summary.csv", summary)
-        atomic_write_text(stage / "summary.md", summary_markdown(summary, f"{run.config.name}: summary",
-                                                                 run.config.metrics.as_dict()))
-        if run.artifacts:
-            save_artifacts(stage / "trajectories.npz", run.artifacts)
-        for name, text in (extra_files or {}).items():
-            atomic_write_text(stage / name, text)
-        atomic_write_json(stage / "manifest.json", manifest(run, command, extra_manifest))
-    return out_dir
+              extra_files: dict[str, str] | None = None, force: bool = False) -> Path:
+    """Write the results of `run` into the results folder `out_dir` (staged, locked, and placed
+    by the rules of :mod:`soadwa_cli.outputs`)."""
+    with ResultsFolder(out_dir, force=force) as rf:
+        write_results(run, rf.stage, command, extra_manifest, extra_files)
+        rf.commit()
+    return Path(out_dir)

@@ -19,6 +19,7 @@ is exactly 0 in every scenario it covers.
 
 from __future__ import annotations
 
+import sys
 import time
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass
@@ -30,9 +31,10 @@ import pandas as pd
 
 from soadwa_cli.analysis import paper
 from soadwa_cli.experiments.config import load_config
-from soadwa_cli.experiments.runner import make_executor, run_experiment
+from soadwa_cli import __version__
+from soadwa_cli.experiments.runner import make_executor, stop_executor
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
-from soadwa_cli.analysis.reporting import StagedFolder, format_mean_std, git_commit, package_versions, summarise, write_run
+from soadwa_cli.analysis.reporting import format_mean_std, git_commit, package_sha256, package_versions, summarise
 from soadwa_cli.analysis.stats import write_stats
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
@@ -244,42 +246,107 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
 
 def reproduce(out: str | Path = "results/reproduction", trials: int | None = None, quick: bool = False,
               workers: int | None = None, executor: Executor | None = None, alpha: float = 0.05,
-              progress: Callable[[str, int, int], None] | None = None, figures: bool = True) -> Reproduction:
+              progress: Callable[[str, int, int], None] | None = None, figures: bool = True, *,
+              force: bool = False, resume: bool = False, notify: Callable[[str], None] | None = None,
+              argv: list[str] | None = None) -> Reproduction:
+    """Run every experiment into one results folder `out` (staged, locked and placed like a run's,
+    see :mod:`soadwa_cli.outputs`). Each experiment is checkpointed in the staging folder as it
+    runs and recorded when its statistics and figures are done; with `resume`, an interrupted
+    reproduction skips the finished experiments and continues the unfinished one from its
+    checkpoint. An interrupt raises :class:`~soadwa_cli.errors.Interrupted` counting the trials
+    of all experiments."""
+    import json
+
     from soadwa_cli.analysis.plots import plot_results
+    from soadwa_cli.analysis.reporting import command_line, write_manifest
+    from soadwa_cli.analysis.runs import run_into, total_trials
+    from soadwa_cli.errors import InputError, Interrupted
+    from soadwa_cli.experiments.checkpoint import count_finished, fingerprint
+    from soadwa_cli.fileio import atomic_write_json
+    from soadwa_cli.outputs import INTERNAL, MANIFEST, ResultsFolder
 
     n_trials = trials if trials is not None else (QUICK_TRIALS if quick else None)
     t0 = time.perf_counter()
     out = Path(out)
-    own = executor is None
-    pool = make_executor(workers) if own else executor
+    say = notify or (lambda message: None)
+    configs = [(label, name, load_config(name).with_overrides(trials=n_trials)) for label, name in EXPERIMENTS]
+    total = sum(total_trials(cfg) for _, _, cfg in configs)
+    prints = {name: fingerprint(cfg, cfg.keep_trajectories) for _, name, cfg in configs}
+    own_print = json.dumps({"experiments": prints, "alpha": alpha, "figures": figures}, sort_keys=True)
     folders, trials_by, pairwise_by, anova_by, figs = {}, {}, {}, {}, {}
-    try:
-        with StagedFolder(out) as stage:
-            for label, name in EXPERIMENTS:
-                cb = (lambda done, total, _l=label: progress(_l, done, total)) if progress else None
-                cfg = load_config(name).with_overrides(trials=n_trials)
-                run = run_experiment(cfg, executor=pool, workers=workers, progress=cb)
-                folder = write_run(run, stage / name, f"reproduce ({label})")
-                cfg = run.config
-                a_path, p_path = write_stats(folder, reference=cfg.reference_algorithm, alpha=alpha)
+    done_trials, skipped, name = 0, 0, EXPERIMENTS[0][1]
+    with ResultsFolder(out, force=force, resume=resume, notify=say) as rf:
+        stage = rf.stage
+        state_path = rf.internal / "reproduce.json"
+        state = {"fingerprint": own_print, "finished": {}}
+        if state_path.is_file():
+            try:
+                state = json.loads(state_path.read_text())
+            except ValueError:
+                state = {"fingerprint": None}
+            if state.get("fingerprint") != own_print:
+                raise InputError(f"--resume: the checkpoint in {stage} was made with other settings (trials, quick "
+                                 "or the configs differ); run without --resume to start over")
+        elif resume and not rf.resumed:
+            say(f"note: no interrupted reproduction to resume in {out}; starting from the beginning")
+        atomic_write_json(state_path, state)
+        own = executor is None
+        pool = make_executor(workers) if own else executor
+        try:
+            for label, name, cfg in configs:
+                folder = stage / name
+                n = total_trials(cfg)
+                if name not in state["finished"] or not (folder / MANIFEST).is_file():
+                    if not (folder / MANIFEST).is_file():
+                        cb = (lambda done, tot, _l=label: progress(_l, done, tot)) if progress else None
+                        with ResultsFolder(folder, resume=True, lock=False, label=f"{label} folder") as sub:
+                            run_into(sub, cfg, f"reproduce ({label})", executor=pool, workers=workers,
+                                     progress=cb, argv=argv)
+                            sub.commit()
+                    write_stats(folder, reference=cfg.reference_algorithm, alpha=alpha)
+                    made = [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
+                    state["finished"][name] = {"figures": made}
+                    atomic_write_json(state_path, state)
+                else:
+                    skipped += 1
+                    if progress:
+                        progress(label, n, n)
+                done_trials += n
+                figs[name] = [out / name / rel for rel in state["finished"][name]["figures"]]
                 folders[name] = out / name
-                trials_by[name] = run.trials
-                anova_by[name] = pd.read_csv(a_path)
-                pairwise_by[name] = pd.read_csv(p_path)
-                if figures:
-                    figs[name] = [out / name / p.relative_to(folder) for p in plot_results(folder)]
-            comparison = compare_tables(trials_by)
-            claims = evaluate_claims(trials_by, pairwise_by, anova_by, alpha)
-            atomic_write_csv(stage / "comparison.csv", comparison)
-            atomic_write_csv(stage / "claims.csv", claims)
-            for label, name in EXPERIMENTS:
-                src = stage / name / "summary.md"
-                atomic_write_text(stage / f"{name}.md", src.read_text())
-            rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0)
-            used = n_trials if n_trials is not None else load_config(EXPERIMENTS[0][1]).trials
-            atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
-    finally:
+                trials_by[name] = pd.read_csv(folder / "trials.csv")
+                anova_by[name] = pd.read_csv(folder / "stats_anova.csv")
+                pairwise_by[name] = pd.read_csv(folder / "stats_pairwise.csv")
+        except Interrupted as exc:
+            if own:
+                stop_executor(pool, now=True)
+            partial = stage / f".{name}.partial" / INTERNAL
+            raise Interrupted(exc.signum, done_trials + count_finished(partial), total, str(stage)) from None
+        except BaseException:
+            if own:
+                stop_executor(pool, now=True)
+            raise
         if own:
-            pool.shutdown(wait=True, cancel_futures=True)
+            pool.shutdown(wait=True)
+        comparison = compare_tables(trials_by)
+        claims = evaluate_claims(trials_by, pairwise_by, anova_by, alpha)
+        atomic_write_csv(stage / "comparison.csv", comparison)
+        atomic_write_csv(stage / "claims.csv", claims)
+        for label, name in EXPERIMENTS:
+            src = stage / name / "summary.md"
+            atomic_write_text(stage / f"{name}.md", src.read_text())
+        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0)
+        used = n_trials if n_trials is not None else load_config(EXPERIMENTS[0][1]).trials
+        atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
+        argv = list(sys.argv if argv is None else argv)
+        write_manifest(stage, {"tool": "soadwa", "kind": "reproduction", "version": __version__,
+                               "command": "reproduce", "command_line": command_line(argv), "argv": argv,
+                               "trials": used, "quick": quick, "alpha": alpha, "figures": figures,
+                               "experiments": [{"label": label, "name": name} for label, name in EXPERIMENTS],
+                               "resume": {"resumed": rf.resumed, "experiments_skipped": skipped},
+                               "wall_time_s": round(time.perf_counter() - t0, 3),
+                               "git_commit": git_commit(), "package_sha256": package_sha256(),
+                               "versions": package_versions()})
+        rf.commit()
     rep.wall_time_s = time.perf_counter() - t0
     return rep

@@ -6,11 +6,19 @@ sees the same world, so trials are paired across algorithms, and a trial's resul
 (config, s, i): the same whatever the number of workers or the order in which they finish.
 
 The runner takes any :class:`concurrent.futures.Executor`; ``workers=1`` runs in-process.
+With a :class:`~soadwa_cli.experiments.checkpoint.Checkpoint`, every finished trial is recorded
+as it completes and the trials already there are not run again. On SIGINT/SIGTERM (or
+KeyboardInterrupt) the runner cancels what is left, stops its own workers at once and raises
+:class:`~soadwa_cli.errors.Interrupted` with the count of finished trials. Its worker processes
+ignore SIGINT (the parent handles it) and exit by themselves within a second of losing their
+parent, however it died.
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -19,7 +27,9 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
+from soadwa_cli.errors import Interrupted
 from soadwa_cli.experiments.registry import get_algorithm
+from soadwa_cli.experiments.checkpoint import normalise_row
 from soadwa_cli.experiments.config import ExperimentConfig, ScenarioConfig, load_scenario_map, unknown_mask
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
 from soadwa_cli.grids.grid import GridMap
@@ -248,7 +258,7 @@ class InProcessExecutor(Executor):
         fut: Future = Future()
         try:
             fut.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # delivered through the future, like a pool would
+        except Exception as exc:  # delivered through the future, like a pool would (not interrupts)
             fut.set_exception(exc)
         return fut
 
@@ -257,9 +267,56 @@ def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 
 
+PARENT_POLL_S = 0.5
+
+
+def _worker_init(parent_pid: int) -> None:
+    """In each worker process: leave SIGINT to the parent, die quietly on SIGTERM, and exit as
+    soon as the parent is gone (a daemon thread polls the parent pid)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    ppid = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL_S)
+            if os.getppid() != ppid or not _pid_alive(parent_pid):
+                os._exit(1)
+
+    threading.Thread(target=watch, name="soadwa-parent-watch", daemon=True).start()
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def make_executor(workers: int | None) -> Executor:
     workers = default_workers() if workers is None else workers
-    return InProcessExecutor() if workers <= 1 else ProcessPoolExecutor(max_workers=workers)
+    if workers <= 1:
+        return InProcessExecutor()
+    return ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+
+
+def stop_executor(executor: Executor, now: bool = False) -> None:
+    """Shut an executor down; with `now`, kill its worker processes first instead of waiting for
+    their running tasks (a ProcessPoolExecutor's)."""
+    if now:
+        terminate = getattr(executor, "terminate_workers", None)  # Python 3.14+
+        if callable(terminate):
+            terminate()
+        else:
+            for proc in list((getattr(executor, "_processes", None) or {}).values()):
+                try:
+                    proc.terminate()
+                except (OSError, AttributeError, ValueError):
+                    pass
+    executor.shutdown(wait=True, cancel_futures=True)
 
 
 @dataclass
@@ -272,29 +329,51 @@ class ExperimentRun:
 
 
 def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, workers: int | None = None,
-                   progress: Callable[[int, int], None] | None = None, keep_trials: int | None = None) -> ExperimentRun:
+                   progress: Callable[[int, int], None] | None = None, keep_trials: int | None = None,
+                   checkpoint=None) -> ExperimentRun:
     """Run all trials of `cfg`; rows come back in (scenario, trial, algorithm) order.
 
     The first `keep_trials` (default: the config's keep_trajectories) trials of each scenario keep
-    their paths and trajectories for figures.
+    their paths and trajectories for figures. With `checkpoint` (a
+    :class:`~soadwa_cli.experiments.checkpoint.Checkpoint`), trials found there are not run
+    again and every new one is recorded there as it finishes. Rows are stored as they read back
+    from a checkpoint (plain Python values), so a resumed run gives the same table.
     """
     t0 = time.perf_counter()
     keys = [TrialKey(s, i) for s in range(len(cfg.scenarios)) for i in range(cfg.trials)]
     keep_trials = cfg.keep_trajectories if keep_trials is None else keep_trials
     own = executor is None
     n_workers = default_workers() if workers is None else workers
-    executor = make_executor(n_workers) if own else executor
     results: dict[TrialKey, TrialResult] = {}
+    if checkpoint is not None:
+        for k in keys:
+            entry = checkpoint.finished.get((k.scenario_index, k.trial))
+            if entry is not None:
+                artifacts = checkpoint.artifacts(k.scenario_index, k.trial) if k.trial < keep_trials else {}
+                results[k] = TrialResult(k, entry.rows, artifacts)
+    todo = [k for k in keys if k not in results]
+    if progress:
+        progress(len(results), len(keys))
+    executor = (make_executor(n_workers) if todo else InProcessExecutor()) if own else executor
     try:
-        futures = {executor.submit(run_trial, cfg, k, k.trial < keep_trials): k for k in keys}
-        for done, fut in enumerate(as_completed(futures), start=1):
-            res = fut.result()
+        for res in _completed(executor, cfg, todo, keep_trials):
+            res = TrialResult(res.key, [normalise_row(r) for r in res.rows], res.artifacts)
+            if checkpoint is not None:
+                checkpoint.add(res.key.scenario_index, res.key.trial, res.rows, res.artifacts)
             results[res.key] = res
             if progress:
-                progress(done, len(keys))
-    finally:
+                progress(len(results), len(keys))
+    except (KeyboardInterrupt, Interrupted) as exc:
         if own:
-            executor.shutdown(wait=True, cancel_futures=True)
+            stop_executor(executor, now=True)
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        raise Interrupted(signum, len(results), len(keys)) from None
+    except BaseException:
+        if own:
+            stop_executor(executor, now=True)
+        raise
+    if own:
+        executor.shutdown(wait=True)
     rows = [row for k in keys for row in results[k].rows]
     frame = pd.DataFrame(rows)
     ordered = [c for c in TRIAL_COLUMNS if c in frame.columns] + [c for c in frame.columns if c not in TRIAL_COLUMNS]
@@ -302,3 +381,20 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
     artifacts = {(cfg.scenarios[k.scenario_index].name, k.trial): results[k].artifacts
                  for k in keys if results[k].artifacts}
     return ExperimentRun(cfg, frame, artifacts, time.perf_counter() - t0, n_workers)
+
+
+def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int):
+    """Trial results as they finish. In-process executors run one trial at a time, so an
+    interrupt stops the run between trials; other executors get every trial at once, and what
+    has not started is cancelled when the caller stops listening."""
+    if isinstance(executor, InProcessExecutor):
+        for k in keys:
+            yield run_trial(cfg, k, k.trial < keep_trials)
+        return
+    futures = [executor.submit(run_trial, cfg, k, k.trial < keep_trials) for k in keys]
+    try:
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        for fut in futures:
+            fut.cancel()

@@ -1,0 +1,49 @@
+"""One experiment into one staging folder: checkpoint, trials, result files.
+
+Shared by :func:`soadwa_cli.api.run_config` and :func:`soadwa_cli.analysis.reproduce.reproduce`;
+the caller owns the :class:`~soadwa_cli.outputs.ResultsFolder` (checks, lock, commit).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Executor
+from typing import Callable
+
+from soadwa_cli.analysis.reporting import write_results
+from soadwa_cli.errors import Interrupted
+from soadwa_cli.experiments.checkpoint import Checkpoint, fingerprint
+from soadwa_cli.experiments.config import ExperimentConfig
+from soadwa_cli.experiments.runner import ExperimentRun, run_experiment
+from soadwa_cli.outputs import ResultsFolder
+
+
+def checkpoint_description(cfg: ExperimentConfig) -> dict:
+    """What a refused --resume names: the values most likely to differ."""
+    return {"config": cfg.name, "trials": cfg.trials, "seed": cfg.base_seed}
+
+
+def resume_record(cp: Checkpoint) -> dict:
+    """The manifest's record of the sessions that made a run (more than one: it was resumed)."""
+    before = cp.sessions[-1].get("finished_before", 0) if cp.sessions else 0
+    return {"resumed": len(cp.sessions) > 1, "sessions": len(cp.sessions), "trials_from_checkpoint": before,
+            "trials_run_now": cp.total - before}
+
+
+def total_trials(cfg: ExperimentConfig) -> int:
+    return len(cfg.scenarios) * cfg.trials
+
+
+def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor: Executor | None = None,
+             workers: int | None = None, progress: Callable[[int, int], None] | None = None,
+             argv: list[str] | None = None) -> ExperimentRun:
+    """Run `cfg` with its checkpoint in ``rf.internal`` (resuming what is there) and write its
+    result files into ``rf.stage``; the caller commits."""
+    cp = Checkpoint.open(rf.internal, fingerprint(cfg, cfg.keep_trajectories), total_trials(cfg),
+                         describe=checkpoint_description(cfg))
+    try:
+        run = run_experiment(cfg, executor=executor, workers=workers, progress=progress, checkpoint=cp)
+    except Interrupted as exc:
+        exc.checkpoint = exc.checkpoint or str(rf.stage)
+        raise
+    write_results(run, rf.stage, command, {"resume": resume_record(cp)}, argv=argv)
+    return run
