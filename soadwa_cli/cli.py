@@ -1,63 +1,169 @@
 """The `soadwa` command line: a thin layer over :mod:`soadwa_cli.api`.
 
-Bad input (InputError) prints one line on stderr and exits with status 2.
+Exit status: 0 success; 1 a valid request with a negative result (`plan`: no path); 2 bad input
+(one line on stderr naming the file, key or cell; nothing written); 130 / 143 interrupted by
+SIGINT / SIGTERM (the finished trials are kept for ``--resume``).
 """
 
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import time
 from pathlib import Path
 from typing import Optional
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from soadwa_cli import api
-from soadwa_cli.errors import InputError
+from soadwa_cli import __version__, api
+from soadwa_cli.errors import InputError, Interrupted
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  context_settings={"help_option_names": ["-h", "--help"]},
                   help="Rerunnable experiments for the SOA-DWA path-planning article.")
-console = Console(stderr=True)
-out_console = Console()
+configs_app = typer.Typer(no_args_is_help=False, invoke_without_command=True,
+                          context_settings={"help_option_names": ["-h", "--help"]},
+                          help="List, show and copy the bundled configs and maps.")
+app.add_typer(configs_app, name="configs")
+
+MAX_ERROR_CHARS = 400
+
+# option help shared by run, ablate and reproduce
+TRIALS_HELP = "Trials per scenario (overrides the config)."
+WORKERS_HELP = "Worker processes (default: all cores); the results are the same for any number."
+SEED_HELP = "Base seed (overrides the config)."
+OUT_HELP = "Results folder (default: results/<config name>). Must be missing, empty or a soadwa results folder."
+FORCE_HELP = "Also replace a results folder that holds files soadwa did not write; those files are kept."
+RESUME_HELP = "Continue an interrupted run to the same folder from its checkpoint (same config, trials, seed)."
+JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr)."
 
 
-def _progress():
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    console=console, transient=False, disable=not console.is_terminal)
+def _console(stderr: bool) -> Console:
+    """A console for this moment's stdout/stderr: on a terminal as rich makes it; piped, with no
+    wrapping, colour or highlighting."""
+    probe = Console(stderr=stderr)
+    if probe.is_terminal:
+        return Console(stderr=stderr, highlight=False)
+    return Console(stderr=stderr, highlight=False, soft_wrap=True, width=100_000, no_color=True)
 
 
-def _run_with_progress(config, label: str, **kwargs):
-    with _progress() as bar:
-        task = bar.add_task(label, total=None)
-        run, out_dir = api.run_config(config, progress=lambda done, total: bar.update(task, completed=done,
-                                                                                        total=total), **kwargs)
-    console.print(f"[green]{run.config.name}[/green]: {len(run.trials)} rows in {run.wall_time_s:.2f} s "
-                  f"({run.workers} worker(s)) -> {out_dir}")
-    return run, out_dir
+def _note(message: str) -> None:
+    _console(True).print(message, markup=False, soft_wrap=True)
+
+
+def _print_json(obj) -> None:
+    from soadwa_cli.fileio import strict_json
+
+    sys.stdout.write(json.dumps(strict_json(obj), indent=2, allow_nan=False, default=str) + "\n")
+    sys.stdout.flush()
+
+
+class ProgressReport:
+    """Progress on stderr: a rich bar on a terminal, else a plain line every 10 % or 30 s."""
+
+    def __init__(self, every_s: float = 30.0):
+        self.console = _console(True)
+        self.every_s = every_s
+        self.bar = None
+        self.tasks: dict[str, int] = {}
+        self.plain: dict[str, tuple[int, float]] = {}  # label -> (last decile printed, time of last line)
+        self.t0 = time.monotonic()
+
+    def __enter__(self) -> "ProgressReport":
+        if self.console.is_terminal:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                TimeElapsedColumn(), console=self.console, transient=False)
+            self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+
+    def update(self, label: str, done: int, total: int) -> None:
+        if self.bar is not None:
+            if label not in self.tasks:
+                self.tasks[label] = self.bar.add_task(label, total=total)
+            self.bar.update(self.tasks[label], completed=done, total=total)
+            return
+        now = time.monotonic()
+        decile = 10 * done // total if total else 10
+        last_decile, last_t = self.plain.get(label, (-1, now))
+        if decile > last_decile or now - last_t >= self.every_s or (done == total and last_decile < 10):
+            self.plain[label] = (decile, now)
+            pct = 100 * done // total if total else 100
+            self.console.print(f"{label}: {done}/{total} trials ({pct} %), {now - self.t0:.0f} s", markup=False)
+
+
+# ----------------------------------------------------------------------------- run, ablate
+
+def _summary_json(run, out_dir: Path, command: str) -> dict:
+    from soadwa_cli.analysis.reporting import summarise
+
+    summary = summarise(run.trials)
+    cells = []
+    for (scen, alg), g in summary.groupby(["scenario", "algorithm"], sort=False):
+        first = g.iloc[0]
+        cells.append({"scenario": scen, "algorithm": alg, "n_trials": int(first["n_trials"]),
+                      "success_rate": float(first["success_rate"]),
+                      "metrics": {r.metric: {"n": int(r.n), "mean": r.mean, "std": r.std}
+                                  for r in g.itertuples(index=False)}})
+    manifest = json.loads((out_dir / "manifest.json").read_text())
+    resume = manifest.get("resume", {})
+    return {"status": "ok", "command": command, "config": run.config.name, "out_dir": str(out_dir),
+            "rows": len(run.trials), "trials": run.config.trials, "base_seed": run.config.base_seed,
+            "scenarios": [s.name for s in run.config.scenarios], "algorithms": list(run.config.algorithms),
+            "workers": run.workers, "wall_time_s": round(run.wall_time_s, 3),
+            "resumed": bool(resume.get("resumed")), "trials_from_checkpoint": resume.get("trials_from_checkpoint", 0),
+            "summary": cells}
+
+
+def _run_common(config, label: str, command: str, trials, workers, seed, out, force: bool, resume: bool,
+                as_json: bool) -> None:
+    with ProgressReport() as report:
+        run, out_dir = api.run_config(config, trials=trials, workers=workers, seed=seed, out=out, command=command,
+                                      force=force, resume=resume, notify=_note, argv=sys.argv,
+                                      progress=lambda done, total: report.update(label, done, total))
+    _console(True).print(f"{run.config.name}: {len(run.trials)} rows in {run.wall_time_s:.2f} s "
+                         f"({run.workers} worker(s)) -> {out_dir}", markup=False, highlight=False)
+    if as_json:
+        _print_json(_summary_json(run, out_dir, command))
 
 
 @app.command()
-def run(config: str = typer.Argument(..., help="A config file, or the name of a bundled config under configs/."),
-        trials: Optional[int] = typer.Option(None, help="Trials per scenario (overrides the config)."),
-        workers: Optional[int] = typer.Option(None, help="Worker processes (default: all cores)."),
-        seed: Optional[int] = typer.Option(None, help="Base seed (overrides the config)."),
-        out: Optional[Path] = typer.Option(None, help="Results folder (default: results/<config name>).")):
+def run(config: str = typer.Argument(..., help="A config file, or the name of a bundled config (see 'soadwa configs')."),
+        trials: Optional[int] = typer.Option(None, help=TRIALS_HELP),
+        workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
+        seed: Optional[int] = typer.Option(None, help=SEED_HELP),
+        out: Optional[Path] = typer.Option(None, help=OUT_HELP),
+        force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+        resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
+        as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
     """Run every algorithm of a scenario config over Monte Carlo trials and write the tables."""
-    _run_with_progress(config, str(config), trials=trials, workers=workers, seed=seed, out=out, command="run")
+    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json)
 
 
 @app.command()
 def ablate(part: str = typer.Argument(..., help="Which ablation: astar (Table 3) or dwa (Table 4)."),
-           trials: Optional[int] = typer.Option(None), workers: Optional[int] = typer.Option(None),
-           seed: Optional[int] = typer.Option(None), out: Optional[Path] = typer.Option(None)):
+           trials: Optional[int] = typer.Option(None, help=TRIALS_HELP),
+           workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
+           seed: Optional[int] = typer.Option(None, help=SEED_HELP),
+           out: Optional[Path] = typer.Option(None, help=OUT_HELP),
+           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+           resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
+           as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
     """Run an ablation study of the article (astar: Table 3, dwa: Table 4)."""
     if part not in api.ABLATIONS:
-        raise InputError(f"ablate: unknown part {part!r} (choose from {', '.join(api.ABLATIONS)})")
-    _run_with_progress(api.ABLATIONS[part], f"ablate {part}", trials=trials, workers=workers, seed=seed, out=out,
-                       command=f"ablate {part}")
+        raise InputError(f"ablate: unknown part {part[:40]!r} (choose from {', '.join(api.ABLATIONS)})")
+    _run_common(api.ABLATIONS[part], f"ablate {part}", f"ablate {part}", trials, workers, seed, out, force, resume,
+                as_json)
 
+
+# ----------------------------------------------------------------------------- plan, simulate
 
 @app.command()
 def plan(map: str = typer.Option(..., "--map", help="Map file (.txt, .npy, MovingAI .map) or bundled map name."),
@@ -67,20 +173,23 @@ def plan(map: str = typer.Option(..., "--map", help="Map file (.txt, .npy, Movin
          robot_radius: float = typer.Option(0.3, help="Robot radius in metres."),
          resolution: float = typer.Option(1.0, help="Metres per cell."),
          as_json: bool = typer.Option(False, "--json", help="Print the result as JSON.")):
-    """Plan one global path on a map and print its metrics."""
+    """Plan one global path on a map and print its metrics (exit status 1 when there is no path)."""
     if algorithm not in ("astar", "astar_pruned", "improved_astar"):
-        raise InputError(f"--algorithm: expected astar, astar_pruned or improved_astar, got {algorithm!r}")
+        raise InputError(f"--algorithm: expected astar, astar_pruned or improved_astar, got {algorithm[:40]!r}")
     if connectivity not in (4, 8):
         raise InputError(f"--connectivity: expected 4 or 8, got {connectivity}")
     result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
                            connectivity, robot_radius, resolution)
     if as_json:
-        out_console.print_json(json.dumps(result))
-        return
-    out_console.print(f"status: {result['status']}  expanded: {result['expanded']}  "
-                      f"time: {result['planning_time_s'] * 1000:.1f} ms")
-    for k, v in (result["metrics"] or {}).items():
-        out_console.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}")
+        _print_json(result)
+    else:
+        out = _console(False)
+        out.print(f"status: {result['status']}  expanded: {result['expanded']}  "
+                  f"time: {result['planning_time_s'] * 1000:.1f} ms", markup=False)
+        for k, v in (result["metrics"] or {}).items():
+            out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
+    if result["status"] != "found":
+        raise typer.Exit(1)
 
 
 @app.command()
@@ -100,13 +209,14 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
                                api.parse_cell(start, "--start") if start else None,
                                api.parse_cell(goal, "--goal") if goal else None, resolution)
     if as_json:
-        out_console.print_json(json.dumps(result))
+        _print_json(result)
         return
-    out_console.print(f"{result['algorithm']} on {result['scenario']}, trial {result['trial']}: "
-                      f"{result['outcome']} {result['failure_reason'] or ''}".rstrip())
+    out = _console(False)
+    out.print(f"{result['algorithm']} on {result['scenario']}, trial {result['trial']}: "
+              f"{result['outcome']} {result['failure_reason'] or ''}".rstrip(), markup=False)
     for k, v in result["metrics"].items():
         if v is not None:
-            out_console.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}")
+            out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
 
 
 @app.command()
@@ -116,36 +226,50 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
 
     figures = run_bench()
     if as_json:
-        out_console.print_json(json.dumps(figures))
+        _print_json(figures)
         return
-    out_console.print(f"DWA step, default window ({figures['default_window']}): {figures['dwa_step_default_ms']:.3f} ms")
-    out_console.print(f"DWA step, 5 x 80 window, 3.0 s horizon at 0.1 s: {figures['dwa_step_5x80_ms']:.3f} ms")
-    out_console.print(f"SOA-DWA episode on scenario2 with pedestrians: {figures['episode_s']:.3f} s")
-    out_console.print(f"(median over {figures['steps_timed']} replayed steps with pedestrians in sensor range)")
+    out = _console(False)
+    out.print(f"DWA step, default window ({figures['default_window']}): {figures['dwa_step_default_ms']:.3f} ms")
+    out.print(f"DWA step, 5 x 80 window, 3.0 s horizon at 0.1 s: {figures['dwa_step_5x80_ms']:.3f} ms")
+    out.print(f"SOA-DWA episode on scenario2 with pedestrians: {figures['episode_s']:.3f} s")
+    out.print(f"(median over {figures['steps_timed']} replayed steps with pedestrians in sensor range)")
 
+
+# ----------------------------------------------------------------------------- stats, plot, reproduce
 
 @app.command()
 def stats(results: Path = typer.Argument(..., help="A results folder or a trials.csv."),
-          reference: Optional[str] = typer.Option(None, help="Reference algorithm (default: soa_dwa, else "
-                                                               "improved_astar, else the config's)."),
-          alpha: float = typer.Option(0.05, help="Significance level for the 'significant' columns.")):
+          reference: Optional[str] = typer.Option(None, help="Reference algorithm, one of the table's (default: "
+                                                               "soa_dwa, else improved_astar, else the config's)."),
+          alpha: float = typer.Option(0.05, help="Significance level for the 'significant' columns (0 < alpha < 1)."),
+          as_json: bool = typer.Option(False, "--json", help="Print both tables as JSON on stdout.")):
     """ANOVA, Kruskal-Wallis and pairwise tests (Welch, paired t, Mann-Whitney, Wilcoxon; Holm)."""
     import pandas as pd
 
-    from soadwa_cli.analysis.stats import stats_rich_table, write_stats
+    from soadwa_cli.analysis.stats import stats_rich_table
 
-    if reference is None:
-        reference = api.configured_reference(results)
-    anova_path, pairwise_path = write_stats(results, reference=reference, alpha=alpha)
-    out_console.print(stats_rich_table(pd.read_csv(anova_path), pd.read_csv(pairwise_path)))
-    console.print(f"wrote {anova_path} and {pairwise_path}")
+    anova_path, pairwise_path, ref = api.stats_files(results, reference, alpha)
+    anova, pairwise = pd.read_csv(anova_path), pd.read_csv(pairwise_path)
+    if as_json:
+        _print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
+                     "reference": ref, "alpha": alpha,
+                     "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
+                     "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records")})
+    else:
+        _console(False).print(stats_rich_table(anova, pairwise))
+    _console(True).print(f"wrote {anova_path} and {pairwise_path}", markup=False, highlight=False)
 
 
 @app.command()
 def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
-              workers: Optional[int] = typer.Option(None, help="Worker processes (default: all cores)."),
+              workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
               quick: bool = typer.Option(False, "--quick", help="A small run for CI (3 trials per scenario)."),
-              out: Path = typer.Option(Path("results/reproduction"), help="Output folder.")):
+              out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing, empty or a "
+                                                                         "previous reproduction)."),
+              force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+              resume: bool = typer.Option(False, "--resume", help="Continue an interrupted reproduction: skip the "
+                                                                  "finished experiments, resume the unfinished one."),
+              as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
     """Rerun every table of the article, its statistics and claims, and write a report."""
     from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
 
@@ -153,20 +277,24 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
         raise InputError(f"--trials: must be at least 1, got {trials}")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be at least 1, got {workers}")
-    with _progress() as bar:
-        tasks = {}
-
-        def progress(label, done, total):
-            if label not in tasks:
-                tasks[label] = bar.add_task(label, total=total)
-            bar.update(tasks[label], completed=done, total=total)
-
-        rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=progress)
+    with ProgressReport() as report:
+        rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
+                               force=force, resume=resume, notify=_note, argv=sys.argv)
     held = int((rep.claims["direction_holds"] == True).sum())  # noqa: E712
     not_held = int((rep.claims["direction_holds"] == False).sum())  # noqa: E712
-    console.print(f"reproduction written to {rep.out_dir} in {rep.wall_time_s:.1f} s: {len(rep.comparison)} table "
-                  f"cells compared; claims: {held} hold, {not_held} do not, "
-                  f"{len(rep.claims) - held - not_held} undecided (see report.md)")
+    _console(True).print(f"reproduction written to {rep.out_dir} in {rep.wall_time_s:.1f} s: {len(rep.comparison)} "
+                         f"table cells compared; claims: {held} hold, {not_held} do not, "
+                         f"{len(rep.claims) - held - not_held} undecided (see report.md)", markup=False)
+    if as_json:
+        claims = rep.claims
+        _print_json({"status": "ok", "out_dir": str(rep.out_dir), "wall_time_s": round(rep.wall_time_s, 3),
+                     "experiments": {name: str(folder) for name, folder in rep.folders.items()},
+                     "comparison_cells": len(rep.comparison),
+                     "claims": {"total": len(claims), "hold": held, "do_not_hold": not_held,
+                                "undecided": len(claims) - held - not_held},
+                     "claim_verdicts": [{"claim": c.claim, "direction_holds": c.direction_holds,
+                                         "significant": c.significant}
+                                        for c in claims.astype(object).where(claims.notna(), None).itertuples()]})
 
 
 @app.command()
@@ -178,24 +306,129 @@ def plot(results: Path = typer.Argument(..., help="A results folder (with trials
 
     paths = plot_results(results, out_dir=out, trials=trials)
     where = out if out is not None else results / "figures"
-    out_console.print(f"{len(paths)} figure(s) written to {where}", markup=False, highlight=False, soft_wrap=True)
+    _console(False).print(f"{len(paths)} figure(s) written to {where}", markup=False, highlight=False,
+                          soft_wrap=True)
 
 
-def main() -> None:
+# ----------------------------------------------------------------------------- configs
+
+@configs_app.callback()
+def configs_list(ctx: typer.Context):
+    """List the bundled configs and maps (names usable anywhere a config or map is asked for)."""
+    if ctx.invoked_subcommand is not None:
+        return
+    out = _console(False)
+    listing = api.bundled_listing()
+    out.print("configs (soadwa configs show NAME; soadwa configs copy NAME DEST):", markup=False)
+    for item in listing["configs"]:
+        out.print(f"  {item['name']:<24} {item['description']}", markup=False)
+    out.print("maps:", markup=False)
+    for item in listing["maps"]:
+        out.print(f"  {item['name']:<24} {item['description']}", markup=False)
+
+
+@configs_app.command("show")
+def configs_show(name: str = typer.Argument(..., help="A bundled config or map name (see 'soadwa configs').")):
+    """Print a bundled config (or map) as it is, to start a new config from."""
+    sys.stdout.write(api.bundled_text(name))
+    sys.stdout.flush()
+
+
+@configs_app.command("copy")
+def configs_copy(name: str = typer.Argument(..., help="A bundled config or map name."),
+                 dest: Path = typer.Argument(..., help="A file to create, or an existing folder to copy into."),
+                 force: bool = typer.Option(False, "--force", help="Overwrite DEST if it exists.")):
+    """Copy a bundled config (or map) to DEST; an existing file is kept unless --force."""
+    written = api.copy_bundled(name, dest, force=force)
+    _console(True).print(f"copied {name} to {written}", markup=False, highlight=False)
+
+
+# ----------------------------------------------------------------------------- entry point
+
+def _version(value: bool) -> None:
+    if value:
+        sys.stdout.write(f"soadwa {__version__}\n")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main_options(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                               help="Print the version and exit.")):
+    """Rerunnable experiments for the SOA-DWA path-planning article."""
+
+
+def _error_line(message: str) -> str:
+    line = " ".join(str(message).split())
+    return line if len(line) <= MAX_ERROR_CHARS else line[:MAX_ERROR_CHARS - 3] + "..."
+
+
+def _interrupted_line(exc: Interrupted, argv: list[str]) -> str:
+    from soadwa_cli.analysis.reporting import command_line
+
+    if exc.total is None:
+        return "interrupted"
+    again = command_line(argv) + ("" if "--resume" in argv else " --resume")
+    return f"interrupted: {exc.done} of {exc.total} trials done; resume with: {again}"
+
+
+def _install_signal_handlers() -> dict:
+    """SIGINT and SIGTERM raise Interrupted once; a second signal acts as the system's default."""
+    previous = {}
+
+    def handler(signum, frame):
+        for sig in previous:
+            signal.signal(sig, signal.SIG_DFL)
+        raise Interrupted(signum)
+
     try:
-        app(standalone_mode=False)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        pass
+    return previous
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the CLI on `argv` (default: sys.argv[1:]) and exit with its status."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    full = [sys.argv[0] if sys.argv else "soadwa", *args]
+    previous = _install_signal_handlers()
+    code = 0
+    try:
+        rv = app(args=args, prog_name="soadwa", standalone_mode=False)
+        code = rv if isinstance(rv, int) else 0
     except InputError as exc:
-        console.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
-        sys.exit(2)
-    except (typer.Exit, SystemExit) as exc:
-        code = getattr(exc, "exit_code", getattr(exc, "code", 0))
-        sys.exit(code or 0)
+        _console(True).print(f"error: {_error_line(exc)}", markup=False, highlight=False, soft_wrap=True)
+        code = 2
+    except Interrupted as exc:
+        _console(True).print(_interrupted_line(exc, full), markup=False, highlight=False, soft_wrap=True)
+        if "--json" in args and exc.total is not None:
+            _print_json({"status": "interrupted", "done": exc.done, "total": exc.total, "checkpoint": exc.checkpoint})
+        code = exc.exit_code
     except KeyboardInterrupt:
-        console.print("interrupted: no results were written for the unfinished run", markup=False)
-        sys.exit(130)
+        _console(True).print("interrupted", markup=False)
+        code = 130
+    except (typer.Exit, SystemExit) as exc:
+        code = getattr(exc, "exit_code", getattr(exc, "code", 0)) or 0
+    except MemoryError:
+        _console(True).print("error: out of memory; try a smaller map, fewer --workers, or see SOADWA_MAX_MEMORY_GB",
+                             markup=False)
+        code = 2
     except Exception as exc:
         # Usage errors (missing option, bad number) come from the click that typer bundles.
         if hasattr(exc, "show") and hasattr(exc, "exit_code"):
             exc.show()
-            sys.exit(2)
-        raise
+            code = 2
+        elif isinstance(exc, OSError):
+            where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+            _console(True).print(f"error: {_error_line((exc.strerror or str(exc)) + where)}", markup=False)
+            code = 2
+        else:
+            raise
+    finally:
+        for sig, old in previous.items():
+            try:
+                signal.signal(sig, old)
+            except (ValueError, TypeError):
+                pass
+    sys.exit(code)

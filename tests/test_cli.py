@@ -70,8 +70,6 @@ CONFIG_CASES = {
     "bad_map_character": (BASE.replace("MAPFILE", "tiny.txt"), "....\n.x..\n....\n", ["tiny.txt", "row 2", "'x'"]),
 }
 PLAN_CASES = {
-    "plan_goal_unreachable": (["--map", "tiny.txt", "--start", "0,0", "--goal", "3,2"], WALL_MAP,
-                              ["tiny.txt", "(3, 2)", "unreachable"]),
     "plan_goal_in_obstacle": (["--map", "tiny.txt", "--start", "0,0", "--goal", "1,1"], OPEN_MAP,
                               ["tiny.txt", "goal", "(1, 1)", "obstacle"]),
     "plan_bad_cell_text": (["--map", "tiny.txt", "--start", "0;0", "--goal", "3,2"], OPEN_MAP, ["--start", "0;0"]),
@@ -97,6 +95,12 @@ def cli_runs(tmp_path_factory, run_cli_many, small_config_text) -> dict:
     for name, (args, map_text, _) in PLAN_CASES.items():
         _case(root / name, None, map_text)
         jobs[name] = (["plan", *args], root / name)
+    # a valid request with a negative result: no path (exit 1)
+    for name in ("plan_no_path", "plan_no_path_json"):
+        _case(root / name, None, WALL_MAP)
+    jobs["plan_no_path"] = (["plan", "--map", "tiny.txt", "--start", "0,0", "--goal", "3,2"], root / "plan_no_path")
+    jobs["plan_no_path_json"] = (["plan", "--map", "tiny.txt", "--start", "0,0", "--goal", "3,2", "--json"],
+                                 root / "plan_no_path_json")
     # runs that work
     grid = load_map(resources.bundled_dir("maps") / "scenario1.txt")
     oy, ox = (int(v) for v in np.argwhere(grid.occupancy)[0])
@@ -190,6 +194,17 @@ def test_plan_json(cli_runs):
     assert np.allclose(data["key_points"][0], [0, 0]) and np.allclose(data["key_points"][-1], [29, 29])
     assert data["metrics"]["nonsmooth_turning_points"] == 0
     assert data["expanded"] > 0 and data["planning_time_s"] > 0
+
+
+def test_plan_without_a_path_exits_1(cli_runs):
+    """An unreachable goal is a result, not bad input: status no_path, exit status 1."""
+    _, (rc, stdout, stderr) = cli_runs["plan_no_path"]
+    assert rc == 1, (stdout, stderr)
+    assert "status: no_path" in stdout and "Traceback" not in stderr
+    _, (rc, stdout, stderr) = cli_runs["plan_no_path_json"]
+    assert rc == 1, (stdout, stderr)
+    data = json.loads(stdout)
+    assert data["status"] == "no_path" and data["path"] == [] and data["metrics"] is None
 
 
 def test_plan_text(cli_runs):
