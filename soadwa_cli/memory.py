@@ -76,5 +76,9 @@ def check_map_memory(width: int, height: int, *, closed_loop: bool = False, fiel
     limit = memory_limit_bytes()
     if need > limit:
         per = f" ({max(1, int(workers))} workers at once)" if workers > 1 else ""
-        raise InputError(f"{where}: a {width} x {height} map needs about {need / GB:.1f} GB{per}, more than the "
-                         f"limit of {limit / GB:.1f} GB (set {ENV_VAR} to change it)", source=source)
+        raise InputError(f"{where}: a {width} x {height} map needs about {_size(need)}{per}, more than the "
+                         f"limit of {_size(limit)} (set {ENV_VAR} to change it)", source=source)
+
+
+def _size(n: int) -> str:
+    return f"{n / GB:.1f} GB" if n >= GB / 10 else f"{n / 1024 ** 2:.0f} MB"

@@ -89,11 +89,35 @@ def walk_files(folder: Path, skip_internal: bool = True, empty_dirs: bool = Fals
     return sorted(out)
 
 
+LEGACY_REPRODUCTION_FILES = ("comparison.csv", "claims.csv", "report.md")
+
+
+def legacy_reproduction(folder: Path) -> set[str] | None:
+    """The files of a reproduction folder written before reproductions had a manifest of their
+    own (experiment folders with manifests, comparison.csv, claims.csv, report.md, NAME.md),
+    or None if `folder` is not one."""
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return None
+    subs = [e for e in entries if e.is_dir() and not e.is_symlink()]
+    if not subs or any(read_manifest(d) is None for d in subs):
+        return None
+    names = set(LEGACY_REPRODUCTION_FILES) | {f"{d.name}.md" for d in subs}
+    files = [e for e in entries if e not in subs]
+    if not any(e.name == "report.md" for e in files) or any(e.name not in names or e.is_symlink() for e in files):
+        return None
+    owned = {e.name for e in files}
+    for d in subs:
+        owned.update(f"{d.name}/{p}" for p in owned_files(d))
+    return owned
+
+
 def owned_files(folder: Path, manifest: dict | None = None) -> set[str]:
     """The files under a results folder that soadwa wrote (relative POSIX paths)."""
     manifest = read_manifest(folder) if manifest is None else manifest
     if manifest is None:
-        return set()
+        return legacy_reproduction(folder) or set()
     owned = {MANIFEST}
     listed = manifest.get("files")
     if isinstance(listed, list):
@@ -130,9 +154,9 @@ def folder_state(path: Path) -> FolderState:
     if not entries:
         return FolderState("empty")
     manifest = read_manifest(path)
-    if manifest is None:
+    owned = owned_files(path, manifest) if manifest is not None else legacy_reproduction(path)
+    if owned is None:
         return FolderState("foreign", entries)
-    owned = owned_files(path, manifest)
     return FolderState("results", [p for p in entries if p not in owned])
 
 

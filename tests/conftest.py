@@ -91,6 +91,26 @@ def _command(args) -> list[str]:
     return [sys.executable, "-m", "soadwa_cli", *[str(a) for a in args]]
 
 
+def soadwa_script() -> Path:
+    """The installed `soadwa` console script of this interpreter's environment."""
+    return Path(sys.executable).with_name("soadwa")
+
+
+@pytest.fixture(scope="session")
+def soadwa_exe() -> Path:
+    """Path of the installed `soadwa` console script (skips when it is not installed)."""
+    path = soadwa_script()
+    if not path.is_file():
+        pytest.skip(f"the soadwa console script is not installed next to {sys.executable}")
+    return path
+
+
+@pytest.fixture(scope="session")
+def cli_env() -> dict:
+    """The environment the CLI tests run the CLI in (no colour, no COLUMNS)."""
+    return _cli_env()
+
+
 @pytest.fixture
 def run_cli(tmp_path: Path):
     """run_cli(*args, cwd=tmp_path) -> (returncode, stdout, stderr) of `python -m soadwa_cli args`."""

@@ -311,17 +311,20 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                     skipped += 1
                     if progress:
                         progress(label, n, n)
-                done_trials += n
                 figs[name] = [out / name / rel for rel in state["finished"][name]["figures"]]
                 folders[name] = out / name
                 trials_by[name] = pd.read_csv(folder / "trials.csv")
                 anova_by[name] = pd.read_csv(folder / "stats_anova.csv")
                 pairwise_by[name] = pd.read_csv(folder / "stats_pairwise.csv")
+                done_trials += n
         except Interrupted as exc:
             if own:
                 stop_executor(pool, now=True)
-            partial = stage / f".{name}.partial" / INTERNAL
-            raise Interrupted(exc.signum, done_trials + count_finished(partial), total, str(stage)) from None
+            if (stage / name / MANIFEST).is_file():  # its trials are done; its statistics or figures are not
+                current = next(total_trials(c) for _, other, c in configs if other == name)
+            else:
+                current = count_finished(stage / f".{name}.partial" / INTERNAL)
+            raise Interrupted(exc.signum, done_trials + current, total, str(stage)) from None
         except BaseException:
             if own:
                 stop_executor(pool, now=True)
