@@ -389,6 +389,14 @@ def carry_over(src: Path, dst: Path, files: list[str]) -> list[str]:
             os.rename(a, b)
         except OSError:
             left.append(rel)
+            continue
+        for parent in Path(rel.rstrip("/")).parents:  # folders the move emptied exist in `dst` now
+            if parent == Path("."):
+                break
+            try:
+                (src / parent).rmdir()
+            except OSError:
+                break
     return left
 
 
@@ -445,8 +453,8 @@ class ResultsFolder:
             if self.lock_needed:
                 self._lock = FolderLock(lock_path(self.target), where)
                 self._lock.acquire()
-            check_target(self.target, self.force, self.label)  # again, now that we hold the lock
             self._clean_stale()
+            check_target(self.target, self.force, self.label)  # again, now that we hold the lock
             self._open_stage(where)
         except BaseException:
             self._release()
