@@ -17,7 +17,7 @@ from typing import Optional
 import typer
 from rich.console import Console
 
-from soadwa_cli import __version__, api
+from soadwa_cli import __version__
 from soadwa_cli.errors import InputError, Interrupted
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -29,6 +29,13 @@ configs_app = typer.Typer(no_args_is_help=False, invoke_without_command=True,
 app.add_typer(configs_app, name="configs")
 
 MAX_ERROR_CHARS = 400
+
+
+def _api():
+    """The library (imported when a command needs it, so that --version and -h stay fast)."""
+    from soadwa_cli import api
+
+    return api
 
 # option help shared by run, ablate and reproduce
 TRIALS_HELP = "Trials per scenario (overrides the config)."
@@ -125,7 +132,7 @@ def _summary_json(run, out_dir: Path, command: str) -> dict:
 def _run_common(config, label: str, command: str, trials, workers, seed, out, force: bool, resume: bool,
                 as_json: bool) -> None:
     with ProgressReport() as report:
-        run, out_dir = api.run_config(config, trials=trials, workers=workers, seed=seed, out=out, command=command,
+        run, out_dir = _api().run_config(config, trials=trials, workers=workers, seed=seed, out=out, command=command,
                                       force=force, resume=resume, notify=_note, argv=sys.argv,
                                       progress=lambda done, total: report.update(label, done, total))
     _console(True).print(f"{run.config.name}: {len(run.trials)} rows in {run.wall_time_s:.2f} s "
@@ -157,9 +164,10 @@ def ablate(part: str = typer.Argument(..., help="Which ablation: astar (Table 3)
            resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
            as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
     """Run an ablation study of the article (astar: Table 3, dwa: Table 4)."""
-    if part not in api.ABLATIONS:
-        raise InputError(f"ablate: unknown part {part[:40]!r} (choose from {', '.join(api.ABLATIONS)})")
-    _run_common(api.ABLATIONS[part], f"ablate {part}", f"ablate {part}", trials, workers, seed, out, force, resume,
+    ablations = _api().ABLATIONS
+    if part not in ablations:
+        raise InputError(f"ablate: unknown part {part[:40]!r} (choose from {', '.join(ablations)})")
+    _run_common(ablations[part], f"ablate {part}", f"ablate {part}", trials, workers, seed, out, force, resume,
                 as_json)
 
 
@@ -178,6 +186,7 @@ def plan(map: str = typer.Option(..., "--map", help="Map file (.txt, .npy, Movin
         raise InputError(f"--algorithm: expected astar, astar_pruned or improved_astar, got {algorithm[:40]!r}")
     if connectivity not in (4, 8):
         raise InputError(f"--connectivity: expected 4 or 8, got {connectivity}")
+    api = _api()
     result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
                            connectivity, robot_radius, resolution)
     if as_json:
@@ -205,6 +214,7 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
     """Run one closed-loop episode and print its outcome and metrics."""
     if (config is None) == (map is None):
         raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
+    api = _api()
     result = api.simulate_once(config, algorithm, trial, scenario, map,
                                api.parse_cell(start, "--start") if start else None,
                                api.parse_cell(goal, "--goal") if goal else None, resolution)
@@ -248,7 +258,7 @@ def stats(results: Path = typer.Argument(..., help="A results folder or a trials
 
     from soadwa_cli.analysis.stats import stats_rich_table
 
-    anova_path, pairwise_path, ref = api.stats_files(results, reference, alpha)
+    anova_path, pairwise_path, ref = _api().stats_files(results, reference, alpha)
     anova, pairwise = pd.read_csv(anova_path), pd.read_csv(pairwise_path)
     if as_json:
         _print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
@@ -318,7 +328,7 @@ def configs_list(ctx: typer.Context):
     if ctx.invoked_subcommand is not None:
         return
     out = _console(False)
-    listing = api.bundled_listing()
+    listing = _api().bundled_listing()
     out.print("configs (soadwa configs show NAME; soadwa configs copy NAME DEST):", markup=False)
     for item in listing["configs"]:
         out.print(f"  {item['name']:<24} {item['description']}", markup=False)
@@ -330,7 +340,7 @@ def configs_list(ctx: typer.Context):
 @configs_app.command("show")
 def configs_show(name: str = typer.Argument(..., help="A bundled config or map name (see 'soadwa configs').")):
     """Print a bundled config (or map) as it is, to start a new config from."""
-    sys.stdout.write(api.bundled_text(name))
+    sys.stdout.write(_api().bundled_text(name))
     sys.stdout.flush()
 
 
@@ -339,7 +349,7 @@ def configs_copy(name: str = typer.Argument(..., help="A bundled config or map n
                  dest: Path = typer.Argument(..., help="A file to create, or an existing folder to copy into."),
                  force: bool = typer.Option(False, "--force", help="Overwrite DEST if it exists.")):
     """Copy a bundled config (or map) to DEST; an existing file is kept unless --force."""
-    written = api.copy_bundled(name, dest, force=force)
+    written = _api().copy_bundled(name, dest, force=force)
     _console(True).print(f"copied {name} to {written}", markup=False, highlight=False)
 
 
