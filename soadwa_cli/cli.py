@@ -296,15 +296,24 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
                          f"table cells compared; claims: {held} hold, {not_held} do not, "
                          f"{len(rep.claims) - held - not_held} undecided (see report.md)", markup=False)
     if as_json:
-        claims = rep.claims
-        _print_json({"status": "ok", "out_dir": str(rep.out_dir), "wall_time_s": round(rep.wall_time_s, 3),
-                     "experiments": {name: str(folder) for name, folder in rep.folders.items()},
-                     "comparison_cells": len(rep.comparison),
-                     "claims": {"total": len(claims), "hold": held, "do_not_hold": not_held,
-                                "undecided": len(claims) - held - not_held},
-                     "claim_verdicts": [{"claim": c.claim, "direction_holds": c.direction_holds,
-                                         "significant": c.significant}
-                                        for c in claims.astype(object).where(claims.notna(), None).itertuples()]})
+        _print_json(reproduction_json(rep))
+
+
+def reproduction_json(rep) -> dict:
+    """The `soadwa reproduce --json` summary of a Reproduction."""
+    def verdict(value):
+        return None if value is None or (isinstance(value, float) and value != value) else bool(value)
+
+    verdicts = [{"claim": str(c.claim), "direction_holds": verdict(c.direction_holds),
+                 "significant": verdict(c.significant)} for c in rep.claims.itertuples(index=False)]
+    held = sum(1 for v in verdicts if v["direction_holds"] is True)
+    not_held = sum(1 for v in verdicts if v["direction_holds"] is False)
+    return {"status": "ok", "out_dir": str(rep.out_dir), "wall_time_s": round(rep.wall_time_s, 3),
+            "experiments": {name: str(folder) for name, folder in rep.folders.items()},
+            "comparison_cells": len(rep.comparison),
+            "claims": {"total": len(verdicts), "hold": held, "do_not_hold": not_held,
+                       "undecided": len(verdicts) - held - not_held},
+            "claim_verdicts": verdicts}
 
 
 @app.command()

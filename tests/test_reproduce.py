@@ -86,3 +86,18 @@ def test_report_names_tables_claims_and_figures(reproduction):
 def test_cli_reproduce_quick_rejects_bad_trials(run_cli):
     rc, _, err = run_cli("reproduce", "--trials", "0")
     assert rc == 2 and "trials" in err and "Traceback" not in err
+
+
+def test_reproduction_has_a_manifest_and_its_json_summary(reproduction):
+    from soadwa_cli.cli import reproduction_json
+    from soadwa_cli.outputs import owned_files
+
+    manifest = json.loads((reproduction.out_dir / "manifest.json").read_text())
+    assert manifest["tool"] == "soadwa" and manifest["kind"] == "reproduction" and manifest["quick"] is True
+    assert set(manifest["files"]) == owned_files(reproduction.out_dir)
+    assert "report.md" in manifest["files"] and "table5_soa_dwa/trials.csv" in manifest["files"]
+    data = json.loads(json.dumps(reproduction_json(reproduction)))
+    assert data["status"] == "ok" and set(data["experiments"]) == {name for _, name in EXPERIMENTS}
+    assert data["claims"]["total"] == len(paper.paper_claims()) == len(data["claim_verdicts"])
+    assert sum(data["claims"][k] for k in ("hold", "do_not_hold", "undecided")) == data["claims"]["total"]
+    assert all(v["direction_holds"] in (True, False, None) for v in data["claim_verdicts"])
