@@ -124,8 +124,10 @@ def owned_files(folder: Path, manifest: dict | None = None) -> set[str]:
         owned.update(p for p in listed if isinstance(p, str) and ".." not in Path(p).parts)
     else:  # a folder written before soadwa recorded its files: the names it writes
         owned.update({"trials.csv", "summary.csv", "summary.md", "trajectories.npz"})
-    for rel in walk_files(folder):
+    for rel in walk_files(folder, skip_internal=False):
         parts = Path(rel).parts
+        if parts[0] == INTERNAL:  # a checkpoint left by a run killed just after its commit
+            owned.add(rel)
         if parts[-1] in LATER_FILES or (len(parts) >= 2 and parts[-2] in LATER_DIRS and rel.endswith(".png")):
             owned.add(rel)
         if len(parts) >= 2 and parts[-1] == MANIFEST:  # a nested results folder (reproduce)
@@ -400,6 +402,27 @@ def carry_over(src: Path, dst: Path, files: list[str]) -> list[str]:
     return left
 
 
+class signals_deferred:
+    """Hold SIGINT and SIGTERM back for the duration of a block (in the thread that runs it);
+    they are delivered, and their handlers run, when it ends."""
+
+    def __enter__(self):
+        import signal
+
+        self._signals = {signal.SIGINT, signal.SIGTERM}
+        try:
+            self._old = signal.pthread_sigmask(signal.SIG_BLOCK, self._signals)
+        except (AttributeError, OSError, ValueError):
+            self._old = None
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self._old)
+
+
 def _fsync_dir(path: Path) -> None:
     try:
         fd = os.open(path, os.O_RDONLY)
@@ -535,19 +558,22 @@ class ResultsFolder:
         if state.kind == "results" and state.foreign and not self.force:
             raise InputError(f"{where}: now holds files soadwa did not write ({_listing(state.foreign)}){keep} "
                              "--force")
-        shutil.rmtree(self.internal, ignore_errors=True)
-        if state.kind in ("missing", "empty"):
-            os.rename(self.stage, self.target)  # onto an empty folder, too (POSIX)
-        else:
-            old = self.target.parent / f"{old_prefix(self.target)}{os.getpid()}"
-            os.rename(self.target, old)
-            os.rename(self.stage, self.target)
-            left = carry_over(old, self.target, state.foreign)
+        old = None
+        with signals_deferred():  # the renames happen together or not at all, whatever the user presses
+            if state.kind in ("missing", "empty"):
+                os.rename(self.stage, self.target)  # onto an empty folder, too (POSIX)
+            else:
+                old = self.target.parent / f"{old_prefix(self.target)}{os.getpid()}"
+                os.rename(self.target, old)
+                os.rename(self.stage, self.target)
+                left = carry_over(old, self.target, state.foreign)
+            self.committed = True
+            _fsync_dir(self.target.parent)
+        shutil.rmtree(self.target / INTERNAL, ignore_errors=True)  # the checkpoint, kept until now
+        if old is not None:
             left = remove_owned(old, owned_files(old) - set(left))
             if left:
                 self.notify(f"note: kept {old}: it holds files soadwa did not write ({_listing(left)})")
-        _fsync_dir(self.target.parent)
-        self.committed = True
         return self.target
 
     # -- leaving
