@@ -243,6 +243,9 @@ def tiny_run(tmp_path_factory, soadwa_exe, cli_env):
     return root, proc
 
 
+LONG = "a_folder_name_long_enough_that_an_80_column_console_would_wrap_the_line_" * 2
+
+
 def test_run_json_shape_and_plain_progress(tiny_run):
     root, proc = tiny_run
     assert proc.returncode == 0, proc.stderr
@@ -256,6 +259,14 @@ def test_run_json_shape_and_plain_progress(tiny_run):
     lines = proc.stderr.splitlines()
     assert "tiny.yaml: 2/2 trials (100 %)" in proc.stderr  # plain progress lines, not a bar
     assert all("\x1b" not in line for line in lines)
+
+
+def test_piped_output_is_not_wrapped(tiny_run, monkeypatch):
+    root, _ = tiny_run
+    monkeypatch.chdir(root)
+    rc, out, err = _main(["plot", "res", "--trials", "0", "--out", LONG])
+    assert rc == 0, err
+    assert out.splitlines() == [f"1 figure(s) written to {LONG}"]  # one line of 160 characters
 
 
 def test_stats_json_and_reference_check(tiny_run, soadwa_exe, cli_env):
@@ -342,12 +353,3 @@ def test_every_option_has_help(command):
         cmd = cmd.commands[part]
     for param in cmd.params:
         assert getattr(param, "help", None), (command, param.name)
-
-
-def test_piped_output_is_not_wrapped(tmp_path, soadwa_exe, cli_env):
-    long_dir = tmp_path / ("d" * 120)
-    long_dir.mkdir()
-    api.run_config(load_config("table3_ablation_astar"), trials=1, workers=1, out=long_dir / "res")
-    proc = _cli(soadwa_exe, "plot", long_dir / "res", "--trials", "0", cwd=tmp_path, env=cli_env)
-    assert proc.returncode == 0, proc.stderr
-    assert len(proc.stdout.strip().splitlines()) == 1 and str(long_dir) in proc.stdout

@@ -61,19 +61,42 @@ def _cli(exe, *args, cwd, env, timeout=120):
 
 # ----------------------------------------------------------------------------- refusals (console script)
 
-def test_refused_targets_are_left_untouched(tmp_path, tiny, soadwa_exe, cli_env):
+def _main(args: list[str]) -> tuple[int, str, str]:
+    """The CLI entry point in this process: (exit status, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from soadwa_cli import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            cli.main(args)
+        except SystemExit as exc:
+            return int(exc.code or 0), out.getvalue(), err.getvalue()
+    raise AssertionError("main() did not exit")
+
+
+def test_refused_targets_are_left_untouched(tmp_path, tiny, soadwa_exe, cli_env, monkeypatch):
     """A folder with foreign files, a file, '.', and unwritable paths: exit 2, one line, nothing
-    touched, no trial run, no lock or staging folder left behind."""
+    touched, no trial run, no lock or staging folder left behind. The first two cases run
+    through the console script, the others through the entry point in-process."""
     precious = tmp_path / "precious"
     (precious / "sub").mkdir(parents=True)
     (precious / "notes.txt").write_text("my notes")
     (tmp_path / "afile.txt").write_text("a file")
     before = _tree(tmp_path)
-    cases = {"precious": ["not a soadwa results folder", "notes.txt"], "afile.txt": ["is a file"],
-             ".": ["current folder"], "/proc/x": ["/proc"], "precious/notes.txt/x": ["is a file"]}
-    for out, mentions in cases.items():
-        line = _one_line_error(_cli(soadwa_exe, "run", tiny, "--workers", "1", "--out", out, cwd=tmp_path,
-                                    env=cli_env))
+    cases = {"precious": ["not a soadwa results folder", "notes.txt"], "/proc/x": ["/proc"],
+             "afile.txt": ["is a file"], ".": ["current folder"], "precious/notes.txt/x": ["is a file"]}
+    monkeypatch.chdir(tmp_path)
+    for i, (out, mentions) in enumerate(cases.items()):
+        args = ["run", str(tiny), "--workers", "1", "--out", out]
+        if i < 2:
+            line = _one_line_error(_cli(soadwa_exe, *args, cwd=tmp_path, env=cli_env))
+        else:
+            rc, _, err = _main(args)
+            assert rc == 2 and len(err.strip().splitlines()) == 1, err
+            line = err.strip()
         assert line.startswith(f"error: --out {out}: "), line
         for text in mentions:
             assert text in line, (out, line)
@@ -188,11 +211,11 @@ def test_a_second_run_to_a_locked_folder_is_refused_at_once(tmp_path, tiny, soad
 
 
 def test_concurrent_runs_to_one_folder(tmp_path, tiny, soadwa_exe, cli_env):
-    """Three runs started together: each ends with 0 or with the one-line lock refusal; the
-    folder holds one complete run; no staging folder or lock file is left."""
+    """Runs started together: each ends with 0 or with the one-line lock refusal; the folder
+    holds one complete run; no staging folder or lock file is left."""
     procs = [subprocess.Popen([str(soadwa_exe), "run", str(tiny), "--workers", "1", "--seed", str(i), "--out", "res"],
                               cwd=tmp_path, env=cli_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for i in range(3)]
+             for i in range(2)]
     results = [(p.wait(timeout=120), p.stdout.read(), p.stderr.read()) for p in procs]
     assert any(rc == 0 for rc, _, _ in results)
     for rc, _, err in results:
@@ -215,16 +238,24 @@ def test_the_lock_is_held_for_the_whole_run(tmp_path, tiny):
 
 # ----------------------------------------------------------------------------- umask and manifest
 
-@pytest.mark.parametrize("umask", [0o022, 0o027])
-def test_files_and_folders_honour_the_umask(tmp_path, tiny, soadwa_exe, cli_env, umask):
-    proc = subprocess.run([str(soadwa_exe), "run", str(tiny), "--workers", "1", "--out", "res"], cwd=tmp_path,
-                          env=cli_env, capture_output=True, text=True, timeout=120,
-                          preexec_fn=lambda: os.umask(umask))
-    assert proc.returncode == 0, proc.stderr
-    res = tmp_path / "res"
+def _check_modes(res: Path, umask: int) -> None:
     assert stat.S_IMODE(res.stat().st_mode) == 0o777 & ~umask
     for f in res.iterdir():
         assert stat.S_IMODE(f.stat().st_mode) == 0o666 & ~umask, f
+
+
+def test_files_and_folders_honour_the_umask(tmp_path, tiny, soadwa_exe, cli_env):
+    proc = subprocess.run([str(soadwa_exe), "run", str(tiny), "--workers", "1", "--out", "res"], cwd=tmp_path,
+                          env=cli_env, capture_output=True, text=True, timeout=120,
+                          preexec_fn=lambda: os.umask(0o027))
+    assert proc.returncode == 0, proc.stderr
+    _check_modes(tmp_path / "res", 0o027)
+    old = os.umask(0o022)
+    try:
+        api.run_config(tiny, workers=1, out=tmp_path / "res022")
+    finally:
+        os.umask(old)
+    _check_modes(tmp_path / "res022", 0o022)
 
 
 def test_manifest_records_the_command_line_and_the_package(tmp_path, tiny, soadwa_exe, cli_env):

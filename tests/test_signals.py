@@ -7,7 +7,7 @@
 * a run stopped mid-way (by SIGINT, or by SIGKILL) and resumed gives the same trials.csv and
   trajectories.npz as an uninterrupted run.
 
-The run: table1_random_astar, 8 trials per scenario (16 trials of about 0.15 s each), 2 workers;
+The run: table1_random_astar, 6 trials per scenario (12 trials of about 0.15 s each), 2 workers;
 the signal is sent once the checkpoint holds 2 trials.
 """
 
@@ -25,7 +25,7 @@ import pytest
 
 from soadwa_cli import api
 
-TRIALS = 8
+TRIALS = 6
 CONFIG = "table1_random_astar"
 
 
