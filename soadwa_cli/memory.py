@@ -75,9 +75,10 @@ def check_map_memory(width: int, height: int, *, closed_loop: bool = False, fiel
     need = estimate_map_bytes(width, height, closed_loop, field_subdivision) * max(1, int(workers))
     limit = memory_limit_bytes()
     if need > limit:
-        per = f" ({max(1, int(workers))} workers at once)" if workers > 1 else ""
+        per = f" for {int(workers)} workers at once" if workers > 1 else ""
+        fewer = "use fewer --workers or " if workers > 1 else ""
         raise InputError(f"{where}: a {width} x {height} map needs about {_size(need)}{per}, more than the "
-                         f"limit of {_size(limit)} (set {ENV_VAR} to change it)", source=source)
+                         f"limit of {_size(limit)} ({fewer}set {ENV_VAR} to change it)", source=source)
 
 
 def _size(n: int) -> str:

@@ -203,6 +203,10 @@ def test_maps_beyond_the_memory_limit_are_refused(tmp_path, monkeypatch):
          "goal": [9, 9]}]}))
     with pytest.raises(InputError, match="scenarios\\[0\\].map: a 5000 x 5000 map needs about"):
         load_config(path)
+    monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "0.005")  # 5 MB: one 30 x 30 trial fits, two at once do not
+    with pytest.raises(InputError, match="for 2 workers at once, more than the limit of 5 MB"):
+        api.run_config("table3_ablation_astar", trials=1, workers=2, out=tmp_path / "res")
+    assert not (tmp_path / "res").exists() and not list(tmp_path.glob(".res*"))
     monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "lots")
     with pytest.raises(InputError, match="SOADWA_MAX_MEMORY_GB"):
         api.plan_once("scenario1", (0, 0), (29, 29))

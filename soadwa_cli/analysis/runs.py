@@ -12,8 +12,8 @@ from typing import Callable
 from soadwa_cli.analysis.reporting import write_results
 from soadwa_cli.errors import Interrupted
 from soadwa_cli.experiments.checkpoint import Checkpoint, fingerprint
-from soadwa_cli.experiments.config import ExperimentConfig
-from soadwa_cli.experiments.runner import ExperimentRun, run_experiment
+from soadwa_cli.experiments.config import ExperimentConfig, check_run_memory
+from soadwa_cli.experiments.runner import ExperimentRun, default_workers, run_experiment
 from soadwa_cli.outputs import ResultsFolder
 
 
@@ -38,6 +38,8 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
              argv: list[str] | None = None) -> ExperimentRun:
     """Run `cfg` with its checkpoint in ``rf.internal`` (resuming what is there) and write its
     result files into ``rf.stage``; the caller commits."""
+    if executor is None:
+        check_run_memory(cfg, default_workers() if workers is None else workers)
     cp = Checkpoint.open(rf.internal, fingerprint(cfg, cfg.keep_trajectories), total_trials(cfg),
                          describe=checkpoint_description(cfg))
     try:

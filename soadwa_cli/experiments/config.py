@@ -293,6 +293,20 @@ def check_scenario_memory(cfg: "ExperimentConfig", sc: "ScenarioConfig", width: 
                      workers=workers, where=f"{where}.map", source=cfg.source)
 
 
+def check_run_memory(cfg: "ExperimentConfig", workers: int) -> None:
+    """Refuse a run whose `workers` trials at once would exceed the memory limit."""
+    workers = min(int(workers), len(cfg.scenarios) * cfg.trials)
+    if workers <= 1:
+        return  # one trial at a time: validation checked it
+    for i, sc in enumerate(cfg.scenarios):
+        if sc.map.random is not None:
+            width, height = sc.map.random.width, sc.map.random.height
+        else:
+            grid = load_scenario_map(cfg, sc)
+            width, height = grid.width, grid.height
+        check_scenario_memory(cfg, sc, width, height, f"scenarios[{i}]", workers=workers)
+
+
 def unknown_mask(grid: GridMap, sc: ScenarioConfig, source: str, where: str):
     """bool [y, x] of the scenario's unknown obstacle cells (rectangles, inclusive)."""
     import numpy as np
