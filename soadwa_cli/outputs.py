@@ -121,19 +121,30 @@ def owned_files(folder: Path, manifest: dict | None = None) -> set[str]:
     owned = {MANIFEST}
     listed = manifest.get("files")
     if isinstance(listed, list):
-        owned.update(p for p in listed if isinstance(p, str) and ".." not in Path(p).parts)
+        owned.update(p for p in listed if _plain_relative(p))
     else:  # a folder written before soadwa recorded its files: the names it writes
         owned.update({"trials.csv", "summary.csv", "summary.md", "trajectories.npz"})
-    for rel in walk_files(folder, skip_internal=False):
+    present = walk_files(folder, skip_internal=False)
+    for rel in present:
         parts = Path(rel).parts
         if parts[0] == INTERNAL:  # a checkpoint left by a run killed just after its commit
             owned.add(rel)
-        if parts[-1] in LATER_FILES or (len(parts) >= 2 and parts[-2] in LATER_DIRS and rel.endswith(".png")):
+        if (len(parts) == 1 and parts[0] in LATER_FILES) or (
+                len(parts) == 2 and parts[0] in LATER_DIRS and rel.endswith(".png")):
             owned.add(rel)
         if len(parts) >= 2 and parts[-1] == MANIFEST:  # a nested results folder (reproduce)
             sub = folder.joinpath(*parts[:-1])
             owned.update(f"{Path(*parts[:-1]).as_posix()}/{p}" for p in owned_files(sub))
-    return owned
+    # only what is there, reached without passing through a symbolic link
+    return {rel for rel in owned if rel in present and not _through_link(folder, rel)}
+
+
+def _plain_relative(rel) -> bool:
+    return isinstance(rel, str) and bool(rel) and not Path(rel).is_absolute() and ".." not in Path(rel).parts
+
+
+def _through_link(folder: Path, rel: str) -> bool:
+    return any((folder / parent).is_symlink() for parent in Path(rel).parents if parent != Path("."))
 
 
 @dataclass

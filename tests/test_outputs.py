@@ -267,3 +267,24 @@ def test_manifest_records_the_command_line_and_the_package(tmp_path, tiny, soadw
     assert m["argv"][1:] == ["run", str(tiny), "--workers", "1", "--seed", "3", "--out", "res"]
     assert m["version"] and len(m["package_sha256"]) == 64
     assert m["resume"] == {"resumed": False, "sessions": 1, "trials_from_checkpoint": 0, "trials_run_now": 1}
+
+
+def test_a_manifest_cannot_make_soadwa_delete_files_outside_its_folder(tmp_path, tiny):
+    """A manifest (edited, or from elsewhere) that lists absolute paths, '..' or files behind a
+    symbolic link: replacing that folder deletes none of them."""
+    out = tmp_path / "res"
+    api.run_config(tiny, workers=1, out=out)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "x.png").write_bytes(b"mine")
+    (out / "figures").symlink_to(elsewhere, target_is_directory=True)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["files"] += [str(victim), "../victim.txt", "figures/x.png"]
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(InputError, match="figures"):  # the link is not soadwa's
+        api.run_config(tiny, workers=1, out=out)
+    api.run_config(tiny, workers=1, out=out, force=True)
+    assert victim.read_text() == "keep" and (elsewhere / "x.png").read_bytes() == b"mine"
+    assert (out / "figures").is_symlink()  # carried over, as a link
