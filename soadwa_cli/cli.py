@@ -1,8 +1,9 @@
 """The `soadwa` command line: a thin layer over :mod:`soadwa_cli.api`.
 
-Exit status: 0 success; 1 a valid request with a negative result (`plan`: no path); 2 bad input
-(one line on stderr naming the file, key or cell; nothing written); 130 / 143 interrupted by
-SIGINT / SIGTERM (the finished trials are kept for ``--resume``).
+Exit status: 0 success; 1 a valid request with a negative result (`plan`: no path), or a worker
+process that died; 2 bad input (one line on stderr naming the file, key or cell; nothing
+written); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kept for
+``--resume``).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import json
 import signal
 import sys
 import time
+from concurrent.futures import BrokenExecutor
 from pathlib import Path
 from typing import Optional
 
@@ -429,6 +431,10 @@ def main(argv: list[str] | None = None) -> None:
         code = 130
     except (typer.Exit, SystemExit) as exc:
         code = getattr(exc, "exit_code", getattr(exc, "code", 0)) or 0
+    except BrokenExecutor as exc:
+        _console(True).print(f"error: a worker process died unexpectedly ({_error_line(exc)}); the finished trials "
+                             "are kept: run the same command with --resume", markup=False, soft_wrap=True)
+        code = 1
     except MemoryError:
         _console(True).print("error: out of memory; try a smaller map, fewer --workers, or see SOADWA_MAX_MEMORY_GB",
                              markup=False)
