@@ -173,6 +173,17 @@ def folder_state(path: Path) -> FolderState:
     return FolderState("results", [p for p in entries if p not in owned])
 
 
+def _top_level(names: list[str]) -> list[str]:
+    """The first components of relative paths, folders with a trailing slash, in order."""
+    out = []
+    for name in names:
+        head, sep, _ = name.partition("/")
+        entry = head + ("/" if sep else "")
+        if entry not in out:
+            out.append(entry)
+    return out
+
+
 def _listing(names: list[str], n: int = 3) -> str:
     shown = ", ".join(short(name, 60).strip("'\"") for name in names[:n])
     return shown + (f" and {len(names) - n} more" if len(names) > n else "")
@@ -197,7 +208,8 @@ def check_target(target: Path, force: bool, label: str = "--out") -> FolderState
     if state.kind == "file":
         raise InputError(f"{where}: is a file, not a results folder; give another {label}")
     if state.kind == "foreign":
-        raise InputError(f"{where}: exists and is not a soadwa results folder (it holds {_listing(state.foreign)}); "
+        raise InputError(f"{where}: exists and is not a soadwa results folder (it holds "
+                         f"{_listing(_top_level(state.foreign))}); "
                          f"nothing was changed; give another {label}")
     if state.kind == "results" and state.foreign and not force:
         raise InputError(f"{where}: holds files soadwa did not write ({_listing(state.foreign)}); use --force to "
