@@ -251,7 +251,8 @@ def bundled_file(name: str) -> Path:
             path = folder / candidate
             if "/" not in name and "\\" not in name and path.suffix in suffixes and path.is_file():
                 return path
-    known = [c["name"] for c in bundled_listing()["configs"]] + [m["name"] for m in bundled_listing()["maps"]]
+    known = sorted({p.stem for kind in ("configs", "maps") for p in bundled_dir(kind).iterdir()
+                    if p.suffix in (".yaml", ".yml", ".txt", ".npy", ".map")})
     raise InputError(f"no bundled config or map named {short(name)} (bundled: {', '.join(known)})")
 
 
