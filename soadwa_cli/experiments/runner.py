@@ -27,9 +27,7 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.errors import Interrupted
 from soadwa_cli.experiments.registry import get_algorithm
-from soadwa_cli.experiments.checkpoint import normalise_row
 from soadwa_cli.experiments.config import ExperimentConfig, ScenarioConfig, load_scenario_map, unknown_mask
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
 from soadwa_cli.grids.grid import GridMap
@@ -40,6 +38,9 @@ from soadwa_cli.metrics import METRIC_NAMES, measure_path
 from soadwa_cli.robot import RobotState
 from soadwa_cli.sim.episode import Outcome, WorldFields, geodesic_to_goal, run_episode
 from soadwa_cli.sim.world import Pedestrian, World
+
+from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
+from soadwa_cli.experiments.checkpoint import normalise_row
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg",

@@ -37,9 +37,17 @@ def build(cls: type, data: Any, key: str, source: str) -> Any:
         sub = f"{key}.{name}" if key else name
         if name in data:
             values[name] = convert(hints[name], data[name], sub, source)
-            check_bounds(values[name], limits.bounds(cls, name, f.metadata), sub, source)
+            bounds = f.metadata
+            v = values[name]
+            if "min" in bounds and v < bounds["min"]:
+                raise InputError(f"key '{sub}': must be >= {bounds['min']}, got {v}", source=source)
+            if "max" in bounds and v > bounds["max"]:
+                raise InputError(f"key '{sub}': must be <= {bounds['max']}, got {v}", source=source)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise InputError(f"missing key '{sub}'", source=source)
+    for name, value in values.items():  # the limits module's bounds, and +-DEFAULT_MAX_ABS
+        check_bounds(value, limits.bounds(cls, name, fields[name].metadata), f"{key}.{name}" if key else name,
+                     source)
     try:
         return cls(**values)
     except (ValueError, TypeError) as exc:
