@@ -1,10 +1,23 @@
-"""Exact clearance between points / segments and the occupied squares of a grid.
+"""Exact clearance between points / segments and the occupied squares of a grid, computed locally.
 
 A segment is free for a disc robot of radius r when it never comes closer than r to any
 occupied cell's square or to the map border. The distance between a segment and a square is
 exact: zero when they intersect (slab test), otherwise the smallest of the two end point to
 square distances and the four square corner to segment distances (the closest pair of two
 disjoint convex polygons always involves a vertex of one of them).
+
+Every query looks only at the cells that can matter. A square within `reach` of a segment has
+some point x of the segment within `reach` of it, so along each axis the square's centre lies
+within half a cell + `reach` of x. The candidates are therefore enumerated column by column
+along the segment's major axis (a "stripe": for each column, the rows within reach of the part
+of the segment above that column), which is O(length x (1 + 2 reach)) cells per segment and never
+the whole map. The distance kernels (:func:`box_distance`, :func:`segment_box_distance`) are
+elementwise, so a brute-force check against every occupied cell (the tests' reference) computes
+bit-for-bit the same numbers; the minimum over a superset of the relevant squares, capped at
+`reach`, is then identical.
+
+A segment is measured in a canonical orientation (the lexicographically smaller end first), so
+the clearance of p-q and q-p are the same float.
 """
 
 from __future__ import annotations
@@ -13,82 +26,36 @@ import numpy as np
 
 from soadwa_cli.grids.grid import GridMap
 
-
-def _boxes_near(grid: GridMap, lo: np.ndarray, hi: np.ndarray, margin: float) -> np.ndarray:
-    """Centres (B, 2) of occupied cells whose square lies within `margin` of the box [lo, hi]."""
-    res = grid.resolution
-    ox, oy = grid.origin
-    x0 = max(int(np.floor((lo[0] - margin - ox) / res)), 0)
-    x1 = min(int(np.ceil((hi[0] + margin - ox) / res)), grid.width - 1)
-    y0 = max(int(np.floor((lo[1] - margin - oy) / res)), 0)
-    y1 = min(int(np.ceil((hi[1] + margin - oy) / res)), grid.height - 1)
-    if x1 < x0 or y1 < y0:
-        return np.empty((0, 2))
-    ys, xs = np.nonzero(grid.occupancy[y0:y1 + 1, x0:x1 + 1])
-    return np.column_stack([(xs + x0) * res + ox, (ys + y0) * res + oy])
+_SLACK = 1e-9  # cells: widens every candidate window against rounding, never narrows it
 
 
-def _point_box_distance(points: np.ndarray, centres: np.ndarray, half: float) -> np.ndarray:
-    """(P, B) distances from points to axis-aligned squares."""
-    dx = np.maximum(np.abs(points[:, None, 0] - centres[None, :, 0]) - half, 0.0)
-    dy = np.maximum(np.abs(points[:, None, 1] - centres[None, :, 1]) - half, 0.0)
+def box_distance(px, py, cx, cy, half: float):
+    """Elementwise distance from points (px, py) to axis-aligned squares of half side `half`."""
+    dx = np.maximum(np.abs(px - cx) - half, 0.0)
+    dy = np.maximum(np.abs(py - cy) - half, 0.0)
     return np.hypot(dx, dy)
 
 
-def _border_distance(grid: GridMap, points: np.ndarray) -> np.ndarray:
-    xmin, xmax, ymin, ymax = grid.bounds
-    d = np.minimum.reduce([points[:, 0] - xmin, xmax - points[:, 0], points[:, 1] - ymin, ymax - points[:, 1]])
-    return np.maximum(d, 0.0)  # outside the map counts as touching the wall
+def segment_box_distance(px, py, qx, qy, cx, cy, half: float):
+    """Elementwise exact distance from segments p-q to squares centred (cx, cy); 0 if they meet."""
+    d = np.minimum(box_distance(px, py, cx, cy, half), box_distance(qx, qy, cx, cy, half))
+    sx, sy = qx - px, qy - py
+    seg_len2 = np.maximum(sx * sx + sy * sy, 1e-18)
+    for ex, ey in ((-half, -half), (-half, half), (half, -half), (half, half)):
+        kx, ky = cx + ex, cy + ey
+        t = np.clip(((kx - px) * sx + (ky - py) * sy) / seg_len2, 0.0, 1.0)
+        d = np.minimum(d, np.hypot(kx - (px + t * sx), ky - (py + t * sy)))
+    return np.where(_segment_hits_box(px, py, qx, qy, cx, cy, half), 0.0, d)
 
 
-def point_clearance(grid: GridMap, points: np.ndarray, reach: float = 3.0) -> np.ndarray:
-    """Exact distance from each point to the nearest occupied square or the border, capped at `reach`."""
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    out = np.minimum(_border_distance(grid, points), reach)
-    boxes = _boxes_near(grid, points.min(axis=0), points.max(axis=0), reach)
-    if len(boxes):
-        out = np.minimum(out, _point_box_distance(points, boxes, grid.resolution / 2).min(axis=1))
-    return out
-
-
-def segments_clearance(grid: GridMap, starts: np.ndarray, ends: np.ndarray, reach: float = 3.0) -> np.ndarray:
-    """Exact distance from each segment starts[i]-ends[i] to the occupied squares and the border.
-
-    Distances beyond `reach` are reported as `reach` (only nearby squares are examined).
-    """
-    p = np.asarray(starts, dtype=float).reshape(-1, 2)
-    q = np.asarray(ends, dtype=float).reshape(-1, 2)
-    border = np.minimum(_border_distance(grid, p), _border_distance(grid, q))  # border distance is convex
-    out = np.minimum(border, reach)
-    boxes = _boxes_near(grid, np.minimum(p, q).min(axis=0), np.maximum(p, q).max(axis=0), reach)
-    if len(boxes) == 0:
-        return out
-    half = grid.resolution / 2
-    # Process in chunks to bound memory on long polylines.
-    for s in range(0, len(p), 256):
-        ps, qs = p[s:s + 256], q[s:s + 256]
-        d = np.minimum(_point_box_distance(ps, boxes, half), _point_box_distance(qs, boxes, half))
-        seg = qs - ps
-        seg_len2 = np.maximum((seg ** 2).sum(axis=1), 1e-18)
-        for cx, cy in ((-half, -half), (-half, half), (half, -half), (half, half)):
-            corner = boxes + np.array([cx, cy])
-            rel = corner[None, :, :] - ps[:, None, :]
-            t = np.clip((rel * seg[:, None, :]).sum(axis=2) / seg_len2[:, None], 0.0, 1.0)
-            closest = ps[:, None, :] + t[..., None] * seg[:, None, :]
-            d = np.minimum(d, np.hypot(*(corner[None] - closest).transpose(2, 0, 1)))
-        d[_segments_hit_boxes(ps, qs, boxes, half)] = 0.0
-        out[s:s + 256] = np.minimum(out[s:s + 256], d.min(axis=1))
-    return out
-
-
-def _segments_hit_boxes(p: np.ndarray, q: np.ndarray, centres: np.ndarray, half: float) -> np.ndarray:
-    """(P, B) bool: does segment i intersect square j? (Liang-Barsky slab test.)"""
-    t_lo = np.zeros((len(p), len(centres)))
-    t_hi = np.ones((len(p), len(centres)))
-    for axis in (0, 1):
-        d = (q[:, axis] - p[:, axis])[:, None]
-        lo = centres[None, :, axis] - half - p[:, axis][:, None]
-        hi = centres[None, :, axis] + half - p[:, axis][:, None]
+def _segment_hits_box(px, py, qx, qy, cx, cy, half: float):
+    """Elementwise: does segment p-q meet the closed square? (Liang-Barsky slab test.)"""
+    t_lo = np.zeros(np.broadcast(px, cx).shape)
+    t_hi = np.ones_like(t_lo)
+    for p, q, c in ((px, qx, cx), (py, qy, cy)):
+        d = q - p
+        lo = c - half - p
+        hi = c + half - p
         parallel = np.abs(d) < 1e-15
         with np.errstate(divide="ignore", invalid="ignore"):
             a = np.where(parallel, -np.inf, lo / d)
@@ -98,6 +65,153 @@ def _segments_hit_boxes(p: np.ndarray, q: np.ndarray, centres: np.ndarray, half:
         t_hi = np.minimum(t_hi, np.maximum(a, b))
         t_hi = np.where(outside, -1.0, t_hi)
     return t_lo <= t_hi
+
+
+def border_distance(grid: GridMap, points: np.ndarray) -> np.ndarray:
+    """Distance from each point to the map border (0 outside the map: the border is a wall)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    xmin, xmax, ymin, ymax = grid.bounds
+    d = np.minimum.reduce([points[:, 0] - xmin, xmax - points[:, 0], points[:, 1] - ymin, ymax - points[:, 1]])
+    return np.maximum(d, 0.0)
+
+
+def occupied_near_segments(grid: GridMap, starts: np.ndarray, ends: np.ndarray,
+                           reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(segment index, cell x, cell y) of every occupied cell whose square may lie within `reach`.
+
+    A superset of the occupied squares within `reach` of each segment, grouped by segment in
+    increasing order. Work and memory are proportional to the stripe of cells along each segment.
+    """
+    p = np.asarray(starts, dtype=float).reshape(-1, 2)
+    q = np.asarray(ends, dtype=float).reshape(-1, 2)
+    res = grid.resolution
+    ox, oy = grid.origin
+    u0, v0 = (p[:, 0] - ox) / res, (p[:, 1] - oy) / res  # cell-index coordinates: centres at integers
+    u1, v1 = (q[:, 0] - ox) / res, (q[:, 1] - oy) / res
+    R = reach / res + _SLACK
+    steep = np.abs(v1 - v0) > np.abs(u1 - u0)
+    a0, a1 = np.where(steep, v0, u0), np.where(steep, v1, u1)  # major axis
+    b0, b1 = np.where(steep, u0, v0), np.where(steep, u1, v1)
+    n_a = np.where(steep, grid.height, grid.width)
+    n_b = np.where(steep, grid.width, grid.height)
+    alo, ahi = np.minimum(a0, a1), np.maximum(a0, a1)
+    c_lo = np.maximum(np.ceil(alo - R - 0.5), 0).astype(np.int64)
+    c_hi = np.minimum(np.floor(ahi + R + 0.5), n_a - 1).astype(np.int64)
+    n_cols = np.maximum(c_hi - c_lo + 1, 0)
+    seg = np.repeat(np.arange(len(p)), n_cols)
+    col = c_lo[seg] + _ranks(n_cols)
+    da = a1 - a0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(da != 0, (b1 - b0) / np.where(da != 0, da, 1.0), 0.0)
+    lo_a = np.clip(col - 0.5 - R, alo[seg], ahi[seg])  # the part of the segment above this column
+    hi_a = np.clip(col + 0.5 + R, alo[seg], ahi[seg])
+    b_at_lo = b0[seg] + (lo_a - a0[seg]) * slope[seg]
+    b_at_hi = b0[seg] + (hi_a - a0[seg]) * slope[seg]
+    r_lo = np.maximum(np.ceil(np.minimum(b_at_lo, b_at_hi) - R - 0.5 - _SLACK), 0).astype(np.int64)
+    r_hi = np.minimum(np.floor(np.maximum(b_at_lo, b_at_hi) + R + 0.5 + _SLACK), n_b[seg] - 1).astype(np.int64)
+    n_rows = np.maximum(r_hi - r_lo + 1, 0)
+    cell_seg = np.repeat(seg, n_rows)
+    row = np.repeat(r_lo, n_rows) + _ranks(n_rows)
+    col = np.repeat(col, n_rows)
+    st = steep[cell_seg]
+    cx, cy = np.where(st, row, col), np.where(st, col, row)
+    hit = grid.occupancy[cy, cx]
+    return cell_seg[hit], cx[hit], cy[hit]
+
+
+def _ranks(counts: np.ndarray) -> np.ndarray:
+    """0, 1, ..., c_0 - 1, 0, 1, ..., c_1 - 1, ... for the given counts."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.cumsum(counts) - counts
+    return np.arange(total, dtype=np.int64) - np.repeat(starts, counts)
+
+
+def _min_by_group(values: np.ndarray, groups: np.ndarray, n: int, initial: np.ndarray) -> np.ndarray:
+    """out[g] = min(initial[g], min of values with group g); `groups` is sorted."""
+    out = initial.copy()
+    if len(values):
+        first = np.nonzero(np.r_[True, groups[1:] != groups[:-1]])[0]
+        g = groups[first]
+        out[g] = np.minimum(out[g], np.minimum.reduceat(values, first))
+    return out
+
+
+def point_clearance(grid: GridMap, points: np.ndarray, reach: float = 3.0) -> np.ndarray:
+    """Exact distance from each point to the nearest occupied square or the border, capped at `reach`.
+
+    Each point looks at the (2k+1) x (2k+1) cells around its own cell, k = ceil(reach / cell
+    + 1/2): every square within `reach` of a point lies there. Runs of consecutive points in the
+    same cell (a sampled curve) share one look-up of that window.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    out = np.minimum(border_distance(grid, points), reach)
+    if not len(points):
+        return out
+    res, (ox, oy) = grid.resolution, grid.origin
+    k = min(int(np.ceil(reach / res + 0.5 + _SLACK)), max(grid.width, grid.height))
+    off = np.arange(-k, k + 1)
+    wx, wy = (a.ravel() for a in np.meshgrid(off, off))
+    cx0 = np.floor((points[:, 0] - ox) / res + 0.5).astype(np.int64)
+    cy0 = np.floor((points[:, 1] - oy) / res + 0.5).astype(np.int64)
+    starts = np.nonzero(np.r_[True, (cx0[1:] != cx0[:-1]) | (cy0[1:] != cy0[:-1])])[0]
+    run = np.cumsum(np.r_[True, (cx0[1:] != cx0[:-1]) | (cy0[1:] != cy0[:-1])]) - 1
+    occ_flat = grid.occupancy.ravel()
+    chunk = max(1, 2_000_000 // len(wx))
+    pair_run, pair_x, pair_y = [], [], []
+    for s in range(0, len(starts), chunk):
+        r = starts[s:s + chunk]
+        gx = cx0[r, None] + wx[None, :]
+        gy = cy0[r, None] + wy[None, :]
+        inside = (gx >= 0) & (gx < grid.width) & (gy >= 0) & (gy < grid.height)
+        flat = np.clip(gy, 0, grid.height - 1) * grid.width + np.clip(gx, 0, grid.width - 1)
+        rr, cc = np.nonzero(occ_flat.take(flat) & inside)
+        pair_run.append(rr + s)
+        pair_x.append(gx[rr, cc])
+        pair_y.append(gy[rr, cc])
+    pr, px, py = np.concatenate(pair_run), np.concatenate(pair_x), np.concatenate(pair_y)
+    if not len(pr):
+        return out
+    # each point meets the occupied cells of its run's window
+    first = np.searchsorted(pr, np.arange(len(starts) + 1))
+    count = (first[1:] - first[:-1])[run]
+    idx = np.repeat(np.arange(len(points)), count)
+    pair = np.repeat(first[:-1][run], count) + _ranks(count)
+    d = box_distance(points[idx, 0], points[idx, 1], px[pair] * res + ox, py[pair] * res + oy, res / 2)
+    return _min_by_group(d, idx, len(points), out)
+
+
+def segments_clearance(grid: GridMap, starts: np.ndarray, ends: np.ndarray, reach: float = 3.0) -> np.ndarray:
+    """Exact distance from each segment starts[i]-ends[i] to the occupied squares and the border.
+
+    Distances beyond `reach` are reported as `reach` (only nearby squares are examined).
+    """
+    p = np.asarray(starts, dtype=float).reshape(-1, 2)
+    q = np.asarray(ends, dtype=float).reshape(-1, 2)
+    p, q = canonical_segments(p, q)
+    border = np.minimum(border_distance(grid, p), border_distance(grid, q))  # border distance is convex
+    out = np.minimum(border, reach)
+    out = np.asarray(out, dtype=float)
+    # bounded chunks keep memory small on long polylines with many nearby squares
+    for s in range(0, len(p), 4096):
+        ps, qs = p[s:s + 4096], q[s:s + 4096]
+        idx, cx, cy = occupied_near_segments(grid, ps, qs, reach)
+        res, (ox, oy) = grid.resolution, grid.origin
+        d = segment_box_distance(ps[idx, 0], ps[idx, 1], qs[idx, 0], qs[idx, 1], cx * res + ox, cy * res + oy,
+                                 res / 2)
+        out[s:s + 4096] = _min_by_group(d, idx, len(ps), out[s:s + 4096])
+    return out
+
+
+def canonical_segments(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Swap the ends of each segment so that the lexicographically smaller point comes first."""
+    swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
+    if not swap.any():
+        return p, q
+    p2, q2 = p.copy(), q.copy()
+    p2[swap], q2[swap] = q[swap], p[swap]
+    return p2, q2
 
 
 def segment_clearance(grid: GridMap, p, q, reach: float = 3.0) -> float:
