@@ -1,59 +1,101 @@
 """Redundant-node removal for a grid path (SPEC 3.2).
 
-Pass 1 (forward line of sight): from the last kept node, every later node that a straight,
-robot-clear segment (clearance >= radius) reaches makes the nodes in between redundant; the
-farthest such node is kept and becomes the next anchor. Start and goal are always kept.
+Line of sight: nodes p and q see each other when the straight segment p-q keeps the clearance r
+(robot radius + margin) from every occupied square and the map border, measured exactly
+(:func:`soadwa_cli.grids.geometry.segments_clearance` >= r). Consecutive path nodes are always
+joined: the grid path itself connects them.
+
+Pass 1 (forward line of sight): from the last kept node, the farthest later node that it sees
+makes the nodes in between redundant; it is kept and becomes the next anchor. Start and goal are
+always kept.
 
 Pass 2 (backward reconnection): walk back from the goal; from the current key point, connect
-to the earliest key point that a free segment reaches, dropping the turning points in between.
-This removes sharp turns that pass 1 keeps because it only looks forward.
+to the earliest key point that it sees, dropping the turning points in between. This removes
+sharp turns that pass 1 keeps because it only looks forward.
 
-Both passes only ever replace a sub-path by a straight segment between two of its points, so by
-the triangle inequality pruning never lengthens the path.
+``shortest``: their fixed point, computed directly: the shortest subsequence of the path nodes
+whose consecutive nodes see each other (dynamic programming over line of sight,
+L(j) = min_{i < j, i sees j} L(i) + |p_i p_j|; ties go to the earliest i, the longest shortcut).
+
+Both only ever replace a sub-path by a straight segment between two of its points, so by the
+triangle inequality pruning never lengthens the path.
+
+How line of sight is found without testing all O(n^2) node pairs (:class:`VisibilityGraph`); the
+answers are those of the exact test on every pair, which the tests check against brute force:
+
+* Shadows prove pairs blocked. Every occupied square o, grown by r, contains the open disc of
+  radius rho = half a cell + r about its centre c. From a node p at distance delta from c, every
+  ray whose direction lies within asin(rho / delta) of the direction to c enters that disc no
+  later than distance delta, so p sees no point in that direction at distance >= delta. The
+  directions around p are split into ``BINS`` sectors; each sector that lies wholly inside some
+  disc's cone gets the smallest such delta as its depth. A pair p, q is a candidate only if |p q|
+  is less than the depth of q's sector seen from p and of p's sector seen from q. Squares are
+  taken from a window of ``WINDOW`` cells around the node, and, for fine grids, from blocks of
+  2^L x 2^L cells that are wholly occupied (the map's outside counts as occupied: the border is a
+  wall), up to blocks of ``BLOCK_SPAN_M``. A sector no disc covers has unbounded depth.
+  The discs are shrunk by 1e-7 cells and depths lengthened by 1e-6 cells, so rounding can only
+  make a candidate of a pair, never drop a visible one.
+* Clearance discs prove pairs visible. With c_p the exact clearance of node p, every point of p-q
+  lies within c_p - r of p or within c_q - r of q when |p q| <= c_p + c_q - 2r (less 1e-9 m for
+  rounding), so it keeps r (clearance is 1-Lipschitz).
+* The remaining candidates get the exact segment test, in batches.
+
+Candidates come from a k-d tree ball query of radius max depth around nodes whose sectors are all
+bounded, and from all pairs of the nodes that have an unbounded sector. The work is therefore
+proportional to the nodes that could possibly see each other, not to n^2, on cluttered maps; on
+open maps many pairs do see each other and all of them are found (exactly as the O(n^2) reference
+would), which is what the dynamic programme needs.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from soadwa_cli.grids.geometry import segments_clearance
+from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
-
 PRUNING_METHODS = ("shortest", "two_pass")
+BINS = 64  # direction sectors per node (one bit each of a uint64)
+WINDOW0 = 16  # half-width, in cells, of the window of single cells around a node
+WINDOW_BLOCKS = 4  # half-width, in blocks, of the window of wholly occupied blocks (fine grids)
+BLOCK_SPAN_M = 2.0  # coarsest block side used for shadows, metres
+SUB_RAYS = 8  # rays marched across a sector that no single disc covers
+RAY_REACH = 128  # cells: how far those rays are marched
+RAY_STEP = 1.0  # cells between the samples of a marched ray (a skipped corner only finds a later cell)
+_DISC_SHRINK = 1e-7  # cells
+_DEPTH_GROW = 1e-6  # cells
+_VISIBLE_SLACK_M = 1e-9
 
 
 def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
     """Key points (K, 2) of the polyline `points` (N, 2), in world metres.
 
-    ``"two_pass"``: the forward and backward passes above. ``"shortest"`` (default): their fixed
-    point, computed directly: the shortest subsequence of the path nodes whose consecutive nodes
-    are joined by robot-clear segments (dynamic programming over line of sight,
-    L(j) = min_{i < j, i sees j} L(i) + |p_i p_j|). It removes every node the two passes remove,
-    and no further reconnection can shorten it.
+    ``"two_pass"``: the forward and backward passes above. ``"shortest"`` (default): the shortest
+    subsequence of the path nodes whose consecutive nodes see each other. It removes every node
+    the two passes remove, and no further reconnection can shorten it.
     """
+    if method not in PRUNING_METHODS:
+        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return pts.copy()
-    los = LineOfSight(grid, radius)
+    vis = VisibilityGraph(grid, pts, radius)
     if method == "two_pass":
-        keep = _backward_pass(los, pts, _forward_pass(los, pts))
-    elif method == "shortest":
-        keep = _shortest_subsequence(los, pts)
+        keep = backward_pass(vis, forward_pass(vis))
     else:
-        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+        keep = shortest_subsequence(vis, pts)
     return pts[keep]
 
 
-def _shortest_subsequence(los: LineOfSight, pts: np.ndarray) -> list[int]:
+def shortest_subsequence(vis: "VisibilityGraph", pts: np.ndarray) -> list[int]:
     n = len(pts)
     length = np.full(n, np.inf)
     length[0] = 0.0
     parent = np.zeros(n, dtype=int)
+    lower = vis.lower_neighbours()
     for j in range(1, n):
-        seen = los.visible(pts[j], pts[:j])
-        seen[j - 1] = True
-        i = np.nonzero(seen)[0]
+        i = lower[j]  # ascending, j - 1 included
         cost = length[i] + np.hypot(*(pts[i] - pts[j]).T)
         k = int(np.argmin(cost))  # ties: the earliest node, i.e. the longest shortcut
         length[j], parent[j] = cost[k], i[k]
@@ -63,63 +105,344 @@ def _shortest_subsequence(los: LineOfSight, pts: np.ndarray) -> list[int]:
     return keep[::-1]
 
 
-class LineOfSight:
-    """Which straight segments keep `radius` clear of every occupied square (exact answers).
-
-    A distance field (a look-up, accurate to a few cm) settles most segments at once: a segment
-    whose samples, at most s apart, all lie farther than radius + s/2 + the field's error from any
-    obstacle is clear (clearance is 1-Lipschitz); one with a sample nearer than radius - error is
-    blocked. Only the rest get the exact segment test.
-    """
-
-    def __init__(self, grid: GridMap, radius: float, subdivision: int = 10):
-        from soadwa_cli.grids.distance_field import DistanceField
-
-        self.grid = grid
-        self.radius = radius
-        self.field = DistanceField(grid, grid.occupancy, subdivision, cap=radius + 2 * grid.resolution)
-        self.spacing = grid.resolution / 4
-        self.margin = radius + self.spacing / 2 + 2 * self.field.h
-
-    def visible(self, origin: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        targets = np.asarray(targets, dtype=float).reshape(-1, 2)
-        d = targets - origin
-        lengths = np.hypot(d[:, 0], d[:, 1])
-        steps = max(1, int(np.ceil(lengths.max() / self.spacing))) if len(targets) else 1  # spacing <= s
-        t = np.linspace(0.0, 1.0, steps + 1)
-        xs = origin[0] + d[:, 0, None] * t[None, :]
-        ys = origin[1] + d[:, 1, None] * t[None, :]
-        lowest = self.field(xs, ys).min(axis=1)  # samples lie on the segments (t in [0, 1])
-        out = lowest >= self.margin  # clear for sure
-        # a sample closer than radius (allowing for the field's error) proves the segment blocked
-        doubtful = np.nonzero(~out & (lowest + 2 * self.field.h >= self.radius))[0]
-        if len(doubtful):
-            starts = np.broadcast_to(origin, (len(doubtful), 2))
-            out[doubtful] = segments_clearance(self.grid, starts, targets[doubtful],
-                                               reach=self.radius + self.grid.resolution) >= self.radius
-        return out
-
-
-def _forward_pass(los: LineOfSight, pts: np.ndarray) -> list[int]:
+def forward_pass(vis: "VisibilityGraph") -> list[int]:
     """From each kept node jump to the farthest later node it sees (the next node always counts)."""
+    far = vis.farthest_upper()
     keep = [0]
-    last = len(pts) - 1
+    last = vis.n - 1
     while keep[-1] < last:
-        anchor = keep[-1]
-        seen = los.visible(pts[anchor], pts[anchor + 1:])
-        seen[0] = True  # consecutive path nodes are joined by the path itself
-        keep.append(anchor + 1 + int(np.nonzero(seen)[0][-1]))
+        keep.append(int(far[keep[-1]]))
     return keep
 
 
-def _backward_pass(los: LineOfSight, pts: np.ndarray, keep: list[int]) -> list[int]:
+def backward_pass(vis: "VisibilityGraph", keep: list[int]) -> list[int]:
     """From the goal back: connect each key point to the earliest key point it sees."""
+    position = np.full(vis.n, -1)
+    position[keep] = np.arange(len(keep))
+    lower = vis.lower_neighbours()
     out = [keep[-1]]
     j = len(keep) - 1
     while j > 0:
-        seen = los.visible(pts[keep[j]], pts[keep[:j]])
-        seen[j - 1] = True
-        i = int(np.nonzero(seen)[0][0])
+        pos = position[lower[keep[j]]]
+        pos = pos[(pos >= 0) & (pos < j)]
+        i = int(pos.min()) if len(pos) else j - 1
+        i = min(i, j - 1)  # the previous key point is joined by pass 1
         out.append(keep[i])
         j = i
     return out[::-1]
+
+
+class VisibilityGraph:
+    """Which pairs of path nodes see each other (exact answers; see the module docstring)."""
+
+    def __init__(self, grid: GridMap, points: np.ndarray, radius: float):
+        self.grid = grid
+        self.radius = float(radius)
+        self.pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.n = len(self.pts)
+        self.depth = shadow_depths(grid, self.pts, self.radius)
+        reach = self.radius + 2 * grid.resolution
+        self.clear = point_clearance(grid, self.pts, reach=reach)
+        i, j = self._candidate_pairs()
+        self.pairs = self._visible(i, j)  # (2, E) visible pairs i < j - 1
+        self._lower: list[np.ndarray] | None = None
+
+    # -- candidates ---------------------------------------------------------------------------
+    def _candidate_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs i < j - 1 that no shadow rules out.
+
+        A pair can only be seen if |p_i p_j| is below the depth of p_j's sector around p_i. If
+        that sector is bounded, |p_i p_j| <= R_i, the largest bounded depth around p_i (a ball
+        query); otherwise p_j lies in an unbounded sector of p_i at a distance beyond R_i (a scan
+        of the nodes after i). The two sets are disjoint; each pair is then checked from both ends.
+        """
+        n = self.n
+        finite = np.where(np.isfinite(self.depth), self.depth, 0.0)
+        reach = finite.max(axis=1)
+        chunks_i, chunks_j = [], []
+        balls = cKDTree(self.pts).query_ball_point(self.pts, r=reach)
+        counts = np.fromiter((len(x) for x in balls), dtype=np.int64, count=n)
+        if counts.sum():
+            i = np.repeat(np.arange(n), counts)
+            j = np.fromiter((k for x in balls for k in x), dtype=np.int64, count=int(counts.sum()))
+            keep = j > i + 1
+            chunks_i.append(i[keep])
+            chunks_j.append(j[keep])
+        open_sectors = np.isinf(self.depth)
+        scan = np.nonzero(open_sectors.any(axis=1))[0]
+        # nodes with an unbounded sector: every later node, in blocks of about a million pairs
+        block = max(1, 1_000_000 // max(n, 1))
+        for s in range(0, len(scan), block):
+            rows = scan[s:s + block]
+            i = np.repeat(rows, np.maximum(n - rows - 2, 0))
+            j = i + 2 + _ranks(np.maximum(n - rows - 2, 0))
+            d = self.pts[j] - self.pts[i]
+            far = np.hypot(d[:, 0], d[:, 1]) > reach[i]
+            i, j, d = i[far], j[far], d[far]
+            sector = direction_bin(np.arctan2(d[:, 1], d[:, 0]))
+            hit = open_sectors[i, sector]
+            chunks_i.append(i[hit])
+            chunks_j.append(j[hit])
+        if not chunks_i:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        i = np.concatenate(chunks_i)
+        j = np.concatenate(chunks_j)
+        ok = self._not_shadowed(i, j) & self._not_shadowed(j, i)
+        return i[ok], j[ok]
+
+    def _not_shadowed(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        d = self.pts[b] - self.pts[a]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        sector = direction_bin(np.arctan2(d[:, 1], d[:, 0]))
+        return dist < self.depth[a, sector]
+
+    # -- exact answers ------------------------------------------------------------------------
+    def _visible(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        r = self.radius
+        res = self.grid.resolution
+        d = self.pts[j] - self.pts[i]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        seen = dist <= self.clear[i] + self.clear[j] - 2 * r - _VISIBLE_SLACK_M  # proven visible
+        test = np.nonzero(~seen)[0]
+        # a point of the segment inside an occupied square proves it blocked: probe a few points
+        # first (most long blocked segments cross many occupied cells), then one per cell length
+        for probes in (8, None):
+            if not len(test):
+                break
+            count = (np.full(len(test), probes) if probes else
+                     np.maximum(np.ceil(dist[test] / res).astype(np.int64), 1))
+            seg = np.repeat(np.arange(len(test)), count)
+            t = (_ranks(count) + 0.5) / count[seg]
+            k = test[seg]
+            x = self.pts[i[k], 0] + t * d[k, 0]
+            y = self.pts[i[k], 1] + t * d[k, 1]
+            cx = np.floor((x - self.grid.origin[0]) / res + 0.5).astype(np.int64)
+            cy = np.floor((y - self.grid.origin[1]) / res + 0.5).astype(np.int64)
+            inside = _occupied(self.grid, cx, cy)
+            blocked = np.zeros(len(test), dtype=bool)
+            blocked[seg[inside]] = True
+            test = test[~blocked]
+        # the rest: the exact test (reach = r decides `clearance >= r` exactly like any larger reach),
+        # in batches that bound the memory of the stripes of cells examined at once
+        cost = np.cumsum((dist[test] / res + 1.0) * (2 * r / res + 3.0))
+        start = 0
+        while start < len(test):
+            base = cost[start - 1] if start else 0.0
+            stop = max(int(np.searchsorted(cost, base + 2_000_000, side="right")), start + 1)
+            t = test[start:stop]
+            seen[t] = segments_clearance(self.grid, self.pts[i[t]], self.pts[j[t]], reach=r) >= r
+            start = stop
+        return np.vstack([i[seen], j[seen]])
+
+    # -- queries ------------------------------------------------------------------------------
+    def lower_neighbours(self) -> list[np.ndarray]:
+        """For every node j, the ascending indices i < j that it sees, j - 1 included."""
+        if self._lower is None:
+            i, j = self.pairs
+            order = np.lexsort((i, j))
+            i, j = i[order], j[order]
+            bounds = np.searchsorted(j, np.arange(self.n + 1))
+            self._lower = [np.append(i[bounds[k]:bounds[k + 1]], k - 1) if k else np.zeros(0, np.int64)
+                           for k in range(self.n)]
+        return self._lower
+
+    def farthest_upper(self) -> np.ndarray:
+        """For every node i, the largest j > i that it sees (i + 1 at least)."""
+        far = np.minimum(np.arange(self.n) + 1, self.n - 1)
+        if self.pairs.shape[1]:
+            np.maximum.at(far, self.pairs[0], self.pairs[1])
+        return far
+
+
+def direction_bin(angle: np.ndarray) -> np.ndarray:
+    """Sector 0..BINS-1 of directions (radians); sector b is centred on b w, w = 2 pi / BINS, so
+    the four axis directions are sector centres."""
+    w = 2 * np.pi / BINS
+    return np.floor(np.asarray(angle) / w + 0.5).astype(np.int64) % BINS
+
+
+def _sector_masks(theta: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """uint64 masks of the sectors lying wholly inside the open cones (theta - alpha, theta + alpha)."""
+    w = 2 * np.pi / BINS
+    b_lo = np.floor((theta - alpha) / w + 0.5).astype(np.int64) + 1
+    b_hi = np.ceil((theta + alpha) / w - 0.5).astype(np.int64) - 1
+    count = np.clip(b_hi - b_lo + 1, 0, BINS)
+    base = np.where(count >= BINS, ~np.uint64(0),
+                    (np.uint64(1) << np.minimum(count, BINS - 1).astype(np.uint64)) - np.uint64(1))
+    shift = (b_lo % BINS).astype(np.uint64)
+    back = ((BINS - shift) % BINS).astype(np.uint64)
+    rotated = np.where(shift == 0, base, (base << shift) | (base >> back))
+    return np.where(count > 0, rotated, np.uint64(0))
+
+
+# ring edges of the depth ladder, in cells: a sector first covered by a disc at distance delta gets
+# the depth of the smallest edge >= delta
+_RING_EDGES = np.unique(np.concatenate([np.arange(1.0, 33.0), np.round(32 * 1.25 ** np.arange(1, 40))]))
+
+
+def shadow_depths(grid: GridMap, points: np.ndarray, radius: float) -> np.ndarray:
+    """(N, BINS) depth of each direction sector around each point: nothing at that distance or
+    farther in the sector is seen with clearance `radius` (see the module docstring)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = len(pts)
+    res = grid.resolution
+    rings = np.zeros((n, len(_RING_EDGES)), dtype=np.uint64)
+    blind = np.zeros(n, dtype=bool)  # the point itself is closer than `radius`: it sees nothing
+    cell = np.floor((pts - np.asarray(grid.origin)) / res + 0.5).astype(np.int64)
+    # level 0: single cells around the point's cell, from a table of cones seen from the cell centre
+    offset = np.linalg.norm(pts - (cell * res + np.asarray(grid.origin)), axis=1)
+    shift = float(offset.max()) + 1e-12 * res if n else 0.0  # rays from the point are these, moved by < shift
+    rho = res / 2 + radius - _DISC_SHRINK * res - shift
+    off = np.arange(-WINDOW0, WINDOW0 + 1)
+    dx, dy = (a.ravel() for a in np.meshgrid(off, off))
+    delta = np.hypot(dx, dy) * res
+    inside = delta <= rho
+    alpha = np.arcsin(np.minimum(rho / np.maximum(delta, 1e-300), 1.0))
+    masks = _sector_masks(np.arctan2(dy, dx), np.where(inside, 0.0, alpha))
+    ring = np.searchsorted(_RING_EDGES, delta / res * (1 - 1e-12))
+    cols = np.nonzero(~inside)[0]
+    cols = cols[np.argsort(ring[cols], kind="stable")]  # window cells grouped by ring
+    starts = np.nonzero(np.r_[True, np.diff(ring[cols]) != 0])[0]
+    ring_of_group = ring[cols[starts]]
+    dx_c, dy_c, masks_c = dx[cols], dy[cols], masks[cols]
+    inside_cols = np.nonzero(inside)[0]
+    for s in range(0, n, 512):
+        cs = cell[s:s + 512]
+        blind[s:s + 512] |= _occupied(grid, cs[:, 0, None] + dx[None, inside_cols],
+                                      cs[:, 1, None] + dy[None, inside_cols]).any(axis=1)
+        occ = _occupied(grid, cs[:, 0, None] + dx_c[None, :], cs[:, 1, None] + dy_c[None, :])
+        hit = np.where(occ, masks_c[None, :], np.uint64(0))
+        rings[s:s + 512, ring_of_group] = np.bitwise_or.reduceat(hit, starts, axis=1)
+    # coarser levels: wholly occupied blocks of side 2^L, cones computed from each point
+    side = 8
+    table = None
+    while side * res <= BLOCK_SPAN_M and side * WINDOW_BLOCKS > WINDOW0:
+        if table is None:
+            table = _SummedArea(grid)
+        bx = np.floor((cell + 0.5) / side).astype(np.int64)  # block of the point's cell
+        o = np.arange(-WINDOW_BLOCKS, WINDOW_BLOCKS + 1)
+        ox, oy = (a.ravel() for a in np.meshgrid(o, o))
+        gx = bx[:, 0, None] + ox[None, :]
+        gy = bx[:, 1, None] + oy[None, :]
+        full = table.full_blocks(gx, gy, side)
+        node, slot = np.nonzero(full)
+        if len(node):
+            cx = grid.origin[0] + (gx[node, slot] * side + (side - 1) / 2) * res
+            cy = grid.origin[1] + (gy[node, slot] * side + (side - 1) / 2) * res
+            rho_b = side * res / 2 + radius - _DISC_SHRINK * res
+            ddx, ddy = cx - pts[node, 0], cy - pts[node, 1]
+            dist = np.hypot(ddx, ddy)
+            ins = dist <= rho_b
+            blind[node[ins]] = True
+            a = np.arcsin(np.minimum(rho_b / np.maximum(dist, 1e-300), 1.0))
+            m = _sector_masks(np.arctan2(ddy, ddx), np.where(ins, 0.0, a))
+            g = np.minimum(np.searchsorted(_RING_EDGES, dist / res * (1 - 1e-12)), len(_RING_EDGES) - 1)
+            np.bitwise_or.at(rings, (node, g), m)
+        side *= 2
+    depth = np.full((n, BINS), np.inf)
+    covered = np.zeros(n, dtype=np.uint64)
+    bit = np.arange(BINS, dtype=np.uint64)
+    for g in np.nonzero(rings.any(axis=0))[0]:
+        new = rings[:, g] & ~covered
+        rows = np.nonzero(new)[0]
+        if len(rows):
+            bits = ((new[rows, None] >> bit[None, :]) & np.uint64(1)).astype(bool)
+            sub = depth[rows]
+            sub[bits] = _RING_EDGES[g] * res * (1 + 1e-12) + _DEPTH_GROW * res
+            depth[rows] = sub
+            covered |= rings[:, g]
+    _bound_open_sectors(grid, pts, radius, depth)
+    depth[blind] = 0.0
+    return depth
+
+
+def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np.ndarray) -> None:
+    """Bound sectors that no single disc of the windows covers by several discs: march SUB_RAYS
+    rays across the sector (its two edges included) to the first occupied cell each one meets
+    (a sample inside an occupied square, or outside the map), up to RAY_REACH cells. If the
+    cones of the discs met cover the whole sector, nothing in it is seen beyond the farthest of
+    them. Rays that meet nothing leave the sector unbounded."""
+    node, sector = np.nonzero(np.isinf(depth))
+    if not len(node):
+        return
+    res = grid.resolution
+    w = 2 * np.pi / BINS
+    frac = np.linspace(-0.5, 0.5, SUB_RAYS)
+    theta = (sector[:, None] + frac[None, :]) * w  # (P, K)
+    ray_node = np.repeat(node, SUB_RAYS)
+    ux, uy = np.cos(theta).ravel(), np.sin(theta).ravel()
+    px, py = pts[ray_node, 0], pts[ray_node, 1]
+    hit_x = np.full(len(ux), np.nan)
+    hit_y = np.full(len(ux), np.nan)
+    alive = np.arange(len(ux))
+    step = res * RAY_STEP
+    chunk = 16
+    for first in range(1, int(RAY_REACH / RAY_STEP) + 1, chunk):
+        if not len(alive):
+            break
+        t = (np.arange(first, first + chunk) * step)[None, :]
+        x = px[alive, None] + t * ux[alive, None]
+        y = py[alive, None] + t * uy[alive, None]
+        cx = np.floor((x - grid.origin[0]) / res + 0.5).astype(np.int64)
+        cy = np.floor((y - grid.origin[1]) / res + 0.5).astype(np.int64)
+        occ = _occupied(grid, cx, cy)
+        got = occ.any(axis=1)
+        k = occ.argmax(axis=1)[got]
+        rows = alive[got]
+        hit_x[rows] = cx[got, k] * res + grid.origin[0]  # centre of the occupied cell met
+        hit_y[rows] = cy[got, k] * res + grid.origin[1]
+        alive = alive[~got]
+    hx = hit_x.reshape(-1, SUB_RAYS)
+    hy = hit_y.reshape(-1, SUB_RAYS)
+    ok = ~np.isnan(hx).any(axis=1)
+    if not ok.any():
+        return
+    node, sector, hx, hy = node[ok], sector[ok], hx[ok], hy[ok]
+    rho = res / 2 + radius - _DISC_SHRINK * res
+    dx, dy = hx - pts[node, 0, None], hy - pts[node, 1, None]
+    delta = np.hypot(dx, dy)
+    alpha = np.arcsin(np.minimum(rho / np.maximum(delta, 1e-300), 1.0))
+    centre = sector * w
+    rel = _wrap(np.arctan2(dy, dx) - centre[:, None])  # cone centres relative to the sector centre
+    lo, hi = rel - alpha, rel + alpha
+    order = np.argsort(lo, axis=1)
+    lo = np.take_along_axis(lo, order, axis=1)
+    hi = np.maximum.accumulate(np.take_along_axis(hi, order, axis=1), axis=1)
+    # the union of the cones covers [-w/2, w/2] iff it starts before -w/2, has no gap, and ends after w/2
+    gapless = (lo[:, 1:] < hi[:, :-1]).all(axis=1)
+    covered = (lo[:, 0] < -w / 2) & (hi[:, -1] > w / 2) & gapless & (alpha < np.pi / 2).all(axis=1)
+    depth[node[covered], sector[covered]] = delta[covered].max(axis=1) + _DEPTH_GROW * res
+
+
+def _occupied(grid: GridMap, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """Occupancy of cells (gx, gy); cells outside the map are occupied (the border is a wall)."""
+    inside = (gx >= 0) & (gx < grid.width) & (gy >= 0) & (gy < grid.height)
+    flat = np.clip(gy, 0, grid.height - 1) * grid.width + np.clip(gx, 0, grid.width - 1)
+    return grid.occupancy.ravel().take(flat) | ~inside
+
+
+class _SummedArea:
+    """Occupied-cell counts of any block in O(1), over the map padded by the outside (occupied)."""
+
+    def __init__(self, grid: GridMap):
+        self.pad = 64
+        occ = np.pad(grid.occupancy, self.pad, constant_values=True).astype(np.int32)
+        self.sat = np.zeros((occ.shape[0] + 1, occ.shape[1] + 1), dtype=np.int32)
+        np.cumsum(np.cumsum(occ, axis=0), axis=1, out=self.sat[1:, 1:])
+        self.shape = occ.shape
+
+    def full_blocks(self, bx: np.ndarray, by: np.ndarray, side: int) -> np.ndarray:
+        """Is block (bx, by) of side `side` (cells bx side .. bx side + side - 1) wholly occupied?"""
+        x0 = np.clip(bx * side + self.pad, 0, self.shape[1])
+        y0 = np.clip(by * side + self.pad, 0, self.shape[0])
+        x1 = np.clip(bx * side + side + self.pad, 0, self.shape[1])
+        y1 = np.clip(by * side + side + self.pad, 0, self.shape[0])
+        area = (x1 - x0) * (y1 - y0)
+        count = self.sat[y1, x1] - self.sat[y0, x1] - self.sat[y1, x0] + self.sat[y0, x0]
+        # a block reaching beyond the padding lies wholly outside the map there: occupied
+        return (count == area) | (area < side * side)
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
