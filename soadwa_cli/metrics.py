@@ -56,13 +56,38 @@ METRIC_NAMES = ("path_points", "turning_points", "nonsmooth_turning_points", "to
 
 
 def _dedupe(points: np.ndarray, min_segment: float) -> np.ndarray:
-    keep = [0]
-    for i in range(1, len(points)):
-        if np.hypot(*(points[i] - points[keep[-1]])) >= min_segment:
-            keep.append(i)
-    if len(keep) > 1 and keep[-1] != len(points) - 1:
-        keep[-1] = len(points) - 1  # always end exactly at the last point
-    return points[keep]
+    """Drop each point closer than `min_segment` to the last point kept (the goal always stays).
+
+    While the last point kept is the previous one, a point is kept exactly when its step is long
+    enough, so those stretches are read off the steps at once; only after a short step is the
+    distance to the last kept point followed point by point."""
+    n = len(points)
+    if n < 2:
+        return points
+    step = np.hypot(*np.diff(points, axis=0).T)  # step[i - 1]: from point i - 1 to point i
+    short = np.flatnonzero(step < min_segment) + 1  # points whose own step is too short
+    if not len(short):
+        return points
+    keep = np.ones(n, dtype=bool)
+    i = int(short[0])
+    while i < n:
+        last = i - 1  # kept: the stretch before i had long steps only
+        keep[i] = False
+        i += 1
+        while i < n and np.hypot(*(points[i] - points[last])) < min_segment:
+            keep[i] = False
+            i += 1
+        if i >= n:
+            break
+        # point i is kept (far enough from `last`); the next short step starts the next search
+        nxt = np.searchsorted(short, i + 1)
+        if nxt >= len(short):
+            break
+        i = int(short[nxt])
+    idx = np.flatnonzero(keep)
+    if len(idx) > 1 and idx[-1] != n - 1:
+        idx[-1] = n - 1  # always end exactly at the last point
+    return points[idx]
 
 
 def vertex_turns(points: np.ndarray, thresholds: MetricThresholds) -> tuple[np.ndarray, np.ndarray]:
