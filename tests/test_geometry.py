@@ -148,3 +148,55 @@ def test_reach_caps_the_distance():
     empty = GridMap(np.zeros((20, 20), bool))
     assert segment_clearance(empty, (9.0, 9.0), (10.0, 10.0), reach=3.0) == 3.0
     assert point_clearance(empty, np.array([[9.5, 9.5]]), reach=2.0)[0] == 2.0
+
+
+# ----------------------------------------------------------------------------- local = brute force, float for float
+
+def _random_grid(rng) -> GridMap:
+    w, h = rng.integers(1, 16, size=2)
+    res = float(rng.choice([1.0, 0.5, 0.05, 2.0]))
+    return GridMap(rng.random((h, w)) < rng.uniform(0, 0.6), resolution=res, origin=tuple(rng.uniform(-2, 2, 2)))
+
+
+def test_local_clearance_equals_brute_force_exactly():
+    """point_clearance / segments_clearance look only at nearby cells; the minimum over them must
+    be the very float the brute force over every occupied square gives (same kernels), for points
+    inside and outside the map, long and short and axis-parallel segments and several reaches."""
+    import planning_reference as ref
+
+    rng = np.random.default_rng(0)
+    for _ in range(600):
+        grid = _random_grid(rng)
+        xmin, xmax, ymin, ymax = grid.bounds
+        res = grid.resolution
+        p = rng.uniform([xmin - res, ymin - res], [xmax + res, ymax + res], size=(12, 2))
+        kind = rng.integers(0, 3)
+        if kind == 0:
+            q = rng.uniform([xmin - res, ymin - res], [xmax + res, ymax + res], size=(12, 2))
+        elif kind == 1:
+            q = p + rng.normal(0, 0.3 * res, size=(12, 2))
+        else:
+            q = p.copy()
+            q[:, 0] += rng.uniform(-3, 3, 12) * res
+        reach = float(rng.choice([0.3, 1.35, 3.0, 50.0])) * res
+        assert np.array_equal(segments_clearance(grid, p, q, reach), ref.segments_clearance(grid, p, q, reach))
+        assert np.array_equal(point_clearance(grid, p, reach), ref.point_clearance(grid, p, reach))
+
+
+def test_segment_clearance_is_symmetric():
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        grid = _random_grid(rng)
+        xmin, xmax, ymin, ymax = grid.bounds
+        p, q = rng.uniform([xmin, ymin], [xmax, ymax], size=(2, 8, 2))
+        assert np.array_equal(segments_clearance(grid, p, q), segments_clearance(grid, q, p))
+
+
+def test_point_clearance_runs_of_points_in_one_cell():
+    """Consecutive points in the same cell share one look-up (a sampled curve): same answers."""
+    import planning_reference as ref
+
+    grid = GridMap(np.random.default_rng(2).random((20, 20)) < 0.25)
+    t = np.linspace(0, 1, 2000)[:, None]
+    curve = np.array([1.0, 2.0]) + t * np.array([15.0, 9.0]) + 0.3 * np.sin(t * 20)
+    assert np.array_equal(point_clearance(grid, curve, 1.3), ref.point_clearance(grid, curve, 1.3))
