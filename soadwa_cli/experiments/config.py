@@ -10,7 +10,7 @@ from __future__ import annotations
 import unicodedata
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Literal, Sequence
 
 from soadwa_cli.experiments import schema
 from soadwa_cli.errors import InputError, short
@@ -125,6 +125,7 @@ class ExperimentConfig:
     keep_trajectories: int = field(default=3, metadata={"min": 0})  # trials per scenario kept for figures
     source: str = field(default="", compare=False)
     base_dir: str = field(default=".", compare=False)
+    sets: tuple[str, ...] = field(default=(), compare=False)  # the --set KEY=VALUE changes, for the manifest
 
     def scenario_algorithms(self, sc: ScenarioConfig) -> list[str]:
         """The algorithms that run in `sc`: global-only planners only where the map is all there is."""
@@ -183,19 +184,28 @@ def resolve_config_path(value: str | Path) -> Path:
     return resolve_path(value, "configs", (".yaml", ".yml"))
 
 
-def load_config(path: str | Path, validate_maps: bool = True) -> ExperimentConfig:
-    """Read, validate and type a scenario config (a path, or a bundled config's name)."""
+def load_config(path: str | Path, validate_maps: bool = True, overrides: Sequence[str] = ()) -> ExperimentConfig:
+    """Read, validate and type a scenario config (a path, or a bundled config's name).
+
+    `overrides` are ``KEY=VALUE`` changes (``--set``, see :mod:`soadwa_cli.experiments.overrides`),
+    applied before validation: a change is checked exactly like the same key in the file.
+    """
+    from soadwa_cli.experiments.overrides import apply_sets
     from soadwa_cli.experiments.registry import check_algorithm_names
 
     path = resolve_config_path(path)
     data = read_yaml(path)
     data = _expand_scenario_names(data, path)
+    if overrides:
+        data = apply_sets(data, overrides)
     data = apply_profile(data, str(path))
-    cfg = schema.build(ExperimentConfig, {k: v for k, v in data.items() if k not in ("source", "base_dir")},
-                       "", str(path))
-    if "source" in data or "base_dir" in data:
-        raise InputError("unknown key 'source'" if "source" in data else "unknown key 'base_dir'", source=str(path))
-    cfg = replace(cfg, name=cfg.name or path.stem, source=str(path), base_dir=str(path.parent.resolve()))
+    internal = ("source", "base_dir", "sets")
+    cfg = schema.build(ExperimentConfig, {k: v for k, v in data.items() if k not in internal}, "", str(path))
+    for key in internal:
+        if key in data:
+            raise InputError(f"unknown key '{key}'", source=str(path))
+    cfg = replace(cfg, name=cfg.name or path.stem, source=str(path), base_dir=str(path.parent.resolve()),
+                  sets=tuple(overrides))
     check_name(cfg.name, "name", str(path))
     if not cfg.scenarios:
         raise InputError("key 'scenarios': needs at least one scenario", source=str(path))
