@@ -6,7 +6,15 @@
 both orthogonal neighbours are free (no cutting of an obstacle corner). Ties in f are broken by
 smaller h, then by the smaller flat cell index, so the same map always gives the same path.
 The open list is a binary heap with lazy deletion; g-values, parents and the closed set live in
-flat Python lists indexed by ``y * width + x``.
+flat Python lists indexed by ``y * width + x``. The heuristic is ``sqrt(dx*dx + dy*dy)`` of the
+exact integer offsets (correctly rounded: the same value as ``math.hypot``, and the value the
+compiled kernel computes).
+
+:func:`astar_python` is that reference. :func:`astar_compiled` runs the same search in a numba
+kernel (:mod:`soadwa_cli.kernels`, the optional ``soadwa[fast]`` extra) and returns the same
+result: the same path, cost and expansion count (tested on hundreds of random grids).
+:func:`astar` picks the kernel on maps of at least ``accel.COMPILED_MIN_CELLS`` cells when numba
+is installed, and the reference otherwise.
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ from enum import Enum
 
 import numpy as np
 
+from soadwa_cli.accel import kernels, use_compiled
 from soadwa_cli.grids.grid import Cell, GridMap
 
 
@@ -48,7 +57,55 @@ _SQRT2 = math.sqrt(2.0)
 
 def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
           blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
-    """Shortest grid path from `start` to `goal`.
+    """Shortest grid path from `start` to `goal` (see :func:`astar_python`).
+
+    The compiled kernel runs on maps of at least ``COMPILED_MIN_CELLS`` cells when numba is
+    installed; it gives the same result as the reference, only faster.
+    """
+    if use_compiled(grid.width * grid.height):
+        return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight)
+    return astar_python(grid, start, goal, connectivity, blocked, prefer_straight)
+
+
+def _checked_start(grid: GridMap, start: Cell, goal: Cell, connectivity: int, blocked, t0: float):
+    """The occupancy to plan on, or the result of a search that cannot start."""
+    if connectivity not in (4, 8):
+        raise ValueError("connectivity must be 4 or 8")
+    occ_arr = grid.occupancy if blocked is None else np.asarray(blocked, dtype=bool)
+    for cell in (start, goal):
+        if not grid.in_bounds(cell):
+            return occ_arr, _result(PlanStatus.OUT_OF_MAP, t0)
+    if occ_arr[start[1], start[0]]:
+        return occ_arr, _result(PlanStatus.START_BLOCKED, t0)
+    if occ_arr[goal[1], goal[0]]:
+        return occ_arr, _result(PlanStatus.GOAL_BLOCKED, t0)
+    return occ_arr, None
+
+
+def _result(status: PlanStatus, t0: float, cells=(), cost=math.inf, expanded=0) -> AStarResult:
+    return AStarResult(status, tuple(cells), cost, expanded, time.thread_time() - t0)
+
+
+def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
+                   blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
+    """:func:`astar_python` in a numba kernel (raises ImportError without numba)."""
+    t0 = time.thread_time()
+    occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
+    if early is not None:
+        return early
+    width = grid.width
+    found, cost, flat, expanded = kernels().astar_grid(
+        np.ascontiguousarray(occ_arr, dtype=np.bool_).ravel(), width, grid.height,
+        start[1] * width + start[0], goal[1] * width + goal[0], connectivity == 8, bool(prefer_straight))
+    if not found:
+        return _result(PlanStatus.NO_PATH, t0, expanded=int(expanded))
+    ys, xs = np.divmod(flat, width)
+    return _result(PlanStatus.FOUND, t0, zip(xs.tolist(), ys.tolist()), float(cost), int(expanded))
+
+
+def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
+                 blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
+    """Shortest grid path from `start` to `goal`: the pure-Python reference.
 
     `blocked` overrides the occupancy (for example the grid inflated by the robot radius).
     With `prefer_straight`, every cell also carries the number of turns of its best path so far;
@@ -56,22 +113,14 @@ def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     the straighter of equally short paths (greedily, cell by cell: it is not a full minimum-turn
     search over headings). The cost is optimal either way.
     """
-    if connectivity not in (4, 8):
-        raise ValueError("connectivity must be 4 or 8")
     t0 = time.thread_time()
-    occ_arr = grid.occupancy if blocked is None else np.asarray(blocked, dtype=bool)
+    occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
+    if early is not None:
+        return early
     width, height = grid.width, grid.height
 
     def done(status: PlanStatus, cells=(), cost=math.inf, expanded=0) -> AStarResult:
-        return AStarResult(status, tuple(cells), cost, expanded, time.thread_time() - t0)
-
-    for cell in (start, goal):
-        if not grid.in_bounds(cell):
-            return done(PlanStatus.OUT_OF_MAP)
-    if occ_arr[start[1], start[0]]:
-        return done(PlanStatus.START_BLOCKED)
-    if occ_arr[goal[1], goal[0]]:
-        return done(PlanStatus.GOAL_BLOCKED)
+        return _result(status, t0, cells, cost, expanded)
 
     occ = occ_arr.ravel().tolist()
     n = width * height
@@ -83,13 +132,13 @@ def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     turns = [0] * n  # turns along the current best path (used by prefer_straight)
     closed = [False] * n
     g[s] = 0.0
-    h0 = math.hypot(start[0] - gx, start[1] - gy)
+    h0 = math.sqrt((start[0] - gx) ** 2 + (start[1] - gy) ** 2)
     heap = [(h0, h0, s)]
     moves = [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0)]
     if connectivity == 8:
         moves += [(1, 1, _SQRT2), (-1, 1, _SQRT2), (1, -1, _SQRT2), (-1, -1, _SQRT2)]
     expanded = 0
-    hypot = math.hypot
+    sqrt = math.sqrt
     push, pop = heapq.heappush, heapq.heappop
     while heap:
         _, _, cur = pop(heap)
@@ -115,7 +164,8 @@ def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
                 g[nb] = ng
                 parent[nb] = cur
                 turns[nb] = nt
-                h = hypot(nx - gx, ny - gy)
+                ex, ey = nx - gx, ny - gy
+                h = sqrt(ex * ex + ey * ey)
                 push(heap, (ng + h, h, nb))
             elif prefer_straight and nt < turns[nb] and abs(ng - g[nb]) < 1e-9:
                 parent[nb] = cur  # same cost, fewer turns

@@ -1,0 +1,39 @@
+"""Optional compiled kernels (numba, the ``soadwa[fast]`` extra) and when to use them.
+
+The pure-Python / scipy code next to each kernel is the tested reference; a kernel gives the very
+same answers (the same A* path and expansion count, bit-identical geodesic distances), only
+faster on large maps. Without numba everything still works through the reference code.
+
+numba is imported only when a kernel is first needed, and only for maps of at least
+:data:`COMPILED_MIN_CELLS` cells: importing numba and loading the cached machine code costs about
+0.5 s per process, more than the pure-Python A* spends on a map of that size, and far more than
+the whole 30 x 30 planning of a trial (so the worker processes of the article's experiments never
+import it). The kernels are compiled once per machine and cached on disk (``cache=True``); the
+very first call on a fresh installation compiles them (a few seconds).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from functools import lru_cache
+
+COMPILED_MIN_CELLS = 100_000  # about 316 x 316; see the module docstring
+INSTALL_HINT = "pip install 'soadwa[fast]' (numba) for the compiled A* and geodesic kernels"
+
+
+@lru_cache(maxsize=1)
+def numba_available() -> bool:
+    """Is numba installed? (Found without importing it.)"""
+    return importlib.util.find_spec("numba") is not None
+
+
+def use_compiled(cells: int) -> bool:
+    """Use the compiled kernels for a map of `cells` cells?"""
+    return cells >= COMPILED_MIN_CELLS and numba_available()
+
+
+def kernels():
+    """The kernel module (imports numba; raises ImportError without it)."""
+    from soadwa_cli import kernels as module
+
+    return module

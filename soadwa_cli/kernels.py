@@ -1,0 +1,332 @@
+"""numba kernels: the grid A* inner loop and the grid Dijkstra of the geodesic distance.
+
+Import this module only through :func:`soadwa_cli.accel.kernels` (it imports numba). Each kernel
+mirrors a reference implementation step by step and gives identical answers:
+
+* :func:`astar_grid` is :func:`soadwa_cli.global_planning.astar.astar_python`: the same moves in
+  the same order, the same float operations (``h = sqrt(dx*dx + dy*dy)`` of exact integers), and
+  a binary heap ordered by the same key (f, then h, then the flat index). A min-heap pops the
+  same sequence of keys whatever its layout, so every expansion, parent and turn count matches.
+* :func:`grid_dijkstra` is scipy's Dijkstra on the graph of
+  :func:`soadwa_cli.sim.episode.geodesic_to_goal`. Dijkstra's result does not depend on the order
+  of equal keys: each distance is the minimum, over the neighbours settled before it, of
+  ``dist[u] + w`` in float64, so the distances are bit-identical; the kernel only never stores
+  the graph (8 bytes a cell instead of about 200).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+# The open list of the A* kernel. The reference pops the smallest (f, h, flat index) from a binary
+# heap; the kernel pops the same key sequence from a bucket queue, which is faster:
+#
+# * the tie key (h, index) is packed as ``t = (dx*dx + dy*dy) << 32 | index``: h = sqrt(dx^2 + dy^2)
+#   is strictly increasing in the integer dx^2 + dy^2 (distinct integers below 2^31 have distinct
+#   square roots in float64), so (f, t) orders exactly like (f, h, index);
+# * entries go to bucket ``int((f - f_start) * BUCKETS_PER_CELL)``, kept in a ring of slots (a push
+#   never lands more than 2 sqrt(2) cells of f beyond the key being expanded, the step cost plus
+#   the change of h, so the ring never wraps onto a live bucket); a slot holds SLOT entries and
+#   spills the rest into a linked overflow pool;
+# * the current bucket is a small array sorted in descending (f, t) order and popped from its
+#   end; a push into the current bucket or an earlier one (f rounding can put a key a hair below
+#   the one just expanded) is inserted into it in order. So the current array always holds every
+#   key of buckets <= the current one, and every other key is larger: each pop is the global min.
+BUCKETS_PER_CELL = 256.0
+SLOT = 8
+
+
+@njit(cache=True, inline="always")
+def _lt(f1, t1, f2, t2):
+    return f1 < f2 or (f1 == f2 and t1 < t2)
+
+
+@njit(cache=True)
+def _grow(arr, size):
+    out = np.empty(2 * size, arr.dtype)
+    out[:size] = arr[:size]
+    return out
+
+
+@njit(cache=True)
+def _sort_descending(cf, ct, m):
+    """Sort the first m (f, t) pairs in descending order, in place."""
+    if m <= 32:  # insertion sort: buckets hold a few keys
+        for i in range(1, m):
+            f = cf[i]
+            t = ct[i]
+            j = i - 1
+            while j >= 0 and _lt(cf[j], ct[j], f, t):
+                cf[j + 1] = cf[j]
+                ct[j + 1] = ct[j]
+                j -= 1
+            cf[j + 1] = f
+            ct[j + 1] = t
+        return
+    by_t = np.argsort(ct[:m], kind="mergesort")
+    order = by_t[np.argsort(cf[:m][by_t], kind="mergesort")]  # stable: by f, then t
+    sf = cf[:m][order]
+    st = ct[:m][order]
+    for i in range(m):
+        cf[i] = sf[m - 1 - i]
+        ct[i] = st[m - 1 - i]
+
+
+@njit(cache=True)
+def astar_grid(occ, width, height, start, goal, diagonal, prefer_straight):
+    """A* on a flat occupancy (bool, y * width + x); returns (found, cost, path flat indices, expanded).
+
+    Needs width, height < 32768 (the packed tie key) and width * height < 2^31.
+    """
+    n = width * height
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int32)
+    turns = np.zeros(n, np.int32)
+    state = occ.astype(np.uint8)  # 0 open, 1 blocked, 2 closed
+    gx = goal % width
+    gy = goal // width
+    sqrt2 = math.sqrt(2.0)
+    mdx = np.array([1, -1, 0, 0, 1, -1, 1, -1])
+    mdy = np.array([0, 0, 1, -1, 1, 1, -1, -1])
+    mcost = np.array([1.0, 1.0, 1.0, 1.0, sqrt2, sqrt2, sqrt2, sqrt2])
+    n_moves = 8 if diagonal else 4
+    inv = BUCKETS_PER_CELL
+    ring = 1
+    while ring < 3.0 * sqrt2 * inv + 4.0:
+        ring *= 2
+    mask = ring - 1
+    bf = np.empty((ring, SLOT))
+    bt = np.empty((ring, SLOT), np.int64)
+    count = np.zeros(ring, np.int64)
+    spill = np.full(ring, -1, np.int64)  # head of each slot's overflow list
+    pf = np.empty(64)
+    pt = np.empty(64, np.int64)
+    pn = np.empty(64, np.int64)
+    free = -1
+    pool_used = 0
+    cf = np.empty(64)  # the current bucket, descending
+    ct = np.empty(64, np.int64)
+    queued = 0  # keys in the ring (not in the current bucket)
+
+    sx = start % width
+    sy = start // width
+    g[start] = 0.0
+    d2 = (sx - gx) * (sx - gx) + (sy - gy) * (sy - gy)
+    f0 = math.sqrt(float(d2))
+    bucket = 0
+    cf[0] = f0
+    ct[0] = (d2 << 32) | start
+    csize = 1
+    expanded = 0
+    while True:
+        if csize == 0:
+            if queued == 0:
+                break
+            while True:  # the next non-empty bucket
+                bucket += 1
+                slot = bucket & mask
+                if count[slot] > 0 or spill[slot] != -1:
+                    break
+            k = count[slot]
+            m = k
+            e = spill[slot]
+            while e != -1:
+                m += 1
+                e = pn[e]
+            if m > cf.shape[0]:
+                cap = cf.shape[0]
+                while cap < m:
+                    cap *= 2
+                cf = np.empty(cap)
+                ct = np.empty(cap, np.int64)
+            for i in range(k):
+                cf[i] = bf[slot, i]
+                ct[i] = bt[slot, i]
+            e = spill[slot]
+            i = k
+            while e != -1:
+                cf[i] = pf[e]
+                ct[i] = pt[e]
+                nxt = pn[e]
+                pn[e] = free
+                free = e
+                e = nxt
+                i += 1
+            count[slot] = 0
+            spill[slot] = -1
+            queued -= m
+            _sort_descending(cf, ct, m)
+            csize = m
+        csize -= 1
+        cur = ct[csize] & 0xFFFFFFFF
+        if state[cur] == 2:
+            continue
+        state[cur] = 2
+        expanded += 1
+        if cur == goal:
+            break
+        cy = cur // width
+        cx = cur - cy * width
+        gc = g[cur]
+        pc = parent[cur]
+        tc = turns[cur]
+        for mv in range(n_moves):
+            dx = mdx[mv]
+            dy = mdy[mv]
+            nx = cx + dx
+            ny = cy + dy
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+                continue
+            nb = ny * width + nx
+            if state[nb] != 0:
+                continue  # blocked or closed
+            if dx != 0 and dy != 0 and (occ[cy * width + nx] or occ[ny * width + cx]):
+                continue  # a diagonal that would cut an obstacle corner
+            ng = gc + mcost[mv]
+            nt = tc
+            if pc != -1 and pc != cur - (nb - cur):
+                nt += 1
+            if ng < g[nb]:
+                g[nb] = ng
+                parent[nb] = cur
+                turns[nb] = nt
+                ex = nx - gx
+                ey = ny - gy
+                e2 = ex * ex + ey * ey
+                f = ng + math.sqrt(float(e2))
+                t = (e2 << 32) | nb
+                bk = int((f - f0) * inv)
+                if bk <= bucket:  # into the current bucket, in order
+                    if csize == cf.shape[0]:
+                        cf = _grow(cf, csize)
+                        ct = _grow(ct, csize)
+                    j = csize - 1
+                    while j >= 0 and _lt(cf[j], ct[j], f, t):
+                        cf[j + 1] = cf[j]
+                        ct[j + 1] = ct[j]
+                        j -= 1
+                    cf[j + 1] = f
+                    ct[j + 1] = t
+                    csize += 1
+                else:
+                    slot = bk & mask
+                    k = count[slot]
+                    if k < SLOT:
+                        bf[slot, k] = f
+                        bt[slot, k] = t
+                        count[slot] = k + 1
+                    else:
+                        if free != -1:
+                            e = free
+                            free = pn[e]
+                        else:
+                            if pool_used == pf.shape[0]:
+                                pf = _grow(pf, pool_used)
+                                pt = _grow(pt, pool_used)
+                                pn = _grow(pn, pool_used)
+                            e = pool_used
+                            pool_used += 1
+                        pf[e] = f
+                        pt[e] = t
+                        pn[e] = spill[slot]
+                        spill[slot] = e
+                    queued += 1
+            elif prefer_straight and nt < turns[nb] and abs(ng - g[nb]) < 1e-9:
+                parent[nb] = cur  # same cost, fewer turns
+                turns[nb] = nt
+    if state[goal] != 2:
+        return False, np.inf, np.empty(0, np.int64), expanded
+    length = 1
+    cur = goal
+    while parent[cur] != -1:
+        cur = parent[cur]
+        length += 1
+    path = np.empty(length, np.int64)
+    cur = goal
+    for k in range(length - 1, -1, -1):
+        path[k] = cur
+        cur = parent[cur]
+    return True, g[goal], path, expanded
+
+
+@njit(cache=True)
+def grid_dijkstra(free, width, height, source):
+    """8-connected grid Dijkstra (diagonals need both orthogonal neighbours free) from `source`.
+
+    Distances in cells (float64, inf where unreachable); edges join free cells only, as in
+    the sparse graph of the reference, so an occupied source reaches nothing but itself.
+    """
+    n = width * height
+    dist = np.full(n, np.inf)
+    done = np.zeros(n, np.bool_)
+    sqrt2 = math.sqrt(2.0)
+    mdx = np.array([1, -1, 0, 0, 1, -1, 1, -1])
+    mdy = np.array([0, 0, 1, -1, 1, 1, -1, -1])
+    mcost = np.array([1.0, 1.0, 1.0, 1.0, sqrt2, sqrt2, sqrt2, sqrt2])
+    cap = 1024
+    hd = np.empty(cap)
+    hi = np.empty(cap, np.int64)
+    dist[source] = 0.0
+    hd[0] = 0.0
+    hi[0] = source
+    size = 1
+    while size > 0:
+        cur = hi[0]
+        dcur = hd[0]
+        size -= 1
+        if size > 0:
+            ld, li = hd[size], hi[size]
+            pos = 0
+            while True:
+                child = 2 * pos + 1
+                if child >= size:
+                    break
+                right = child + 1
+                if right < size and hd[right] < hd[child]:
+                    child = right
+                if hd[child] < ld:
+                    hd[pos], hi[pos] = hd[child], hi[child]
+                    pos = child
+                else:
+                    break
+            hd[pos], hi[pos] = ld, li
+        if done[cur] or dcur > dist[cur]:
+            continue
+        done[cur] = True
+        if not free[cur]:
+            continue
+        cy = cur // width
+        cx = cur - cy * width
+        for m in range(8):
+            dx = mdx[m]
+            dy = mdy[m]
+            nx = cx + dx
+            ny = cy + dy
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+                continue
+            nb = ny * width + nx
+            if done[nb] or not free[nb]:
+                continue
+            if dx != 0 and dy != 0 and not (free[cy * width + nx] and free[ny * width + cx]):
+                continue
+            nd = dcur + mcost[m]
+            if nd < dist[nb]:
+                dist[nb] = nd
+                if size == hd.shape[0]:
+                    hd = _grow(hd, size)
+                    hi = _grow(hi, size)
+                pos = size
+                size += 1
+                while pos > 0:
+                    up = (pos - 1) >> 1
+                    if nd < hd[up]:
+                        hd[pos], hi[pos] = hd[up], hi[up]
+                        pos = up
+                    else:
+                        break
+                hd[pos], hi[pos] = nd, nb
+    return dist

@@ -1,0 +1,137 @@
+"""The compiled A* kernel against the pure-Python reference: the same path cell for cell, the
+same cost and the same expansion count, on hundreds of seeded random grids of several sizes, in
+both connectivities, with and without the straight tie-break; the failure statuses; the dispatch
+rule (compiled only on large maps, the reference without numba)."""
+
+from __future__ import annotations
+
+import importlib
+import math
+
+import numpy as np
+import pytest
+
+from soadwa_cli import accel
+from soadwa_cli.global_planning.astar import PlanStatus, astar, astar_compiled, astar_python
+from soadwa_cli.grids.grid import GridMap
+
+astar_module = importlib.import_module("soadwa_cli.global_planning.astar")
+numba = pytest.importorskip("numba")
+
+
+def _grid_case(rng: np.random.Generator, width: int, height: int, density: float):
+    occ = rng.random((height, width)) < density
+    free = np.argwhere(~occ)
+    if len(free) < 2:
+        occ[0, 0] = occ[-1, -1] = False
+        free = np.argwhere(~occ)
+    (sy, sx), (gy, gx) = free[rng.choice(len(free), size=2, replace=len(free) < 2)]
+    if rng.random() < 0.3:  # far corners: long searches with many ties
+        sx, sy, gx, gy = 0, 0, width - 1, height - 1
+        occ[0, 0] = occ[-1, -1] = False
+    return GridMap(occ), (int(sx), int(sy)), (int(gx), int(gy))
+
+
+def _same(a, b) -> None:
+    assert a.status is b.status
+    assert a.cells == b.cells
+    assert a.cost == b.cost
+    assert a.expanded == b.expanded
+
+
+# sizes: tiny, the article's 30 x 30, oblong, and a few larger ones; 4 settings each
+SIZES = [(w, h) for w in (1, 2, 5, 9, 16) for h in (1, 3, 8, 15)] + [(30, 30)] * 20 + [(57, 23), (23, 57)] * 5 \
+    + [(80, 80)] * 6 + [(150, 120)] * 2
+
+
+@pytest.mark.parametrize("connectivity", [4, 8])
+@pytest.mark.parametrize("prefer_straight", [False, True])
+def test_compiled_equals_reference_on_random_grids(connectivity, prefer_straight):
+    rng = np.random.default_rng(1000 + connectivity + 10 * prefer_straight)
+    n_found = 0
+    for i, (w, h) in enumerate(SIZES * 2):  # 192 grids per setting, 768 in all
+        grid, start, goal = _grid_case(rng, w, h, float(rng.choice([0.0, 0.1, 0.2, 0.3, 0.45])))
+        ref = astar_python(grid, start, goal, connectivity, prefer_straight=prefer_straight)
+        fast = astar_compiled(grid, start, goal, connectivity, prefer_straight=prefer_straight)
+        _same(ref, fast)
+        n_found += ref.found
+    assert n_found > 60  # many searches find a path: the comparison covers real paths
+
+
+@pytest.mark.parametrize("connectivity", [4, 8])
+def test_compiled_equals_reference_with_an_inflated_override(connectivity):
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        grid, start, goal = _grid_case(rng, 40, 40, 0.1)
+        blocked = grid.inflated(0.8)
+        blocked[start[1], start[0]] = blocked[goal[1], goal[0]] = False
+        for ps in (False, True):
+            _same(astar_python(grid, start, goal, connectivity, blocked, ps),
+                  astar_compiled(grid, start, goal, connectivity, blocked, ps))
+
+
+def test_compiled_equals_reference_on_an_open_grid_full_of_ties():
+    grid = GridMap(np.zeros((60, 60), bool))
+    for connectivity in (4, 8):
+        for ps in (False, True):
+            _same(astar_python(grid, (0, 0), (59, 59), connectivity, prefer_straight=ps),
+                  astar_compiled(grid, (0, 0), (59, 59), connectivity, prefer_straight=ps))
+            _same(astar_python(grid, (30, 5), (31, 50), connectivity, prefer_straight=ps),
+                  astar_compiled(grid, (30, 5), (31, 50), connectivity, prefer_straight=ps))
+
+
+@pytest.mark.parametrize("start, goal, status", [
+    ((0, 0), (0, 0), PlanStatus.FOUND),
+    ((1, 1), (0, 0), PlanStatus.START_BLOCKED),
+    ((0, 0), (1, 1), PlanStatus.GOAL_BLOCKED),
+    ((-1, 0), (0, 0), PlanStatus.OUT_OF_MAP),
+    ((0, 0), (9, 0), PlanStatus.OUT_OF_MAP),
+    ((0, 0), (4, 4), PlanStatus.NO_PATH),
+])
+@pytest.mark.parametrize("connectivity", [4, 8])
+def test_compiled_failure_statuses(start, goal, status, connectivity):
+    occ = np.zeros((5, 5), bool)
+    occ[1, 1] = True
+    occ[3, :] = True  # a wall cuts the top row off
+    grid = GridMap(occ)
+    ref = astar_python(grid, start, goal, connectivity)
+    fast = astar_compiled(grid, start, goal, connectivity)
+    assert fast.status is status
+    _same(ref, fast)
+    with pytest.raises(ValueError):
+        astar_compiled(grid, (0, 0), (2, 2), connectivity=6)
+
+
+def test_the_heuristic_is_math_hypot():
+    """The reference computes h as sqrt(dx*dx + dy*dy) of the exact integer offsets (what the
+    kernel computes); on every offset of a 1000 x 1000 map that is math.hypot, bit for bit."""
+    dy = np.arange(1000)
+    for dx in range(0, 1000, 7):
+        exact = np.sqrt(float(dx * dx) + (dy * dy).astype(float))
+        assert exact.tolist() == [math.hypot(dx, int(y)) for y in dy]
+
+
+def test_astar_dispatches_on_map_size(monkeypatch):
+    calls = []
+    monkeypatch.setattr(astar_module, "astar_compiled", lambda *a, **k: calls.append("compiled") or astar_python(*a, **k))
+    small = GridMap(np.zeros((30, 30), bool))
+    astar(small, (0, 0), (29, 29))
+    assert calls == []  # below the threshold: the reference, no numba import
+    side = int(math.ceil(math.sqrt(accel.COMPILED_MIN_CELLS)))
+    big = GridMap(np.zeros((side, side), bool))
+    astar(big, (0, 0), (5, 5))
+    assert calls == ["compiled"]
+    monkeypatch.setattr(accel, "numba_available", lambda: False)
+    astar(big, (0, 0), (5, 5))
+    assert calls == ["compiled"]  # without numba: the reference, silently
+
+
+def test_large_map_compiled_equals_reference():
+    """One map above the dispatch threshold (a few seconds for the reference)."""
+    rng = np.random.default_rng(3)
+    occ = rng.random((320, 320)) < 0.2
+    occ[0, 0] = occ[-1, -1] = False
+    grid = GridMap(occ)
+    fast = astar(grid, (0, 0), (319, 319))
+    _same(astar_python(grid, (0, 0), (319, 319)), fast)
+    assert fast.found
