@@ -192,6 +192,55 @@ def test_sensor_boundary_cell_is_revealed_at_exactly_its_range():
     assert len(sensor.sense(world, view, 4.0, 0.0)) == 0  # nothing new
 
 
+def _whole_map_in_range(grid: GridMap, range_m: float, x: float, y: float) -> np.ndarray:
+    """The sensor's test over every cell of the map (what it computed each step before the window)."""
+    res = grid.resolution
+    cx = grid.origin[0] + np.arange(grid.width) * res
+    cy = grid.origin[1] + np.arange(grid.height) * res
+    dx = np.maximum(np.abs(cx - x) - res / 2, 0.0)
+    dy = np.maximum(np.abs(cy - y) - res / 2, 0.0)
+    return (dy[:, None] ** 2 + dx[None, :] ** 2) <= range_m ** 2
+
+
+@settings(max_examples=150, deadline=None)
+@given(key=st.sampled_from(list(SENSOR_WORLDS)), rng_m=st.floats(0.1, 12.0),
+       fx=st.floats(-0.5, 1.5), fy=st.floats(-0.5, 1.5))
+def test_sensor_window_holds_exactly_the_cells_of_the_whole_map_test(key, rng_m, fx, fy):
+    """The sensor looks only at a window around the robot; it finds the very cells of the old
+    whole-map test (the same arithmetic), also from outside the map."""
+    grid = SENSOR_WORLDS[key].known
+    xmin, xmax, ymin, ymax = grid.bounds
+    x, y = xmin + fx * (xmax - xmin), ymin + fy * (ymax - ymin)
+    sensor = Sensor(rng_m)
+    whole = _whole_map_in_range(grid, rng_m, x, y)
+    window, mask = sensor.window(grid, x, y)
+    np.testing.assert_array_equal(sensor.cells_in_range(grid, x, y), whole)
+    assert mask.shape == whole[window].shape
+    assert whole[window].sum() == whole.sum()  # nothing in range lies outside the window
+    side = 2 * rng_m / grid.resolution + 5  # the window is local
+    assert mask.shape[0] <= side and mask.shape[1] <= side
+
+
+def test_world_view_keeps_its_occupancy_and_counts():
+    world = SENSOR_WORLDS[(1.0, (0.0, 0.0))]
+    view = WorldView(world.known)
+    sensor = Sensor(4.0)
+    occ0 = view.occupancy
+    assert not occ0.flags.writeable
+    total = 0
+    for x, y in ((2.0, 2.0), (9.0, 7.0), (15.0, 12.0), (9.0, 7.0)):
+        total += len(sensor.sense(world, view, x, y))
+        assert view.revealed_count == total == int(view.revealed.sum())
+        np.testing.assert_array_equal(view.occupancy, world.known.occupancy | view.revealed)
+    assert world.unknown_count == int(world.unknown.sum())
+    assert world.truth is world.truth  # built once
+    np.testing.assert_array_equal(world.truth.occupancy, world.known.occupancy | world.unknown)
+    # once everything is revealed the sensor stops looking
+    full = WorldView(world.known, world.unknown.copy())
+    assert full.revealed_count == world.unknown_count
+    assert len(sensor.sense(world, full, 5.0, 5.0)) == 0
+
+
 @settings(max_examples=100, deadline=None)
 @given(peds=st.lists(pedestrians, min_size=0, max_size=8), x=st.floats(0, 30), y=st.floats(0, 30),
        t=st.floats(0, 100), rng_m=st.floats(0.5, 10.0))

@@ -7,11 +7,16 @@
 A :class:`Sensor` is a disc of radius R around the robot. It reveals every unknown cell whose
 square comes within R of the robot centre, and reports every pedestrian whose disc does. The
 planner's :class:`WorldView` holds only the known map plus what has been revealed so far.
+
+Per control step nothing here touches the whole map: the sensor works on the window of cells
+within its range, and the counts that tell it when everything is revealed are kept, not
+recomputed. The true map (:attr:`World.truth`) is built once per world.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -97,9 +102,14 @@ class World:
     def __post_init__(self) -> None:
         object.__setattr__(self, "crowd", Crowd(self.pedestrians))
 
-    @property
+    @cached_property
     def truth(self) -> GridMap:
+        """The true map, known | unknown (built on first use, then kept)."""
         return self.known.with_occupancy(self.known.occupancy | self.unknown, name=self.known.name)
+
+    @cached_property
+    def unknown_count(self) -> int:
+        return int(np.count_nonzero(self.unknown))
 
     def pedestrian_states(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (P, 2), velocities (P, 2) and radii (P,) of all pedestrians at time t."""
@@ -113,42 +123,79 @@ class WorldView:
 
     known: GridMap
     revealed: np.ndarray = field(default=None)  # bool [y, x]
+    revealed_count: int = field(default=0, init=False)
 
     def __post_init__(self) -> None:
         if self.revealed is None:
             self.revealed = np.zeros_like(self.known.occupancy)
+        else:
+            self.revealed = np.array(self.revealed, dtype=bool)
+        self.revealed_count = int(np.count_nonzero(self.revealed))
+        self._occupancy = None
+
+    def reveal(self, window: tuple[slice, slice], new: np.ndarray) -> None:
+        """Mark the cells `new` (bool, the shape of the `window` slices) as revealed."""
+        self.revealed[window] |= new
+        self.revealed_count += int(np.count_nonzero(new))
+        if self._occupancy is not None:
+            self._occupancy[window] |= new
 
     @property
     def occupancy(self) -> np.ndarray:
-        return self.known.occupancy | self.revealed
+        """known | revealed (read-only; kept up to date, built on first use)."""
+        if self._occupancy is None:
+            self._occupancy = self.known.occupancy | self.revealed
+        view = self._occupancy.view()
+        view.setflags(write=False)
+        return view
 
 
 @dataclass(frozen=True)
 class Sensor:
     range_m: float = 5.0
 
-    def cells_in_range(self, grid: GridMap, x: float, y: float) -> np.ndarray:
-        """bool [y, x]: cells whose square comes within range of (x, y)."""
+    def window(self, grid: GridMap, x: float, y: float) -> tuple[tuple[slice, slice], np.ndarray]:
+        """The cells whose square comes within range of (x, y): a window (row and column slices)
+        of the map and a bool mask over it. The window holds every such cell; the mask is the
+        exact test, the same arithmetic as :meth:`cells_in_range`."""
         res = grid.resolution
-        cx = grid.origin[0] + np.arange(grid.width) * res
-        cy = grid.origin[1] + np.arange(grid.height) * res
+        r = self.range_m + res  # a little wider than needed: the mask decides
+        x0 = min(max(int(np.floor((x - r - grid.origin[0]) / res)), 0), grid.width)
+        x1 = min(max(int(np.ceil((x + r - grid.origin[0]) / res)) + 1, 0), grid.width)
+        y0 = min(max(int(np.floor((y - r - grid.origin[1]) / res)), 0), grid.height)
+        y1 = min(max(int(np.ceil((y + r - grid.origin[1]) / res)) + 1, 0), grid.height)
+        cx = grid.origin[0] + np.arange(x0, x1) * res
+        cy = grid.origin[1] + np.arange(y0, y1) * res
         dx = np.maximum(np.abs(cx - x) - res / 2, 0.0)
         dy = np.maximum(np.abs(cy - y) - res / 2, 0.0)
-        return (dy[:, None] ** 2 + dx[None, :] ** 2) <= self.range_m ** 2
+        return (slice(y0, y1), slice(x0, x1)), (dy[:, None] ** 2 + dx[None, :] ** 2) <= self.range_m ** 2
+
+    def cells_in_range(self, grid: GridMap, x: float, y: float) -> np.ndarray:
+        """bool [y, x] over the whole map: cells whose square comes within range of (x, y)."""
+        out = np.zeros(grid.occupancy.shape, dtype=bool)
+        window, mask = self.window(grid, x, y)
+        out[window] = mask
+        return out
 
     def sense(self, world: World, view: WorldView, x: float, y: float) -> np.ndarray:
         """Reveal unknown cells in range; returns the newly revealed cells as (N, 2) x, y."""
-        if not world.unknown.any() or view.revealed.sum() == world.unknown.sum():
+        if view.revealed_count >= world.unknown_count:
             return np.empty((0, 2), dtype=int)
-        new = world.unknown & self.cells_in_range(world.known, x, y) & ~view.revealed
-        if new.any():
-            view.revealed = view.revealed | new
+        window, mask = self.window(world.known, x, y)
+        new = world.unknown[window] & mask & ~view.revealed[window]
+        if not new.any():
+            return np.empty((0, 2), dtype=int)
+        view.reveal(window, new)
         ys, xs = np.nonzero(new)
-        return np.column_stack([xs, ys])
+        return np.column_stack([xs + window[1].start, ys + window[0].start])
 
     def visible_pedestrians(self, world: World, x: float, y: float, t: float):
         """Positions, velocities and radii of the pedestrians whose disc is within range at time t."""
         pos, vel, rad = world.pedestrian_states(t)
+        return self.in_range(pos, vel, rad, x, y)
+
+    def in_range(self, pos: np.ndarray, vel: np.ndarray, rad: np.ndarray, x: float, y: float):
+        """The pedestrians (given their states) whose disc is within range of (x, y)."""
         if len(pos) == 0:
             return pos, vel, rad
         seen = np.hypot(pos[:, 0] - x, pos[:, 1] - y) - rad <= self.range_m
