@@ -257,3 +257,37 @@ def test_short_horizon_dwa_stops_before_a_wall():
     planner = DWAPlanner(RobotConfig(), DWAConfig(horizon_s=0.3), CLASSIC)
     ep = run_episode(world, start, goal, goal_guidance(start, goal), planner, SimulationConfig(max_time_s=40.0))
     assert ep.outcome is not Outcome.COLLISION, ep.reason
+
+
+# ----------------------------------------------------------------------------- the geodesic distance
+
+def test_compiled_geodesic_is_bit_identical_to_scipy():
+    """The grid Dijkstra kernel and scipy's Dijkstra on the sparse graph give the same floats."""
+    pytest.importorskip("numba")
+    from soadwa_cli.accel import kernels
+    from soadwa_cli.sim.episode import geodesic_to_goal_scipy
+
+    rng = np.random.default_rng(5)
+    for case in range(40):
+        h, w = (int(v) for v in rng.integers(1, 60, 2))
+        occ = rng.random((h, w)) < rng.choice([0.0, 0.2, 0.35])
+        res = float(rng.choice([1.0, 0.05, 0.3]))
+        grid = GridMap(occ, res)
+        goal = (int(rng.integers(w)), int(rng.integers(h)))  # sometimes an occupied goal: reaches nothing
+        ref = geodesic_to_goal_scipy(grid, goal)
+        dist = kernels().grid_dijkstra(np.ascontiguousarray(~occ).ravel(), w, h, goal[1] * w + goal[0])
+        np.testing.assert_array_equal(dist.reshape(h, w) * res, ref, err_msg=f"case {case}")
+
+
+def test_geodesic_uses_the_kernel_on_large_maps(monkeypatch):
+    from soadwa_cli import accel
+    from soadwa_cli.sim import episode
+
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(6)
+    occ = rng.random((320, 320)) < 0.2
+    occ[0, 0] = False
+    grid = GridMap(occ, 0.05)
+    fast = episode.geodesic_to_goal(grid, (0, 0))
+    monkeypatch.setattr(accel, "numba_available", lambda: False)
+    np.testing.assert_array_equal(fast, episode.geodesic_to_goal(grid, (0, 0)))

@@ -16,6 +16,7 @@ Every control period dt:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from enum import Enum
@@ -24,6 +25,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from soadwa_cli.accel import kernels, use_compiled
 from soadwa_cli.grids.geometry import segments_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
@@ -78,7 +80,20 @@ def geodesic_to_goal(grid: GridMap, goal_cell: tuple[int, int]) -> np.ndarray:
     """Shortest 8-connected distance (m) from every cell to the goal on `grid` (inf if cut off).
 
     Diagonal steps cost sqrt(2) and need both orthogonal neighbours free (no corner cutting).
+    On maps of at least ``accel.COMPILED_MIN_CELLS`` cells with numba installed, a grid Dijkstra
+    kernel gives bit-identical distances without storing the graph (the sparse graph of the
+    reference takes about 200 bytes a cell at its peak: 0.8 GB at 2000 x 2000).
     """
+    h, w = grid.occupancy.shape
+    if use_compiled(h * w):
+        free = np.ascontiguousarray(~grid.occupancy).ravel()
+        dist = kernels().grid_dijkstra(free, w, h, goal_cell[1] * w + goal_cell[0])
+        return dist.reshape(h, w) * grid.resolution
+    return geodesic_to_goal_scipy(grid, goal_cell)
+
+
+def geodesic_to_goal_scipy(grid: GridMap, goal_cell: tuple[int, int]) -> np.ndarray:
+    """:func:`geodesic_to_goal` by scipy's Dijkstra on the sparse grid graph (the reference)."""
     free = ~grid.occupancy
     h, w = free.shape
     idx = np.arange(h * w).reshape(h, w)
@@ -153,19 +168,27 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
     outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
     max_steps = int(np.ceil(sim.max_time_s / dt))
 
-    peds_now, _, ped_radius = world.pedestrian_states(0.0)
+    # Pedestrian states at the current time, computed once a step: the sensor reads them at t,
+    # and the collision check of the step that ends at t reads them too.
+    peds_now, peds_vel, ped_radius = world.pedestrian_states(0.0)
+    crowd = len(peds_now) > 0
+    ped_reach = ped_radius + radius
     gap0 = truth_field.at(state.x, state.y) - radius
-    if len(peds_now):
+    if crowd:
         gap0 = min(gap0, float((np.hypot(*(peds_now - [state.x, state.y]).T) - ped_radius - radius).min()))
     clear.append(gap0)
+    origin_x, origin_y = world.known.origin
+    res = world.known.resolution
+    last_row, last_col = geodesic.shape[0] - 1, geodesic.shape[1] - 1
+    p0 = np.array([state.x, state.y])
     for k in range(1, max_steps + 1):
         t_plan = time.thread_time()
         revealed = sensor.sense(world, view, state.x, state.y)
         if len(revealed):
             static_field.add_cells(revealed)
-        pos, vel, rad = sensor.visible_pedestrians(world, state.x, state.y, t) if len(peds_now) else (
+        pos, vel, rad = sensor.in_range(peds_now, peds_vel, ped_radius, state.x, state.y) if crowd else (
             peds_now, peds_now, ped_radius)
-        seg_start, local_goal = guidance.update(np.array([state.x, state.y]), static_field, radius)
+        seg_start, local_goal = guidance.update(p0, static_field, radius)
         decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
         local_time += time.thread_time() - t_plan
         braking += decision.braking
@@ -174,20 +197,21 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         vels.append([decision.v, decision.omega])
         t_new = k * dt  # not a running sum: no drift over thousands of steps
         # --- check the move against the true world
-        p0, p1 = np.array([state.x, state.y]), np.array([new.x, new.y])
+        p1 = np.array([new.x, new.y])
         static_gap = truth_field.at(new.x, new.y) - radius
         if static_gap < field_err + decision.v * dt:  # near something: exact test of the swept segment
             static_gap = float(segments_clearance(truth, p0[None], p1[None], reach=radius + 1.0)[0]) - radius
         gap = static_gap
         hit = "static obstacle" if static_gap < 0 else None
-        if len(peds_now):
-            peds_next, _, _ = world.pedestrian_states(t_new)
-            ped_gaps = _pedestrian_gap(p0[None], p1[None], peds_now, peds_next, ped_radius + radius)
+        if crowd:
+            peds_next, peds_vel, _ = world.pedestrian_states(t_new)
+            ped_gaps = _pedestrian_gap(p0[None], p1[None], peds_now, peds_next, ped_reach)
             peds_now = peds_next
             nearest = int(np.argmin(ped_gaps))
             gap = min(gap, float(ped_gaps[nearest]))
             if hit is None and ped_gaps[nearest] < 0:
                 hit = f"pedestrian {nearest}"
+        p0 = p1
         state, t = new, t_new
         poses.append([state.x, state.y, state.theta])
         times.append(t)
@@ -198,8 +222,9 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         if np.hypot(state.x - goal[0], state.y - goal[1]) <= sim.goal_tolerance_m:
             outcome, reason = Outcome.REACHED, ""
             break
-        cx, cy = world.known.world_to_cell((state.x, state.y))
-        progress = geodesic[min(max(cy, 0), geodesic.shape[0] - 1), min(max(cx, 0), geodesic.shape[1] - 1)]
+        cx = math.floor((state.x - origin_x) / res + 0.5)  # GridMap.world_to_cell
+        cy = math.floor((state.y - origin_y) / res + 0.5)
+        progress = geodesic[min(max(cy, 0), last_row), min(max(cx, 0), last_col)]
         if progress < best_progress - sim.stuck_progress_m:
             best_progress, best_time = progress, t
         elif t - best_time > sim.stuck_time_s:
