@@ -221,6 +221,28 @@ def test_sensor_window_holds_exactly_the_cells_of_the_whole_map_test(key, rng_m,
     assert mask.shape[0] <= side and mask.shape[1] <= side
 
 
+def test_sensor_on_a_map_of_many_blocks_reveals_what_the_whole_map_test_finds():
+    """The sensor finds the unknown cells near the robot through blocks of 32 x 32 cells; on a map
+    of many blocks it reveals exactly what the old whole-map test revealed, step after step."""
+    rng = np.random.default_rng(8)
+    occ = rng.random((90, 140)) < 0.1
+    unknown = (rng.random((90, 140)) < 0.05) & ~occ
+    grid = GridMap(occ, 0.25, (-3.0, 1.0))
+    world = World(grid, unknown)
+    sensor = Sensor(2.3)
+    view = WorldView(grid)
+    expected = np.zeros_like(unknown)
+    xmin, xmax, ymin, ymax = grid.bounds
+    for x, y in zip(rng.uniform(xmin - 1, xmax + 1, 60), rng.uniform(ymin - 1, ymax + 1, 60)):
+        new_expected = unknown & _whole_map_in_range(grid, 2.3, x, y) & ~expected
+        expected |= new_expected
+        new = sensor.sense(world, view, x, y)
+        np.testing.assert_array_equal(view.revealed, expected)
+        ys, xs = np.nonzero(new_expected)  # row-major, as before
+        assert new.tolist() == np.column_stack([xs, ys]).tolist()
+    assert view.revealed_count == int(expected.sum()) > 20
+
+
 def test_world_view_keeps_its_occupancy_and_counts():
     world = SENSOR_WORLDS[(1.0, (0.0, 0.0))]
     view = WorldView(world.known)

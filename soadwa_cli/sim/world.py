@@ -8,9 +8,11 @@ A :class:`Sensor` is a disc of radius R around the robot. It reveals every unkno
 square comes within R of the robot centre, and reports every pedestrian whose disc does. The
 planner's :class:`WorldView` holds only the known map plus what has been revealed so far.
 
-Per control step nothing here touches the whole map: the sensor works on the window of cells
-within its range, and the counts that tell it when everything is revealed are kept, not
-recomputed. The true map (:attr:`World.truth`) is built once per world.
+Per control step nothing here touches the whole map, nor even every cell in range: the sensor
+tests only the unknown cells near the robot (found through :class:`CellIndex`, the unknown cells
+grouped by blocks of the map), with the same arithmetic as the whole-map test, and the counts that
+tell it when everything is revealed are kept, not recomputed. The true map (:attr:`World.truth`)
+is built once per world.
 """
 
 from __future__ import annotations
@@ -92,6 +94,36 @@ class Crowd:
         return self.a + along[:, None] * self.unit, (direction * self.speed)[:, None] * self.unit
 
 
+class CellIndex:
+    """The cells of a bool mask, grouped by BLOCK x BLOCK blocks of the map, for finding the
+    cells near a point without scanning the map."""
+
+    BLOCK = 32
+
+    def __init__(self, mask: np.ndarray):
+        ys, xs = np.nonzero(mask)
+        b = self.BLOCK
+        self.blocks_x = -(-mask.shape[1] // b)
+        self.blocks_y = -(-mask.shape[0] // b)
+        key = (ys // b) * self.blocks_x + xs // b
+        order = np.argsort(key, kind="stable")
+        self.xs, self.ys = xs[order], ys[order]
+        self.starts = np.searchsorted(key[order], np.arange(self.blocks_x * self.blocks_y + 1))
+
+    def __len__(self) -> int:
+        return len(self.xs)
+
+    def within(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """Indices of the cells of every block that meets columns x0..x1-1, rows y0..y1-1."""
+        if x1 <= x0 or y1 <= y0 or not len(self.xs):
+            return np.empty(0, dtype=np.intp)
+        b = self.BLOCK
+        bx0, bx1 = x0 // b, (x1 - 1) // b
+        pieces = [np.arange(self.starts[by * self.blocks_x + bx0], self.starts[by * self.blocks_x + bx1 + 1])
+                  for by in range(y0 // b, (y1 - 1) // b + 1)]
+        return np.concatenate(pieces)
+
+
 @dataclass(frozen=True)
 class World:
     known: GridMap
@@ -110,6 +142,10 @@ class World:
     @cached_property
     def unknown_count(self) -> int:
         return int(np.count_nonzero(self.unknown))
+
+    @cached_property
+    def unknown_cells(self) -> CellIndex:
+        return CellIndex(self.unknown)
 
     def pedestrian_states(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (P, 2), velocities (P, 2) and radii (P,) of all pedestrians at time t."""
@@ -133,12 +169,12 @@ class WorldView:
         self.revealed_count = int(np.count_nonzero(self.revealed))
         self._occupancy = None
 
-    def reveal(self, window: tuple[slice, slice], new: np.ndarray) -> None:
-        """Mark the cells `new` (bool, the shape of the `window` slices) as revealed."""
-        self.revealed[window] |= new
-        self.revealed_count += int(np.count_nonzero(new))
+    def reveal(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        """Mark the cells (xs[i], ys[i]) as revealed (none of them revealed before)."""
+        self.revealed[ys, xs] = True
+        self.revealed_count += len(xs)
         if self._occupancy is not None:
-            self._occupancy[window] |= new
+            self._occupancy[ys, xs] = True
 
     @property
     def occupancy(self) -> np.ndarray:
@@ -159,16 +195,22 @@ class Sensor:
         of the map and a bool mask over it. The window holds every such cell; the mask is the
         exact test, the same arithmetic as :meth:`cells_in_range`."""
         res = grid.resolution
-        r = self.range_m + res  # a little wider than needed: the mask decides
-        x0 = min(max(int(np.floor((x - r - grid.origin[0]) / res)), 0), grid.width)
-        x1 = min(max(int(np.ceil((x + r - grid.origin[0]) / res)) + 1, 0), grid.width)
-        y0 = min(max(int(np.floor((y - r - grid.origin[1]) / res)), 0), grid.height)
-        y1 = min(max(int(np.ceil((y + r - grid.origin[1]) / res)) + 1, 0), grid.height)
+        (y0, y1), (x0, x1) = self._bounds(grid, x, y)
         cx = grid.origin[0] + np.arange(x0, x1) * res
         cy = grid.origin[1] + np.arange(y0, y1) * res
         dx = np.maximum(np.abs(cx - x) - res / 2, 0.0)
         dy = np.maximum(np.abs(cy - y) - res / 2, 0.0)
         return (slice(y0, y1), slice(x0, x1)), (dy[:, None] ** 2 + dx[None, :] ** 2) <= self.range_m ** 2
+
+    def _bounds(self, grid: GridMap, x: float, y: float):
+        """((y0, y1), (x0, x1)): a window of cells that holds every cell in range of (x, y)."""
+        res = grid.resolution
+        r = self.range_m + res  # a little wider than needed: the exact test decides
+        x0 = min(max(int(np.floor((x - r - grid.origin[0]) / res)), 0), grid.width)
+        x1 = min(max(int(np.ceil((x + r - grid.origin[0]) / res)) + 1, 0), grid.width)
+        y0 = min(max(int(np.floor((y - r - grid.origin[1]) / res)), 0), grid.height)
+        y1 = min(max(int(np.ceil((y + r - grid.origin[1]) / res)) + 1, 0), grid.height)
+        return (y0, y1), (x0, x1)
 
     def cells_in_range(self, grid: GridMap, x: float, y: float) -> np.ndarray:
         """bool [y, x] over the whole map: cells whose square comes within range of (x, y)."""
@@ -178,16 +220,28 @@ class Sensor:
         return out
 
     def sense(self, world: World, view: WorldView, x: float, y: float) -> np.ndarray:
-        """Reveal unknown cells in range; returns the newly revealed cells as (N, 2) x, y."""
+        """Reveal unknown cells in range; returns the newly revealed cells as (N, 2) x, y, in
+        row-major order (by y, then x)."""
         if view.revealed_count >= world.unknown_count:
             return np.empty((0, 2), dtype=int)
-        window, mask = self.window(world.known, x, y)
-        new = world.unknown[window] & mask & ~view.revealed[window]
+        grid = world.known
+        rows, cols = self._bounds(grid, x, y)
+        index = world.unknown_cells
+        near = index.within(cols[0], cols[1], rows[0], rows[1])
+        if not len(near):
+            return np.empty((0, 2), dtype=int)
+        xs, ys = index.xs[near], index.ys[near]
+        res = grid.resolution
+        dx = np.maximum(np.abs(grid.origin[0] + xs * res - x) - res / 2, 0.0)  # as in window()
+        dy = np.maximum(np.abs(grid.origin[1] + ys * res - y) - res / 2, 0.0)
+        new = (dy ** 2 + dx ** 2 <= self.range_m ** 2) & ~view.revealed[ys, xs]
         if not new.any():
             return np.empty((0, 2), dtype=int)
-        view.reveal(window, new)
-        ys, xs = np.nonzero(new)
-        return np.column_stack([xs + window[1].start, ys + window[0].start])
+        xs, ys = xs[new], ys[new]
+        order = np.lexsort((xs, ys))
+        xs, ys = xs[order], ys[order]
+        view.reveal(xs, ys)
+        return np.column_stack([xs, ys])
 
     def visible_pedestrians(self, world: World, x: float, y: float, t: float):
         """Positions, velocities and radii of the pedestrians whose disc is within range at time t."""
