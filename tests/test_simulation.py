@@ -291,3 +291,34 @@ def test_geodesic_uses_the_kernel_on_large_maps(monkeypatch):
     fast = episode.geodesic_to_goal(grid, (0, 0))
     monkeypatch.setattr(accel, "numba_available", lambda: False)
     np.testing.assert_array_equal(fast, episode.geodesic_to_goal(grid, (0, 0)))
+
+
+def test_the_exact_collision_check_reach_changes_no_value():
+    """run_episode asks the exact segment test only for squares within radius + 4 h + v dt (h of
+    the truth field): on random maps and moves, whenever the look-up sends a move to the exact
+    test, that gives the same value as the old reach of radius + 1 m."""
+    from soadwa_cli.grids.distance_field import DistanceField
+    from soadwa_cli.grids.geometry import segments_clearance
+
+    rng = np.random.default_rng(9)
+    checked = 0
+    for case in range(12):
+        res = float(rng.choice([1.0, 0.25, 0.05]))
+        occ = rng.random((30, 30)) < 0.2
+        grid = GridMap(occ, res)
+        field = DistanceField(grid, occ, 10)
+        radius = float(rng.choice([0.05, 0.25, 0.3]))
+        xmin, xmax, ymin, ymax = grid.bounds
+        p0 = np.column_stack([rng.uniform(xmin, xmax, 400), rng.uniform(ymin, ymax, 400)])
+        v, dt = rng.uniform(0, 1, 400), 0.1
+        ang = rng.uniform(-np.pi, np.pi, 400)
+        p1 = p0 + (v * dt)[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+        for a, b, speed in zip(p0, p1, v):
+            gap = field.at(b[0], b[1]) - radius
+            if gap < 2 * field.h + speed * dt:
+                reach = radius + 4 * field.h + speed * dt
+                new = segments_clearance(grid, a[None], b[None], reach=reach)[0]
+                old = segments_clearance(grid, a[None], b[None], reach=radius + 1.0)[0]
+                assert new == old
+                checked += 1
+    assert checked > 200

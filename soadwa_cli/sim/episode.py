@@ -200,7 +200,11 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         p1 = np.array([new.x, new.y])
         static_gap = truth_field.at(new.x, new.y) - radius
         if static_gap < field_err + decision.v * dt:  # near something: exact test of the swept segment
-            static_gap = float(segments_clearance(truth, p0[None], p1[None], reach=radius + 1.0)[0]) - radius
+            # The look-up is within 1.21 h of the exact clearance at p1, so the segment's exact
+            # clearance is below radius + field_err + v dt + 1.21 h: squares farther than `reach`
+            # cannot be the nearest, and leaving them out changes no value.
+            reach = radius + field_err + 2 * truth_field.h + decision.v * dt
+            static_gap = float(segments_clearance(truth, p0[None], p1[None], reach=reach)[0]) - radius
         gap = static_gap
         hit = "static obstacle" if static_gap < 0 else None
         if crowd:
