@@ -5,8 +5,9 @@ mirrors a reference implementation step by step and gives identical answers:
 
 * :func:`astar_grid` is :func:`soadwa_cli.global_planning.astar.astar_python`: the same moves in
   the same order, the same float operations (``h = sqrt(dx*dx + dy*dy)`` of exact integers), and
-  a binary heap ordered by the same key (f, then h, then the flat index). A min-heap pops the
-  same sequence of keys whatever its layout, so every expansion, parent and turn count matches.
+  an open list that pops the same sequence of keys (f, then h, then the flat index) as the
+  reference's heap (a bucket queue, see below), so every expansion, parent and turn count
+  matches. A cell costs 5 bytes (4-connected) or 9 (8-connected) instead of the reference's lists.
 * :func:`grid_dijkstra` is scipy's Dijkstra on the graph of
   :func:`soadwa_cli.sim.episode.geodesic_to_goal`. Dijkstra's result does not depend on the order
   of equal keys: each distance is the minimum, over the neighbours settled before it, of
@@ -77,22 +78,27 @@ def _sort_descending(cf, ct, m):
 
 
 @njit(cache=True)
-def astar_grid(occ, width, height, start, goal, diagonal, prefer_straight):
+def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
     """A* on a flat occupancy (bool, y * width + x); returns (found, cost, path flat indices, expanded).
 
-    Needs width, height < 32768 (the packed tie key) and width * height < 2^31.
+    `g` is the cost array to fill, all "infinite" on entry: int32 (filled with 2^31 - 1) for the
+    4-connected grid, whose costs are whole numbers, float64 (inf) for the 8-connected one. A cell
+    keeps one byte besides: blocked, closed, and the move that reached it (the path is walked back
+    along the moves). Needs width, height < 32768 (the packed tie key) and width * height < 2^31.
     """
     n = width * height
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int32)
-    turns = np.zeros(n, np.int32)
-    state = occ.astype(np.uint8)  # 0 open, 1 blocked, 2 closed
+    turns = np.zeros(n if prefer_straight else 1, np.int32)  # only the tie-break reads turns
+    # per cell: bit 7 blocked, bit 6 closed, bits 0-3 the move that reached it (15: none)
+    info = np.empty(n, np.uint8)
+    for i in range(n):
+        info[i] = 0x8F if occ[i] else 0x0F
     gx = goal % width
     gy = goal // width
     sqrt2 = math.sqrt(2.0)
     mdx = np.array([1, -1, 0, 0, 1, -1, 1, -1])
     mdy = np.array([0, 0, 1, -1, 1, 1, -1, -1])
     mcost = np.array([1.0, 1.0, 1.0, 1.0, sqrt2, sqrt2, sqrt2, sqrt2])
+    moff = mdy * width + mdx
     n_moves = 8 if diagonal else 4
     inv = BUCKETS_PER_CELL
     ring = 1
@@ -163,17 +169,19 @@ def astar_grid(occ, width, height, start, goal, diagonal, prefer_straight):
             csize = m
         csize -= 1
         cur = ct[csize] & 0xFFFFFFFF
-        if state[cur] == 2:
+        ic = info[cur]
+        if ic & 0x40:
             continue
-        state[cur] = 2
+        info[cur] = ic | 0x40
         expanded += 1
         if cur == goal:
             break
         cy = cur // width
         cx = cur - cy * width
-        gc = g[cur]
-        pc = parent[cur]
-        tc = turns[cur]
+        gc = g[cur] + 0.0
+        pm = ic & 0x0F
+        poff = moff[pm] if pm != 15 else 0
+        tc = turns[cur] if prefer_straight else 0
         for mv in range(n_moves):
             dx = mdx[mv]
             dy = mdy[mv]
@@ -182,18 +190,19 @@ def astar_grid(occ, width, height, start, goal, diagonal, prefer_straight):
             if nx < 0 or nx >= width or ny < 0 or ny >= height:
                 continue
             nb = ny * width + nx
-            if state[nb] != 0:
+            if info[nb] & 0xC0:
                 continue  # blocked or closed
-            if dx != 0 and dy != 0 and (occ[cy * width + nx] or occ[ny * width + cx]):
+            if dx != 0 and dy != 0 and ((info[cy * width + nx] & 0x80) or (info[ny * width + cx] & 0x80)):
                 continue  # a diagonal that would cut an obstacle corner
             ng = gc + mcost[mv]
             nt = tc
-            if pc != -1 and pc != cur - (nb - cur):
+            if prefer_straight and pm != 15 and poff != moff[mv]:
                 nt += 1
             if ng < g[nb]:
                 g[nb] = ng
-                parent[nb] = cur
-                turns[nb] = nt
+                info[nb] = mv  # open, reached by move mv
+                if prefer_straight:
+                    turns[nb] = nt
                 ex = nx - gx
                 ey = ny - gy
                 e2 = ex * ex + ey * ey
@@ -236,21 +245,22 @@ def astar_grid(occ, width, height, start, goal, diagonal, prefer_straight):
                         spill[slot] = e
                     queued += 1
             elif prefer_straight and nt < turns[nb] and abs(ng - g[nb]) < 1e-9:
-                parent[nb] = cur  # same cost, fewer turns
+                info[nb] = mv  # same cost, fewer turns
                 turns[nb] = nt
-    if state[goal] != 2:
+    if not info[goal] & 0x40:
         return False, np.inf, np.empty(0, np.int64), expanded
     length = 1
     cur = goal
-    while parent[cur] != -1:
-        cur = parent[cur]
+    while info[cur] & 0x0F != 15:
+        cur -= moff[info[cur] & 0x0F]
         length += 1
     path = np.empty(length, np.int64)
     cur = goal
     for k in range(length - 1, -1, -1):
         path[k] = cur
-        cur = parent[cur]
-    return True, g[goal], path, expanded
+        if k:
+            cur -= moff[info[cur] & 0x0F]
+    return True, g[goal] + 0.0, path, expanded
 
 
 @njit(cache=True)

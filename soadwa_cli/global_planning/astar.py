@@ -62,7 +62,7 @@ def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     The compiled kernel runs on maps of at least ``COMPILED_MIN_CELLS`` cells when numba is
     installed; it gives the same result as the reference, only faster.
     """
-    if use_compiled(grid.width * grid.height):
+    if use_compiled(grid.width * grid.height) and max(grid.width, grid.height) < 32768:
         return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight)
     return astar_python(grid, start, goal, connectivity, blocked, prefer_straight)
 
@@ -93,9 +93,13 @@ def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4
     occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
     if early is not None:
         return early
-    width = grid.width
+    width, height = grid.width, grid.height
+    if max(width, height) >= 32768 or width * height >= 2 ** 31:
+        raise ValueError("the compiled A* takes maps below 32768 cells a side and 2^31 cells")
+    n = width * height
+    g = np.full(n, np.inf) if connectivity == 8 else np.full(n, 2 ** 31 - 1, np.int32)
     found, cost, flat, expanded = kernels().astar_grid(
-        np.ascontiguousarray(occ_arr, dtype=np.bool_).ravel(), width, grid.height,
+        np.ascontiguousarray(occ_arr, dtype=np.bool_).ravel(), g, width, height,
         start[1] * width + start[0], goal[1] * width + goal[0], connectivity == 8, bool(prefer_straight))
     if not found:
         return _result(PlanStatus.NO_PATH, t0, expanded=int(expanded))
