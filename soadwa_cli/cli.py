@@ -110,8 +110,25 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
 
 
 @app.command()
-def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")):
+def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+          scale: bool = typer.Option(False, "--scale", help="The large-map targets (A* at 1000 x 1000 against "
+                                     "pyastar2d, improved A*, episodes on 512 x 512 and 2000 x 2000 maps), each "
+                                     "with its reference and pass/fail; several minutes.")):
     """Time the DWA step and a full SOA-DWA episode (median wall times on this machine)."""
+    if scale:
+        from soadwa_cli.bench_scale import run_scale_bench
+
+        results = run_scale_bench(progress=None if as_json else lambda case: console.print(f"running {case} ..."))
+        if as_json:
+            out_console.print_json(json.dumps(results))
+            return
+        if results["install_hint"]:
+            out_console.print(f"numba is not installed: the pure-Python A* was timed; {results['install_hint']}",
+                              markup=False, highlight=False, soft_wrap=True)
+        for row in results["targets"]:
+            out_console.print(f"[{row['verdict']}] {row['target']}: {row['measured']} (limit {row['limit'] or '-'}; "
+                              f"reference: {row['reference'] or '-'})", markup=False, highlight=False, soft_wrap=True)
+        return
     from soadwa_cli.bench import run_bench
 
     figures = run_bench()
