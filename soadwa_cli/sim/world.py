@@ -77,6 +77,7 @@ class Crowd:
         self.offset = np.array([p.offset_s for p in pedestrians], dtype=float)
         self.once = np.array([p.mode == "once" for p in pedestrians], dtype=bool)
         self.radius = np.array([p.radius for p in pedestrians], dtype=float)
+        self.two_length = 2 * self.length
 
     def __len__(self) -> int:
         return len(self.speed)
@@ -85,10 +86,10 @@ class Crowd:
         """Positions (P, 2) and velocities (P, 2) at time t (the same rule as Pedestrian.state)."""
         walk = t + self.offset
         s = np.maximum(walk * self.speed, 0.0)
-        phase = np.mod(s, 2 * self.length)
+        phase = np.mod(s, self.two_length)
         forward = phase <= self.length
         along = np.where(self.once, np.minimum(s, self.length),
-                         np.where(forward, phase, 2 * self.length - phase))
+                         np.where(forward, phase, self.two_length - phase))
         direction = np.where(walk > 0, np.where(self.once, (s < self.length) * 1.0,
                                                 np.where(forward, 1.0, -1.0)), 0.0)
         return self.a + along[:, None] * self.unit, (direction * self.speed)[:, None] * self.unit
@@ -225,12 +226,15 @@ class Sensor:
         if view.revealed_count >= world.unknown_count:
             return np.empty((0, 2), dtype=int)
         grid = world.known
-        rows, cols = self._bounds(grid, x, y)
         index = world.unknown_cells
-        near = index.within(cols[0], cols[1], rows[0], rows[1])
-        if not len(near):
-            return np.empty((0, 2), dtype=int)
-        xs, ys = index.xs[near], index.ys[near]
+        if len(index) <= CellIndex.BLOCK:  # a few cells: test them all
+            xs, ys = index.xs, index.ys
+        else:
+            rows, cols = self._bounds(grid, x, y)
+            near = index.within(cols[0], cols[1], rows[0], rows[1])
+            if not len(near):
+                return np.empty((0, 2), dtype=int)
+            xs, ys = index.xs[near], index.ys[near]
         res = grid.resolution
         dx = np.maximum(np.abs(grid.origin[0] + xs * res - x) - res / 2, 0.0)  # as in window()
         dy = np.maximum(np.abs(grid.origin[1] + ys * res - y) - res / 2, 0.0)
