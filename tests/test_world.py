@@ -21,7 +21,7 @@ from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.sim.episode import Outcome, run_episode
-from soadwa_cli.sim.world import Crowd, Pedestrian, Sensor, World, WorldView
+from soadwa_cli.sim.world import Crowd, CrowdTimeline, Pedestrian, Sensor, World, WorldView
 
 
 # ----------------------------------------------------------------------------- pedestrians
@@ -110,6 +110,23 @@ def test_pedestrian_stays_on_its_segment_at_its_speed(p, t):
     speed = float(np.hypot(*vel))
     if p.length > 1e-6:  # (a degenerate segment has no direction to walk in)
         assert speed == pytest.approx(p.speed, abs=1e-9) or speed == 0.0
+
+
+def test_crowd_timeline_equals_states_at_every_step():
+    """The episode reads pedestrian states from chunks computed ahead: the same floats."""
+    rng = np.random.default_rng(4)
+    for case in range(60):
+        peds = tuple(Pedestrian(tuple(rng.uniform(0, 30, 2)), tuple(rng.uniform(0, 30, 2)), float(rng.uniform(0, 1.5)),
+                                0.3, str(rng.choice(["patrol", "once"])), float(rng.uniform(-20, 20)))
+                     for _ in range(int(rng.integers(0, 5))))
+        crowd = Crowd(peds)
+        dt = float(rng.choice([0.1, 0.05, 0.13]))
+        timeline = CrowdTimeline(crowd, dt)
+        for k in [0, 1, 2, 127, 128, 129, 300, 299, 2400, 5]:
+            pos, vel = crowd.states(k * dt)
+            tpos, tvel = timeline.at(k)
+            np.testing.assert_array_equal(pos, tpos)
+            np.testing.assert_array_equal(vel, tvel)
 
 
 def test_world_pedestrian_states_and_empty_crowd():

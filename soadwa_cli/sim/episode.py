@@ -31,7 +31,7 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotState, step
-from soadwa_cli.sim.world import Sensor, World, WorldView
+from soadwa_cli.sim.world import CrowdTimeline, Sensor, World, WorldView
 
 
 class Outcome(str, Enum):
@@ -170,7 +170,9 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
 
     # Pedestrian states at the current time, computed once a step: the sensor reads them at t,
     # and the collision check of the step that ends at t reads them too.
-    peds_now, peds_vel, ped_radius = world.pedestrian_states(0.0)
+    timeline = CrowdTimeline(world.crowd, dt)
+    peds_now, peds_vel = timeline.at(0)
+    ped_radius = world.crowd.radius
     crowd = len(peds_now) > 0
     ped_reach = ped_radius + radius
     gap0 = truth_field.at(state.x, state.y) - radius
@@ -208,7 +210,7 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         gap = static_gap
         hit = "static obstacle" if static_gap < 0 else None
         if crowd:
-            peds_next, peds_vel, _ = world.pedestrian_states(t_new)
+            peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
             ped_gaps = _pedestrian_gap(p0[None], p1[None], peds_now, peds_next, ped_reach)
             peds_now = peds_next
             nearest = int(np.argmin(ped_gaps))

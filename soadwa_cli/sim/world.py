@@ -94,6 +94,40 @@ class Crowd:
                                                 np.where(forward, 1.0, -1.0)), 0.0)
         return self.a + along[:, None] * self.unit, (direction * self.speed)[:, None] * self.unit
 
+    def states_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (K, P, 2) and velocities (K, P, 2) at K times: the same element-wise
+        arithmetic as :meth:`states`, so row k equals ``states(times[k])`` exactly."""
+        walk = np.asarray(times, dtype=float)[:, None] + self.offset
+        s = np.maximum(walk * self.speed, 0.0)
+        phase = np.mod(s, self.two_length)
+        forward = phase <= self.length
+        along = np.where(self.once, np.minimum(s, self.length),
+                         np.where(forward, phase, self.two_length - phase))
+        direction = np.where(walk > 0, np.where(self.once, (s < self.length) * 1.0,
+                                                np.where(forward, 1.0, -1.0)), 0.0)
+        return self.a + along[..., None] * self.unit, (direction * self.speed)[..., None] * self.unit
+
+
+class CrowdTimeline:
+    """The pedestrians' states at the control steps k dt, k = 0, 1, ..., computed a chunk of
+    steps at a time (one array computation instead of one per step)."""
+
+    CHUNK = 128
+
+    def __init__(self, crowd: Crowd, dt: float):
+        self.crowd = crowd
+        self.dt = dt
+        self._first = -1
+        self._pos = self._vel = None
+
+    def at(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities (P, 2) at time k * dt (as ``crowd.states(k * dt)``)."""
+        first = k - k % self.CHUNK
+        if first != self._first:
+            self._pos, self._vel = self.crowd.states_at(np.arange(first, first + self.CHUNK) * self.dt)
+            self._first = first
+        return self._pos[k - first], self._vel[k - first]
+
 
 class CellIndex:
     """The cells of a bool mask, grouped by BLOCK x BLOCK blocks of the map, for finding the
