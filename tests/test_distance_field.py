@@ -81,7 +81,7 @@ def test_tiled_add_cells_equals_dense_add_cells_across_shared_copies():
             xs, ys = _points(rng, grid, 200)
             np.testing.assert_array_equal(d(xs, ys), t(xs, ys), err_msg=f"case {case} batch {batch}")
             sibling(*_points(rng, grid, 50))
-        np.testing.assert_array_equal(d.dense() if hasattr(d, "dense") else d.table, t.dense())
+        np.testing.assert_array_equal(d.dense(), t.dense())
         # the shared tiles were never lowered: the untouched copies still equal the dense base
         np.testing.assert_array_equal(sibling.dense(), dense.table)
         np.testing.assert_array_equal(tiled.dense(), dense.table)
@@ -137,3 +137,30 @@ def test_a_large_fine_map_builds_only_the_tiles_it_is_asked_about():
     # (x = 10.5 m), minus half a cell
     expected = np.minimum(np.minimum(np.abs(ys - 20.0), np.abs(ys - 22.5)), np.abs(xs - 10.5)) - 0.025
     np.testing.assert_allclose(near, np.clip(expected, 0.0, 5.0), atol=1e-5)
+
+
+def test_batched_lowering_equals_the_cell_by_cell_lowering():
+    """add_cells lowers a run of cells of one map row at once (nearest centre by a sorted search);
+    the table is bit for bit the one that lowering cell by cell gives."""
+    from soadwa_cli.grids.distance_field import _lower
+
+    rng = np.random.default_rng(23)
+    for case in range(40):
+        res = float(rng.choice([1.0, 0.25, 0.05]))
+        sub = int(rng.choice([1, 4, 20]))
+        cap = float(rng.choice([0.4, 1.0, 5.0]))
+        h, w = (int(v) for v in rng.integers(5, 40, 2))
+        occ = rng.random((h, w)) < 0.1
+        grid = GridMap(occ, res, (float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2))))
+        field = DistanceField(grid, occ, sub, cap)
+        batched, by_cell = field.copy(), field.copy()
+        if rng.random() < 0.5:  # a block of cells, as a revealed obstacle
+            x0, y0 = int(rng.integers(0, w)), int(rng.integers(0, h))
+            xs, ys = np.meshgrid(np.arange(x0, min(x0 + 6, w)), np.arange(y0, min(y0 + 4, h)))
+            cells = np.column_stack([xs.ravel(), ys.ravel()])
+        else:  # scattered cells, some in the same rows, some repeated
+            cells = np.column_stack([rng.integers(0, w, 12), rng.integers(0, h, 12)])
+        batched.add_cells(cells)
+        for wx, wy in cells * res + np.asarray(grid.origin):
+            _lower(by_cell.table, 0, 0, by_cell, wx, wy)
+        np.testing.assert_array_equal(batched.table, by_cell.table, err_msg=f"case {case}")

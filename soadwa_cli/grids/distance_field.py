@@ -164,32 +164,49 @@ class DistanceField:
             return
         centres = cells * self.grid.resolution + np.asarray(self.grid.origin)
         if self._tiles is None:
-            for wx, wy in centres:
-                _lower(self.table, 0, 0, self.table.shape, self, wx, wy)
+            _lower_many(self.table, 0, 0, self, centres)
             return
         store = self._tiles
         self._added = np.vstack([self._added, centres])
-        for wx, wy in centres:
-            (r0, r1), (c0, c1) = self._window(wx, wy)
-            for ty, tx in store.tiles_over(r0, r1, c0, c1):
-                key = (ty, tx)
-                self._clean.discard(key)
-                if key in self._own:
-                    _lower(self._own[key], ty * store.stride, tx * store.stride, self.shape, self, wx, wy)
-                elif key in store.tiles:
-                    self._tile(ty, tx)  # a lowered copy, by every added cell (this one included)
-                # a tile not built yet gets the same when it is built (see _tile)
+        keys = set()
+        for (r0, r1), (c0, c1) in self._windows(centres):
+            keys.update(store.tiles_over(r0, r1, c0, c1))
+        for ty, tx in sorted(keys):
+            key = (ty, tx)
+            self._clean.discard(key)
+            if key in self._own:
+                _lower_many(self._own[key], ty * store.stride, tx * store.stride, self, centres)
+            elif key in store.tiles:
+                self._tile(ty, tx)  # a lowered copy, by every added cell (these included)
+            # a tile not built yet gets the same when it is built (see _tile)
 
     # ------------------------------------------------------------------ internals
 
+    @property
+    def _reach(self) -> int:
+        """Half-width (table points) of the window a new cell can lower: beyond it the distance
+        to the cell's square exceeds the cap."""
+        return int(np.ceil((self.cap + self.grid.resolution / 2) / self.h)) + 1
+
     def _window(self, wx: float, wy: float) -> tuple[tuple[int, int], tuple[int, int]]:
         """Row and column ranges of the table that a new cell centred at (wx, wy) can lower."""
-        half = self.grid.resolution / 2
-        reach = int(np.ceil((self.cap + half) / self.h)) + 1
+        reach = self._reach
         ix0 = int((wx - self.x0) / self.h)
         iy0 = int((wy - self.y0) / self.h)
         return ((max(iy0 - reach, 0), min(iy0 + reach + 1, self.shape[0])),
                 (max(ix0 - reach, 0), min(ix0 + reach + 1, self.shape[1])))
+
+    def _windows(self, centres: np.ndarray) -> list:
+        return [self._window(wx, wy) for wx, wy in centres]
+
+    def _touching(self, centres: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """The centres whose window meets rows r0:r1 and columns c0:c1 (as _window, vectorised)."""
+        reach = self._reach
+        ix0 = ((centres[:, 0] - self.x0) / self.h).astype(np.intp)  # truncation, as int()
+        iy0 = ((centres[:, 1] - self.y0) / self.h).astype(np.intp)
+        meets = ((np.maximum(iy0 - reach, 0) < r1) & (np.minimum(iy0 + reach + 1, self.shape[0]) > r0)
+                 & (np.maximum(ix0 - reach, 0) < c1) & (np.minimum(ix0 + reach + 1, self.shape[1]) > c0))
+        return centres[meets]
 
     def _tile(self, ty: int, tx: int) -> np.ndarray:
         key = (ty, tx)
@@ -201,26 +218,23 @@ class DistanceField:
             return shared
         store = self._tiles
         r0, c0 = ty * store.stride, tx * store.stride
-        lowered = None
-        for wx, wy in self._added:
-            (a0, a1), (b0, b1) = self._window(wx, wy)
-            if a0 < r0 + store.side and a1 > r0 and b0 < c0 + store.side and b1 > c0:
-                if lowered is None:
-                    lowered = shared.copy()
-                _lower(lowered, r0, c0, self.shape, self, wx, wy)
-        if lowered is None:
+        near = self._touching(self._added, r0, r0 + store.side, c0, c0 + store.side) if len(self._added) else ()
+        if not len(near):
             self._clean.add(key)
             return shared
+        lowered = shared.copy()
+        _lower_many(lowered, r0, c0, self, near)
         self._own[key] = lowered
         return lowered
 
 
-def _lower(table: np.ndarray, r0: int, c0: int, shape, field: DistanceField, wx: float, wy: float) -> None:
+def _lower(table: np.ndarray, r0: int, c0: int, field: DistanceField, wx: float, wy: float) -> None:
     """min(table, exact distance to the square of the cell centred at (wx, wy)) over the part of
-    the cell's window that `table` (whose element [0, 0] is table row r0, column c0) holds."""
+    the cell's window that `table` (whose element [0, 0] is table row r0, column c0) holds.
+    The reference of :func:`_lower_many`."""
     (a0, a1), (b0, b1) = field._window(wx, wy)
-    a0, a1 = max(a0, r0), min(a1, r0 + table.shape[0], shape[0])
-    b0, b1 = max(b0, c0), min(b1, c0 + table.shape[1], shape[1])
+    a0, a1 = max(a0, r0), min(a1, r0 + table.shape[0], field.shape[0])
+    b0, b1 = max(b0, c0), min(b1, c0 + table.shape[1], field.shape[1])
     if a0 >= a1 or b0 >= b1:
         return
     half = field.grid.resolution / 2
@@ -231,6 +245,46 @@ def _lower(table: np.ndarray, r0: int, c0: int, shape, field: DistanceField, wx:
     local = np.hypot(dy[:, None], dx[None, :]).astype(table.dtype)
     part = table[a0 - r0:a1 - r0, b0 - c0:b1 - c0]
     np.minimum(part, local, out=part)
+
+
+def _lower_many(table: np.ndarray, r0: int, c0: int, field: DistanceField, centres: np.ndarray) -> None:
+    """:func:`_lower` for every centre, the same values, a run of cells of one map row at a time.
+
+    Within a row all cells share the vertical offset dy, and the distance ``hypot(dy, dx)`` grows
+    with dx = max(|px - wx| - half, 0), which grows with |px - wx|: so the minimum over the run is
+    ``hypot(dy, max(min |px - wx| - half, 0))``, the nearest centre found by a sorted search. A
+    run is split where two cells' windows do not touch, so that the union of the windows is what
+    gets written (elsewhere in the union every cell is beyond the cap, and lowers nothing).
+    """
+    if not len(centres):
+        return
+    half = field.grid.resolution / 2
+    reach = field._reach
+    width_limit = 2 * reach + 1
+    order = np.lexsort((centres[:, 0], centres[:, 1]))
+    cs = centres[order]
+    ix0 = ((cs[:, 0] - field.x0) / field.h).astype(np.intp)
+    breaks = np.nonzero((np.diff(cs[:, 1]) != 0) | (np.diff(ix0) > width_limit))[0] + 1
+    for run in np.split(np.arange(len(cs)), breaks):
+        wxs, wy = cs[run, 0], cs[run[0], 1]
+        (a0, a1), (b0, _) = field._window(wxs[0], wy)
+        _, (_, b1) = field._window(wxs[-1], wy)
+        a0, a1 = max(a0, r0), min(a1, r0 + table.shape[0], field.shape[0])
+        b0, b1 = max(b0, c0), min(b1, c0 + table.shape[1], field.shape[1])
+        if a0 >= a1 or b0 >= b1:
+            continue
+        px = field.x0 + (np.arange(b0, b1) + 0.5) * field.h
+        py = field.y0 + (np.arange(a0, a1) + 0.5) * field.h
+        if len(wxs) == 1:
+            near = np.abs(px - wxs[0])
+        else:
+            k = np.clip(np.searchsorted(wxs, px), 1, len(wxs) - 1)
+            near = np.minimum(np.abs(px - wxs[k - 1]), np.abs(px - wxs[k]))
+        dx = np.maximum(near - half, 0.0)
+        dy = np.maximum(np.abs(py - wy) - half, 0.0)
+        local = np.hypot(dy[:, None], dx[None, :]).astype(table.dtype)
+        part = table[a0 - r0:a1 - r0, b0 - c0:b1 - c0]
+        np.minimum(part, local, out=part)
 
 
 def _refined(occ: np.ndarray, sub: int, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
