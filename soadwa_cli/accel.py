@@ -5,11 +5,14 @@ same answers (the same A* path and expansion count, bit-identical geodesic dista
 faster on large maps. Without numba everything still works through the reference code.
 
 numba is imported only when a kernel is first needed, and only for maps of at least
-:data:`COMPILED_MIN_CELLS` cells: importing numba and loading the cached machine code costs about
-0.5 s per process, more than the pure-Python A* spends on a map of that size, and far more than
-the whole 30 x 30 planning of a trial (so the worker processes of the article's experiments never
-import it). The kernels are compiled once per machine and cached on disk (``cache=True``); the
-very first call on a fresh installation compiles them (a few seconds).
+:data:`COMPILED_MIN_CELLS` cells. Importing numba and loading the cached machine code costs about
+0.5 s of CPU per process (measured), against about 1 ms for a whole pure-Python A* on a 30 x 30
+map: the worker processes of the article's experiments never import it. At 100 000 cells the
+reference A* takes about 0.15 s and the kernel under 10 ms, so a process that plans a few times on
+such maps gains; much below, the cold start outweighs what it saves. (The first compiled call in
+a process pays that cold start inside its measured planning time.) The kernels are compiled once
+per installation and cached on disk (``cache=True``); the very first call on a fresh installation
+compiles them (10-20 s on this machine).
 """
 
 from __future__ import annotations
