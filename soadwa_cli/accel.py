@@ -12,7 +12,7 @@ reference A* takes about 0.15 s and the kernel under 10 ms, so a process that pl
 such maps gains; much below, the cold start outweighs what it saves. (The first compiled call in
 a process pays that cold start inside its measured planning time.) The kernels are compiled once
 per installation and cached on disk (``cache=True``); the very first call on a fresh installation
-compiles them (10-20 s on this machine).
+compiles them (10-30 s on this machine).
 """
 
 from __future__ import annotations
