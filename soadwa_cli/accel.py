@@ -18,15 +18,13 @@ compiles them (10-30 s on this machine).
 from __future__ import annotations
 
 import importlib.util
-from functools import lru_cache
 
 COMPILED_MIN_CELLS = 100_000  # about 316 x 316; see the module docstring
 INSTALL_HINT = "pip install 'soadwa[fast]' (numba) for the compiled A* and geodesic kernels"
 
 
-@lru_cache(maxsize=1)
 def numba_available() -> bool:
-    """Is numba installed? (Found without importing it.)"""
+    """Is numba installed? (Found without importing it; asked only for large maps.)"""
     return importlib.util.find_spec("numba") is not None
 
 
