@@ -21,7 +21,7 @@ from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.sim.episode import Outcome, run_episode
-from soadwa_cli.sim.world import Crowd, Pedestrian, Sensor, World, WorldView
+from soadwa_cli.sim.world import Crowd, CrowdTimeline, Pedestrian, Sensor, World, WorldView
 
 
 # ----------------------------------------------------------------------------- pedestrians
@@ -112,6 +112,23 @@ def test_pedestrian_stays_on_its_segment_at_its_speed(p, t):
         assert speed == pytest.approx(p.speed, abs=1e-9) or speed == 0.0
 
 
+def test_crowd_timeline_equals_states_at_every_step():
+    """The episode reads pedestrian states from chunks computed ahead: the same floats."""
+    rng = np.random.default_rng(4)
+    for case in range(60):
+        peds = tuple(Pedestrian(tuple(rng.uniform(0, 30, 2)), tuple(rng.uniform(0, 30, 2)), float(rng.uniform(0, 1.5)),
+                                0.3, str(rng.choice(["patrol", "once"])), float(rng.uniform(-20, 20)))
+                     for _ in range(int(rng.integers(0, 5))))
+        crowd = Crowd(peds)
+        dt = float(rng.choice([0.1, 0.05, 0.13]))
+        timeline = CrowdTimeline(crowd, dt)
+        for k in [0, 1, 2, 127, 128, 129, 300, 299, 2400, 5]:
+            pos, vel = crowd.states(k * dt)
+            tpos, tvel = timeline.at(k)
+            np.testing.assert_array_equal(pos, tpos)
+            np.testing.assert_array_equal(vel, tvel)
+
+
 def test_world_pedestrian_states_and_empty_crowd():
     grid = GridMap(np.zeros((5, 5), bool))
     w = World(grid, np.zeros((5, 5), bool), (Pedestrian((0, 0), (4, 0), 1.0, radius=0.4),))
@@ -190,6 +207,77 @@ def test_sensor_boundary_cell_is_revealed_at_exactly_its_range():
     assert sensor.sense(world, view, 2.5, 0.0).tolist() == [[5, 0]]  # exactly 2.0 m
     assert view.revealed[0, 5]
     assert len(sensor.sense(world, view, 4.0, 0.0)) == 0  # nothing new
+
+
+def _whole_map_in_range(grid: GridMap, range_m: float, x: float, y: float) -> np.ndarray:
+    """The sensor's test over every cell of the map (what it computed each step before the window)."""
+    res = grid.resolution
+    cx = grid.origin[0] + np.arange(grid.width) * res
+    cy = grid.origin[1] + np.arange(grid.height) * res
+    dx = np.maximum(np.abs(cx - x) - res / 2, 0.0)
+    dy = np.maximum(np.abs(cy - y) - res / 2, 0.0)
+    return (dy[:, None] ** 2 + dx[None, :] ** 2) <= range_m ** 2
+
+
+@settings(max_examples=150, deadline=None)
+@given(key=st.sampled_from(list(SENSOR_WORLDS)), rng_m=st.floats(0.1, 12.0),
+       fx=st.floats(-0.5, 1.5), fy=st.floats(-0.5, 1.5))
+def test_sensor_window_holds_exactly_the_cells_of_the_whole_map_test(key, rng_m, fx, fy):
+    """The sensor looks only at a window around the robot; it finds the very cells of the old
+    whole-map test (the same arithmetic), also from outside the map."""
+    grid = SENSOR_WORLDS[key].known
+    xmin, xmax, ymin, ymax = grid.bounds
+    x, y = xmin + fx * (xmax - xmin), ymin + fy * (ymax - ymin)
+    sensor = Sensor(rng_m)
+    whole = _whole_map_in_range(grid, rng_m, x, y)
+    window, mask = sensor.window(grid, x, y)
+    np.testing.assert_array_equal(sensor.cells_in_range(grid, x, y), whole)
+    assert mask.shape == whole[window].shape
+    assert whole[window].sum() == whole.sum()  # nothing in range lies outside the window
+    side = 2 * rng_m / grid.resolution + 5  # the window is local
+    assert mask.shape[0] <= side and mask.shape[1] <= side
+
+
+def test_sensor_on_a_map_of_many_blocks_reveals_what_the_whole_map_test_finds():
+    """The sensor finds the unknown cells near the robot through blocks of 32 x 32 cells; on a map
+    of many blocks it reveals exactly what the old whole-map test revealed, step after step."""
+    rng = np.random.default_rng(8)
+    occ = rng.random((90, 140)) < 0.1
+    unknown = (rng.random((90, 140)) < 0.05) & ~occ
+    grid = GridMap(occ, 0.25, (-3.0, 1.0))
+    world = World(grid, unknown)
+    sensor = Sensor(2.3)
+    view = WorldView(grid)
+    expected = np.zeros_like(unknown)
+    xmin, xmax, ymin, ymax = grid.bounds
+    for x, y in zip(rng.uniform(xmin - 1, xmax + 1, 60), rng.uniform(ymin - 1, ymax + 1, 60)):
+        new_expected = unknown & _whole_map_in_range(grid, 2.3, x, y) & ~expected
+        expected |= new_expected
+        new = sensor.sense(world, view, x, y)
+        np.testing.assert_array_equal(view.revealed, expected)
+        ys, xs = np.nonzero(new_expected)  # row-major, as before
+        assert new.tolist() == np.column_stack([xs, ys]).tolist()
+    assert view.revealed_count == int(expected.sum()) > 20
+
+
+def test_world_view_keeps_its_occupancy_and_counts():
+    world = SENSOR_WORLDS[(1.0, (0.0, 0.0))]
+    view = WorldView(world.known)
+    sensor = Sensor(4.0)
+    occ0 = view.occupancy
+    assert not occ0.flags.writeable
+    total = 0
+    for x, y in ((2.0, 2.0), (9.0, 7.0), (15.0, 12.0), (9.0, 7.0)):
+        total += len(sensor.sense(world, view, x, y))
+        assert view.revealed_count == total == int(view.revealed.sum())
+        np.testing.assert_array_equal(view.occupancy, world.known.occupancy | view.revealed)
+    assert world.unknown_count == int(world.unknown.sum())
+    assert world.truth is world.truth  # built once
+    np.testing.assert_array_equal(world.truth.occupancy, world.known.occupancy | world.unknown)
+    # once everything is revealed the sensor stops looking
+    full = WorldView(world.known, world.unknown.copy())
+    assert full.revealed_count == world.unknown_count
+    assert len(sensor.sense(world, full, 5.0, 5.0)) == 0
 
 
 @settings(max_examples=100, deadline=None)

@@ -7,11 +7,18 @@
 A :class:`Sensor` is a disc of radius R around the robot. It reveals every unknown cell whose
 square comes within R of the robot centre, and reports every pedestrian whose disc does. The
 planner's :class:`WorldView` holds only the known map plus what has been revealed so far.
+
+Per control step nothing here touches the whole map, nor even every cell in range: the sensor
+tests only the unknown cells near the robot (found through :class:`CellIndex`, the unknown cells
+grouped by blocks of the map), with the same arithmetic as the whole-map test, and the counts that
+tell it when everything is revealed are kept, not recomputed. The true map (:attr:`World.truth`)
+is built once per world.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -70,6 +77,7 @@ class Crowd:
         self.offset = np.array([p.offset_s for p in pedestrians], dtype=float)
         self.once = np.array([p.mode == "once" for p in pedestrians], dtype=bool)
         self.radius = np.array([p.radius for p in pedestrians], dtype=float)
+        self.two_length = 2 * self.length
 
     def __len__(self) -> int:
         return len(self.speed)
@@ -78,13 +86,77 @@ class Crowd:
         """Positions (P, 2) and velocities (P, 2) at time t (the same rule as Pedestrian.state)."""
         walk = t + self.offset
         s = np.maximum(walk * self.speed, 0.0)
-        phase = np.mod(s, 2 * self.length)
+        phase = np.mod(s, self.two_length)
         forward = phase <= self.length
         along = np.where(self.once, np.minimum(s, self.length),
-                         np.where(forward, phase, 2 * self.length - phase))
+                         np.where(forward, phase, self.two_length - phase))
         direction = np.where(walk > 0, np.where(self.once, (s < self.length) * 1.0,
                                                 np.where(forward, 1.0, -1.0)), 0.0)
         return self.a + along[:, None] * self.unit, (direction * self.speed)[:, None] * self.unit
+
+    def states_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (K, P, 2) and velocities (K, P, 2) at K times: the same element-wise
+        arithmetic as :meth:`states`, so row k equals ``states(times[k])`` exactly."""
+        walk = np.asarray(times, dtype=float)[:, None] + self.offset
+        s = np.maximum(walk * self.speed, 0.0)
+        phase = np.mod(s, self.two_length)
+        forward = phase <= self.length
+        along = np.where(self.once, np.minimum(s, self.length),
+                         np.where(forward, phase, self.two_length - phase))
+        direction = np.where(walk > 0, np.where(self.once, (s < self.length) * 1.0,
+                                                np.where(forward, 1.0, -1.0)), 0.0)
+        return self.a + along[..., None] * self.unit, (direction * self.speed)[..., None] * self.unit
+
+
+class CrowdTimeline:
+    """The pedestrians' states at the control steps k dt, k = 0, 1, ..., computed a chunk of
+    steps at a time (one array computation instead of one per step)."""
+
+    CHUNK = 128
+
+    def __init__(self, crowd: Crowd, dt: float):
+        self.crowd = crowd
+        self.dt = dt
+        self._first = -1
+        self._pos = self._vel = None
+
+    def at(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities (P, 2) at time k * dt (as ``crowd.states(k * dt)``)."""
+        first = k - k % self.CHUNK
+        if first != self._first:
+            self._pos, self._vel = self.crowd.states_at(np.arange(first, first + self.CHUNK) * self.dt)
+            self._first = first
+        return self._pos[k - first], self._vel[k - first]
+
+
+class CellIndex:
+    """The cells of a bool mask, grouped by BLOCK x BLOCK blocks of the map, for finding the
+    cells near a point without scanning the map."""
+
+    BLOCK = 32
+
+    def __init__(self, mask: np.ndarray):
+        ys, xs = np.nonzero(mask)
+        b = self.BLOCK
+        self.blocks_x = -(-mask.shape[1] // b)
+        self.blocks_y = -(-mask.shape[0] // b)
+        key = (ys // b) * self.blocks_x + xs // b
+        order = np.argsort(key, kind="stable")
+        self.xs, self.ys = xs[order], ys[order]
+        self.starts = np.searchsorted(key[order], np.arange(self.blocks_x * self.blocks_y + 1))
+
+    def __len__(self) -> int:
+        return len(self.xs)
+
+    def within(self, x0: int, x1: int, y0: int, y1: int) -> np.ndarray:
+        """Indices of the cells of every block that meets columns x0..x1-1, rows y0..y1-1."""
+        if x1 <= x0 or y1 <= y0 or not len(self.xs):
+            return np.empty(0, dtype=np.intp)
+        b = self.BLOCK
+        bx0, bx1 = x0 // b, (x1 - 1) // b
+        pieces = [np.arange(self.starts[by * self.blocks_x + bx0], self.starts[by * self.blocks_x + bx1 + 1])
+                  for by in range(y0 // b, (y1 - 1) // b + 1)]
+        return np.concatenate(pieces)
 
 
 @dataclass(frozen=True)
@@ -97,9 +169,18 @@ class World:
     def __post_init__(self) -> None:
         object.__setattr__(self, "crowd", Crowd(self.pedestrians))
 
-    @property
+    @cached_property
     def truth(self) -> GridMap:
+        """The true map, known | unknown (built on first use, then kept)."""
         return self.known.with_occupancy(self.known.occupancy | self.unknown, name=self.known.name)
+
+    @cached_property
+    def unknown_count(self) -> int:
+        return int(np.count_nonzero(self.unknown))
+
+    @cached_property
+    def unknown_cells(self) -> CellIndex:
+        return CellIndex(self.unknown)
 
     def pedestrian_states(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (P, 2), velocities (P, 2) and radii (P,) of all pedestrians at time t."""
@@ -113,42 +194,100 @@ class WorldView:
 
     known: GridMap
     revealed: np.ndarray = field(default=None)  # bool [y, x]
+    revealed_count: int = field(default=0, init=False)
 
     def __post_init__(self) -> None:
         if self.revealed is None:
             self.revealed = np.zeros_like(self.known.occupancy)
+        else:
+            self.revealed = np.array(self.revealed, dtype=bool)
+        self.revealed_count = int(np.count_nonzero(self.revealed))
+        self._occupancy = None
+
+    def reveal(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        """Mark the cells (xs[i], ys[i]) as revealed (none of them revealed before)."""
+        self.revealed[ys, xs] = True
+        self.revealed_count += len(xs)
+        if self._occupancy is not None:
+            self._occupancy[ys, xs] = True
 
     @property
     def occupancy(self) -> np.ndarray:
-        return self.known.occupancy | self.revealed
+        """known | revealed (read-only; kept up to date, built on first use)."""
+        if self._occupancy is None:
+            self._occupancy = self.known.occupancy | self.revealed
+        view = self._occupancy.view()
+        view.setflags(write=False)
+        return view
 
 
 @dataclass(frozen=True)
 class Sensor:
     range_m: float = 5.0
 
-    def cells_in_range(self, grid: GridMap, x: float, y: float) -> np.ndarray:
-        """bool [y, x]: cells whose square comes within range of (x, y)."""
+    def window(self, grid: GridMap, x: float, y: float) -> tuple[tuple[slice, slice], np.ndarray]:
+        """The cells whose square comes within range of (x, y): a window (row and column slices)
+        of the map and a bool mask over it. The window holds every such cell; the mask is the
+        exact test, the same arithmetic as :meth:`cells_in_range`."""
         res = grid.resolution
-        cx = grid.origin[0] + np.arange(grid.width) * res
-        cy = grid.origin[1] + np.arange(grid.height) * res
+        (y0, y1), (x0, x1) = self._bounds(grid, x, y)
+        cx = grid.origin[0] + np.arange(x0, x1) * res
+        cy = grid.origin[1] + np.arange(y0, y1) * res
         dx = np.maximum(np.abs(cx - x) - res / 2, 0.0)
         dy = np.maximum(np.abs(cy - y) - res / 2, 0.0)
-        return (dy[:, None] ** 2 + dx[None, :] ** 2) <= self.range_m ** 2
+        return (slice(y0, y1), slice(x0, x1)), (dy[:, None] ** 2 + dx[None, :] ** 2) <= self.range_m ** 2
+
+    def _bounds(self, grid: GridMap, x: float, y: float):
+        """((y0, y1), (x0, x1)): a window of cells that holds every cell in range of (x, y)."""
+        res = grid.resolution
+        r = self.range_m + res  # a little wider than needed: the exact test decides
+        x0 = min(max(int(np.floor((x - r - grid.origin[0]) / res)), 0), grid.width)
+        x1 = min(max(int(np.ceil((x + r - grid.origin[0]) / res)) + 1, 0), grid.width)
+        y0 = min(max(int(np.floor((y - r - grid.origin[1]) / res)), 0), grid.height)
+        y1 = min(max(int(np.ceil((y + r - grid.origin[1]) / res)) + 1, 0), grid.height)
+        return (y0, y1), (x0, x1)
+
+    def cells_in_range(self, grid: GridMap, x: float, y: float) -> np.ndarray:
+        """bool [y, x] over the whole map: cells whose square comes within range of (x, y)."""
+        out = np.zeros(grid.occupancy.shape, dtype=bool)
+        window, mask = self.window(grid, x, y)
+        out[window] = mask
+        return out
 
     def sense(self, world: World, view: WorldView, x: float, y: float) -> np.ndarray:
-        """Reveal unknown cells in range; returns the newly revealed cells as (N, 2) x, y."""
-        if not world.unknown.any() or view.revealed.sum() == world.unknown.sum():
+        """Reveal unknown cells in range; returns the newly revealed cells as (N, 2) x, y, in
+        row-major order (by y, then x)."""
+        if view.revealed_count >= world.unknown_count:
             return np.empty((0, 2), dtype=int)
-        new = world.unknown & self.cells_in_range(world.known, x, y) & ~view.revealed
-        if new.any():
-            view.revealed = view.revealed | new
-        ys, xs = np.nonzero(new)
+        grid = world.known
+        index = world.unknown_cells
+        if len(index) <= CellIndex.BLOCK:  # a few cells: test them all
+            xs, ys = index.xs, index.ys
+        else:
+            rows, cols = self._bounds(grid, x, y)
+            near = index.within(cols[0], cols[1], rows[0], rows[1])
+            if not len(near):
+                return np.empty((0, 2), dtype=int)
+            xs, ys = index.xs[near], index.ys[near]
+        res = grid.resolution
+        dx = np.maximum(np.abs(grid.origin[0] + xs * res - x) - res / 2, 0.0)  # as in window()
+        dy = np.maximum(np.abs(grid.origin[1] + ys * res - y) - res / 2, 0.0)
+        new = (dy ** 2 + dx ** 2 <= self.range_m ** 2) & ~view.revealed[ys, xs]
+        if not new.any():
+            return np.empty((0, 2), dtype=int)
+        xs, ys = xs[new], ys[new]
+        order = np.lexsort((xs, ys))
+        xs, ys = xs[order], ys[order]
+        view.reveal(xs, ys)
         return np.column_stack([xs, ys])
 
     def visible_pedestrians(self, world: World, x: float, y: float, t: float):
         """Positions, velocities and radii of the pedestrians whose disc is within range at time t."""
         pos, vel, rad = world.pedestrian_states(t)
+        return self.in_range(pos, vel, rad, x, y)
+
+    def in_range(self, pos: np.ndarray, vel: np.ndarray, rad: np.ndarray, x: float, y: float):
+        """The pedestrians (given their states) whose disc is within range of (x, y)."""
         if len(pos) == 0:
             return pos, vel, rad
         seen = np.hypot(pos[:, 0] - x, pos[:, 1] - y) - rad <= self.range_m
