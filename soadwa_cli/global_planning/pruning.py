@@ -30,9 +30,12 @@ answers are those of the exact test on every pair, which the tests check against
   directions around p are split into ``BINS`` sectors; each sector that lies wholly inside some
   disc's cone gets the smallest such delta as its depth. A pair p, q is a candidate only if |p q|
   is less than the depth of q's sector seen from p and of p's sector seen from q. Squares are
-  taken from a window of ``WINDOW`` cells around the node, and, for fine grids, from blocks of
-  2^L x 2^L cells that are wholly occupied (the map's outside counts as occupied: the border is a
-  wall), up to blocks of ``BLOCK_SPAN_M``. A sector no disc covers has unbounded depth.
+  taken from a window of ``WINDOW0`` cells around the node and, on grids finer than
+  ``COARSE_M`` / 2, from a window of blocks of about ``COARSE_M`` that are wholly occupied (the
+  map's outside counts as occupied: the border is a wall). A sector that no single disc covers is
+  bounded, if it can be, by several: ``SUB_RAYS`` rays across it are marched to the first
+  occupied cell (block) each meets, and if the cones of those discs cover the sector, nothing in
+  it is seen beyond the farthest of them. A sector still uncovered has unbounded depth.
   The discs are shrunk by 1e-7 cells and depths lengthened by 1e-6 cells, so rounding can only
   make a candidate of a pair, never drop a visible one.
 * Clearance discs prove pairs visible. With c_p the exact clearance of node p, every point of p-q
@@ -58,8 +61,8 @@ from soadwa_cli.grids.grid import GridMap
 PRUNING_METHODS = ("shortest", "two_pass")
 BINS = 64  # direction sectors per node (one bit each of a uint64)
 WINDOW0 = 16  # half-width, in cells, of the window of single cells around a node
-WINDOW_BLOCKS = 4  # half-width, in blocks, of the window of wholly occupied blocks (fine grids)
-BLOCK_SPAN_M = 2.0  # coarsest block side used for shadows, metres
+COARSE_M = 0.4  # on grids finer than half this, wholly occupied blocks of about this side also cast shadows
+WINDOW_COARSE = 32  # half-width, in blocks, of the window of those blocks
 SUB_RAYS = 8  # rays marched across a sector that no single disc covers
 RAY_REACH = 128  # cells: how far those rays are marched
 RAY_STEP = 1.0  # cells between the samples of a marched ray (a skipped corner only finds a later cell)
@@ -313,23 +316,24 @@ def shadow_depths(grid: GridMap, points: np.ndarray, radius: float) -> np.ndarra
         occ = _occupied(grid, cs[:, 0, None] + dx_c[None, :], cs[:, 1, None] + dy_c[None, :])
         hit = np.where(occ, masks_c[None, :], np.uint64(0))
         rings[s:s + 512, ring_of_group] = np.bitwise_or.reduceat(hit, starts, axis=1)
-    # coarser levels: wholly occupied blocks of side 2^L, cones computed from each point
-    side = 8
-    table = None
-    while side * res <= BLOCK_SPAN_M and side * WINDOW_BLOCKS > WINDOW0:
-        if table is None:
-            table = _SummedArea(grid)
-        bx = np.floor((cell + 0.5) / side).astype(np.int64)  # block of the point's cell
-        o = np.arange(-WINDOW_BLOCKS, WINDOW_BLOCKS + 1)
+    # fine grids: coarse blocks of cells that are wholly occupied (their squares are obstacles
+    # too) cast the far shadows, with cones computed from each point
+    coarse = coarse_grid(grid)
+    if coarse is not None:
+        cres = coarse.resolution
+        cc = np.floor((pts - np.asarray(coarse.origin)) / cres + 0.5).astype(np.int64)
+        o = np.arange(-WINDOW_COARSE, WINDOW_COARSE + 1)
         ox, oy = (a.ravel() for a in np.meshgrid(o, o))
-        gx = bx[:, 0, None] + ox[None, :]
-        gy = bx[:, 1, None] + oy[None, :]
-        full = table.full_blocks(gx, gy, side)
-        node, slot = np.nonzero(full)
-        if len(node):
-            cx = grid.origin[0] + (gx[node, slot] * side + (side - 1) / 2) * res
-            cy = grid.origin[1] + (gy[node, slot] * side + (side - 1) / 2) * res
-            rho_b = side * res / 2 + radius - _DISC_SHRINK * res
+        rho_b = cres / 2 + radius - _DISC_SHRINK * res
+        for s in range(0, n, 512):
+            gx = cc[s:s + 512, 0, None] + ox[None, :]
+            gy = cc[s:s + 512, 1, None] + oy[None, :]
+            node, slot = np.nonzero(_occupied(coarse, gx, gy))
+            if not len(node):
+                continue
+            cx = coarse.origin[0] + gx[node, slot] * cres
+            cy = coarse.origin[1] + gy[node, slot] * cres
+            node = node + s
             ddx, ddy = cx - pts[node, 0], cy - pts[node, 1]
             dist = np.hypot(ddx, ddy)
             ins = dist <= rho_b
@@ -338,7 +342,6 @@ def shadow_depths(grid: GridMap, points: np.ndarray, radius: float) -> np.ndarra
             m = _sector_masks(np.arctan2(ddy, ddx), np.where(ins, 0.0, a))
             g = np.minimum(np.searchsorted(_RING_EDGES, dist / res * (1 - 1e-12)), len(_RING_EDGES) - 1)
             np.bitwise_or.at(rings, (node, g), m)
-        side *= 2
     depth = np.full((n, BINS), np.inf)
     covered = np.zeros(n, dtype=np.uint64)
     bit = np.arange(BINS, dtype=np.uint64)
@@ -351,12 +354,30 @@ def shadow_depths(grid: GridMap, points: np.ndarray, radius: float) -> np.ndarra
             sub[bits] = _RING_EDGES[g] * res * (1 + 1e-12) + _DEPTH_GROW * res
             depth[rows] = sub
             covered |= rings[:, g]
-    _bound_open_sectors(grid, pts, radius, depth)
+    _bound_open_sectors(grid if coarse is None else coarse, pts, radius, depth, res)
     depth[blind] = 0.0
     return depth
 
 
-def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np.ndarray) -> None:
+def coarse_grid(grid: GridMap) -> GridMap | None:
+    """On grids finer than COARSE_M / 2: blocks of s x s cells (s = ceil(COARSE_M / cell)) that
+    are wholly occupied, as a grid of cell s x cell (None on coarser grids). The parts of edge
+    blocks beyond the map count as occupied (the border is a wall)."""
+    res = grid.resolution
+    if res >= COARSE_M / 2:
+        return None
+    side = int(np.ceil(COARSE_M / res))
+    h, w = grid.occupancy.shape
+    H, W = -(-h // side), -(-w // side)
+    padded = np.ones((H * side, W * side), dtype=bool)
+    padded[:h, :w] = grid.occupancy
+    full = padded.reshape(H, side, W, side).all(axis=(1, 3))
+    origin = (grid.origin[0] + (side - 1) / 2 * res, grid.origin[1] + (side - 1) / 2 * res)
+    return GridMap(full, side * res, origin, name="coarse")
+
+
+def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np.ndarray,
+                        fine_res: float) -> None:
     """Bound sectors that no single disc of the windows covers by several discs: march SUB_RAYS
     rays across the sector (its two edges included) to the first occupied cell each one meets
     (a sample inside an occupied square, or outside the map), up to RAY_REACH cells. If the
@@ -365,7 +386,7 @@ def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np
     node, sector = np.nonzero(np.isinf(depth))
     if not len(node):
         return
-    res = grid.resolution
+    res = grid.resolution  # the grid the rays are marched on (coarse blocks on fine grids)
     w = 2 * np.pi / BINS
     frac = np.linspace(-0.5, 0.5, SUB_RAYS)
     theta = (sector[:, None] + frac[None, :]) * w  # (P, K)
@@ -398,7 +419,7 @@ def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np
     if not ok.any():
         return
     node, sector, hx, hy = node[ok], sector[ok], hx[ok], hy[ok]
-    rho = res / 2 + radius - _DISC_SHRINK * res
+    rho = res / 2 + radius - _DISC_SHRINK * fine_res
     dx, dy = hx - pts[node, 0, None], hy - pts[node, 1, None]
     delta = np.hypot(dx, dy)
     alpha = np.arcsin(np.minimum(rho / np.maximum(delta, 1e-300), 1.0))
@@ -411,7 +432,7 @@ def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np
     # the union of the cones covers [-w/2, w/2] iff it starts before -w/2, has no gap, and ends after w/2
     gapless = (lo[:, 1:] < hi[:, :-1]).all(axis=1)
     covered = (lo[:, 0] < -w / 2) & (hi[:, -1] > w / 2) & gapless & (alpha < np.pi / 2).all(axis=1)
-    depth[node[covered], sector[covered]] = delta[covered].max(axis=1) + _DEPTH_GROW * res
+    depth[node[covered], sector[covered]] = delta[covered].max(axis=1) + _DEPTH_GROW * fine_res
 
 
 def _occupied(grid: GridMap, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
@@ -419,28 +440,6 @@ def _occupied(grid: GridMap, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     inside = (gx >= 0) & (gx < grid.width) & (gy >= 0) & (gy < grid.height)
     flat = np.clip(gy, 0, grid.height - 1) * grid.width + np.clip(gx, 0, grid.width - 1)
     return grid.occupancy.ravel().take(flat) | ~inside
-
-
-class _SummedArea:
-    """Occupied-cell counts of any block in O(1), over the map padded by the outside (occupied)."""
-
-    def __init__(self, grid: GridMap):
-        self.pad = 64
-        occ = np.pad(grid.occupancy, self.pad, constant_values=True).astype(np.int32)
-        self.sat = np.zeros((occ.shape[0] + 1, occ.shape[1] + 1), dtype=np.int32)
-        np.cumsum(np.cumsum(occ, axis=0), axis=1, out=self.sat[1:, 1:])
-        self.shape = occ.shape
-
-    def full_blocks(self, bx: np.ndarray, by: np.ndarray, side: int) -> np.ndarray:
-        """Is block (bx, by) of side `side` (cells bx side .. bx side + side - 1) wholly occupied?"""
-        x0 = np.clip(bx * side + self.pad, 0, self.shape[1])
-        y0 = np.clip(by * side + self.pad, 0, self.shape[0])
-        x1 = np.clip(bx * side + side + self.pad, 0, self.shape[1])
-        y1 = np.clip(by * side + side + self.pad, 0, self.shape[0])
-        area = (x1 - x0) * (y1 - y0)
-        count = self.sat[y1, x1] - self.sat[y0, x1] - self.sat[y1, x0] + self.sat[y0, x0]
-        # a block reaching beyond the padding lies wholly outside the map there: occupied
-        return (count == area) | (area < side * side)
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
