@@ -59,6 +59,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import copy
+
 import numpy as np
 from scipy.linalg import solveh_banded
 
@@ -66,8 +68,6 @@ from soadwa_cli.global_planning.bspline import (
     DEGREE,
     SmoothingResult,
     SmoothingStatus,
-    basis_matrix,
-    clamped_knots,
     curve_clearance,
     ensure_min_points,
     evaluate,
@@ -91,6 +91,8 @@ MAX_ITER = 40  # Levenberg-Marquardt steps per round
 TOL = 1e-5  # relative decrease of the cost at which a round stops
 MAX_STEP_M = 0.1  # a control point may always move this far in one step
 FREE_STEP_M = 0.5  # and up to this far where the curve around it has that much clearance to spare
+WINDOW_CP = 96  # control points optimised together
+WINDOW_OVERLAP = 16  # shared by consecutive windows
 SPACING_PER_RADIUS = 2.0  # control point spacing of the start, in minimum turning radii
 FILLET_FACTOR = 1.1  # the start's corner arcs: this much wider than the optimiser's curvature bound
 
@@ -140,6 +142,8 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
     clearance = float(seg_clear.min())
     _, kappa = vertex_turns(curve, MetricThresholds(min_turning_radius_m=min_turning_radius))
     kmax = float(kappa.max()) if len(kappa) else 0.0
+    if clearance >= radius and kmax <= 1.0 / min_turning_radius:
+        return Verdict(True, "", curve, clearance, np.zeros(0, dtype=np.int64))
     # samples (indices into the curve) that the optimiser should constrain next time: near or
     # beyond either limit, by the analytic curvature at the samples and the exact clearance
     near_k = np.nonzero(analytic_curvature(P, samples_per_span(step)) > KAPPA_MARGIN / min_turning_radius)[0]
@@ -148,10 +152,8 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
     tight = tight[tight < len(curve) - 1]
     if clearance < radius:
         return Verdict(False, f"clearance {clearance:.3f} m < robot radius {radius} m", curve, clearance, tight)
-    if kmax > 1.0 / min_turning_radius:
-        return Verdict(False, f"curvature radius {1 / kmax:.3f} m < minimum turning radius {min_turning_radius} m",
-                       curve, clearance, tight)
-    return Verdict(True, "", curve, clearance, tight)
+    return Verdict(False, f"curvature radius {1 / kmax:.3f} m < minimum turning radius {min_turning_radius} m",
+                   curve, clearance, tight)
 
 
 def analytic_curvature(P: np.ndarray, m: int) -> np.ndarray:
@@ -215,14 +217,45 @@ def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
             ang = np.arctan2(*(a - c)[::-1]) + f * t
             X[sel] = c + np.hypot(*(a - c)) * np.column_stack([np.cos(ang), np.sin(ang)])
     X[0], X[-1] = K[0], K[-1]
-    n_control = n_spans + DEGREE
-    knots = clamped_knots(n_control)
-    N = basis_matrix(knots, DEGREE, s / total * n_spans)
-    # least squares for the interior control points, the ends fixed at start and goal
-    rhs = X - np.outer(N[:, 0], K[0]) - np.outer(N[:, -1], K[-1])
-    A = N[:, 1:-1]
-    inner = np.linalg.solve(A.T @ A + 1e-9 * np.eye(A.shape[1]), A.T @ rhs)
-    return np.vstack([K[0], inner, K[-1]])
+    return fit_spline(X, s / total * n_spans, n_spans)
+
+
+def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
+    """Control points of the clamped uniform B-spline with `n_spans` spans that fits the points X
+    at parameters u by least squares, with its end points fixed at X[0] and X[-1]. Each row of
+    the design matrix has 4 non-zeros, so the normal equations are banded (3 sub-diagonals)."""
+    n = n_spans + DEGREE
+    span = np.minimum(np.floor(u).astype(np.int64), n_spans - 1)
+    w = u - span
+    left, right = span_types(n_spans)
+    kind = left[span] * 8 + right[span]
+    B = np.empty((len(u), 4))
+    for k in np.unique(kind):
+        sel = np.flatnonzero(kind == k)
+        B[sel] = span_basis(int(k) // 8, int(k) % 8, w[sel])
+    cols = span[:, None] + np.arange(4)[None, :]
+    band = np.zeros((4, n))
+    for a in range(4):
+        for b in range(a + 1):
+            band[a - b] += np.bincount(cols[:, b], weights=B[:, a] * B[:, b], minlength=n)
+    rhs = np.stack([np.bincount(cols.ravel(), weights=(B * X[:, d, None]).ravel(), minlength=n) for d in (0, 1)], axis=1)
+    # fixed ends: move their columns to the right-hand side, then make their rows the identity
+    for f, value in ((0, X[0]), (n - 1, X[-1])):
+        for d in range(4):
+            if f + d < n:
+                rhs[f + d] -= band[d, f] * value
+            if f - d >= 0:
+                rhs[f - d] -= band[d, f - d] * value
+        for d in range(4):
+            if f - d >= 0:
+                band[d, f - d] = 0.0
+            band[d, f] = 0.0
+        band[0, f] = 1.0
+        rhs[f] = value
+    band[0] += 1e-9  # spans without samples stay solvable
+    P = solveh_banded(band, rhs, lower=True, check_finite=False)
+    P[0], P[-1] = X[0], X[-1]  # exactly the start and the goal
+    return P
 
 
 def resample(keys: np.ndarray, spacing: float) -> np.ndarray:
@@ -356,9 +389,38 @@ class _Problem:
         return g[:n_var], band[:8 * n_var].reshape(8, n_var)
 
     def solve(self, P: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Optimise window by window: blocks of WINDOW_CP control points, overlapping by
+        WINDOW_OVERLAP, each with the others fixed (the residuals are local, so a window only
+        evaluates the samples on spans that touch it). Work grows with the path, not with the
+        slowest place on it."""
+        n = self.n
+        starts = [1]
+        while starts[-1] + WINDOW_CP < n - 1:
+            starts.append(starts[-1] + WINDOW_CP - WINDOW_OVERLAP)
+        for a in starts:
+            b = min(a + WINDOW_CP, n - 1)
+            P = self._window(a, b)._solve(P, weights, a, b)
+        return P
+
+    def _window(self, a: int, b: int) -> "_Problem":
+        """A view with the samples of the spans touching control points a..b-1."""
+        if a <= 1 and b >= self.n - 1:
+            return self
+        lo = int(np.searchsorted(self.span, max(a - DEGREE, 0), side="left"))
+        hi = int(np.searchsorted(self.span, min(b - 1, self.spans - 1), side="right"))
+        view = copy.copy(self)
+        for name in ("span", "w", "energy", "B", "D1", "D2", "idx"):
+            setattr(view, name, getattr(self, name)[lo:hi])
+        view.starts = np.nonzero(np.r_[True, view.span[1:] != view.span[:-1]])[0]
+        return view
+
+    def _solve(self, P: np.ndarray, weights: np.ndarray, a: int, b: int) -> np.ndarray:
+        """Levenberg-Marquardt over control points a..b-1, the others fixed."""
         P = P.copy()
         n_var = 2 * self.n
-        fixed = np.array([0, 1, n_var - 2, n_var - 1])
+        free = np.zeros(n_var, dtype=bool)
+        free[2 * a:2 * b] = True
+        fixed = np.flatnonzero(~free)
         cost, speed = self.evaluate(P, weights, None)
         _, _, r, J = self.evaluate(P, weights, speed)
         mu = 1e-4
