@@ -36,7 +36,7 @@ SMOOTHING_METHODS = ("bspline", "curvature")
 @dataclass(frozen=True)
 class GlobalPlan:
     method: str
-    status: str  # a PlanStatus value, or "smoothing_failed"
+    status: str  # a PlanStatus value, or "smoothing_failed" / "curvature_unmet" (SmoothingStatus)
     path: np.ndarray  # (M, 2) metres: what the planner outputs as its path
     output_points: int  # SPEC 7 "path points": cells, or key points (pruned, and the curve's key points)
     cells: tuple[Cell, ...]
