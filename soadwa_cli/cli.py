@@ -309,29 +309,39 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
     with ProgressReport() as report:
         rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
                                force=force, resume=resume, notify=_note, argv=sys.argv)
-    held = int((rep.claims["direction_holds"] == True).sum())  # noqa: E712
-    not_held = int((rep.claims["direction_holds"] == False).sum())  # noqa: E712
+    summary = reproduction_json(rep)
+    a, b = summary["claims"], summary["soadwa_claims"]
     _console(True).print(f"reproduction written to {rep.out_dir} in {rep.wall_time_s:.1f} s: {len(rep.comparison)} "
-                         f"table cells compared; claims: {held} hold, {not_held} do not, "
-                         f"{len(rep.claims) - held - not_held} undecided (see report.md)", markup=False)
+                         f"table cells compared; claims with the article's method: {a['hold']} hold, "
+                         f"{a['do_not_hold']} do not, {a['undecided']} undecided; with soadwa's method "
+                         f"({b['total']} claims): {b['hold']} hold, {b['do_not_hold']} do not, "
+                         f"{b['undecided']} undecided (see report.md)", markup=False)
     if as_json:
         _print_json(reproduction_json(rep))
 
 
 def reproduction_json(rep) -> dict:
-    """The `soadwa reproduce --json` summary of a Reproduction."""
+    """The `soadwa reproduce --json` summary of a Reproduction: the claim tallies with the article's
+    method and with soadwa's (`soadwa_claims`, over the claims soadwa's rows bear on)."""
     def verdict(value):
         return None if value is None or (isinstance(value, float) and value != value) else bool(value)
 
     verdicts = [{"claim": str(c.claim), "direction_holds": verdict(c.direction_holds),
-                 "significant": verdict(c.significant)} for c in rep.claims.itertuples(index=False)]
-    held = sum(1 for v in verdicts if v["direction_holds"] is True)
-    not_held = sum(1 for v in verdicts if v["direction_holds"] is False)
+                 "significant": verdict(c.significant), "weak": verdict(c.weak),
+                 "soadwa_direction_holds": verdict(c.soadwa_direction_holds),
+                 "soadwa_significant": verdict(c.soadwa_significant)} for c in rep.claims.itertuples(index=False)]
+
+    def tally(key: str, rows: list) -> dict:
+        held = sum(1 for v in rows if v[key] is True)
+        not_held = sum(1 for v in rows if v[key] is False)
+        return {"total": len(rows), "hold": held, "do_not_hold": not_held, "undecided": len(rows) - held - not_held}
+
+    bears = [v for v, c in zip(verdicts, rep.claims.itertuples(index=False)) if isinstance(c.soadwa_our_algorithm, str)]
     return {"status": "ok", "out_dir": str(rep.out_dir), "wall_time_s": round(rep.wall_time_s, 3),
             "experiments": {name: str(folder) for name, folder in rep.folders.items()},
             "comparison_cells": len(rep.comparison),
-            "claims": {"total": len(verdicts), "hold": held, "do_not_hold": not_held,
-                       "undecided": len(verdicts) - held - not_held},
+            "claims": tally("direction_holds", verdicts),
+            "soadwa_claims": tally("soadwa_direction_holds", bears),
             "claim_verdicts": verdicts}
 
 

@@ -420,6 +420,8 @@ def test_curvature_limit_keeps_arcs_no_tighter_than_r_min():
         ww = np.broadcast_to(np.abs(cands.omega)[None, :], admissible.shape)
         moving = admissible & (vv > 1e-9)
         assert np.all(ww[moving] <= vv[moving] / 0.5 + 1e-9)
+        # ... and the bend the previous step left stays within r_min too
+        assert np.all(vv[moving] + state.v >= 2 * 0.5 * abs(state.omega) - 1e-9) if state.v > 0 else True
         if admissible.any() and not moving.any():
             assert np.all(vv[admissible] <= 1e-9)  # turning in place, only when no arc is admissible
         checked += int(moving.any())

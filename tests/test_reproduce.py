@@ -41,21 +41,39 @@ def test_every_experiment_folder_is_complete(reproduction):
 def test_comparison_covers_every_article_cell(reproduction):
     cmp_ = pd.read_csv(reproduction.out_dir / "comparison.csv")
     cells = paper.paper_tables()
-    assert len(cmp_) == len(cells)
-    assert cmp_[["table", "scenario", "algorithm", "metric"]].astype(str).values.tolist() == \
+    article = cmp_[cmp_["method"] == "article"]
+    assert len(article) == len(cells)
+    assert article[["table", "scenario", "algorithm", "metric"]].astype(str).values.tolist() == \
         cells[["table", "scenario", "algorithm", "metric"]].astype(str).values.tolist()
     # every cell found its counterpart in our runs (a scenario, an algorithm and a metric we ran)
-    assert (cmp_["our_success_rate"].notna()).all(), cmp_[cmp_["our_success_rate"].isna()]
-    known = cmp_[cmp_["our_n"] > 0]
-    expected = 100 * (known["our_mean"] - known["paper_mean"]) / known["paper_mean"]
-    finite = known["paper_mean"] != 0
-    assert (expected[finite] - known["diff_pct"][finite]).abs().max() < 1e-9
+    assert (article["our_success_rate"].notna()).all(), article[article["our_success_rate"].isna()]
+    # soadwa's rows: only for algorithms with a *_plus twin, named as such
+    plus = cmp_[cmp_["method"] == "soadwa"]
+    assert len(plus) and plus["our_algorithm"].str.endswith("_plus").all()
+    assert set(plus["our_algorithm"]) == {"improved_astar_plus", "astar_pruned_plus", "soa_dwa_plus"}
+    # a cell checked by hand: Table 3, scenario1, traditional A* length. A 4-connected path from
+    # (0, 0) to (29, 29) is 58 m; the article reports 57.2 m, so the difference is +1.3986 %.
+    cell = article[(article["table"] == 3) & (article["scenario"] == "scenario1")
+                   & (article["algorithm"] == "baseline_astar") & (article["metric"] == "path_length_m")].iloc[0]
+    assert cell["our_mean"] == pytest.approx(58.0) and cell["paper_mean"] == pytest.approx(57.2)
+    assert cell["diff_pct"] == pytest.approx(100 * 0.8 / 57.2)
+    assert cell["our_success_rate"] == 1.0 and cell["our_n"] == 3
 
 
 def test_every_claim_is_evaluated(reproduction):
     claims = pd.read_csv(reproduction.out_dir / "claims.csv")
-    assert list(claims["claim"]) == list(paper.paper_claims()["claim"])
-    for col in ("paper_change_pct", "our_change_pct", "direction_holds", "significant", "note"):
+    ids = list(claims["claim"])
+    assert [c for c in ids if c != "c31-planning"] == list(paper.paper_claims()["claim"])
+    assert ids[ids.index("c31") + 1] == "c31-planning"
+    # one claim checked by hand from the trials: c10, SOA-DWA vs A* total turning in scenario2
+    t5 = pd.read_csv(reproduction.out_dir / "table5_soa_dwa" / "trials.csv")
+    sel = t5[(t5["scenario"] == "s2_static_known") & t5["success"]]
+    m = sel.groupby("algorithm")["total_turning_angle_deg"].mean()
+    c10 = claims.set_index("claim").loc["c10"]
+    assert c10["our_change_pct"] == pytest.approx(100 * (m["soa_dwa"] - m["astar"]) / m["astar"])
+    assert c10["soadwa_our_change_pct"] == pytest.approx(100 * (m["soa_dwa_plus"] - m["astar"]) / m["astar"])
+    assert bool(c10["direction_holds"]) == (m["soa_dwa"] < m["astar"])
+    for col in ("algorithm_success_rate", "baseline_success_rate", "weak", "soadwa_direction_holds"):
         assert col in claims.columns
 
 
@@ -63,10 +81,15 @@ def test_claims_that_hold_by_construction(reproduction):
     t3 = pd.read_csv(reproduction.out_dir / "table3_ablation_astar" / "trials.csv")
     wide = t3.pivot_table(index=["scenario", "trial"], columns="algorithm", values="path_length_m")
     assert (wide["astar_pruned"] <= wide["astar"] + 1e-9).all()  # pruning never lengthens the A* path
+    assert (wide["astar_pruned_plus"] <= wide["astar_pruned"] + 1e-9).all()  # shortest <= two passes
     points = t3.pivot_table(index=["scenario", "trial"], columns="algorithm", values="path_points")
     assert (points["astar_pruned"] < points["astar"]).all()
-    improved = t3[t3["algorithm"] == "improved_astar"]
+    # soadwa's method leaves no non-smooth turning point on the fixed maps, in plans and in drives
+    improved = t3[t3["algorithm"] == "improved_astar_plus"]
     assert improved["success"].all() and (improved["nonsmooth_turning_points"] == 0).all()
+    t5 = pd.read_csv(reproduction.out_dir / "table5_soa_dwa" / "trials.csv")
+    driven = t5[(t5["algorithm"] == "soa_dwa_plus") & t5["success"]]
+    assert len(driven) and (driven["nonsmooth_turning_points"] == 0).all()
     for _, name in EXPERIMENTS[2:]:
         t = pd.read_csv(reproduction.out_dir / name / "trials.csv")
         ok = t[t["success"] & t["min_clearance_m"].notna()]
@@ -98,6 +121,7 @@ def test_reproduction_has_a_manifest_and_its_json_summary(reproduction):
     assert "report.md" in manifest["files"] and "table5_soa_dwa/trials.csv" in manifest["files"]
     data = json.loads(json.dumps(reproduction_json(reproduction)))
     assert data["status"] == "ok" and set(data["experiments"]) == {name for _, name in EXPERIMENTS}
-    assert data["claims"]["total"] == len(paper.paper_claims()) == len(data["claim_verdicts"])
+    assert data["claims"]["total"] == len(paper.paper_claims()) + 1 == len(data["claim_verdicts"])  # c31 twice
+    assert 0 < data["soadwa_claims"]["total"] < data["claims"]["total"]
     assert sum(data["claims"][k] for k in ("hold", "do_not_hold", "undecided")) == data["claims"]["total"]
     assert all(v["direction_holds"] in (True, False, None) for v in data["claim_verdicts"])

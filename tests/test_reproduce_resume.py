@@ -56,7 +56,8 @@ def test_an_interrupted_reproduction_resumes_where_it_stopped(tmp_path, small_re
     assert (out / "table1_random_astar" / "manifest.json").read_bytes() == t1_manifest
     t3 = json.loads((out / "table3_ablation_astar" / "manifest.json").read_text())
     assert t3["resume"]["resumed"] and t3["resume"]["trials_from_checkpoint"] == 2
-    assert len(pd.read_csv(out / "table3_ablation_astar" / "trials.csv")) == 2 * 2 * 3
+    n_algorithms = len(rp.load_config("table3_ablation_astar").algorithms)
+    assert len(pd.read_csv(out / "table3_ablation_astar" / "trials.csv")) == 2 * 2 * n_algorithms
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["resume"] == {"resumed": True, "experiments_skipped": 1}
     assert (out / "report.md").read_text().startswith("report of")

@@ -87,7 +87,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
              "verdicts: with the article's method (the reproduction) and with soadwa's method (what our "
              "improvements change). Planning times are CPU seconds of the planner calls.", ""]
     a_held, a_not, a_undecided = _tally(claims)
-    s_rows = claims[claims["soadwa_note"].fillna("").str.contains("no soadwa rows|not run") == False]  # noqa: E712
+    s_rows = claims[claims["soadwa_our_algorithm"].map(lambda v: isinstance(v, str))]
     s_held, s_not, s_undecided = _tally(s_rows, "soadwa_")
     lines += ["## Claims", "",
               f"With the article's method, of {len(claims)} claim readings the direction holds for {a_held}, does not "
@@ -104,7 +104,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
         lines.append(f"| {c.claim} | {c.statement} | {_fmt(c.paper_change_pct, 1)} | {_fmt(c.our_change_pct, 1)} | "
                      f"{_verdict(c.direction_holds)} | {sig} | {_rate(c.algorithm_success_rate)} / "
                      f"{_rate(c.baseline_success_rate)} | {'weak' if c.weak else ''} | "
-                     f"{_fmt(c.soadwa_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
+                     f"{_fmt(c.soadwa_our_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
     lines += ["", "### Claims that do not hold or cannot be decided (article method)", ""]
     for c in claims.itertuples(index=False):
         if c.direction_holds is not True and c.metric != "all":

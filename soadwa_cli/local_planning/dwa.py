@@ -29,12 +29,19 @@ anything is dropped (SPEC 4.3), the rest that satisfy Va are scored by :func:`cr
 each part would exclude are reported whatever it is set to.
 
 Optional curvature limit (``min_turning_radius_m``, off in the article profile): the window keeps
-|omega| <= v / r_min, so every moving candidate follows an arc of radius at least r_min; turning in
-place (v = 0) is allowed only when no moving candidate is admissible.
+
+    |omega| <= v / r   and   v >= 2 r |omega_prev| - v_prev,     r = r_min (1 + 2 %),
+
+so every moving candidate follows an arc of radius at least r_min, and so does the driven path:
+the robot's polyline bends at the start of each step by the previous step's turn omega_prev dt,
+over the mean of that step's length v_prev dt and this one's v dt (slowing down sharply while
+turning would bend it tighter than r_min). The 2 % keeps rounding on the safe side of r_min.
+Turning in place (v = 0) is allowed only when no moving candidate is admissible.
 
 With no admissible pair the robot brakes at full deceleration (the lowest speed of the window)
 and turns to the omega whose rollout touches an obstacle latest: it never accelerates into an
-obstacle.
+obstacle. With the curvature limit it brakes as hard as the previous step's bend allows (fully
+once it runs straight), turning no tighter than r_min (see :meth:`DWAPlanner._brake`).
 """
 
 from __future__ import annotations
@@ -46,6 +53,8 @@ import numpy as np
 
 from soadwa_cli.local_planning.critics import Candidates, score
 from soadwa_cli.robot import RobotConfig, RobotState, rollout_time_major
+
+CURVATURE_MARGIN = 0.02  # the curvature limit keeps arcs 2 % wider than r_min
 
 
 @dataclass(frozen=True)
@@ -182,8 +191,14 @@ class DWAPlanner:
             admissible &= yaw_ok
         moving = v[:, None] > 1e-9
         if cfg.min_turning_radius_m:
-            arcs = admissible & (np.abs(w)[None, :] <= v[:, None] / cfg.min_turning_radius_m + 1e-9)
-            # arcs no tighter than r_min; turning in place only when no such arc is admissible
+            r = cfg.min_turning_radius_m * (1 + CURVATURE_MARGIN)
+            # arcs no tighter than r: |omega| <= v / r; and the driven bend at the start of this step
+            # (the previous step's turn over the mean of its length and this one's) no tighter either:
+            # v >= 2 r |omega_prev| - v_prev
+            arcs = admissible & (np.abs(w)[None, :] <= v[:, None] / r)
+            if state.v > 1e-9:
+                arcs &= v[:, None] >= 2 * r * abs(state.omega) - state.v - 1e-12
+            # turning in place only when no such arc is admissible
             admissible = arcs if (arcs & moving).any() else admissible & ~moving
         if cfg.prefer_motion and (admissible & moving).any():
             admissible = admissible & moving
@@ -246,17 +261,37 @@ class DWAPlanner:
                 touching |= dx * dx + dy * dy < limit * limit
         return np.where(touching.any(axis=0), touching.argmax(axis=0), self.config.steps + 1)
 
+    def _brake(self, state: RobotState, cands: Candidates, obstacles: Obstacles) -> Decision:
+        """No admissible pair: brake at full deceleration, steering to put off contact as long as
+        possible (a pedestrian may still be walking at the robot): the slowest sampled speed, the
+        omega with the latest first contact on that speed's rollouts.
+
+        With the curvature limit the bend stays within r_min while braking too: the speed is the
+        slowest that keeps the previous step's bend (it brakes fully once the robot runs straight),
+        and the yaw rate is one the limit allows at that speed, or the nearest to them.
+        """
+        row = 0
+        r_min = self.config.min_turning_radius_m
+        if r_min:
+            r = r_min * (1 + CURVATURE_MARGIN)
+            if state.v > 1e-9:
+                keeps_bend = np.nonzero(cands.v >= 2 * r * abs(state.omega) - state.v - 1e-12)[0]
+                row = int(keeps_bend[0]) if len(keeps_bend) else len(cands.v) - 1
+        ttc = self._first_contact(cands, obstacles, row)
+        preference = ttc + 1e-3 * cands.clearance[row]
+        v = float(cands.v[row])
+        if r_min and v > 1e-9:
+            excess = np.maximum(np.abs(cands.omega) - v / r, 0.0)
+            preference = np.where(excess <= excess.min() + 1e-9, preference, -np.inf)
+        j = int(np.argmax(preference))
+        return Decision(v, float(cands.omega[j]), True, 0, *cands.excluded)
+
     def plan(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
              segment_start: np.ndarray) -> Decision:
         cands, admissible = self.candidates(state, obstacles, local_goal, segment_start)
         n_ok = int(admissible.sum())
         if n_ok == 0:
-            # Brake at full deceleration, steering to put off contact as long as possible (a
-            # pedestrian may still be walking at the robot): the slowest sampled speed, the omega
-            # with the latest first contact on that speed's rollouts.
-            ttc = self._first_contact(cands, obstacles, 0)
-            j = int(np.argmax(ttc + 1e-3 * cands.clearance[0]))
-            return Decision(float(cands.v[0]), float(cands.omega[j]), True, 0, *cands.excluded)
+            return self._brake(state, cands, obstacles)
         g = score(cands, self.weights, admissible, self.config.normalization)
         i, j = np.unravel_index(int(np.argmax(g)), g.shape)
         return Decision(float(cands.v[i]), float(cands.omega[j]), False, n_ok, *cands.excluded)
