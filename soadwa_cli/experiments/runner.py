@@ -384,7 +384,12 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
         if own:
             stop_executor(executor, now=True)
         signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
-        raise Interrupted(signum, len(results), len(keys)) from None
+        # the checkpoint file is what a resume reads: count its trials (a signal may land between
+        # writing a trial there and keeping it here)
+        from soadwa_cli.experiments.checkpoint import count_finished
+
+        done = count_finished(checkpoint.folder) if checkpoint is not None else len(results)
+        raise Interrupted(signum, done, len(keys)) from None
     except BaseException:
         if own:
             stop_executor(executor, now=True)
