@@ -5,7 +5,11 @@ Conventions (SPEC section 2):
 * cell (x, y) is array element ``occupancy[y, x]``; y grows upwards;
 * the centre of cell (x, y) is at ``origin + (x, y) * resolution`` metres, and the cell covers
   a square of side ``resolution`` around it;
-* the map border is a wall: nothing may leave the map.
+* the map border is a wall: nothing may leave the map;
+* ``unmapped`` (optional, bool ``[y, x]``) marks the cells a map file leaves unknown (a ROS
+  map's -1 cells). They are already in ``occupancy`` or not, as the reader was told
+  (``unknown_as``); the mask is kept so that ``maps info`` and the figures can show them. It
+  has nothing to do with a scenario's unknown obstacles (cells missing from the known map).
 
 The file formats are in :mod:`soadwa_cli.grids.formats`, random maps in
 :mod:`soadwa_cli.grids.random_maps`.
@@ -30,6 +34,7 @@ class GridMap:
     resolution: float = 1.0
     origin: tuple[float, float] = (0.0, 0.0)
     name: str = field(default="map", compare=False)
+    unmapped: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         occ = np.asarray(self.occupancy, dtype=bool)
@@ -40,6 +45,15 @@ class GridMap:
         occ = occ.copy()
         occ.setflags(write=False)
         object.__setattr__(self, "occupancy", occ)
+        if self.unmapped is not None:
+            unmapped = np.array(self.unmapped, dtype=bool)
+            if unmapped.shape != occ.shape:
+                raise ValueError("unmapped must have the shape of occupancy")
+            if not unmapped.any():
+                unmapped = None
+            else:
+                unmapped.setflags(write=False)
+            object.__setattr__(self, "unmapped", unmapped)
         object.__setattr__(self, "origin", (float(self.origin[0]), float(self.origin[1])))
 
     @property
@@ -87,7 +101,7 @@ class GridMap:
         return (x, y)
 
     def with_occupancy(self, occupancy: np.ndarray, name: str | None = None) -> "GridMap":
-        return GridMap(occupancy, self.resolution, self.origin, name or self.name)
+        return GridMap(occupancy, self.resolution, self.origin, name or self.name, self.unmapped)
 
     def inflated(self, radius: float) -> np.ndarray:
         """Cells whose centre lies closer than `radius` to an occupied cell's square (or the border).

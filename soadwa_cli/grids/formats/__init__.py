@@ -1,40 +1,103 @@
 """Map file formats: one reader (and writer) per format, all returning :class:`GridMap`.
 
-:func:`load_map` picks the reader by the file's suffix.
+:func:`load_map` picks the reader by the file's suffix:
+
+| suffix | format | module |
+|---|---|---|
+| ``.txt`` (and any unknown suffix) | plain text, ``#`` / ``.`` | :mod:`.text` |
+| ``.npy`` | NumPy array ``arr[y, x]``, nonzero = occupied | :mod:`.npy` |
+| ``.map`` | MovingAI benchmark map | :mod:`.movingai` |
+| ``.yaml``, ``.yml`` | ROS map_server YAML + PGM/PNG image | :mod:`.ros` |
+| ``.png``, ``.pgm``, ... | plain image with a brightness threshold | :mod:`.image` |
+
+:func:`save_map` writes ``.txt``, ``.npy``, ``.map`` or a ROS map (``.yaml`` + ``.pgm``).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from soadwa_cli.errors import InputError
-from soadwa_cli.grids.formats.movingai import load_movingai, movingai_cell
+from soadwa_cli.errors import InputError, short
+from soadwa_cli.grids.formats.image import IMAGE_SUFFIXES, load_image_map
+from soadwa_cli.grids.formats.movingai import format_movingai, load_movingai, movingai_cell
 from soadwa_cli.grids.formats.npy import load_npy, save_npy
+from soadwa_cli.grids.formats.ros import ROS_SUFFIXES, UNKNOWN_AS, load_ros_map, ros_image_path, save_ros_map
 from soadwa_cli.grids.formats.text import format_text_map, load_text, parse_text_map, save_text
 from soadwa_cli.grids.grid import GridMap
 
-MAP_SUFFIXES = (".txt", ".npy", ".map")
+MAP_SUFFIXES = (".txt", ".npy", ".map") + ROS_SUFFIXES + IMAGE_SUFFIXES
+WRITE_SUFFIXES = (".txt", ".npy", ".map") + ROS_SUFFIXES
 
-__all__ = ["MAP_SUFFIXES", "load_map", "save_map", "parse_text_map", "format_text_map", "load_movingai",
-           "movingai_cell"]
+__all__ = ["MAP_SUFFIXES", "WRITE_SUFFIXES", "UNKNOWN_AS", "load_map", "save_map", "map_format", "written_files",
+           "parse_text_map", "format_text_map", "load_movingai", "movingai_cell"]
 
 
-def load_map(path: str | Path, resolution: float = 1.0, origin: tuple[float, float] = (0.0, 0.0)) -> GridMap:
-    """Load a ``.txt``, ``.npy`` or MovingAI ``.map`` file (any other suffix: the text format)."""
+def map_format(path: str | Path) -> str:
+    """The format :func:`load_map` reads `path` as: text, npy, movingai, ros or image."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npy":
+        return "npy"
+    if suffix == ".map":
+        return "movingai"
+    if suffix in ROS_SUFFIXES:
+        return "ros"
+    if suffix in IMAGE_SUFFIXES:
+        return "image"
+    return "text"
+
+
+def load_map(path: str | Path, resolution: float | None = None, origin: tuple[float, float] = (0.0, 0.0),
+             unknown_as: str = "occupied", threshold: float | None = None) -> GridMap:
+    """Load a map file by its suffix (see the module docstring).
+
+    `resolution` is metres per cell (default 1; a ROS map brings its own, and a different one
+    given here is refused); `origin` is the centre of cell (0, 0) for the formats without one.
+    `unknown_as` ("occupied" or "free") is how a ROS map's unknown cells are planned;
+    `threshold` is the brightness below which an image pixel is occupied (images only).
+    """
     path = Path(path)
     if not path.is_file():
-        raise InputError("map file not found", source=str(path))
-    if path.suffix == ".npy":
+        what = "is a folder, not a map file" if path.is_dir() else "map file not found"
+        raise InputError(what, source=str(path))
+    kind = map_format(path)
+    if unknown_as not in UNKNOWN_AS:
+        raise InputError(f"unknown_as: expected occupied or free, got {short(unknown_as)}")
+    if threshold is not None and kind != "image":
+        raise InputError("a threshold applies to image maps (.png, .pgm, ...) only", source=str(path))
+    if kind == "ros":
+        return load_ros_map(path, unknown_as=unknown_as, resolution=resolution)
+    resolution = 1.0 if resolution is None else resolution
+    if kind == "npy":
         return load_npy(path, resolution, origin)
-    if path.suffix == ".map":
+    if kind == "movingai":
         return load_movingai(path, resolution, origin)
+    if kind == "image":
+        return load_image_map(path, resolution, origin, threshold)
     return load_text(path, resolution, origin)
 
 
-def save_map(grid: GridMap, path: str | Path) -> None:
-    """Save as ``.npy`` (``arr[y, x]`` as uint8) or the plain-text format (any other suffix)."""
+def written_files(path: str | Path) -> list[Path]:
+    """The files :func:`save_map` writes for `path` (a ROS map: the YAML and its image)."""
     path = Path(path)
-    if path.suffix == ".npy":
+    return [path, ros_image_path(path)] if path.suffix.lower() in ROS_SUFFIXES else [path]
+
+
+def save_map(grid: GridMap, path: str | Path) -> list[Path]:
+    """Save as ``.npy`` (``arr[y, x]`` as uint8), MovingAI ``.map``, a ROS map (``.yaml`` + ``.pgm``)
+    or the plain-text format (any other suffix); each file atomically. Returns the files written."""
+    from soadwa_cli.fileio import atomic_write_text
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix in IMAGE_SUFFIXES:
+        raise InputError(f"cannot write a plain {suffix} image; write a ROS map (.yaml, with a .pgm beside it) "
+                         "instead", source=str(path))
+    if suffix in ROS_SUFFIXES:
+        return save_ros_map(grid, path)
+    if suffix == ".npy":
         save_npy(grid, path)
+    elif suffix == ".map":
+        atomic_write_text(path, format_movingai(grid.occupancy))
     else:
         save_text(grid, path)
+    return [path]
