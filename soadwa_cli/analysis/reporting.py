@@ -27,7 +27,8 @@ from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_
 from soadwa_cli.outputs import MANIFEST, ResultsFolder, walk_files
 
 SUMMARY_METRICS = ["path_points", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg",
-                   "path_length_m", "planning_time_s", "travel_time_s", "min_clearance_m"]
+                   "path_length_m", "planning_time_s", "travel_time_s", "min_clearance_m",
+                   "length_ratio"]  # path length / optimal length: only scenarios with a .scen problem set
 GROUP = ["scenario", "scenario_kind", "map_label", "algorithm"]
 
 
@@ -35,6 +36,7 @@ def format_mean_std(mean: float, std: float, metric: str) -> str:
     if np.isnan(mean):
         return "n/a"
     digits = 3 if metric.endswith("_s") else (1 if "points" in metric or metric.endswith("_deg") else 2)
+    digits = 4 if metric == "length_ratio" else digits
     std_text = "n/a" if np.isnan(std) else f"{std:.{digits}f}"
     return f"{mean:.{digits}f} ± {std_text}"
 

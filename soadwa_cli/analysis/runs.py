@@ -33,11 +33,21 @@ def total_trials(cfg: ExperimentConfig) -> int:
     return len(cfg.scenarios) * cfg.trials
 
 
+def check_problem_sets(cfg: ExperimentConfig) -> None:
+    """Refuse more trials (say, from --trials) than a scenario's problem set has problems."""
+    from soadwa_cli.experiments.problem_sets import check_trial_count
+
+    for i, sc in enumerate(cfg.scenarios):
+        if sc.scen is not None:
+            check_trial_count(cfg, sc, f"scenarios[{i}]")
+
+
 def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor: Executor | None = None,
              workers: int | None = None, progress: Callable[[int, int], None] | None = None,
              argv: list[str] | None = None) -> ExperimentRun:
     """Run `cfg` with its checkpoint in ``rf.internal`` (resuming what is there) and write its
     result files into ``rf.stage``; the caller commits."""
+    check_problem_sets(cfg)
     if executor is None:
         check_run_memory(cfg, default_workers() if workers is None else workers)
     cp = Checkpoint.open(rf.internal, fingerprint(cfg, cfg.keep_trajectories), total_trials(cfg),

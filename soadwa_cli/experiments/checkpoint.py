@@ -49,6 +49,33 @@ def _plain(obj: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
+def _input_file_hashes(cfg, sc) -> dict:
+    """SHA-256 of the files a scenario reads besides its map file: a ROS map's image and a .scen."""
+    from soadwa_cli.experiments.config import map_file_path
+
+    files = {}
+    if sc.map.file is not None:
+        path = map_file_path(cfg, sc.map)
+        if path.suffix.lower() in (".yaml", ".yml"):
+            from soadwa_cli.grids.formats.ros import read_ros_yaml
+
+            try:
+                files["image"] = read_ros_yaml(path).image
+            except Exception:  # an unreadable map is reported by validation, not here
+                pass
+    if getattr(sc, "scen", None) is not None:
+        from soadwa_cli.experiments.problem_sets import scen_file_path
+
+        files["scen"] = scen_file_path(cfg, sc.scen)
+    out = {}
+    for key, path in files.items():
+        try:
+            out[key] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        except OSError:
+            out[key] = None
+    return out
+
+
 def fingerprint(cfg, keep_trials: int) -> str:
     """SHA-256 of what a run's trials depend on (see the module docstring)."""
     from soadwa_cli.experiments.config import map_file_path
@@ -62,6 +89,9 @@ def fingerprint(cfg, keep_trials: int) -> str:
                 maps[sc.name] = hashlib.sha256(map_file_path(cfg, sc.map).read_bytes()).hexdigest()
             except OSError:
                 maps[sc.name] = None
+        extra = _input_file_hashes(cfg, sc)  # a ROS map's image, a problem set
+        if extra:
+            maps[f"{sc.name}/inputs"] = extra
     blob = json.dumps({"config": data, "maps": maps, "keep_trials": keep_trials, "version": __version__},
                       sort_keys=True, default=_plain)
     return hashlib.sha256(blob.encode()).hexdigest()

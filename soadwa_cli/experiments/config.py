@@ -18,7 +18,7 @@ from soadwa_cli.experiments.yaml_loader import read_yaml_file
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.robot import RobotConfig
 from soadwa_cli.sim.episode import SimulationConfig
-from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.formats import MAP_SUFFIXES, load_map
 from soadwa_cli.grids.grid import GridMap, reachable
 from soadwa_cli.metrics import MetricThresholds
 from soadwa_cli.experiments.profiles import PROFILE_NAMES, PROFILE_SECTIONS, profile_defaults
@@ -40,11 +40,18 @@ class RandomMapSpec:
 class MapSpec:
     file: str | None = None  # a map file, or the name of a bundled map under maps/
     random: RandomMapSpec | None = None
-    resolution: float = field(default=1.0, metadata={"min": 1e-6})
+    resolution: float | None = field(default=None, metadata={"min": 1e-6})  # None: the file's own (ROS), else 1.0
+    unknown_as: Literal["occupied", "free"] = "occupied"  # how a ROS map's unknown cells are planned
+    threshold: float | None = field(default=None, metadata={"min": 0.0, "max": 1.0})  # image maps: default 0.5
 
     def __post_init__(self) -> None:
         if (self.file is None) == (self.random is None):
             raise ValueError("give exactly one of 'file' and 'random'")
+
+    @property
+    def cell_size(self) -> float:
+        """Metres per cell of a random map (or of a file map without its own resolution)."""
+        return 1.0 if self.resolution is None else self.resolution
 
 
 @dataclass(frozen=True)
@@ -87,6 +94,15 @@ class PerturbationConfig:
 
 
 @dataclass(frozen=True)
+class ScenSpec:
+    """A MovingAI problem set: trial i of the scenario is problem i of the selection."""
+
+    file: str  # a .scen file, relative to the config, or a bundled one under maps/
+    buckets: list[int] | None = None  # keep the problems of these buckets (default: all)
+    limit: int | None = field(default=None, metadata={"min": 1})  # then keep the first `limit`
+
+
+@dataclass(frozen=True)
 class ScenarioConfig:
     name: str
     map: MapSpec
@@ -98,6 +114,7 @@ class ScenarioConfig:
     unknown_obstacles: list[tuple[int, int, int, int]] = field(default_factory=list)  # x0, y0, x1, y1 (cells)
     pedestrians: list[PedestrianConfig] = field(default_factory=list)
     perturbation: PerturbationConfig = PerturbationConfig()
+    scen: ScenSpec | None = None  # start/goal pairs from a MovingAI .scen file (experiments/problem_sets.py)
 
 
 @dataclass(frozen=True)
@@ -294,7 +311,7 @@ def map_file_path(cfg: ExperimentConfig, spec: MapSpec) -> Path:
         local = Path(cfg.base_dir) / given
         if local.exists():
             return local
-    return resolve_path(given, "maps", (".txt", ".npy", ".map"))
+    return resolve_path(given, "maps", MAP_SUFFIXES)
 
 
 def load_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
@@ -304,7 +321,8 @@ def load_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
         raise InputError(f"map file '{sc.map.file}' not found (scenario '{sc.name}', key 'map.file')",
                          source=cfg.source)
     try:
-        return load_map(path, resolution=sc.map.resolution)
+        return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as,
+                        threshold=sc.map.threshold)
     except InputError as exc:  # name the config key that points at the bad file, too
         raise InputError(f"{exc} (scenario '{sc.name}', key 'map.file' of {cfg.source})") from None
     except MemoryError:
@@ -381,6 +399,8 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
                                  source=cfg.source)
     if sc.map.random is not None and (sc.unknown_obstacles or sc.pedestrians):
         raise InputError(f"{where}: unknown obstacles and pedestrians need a fixed map file", source=cfg.source)
+    if sc.map.random is not None and sc.scen is not None:
+        raise InputError(f"{where}.scen: a problem set needs a fixed map file", source=cfg.source)
     if sc.map.random is not None:
         r = sc.map.random
         for label, cell in (("start", sc.start), ("goal", sc.goal)):
@@ -395,6 +415,13 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
         return
     grid = load_scenario_map(cfg, sc)
     check_scenario_memory(cfg, sc, grid.width, grid.height, where)
+    if sc.scen is not None:  # the start and goal of each trial come from the problem set
+        from soadwa_cli.experiments.problem_sets import validate_problem_set
+
+        unknown = unknown_mask(grid, sc, cfg.source, where)
+        validate_problem_set(cfg, sc, grid, grid.with_occupancy(grid.occupancy | unknown), where)
+        _check_pedestrians(grid, sc, cfg.source, where)
+        return
     check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, cfg.source, where)
     unknown = unknown_mask(grid, sc, cfg.source, where)
     for label, cell in (("start", sc.start), ("goal", sc.goal)):
@@ -404,9 +431,13 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
     if not reachable(truth, sc.start, sc.goal, cfg.robot.radius_m):
         raise InputError(f"{where}.unknown_obstacles: they cut the goal cell {tuple(sc.goal)} off from the start",
                          source=cfg.source)
+    _check_pedestrians(grid, sc, cfg.source, where)
+
+
+def _check_pedestrians(grid: GridMap, sc: ScenarioConfig, source: str, where: str) -> None:
     xmin, xmax, ymin, ymax = grid.bounds
     for i, ped in enumerate(sc.pedestrians):
         for label, p in (("a", ped.a), ("b", ped.b)):
             if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
                 raise InputError(f"{where}.pedestrians[{i}].{label}: point {list(p)} is outside the map",
-                                 source=cfg.source)
+                                 source=source)

@@ -37,4 +37,10 @@ def resolve_path(value: str | Path, kind: str, suffixes: tuple[str, ...]) -> Pat
         candidate = base / name
         if candidate.exists():
             return candidate
+    # a bundled file in a subfolder, such as maps/movingai/arena.map ("movingai/arena")
+    if not path.is_absolute() and len(path.parts) > 1 and ".." not in path.parts:
+        for name in names:
+            candidate = base / path.parent / name
+            if candidate.exists():
+                return candidate
     return path

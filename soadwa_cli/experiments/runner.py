@@ -42,6 +42,7 @@ from soadwa_cli.sim.world import Pedestrian, World
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
 from soadwa_cli.experiments.checkpoint import normalise_row
+from soadwa_cli.experiments.problem_sets import endpoint_fields, trial_problem, with_length_ratio
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
@@ -81,7 +82,7 @@ def scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig, rng: np.random.Gener
     if sc.map.random is not None:
         r = sc.map.random
         return random_map(r.width, r.height, r.obstacles, sc.start, sc.goal, rng, clearance=cfg.robot.radius_m,
-                          resolution=sc.map.resolution, name=f"random_{r.width}x{r.height}_{r.obstacles}")
+                          resolution=sc.map.cell_size, name=f"random_{r.width}x{r.height}_{r.obstacles}")
     return load_scenario_map(cfg, sc)
 
 
@@ -95,6 +96,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     seq = trial_seed_sequence(cfg.base_seed, len(cfg.scenarios), key.scenario_index, cfg.trials, key.trial)
     rng = np.random.default_rng(seq)
     grid = scenario_map(cfg, sc, rng)
+    sc, problem = trial_problem(cfg, sc, grid, key.trial)  # a problem set's start and goal (or sc as it is)
     names = cfg.scenario_algorithms(sc)
     specs = [get_algorithm(n) for n in names]
     plans: dict[tuple[str, GlobalPlannerConfig], GlobalPlan] = {}
@@ -113,20 +115,21 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     setup = build_episode_setup(cfg, sc, grid, rng, plan_for) if any(s.closed_loop for s in specs) else None
     rows, artifacts = [], {}
     base = {"scenario": sc.name, "scenario_kind": sc.kind, "map": grid.name, "trial": key.trial,
-            "seed": trial_seed(seq)}
+            "seed": trial_seed(seq), **endpoint_fields(sc), **problem}
     for spec in specs:
         gp, dwa = algorithm_settings(cfg, spec)
         if spec.closed_loop:
             row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa)
         else:
             row, artifact = _global_row(cfg, plan_for(spec.global_method, gp))
-        rows.append({**base, "algorithm": spec.name, **row})
+        rows.append(with_length_ratio({**base, "algorithm": spec.name, **row}))
         if keep_artifacts:
             artifacts[spec.name] = artifact
     if keep_artifacts:
         artifacts["_world"] = {"occupancy": grid.occupancy.astype(float), "resolution": np.array([grid.resolution]),
                                "start": np.array(grid.cell_to_world(sc.start)),
-                               "goal": np.array(grid.cell_to_world(sc.goal)),
+                               "goal": np.array(grid.cell_to_world(sc.goal)), "origin": np.array(grid.origin),
+                               **({} if grid.unmapped is None else {"unmapped": grid.unmapped.astype(float)}),
                                **(setup.world_artifact() if setup is not None else {})}
     return TrialResult(key, rows, artifacts)
 
