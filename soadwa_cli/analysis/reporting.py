@@ -103,7 +103,7 @@ def package_versions() -> dict[str, str]:
     from importlib import metadata
 
     out = {"python": sys.version.split()[0], "soadwa": __version__, "platform": platform.platform()}
-    for name in ("numpy", "scipy", "pandas", "pyyaml", "typer", "rich", "matplotlib"):
+    for name in ("numpy", "scipy", "pandas", "pyyaml", "typer", "rich", "matplotlib", "pillow"):
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
