@@ -46,6 +46,7 @@ METRIC_LABELS = {
 }
 KNOWN_OBSTACLE = "#4a4a4a"
 UNKNOWN_FACE, UNKNOWN_EDGE = "#f4a6a6", "#b22222"
+UNMAPPED = "#c8c8c8"  # unknown in the map file (ROS -1), as ROS's map_saver greys them
 PEDESTRIAN = "#1a9641"
 DPI = 110
 _FONT = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "xtick.labelsize": 9,
@@ -87,20 +88,29 @@ def _unique_stems(names) -> dict[str, str]:
 # --------------------------------------------------------------------------------------------- map
 
 
-def draw_map(ax, occupancy: np.ndarray, resolution: float = 1.0, unknown_cells: np.ndarray | None = None) -> None:
-    """Known obstacles dark grey, unknown obstacle cells hatched red; cell (x, y) centred at (x, y) * r."""
+def draw_map(ax, occupancy: np.ndarray, resolution: float = 1.0, unknown_cells: np.ndarray | None = None,
+             origin=(0.0, 0.0), unmapped: np.ndarray | None = None) -> None:
+    """Known obstacles dark grey, unknown obstacle cells hatched red, the cells a map file leaves
+    unknown (``unmapped``, a ROS map's -1 cells) light grey; cell (x, y) centred at origin + (x, y) * r."""
     from matplotlib.colors import ListedColormap
 
     h, w = occupancy.shape
     half = resolution / 2
-    extent = (-half, (w - 1) * resolution + half, -half, (h - 1) * resolution + half)
-    ax.imshow(np.asarray(occupancy) > 0.5, origin="lower", cmap=ListedColormap(["white", KNOWN_OBSTACLE]),
-              vmin=0, vmax=1, extent=extent, interpolation="nearest", zorder=0)
+    ox, oy = (float(v) for v in np.asarray(origin, dtype=float).ravel()[:2])
+    extent = (ox - half, ox + (w - 1) * resolution + half, oy - half, oy + (h - 1) * resolution + half)
+    occ = np.asarray(occupancy) > 0.5
+    if unmapped is not None and np.any(np.asarray(unmapped) > 0.5):
+        index = np.where(np.asarray(unmapped) > 0.5, 2, occ.astype(np.int8))
+        ax.imshow(index, origin="lower", cmap=ListedColormap(["white", KNOWN_OBSTACLE, UNMAPPED]), vmin=0, vmax=2,
+                  extent=extent, interpolation="nearest", zorder=0)
+    else:
+        ax.imshow(occ, origin="lower", cmap=ListedColormap(["white", KNOWN_OBSTACLE]),
+                  vmin=0, vmax=1, extent=extent, interpolation="nearest", zorder=0)
     if unknown_cells is not None and len(unknown_cells):
         from matplotlib.collections import PatchCollection
         from matplotlib.patches import Rectangle
 
-        rects = [Rectangle((x * resolution - half, y * resolution - half), resolution, resolution)
+        rects = [Rectangle((ox + x * resolution - half, oy + y * resolution - half), resolution, resolution)
                  for x, y in np.asarray(unknown_cells)]
         ax.add_collection(PatchCollection(rects, facecolor=UNKNOWN_FACE, edgecolor=UNKNOWN_EDGE, hatch="////",
                                           lw=0.6, zorder=1))
@@ -109,10 +119,12 @@ def draw_map(ax, occupancy: np.ndarray, resolution: float = 1.0, unknown_cells: 
     ax.set_ylim(extent[2], extent[3])
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    # faint cell grid every 5 m, so positions can be read off
+    # faint cell grid every 5 cells, so positions can be read off (large maps, and maps placed
+    # elsewhere than cell (0, 0) at (0, 0): matplotlib's round-number ticks)
     step = 5 * resolution if max(h, w) > 12 else resolution
-    ax.set_xticks(np.arange(0, w * resolution, step))
-    ax.set_yticks(np.arange(0, h * resolution, step))
+    if max(h, w) * resolution / step <= 30 and (ox, oy) == (0.0, 0.0):
+        ax.set_xticks(ox + np.arange(0, w * resolution, step))
+        ax.set_yticks(oy + np.arange(0, h * resolution, step))
     ax.grid(True, color="#b0b0b0", lw=0.4, alpha=0.5, zorder=0.5)
     ax.set_axisbelow(False)
 
@@ -198,8 +210,12 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
         fig, ax = plt.subplots(figsize=(10.4, 7.2))
         try:
             unknown = world.get("unknown_cells")
-            draw_map(ax, occupancy, resolution, unknown)
+            unmapped = world.get("unmapped")
+            draw_map(ax, occupancy, resolution, unknown, origin=world.get("origin", (0.0, 0.0)), unmapped=unmapped)
             handles: list = [Patch(facecolor=KNOWN_OBSTACLE, label="known obstacle")]
+            if unmapped is not None and np.any(np.asarray(unmapped) > 0.5):
+                planned = "occupied" if np.all(np.asarray(occupancy)[np.asarray(unmapped) > 0.5] > 0.5) else "free"
+                handles.append(Patch(facecolor=UNMAPPED, label=f"unknown in the map (planned as {planned})"))
             if unknown is not None and len(unknown):
                 handles.append(Patch(facecolor=UNKNOWN_FACE, edgecolor=UNKNOWN_EDGE, hatch="////",
                                      label="unknown obstacle"))
@@ -506,3 +522,80 @@ def plot_results(results_dir: str | Path, out_dir: str | Path | None = None, tri
         written.append(box_figure(out / f"box_{stems[scen]}.png", g, f"{scen}" + (f" ({sub})" if sub else ""),
                                   algorithms=[a for a in algorithms if a in set(g["algorithm"].astype(str))]))
     return sorted(written)
+
+
+# ------------------------------------------------------------------------------------- single runs
+
+
+def plan_figure(path: str | Path, grid, plan, algorithm: str, start, goal, metrics: dict | None = None,
+                robot_radius: float = 0.3) -> Path:
+    """``soadwa plan --plot``: the map (unknown cells too), the path, its key points and control
+    points, start, goal and the outcome. `plan` is a GlobalPlan; `start` and `goal` are cells."""
+    art = {"path": plan.path, "key_points": plan.key_points, "control_points": plan.control_points}
+    row = {"success": plan.found, "outcome": plan.status, **(metrics or {})}
+    world = {"origin": grid.origin}
+    if grid.unmapped is not None:
+        world["unmapped"] = grid.unmapped
+    title = f"{algorithm} on {grid.name}: {plan.status}"
+    if plan.found and metrics:
+        title += f", {metrics['path_length_m']:.2f} m, {metrics['turning_points']} turning points"
+    title += f"\n{grid.width} x {grid.height} cells of {grid.resolution:g} m, robot radius {robot_radius:g} m"
+    return _checked_figure(path, lambda p: trajectory_figure(
+        p, grid.occupancy, {algorithm: art}, title, world=world, resolution=grid.resolution,
+        start=grid.cell_to_world(start), goal=grid.cell_to_world(goal), rows={algorithm: row},
+        robot_radius=robot_radius))
+
+
+def episode_figure(path: str | Path, artifacts: dict, row: dict, algorithm: str, title: str,
+                   robot_radius: float = 0.3) -> Path:
+    """``soadwa simulate --plot``: the map (unknown cells and unknown obstacles too), the global
+    path and its waypoints, the driven trajectory, the pedestrians, start, goal and the outcome.
+    `artifacts` are run_trial's kept artifacts (the algorithm's and ``_world``)."""
+    world = dict(artifacts.get("_world", {}))
+    art = artifacts.get(algorithm, {})
+    outcome = str(row.get("outcome", ""))
+    head = f"{title}: {outcome}" + (f" ({row['failure_reason']})" if row.get("failure_reason") and
+                                    row["failure_reason"] != outcome else "")
+    occupancy = np.asarray(world["occupancy"])
+    res = float(np.asarray(world.get("resolution", [1.0])).ravel()[0])
+    head += f"\n{occupancy.shape[1]} x {occupancy.shape[0]} cells of {res:g} m, robot radius {robot_radius:g} m"
+    return _checked_figure(path, lambda p: trajectory_figure(
+        p, occupancy, {algorithm: art} if art else {}, head, world=world, resolution=res,
+        start=world.get("start"), goal=world.get("goal"), rows={algorithm: row}, robot_radius=robot_radius))
+
+
+def _checked_figure(path: str | Path, draw) -> Path:
+    """Draw into `path` (a .png whose folder exists), as one line of InputError on failure; the
+    file is written to a temporary name and renamed."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise InputError(f"--plot: expected a .png file name, got {path}")
+    if not path.parent.is_dir():
+        raise InputError(f"--plot: the folder {path.parent} does not exist")
+    if path.is_dir():
+        raise InputError(f"--plot: {path} is a folder")
+    if path.exists() or path.is_symlink():  # replace a figure, never another kind of file
+        try:
+            with open(path, "rb") as fh:
+                is_png = fh.read(8) == b"\x89PNG\r\n\x1a\n"
+        except OSError:
+            is_png = False
+        if not is_png or path.is_symlink():
+            raise InputError(f"--plot: {path} exists and is not a PNG image; not replacing it")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    try:
+        draw(Path(tmp))
+        from soadwa_cli.fileio import current_umask
+
+        os.chmod(tmp, 0o666 & ~current_umask())
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(f"--plot: cannot write {path} ({exc.strerror or exc})") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
