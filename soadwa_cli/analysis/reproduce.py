@@ -71,13 +71,15 @@ def _rate(value) -> str:
     return "n/a" if value is None or (isinstance(value, float) and np.isnan(value)) else f"{value:.0%}"
 
 
-def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]]) -> str:
+def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]],
+                    sets: tuple[str, ...] = ()) -> str:
     cmp_, claims = rep.comparison, rep.claims
     lines = ["# SOA-DWA reproduction report", "",
              f"Made by `soadwa reproduce{' --quick' if quick else ''}` with {trials_arg} trials per scenario "
              f"in {rep.wall_time_s:.0f} s; git commit {git_commit() or 'unknown'}; "
              f"versions: " + ", ".join(f"{k} {v}" for k, v in package_versions().items() if k != 'platform') + ".",
              "Each experiment's folder holds its trials, summary, statistics, manifest (config and seeds) and figures.",
+             *([f"Every config was changed by --set {', '.join(f'`{x}`' for x in sets)}."] if sets else []),
              "",
              "## Two methods", "",
              "Every table runs the article's own procedure (profile `article`: the two passes of pruning, the "
@@ -139,7 +141,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
                 lines += [f"{title}:", ""]
                 lines += [f"![{f.stem}]({f.relative_to(rep.out_dir).as_posix()})" for f in chosen]
                 lines.append("")
-    cfg = load_config(EXPERIMENTS[3][1])
+    cfg = load_config(EXPERIMENTS[3][1], overrides=sets)
     lines += ["## Parameters", "",
               f"- robot: {asdict(cfg.robot)}", f"- DWA: {asdict(cfg.dwa)}", f"- simulation: {asdict(cfg.simulation)}",
               f"- global planner: {asdict(cfg.global_planner)}", f"- metric thresholds: {cfg.metrics.as_dict()}",
@@ -152,13 +154,14 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
               workers: int | None = None, executor: Executor | None = None, alpha: float = 0.05,
               progress: Callable[[str, int, int], None] | None = None, figures: bool = True, *,
               force: bool = False, resume: bool = False, notify: Callable[[str], None] | None = None,
-              argv: list[str] | None = None) -> Reproduction:
+              argv: list[str] | None = None, sets: tuple[str, ...] | list[str] = ()) -> Reproduction:
     """Run every experiment into one results folder `out` (staged, locked and placed like a run's,
     see :mod:`soadwa_cli.outputs`). Each experiment is checkpointed in the staging folder as it
     runs and recorded when its statistics and figures are done; with `resume`, an interrupted
     reproduction skips the finished experiments and continues the unfinished one from its
     checkpoint. An interrupt raises :class:`~soadwa_cli.errors.Interrupted` counting the trials
-    of all experiments."""
+    of all experiments. `sets` (``KEY=VALUE``, as ``--set``) change every experiment's config
+    and are recorded in each manifest and the reproduction's."""
     import json
 
     from soadwa_cli.analysis.plots import plot_results
@@ -173,7 +176,9 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     t0 = time.perf_counter()
     out = Path(out)
     say = notify or (lambda message: None)
-    configs = [(label, name, load_config(name).with_overrides(trials=n_trials)) for label, name in EXPERIMENTS]
+    sets = tuple(sets)
+    configs = [(label, name, load_config(name, overrides=sets).with_overrides(trials=n_trials))
+               for label, name in EXPERIMENTS]
     total = sum(total_trials(cfg) for _, _, cfg in configs)
     prints = {name: fingerprint(cfg, cfg.keep_trajectories) for _, name, cfg in configs}
     own_print = json.dumps({"experiments": prints, "alpha": alpha, "figures": figures}, sort_keys=True)
@@ -242,12 +247,12 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             src = stage / name / "summary.md"
             atomic_write_text(stage / f"{name}.md", src.read_text())
         rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0)
-        used = n_trials if n_trials is not None else load_config(EXPERIMENTS[0][1]).trials
-        atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
+        used = n_trials if n_trials is not None else configs[0][2].trials
+        atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs, sets))
         argv = list(sys.argv if argv is None else argv)
         write_manifest(stage, {"tool": "soadwa", "kind": "reproduction", "version": __version__,
                                "command": "reproduce", "command_line": command_line(argv), "argv": argv,
-                               "trials": used, "quick": quick, "alpha": alpha, "figures": figures,
+                               "trials": used, "quick": quick, "alpha": alpha, "figures": figures, "sets": list(sets),
                                "experiments": [{"label": label, "name": name} for label, name in EXPERIMENTS],
                                "resume": {"resumed": rf.resumed, "experiments_skipped": skipped},
                                "wall_time_s": round(time.perf_counter() - t0, 3),
