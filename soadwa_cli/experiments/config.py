@@ -207,11 +207,19 @@ def load_config(path: str | Path, validate_maps: bool = True, overrides: Sequenc
     `overrides` are ``KEY=VALUE`` changes (``--set``, see :mod:`soadwa_cli.experiments.overrides`),
     applied before validation: a change is checked exactly like the same key in the file.
     """
+    path = resolve_config_path(path)
+    data = read_yaml(path)
+    return config_from_mapping(data, path, validate_maps, overrides)
+
+
+def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
+                        overrides: Sequence[str] = ()) -> ExperimentConfig:
+    """:func:`load_config` of a config's mapping `data`; `path` names it in messages and is where
+    relative files are looked up (its folder) and the default name comes from (its stem)."""
     from soadwa_cli.experiments.overrides import apply_sets
     from soadwa_cli.experiments.registry import check_algorithm_names
 
-    path = resolve_config_path(path)
-    data = read_yaml(path)
+    path = Path(path)
     data = _expand_scenario_names(data, path)
     if overrides:
         data = apply_sets(data, overrides)
