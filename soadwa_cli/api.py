@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from concurrent.futures import Executor
+from dataclasses import replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 from soadwa_cli.experiments.config import ExperimentConfig, check_endpoints, load_config
 from soadwa_cli.errors import InputError, short
@@ -27,7 +28,7 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
                workers: int | None = None, out: str | Path | None = None, executor: Executor | None = None,
                progress: Callable[[int, int], None] | None = None, command: str = "run", *, force: bool = False,
                resume: bool = False, notify: Callable[[str], None] | None = None,
-               argv: list[str] | None = None) -> tuple[ExperimentRun, Path]:
+               argv: list[str] | None = None, sets: Sequence[str] = ()) -> tuple[ExperimentRun, Path]:
     """Load (if needed), run and write one experiment; returns the run and its results folder.
 
     The target folder is checked and locked before any trial runs (see :mod:`soadwa_cli.outputs`;
@@ -36,9 +37,12 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
     interrupted run to the same folder continues from there (the config, trials and seed must be
     the same). An interrupt raises :class:`~soadwa_cli.errors.Interrupted`. `notify` receives
     one-line notes (a discarded checkpoint, a fresh start on --resume); `argv` is the command
-    line recorded in the manifest (default: ``sys.argv``).
+    line recorded in the manifest (default: ``sys.argv``). `sets` are ``KEY=VALUE`` changes of
+    the config (``--set``), validated like its keys and recorded in the manifest.
     """
-    cfg = config if isinstance(config, ExperimentConfig) else load_config(config)
+    if isinstance(config, ExperimentConfig) and sets:
+        raise InputError("--set: needs a config file or name, not a loaded config")
+    cfg = config if isinstance(config, ExperimentConfig) else load_config(config, overrides=sets)
     cfg = cfg.with_overrides(trials=trials, base_seed=seed)
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
@@ -73,73 +77,152 @@ def check_number(value: float, option: str, low: float, high: float, low_open: b
 
 
 def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algorithm: str = "improved_astar",
-              connectivity: int = 4, robot_radius: float = 0.3, resolution: float = 1.0,
-              thresholds: MetricThresholds = MetricThresholds()) -> dict:
+              connectivity: int | None = None, robot_radius: float | None = None, resolution: float | None = None,
+              thresholds: MetricThresholds | None = None, *, config: str | Path | None = None,
+              sets: Sequence[str] = (), pruning: str | None = None, smoothing: str | None = None,
+              profile: str | None = None, unknown_as: str | None = None, threshold: float | None = None,
+              plot: str | Path | None = None) -> dict:
     """Plan one global path and return it with its metrics (the `soadwa plan` JSON).
 
+    The settings come from the defaults, then the sections of `config` (a config file), then the
+    `sets` (``KEY=VALUE``), then the named arguments (see :mod:`soadwa_cli.experiments.single`).
+    With `plot`, the map, the path, its key points and control points are drawn into that PNG.
     A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
     start or goal outside the map, inside an obstacle, or equal, are errors (InputError).
     """
+    from soadwa_cli.experiments.config import algorithm_settings
+    from soadwa_cli.experiments.registry import get_algorithm
+    from soadwa_cli.experiments.single import single_run_config
     from soadwa_cli.memory import check_map_memory
 
-    check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
-    check_number(robot_radius, "--robot-radius", 0.0, 10.0)
-    path = resolve_path(map_file, "maps", (".txt", ".npy", ".map"))
-    try:
-        grid = load_map(path, resolution=resolution)
-    except MemoryError:
-        raise InputError("not enough memory to read the map", source=str(path)) from None
+    spec = _single_options(algorithm, "plan", resolution, robot_radius, connectivity, pruning, smoothing, profile,
+                           unknown_as, threshold, plot)
+    if spec.closed_loop:
+        raise InputError(f"--algorithm: {algorithm!r} is a closed-loop algorithm; use 'soadwa simulate --map' for it")
+    path = _map_path(map_file)
+    cfg = single_run_config(path, start, goal, algorithm, config=config, sets=sets, name="plan",
+                            resolution=resolution, unknown_as=unknown_as, threshold=threshold,
+                            robot_radius=robot_radius, connectivity=connectivity, pruning=pruning,
+                            smoothing=smoothing, profile=profile)
+    sc = cfg.scenarios[0]
+    grid = _load_single_map(path, sc)
     check_map_memory(grid.width, grid.height, where="--map", source=str(path))
-    check_endpoints(grid, start, goal, robot_radius, str(path), "plan", require_reachable=False)
-    plan = plan_global(grid, start, goal, algorithm, connectivity, robot_radius)
-    out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "start": list(start), "goal": list(goal),
-           "path": plan.path.round(6).tolist(), "key_points": plan.key_points.round(6).tolist(),
+    check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
+    gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
+    thresholds = cfg.metrics if thresholds is None else thresholds
+    plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
+                       gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
+                       pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)
+    out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "start": list(sc.start),
+           "goal": list(sc.goal), "path": plan.path.round(6).tolist(), "key_points": plan.key_points.round(6).tolist(),
            "metrics": None, "expanded": plan.expanded, "planning_time_s": plan.time_s,
-           "metric_thresholds": thresholds.as_dict()}
+           "metric_thresholds": thresholds.as_dict(),
+           "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
+                        "smoothing": gp.smoothing, "profile": cfg.profile, "resolution_m": grid.resolution,
+                        "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
+                        "sets": list(sets)}}
     if plan.found:
         out["metrics"] = measure_path(plan.path, plan.output_points, thresholds).as_dict()
+    if plot is not None:
+        from soadwa_cli.analysis.plots import plan_figure
+
+        out["plot"] = str(plan_figure(plot, grid, plan, algorithm, sc.start, sc.goal, out["metrics"],
+                                      robot_radius=cfg.robot.radius_m))
     return out
 
 
-def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm: str = "soa_dwa",
-                  trial: int = 0, scenario: str | None = None, map_file: str | None = None,
-                  start: tuple[int, int] | None = None, goal: tuple[int, int] | None = None,
-                  resolution: float = 1.0) -> dict:
-    """Run one closed-loop episode and return its row and trajectory (the `soadwa simulate` JSON).
+def _load_single_map(path: Path, sc):
+    """The map of a single run's scenario, its errors naming only the map file."""
+    try:
+        return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as, threshold=sc.map.threshold)
+    except MemoryError:
+        raise InputError("not enough memory to read the map", source=str(path)) from None
 
-    With a config, trial `trial` of `scenario` (default: the first) meets exactly the world it
-    meets in `soadwa run`. With `map_file`, `start` and `goal` instead, a static known scenario
-    on that map with the default robot and DWA settings.
-    """
-    from dataclasses import replace
 
+def _map_path(map_file: str | Path) -> Path:
+    from soadwa_cli.grids.formats import MAP_SUFFIXES
+
+    path = resolve_path(map_file, "maps", MAP_SUFFIXES)
+    if not path.is_file():
+        raise InputError("is a folder, not a map file" if path.is_dir() else "map file not found", source=str(path))
+    return path
+
+
+def _single_options(algorithm: str, command: str, resolution, robot_radius, connectivity, pruning, smoothing,
+                    profile, unknown_as, threshold, plot):
+    """Check the named options of plan / simulate --map; returns the algorithm's registry entry."""
     from soadwa_cli.experiments.registry import get_algorithm
-    from soadwa_cli.experiments.config import MapSpec, ScenarioConfig, validate_scenario
-    from soadwa_cli.experiments.runner import TrialKey, run_trial
+    from soadwa_cli.experiments.single import check_option
 
     try:
         spec = get_algorithm(algorithm)
     except InputError as exc:
         raise InputError(f"--algorithm: {exc}") from None
+    if resolution is not None:
+        check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
+    if robot_radius is not None:
+        check_number(robot_radius, "--robot-radius", 0.0, 10.0)
+    if threshold is not None:
+        check_number(threshold, "--threshold", 0.0, 1.0)
+    check_option(connectivity, "--connectivity", (4, 8))
+    check_option(pruning, "--pruning", ("two_pass", "shortest"))
+    check_option(smoothing, "--smoothing", ("bspline", "curvature"))
+    check_option(profile, "--profile", ("article", "soadwa"))
+    check_option(unknown_as, "--unknown-as", ("occupied", "free"))
+    if plot is not None and Path(plot).suffix.lower() != ".png":
+        raise InputError(f"--plot: expected a .png file name, got {short(str(plot))}")
+    return spec
+
+
+def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm: str = "soa_dwa",
+                  trial: int = 0, scenario: str | None = None, map_file: str | None = None,
+                  start: tuple[int, int] | None = None, goal: tuple[int, int] | None = None,
+                  resolution: float | None = None, *, sets: Sequence[str] = (), robot_radius: float | None = None,
+                  unknown_as: str | None = None, threshold: float | None = None,
+                  plot: str | Path | None = None) -> dict:
+    """Run one closed-loop episode and return its row and trajectory (the `soadwa simulate` JSON).
+
+    Without `map_file`: trial `trial` of `scenario` (default: the first) of run config `config`
+    meets exactly the world it meets in `soadwa run` (`sets` change the config as in ``run``).
+    With `map_file`, `start` and `goal`: a static known scenario on that map, with the settings
+    of the defaults, then `config`'s sections (if given), then `sets`, then `robot_radius`
+    (see :mod:`soadwa_cli.experiments.single`). With `plot`, the episode is drawn into that PNG.
+    """
+    from soadwa_cli.experiments.config import validate_scenario
+    from soadwa_cli.experiments.runner import TrialKey, run_trial
+
+    spec = _single_options(algorithm, "simulate", resolution, robot_radius, None, None, None, None, unknown_as,
+                           threshold, plot)
     if not spec.closed_loop:
         raise InputError(f"--algorithm: {algorithm!r} is a global planner; use 'soadwa plan' for it")
     if not 0 <= trial < 100_000:
         raise InputError(f"--trial: must be a whole number in [0, 99999], got {trial}")
     if map_file is not None:
+        from soadwa_cli.experiments.single import single_run_config
+
         if start is None or goal is None:
             raise InputError("--map needs --start and --goal")
-        check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
-        path = resolve_path(map_file, "maps", (".txt", ".npy", ".map"))
-        if not path.is_file():
-            raise InputError("map file not found", source=str(path))
-        sc = ScenarioConfig(name=path.stem, map=MapSpec(file=str(path.resolve()), resolution=resolution),
-                            start=start, goal=goal)
-        cfg = ExperimentConfig(scenarios=[sc], algorithms=[algorithm], name="simulate", trials=trial + 1,
-                               source=str(path), base_dir=str(path.parent.resolve()))
-        validate_scenario(cfg, sc, "map")
+        if isinstance(config, ExperimentConfig):
+            raise InputError("simulate_once: with map_file, config must be a config file (for its settings)")
+        path = _map_path(map_file)
+        cfg = single_run_config(path, start, goal, algorithm, config=config, sets=sets, name="simulate",
+                                resolution=resolution, unknown_as=unknown_as, threshold=threshold,
+                                robot_radius=robot_radius)
+        cfg = replace(cfg, trials=trial + 1)
+        _load_single_map(path, cfg.scenarios[0])  # the map's own errors first, naming the map file alone
+        validate_scenario(replace(cfg, source=str(path)), cfg.scenarios[0], "map")
         index = 0
     else:
-        cfg = config if isinstance(config, ExperimentConfig) else load_config(config)
+        if resolution is not None or unknown_as is not None or threshold is not None:
+            raise InputError("--resolution, --unknown-as and --threshold go with --map (a config's scenarios set "
+                             "them under 'map')")
+        extra = list(sets) + ([f"robot.radius_m={robot_radius!r}"] if robot_radius is not None else [])
+        if isinstance(config, ExperimentConfig):
+            if extra:
+                raise InputError("simulate_once: sets need a config file, not a loaded config")
+            cfg = config
+        else:
+            cfg = load_config(config, overrides=extra)
         names = [s.name for s in cfg.scenarios]
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
@@ -153,9 +236,10 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     row = next(r for r in result.rows if r["algorithm"] == algorithm)
     art = result.artifacts.get(algorithm, {})
     traj = art.get("trajectory")
-    return {
+    out = {
         "algorithm": algorithm, "scenario": cfg.scenarios[index].name, "trial": trial, "seed": row["seed"],
         "outcome": row["outcome"], "success": bool(row["success"]), "failure_reason": row.get("failure_reason", ""),
+        "start": [row["start_x"], row["start_y"]], "goal": [row["goal_x"], row["goal_y"]],
         "metrics": {k: row.get(k) for k in ("path_points", "turning_points", "nonsmooth_turning_points",
                                             "total_turning_angle_deg", "path_length_m", "planning_time_s",
                                             "global_planning_time_s", "local_planning_time_s", "travel_time_s",
@@ -165,7 +249,15 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         "global_path": [] if "path" not in art else art["path"].round(4).tolist(),
         "waypoints": [] if "waypoints" not in art else art["waypoints"].round(4).tolist(),
         "metric_thresholds": cfg.metrics.as_dict(),
+        "settings": {"robot_radius_m": cfg.robot.radius_m, "profile": cfg.profile, "sets": list(cfg.sets)},
     }
+    if plot is not None:
+        from soadwa_cli.analysis.plots import episode_figure
+
+        out["plot"] = str(episode_figure(plot, result.artifacts, row, algorithm,
+                                         f"{algorithm} on {out['scenario']}, trial {trial}",
+                                         robot_radius=cfg.robot.radius_m))
+    return out
 
 
 def configured_reference(results: str | Path) -> str | None:
@@ -229,31 +321,44 @@ def bundled_listing() -> dict[str, list[dict]]:
             pass
         configs.append({"name": path.stem, "file": str(path), "description": description})
     maps = []
-    for path in sorted(bundled_dir("maps").iterdir()):
-        if path.suffix not in (".txt", ".npy", ".map"):
+    base = bundled_dir("maps")
+    for path in sorted(p for p in base.rglob("*") if p.is_file()):  # also maps/movingai/...
+        if path.suffix not in BUNDLED_MAP_SUFFIXES:
             continue
         try:
-            grid = load_map(path)
-            description = (f"{grid.width} x {grid.height} cells, {grid.obstacle_count} occupied "
-                           f"({100 * grid.coverage:.1f} %)")
+            if path.suffix == ".scen":
+                from soadwa_cli.experiments.problem_sets import read_scen
+
+                description = f"MovingAI problem set: {len(read_scen(path))} problems"
+            else:
+                grid = load_map(path)
+                description = (f"{grid.width} x {grid.height} cells, {grid.obstacle_count} occupied "
+                               f"({100 * grid.coverage:.1f} %)")
         except InputError as exc:
             description = f"unreadable: {exc}"
-        maps.append({"name": path.stem, "file": str(path), "description": description})
+        name = path.relative_to(base).as_posix()
+        maps.append({"name": name if path.suffix == ".scen" else name[:-len(path.suffix)], "file": str(path),
+                     "description": description})
     return {"configs": configs, "maps": maps}
+
+
+BUNDLED_MAP_SUFFIXES = (".txt", ".npy", ".map", ".scen")
 
 
 def bundled_file(name: str) -> Path:
     """The bundled config or map called `name` (with or without its suffix)."""
     from soadwa_cli.experiments.resources import bundled_dir
 
-    for kind, suffixes in (("configs", (".yaml", ".yml")), ("maps", (".txt", ".npy", ".map"))):
+    inside = "\\" not in name and not Path(name).is_absolute() and ".." not in Path(name).parts
+    for kind, suffixes in (("configs", (".yaml", ".yml")), ("maps", BUNDLED_MAP_SUFFIXES)):
         folder = bundled_dir(kind)
         for candidate in [name] + [name + s for s in suffixes]:
             path = folder / candidate
-            if "/" not in name and "\\" not in name and path.suffix in suffixes and path.is_file():
+            if inside and ("/" not in name or kind == "maps") and path.suffix in suffixes and path.is_file():
                 return path
-    known = sorted({p.stem for kind in ("configs", "maps") for p in bundled_dir(kind).iterdir()
-                    if p.suffix in (".yaml", ".yml", ".txt", ".npy", ".map")})
+    known = sorted({p.stem for p in bundled_dir("configs").iterdir() if p.suffix in (".yaml", ".yml")}
+                   | {p.relative_to(bundled_dir("maps")).with_suffix("").as_posix()
+                      for p in bundled_dir("maps").rglob("*") if p.suffix in (".txt", ".npy", ".map")})
     raise InputError(f"no bundled config or map named {short(name)} (bundled: {', '.join(known)})")
 
 
@@ -286,3 +391,36 @@ def copy_bundled(name: str, dest: str | Path, force: bool = False) -> Path:
     except OSError as exc:
         raise InputError(f"{dest}: cannot write ({exc.strerror or exc})") from None
     return dest
+
+
+# ----------------------------------------------------------------------------- map files
+
+def convert_map(src: str | Path, dst: str | Path, force: bool = False, resolution: float | None = None,
+                unknown_as: str = "occupied", threshold: float | None = None) -> tuple[list[Path], list[str]]:
+    """`soadwa maps convert`: write map `src` as `dst` (ROS .yaml + .pgm, .txt, .npy or .map by
+    its suffix), atomically and never over an existing file without `force`; returns the files
+    written and notes on what the output format cannot keep."""
+    from soadwa_cli.grids.formats.convert import convert_map as convert
+
+    _map_file_options(resolution, unknown_as, threshold)
+    return convert(_map_path(src), dst, force=force, resolution=resolution, unknown_as=unknown_as,
+                   threshold=threshold)
+
+
+def map_info(path: str | Path, resolution: float | None = None, unknown_as: str = "occupied",
+             threshold: float | None = None) -> dict:
+    """`soadwa maps info`: size, resolution, origin, bounds and occupied / free / unknown shares."""
+    from soadwa_cli.grids.formats.convert import map_info as info
+
+    _map_file_options(resolution, unknown_as, threshold)
+    return info(_map_path(path), resolution=resolution, unknown_as=unknown_as, threshold=threshold)
+
+
+def _map_file_options(resolution, unknown_as, threshold) -> None:
+    from soadwa_cli.experiments.single import check_option
+
+    if resolution is not None:
+        check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
+    if threshold is not None:
+        check_number(threshold, "--threshold", 0.0, 1.0)
+    check_option(unknown_as, "--unknown-as", ("occupied", "free"))
