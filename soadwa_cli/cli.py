@@ -29,6 +29,9 @@ configs_app = typer.Typer(no_args_is_help=False, invoke_without_command=True,
                           context_settings={"help_option_names": ["-h", "--help"]},
                           help="List, show and copy the bundled configs and maps.")
 app.add_typer(configs_app, name="configs")
+maps_app = typer.Typer(no_args_is_help=True, context_settings={"help_option_names": ["-h", "--help"]},
+                       help="Convert map files and show what they hold.")
+app.add_typer(maps_app, name="maps")
 
 MAX_ERROR_CHARS = 400
 
@@ -47,6 +50,9 @@ OUT_HELP = "Results folder (default: results/<config name>). Must be missing, em
 FORCE_HELP = "Also replace a results folder that holds files soadwa did not write; those files are kept."
 RESUME_HELP = "Continue an interrupted run to the same folder from its checkpoint (same config, trials, seed)."
 JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr)."
+SET_HELP = ("Change one config key, as in the YAML (repeatable): --set dwa.weights.heading=2, "
+            "--set robot.radius_m=0.22, --set 'scenarios[0].start=[1, 2]'. Validated like the file; recorded in "
+            "the manifest.")
 
 
 def _console(stderr: bool) -> Console:
@@ -132,11 +138,12 @@ def _summary_json(run, out_dir: Path, command: str) -> dict:
 
 
 def _run_common(config, label: str, command: str, trials, workers, seed, out, force: bool, resume: bool,
-                as_json: bool) -> None:
+                as_json: bool, sets: list[str] | None = None) -> None:
     with ProgressReport() as report:
         run, out_dir = _api().run_config(config, trials=trials, workers=workers, seed=seed, out=out, command=command,
                                       force=force, resume=resume, notify=_note, argv=sys.argv,
-                                      progress=lambda done, total: report.update(label, done, total))
+                                      progress=lambda done, total: report.update(label, done, total),
+                                      sets=tuple(sets or ()))
     _console(True).print(f"{run.config.name}: {len(run.trials)} rows in {run.wall_time_s:.2f} s "
                          f"({run.workers} worker(s)) -> {out_dir}", markup=False, highlight=False)
     if as_json:
@@ -151,9 +158,10 @@ def run(config: str = typer.Argument(..., help="A config file, or the name of a 
         out: Optional[Path] = typer.Option(None, help=OUT_HELP),
         force: bool = typer.Option(False, "--force", help=FORCE_HELP),
         resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
-        as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
+        as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+        sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP)):
     """Run every algorithm of a scenario config over Monte Carlo trials and write the tables."""
-    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json)
+    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json, sets)
 
 
 @app.command()
@@ -164,33 +172,53 @@ def ablate(part: str = typer.Argument(..., help="Which ablation: astar (Table 3)
            out: Optional[Path] = typer.Option(None, help=OUT_HELP),
            force: bool = typer.Option(False, "--force", help=FORCE_HELP),
            resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
-           as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
+           as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+           sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP)):
     """Run an ablation study of the article (astar: Table 3, dwa: Table 4)."""
     ablations = _api().ABLATIONS
     if part not in ablations:
         raise InputError(f"ablate: unknown part {part[:40]!r} (choose from {', '.join(ablations)})")
     _run_common(ablations[part], f"ablate {part}", f"ablate {part}", trials, workers, seed, out, force, resume,
-                as_json)
+                as_json, sets)
 
 
 # ----------------------------------------------------------------------------- plan, simulate
 
+MAP_HELP = ("Map file: .txt, .npy, MovingAI .map, ROS .yaml (+ its image), or a .png/.pgm image; or a bundled "
+            "map name.")
+CONFIG_SETTINGS_HELP = ("A config file or bundled config whose profile, robot, global_planner, dwa, simulation, "
+                        "guidance and metrics sections apply.")
+RESOLUTION_HELP = "Metres per cell (default: a ROS map's own, else 1)."
+UNKNOWN_AS_HELP = "How a ROS map's unknown cells are planned: occupied (default) or free."
+THRESHOLD_HELP = "Image maps: pixels darker than this brightness (0 black - 1 white) are occupied (default 0.5)."
+PLOT_HELP = "Draw the map, the result and the outcome into this PNG file."
+
+
 @app.command()
-def plan(map: str = typer.Option(..., "--map", help="Map file (.txt, .npy, MovingAI .map) or bundled map name."),
+def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
          start: str = typer.Option(..., help="Start cell X,Y."), goal: str = typer.Option(..., help="Goal cell X,Y."),
-         algorithm: str = typer.Option("improved_astar", help="astar, astar_pruned or improved_astar."),
-         connectivity: int = typer.Option(4, help="4 or 8."),
-         robot_radius: float = typer.Option(0.3, help="Robot radius in metres."),
-         resolution: float = typer.Option(1.0, help="Metres per cell."),
+         algorithm: str = typer.Option("improved_astar", help="astar, astar_pruned, improved_astar (or their _plus "
+                                                              "variants)."),
+         connectivity: Optional[int] = typer.Option(None, help="4 or 8 (default: the config's, else 4)."),
+         robot_radius: Optional[float] = typer.Option(None, help="Robot radius in metres (default: the config's, "
+                                                                 "else 0.3)."),
+         resolution: Optional[float] = typer.Option(None, help=RESOLUTION_HELP),
+         config: Optional[str] = typer.Option(None, "--config", help=CONFIG_SETTINGS_HELP),
+         pruning: Optional[str] = typer.Option(None, help="two_pass (the article's) or shortest."),
+         smoothing: Optional[str] = typer.Option(None, help="bspline (the article's) or curvature."),
+         profile: Optional[str] = typer.Option(None, help="Method profile: article (default) or soadwa; it fills "
+                                                          "in what the config leaves out."),
+         sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP),
+         unknown_as: Optional[str] = typer.Option(None, "--unknown-as", help=UNKNOWN_AS_HELP),
+         threshold: Optional[float] = typer.Option(None, help=THRESHOLD_HELP),
+         plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print the result as JSON.")):
     """Plan one global path on a map and print its metrics (exit status 1 when there is no path)."""
-    if algorithm not in ("astar", "astar_pruned", "improved_astar"):
-        raise InputError(f"--algorithm: expected astar, astar_pruned or improved_astar, got {algorithm[:40]!r}")
-    if connectivity not in (4, 8):
-        raise InputError(f"--connectivity: expected 4 or 8, got {connectivity}")
     api = _api()
     result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
-                           connectivity, robot_radius, resolution)
+                           connectivity, robot_radius, resolution, config=config, sets=tuple(sets), pruning=pruning,
+                           smoothing=smoothing, profile=profile, unknown_as=unknown_as, threshold=threshold,
+                           plot=plot)
     if as_json:
         _print_json(result)
     else:
@@ -199,6 +227,8 @@ def plan(map: str = typer.Option(..., "--map", help="Map file (.txt, .npy, Movin
                   f"time: {result['planning_time_s'] * 1000:.1f} ms", markup=False)
         for k, v in (result["metrics"] or {}).items():
             out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
+    if "plot" in result:
+        _console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if result["status"] != "found":
         raise typer.Exit(1)
 
@@ -208,18 +238,31 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
              algorithm: str = typer.Option("soa_dwa", help="A closed-loop algorithm (dwa, soa_dwa, ...)."),
              trial: int = typer.Option(0, help="Trial index: its seed stream gives the perturbations."),
              scenario: Optional[str] = typer.Option(None, help="Scenario of the config (default: the first)."),
-             map: Optional[str] = typer.Option(None, "--map", help="Instead of a config: a map file."),
+             map: Optional[str] = typer.Option(None, "--map", help="Instead of CONFIG: " + MAP_HELP),
              start: Optional[str] = typer.Option(None, help="With --map: start cell X,Y."),
              goal: Optional[str] = typer.Option(None, help="With --map: goal cell X,Y."),
-             resolution: float = typer.Option(1.0, help="With --map: metres per cell."),
+             resolution: Optional[float] = typer.Option(None, help="With --map: " + RESOLUTION_HELP),
+             settings: Optional[str] = typer.Option(None, "--config", help="With --map: " + CONFIG_SETTINGS_HELP),
+             robot_radius: Optional[float] = typer.Option(None, help="Robot radius in metres (default: the "
+                                                                     "config's, else 0.3)."),
+             sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP),
+             unknown_as: Optional[str] = typer.Option(None, "--unknown-as", help="With --map: " + UNKNOWN_AS_HELP),
+             threshold: Optional[float] = typer.Option(None, help="With --map: " + THRESHOLD_HELP),
+             plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
              as_json: bool = typer.Option(False, "--json", help="Print the outcome and trajectory as JSON.")):
     """Run one closed-loop episode and print its outcome and metrics."""
     if (config is None) == (map is None):
         raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
+    if settings is not None and map is None:
+        raise InputError("--config: goes with --map (for a config's own scenario, give it as CONFIG)")
     api = _api()
-    result = api.simulate_once(config, algorithm, trial, scenario, map,
+    result = api.simulate_once(config if map is None else settings, algorithm, trial, scenario, map,
                                api.parse_cell(start, "--start") if start else None,
-                               api.parse_cell(goal, "--goal") if goal else None, resolution)
+                               api.parse_cell(goal, "--goal") if goal else None, resolution,
+                               sets=tuple(sets), robot_radius=robot_radius, unknown_as=unknown_as,
+                               threshold=threshold, plot=plot)
+    if "plot" in result:
+        _console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if as_json:
         _print_json(result)
         return
@@ -281,7 +324,9 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
               force: bool = typer.Option(False, "--force", help=FORCE_HELP),
               resume: bool = typer.Option(False, "--resume", help="Continue an interrupted reproduction: skip the "
                                                                   "finished experiments, resume the unfinished one."),
-              as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
+              as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+              sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE",
+                                             help=SET_HELP + " Applies to every experiment's config.")):
     """Rerun every table of the article, its statistics and claims, and write a report."""
     from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
 
@@ -291,7 +336,7 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
         raise InputError(f"--workers: must be at least 1, got {workers}")
     with ProgressReport() as report:
         rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
-                               force=force, resume=resume, notify=_note, argv=sys.argv)
+                               force=force, resume=resume, notify=_note, argv=sys.argv, sets=tuple(sets))
     held = int((rep.claims["direction_holds"] == True).sum())  # noqa: E712
     not_held = int((rep.claims["direction_holds"] == False).sum())  # noqa: E712
     _console(True).print(f"reproduction written to {rep.out_dir} in {rep.wall_time_s:.1f} s: {len(rep.comparison)} "
@@ -362,6 +407,50 @@ def configs_copy(name: str = typer.Argument(..., help="A bundled config or map n
     """Copy a bundled config (or map) to DEST; an existing file is kept unless --force."""
     written = _api().copy_bundled(name, dest, force=force)
     _console(True).print(f"copied {name} to {written}", markup=False, highlight=False)
+
+
+# ----------------------------------------------------------------------------- maps
+
+@maps_app.command("convert")
+def maps_convert(src: str = typer.Argument(..., help="A map file in any readable format (see 'soadwa plan -h')."),
+                 dest: Path = typer.Argument(..., help="The map to write: .yaml (ROS: with a .pgm beside it), .txt, "
+                                                       ".npy or .map (MovingAI)."),
+                 force: bool = typer.Option(False, "--force", help="Replace DEST (and its .pgm) if they exist."),
+                 resolution: Optional[float] = typer.Option(None, help=RESOLUTION_HELP),
+                 unknown_as: str = typer.Option("occupied", "--unknown-as",
+                                                help="How unknown cells are written to formats without them."),
+                 threshold: Optional[float] = typer.Option(None, help=THRESHOLD_HELP)):
+    """Write a map in another format (by DEST's suffix), atomically; never over a file without --force."""
+    written, notes = _api().convert_map(src, dest, force=force, resolution=resolution, unknown_as=unknown_as,
+                                        threshold=threshold)
+    for note in notes:
+        _note(note)
+    _console(True).print("wrote " + ", ".join(str(p) for p in written), markup=False, highlight=False,
+                         soft_wrap=True)
+
+
+@maps_app.command("info")
+def maps_info(path: str = typer.Argument(..., help="A map file in any readable format, or a bundled map name."),
+              resolution: Optional[float] = typer.Option(None, help=RESOLUTION_HELP),
+              unknown_as: str = typer.Option("occupied", "--unknown-as", help=UNKNOWN_AS_HELP),
+              threshold: Optional[float] = typer.Option(None, help=THRESHOLD_HELP),
+              as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")):
+    """Show a map's size, resolution, origin, bounds and its occupied, free and unknown cells."""
+    info = _api().map_info(path, resolution=resolution, unknown_as=unknown_as, threshold=threshold)
+    if as_json:
+        _print_json(info)
+        return
+    out = _console(False)
+    b = info["bounds_m"]
+    for line in (f"file: {info['file']} ({info['format']})",
+                 f"size: {info['width']} x {info['height']} cells of {info['resolution_m']:g} m",
+                 f"origin: cell (0, 0) centred at ({info['origin'][0]:g}, {info['origin'][1]:g}) m; ROS origin "
+                 f"(lower-left corner) [{info['ros_origin'][0]:g}, {info['ros_origin'][1]:g}, 0]",
+                 f"bounds: x {b['xmin']:g} .. {b['xmax']:g} m, y {b['ymin']:g} .. {b['ymax']:g} m",
+                 f"occupied: {info['occupied_cells']} cells ({info['occupied_pct']:.1f} %)",
+                 f"unknown: {info['unknown_cells']} cells ({info['unknown_pct']:.1f} %), planned as {unknown_as}",
+                 f"free: {info['free_cells']} cells ({info['free_pct']:.1f} %)"):
+        out.print(line, markup=False, highlight=False)
 
 
 # ----------------------------------------------------------------------------- entry point
