@@ -92,5 +92,6 @@ def movingai_cell(grid: GridMap, x: int, row: int) -> Cell:
 def format_movingai(occupancy: np.ndarray) -> str:
     """A MovingAI ``.map`` text of ``occupancy[y, x]`` (``@`` occupied, ``.`` free)."""
     occ = np.asarray(occupancy, dtype=bool)
-    rows = ["".join("@" if v else "." for v in row) for row in occ[::-1]]
-    return f"type octile\nheight {occ.shape[0]}\nwidth {occ.shape[1]}\nmap\n" + "\n".join(rows) + "\n"
+    chars = np.where(occ[::-1], ord("@"), ord(".")).astype(np.uint8)
+    rows = np.hstack([chars, np.full((chars.shape[0], 1), ord("\n"), np.uint8)]).tobytes().decode("ascii")
+    return f"type octile\nheight {occ.shape[0]}\nwidth {occ.shape[1]}\nmap\n" + rows
