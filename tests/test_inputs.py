@@ -343,7 +343,7 @@ def _main(args: list[str]) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("command", ["run", "ablate", "plan", "simulate", "stats", "plot", "reproduce", "bench",
-                                     "configs", "configs show", "configs copy"])
+                                     "configs", "configs show", "configs copy", "maps convert", "maps info"])
 def test_every_option_has_help(command):
     """-h works everywhere, and every option of every command has a help text."""
     rc, out, _ = _main([*command.split(), "-h"])
