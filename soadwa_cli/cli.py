@@ -53,6 +53,7 @@ JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr).
 SET_HELP = ("Change one config key, as in the YAML (repeatable): --set dwa.weights.heading=2, "
             "--set robot.radius_m=0.22, --set 'scenarios[0].start=[1, 2]'. Validated like the file; recorded in "
             "the manifest.")
+SET_SINGLE_HELP = SET_HELP.replace("recorded in the manifest.", "listed under 'settings' of --json.")
 
 
 def _console(stderr: bool) -> Console:
@@ -208,7 +209,7 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
          smoothing: Optional[str] = typer.Option(None, help="bspline (the article's) or curvature."),
          profile: Optional[str] = typer.Option(None, help="Method profile: article (default) or soadwa; it fills "
                                                           "in what the config leaves out."),
-         sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP),
+         sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_SINGLE_HELP),
          unknown_as: Optional[str] = typer.Option(None, "--unknown-as", help=UNKNOWN_AS_HELP),
          threshold: Optional[float] = typer.Option(None, help=THRESHOLD_HELP),
          plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
@@ -245,7 +246,7 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
              settings: Optional[str] = typer.Option(None, "--config", help="With --map: " + CONFIG_SETTINGS_HELP),
              robot_radius: Optional[float] = typer.Option(None, help="Robot radius in metres (default: the "
                                                                      "config's, else 0.3)."),
-             sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP),
+             sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_SINGLE_HELP),
              unknown_as: Optional[str] = typer.Option(None, "--unknown-as", help="With --map: " + UNKNOWN_AS_HELP),
              threshold: Optional[float] = typer.Option(None, help="With --map: " + THRESHOLD_HELP),
              plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
