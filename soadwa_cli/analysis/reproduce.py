@@ -48,6 +48,7 @@ class Reproduction:
     comparison: pd.DataFrame
     claims: pd.DataFrame
     wall_time_s: float
+    sets: tuple[str, ...] = ()  # the --set changes applied to every experiment's config
 
 
 # ----------------------------------------------------------------------------- report
@@ -71,9 +72,8 @@ def _rate(value) -> str:
     return "n/a" if value is None or (isinstance(value, float) and np.isnan(value)) else f"{value:.0%}"
 
 
-def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]],
-                    sets: tuple[str, ...] = ()) -> str:
-    cmp_, claims = rep.comparison, rep.claims
+def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]]) -> str:
+    cmp_, claims, sets = rep.comparison, rep.claims, rep.sets
     lines = ["# SOA-DWA reproduction report", "",
              f"Made by `soadwa reproduce{' --quick' if quick else ''}` with {trials_arg} trials per scenario "
              f"in {rep.wall_time_s:.0f} s; git commit {git_commit() or 'unknown'}; "
@@ -246,9 +246,9 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         for label, name in EXPERIMENTS:
             src = stage / name / "summary.md"
             atomic_write_text(stage / f"{name}.md", src.read_text())
-        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0)
+        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets)
         used = n_trials if n_trials is not None else configs[0][2].trials
-        atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs, sets))
+        atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
         argv = list(sys.argv if argv is None else argv)
         write_manifest(stage, {"tool": "soadwa", "kind": "reproduction", "version": __version__,
                                "command": "reproduce", "command_line": command_line(argv), "argv": argv,
