@@ -25,7 +25,7 @@ and from the constant-velocity prediction of every visible pedestrian, a rollout
 anything is dropped (SPEC 4.3), the rest that satisfy Va are scored by :func:`critics.score`.
 
 ``va`` selects the inequalities that apply (``both``, as the article writes Va; ``speed``,
-``yaw_rate`` or ``off``, for measuring what each part changes); the counts of clear rollouts that
+``yaw_rate`` or ``none``, for measuring what each part changes); the counts of clear rollouts that
 each part would exclude are reported whatever it is set to.
 
 Optional curvature limit (``min_turning_radius_m``, off in the article profile): the window keeps
@@ -84,7 +84,7 @@ class DWAConfig:
     normalization: Literal["sum", "minmax"] = "sum"
     prefer_motion: bool = True  # stand still only when no moving candidate is admissible
     min_turning_radius_m: float | None = field(default=None, metadata={"min": 0.0})  # curvature limit; None: off
-    va: Literal["both", "speed", "yaw_rate", "off"] = "both"  # which inequalities of Va apply (article: both)
+    va: Literal["both", "speed", "yaw_rate", "none"] = "both"  # which inequalities of Va apply (article: both)
     weights: DWAWeights = DWAWeights()
 
     @property
