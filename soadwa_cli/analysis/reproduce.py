@@ -104,7 +104,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
         lines.append(f"| {c.claim} | {c.statement} | {_fmt(c.paper_change_pct, 1)} | {_fmt(c.our_change_pct, 1)} | "
                      f"{_verdict(c.direction_holds)} | {sig} | {_rate(c.algorithm_success_rate)} / "
                      f"{_rate(c.baseline_success_rate)} | {'weak' if c.weak else ''} | "
-                     f"{_fmt(c.soadwa_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
+                     f"{_fmt(c.soadwa_our_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
     lines += ["", "### Claims that do not hold or cannot be decided (article method)", ""]
     for c in claims.itertuples(index=False):
         if c.direction_holds is not True and c.metric != "all":
