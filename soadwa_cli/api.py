@@ -117,10 +117,16 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     from soadwa_cli.experiments.config import MapSpec, ScenarioConfig, validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
+    loaded = None
+    if map_file is None and config is not None:
+        loaded = config if isinstance(config, ExperimentConfig) else load_config(config)
     try:
-        spec = get_algorithm(algorithm)
+        spec = get_algorithm(algorithm, loaded)
     except InputError as exc:
-        raise InputError(f"--algorithm: {exc}") from None
+        from soadwa_cli.experiments.registry import ALGORITHMS
+
+        own = [n for n in (loaded.algorithms if loaded is not None else []) if n not in ALGORITHMS]
+        raise InputError(f"--algorithm: {exc}" + (f"; defined in the config: {', '.join(own)}" if own else "")) from None
     if not spec.closed_loop:
         raise InputError(f"--algorithm: {algorithm!r} is a global planner; use 'soadwa plan' for it")
     if not 0 <= trial < 100_000:
@@ -139,7 +145,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         validate_scenario(cfg, sc, "map")
         index = 0
     else:
-        cfg = config if isinstance(config, ExperimentConfig) else load_config(config)
+        cfg = loaded
         names = [s.name for s in cfg.scenarios]
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
@@ -209,6 +215,32 @@ def stats_files(results: str | Path, reference: str | None = None, alpha: float 
         reference = configured if configured in algorithms else None
     anova_path, pairwise_path = write_stats(results, reference=reference, alpha=alpha)
     return anova_path, pairwise_path, reference
+
+
+# ----------------------------------------------------------------------------- algorithms
+
+def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> dict:
+    """The built-in algorithms, or with `config` that config's algorithms (built-in and its own,
+    with the global-planner and DWA settings each runs with), and the installed planner plugins
+    (the entry points of the group ``soadwa.planners``). The `soadwa algorithms` data."""
+    from soadwa_cli.experiments.config import algorithm_settings
+    from soadwa_cli.experiments.plugins import ENTRY_POINT_GROUP, installed_plugins
+    from soadwa_cli.experiments.registry import ALGORITHMS
+    from soadwa_cli.experiments.schema import to_dict
+
+    out: dict = {"entry_point_group": ENTRY_POINT_GROUP, "plugins": installed_plugins()}
+    if config is None:
+        out["algorithms"] = [{**spec.as_dict(), "defined_in": "built-in"} for spec in ALGORITHMS.values()]
+        return out
+    cfg = config if isinstance(config, ExperimentConfig) else load_config(config, validate_maps=False)
+    rows = []
+    for name in cfg.algorithms:
+        spec = cfg.algorithm(name)
+        gp, dwa = algorithm_settings(cfg, spec)
+        rows.append({**spec.as_dict(), "defined_in": "built-in" if name in ALGORITHMS else cfg.source,
+                     "effective": {"global_planner": to_dict(gp), "dwa": to_dict(dwa)}})
+    out.update(config=cfg.name, config_file=cfg.source, algorithms=rows)
+    return out
 
 
 # ----------------------------------------------------------------------------- bundled configs and maps

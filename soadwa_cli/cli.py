@@ -331,6 +331,52 @@ def plot(results: Path = typer.Argument(..., help="A results folder (with trials
                           soft_wrap=True)
 
 
+# ----------------------------------------------------------------------------- algorithms
+
+def _algorithm_line(spec: dict) -> list[str]:
+    """Two lines of `soadwa algorithms`: the algorithm's slots, then its description."""
+    glob = spec["global_method"] or (f"plugin {spec['global_planner_plugin']}" if spec["global_planner_plugin"]
+                                    else "none")
+    if spec["guidance"] is None:
+        local = "none (global only)"
+    elif spec["local_planner_plugin"]:
+        local = f"plugin {spec['local_planner_plugin']}"
+    else:
+        local = "DWA: " + ", ".join(spec["terms"])
+    parts = [f"global {glob}", f"guidance {spec['guidance'] or 'none'}", f"local {local}"]
+    if spec["profile"]:
+        parts.append(f"profile {spec['profile']}")
+    for key in ("global_planner", "dwa", "global_planner_options", "local_planner_options"):
+        if spec[key]:
+            parts.append(f"{key} {json.dumps(spec[key], sort_keys=True)}")
+    head = f"  {spec['name']:<22} " + "; ".join(parts)
+    desc = spec["description"] + (f" (base: {spec['base']})" if spec.get("base") and
+                                  spec["base"] not in spec["description"] else "")
+    return [head] + ([f"  {'':<22} {desc}"] if desc else [])
+
+
+@app.command()
+def algorithms(config: Optional[str] = typer.Option(None, "--config", help="List this config's algorithms "
+                                                                           "(built-in and its own) instead."),
+               as_json: bool = typer.Option(False, "--json", help="Print the list as JSON.")):
+    """List the built-in algorithms (or a config's) with their fields, and the installed planner plugins."""
+    listing = _api().algorithm_listing(config)
+    if as_json:
+        _print_json({"status": "ok", **listing})
+        return
+    out = _console(False)
+    where = f"algorithms of {listing['config_file']}" if config is not None else "built-in algorithms"
+    out.print(f"{where}:", markup=False)
+    for spec in listing["algorithms"]:
+        for line in _algorithm_line(spec):
+            out.print(line, markup=False)
+    plugins = listing["plugins"]
+    out.print(f"planner plugins installed (entry-point group {listing['entry_point_group']}): "
+              + ("none" if not plugins else ""), markup=False)
+    for name, target in plugins.items():
+        out.print(f"  {name:<22} {target}", markup=False)
+
+
 # ----------------------------------------------------------------------------- configs
 
 @configs_app.callback()

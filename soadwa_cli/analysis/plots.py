@@ -176,7 +176,7 @@ def _row_label(alg: str, row: dict | None, closed_loop: bool) -> str:
 def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dict[str, dict], title: str,
                       world: dict | None = None, resolution: float = 1.0, start=None, goal=None,
                       rows: dict[str, dict] | None = None, robot_radius: float = 0.3,
-                      closest_within_m: float = 5.0) -> Path:
+                      closest_within_m: float = 5.0, specs: dict | None = None) -> Path:
     """One map with every algorithm's global path, key points, control points and driven trajectory.
 
     by_algorithm: {algorithm: artifact fields} (global-only: path, key_points, control_points;
@@ -218,7 +218,7 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
                 handles.append(line)
 
             # the global paths that guide closed-loop algorithms (dotted, one line per distinct path)
-            from soadwa_cli.experiments.registry import ALGORITHMS
+            ALGORITHMS = _algorithm_specs(specs)
 
             guide = _group_point_sets([(a, art["path"]) for a, art in closed.items() if "path" in art])
             for owners, p in guide:
@@ -444,6 +444,26 @@ def _robot_radius(results_dir: Path) -> float:
         return 0.3
 
 
+def _manifest_specs(results_dir: Path) -> dict:
+    """The algorithms a run's manifest records (a config's own definitions among them), by name."""
+    from types import SimpleNamespace
+
+    try:
+        listed = json.loads((results_dir / "manifest.json").read_text()).get("config", {}).get("algorithm_specs", [])
+        return {d["name"]: SimpleNamespace(global_method=d.get("global_method"), guidance=d.get("guidance"))
+                for d in listed if isinstance(d, dict) and isinstance(d.get("name"), str)}
+    except (OSError, ValueError, AttributeError, TypeError, KeyError):
+        return {}
+
+
+def _algorithm_specs(specs: dict | None) -> dict:
+    """The built-in algorithms with `specs` (a run's own) over them: name -> object with
+    global_method and guidance."""
+    from soadwa_cli.experiments.registry import ALGORITHMS
+
+    return {**dict(ALGORITHMS), **(specs or {})}
+
+
 def _first(values):
     return values.iloc[0] if len(values) else ""
 
@@ -495,7 +515,8 @@ def plot_results(results_dir: str | Path, out_dir: str | Path | None = None, tri
                 written.append(trajectory_figure(
                     out / f"traj_{stems[scen]}_trial{trial}.png", world["occupancy"], by_alg,
                     head + (f"\n{sub}" if sub else ""), world=world, resolution=res,
-                    start=world.get("start"), goal=world.get("goal"), rows=rows, robot_radius=radius))
+                    start=world.get("start"), goal=world.get("goal"), rows=rows, robot_radius=radius,
+                    specs=_manifest_specs(results_dir)))
 
     for scen in scenarios:
         g = table[table["scenario"] == scen]

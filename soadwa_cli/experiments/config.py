@@ -10,7 +10,7 @@ from __future__ import annotations
 import unicodedata
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal, Sequence
+from typing import Any, Literal, Sequence
 
 from soadwa_cli.experiments import schema
 from soadwa_cli.errors import InputError, short
@@ -126,13 +126,23 @@ class ExperimentConfig:
     source: str = field(default="", compare=False)
     base_dir: str = field(default=".", compare=False)
     sets: tuple[str, ...] = field(default=(), compare=False)  # the --set KEY=VALUE changes, for the manifest
+    # the AlgorithmSpec of every name in `algorithms` (built-ins and the config's own definitions);
+    # a name missing here is looked up in the built-in registry (see `algorithm`)
+    algorithm_specs: tuple[Any, ...] = ()
+
+    def algorithm(self, name: str):
+        """The AlgorithmSpec called `name`: the config's own (or resolved) one, else the built-in."""
+        for spec in self.algorithm_specs:
+            if spec.name == name:
+                return spec
+        from soadwa_cli.experiments.registry import get_algorithm
+
+        return get_algorithm(name)
 
     def scenario_algorithms(self, sc: ScenarioConfig) -> list[str]:
         """The algorithms that run in `sc`: global-only planners only where the map is all there is."""
-        from soadwa_cli.experiments.registry import get_algorithm
-
         return [a for a in self.algorithms if (sc.algorithms is None or a in sc.algorithms)
-                and (sc.kind == "static_known" or get_algorithm(a).closed_loop)]
+                and (sc.kind == "static_known" or self.algorithm(a).closed_loop)]
 
     def with_overrides(self, trials: int | None = None, base_seed: int | None = None) -> "ExperimentConfig":
         if trials is not None and trials < 1:
@@ -143,8 +153,9 @@ class ExperimentConfig:
                        base_seed=self.base_seed if base_seed is None else base_seed)
 
     def as_dict(self) -> dict:
-        d = schema.to_dict(self)
+        d = schema.to_dict(replace(self, algorithm_specs=()))
         d.pop("base_dir", None)
+        d["algorithm_specs"] = [spec.as_dict() for spec in self.algorithm_specs]
         return d
 
 
@@ -191,7 +202,7 @@ def load_config(path: str | Path, validate_maps: bool = True, overrides: Sequenc
     applied before validation: a change is checked exactly like the same key in the file.
     """
     from soadwa_cli.experiments.overrides import apply_sets
-    from soadwa_cli.experiments.registry import check_algorithm_names
+    from soadwa_cli.experiments.registry import parse_algorithm_list
 
     path = resolve_config_path(path)
     data = read_yaml(path)
@@ -199,13 +210,17 @@ def load_config(path: str | Path, validate_maps: bool = True, overrides: Sequenc
     if overrides:
         data = apply_sets(data, overrides)
     data = apply_profile(data, str(path))
-    internal = ("source", "base_dir", "sets")
-    cfg = schema.build(ExperimentConfig, {k: v for k, v in data.items() if k not in internal}, "", str(path))
+    internal = ("source", "base_dir", "sets", "algorithm_specs")
     for key in internal:
         if key in data:
             raise InputError(f"unknown key '{key}'", source=str(path))
+    if "algorithms" not in data:
+        raise InputError("missing key 'algorithms'", source=str(path))
+    names, specs = parse_algorithm_list(data["algorithms"], "algorithms", str(path))
+    cfg = schema.build(ExperimentConfig, {**{k: v for k, v in data.items() if k not in internal},
+                                          "algorithms": names}, "", str(path))
     cfg = replace(cfg, name=cfg.name or path.stem, source=str(path), base_dir=str(path.parent.resolve()),
-                  sets=tuple(overrides))
+                  sets=tuple(overrides), algorithm_specs=specs)
     check_name(cfg.name, "name", str(path))
     if not cfg.scenarios:
         raise InputError("key 'scenarios': needs at least one scenario", source=str(path))
@@ -214,11 +229,12 @@ def load_config(path: str | Path, validate_maps: bool = True, overrides: Sequenc
         check_name(name, f"scenarios[{i}].name", str(path), folder=False)
     if len(set(names)) != len(names):
         raise InputError("key 'scenarios': scenario names must be unique", source=str(path))
-    check_algorithm_names(cfg.algorithms, "algorithms", str(path))
-    from soadwa_cli.experiments.registry import get_algorithm
+    if any(spec.uses_plugins for spec in specs):
+        from soadwa_cli.experiments.plugins import resolve_config_plugins
 
-    for name in cfg.algorithms:
-        algorithm_settings(cfg, get_algorithm(name))
+        cfg = resolve_config_plugins(cfg)
+    for i, name in enumerate(cfg.algorithms):
+        algorithm_settings(cfg, cfg.algorithm(name), where=f"algorithms[{i}]")
     if cfg.reference_algorithm is not None and cfg.reference_algorithm not in cfg.algorithms:
         raise InputError(f"key 'reference_algorithm': {cfg.reference_algorithm!r} is not among 'algorithms'",
                          source=str(path))
@@ -242,11 +258,13 @@ def apply_profile(data: dict, source: str) -> dict:
     return out
 
 
-def algorithm_settings(cfg: "ExperimentConfig", spec) -> tuple[GlobalPlannerConfig, DWAConfig]:
+def algorithm_settings(cfg: "ExperimentConfig", spec, where: str | None = None
+                       ) -> tuple[GlobalPlannerConfig, DWAConfig]:
     """The global-planner and DWA settings that algorithm `spec` runs with in `cfg`.
 
     From the least to the most specific: the config's sections (its profile filled in), the
-    algorithm's own profile, the algorithm's own overrides. Validated like the config itself.
+    algorithm's own profile, the algorithm's own overrides. Validated like the config itself;
+    errors name the key ``<where>.<section>.<key>`` (default ``where``: ``algorithms.<name>``).
     """
     out = []
     for section, cls in (("global_planner", GlobalPlannerConfig), ("dwa", DWAConfig)):
@@ -257,7 +275,8 @@ def algorithm_settings(cfg: "ExperimentConfig", spec) -> tuple[GlobalPlannerConf
         if "weights" in overrides and isinstance(overrides["weights"], dict):
             overrides["weights"] = {**base.get("weights", {}), **overrides["weights"]}
         base.update(overrides)
-        out.append(schema.build(cls, base, f"algorithms.{spec.name}.{section}", cfg.source or "<config>"))
+        out.append(schema.build(cls, base, f"{where or 'algorithms.' + spec.name}.{section}",
+                                cfg.source or "<config>"))
     return out[0], out[1]
 
 
@@ -338,10 +357,9 @@ def check_distinct(start, goal, source: str | None, where: str) -> None:
 def check_scenario_memory(cfg: "ExperimentConfig", sc: "ScenarioConfig", width: int, height: int, where: str,
                           workers: int = 1) -> None:
     """Refuse a map too large for the memory limit (see :mod:`soadwa_cli.memory`)."""
-    from soadwa_cli.experiments.registry import get_algorithm
     from soadwa_cli.memory import check_map_memory
 
-    closed = any(get_algorithm(a).closed_loop for a in cfg.scenario_algorithms(sc))
+    closed = any(cfg.algorithm(a).closed_loop for a in cfg.scenario_algorithms(sc))
     check_map_memory(width, height, closed_loop=closed, field_subdivision=cfg.simulation.field_subdivision,
                      workers=workers, where=f"{where}.map", source=cfg.source)
 

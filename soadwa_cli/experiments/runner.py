@@ -27,7 +27,6 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.experiments.registry import get_algorithm
 from soadwa_cli.experiments.config import (ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings,
                                            load_scenario_map, unknown_mask)
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
@@ -96,7 +95,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     rng = np.random.default_rng(seq)
     grid = scenario_map(cfg, sc, rng)
     names = cfg.scenario_algorithms(sc)
-    specs = [get_algorithm(n) for n in names]
+    specs = [cfg.algorithm(n) for n in names]
     plans: dict[tuple[str, GlobalPlannerConfig], GlobalPlan] = {}
 
     def plan_for(method: str, gp: GlobalPlannerConfig | None = None) -> GlobalPlan:
