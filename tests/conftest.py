@@ -142,3 +142,36 @@ def _run_many(jobs: dict[str, tuple[list, Path]], timeout: float = 120,
 def run_cli_many():
     """run_cli_many({name: (args, cwd)}) -> {name: (rc, stdout, stderr)}, the runs in parallel."""
     return _run_many
+
+
+# ----------------------------------------------------------------------------- the example plugin package
+
+PLUGIN_EXAMPLE = Path(__file__).resolve().parent / "plugin_example"
+
+
+@pytest.fixture(scope="session")
+def example_plugins(tmp_path_factory) -> Path:
+    """The example plugin package of tests/plugin_example, made importable and its entry points
+    (group soadwa.planners) visible, without building or downloading anything: its source is
+    copied into a folder with a generated ``.dist-info`` (METADATA and entry_points.txt taken from
+    its pyproject.toml), which goes first on sys.path and on PYTHONPATH (for the CLI
+    subprocesses and their workers). Returns that folder."""
+    import shutil
+    import tomllib
+
+    meta = tomllib.loads((PLUGIN_EXAMPLE / "pyproject.toml").read_text())["project"]
+    site = tmp_path_factory.mktemp("plugin_site")
+    shutil.copytree(PLUGIN_EXAMPLE / "src" / "soadwa_example_plugins", site / "soadwa_example_plugins")
+    dist = site / f"{meta['name'].replace('-', '_')}-{meta['version']}.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {meta['name']}\nVersion: {meta['version']}\n")
+    lines = []
+    for group, points in meta["entry-points"].items():
+        lines.append(f"[{group}]")
+        lines += [f"{name} = {value}" for name, value in points.items()]
+    (dist / "entry_points.txt").write_text("\n".join(lines) + "\n")
+    patch = pytest.MonkeyPatch()
+    patch.syspath_prepend(str(site))
+    patch.setenv("PYTHONPATH", os.pathsep.join([str(site), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    yield site
+    patch.undo()

@@ -47,5 +47,16 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
     except Interrupted as exc:
         exc.checkpoint = exc.checkpoint or str(rf.stage)
         raise
-    write_results(run, rf.stage, command, {"resume": resume_record(cp)}, argv=argv)
+    write_results(run, rf.stage, command, {"resume": resume_record(cp), **run_provenance(cfg, executor, workers)},
+                  argv=argv)
     return run
+
+
+def run_provenance(cfg: ExperimentConfig, executor: Executor | None, workers: int | None) -> dict:
+    """The manifest's record of the planner plugins the trials used."""
+    out = {}
+    if any(cfg.algorithm(name).uses_plugins for name in cfg.algorithms):
+        from soadwa_cli.experiments.plugins import plugin_provenance
+
+        out["plugins"] = plugin_provenance(cfg)
+    return out

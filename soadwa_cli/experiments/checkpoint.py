@@ -11,8 +11,8 @@ A checkpoint is a folder (``<staging folder>/.soadwa/``) holding
   fsynced, before its line).
 
 The fingerprint is a SHA-256 of the resolved config (trials and seed included), the bytes of its
-map files, the number of kept trials and the package version: resuming with anything different
-is refused.
+map files, the number of kept trials, the package version and the source of any planner plugin
+the config uses: resuming with anything different is refused.
 """
 
 from __future__ import annotations
@@ -62,7 +62,12 @@ def fingerprint(cfg, keep_trials: int) -> str:
                 maps[sc.name] = hashlib.sha256(map_file_path(cfg, sc.map).read_bytes()).hexdigest()
             except OSError:
                 maps[sc.name] = None
-    blob = json.dumps({"config": data, "maps": maps, "keep_trials": keep_trials, "version": __version__},
+    extra = {}
+    if any(cfg.algorithm(name).uses_plugins for name in cfg.algorithms):  # the plugins' source, too
+        from soadwa_cli.experiments.plugins import plugin_provenance
+
+        extra["plugins"] = {target: p.get("sha256") for target, p in plugin_provenance(cfg).items()}
+    blob = json.dumps({"config": data, "maps": maps, "keep_trials": keep_trials, "version": __version__, **extra},
                       sort_keys=True, default=_plain)
     return hashlib.sha256(blob.encode()).hexdigest()
 

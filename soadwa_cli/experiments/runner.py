@@ -41,6 +41,7 @@ from soadwa_cli.sim.world import Pedestrian, World
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
 from soadwa_cli.experiments.checkpoint import normalise_row
+from soadwa_cli.experiments.plugins import PluginRef, make_local_planner, plan_with_plugin
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
@@ -101,6 +102,9 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     def plan_for(method: str, gp: GlobalPlannerConfig | None = None) -> GlobalPlan:
         """The global plan of `method` with settings `gp` (default: the config's), planned once a trial."""
         gp = cfg.global_planner if gp is None else gp
+        if (method, gp) not in plans and isinstance(method, PluginRef):  # a global planner plugin
+            plans[method, gp] = plan_with_plugin(method, grid, sc.start, sc.goal, cfg.robot,
+                                                 f"scenario {sc.name!r}, trial {key.trial}")
         if (method, gp) not in plans:
             plans[method, gp] = plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
                                             gp.safety_margin_m, gp.spline_step,
@@ -116,9 +120,10 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     for spec in specs:
         gp, dwa = algorithm_settings(cfg, spec)
         if spec.closed_loop:
-            row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa)
+            row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa,
+                                             trial=key.trial)
         else:
-            row, artifact = _global_row(cfg, plan_for(spec.global_method, gp))
+            row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
         rows.append({**base, "algorithm": spec.name, **row})
         if keep_artifacts:
             artifacts[spec.name] = artifact
@@ -198,7 +203,7 @@ def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float
 
 def guidance_waypoints(cfg: ExperimentConfig, spec, plan_for, grid: GridMap) -> np.ndarray | None:
     if spec.guidance == "key_points":
-        return plan_for(spec.global_method).key_points
+        return plan_for(spec.global_key).key_points
     plan = plan_for("astar")
     if spec.guidance == "astar_turns":
         return turning_nodes(plan.path)
@@ -225,7 +230,7 @@ def resample_by_arc_length(curve: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: EpisodeSetup,
-                     plan_for, dwa) -> tuple[dict, dict]:
+                     plan_for, dwa, trial: int | None = None) -> tuple[dict, dict]:
     world = setup.world
     global_time = 0.0
     expanded = 0
@@ -233,7 +238,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         guidance = GoalGuidance(np.array([setup.start.x, setup.start.y]), setup.goal)
         global_path = None
     else:
-        method = spec.global_method
+        method = spec.global_key
         plan = plan_for(method)
         if not plan.found:
             row = {"success": False, "outcome": plan.status, "failure_reason": f"global planner: {plan.status}",
@@ -247,7 +252,8 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         expanded = plan.expanded
         guidance = WaypointGuidance(waypoints, cfg.simulation.switch_radius_m)
         global_path = plan.path
-    planner = DWAPlanner(cfg.robot, dwa, spec.terms)
+    planner = make_local_planner(cfg, spec, dwa, world.known, setup.goal, global_path,
+                                 f"scenario {sc.name!r}, trial {trial}")
     ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields)
     reached = ep.outcome is Outcome.REACHED
     row = {"success": reached, "outcome": ep.outcome.value, "failure_reason": ep.reason,

@@ -1,0 +1,3 @@
+"""Example soadwa planner plugins (see the README's "Plugins" section)."""
+
+__version__ = "0.1.0"
