@@ -47,6 +47,10 @@ OUT_HELP = "Results folder (default: results/<config name>). Must be missing, em
 FORCE_HELP = "Also replace a results folder that holds files soadwa did not write; those files are kept."
 RESUME_HELP = "Continue an interrupted run to the same folder from its checkpoint (same config, trials, seed)."
 JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr)."
+EXECUTOR_HELP = ("Where the trials run: local (a process pool of --workers) or dask (a Dask cluster; needs "
+                 "pip install 'soadwa[cluster]').")
+SCHEDULER_HELP = ("With --executor dask: the address of a running Dask scheduler (default: start a LocalCluster of "
+                  "--workers processes).")
 
 
 def _console(stderr: bool) -> Console:
@@ -126,16 +130,19 @@ def _summary_json(run, out_dir: Path, command: str) -> dict:
     return {"status": "ok", "command": command, "config": run.config.name, "out_dir": str(out_dir),
             "rows": len(run.trials), "trials": run.config.trials, "base_seed": run.config.base_seed,
             "scenarios": [s.name for s in run.config.scenarios], "algorithms": list(run.config.algorithms),
-            "workers": run.workers, "wall_time_s": round(run.wall_time_s, 3),
+            "workers": run.workers, "executor": manifest.get("executor"), "wall_time_s": round(run.wall_time_s, 3),
             "resumed": bool(resume.get("resumed")), "trials_from_checkpoint": resume.get("trials_from_checkpoint", 0),
             "summary": cells}
 
 
 def _run_common(config, label: str, command: str, trials, workers, seed, out, force: bool, resume: bool,
-                as_json: bool) -> None:
-    with ProgressReport() as report:
-        run, out_dir = _api().run_config(config, trials=trials, workers=workers, seed=seed, out=out, command=command,
-                                      force=force, resume=resume, notify=_note, argv=sys.argv,
+                as_json: bool, executor: str = "local", scheduler: str | None = None) -> None:
+    from soadwa_cli.experiments.executors import open_executor
+
+    with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
+        run, out_dir = _api().run_config(config, trials=trials, workers=session.workers, seed=seed, out=out,
+                                      command=command, force=force, resume=resume, notify=_note, argv=sys.argv,
+                                      executor=session.executor,
                                       progress=lambda done, total: report.update(label, done, total))
     _console(True).print(f"{run.config.name}: {len(run.trials)} rows in {run.wall_time_s:.2f} s "
                          f"({run.workers} worker(s)) -> {out_dir}", markup=False, highlight=False)
@@ -151,9 +158,11 @@ def run(config: str = typer.Argument(..., help="A config file, or the name of a 
         out: Optional[Path] = typer.Option(None, help=OUT_HELP),
         force: bool = typer.Option(False, "--force", help=FORCE_HELP),
         resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
-        as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
+        as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+        executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Run every algorithm of a scenario config over Monte Carlo trials and write the tables."""
-    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json)
+    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json, executor, scheduler)
 
 
 @app.command()
@@ -164,13 +173,15 @@ def ablate(part: str = typer.Argument(..., help="Which ablation: astar (Table 3)
            out: Optional[Path] = typer.Option(None, help=OUT_HELP),
            force: bool = typer.Option(False, "--force", help=FORCE_HELP),
            resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
-           as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
+           as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+           executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+           scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Run an ablation study of the article (astar: Table 3, dwa: Table 4)."""
     ablations = _api().ABLATIONS
     if part not in ablations:
         raise InputError(f"ablate: unknown part {part[:40]!r} (choose from {', '.join(ablations)})")
     _run_common(ablations[part], f"ablate {part}", f"ablate {part}", trials, workers, seed, out, force, resume,
-                as_json)
+                as_json, executor, scheduler)
 
 
 # ----------------------------------------------------------------------------- plan, simulate
@@ -281,17 +292,20 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
               force: bool = typer.Option(False, "--force", help=FORCE_HELP),
               resume: bool = typer.Option(False, "--resume", help="Continue an interrupted reproduction: skip the "
                                                                   "finished experiments, resume the unfinished one."),
-              as_json: bool = typer.Option(False, "--json", help=JSON_HELP)):
+              as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+              executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+              scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Rerun every table of the article, its statistics and claims, and write a report."""
     from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
+    from soadwa_cli.experiments.executors import open_executor
 
     if trials is not None and trials < 1:
         raise InputError(f"--trials: must be at least 1, got {trials}")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be at least 1, got {workers}")
-    with ProgressReport() as report:
-        rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
-                               force=force, resume=resume, notify=_note, argv=sys.argv)
+    with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
+        rep = run_reproduction(out, trials=trials, quick=quick, workers=session.workers, progress=report.update,
+                               force=force, resume=resume, notify=_note, argv=sys.argv, executor=session.executor)
     held = int((rep.claims["direction_holds"] == True).sum())  # noqa: E712
     not_held = int((rep.claims["direction_holds"] == False).sum())  # noqa: E712
     _console(True).print(f"reproduction written to {rep.out_dir} in {rep.wall_time_s:.1f} s: {len(rep.comparison)} "

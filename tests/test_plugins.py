@@ -105,6 +105,7 @@ def test_manifest_records_plugins(plugin_runs):
     specs = {s["name"]: s for s in manifest["config"]["algorithm_specs"]}
     assert specs["theta_star"]["global_planner_plugin"] == "soadwa_example_plugins.theta_star:ThetaStar"
     assert specs["pursuit"]["local_planner_options"] == {"lookahead_m": 0.8}
+    assert manifest["executor"]["kind"] == "local"
 
 
 def test_stats_and_plots_take_plugin_rows(plugin_runs):

@@ -166,6 +166,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     from soadwa_cli.analysis.runs import run_into, total_trials
     from soadwa_cli.errors import InputError, Interrupted
     from soadwa_cli.experiments.checkpoint import count_finished, fingerprint
+    from soadwa_cli.experiments.executors import describe_executor
     from soadwa_cli.fileio import atomic_write_json
     from soadwa_cli.outputs import INTERNAL, MANIFEST, ResultsFolder
 
@@ -250,6 +251,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                                "trials": used, "quick": quick, "alpha": alpha, "figures": figures,
                                "experiments": [{"label": label, "name": name} for label, name in EXPERIMENTS],
                                "resume": {"resumed": rf.resumed, "experiments_skipped": skipped},
+                               "executor": describe_executor(executor, workers),
                                "wall_time_s": round(time.perf_counter() - t0, 3),
                                "git_commit": git_commit(), "package_sha256": package_sha256(),
                                "versions": package_versions()})

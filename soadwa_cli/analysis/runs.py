@@ -53,8 +53,10 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
 
 
 def run_provenance(cfg: ExperimentConfig, executor: Executor | None, workers: int | None) -> dict:
-    """The manifest's record of the planner plugins the trials used."""
-    out = {}
+    """The manifest's record of where the trials ran and of the planner plugins they used."""
+    from soadwa_cli.experiments.executors import describe_executor
+
+    out = {"executor": describe_executor(executor, workers)}
     if any(cfg.algorithm(name).uses_plugins for name in cfg.algorithms):
         from soadwa_cli.experiments.plugins import plugin_provenance
 

@@ -42,6 +42,7 @@ from soadwa_cli.sim.world import Pedestrian, World
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
 from soadwa_cli.experiments.checkpoint import normalise_row
 from soadwa_cli.experiments.plugins import PluginRef, make_local_planner, plan_with_plugin
+from soadwa_cli.experiments.executors import in_flight_limit, iter_results
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
@@ -352,14 +353,15 @@ class ExperimentRun:
 
 def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, workers: int | None = None,
                    progress: Callable[[int, int], None] | None = None, keep_trials: int | None = None,
-                   checkpoint=None) -> ExperimentRun:
+                   checkpoint=None, max_in_flight: int | None = None) -> ExperimentRun:
     """Run all trials of `cfg`; rows come back in (scenario, trial, algorithm) order.
 
     The first `keep_trials` (default: the config's keep_trajectories) trials of each scenario keep
     their paths and trajectories for figures. With `checkpoint` (a
     :class:`~soadwa_cli.experiments.checkpoint.Checkpoint`), trials found there are not run
     again and every new one is recorded there as it finishes. Rows are stored as they read back
-    from a checkpoint (plain Python values), so a resumed run gives the same table.
+    from a checkpoint (plain Python values), so a resumed run gives the same table. At most
+    `max_in_flight` trials (default: 4 per worker) are submitted and unfinished at once.
     """
     t0 = time.perf_counter()
     keys = [TrialKey(s, i) for s in range(len(cfg.scenarios)) for i in range(cfg.trials)]
@@ -378,7 +380,7 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
         progress(len(results), len(keys))
     executor = (make_executor(n_workers) if todo else InProcessExecutor()) if own else executor
     try:
-        for res in _completed(executor, cfg, todo, keep_trials):
+        for res in _completed(executor, cfg, todo, keep_trials, max_in_flight or in_flight_limit(n_workers)):
             res = TrialResult(res.key, [normalise_row(r) for r in res.rows], res.artifacts)
             if checkpoint is not None:
                 checkpoint.add(res.key.scenario_index, res.key.trial, res.rows, res.artifacts)
@@ -405,18 +407,14 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
     return ExperimentRun(cfg, frame, artifacts, time.perf_counter() - t0, n_workers)
 
 
-def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int):
+def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int,
+               max_in_flight: int = 4):
     """Trial results as they finish. In-process executors run one trial at a time, so an
-    interrupt stops the run between trials; other executors get every trial at once, and what
-    has not started is cancelled when the caller stops listening."""
+    interrupt stops the run between trials; other executors get at most `max_in_flight` trials
+    at a time (see :func:`~soadwa_cli.experiments.executors.iter_results`), and what has not
+    started is cancelled when the caller stops listening."""
     if isinstance(executor, InProcessExecutor):
         for k in keys:
             yield run_trial(cfg, k, k.trial < keep_trials)
         return
-    futures = [executor.submit(run_trial, cfg, k, k.trial < keep_trials) for k in keys]
-    try:
-        for fut in as_completed(futures):
-            yield fut.result()
-    finally:
-        for fut in futures:
-            fut.cancel()
+    yield from iter_results(executor, run_trial, ((cfg, k, k.trial < keep_trials) for k in keys), max_in_flight)

@@ -1,0 +1,194 @@
+"""Where trials run: the bounded submission window, a real Dask LocalCluster giving the same
+trials as a local run (library and CLI), checkpoint and resume under Dask, the manifest's record
+of the executor, and the one-line refusals (a missing extra, bad options)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import sys
+import threading
+from concurrent.futures import Executor, ThreadPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from soadwa_cli import api
+from soadwa_cli.errors import InputError, Interrupted
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.executors import iter_results, open_executor
+from soadwa_cli.experiments.runner import TIMING_COLUMNS, run_experiment
+
+CLOSED_LOOP = """\
+name: exec_test
+trials: 3
+base_seed: 21
+algorithms: [improved_astar, soa_dwa]
+scenarios:
+  - {name: small_random, kind: static_known, map: {random: {width: 12, height: 12, obstacles: 20}},
+     start: [0, 0], goal: [11, 11]}
+  - {name: s1_unknown, kind: static_unknown, map: {file: scenario1}, start: [0, 0], goal: [29, 29],
+     unknown_obstacles: [[10, 12, 11, 13]]}
+"""
+
+
+def _main(args: list[str]) -> tuple[int, str, str]:
+    from soadwa_cli import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            cli.main(args)
+        except SystemExit as exc:
+            return int(exc.code or 0), out.getvalue(), err.getvalue()
+    raise AssertionError("main() did not exit")
+
+
+class CountingExecutor(Executor):
+    """A thread pool that records the largest number of submitted, unfinished tasks."""
+
+    def __init__(self, workers: int = 2):
+        self.pool = ThreadPoolExecutor(workers)
+        self.lock = threading.Lock()
+        self.open = 0
+        self.peak = 0
+        self.submitted = 0
+
+    def submit(self, fn, *args, **kwargs):
+        with self.lock:
+            self.open += 1
+            self.submitted += 1
+            self.peak = max(self.peak, self.open)
+        fut = self.pool.submit(fn, *args, **kwargs)
+
+        def done(_):
+            with self.lock:
+                self.open -= 1
+
+        fut.add_done_callback(done)
+        return fut
+
+    def shutdown(self, wait=True, **kwargs):
+        self.pool.shutdown(wait=wait)
+
+
+def test_iter_results_keeps_a_bounded_window():
+    ex = CountingExecutor(3)
+    out = sorted(iter_results(ex, pow, ((i, 2) for i in range(500)), max_in_flight=8))
+    ex.shutdown()
+    assert out == sorted(i * i for i in range(500)) and ex.submitted == 500 and ex.peak <= 8
+
+
+def test_iter_results_cancels_what_has_not_started_when_the_caller_stops():
+    ex = CountingExecutor(1)
+    gen = iter_results(ex, pow, ((i, 2) for i in range(1000)), max_in_flight=4)
+    next(gen)
+    gen.close()
+    ex.shutdown()
+    assert ex.submitted <= 6  # never the whole list
+
+
+@pytest.fixture(scope="module")
+def closed_loop_config(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("executors") / "exec.yaml"
+    path.write_text(CLOSED_LOOP)
+    return path
+
+
+@pytest.fixture(scope="module")
+def local_run(closed_loop_config, tmp_path_factory):
+    return api.run_config(closed_loop_config, workers=1, out=tmp_path_factory.mktemp("local") / "res")
+
+
+def test_the_runner_submits_in_chunks(closed_loop_config, local_run):
+    cfg = load_config(closed_loop_config)
+    ex = CountingExecutor(2)
+    run = run_experiment(cfg, executor=ex, workers=1)  # 4 per worker in flight
+    ex.shutdown()
+    assert ex.submitted == 6 and ex.peak <= 4
+    pd.testing.assert_frame_equal(run.trials.drop(columns=TIMING_COLUMNS),
+                                  local_run[0].trials.drop(columns=TIMING_COLUMNS))
+
+
+@pytest.fixture(scope="module")
+def dask_executor():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  silence_logs=50) as cluster, distributed.Client(cluster) as client:
+        yield client.get_executor(pure=False)
+
+
+def test_dask_local_cluster_gives_the_same_trials(closed_loop_config, local_run, dask_executor, tmp_path):
+    run, folder = api.run_config(closed_loop_config, workers=2, executor=dask_executor, out=tmp_path / "dask")
+    local, local_folder = local_run
+    pd.testing.assert_frame_equal(run.trials.drop(columns=TIMING_COLUMNS), local.trials.drop(columns=TIMING_COLUMNS))
+    a = pd.read_csv(folder / "trials.csv").drop(columns=TIMING_COLUMNS)
+    b = pd.read_csv(local_folder / "trials.csv").drop(columns=TIMING_COLUMNS)
+    pd.testing.assert_frame_equal(a, b)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["executor"]["kind"] == "dask" and manifest["executor"]["workers"] == 2
+    assert manifest["executor"]["scheduler"].startswith(("inproc://", "tcp://"))
+    assert json.loads((local_folder / "manifest.json").read_text())["executor"] == {
+        "kind": "local", "workers": 1, "pool": "in-process"}
+
+
+def test_checkpoint_and_resume_under_dask(closed_loop_config, local_run, dask_executor, tmp_path):
+    out = tmp_path / "resumed"
+    seen = []
+
+    def stop_after_two(done, total):
+        seen.append(done)
+        if done >= 2:
+            raise Interrupted(2)
+
+    with pytest.raises(Interrupted) as info:
+        api.run_config(closed_loop_config, workers=2, executor=dask_executor, out=out, progress=stop_after_two)
+    assert info.value.done >= 2 and not out.exists()
+    run, folder = api.run_config(closed_loop_config, workers=2, executor=dask_executor, out=out, resume=True)
+    pd.testing.assert_frame_equal(run.trials.drop(columns=TIMING_COLUMNS),
+                                  local_run[0].trials.drop(columns=TIMING_COLUMNS))
+    resume = json.loads((folder / "manifest.json").read_text())["resume"]
+    assert resume["resumed"] and resume["trials_from_checkpoint"] >= 2
+    assert resume["trials_from_checkpoint"] + resume["trials_run_now"] == 6
+    # the executor passed in is still usable: soadwa cancelled its own futures and left it alone
+    assert dask_executor.submit(pow, 2, 5).result() == 32
+
+
+def test_cli_dask_local_cluster_of_processes(small_config, run_cli, tmp_path):
+    """`--executor dask` starts a LocalCluster of --workers processes (global planners only, so
+    that the time goes to the cluster, not to the trials)."""
+    pytest.importorskip("distributed")
+    rc, out, err = run_cli("run", small_config, "--executor", "dask", "--workers", "2", "--trials", "2", "--out",
+                           tmp_path / "cli_dask", "--json", timeout=240)
+    assert rc == 0, err
+    summary = json.loads(out)
+    assert summary["executor"]["kind"] == "dask" and summary["executor"]["cluster"] == "LocalCluster"
+    assert summary["workers"] == 2
+    local, _ = api.run_config(small_config, trials=2, workers=1, out=tmp_path / "local")
+    a = pd.read_csv(tmp_path / "cli_dask" / "trials.csv").drop(columns=TIMING_COLUMNS)
+    pd.testing.assert_frame_equal(a, pd.read_csv(tmp_path / "local" / "trials.csv").drop(columns=TIMING_COLUMNS))
+
+
+def test_missing_dask_extra_is_one_line(closed_loop_config, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` raises ImportError
+    with pytest.raises(InputError, match=r"pip install 'soadwa\[cluster\]'"):
+        with open_executor("dask", 2):
+            pass
+    rc, out, err = _main(["run", str(closed_loop_config), "--executor", "dask", "--out", str(tmp_path / "x")])
+    assert rc == 2 and out == "" and err.count("\n") == 1
+    assert err == "error: --executor dask: Dask is not installed; install the cluster extra: " \
+                  "pip install 'soadwa[cluster]'\n"
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--executor", "spark"], "--executor: expected one of local, dask, got 'spark'"),
+    (["--scheduler", "tcp://127.0.0.1:8786"], "--scheduler: needs --executor dask"),
+    (["--executor", "dask", "--workers", "0"], "--workers: must be at least 1, got 0"),
+])
+def test_bad_executor_options(closed_loop_config, tmp_path, args, words):
+    rc, out, err = _main(["run", str(closed_loop_config), "--out", str(tmp_path / "x"), *args])
+    assert rc == 2 and err.count("\n") == 1 and words in err, err
+    assert not (tmp_path / "x").exists()
