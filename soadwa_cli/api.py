@@ -217,6 +217,21 @@ def stats_files(results: str | Path, reference: str | None = None, alpha: float 
     return anova_path, pairwise_path, reference
 
 
+# ----------------------------------------------------------------------------- sweeps
+
+def run_sweep(config: str | Path, grids: list[str], sets: list[str] = (), out: str | Path | None = None,
+              trials: int | None = None, seed: int | None = None, workers: int | None = None,
+              executor: Executor | None = None, vary_seeds: bool = False, progress=None, figures: bool = True, *,
+              force: bool = False, resume: bool = False, notify: Callable[[str], None] | None = None,
+              argv: list[str] | None = None):
+    """Run a parameter sweep (``soadwa sweep``): one results folder per point of the grid under one
+    sweep folder; see :func:`soadwa_cli.analysis.sweeps.run_sweep`. Returns its Sweep."""
+    from soadwa_cli.analysis import sweeps
+
+    return sweeps.run_sweep(config, grids, sets, out, trials, seed, workers, executor, vary_seeds, progress, figures,
+                            force=force, resume=resume, notify=notify, argv=argv)
+
+
 # ----------------------------------------------------------------------------- algorithms
 
 def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> dict:

@@ -184,6 +184,51 @@ def ablate(part: str = typer.Argument(..., help="Which ablation: astar (Table 3)
                 as_json, executor, scheduler)
 
 
+@app.command()
+def sweep(config: str = typer.Argument(..., help="A config file, or the name of a bundled config."),
+          grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: a config key and its values "
+                                                                         "(YAML; split on top-level commas). Repeat "
+                                                                         "for more keys: every combination runs."),
+          set_: Optional[list[str]] = typer.Option(None, "--set", help="KEY=VALUE: change a key for every point."),
+          trials: Optional[int] = typer.Option(None, help=TRIALS_HELP),
+          workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
+          seed: Optional[int] = typer.Option(None, help=SEED_HELP),
+          vary_seeds: bool = typer.Option(False, "--vary-seeds", help="Give each point its own seeds (default: the "
+                                                                      "same seeds at every point, for paired "
+                                                                      "comparisons)."),
+          out: Optional[Path] = typer.Option(None, help="Sweep folder (default: results/<config name>-sweep). Must be "
+                                                        "missing, empty or a soadwa results folder."),
+          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+          resume: bool = typer.Option(False, "--resume", help="Continue an interrupted sweep: skip the finished "
+                                                              "points, resume the unfinished one."),
+          figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw each metric against each key."),
+          as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+          executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+          scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
+    """Run a config at every point of a parameter grid: one results folder per point, sweep.csv,
+    sweep_summary.csv/.md and figures."""
+    from soadwa_cli.experiments.executors import open_executor
+
+    if trials is not None and trials < 1:
+        raise InputError(f"--trials: must be at least 1, got {trials}")
+    with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
+        result = _api().run_sweep(config, list(grid or []), list(set_ or []), out=out, trials=trials, seed=seed,
+                                  workers=session.workers, executor=session.executor, vary_seeds=vary_seeds,
+                                  progress=report.update, figures=figures, force=force, resume=resume, notify=_note,
+                                  argv=sys.argv)
+    _console(True).print(f"sweep of {len(result.points)} points, {len(result.table)} rows in {result.wall_time_s:.1f} s "
+                         f"-> {result.out_dir}", markup=False, highlight=False)
+    if as_json:
+        _print_json({"status": "ok", "out_dir": str(result.out_dir), "wall_time_s": round(result.wall_time_s, 3),
+                     "grid": [{"key": a.key, "values": list(a.values)} for a in result.axes],
+                     "points": result.points, "rows": len(result.table), "resumed": result.resumed,
+                     "points_skipped": result.points_skipped, "seeds": "varied" if vary_seeds else "shared",
+                     "files": {"sweep": str(result.out_dir / "sweep.csv"),
+                               "summary": str(result.out_dir / "sweep_summary.csv"),
+                               "summary_md": str(result.out_dir / "sweep_summary.md"),
+                               "figures": [str(p) for p in result.figures]}})
+
+
 # ----------------------------------------------------------------------------- plan, simulate
 
 @app.command()

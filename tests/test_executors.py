@@ -192,3 +192,16 @@ def test_bad_executor_options(closed_loop_config, tmp_path, args, words):
     rc, out, err = _main(["run", str(closed_loop_config), "--out", str(tmp_path / "x"), *args])
     assert rc == 2 and err.count("\n") == 1 and words in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_sweep_on_dask(tmp_path, small_config, dask_executor):
+    """A sweep's points all run on the executor given; the same tables as a local sweep."""
+    grid = ["global_planner.connectivity=4,8"]
+    dask = api.run_sweep(small_config, grid, out=tmp_path / "d", executor=dask_executor, workers=2, trials=2,
+                         figures=False)
+    local = api.run_sweep(small_config, grid, out=tmp_path / "l", workers=1, trials=2, figures=False)
+    pd.testing.assert_frame_equal(dask.table.drop(columns=TIMING_COLUMNS), local.table.drop(columns=TIMING_COLUMNS))
+    manifest = json.loads((tmp_path / "d" / "manifest.json").read_text())
+    assert manifest["executor"]["kind"] == "dask"
+    point = json.loads((tmp_path / "d" / dask.points[0]["name"] / "manifest.json").read_text())
+    assert point["executor"]["kind"] == "dask"

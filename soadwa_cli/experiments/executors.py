@@ -198,6 +198,10 @@ def describe_executor(executor: Executor | None, workers: int | None) -> dict:
         return {"kind": "local", "workers": n, "pool": "in-process" if n <= 1 else "processes"}
     if isinstance(executor, InProcessExecutor):
         return {"kind": "local", "workers": 1, "pool": "in-process"}
+    from concurrent.futures import ProcessPoolExecutor
+
+    if isinstance(executor, ProcessPoolExecutor):
+        return {"kind": "local", "workers": getattr(executor, "_max_workers", workers), "pool": "processes"}
     client = getattr(executor, "_client", None)
     if client is not None and type(executor).__module__.startswith("distributed"):
         try:
