@@ -190,8 +190,9 @@ def configured_reference(results: str | Path) -> str | None:
 
 
 def stats_files(results: str | Path, reference: str | None = None, alpha: float = 0.05) -> tuple[Path, Path, str | None]:
-    """Write the statistics of a results folder (or trials.csv); returns both paths and the
-    reference used. A given reference must be an algorithm of the table."""
+    """Write the statistics of a results folder (or trials.csv): stats_anova.csv, stats_pairwise.csv
+    and stats_success.csv (success rates: chi-square and Fisher); returns the first two paths and
+    the reference used. A given reference must be an algorithm of the table."""
     import pandas as pd
 
     from soadwa_cli.analysis.stats import write_stats
@@ -214,7 +215,22 @@ def stats_files(results: str | Path, reference: str | None = None, alpha: float 
         configured = configured_reference(results)
         reference = configured if configured in algorithms else None
     anova_path, pairwise_path = write_stats(results, reference=reference, alpha=alpha)
+    from soadwa_cli.analysis.compare import write_success_stats
+
+    write_success_stats(results, reference=reference, alpha=alpha)  # stats_success.csv beside them
     return anova_path, pairwise_path, reference
+
+
+def compare_runs(results: list[str | Path], reference: str | None = None, alpha: float = 0.05,
+                 out: str | Path | None = None) -> dict:
+    """Compare the same algorithms across two or more results folders, or across the points of one
+    sweep folder (``soadwa stats A B ...``); see :func:`soadwa_cli.analysis.compare.compare_runs`."""
+    from soadwa_cli.analysis.compare import compare_runs as compare
+
+    check_number(alpha, "--alpha", 0.0, 1.0, low_open=True)
+    if alpha >= 1.0:
+        raise InputError(f"--alpha: must be below 1, got {alpha}")
+    return compare(results, reference=reference, alpha=alpha, out=out)
 
 
 # ----------------------------------------------------------------------------- sweeps

@@ -306,26 +306,53 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
 # ----------------------------------------------------------------------------- stats, plot, reproduce
 
 @app.command()
-def stats(results: Path = typer.Argument(..., help="A results folder or a trials.csv."),
-          reference: Optional[str] = typer.Option(None, help="Reference algorithm, one of the table's (default: "
-                                                               "soa_dwa, else improved_astar, else the config's)."),
+def stats(results: list[Path] = typer.Argument(..., help="A results folder or a trials.csv; or two or more of them "
+                                                         "(compare runs); or one sweep folder (compare its points)."),
+          reference: Optional[str] = typer.Option(None, help="One run: the reference algorithm, one of the table's "
+                                                               "(default: soa_dwa, else improved_astar, else the "
+                                                               "config's). Several runs: the reference run's label "
+                                                               "(default: the first)."),
           alpha: float = typer.Option(0.05, help="Significance level for the 'significant' columns (0 < alpha < 1)."),
-          as_json: bool = typer.Option(False, "--json", help="Print both tables as JSON on stdout.")):
-    """ANOVA, Kruskal-Wallis and pairwise tests (Welch, paired t, Mann-Whitney, Wilcoxon; Holm)."""
+          out: Optional[Path] = typer.Option(None, help="Several runs: write stats_runs.csv and "
+                                                        "stats_runs_success.csv into this folder."),
+          as_json: bool = typer.Option(False, "--json", help="Print the tables as JSON on stdout.")):
+    """ANOVA, Kruskal-Wallis, pairwise tests and success-rate tests; or the same algorithm across runs."""
     import pandas as pd
 
+    from soadwa_cli.analysis.compare import compare_rich_tables, records
     from soadwa_cli.analysis.stats import stats_rich_table
+    from soadwa_cli.analysis.sweeps import read_sweep
 
-    anova_path, pairwise_path, ref = _api().stats_files(results, reference, alpha)
-    anova, pairwise = pd.read_csv(anova_path), pd.read_csv(pairwise_path)
+    if len(results) == 1 and not (results[0].is_dir() and read_sweep(results[0]) is not None):
+        if out is not None:
+            raise InputError("--out: only when comparing runs (two or more results folders)")
+        anova_path, pairwise_path, ref = _api().stats_files(results[0], reference, alpha)
+        success_path = anova_path.parent / "stats_success.csv"
+        anova, pairwise, success = (pd.read_csv(p) for p in (anova_path, pairwise_path, success_path))
+        if as_json:
+            _print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
+                         "success_file": str(success_path), "reference": ref, "alpha": alpha,
+                         "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
+                         "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records"),
+                         "success": records(success)})
+        else:
+            _console(False).print(stats_rich_table(anova, pairwise))
+        _console(True).print(f"wrote {anova_path}, {pairwise_path} and {success_path}", markup=False,
+                             highlight=False)
+        return
+    if out is not None and len(results) == 1:
+        raise InputError("--out: a sweep's comparison is written into the sweep folder")
+    result = _api().compare_runs(results, reference=reference, alpha=alpha, out=out)
     if as_json:
-        _print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
-                     "reference": ref, "alpha": alpha,
-                     "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
-                     "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records")})
+        _print_json({"status": "ok", "mode": result["mode"], "runs": result["runs"], "reference": result["reference"],
+                     "alpha": alpha, "files": result["files"], "pairwise": records(result["pairwise"]),
+                     "success": records(result["success"])})
     else:
-        _console(False).print(stats_rich_table(anova, pairwise))
-    _console(True).print(f"wrote {anova_path} and {pairwise_path}", markup=False, highlight=False)
+        console = _console(False)
+        for table in compare_rich_tables(result):
+            console.print(table)
+    if result["files"]:
+        _console(True).print("wrote " + " and ".join(result["files"].values()), markup=False, highlight=False)
 
 
 @app.command()

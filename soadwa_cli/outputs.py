@@ -39,7 +39,8 @@ MANIFEST = "manifest.json"
 INTERNAL = ".soadwa"  # inside a staging folder: owner.json, the checkpoint, per-trial artifacts
 OWNER = "owner.json"
 #: files that soadwa adds to a finished results folder later (soadwa stats, soadwa plot)
-LATER_FILES = ("stats_anova.csv", "stats_pairwise.csv")
+LATER_FILES = ("stats_anova.csv", "stats_pairwise.csv", "stats_success.csv", "stats_points.csv",
+               "stats_points_success.csv")
 LATER_DIRS = ("figures",)
 
 
