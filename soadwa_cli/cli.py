@@ -48,7 +48,7 @@ FORCE_HELP = "Also replace a results folder that holds files soadwa did not writ
 RESUME_HELP = "Continue an interrupted run to the same folder from its checkpoint (same config, trials, seed)."
 JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr)."
 EXECUTOR_HELP = ("Where the trials run: local (a process pool of --workers) or dask (a Dask cluster; needs "
-                 "pip install 'soadwa[cluster]').")
+                 "pip install 'soadwa\\[cluster]').")
 SCHEDULER_HELP = ("With --executor dask: the address of a running Dask scheduler (default: start a LocalCluster of "
                   "--workers processes).")
 
@@ -133,6 +133,17 @@ def _summary_json(run, out_dir: Path, command: str) -> dict:
             "workers": run.workers, "executor": manifest.get("executor"), "wall_time_s": round(run.wall_time_s, 3),
             "resumed": bool(resume.get("resumed")), "trials_from_checkpoint": resume.get("trials_from_checkpoint", 0),
             "summary": cells}
+
+
+def _with_executor(ctx, kind: str, workers, scheduler, run):
+    """Open the executor of --executor/--scheduler for as long as the command runs (closed, with its
+    Dask cluster, when the command ends however it ends); returns the workers and `run` with it."""
+    import functools
+
+    from soadwa_cli.experiments.executors import open_executor
+
+    session = ctx.with_resource(open_executor(kind, workers, scheduler))
+    return session.workers, functools.partial(run, executor=session.executor)
 
 
 def _run_common(config, label: str, command: str, trials, workers, seed, out, force: bool, resume: bool,
@@ -356,7 +367,7 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
 
 
 @app.command()
-def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
+def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
               workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
               quick: bool = typer.Option(False, "--quick", help="A small run for CI (3 trials per scenario)."),
               out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing, empty or a "
@@ -369,15 +380,15 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
               scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Rerun every table of the article, its statistics and claims, and write a report."""
     from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
-    from soadwa_cli.experiments.executors import open_executor
 
     if trials is not None and trials < 1:
         raise InputError(f"--trials: must be at least 1, got {trials}")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be at least 1, got {workers}")
-    with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
-        rep = run_reproduction(out, trials=trials, quick=quick, workers=session.workers, progress=report.update,
-                               force=force, resume=resume, notify=_note, argv=sys.argv, executor=session.executor)
+    workers, run_reproduction = _with_executor(ctx, executor, workers, scheduler, run_reproduction)
+    with ProgressReport() as report:
+        rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
+                               force=force, resume=resume, notify=_note, argv=sys.argv)
     held = int((rep.claims["direction_holds"] == True).sum())  # noqa: E712
     not_held = int((rep.claims["direction_holds"] == False).sum())  # noqa: E712
     _console(True).print(f"reproduction written to {rep.out_dir} in {rep.wall_time_s:.1f} s: {len(rep.comparison)} "

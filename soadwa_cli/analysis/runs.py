@@ -40,6 +40,10 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
     result files into ``rf.stage``; the caller commits."""
     if executor is None:
         check_run_memory(cfg, default_workers() if workers is None else workers)
+    elif workers is None:  # an executor of its own size (a Dask cluster's threads, a pool's processes)
+        from soadwa_cli.experiments.executors import describe_executor
+
+        workers = describe_executor(executor, None).get("workers")
     cp = Checkpoint.open(rf.internal, fingerprint(cfg, cfg.keep_trajectories), total_trials(cfg),
                          describe=checkpoint_description(cfg))
     try:

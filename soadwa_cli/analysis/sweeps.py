@@ -244,8 +244,8 @@ def run_sweep(config: str | Path, grids: Sequence[str], sets: Sequence[str] = ()
                 else:
                     cb = (lambda d, t, _l=point.name: progress(_l, d, t)) if progress else None
                     with ResultsFolder(folder, resume=True, lock=False, label=f"point {point.name} folder") as sub:
-                        run_into(sub, cfg, f"sweep ({point.name})", executor=pool,
-                                 workers=default_workers() if workers is None else workers, progress=cb, argv=argv)
+                        run_into(sub, cfg, f"sweep ({point.name})", executor=pool, workers=workers, progress=cb,
+                                 argv=argv)
                         sub.commit()
                     state["finished"].append(point.name)
                     atomic_write_json(state_path, state)
