@@ -149,15 +149,17 @@ def _map_path(map_file: str | Path) -> Path:
 
 
 def _single_options(algorithm: str, command: str, resolution, robot_radius, connectivity, pruning, smoothing,
-                    profile, unknown_as, threshold, plot):
-    """Check the named options of plan / simulate --map; returns the algorithm's registry entry."""
-    from soadwa_cli.experiments.registry import get_algorithm
+                    profile, unknown_as, threshold, plot, cfg: ExperimentConfig | None = None):
+    """Check the named options of plan / simulate; returns the algorithm's entry (one of `cfg`'s
+    own definitions, or a built-in)."""
+    from soadwa_cli.experiments.registry import ALGORITHMS, get_algorithm
     from soadwa_cli.experiments.single import check_option
 
     try:
-        spec = get_algorithm(algorithm)
+        spec = get_algorithm(algorithm, cfg)
     except InputError as exc:
-        raise InputError(f"--algorithm: {exc}") from None
+        own = [n for n in (cfg.algorithms if cfg is not None else []) if n not in ALGORITHMS]
+        raise InputError(f"--algorithm: {exc}" + (f"; defined in the config: {', '.join(own)}" if own else "")) from None
     if resolution is not None:
         check_number(resolution, "--resolution", 0.0, 100.0, low_open=True)
     if robot_radius is not None:
@@ -183,16 +185,29 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     """Run one closed-loop episode and return its row and trajectory (the `soadwa simulate` JSON).
 
     Without `map_file`: trial `trial` of `scenario` (default: the first) of run config `config`
-    meets exactly the world it meets in `soadwa run` (`sets` change the config as in ``run``).
-    With `map_file`, `start` and `goal`: a static known scenario on that map, with the settings
-    of the defaults, then `config`'s sections (if given), then `sets`, then `robot_radius`
-    (see :mod:`soadwa_cli.experiments.single`). With `plot`, the episode is drawn into that PNG.
+    meets exactly the world it meets in `soadwa run` (`sets` change the config as in ``run``;
+    `algorithm` may be one the config defines). With `map_file`, `start` and `goal`: a static
+    known scenario on that map, with the settings of the defaults, then `config`'s sections (if
+    given), then `sets`, then `robot_radius` (see :mod:`soadwa_cli.experiments.single`). With
+    `plot`, the episode is drawn into that PNG.
     """
     from soadwa_cli.experiments.config import validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
+    loaded = None
+    if map_file is None:
+        if resolution is not None or unknown_as is not None or threshold is not None:
+            raise InputError("--resolution, --unknown-as and --threshold go with --map (a config's scenarios set "
+                             "them under 'map')")
+        extra = list(sets) + ([f"robot.radius_m={robot_radius!r}"] if robot_radius is not None else [])
+        if isinstance(config, ExperimentConfig):
+            if extra:
+                raise InputError("simulate_once: sets need a config file, not a loaded config")
+            loaded = config
+        elif config is not None:
+            loaded = load_config(config, overrides=extra)
     spec = _single_options(algorithm, "simulate", resolution, robot_radius, None, None, None, None, unknown_as,
-                           threshold, plot)
+                           threshold, plot, loaded)
     if not spec.closed_loop:
         raise InputError(f"--algorithm: {algorithm!r} is a global planner; use 'soadwa plan' for it")
     if not 0 <= trial < 100_000:
@@ -213,16 +228,9 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         validate_scenario(replace(cfg, source=str(path)), cfg.scenarios[0], "map")
         index = 0
     else:
-        if resolution is not None or unknown_as is not None or threshold is not None:
-            raise InputError("--resolution, --unknown-as and --threshold go with --map (a config's scenarios set "
-                             "them under 'map')")
-        extra = list(sets) + ([f"robot.radius_m={robot_radius!r}"] if robot_radius is not None else [])
-        if isinstance(config, ExperimentConfig):
-            if extra:
-                raise InputError("simulate_once: sets need a config file, not a loaded config")
-            cfg = config
-        else:
-            cfg = load_config(config, overrides=extra)
+        if loaded is None:
+            raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
+        cfg = loaded
         names = [s.name for s in cfg.scenarios]
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
@@ -276,8 +284,9 @@ def configured_reference(results: str | Path) -> str | None:
 
 
 def stats_files(results: str | Path, reference: str | None = None, alpha: float = 0.05) -> tuple[Path, Path, str | None]:
-    """Write the statistics of a results folder (or trials.csv); returns both paths and the
-    reference used. A given reference must be an algorithm of the table."""
+    """Write the statistics of a results folder (or trials.csv): stats_anova.csv, stats_pairwise.csv
+    and stats_success.csv (success rates: chi-square and Fisher); returns the first two paths and
+    the reference used. A given reference must be an algorithm of the table."""
     import pandas as pd
 
     from soadwa_cli.analysis.stats import write_stats
@@ -300,7 +309,63 @@ def stats_files(results: str | Path, reference: str | None = None, alpha: float 
         configured = configured_reference(results)
         reference = configured if configured in algorithms else None
     anova_path, pairwise_path = write_stats(results, reference=reference, alpha=alpha)
+    from soadwa_cli.analysis.compare import write_success_stats
+
+    write_success_stats(results, reference=reference, alpha=alpha)  # stats_success.csv beside them
     return anova_path, pairwise_path, reference
+
+
+def compare_runs(results: list[str | Path], reference: str | None = None, alpha: float = 0.05,
+                 out: str | Path | None = None) -> dict:
+    """Compare the same algorithms across two or more results folders, or across the points of one
+    sweep folder (``soadwa stats A B ...``); see :func:`soadwa_cli.analysis.compare.compare_runs`."""
+    from soadwa_cli.analysis.compare import compare_runs as compare
+
+    check_number(alpha, "--alpha", 0.0, 1.0, low_open=True)
+    if alpha >= 1.0:
+        raise InputError(f"--alpha: must be below 1, got {alpha}")
+    return compare(results, reference=reference, alpha=alpha, out=out)
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+def run_sweep(config: str | Path, grids: list[str], sets: list[str] = (), out: str | Path | None = None,
+              trials: int | None = None, seed: int | None = None, workers: int | None = None,
+              executor: Executor | None = None, vary_seeds: bool = False, progress=None, figures: bool = True, *,
+              force: bool = False, resume: bool = False, notify: Callable[[str], None] | None = None,
+              argv: list[str] | None = None):
+    """Run a parameter sweep (``soadwa sweep``): one results folder per point of the grid under one
+    sweep folder; see :func:`soadwa_cli.analysis.sweeps.run_sweep`. Returns its Sweep."""
+    from soadwa_cli.analysis import sweeps
+
+    return sweeps.run_sweep(config, grids, sets, out, trials, seed, workers, executor, vary_seeds, progress, figures,
+                            force=force, resume=resume, notify=notify, argv=argv)
+
+
+# ----------------------------------------------------------------------------- algorithms
+
+def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> dict:
+    """The built-in algorithms, or with `config` that config's algorithms (built-in and its own,
+    with the global-planner and DWA settings each runs with), and the installed planner plugins
+    (the entry points of the group ``soadwa.planners``). The `soadwa algorithms` data."""
+    from soadwa_cli.experiments.config import algorithm_settings
+    from soadwa_cli.experiments.plugins import ENTRY_POINT_GROUP, installed_plugins
+    from soadwa_cli.experiments.registry import ALGORITHMS
+    from soadwa_cli.experiments.schema import to_dict
+
+    out: dict = {"entry_point_group": ENTRY_POINT_GROUP, "plugins": installed_plugins()}
+    if config is None:
+        out["algorithms"] = [{**spec.as_dict(), "defined_in": "built-in"} for spec in ALGORITHMS.values()]
+        return out
+    cfg = config if isinstance(config, ExperimentConfig) else load_config(config, validate_maps=False)
+    rows = []
+    for name in cfg.algorithms:
+        spec = cfg.algorithm(name)
+        gp, dwa = algorithm_settings(cfg, spec)
+        rows.append({**spec.as_dict(), "defined_in": "built-in" if name in ALGORITHMS else cfg.source,
+                     "effective": {"global_planner": to_dict(gp), "dwa": to_dict(dwa)}})
+    out.update(config=cfg.name, config_file=cfg.source, algorithms=rows)
+    return out
 
 
 # ----------------------------------------------------------------------------- bundled configs and maps

@@ -54,6 +54,10 @@ SET_HELP = ("Change one config key, as in the YAML (repeatable): --set dwa.weigh
             "--set robot.radius_m=0.22, --set 'scenarios[0].start=[1, 2]'. Validated like the file; recorded in "
             "the manifest.")
 SET_SINGLE_HELP = SET_HELP.replace("recorded in the manifest.", "listed under 'settings' of --json.")
+EXECUTOR_HELP = ("Where the trials run: local (a process pool of --workers) or dask (a Dask cluster; needs "
+                 "pip install 'soadwa\\[cluster]').")
+SCHEDULER_HELP = ("With --executor dask: the address of a running Dask scheduler (default: start a LocalCluster of "
+                  "--workers processes).")
 
 
 def _console(stderr: bool) -> Console:
@@ -133,16 +137,31 @@ def _summary_json(run, out_dir: Path, command: str) -> dict:
     return {"status": "ok", "command": command, "config": run.config.name, "out_dir": str(out_dir),
             "rows": len(run.trials), "trials": run.config.trials, "base_seed": run.config.base_seed,
             "scenarios": [s.name for s in run.config.scenarios], "algorithms": list(run.config.algorithms),
-            "workers": run.workers, "wall_time_s": round(run.wall_time_s, 3),
+            "workers": run.workers, "executor": manifest.get("executor"), "wall_time_s": round(run.wall_time_s, 3),
             "resumed": bool(resume.get("resumed")), "trials_from_checkpoint": resume.get("trials_from_checkpoint", 0),
             "summary": cells}
 
 
+def _with_executor(ctx, kind: str, workers, scheduler, run):
+    """Open the executor of --executor/--scheduler for as long as the command runs (closed, with its
+    Dask cluster, when the command ends however it ends); returns the workers and `run` with it."""
+    import functools
+
+    from soadwa_cli.experiments.executors import open_executor
+
+    session = ctx.with_resource(open_executor(kind, workers, scheduler))
+    return session.workers, functools.partial(run, executor=session.executor)
+
+
 def _run_common(config, label: str, command: str, trials, workers, seed, out, force: bool, resume: bool,
-                as_json: bool, sets: list[str] | None = None) -> None:
-    with ProgressReport() as report:
-        run, out_dir = _api().run_config(config, trials=trials, workers=workers, seed=seed, out=out, command=command,
-                                      force=force, resume=resume, notify=_note, argv=sys.argv,
+                as_json: bool, sets: list[str] | None = None, executor: str = "local",
+                scheduler: str | None = None) -> None:
+    from soadwa_cli.experiments.executors import open_executor
+
+    with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
+        run, out_dir = _api().run_config(config, trials=trials, workers=session.workers, seed=seed, out=out,
+                                      command=command, force=force, resume=resume, notify=_note, argv=sys.argv,
+                                      executor=session.executor,
                                       progress=lambda done, total: report.update(label, done, total),
                                       sets=tuple(sets or ()))
     _console(True).print(f"{run.config.name}: {len(run.trials)} rows in {run.wall_time_s:.2f} s "
@@ -160,9 +179,12 @@ def run(config: str = typer.Argument(..., help="A config file, or the name of a 
         force: bool = typer.Option(False, "--force", help=FORCE_HELP),
         resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
         as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-        sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP)):
+        sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP),
+        executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Run every algorithm of a scenario config over Monte Carlo trials and write the tables."""
-    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json, sets)
+    _run_common(config, str(config), "run", trials, workers, seed, out, force, resume, as_json, sets, executor,
+                scheduler)
 
 
 @app.command()
@@ -174,13 +196,60 @@ def ablate(part: str = typer.Argument(..., help="Which ablation: astar (Table 3)
            force: bool = typer.Option(False, "--force", help=FORCE_HELP),
            resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
            as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
-           sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP)):
+           sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE", help=SET_HELP),
+           executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+           scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Run an ablation study of the article (astar: Table 3, dwa: Table 4)."""
     ablations = _api().ABLATIONS
     if part not in ablations:
         raise InputError(f"ablate: unknown part {part[:40]!r} (choose from {', '.join(ablations)})")
     _run_common(ablations[part], f"ablate {part}", f"ablate {part}", trials, workers, seed, out, force, resume,
-                as_json, sets)
+                as_json, sets, executor, scheduler)
+
+
+@app.command()
+def sweep(config: str = typer.Argument(..., help="A config file, or the name of a bundled config."),
+          grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: a config key and its values "
+                                                                         "(YAML; split on top-level commas). Repeat "
+                                                                         "for more keys: every combination runs."),
+          set_: Optional[list[str]] = typer.Option(None, "--set", help="KEY=VALUE: change a key for every point."),
+          trials: Optional[int] = typer.Option(None, help=TRIALS_HELP),
+          workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
+          seed: Optional[int] = typer.Option(None, help=SEED_HELP),
+          vary_seeds: bool = typer.Option(False, "--vary-seeds", help="Give each point its own seeds (default: the "
+                                                                      "same seeds at every point, for paired "
+                                                                      "comparisons)."),
+          out: Optional[Path] = typer.Option(None, help="Sweep folder (default: results/<config name>-sweep). Must be "
+                                                        "missing, empty or a soadwa results folder."),
+          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+          resume: bool = typer.Option(False, "--resume", help="Continue an interrupted sweep: skip the finished "
+                                                              "points, resume the unfinished one."),
+          figures: bool = typer.Option(True, "--figures/--no-figures", help="Draw each metric against each key."),
+          as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+          executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+          scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
+    """Run a config at every point of a parameter grid: one results folder per point, sweep.csv,
+    sweep_summary.csv/.md and figures."""
+    from soadwa_cli.experiments.executors import open_executor
+
+    if trials is not None and trials < 1:
+        raise InputError(f"--trials: must be at least 1, got {trials}")
+    with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
+        result = _api().run_sweep(config, list(grid or []), list(set_ or []), out=out, trials=trials, seed=seed,
+                                  workers=session.workers, executor=session.executor, vary_seeds=vary_seeds,
+                                  progress=report.update, figures=figures, force=force, resume=resume, notify=_note,
+                                  argv=sys.argv)
+    _console(True).print(f"sweep of {len(result.points)} points, {len(result.table)} rows in {result.wall_time_s:.1f} s "
+                         f"-> {result.out_dir}", markup=False, highlight=False)
+    if as_json:
+        _print_json({"status": "ok", "out_dir": str(result.out_dir), "wall_time_s": round(result.wall_time_s, 3),
+                     "grid": [{"key": a.key, "values": list(a.values)} for a in result.axes],
+                     "points": result.points, "rows": len(result.table), "resumed": result.resumed,
+                     "points_skipped": result.points_skipped, "seeds": "varied" if vary_seeds else "shared",
+                     "files": {"sweep": str(result.out_dir / "sweep.csv"),
+                               "summary": str(result.out_dir / "sweep_summary.csv"),
+                               "summary_md": str(result.out_dir / "sweep_summary.md"),
+                               "figures": [str(p) for p in result.figures]}})
 
 
 # ----------------------------------------------------------------------------- plan, simulate
@@ -311,30 +380,57 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
 # ----------------------------------------------------------------------------- stats, plot, reproduce
 
 @app.command()
-def stats(results: Path = typer.Argument(..., help="A results folder or a trials.csv."),
-          reference: Optional[str] = typer.Option(None, help="Reference algorithm, one of the table's (default: "
-                                                               "soa_dwa, else improved_astar, else the config's)."),
+def stats(results: list[Path] = typer.Argument(..., help="A results folder or a trials.csv; or two or more of them "
+                                                         "(compare runs); or one sweep folder (compare its points)."),
+          reference: Optional[str] = typer.Option(None, help="One run: the reference algorithm, one of the table's "
+                                                               "(default: soa_dwa, else improved_astar, else the "
+                                                               "config's). Several runs: the reference run's label "
+                                                               "(default: the first)."),
           alpha: float = typer.Option(0.05, help="Significance level for the 'significant' columns (0 < alpha < 1)."),
-          as_json: bool = typer.Option(False, "--json", help="Print both tables as JSON on stdout.")):
-    """ANOVA, Kruskal-Wallis and pairwise tests (Welch, paired t, Mann-Whitney, Wilcoxon; Holm)."""
+          out: Optional[Path] = typer.Option(None, help="Several runs: write stats_runs.csv and "
+                                                        "stats_runs_success.csv into this folder."),
+          as_json: bool = typer.Option(False, "--json", help="Print the tables as JSON on stdout.")):
+    """ANOVA, Kruskal-Wallis, pairwise tests and success-rate tests; or the same algorithm across runs."""
     import pandas as pd
 
+    from soadwa_cli.analysis.compare import compare_rich_tables, records
     from soadwa_cli.analysis.stats import stats_rich_table
+    from soadwa_cli.analysis.sweeps import read_sweep
 
-    anova_path, pairwise_path, ref = _api().stats_files(results, reference, alpha)
-    anova, pairwise = pd.read_csv(anova_path), pd.read_csv(pairwise_path)
+    if len(results) == 1 and not (results[0].is_dir() and read_sweep(results[0]) is not None):
+        if out is not None:
+            raise InputError("--out: only when comparing runs (two or more results folders)")
+        anova_path, pairwise_path, ref = _api().stats_files(results[0], reference, alpha)
+        success_path = anova_path.parent / "stats_success.csv"
+        anova, pairwise, success = (pd.read_csv(p) for p in (anova_path, pairwise_path, success_path))
+        if as_json:
+            _print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
+                         "success_file": str(success_path), "reference": ref, "alpha": alpha,
+                         "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
+                         "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records"),
+                         "success": records(success)})
+        else:
+            _console(False).print(stats_rich_table(anova, pairwise))
+        _console(True).print(f"wrote {anova_path}, {pairwise_path} and {success_path}", markup=False,
+                             highlight=False)
+        return
+    if out is not None and len(results) == 1:
+        raise InputError("--out: a sweep's comparison is written into the sweep folder")
+    result = _api().compare_runs(results, reference=reference, alpha=alpha, out=out)
     if as_json:
-        _print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
-                     "reference": ref, "alpha": alpha,
-                     "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
-                     "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records")})
+        _print_json({"status": "ok", "mode": result["mode"], "runs": result["runs"], "reference": result["reference"],
+                     "alpha": alpha, "files": result["files"], "pairwise": records(result["pairwise"]),
+                     "success": records(result["success"])})
     else:
-        _console(False).print(stats_rich_table(anova, pairwise))
-    _console(True).print(f"wrote {anova_path} and {pairwise_path}", markup=False, highlight=False)
+        console = _console(False)
+        for table in compare_rich_tables(result):
+            console.print(table)
+    if result["files"]:
+        _console(True).print("wrote " + " and ".join(result["files"].values()), markup=False, highlight=False)
 
 
 @app.command()
-def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
+def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
               workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
               quick: bool = typer.Option(False, "--quick", help="A small run for CI (3 trials per scenario)."),
               out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing, empty or a "
@@ -344,7 +440,9 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
                                                                   "finished experiments, resume the unfinished one."),
               as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
               sets: list[str] = typer.Option([], "--set", metavar="KEY=VALUE",
-                                             help=SET_HELP + " Applies to every experiment's config.")):
+                                             help=SET_HELP + " Applies to every experiment's config."),
+              executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+              scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP)):
     """Rerun every table of the article, its statistics and claims, and write a report."""
     from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
 
@@ -352,6 +450,7 @@ def reproduce(trials: Optional[int] = typer.Option(None, help="Trials per scenar
         raise InputError(f"--trials: must be at least 1, got {trials}")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be at least 1, got {workers}")
+    workers, run_reproduction = _with_executor(ctx, executor, workers, scheduler, run_reproduction)
     with ProgressReport() as report:
         rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
                                force=force, resume=resume, notify=_note, argv=sys.argv, sets=tuple(sets))
@@ -402,6 +501,52 @@ def plot(results: Path = typer.Argument(..., help="A results folder (with trials
     where = out if out is not None else results / "figures"
     _console(False).print(f"{len(paths)} figure(s) written to {where}", markup=False, highlight=False,
                           soft_wrap=True)
+
+
+# ----------------------------------------------------------------------------- algorithms
+
+def _algorithm_line(spec: dict) -> list[str]:
+    """Two lines of `soadwa algorithms`: the algorithm's slots, then its description."""
+    glob = spec["global_method"] or (f"plugin {spec['global_planner_plugin']}" if spec["global_planner_plugin"]
+                                    else "none")
+    if spec["guidance"] is None:
+        local = "none (global only)"
+    elif spec["local_planner_plugin"]:
+        local = f"plugin {spec['local_planner_plugin']}"
+    else:
+        local = "DWA: " + ", ".join(spec["terms"])
+    parts = [f"global {glob}", f"guidance {spec['guidance'] or 'none'}", f"local {local}"]
+    if spec["profile"]:
+        parts.append(f"profile {spec['profile']}")
+    for key in ("global_planner", "dwa", "global_planner_options", "local_planner_options"):
+        if spec[key]:
+            parts.append(f"{key} {json.dumps(spec[key], sort_keys=True)}")
+    head = f"  {spec['name']:<22} " + "; ".join(parts)
+    desc = spec["description"] + (f" (base: {spec['base']})" if spec.get("base") and
+                                  spec["base"] not in spec["description"] else "")
+    return [head] + ([f"  {'':<22} {desc}"] if desc else [])
+
+
+@app.command()
+def algorithms(config: Optional[str] = typer.Option(None, "--config", help="List this config's algorithms "
+                                                                           "(built-in and its own) instead."),
+               as_json: bool = typer.Option(False, "--json", help="Print the list as JSON.")):
+    """List the built-in algorithms (or a config's) with their fields, and the installed planner plugins."""
+    listing = _api().algorithm_listing(config)
+    if as_json:
+        _print_json({"status": "ok", **listing})
+        return
+    out = _console(False)
+    where = f"algorithms of {listing['config_file']}" if config is not None else "built-in algorithms"
+    out.print(f"{where}:", markup=False)
+    for spec in listing["algorithms"]:
+        for line in _algorithm_line(spec):
+            out.print(line, markup=False)
+    plugins = listing["plugins"]
+    out.print(f"planner plugins installed (entry-point group {listing['entry_point_group']}): "
+              + ("none" if not plugins else ""), markup=False)
+    for name, target in plugins.items():
+        out.print(f"  {name:<22} {target}", markup=False)
 
 
 # ----------------------------------------------------------------------------- configs

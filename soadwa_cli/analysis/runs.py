@@ -50,6 +50,10 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
     check_problem_sets(cfg)
     if executor is None:
         check_run_memory(cfg, default_workers() if workers is None else workers)
+    elif workers is None:  # an executor of its own size (a Dask cluster's threads, a pool's processes)
+        from soadwa_cli.experiments.executors import describe_executor
+
+        workers = describe_executor(executor, None).get("workers")
     cp = Checkpoint.open(rf.internal, fingerprint(cfg, cfg.keep_trajectories), total_trials(cfg),
                          describe=checkpoint_description(cfg))
     try:
@@ -57,5 +61,18 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
     except Interrupted as exc:
         exc.checkpoint = exc.checkpoint or str(rf.stage)
         raise
-    write_results(run, rf.stage, command, {"resume": resume_record(cp)}, argv=argv)
+    write_results(run, rf.stage, command, {"resume": resume_record(cp), **run_provenance(cfg, executor, workers)},
+                  argv=argv)
     return run
+
+
+def run_provenance(cfg: ExperimentConfig, executor: Executor | None, workers: int | None) -> dict:
+    """The manifest's record of where the trials ran and of the planner plugins they used."""
+    from soadwa_cli.experiments.executors import describe_executor
+
+    out = {"executor": describe_executor(executor, workers)}
+    if any(cfg.algorithm(name).uses_plugins for name in cfg.algorithms):
+        from soadwa_cli.experiments.plugins import plugin_provenance
+
+        out["plugins"] = plugin_provenance(cfg)
+    return out

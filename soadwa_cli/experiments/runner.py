@@ -27,7 +27,6 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.experiments.registry import get_algorithm
 from soadwa_cli.experiments.config import (ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings,
                                            load_scenario_map, unknown_mask)
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
@@ -43,6 +42,8 @@ from soadwa_cli.sim.world import Pedestrian, World
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
 from soadwa_cli.experiments.checkpoint import normalise_row
 from soadwa_cli.experiments.problem_sets import endpoint_fields, trial_problem, with_length_ratio
+from soadwa_cli.experiments.plugins import PluginRef, make_local_planner, plan_with_plugin
+from soadwa_cli.experiments.executors import in_flight_limit, iter_results
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
@@ -98,12 +99,15 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     grid = scenario_map(cfg, sc, rng)
     sc, problem = trial_problem(cfg, sc, grid, key.trial)  # a problem set's start and goal (or sc as it is)
     names = cfg.scenario_algorithms(sc)
-    specs = [get_algorithm(n) for n in names]
+    specs = [cfg.algorithm(n) for n in names]
     plans: dict[tuple[str, GlobalPlannerConfig], GlobalPlan] = {}
 
     def plan_for(method: str, gp: GlobalPlannerConfig | None = None) -> GlobalPlan:
         """The global plan of `method` with settings `gp` (default: the config's), planned once a trial."""
         gp = cfg.global_planner if gp is None else gp
+        if (method, gp) not in plans and isinstance(method, PluginRef):  # a global planner plugin
+            plans[method, gp] = plan_with_plugin(method, grid, sc.start, sc.goal, cfg.robot,
+                                                 f"scenario {sc.name!r}, trial {key.trial}")
         if (method, gp) not in plans:
             plans[method, gp] = plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
                                             gp.safety_margin_m, gp.spline_step,
@@ -119,9 +123,10 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     for spec in specs:
         gp, dwa = algorithm_settings(cfg, spec)
         if spec.closed_loop:
-            row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa)
+            row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa,
+                                             trial=key.trial)
         else:
-            row, artifact = _global_row(cfg, plan_for(spec.global_method, gp))
+            row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
         rows.append(with_length_ratio({**base, "algorithm": spec.name, **row}))
         if keep_artifacts:
             artifacts[spec.name] = artifact
@@ -202,7 +207,7 @@ def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float
 
 def guidance_waypoints(cfg: ExperimentConfig, spec, plan_for, grid: GridMap) -> np.ndarray | None:
     if spec.guidance == "key_points":
-        return plan_for(spec.global_method).key_points
+        return plan_for(spec.global_key).key_points
     plan = plan_for("astar")
     if spec.guidance == "astar_turns":
         return turning_nodes(plan.path)
@@ -229,7 +234,7 @@ def resample_by_arc_length(curve: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: EpisodeSetup,
-                     plan_for, dwa) -> tuple[dict, dict]:
+                     plan_for, dwa, trial: int | None = None) -> tuple[dict, dict]:
     world = setup.world
     global_time = 0.0
     expanded = 0
@@ -237,7 +242,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         guidance = GoalGuidance(np.array([setup.start.x, setup.start.y]), setup.goal)
         global_path = None
     else:
-        method = spec.global_method
+        method = spec.global_key
         plan = plan_for(method)
         if not plan.found:
             row = {"success": False, "outcome": plan.status, "failure_reason": f"global planner: {plan.status}",
@@ -251,7 +256,8 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         expanded = plan.expanded
         guidance = WaypointGuidance(waypoints, cfg.simulation.switch_radius_m)
         global_path = plan.path
-    planner = DWAPlanner(cfg.robot, dwa, spec.terms)
+    planner = make_local_planner(cfg, spec, dwa, world.known, setup.goal, global_path,
+                                 f"scenario {sc.name!r}, trial {trial}")
     ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields)
     reached = ep.outcome is Outcome.REACHED
     row = {"success": reached, "outcome": ep.outcome.value, "failure_reason": ep.reason,
@@ -350,14 +356,15 @@ class ExperimentRun:
 
 def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, workers: int | None = None,
                    progress: Callable[[int, int], None] | None = None, keep_trials: int | None = None,
-                   checkpoint=None) -> ExperimentRun:
+                   checkpoint=None, max_in_flight: int | None = None) -> ExperimentRun:
     """Run all trials of `cfg`; rows come back in (scenario, trial, algorithm) order.
 
     The first `keep_trials` (default: the config's keep_trajectories) trials of each scenario keep
     their paths and trajectories for figures. With `checkpoint` (a
     :class:`~soadwa_cli.experiments.checkpoint.Checkpoint`), trials found there are not run
     again and every new one is recorded there as it finishes. Rows are stored as they read back
-    from a checkpoint (plain Python values), so a resumed run gives the same table.
+    from a checkpoint (plain Python values), so a resumed run gives the same table. At most
+    `max_in_flight` trials (default: 4 per worker) are submitted and unfinished at once.
     """
     t0 = time.perf_counter()
     keys = [TrialKey(s, i) for s in range(len(cfg.scenarios)) for i in range(cfg.trials)]
@@ -376,7 +383,7 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
         progress(len(results), len(keys))
     executor = (make_executor(n_workers) if todo else InProcessExecutor()) if own else executor
     try:
-        for res in _completed(executor, cfg, todo, keep_trials):
+        for res in _completed(executor, cfg, todo, keep_trials, max_in_flight or in_flight_limit(n_workers)):
             res = TrialResult(res.key, [normalise_row(r) for r in res.rows], res.artifacts)
             if checkpoint is not None:
                 checkpoint.add(res.key.scenario_index, res.key.trial, res.rows, res.artifacts)
@@ -408,18 +415,14 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
     return ExperimentRun(cfg, frame, artifacts, time.perf_counter() - t0, n_workers)
 
 
-def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int):
+def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int,
+               max_in_flight: int = 4):
     """Trial results as they finish. In-process executors run one trial at a time, so an
-    interrupt stops the run between trials; other executors get every trial at once, and what
-    has not started is cancelled when the caller stops listening."""
+    interrupt stops the run between trials; other executors get at most `max_in_flight` trials
+    at a time (see :func:`~soadwa_cli.experiments.executors.iter_results`), and what has not
+    started is cancelled when the caller stops listening."""
     if isinstance(executor, InProcessExecutor):
         for k in keys:
             yield run_trial(cfg, k, k.trial < keep_trials)
         return
-    futures = [executor.submit(run_trial, cfg, k, k.trial < keep_trials) for k in keys]
-    try:
-        for fut in as_completed(futures):
-            yield fut.result()
-    finally:
-        for fut in futures:
-            fut.cancel()
+    yield from iter_results(executor, run_trial, ((cfg, k, k.trial < keep_trials) for k in keys), max_in_flight)
