@@ -113,7 +113,7 @@ def cli_runs(tmp_path_factory, run_cli_many, small_config_text) -> dict:
     jobs["plan_in_obstacle"] = (["plan", "--map", "scenario1", "--start", f"{ox},{oy}", "--goal", "29,29"],
                                 root / "plan_in_obstacle")
     jobs["run_small"] = (["run", "../small.yaml", "--workers", "2", "--out", "res"], root / "run_small")
-    # known bugs (xfail below)
+    # bad command lines (one line, exit status 2)
     for name in ("missing_option", "bad_resolution", "trials_zero", "seed_negative"):
         (root / name).mkdir()
     jobs["missing_option"] = (["plan", "--start", "0,0", "--goal", "29,29"], root / "missing_option")
@@ -227,7 +227,7 @@ def test_run_writes_results(cli_runs):
     assert [p.name for p in folder.iterdir() if p.name.startswith(".")] == []
 
 
-# ----------------------------------------------------------------------------- known bugs
+# ----------------------------------------------------------------------------- bad command lines
 
 def test_usage_error_exits_2_without_traceback(cli_runs):
     _, (rc, stdout, stderr) = cli_runs["missing_option"]

@@ -13,6 +13,7 @@ from soadwa_cli.grids.geometry import (
     segment_clearance,
     segment_is_free,
     segments_clearance,
+    short_segment_clearance,
 )
 from soadwa_cli.grids.grid import GridMap
 
@@ -200,3 +201,21 @@ def test_point_clearance_runs_of_points_in_one_cell():
     t = np.linspace(0, 1, 2000)[:, None]
     curve = np.array([1.0, 2.0]) + t * np.array([15.0, 9.0]) + 0.3 * np.sin(t * 20)
     assert np.array_equal(point_clearance(grid, curve, 1.3), ref.point_clearance(grid, curve, 1.3))
+
+
+def test_short_segment_clearance_equals_the_general_function_bit_for_bit():
+    """The closed loop's one-segment check: the same float as segments_clearance, on many grids,
+    resolutions, origins, reaches and segments (in and out of the map, through obstacles)."""
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        w, h = int(rng.integers(3, 25)), int(rng.integers(3, 25))
+        res = float(rng.choice([1.0, 0.5, 0.1, 0.05, 0.15]))
+        origin = tuple(rng.uniform(-2, 2, 2))
+        grid = GridMap(rng.random((h, w)) < rng.uniform(0.05, 0.4), resolution=res, origin=origin)
+        for _ in range(10):
+            p = np.array(origin) + rng.uniform(-0.5, [w * res + 0.5, h * res + 0.5])
+            q = p + rng.normal(0, res * rng.choice([0.1, 1.0, 3.0]), 2)
+            reach = float(rng.uniform(0.01, 3.0) * max(res, 0.3))
+            expected = float(segments_clearance(grid, p[None], q[None], reach=reach)[0])
+            assert short_segment_clearance(grid, p, q, reach) == expected, (p, q, reach)
+            assert short_segment_clearance(grid, q, p, reach) == expected

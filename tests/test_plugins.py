@@ -281,7 +281,11 @@ def test_broken_plugin_gives_one_line_and_exit_2(error_runs, name):
     assert len(errors) == 1 and lines[-1] == errors[0], err  # (a run's progress lines may come before it)
     if name in LOAD_ERRORS:
         assert len(lines) == 1, err
-    assert expected in err, err
+    if name == "raises":  # two workers: whichever failing trial comes back first is reported
+        expected = re.escape(expected).replace("trial\\ 0", "trial\\ [01]")
+        assert re.search(expected, err), err
+    else:
+        assert expected in err, err
     assert "Traceback" not in err and out == ""
     if name in LOAD_ERRORS:
         assert "key 'algorithms[1]" in err and str(tmp / f"{name}.yaml") in err

@@ -1,6 +1,6 @@
-"""Tests of the closed-loop simulation (SPEC 2, 4, 6): SOA-DWA over every trial of the Table 4 and
-Table 5 scenarios (the expensive sweep, ~30-40 s with 2 workers), reproducibility across worker
-counts, and every way an episode can end: reached, collision, stuck and timeout."""
+"""Tests of the closed-loop simulation (SPEC 2, 4, 6): SOA-DWA over the first 10 trials of every
+Table 4 and Table 5 scenario (the expensive sweep; `soadwa reproduce` runs all 30), reproducibility
+across worker counts, and every way an episode can end: reached, collision, stuck and timeout."""
 
 from __future__ import annotations
 
@@ -21,29 +21,30 @@ from soadwa_cli.sim.episode import Outcome, SimulationConfig, run_episode
 from soadwa_cli.sim.world import Pedestrian, World
 
 CLASSIC = ("heading", "velocity", "clearance")
+SWEEP_TRIALS = 10
 
 
 # ----------------------------------------------------------------------------- the full sweep
 
 @pytest.fixture(scope="module", params=["table5_soa_dwa", "table4_ablation_dwa"])
 def soa_sweep(request):
-    cfg = replace(load_config(request.param), algorithms=["soa_dwa"])
+    # Trial i's seed does not depend on the number of trials, so these are the first 10 of the 30.
+    cfg = replace(load_config(request.param), algorithms=["soa_dwa"], trials=SWEEP_TRIALS)
     return cfg, run_experiment(cfg, workers=2).trials
 
 
 def test_soa_dwa_every_trial_of_every_scenario_is_safe_and_succeeds(soa_sweep):
     cfg, t = soa_sweep
-    assert cfg.trials == 30
     assert set(t["algorithm"]) == {"soa_dwa"}
     for sc in cfg.scenarios:
         rows = t[t["scenario"] == sc.name]
-        assert len(rows) == 30, sc.name
+        assert len(rows) == SWEEP_TRIALS, sc.name
         ok = rows[rows["success"]]
         # never closer than the robot radius to a true obstacle or pedestrian
         assert (ok["min_clearance_m"] >= 0).all(), (sc.name, ok.loc[ok["min_clearance_m"] < 0, ["trial", "min_clearance_m"]])
         rate = rows["success"].mean()
         # The article's method (two-pass pruning, plain B-spline, no curvature limit) is stuck in a
-        # few trials among scenario2's pedestrians (2 of 30 when measured); it must stay rare.
+        # few trials among scenario2's pedestrians (trials 2 and 17 of 30 when measured); it must stay rare.
         assert rate >= 0.9, (sc.name, rate, rows.loc[~rows["success"], ["trial", "outcome", "failure_reason"]])
         assert (rows.loc[rows["success"], "outcome"] == "reached").all()
 

@@ -204,6 +204,34 @@ def segments_clearance(grid: GridMap, starts: np.ndarray, ends: np.ndarray, reac
     return out
 
 
+def short_segment_clearance(grid: GridMap, p, q, reach: float) -> float:
+    """:func:`segments_clearance` of the one segment p-q, for a short segment and a small reach.
+
+    The occupied squares that may lie within `reach` sit in the segment's bounding box grown by
+    `reach`: one slice of the occupancy grid, measured by the same formula on the same canonical
+    ends, so the value equals :func:`segments_clearance` bit for bit (tested). It saves the
+    striping of the general function, which the closed loop would pay at every step near a wall.
+    """
+    (px, py), (qx, qy) = (float(v) for v in p), (float(v) for v in q)
+    if px > qx or (px == qx and py > qy):
+        px, py, qx, qy = qx, qy, px, py
+    pts = np.array([[px, py], [qx, qy]])
+    out = min(float(border_distance(grid, pts).min()), reach)
+    res, (ox, oy) = grid.resolution, grid.origin
+    R = reach / res + 0.5 + _SLACK  # cell-index units: a square's centre within reach + half a cell
+    x_lo = max(int(np.floor((min(px, qx) - ox) / res - R)), 0)
+    x_hi = min(int(np.ceil((max(px, qx) - ox) / res + R)), grid.width - 1)
+    y_lo = max(int(np.floor((min(py, qy) - oy) / res - R)), 0)
+    y_hi = min(int(np.ceil((max(py, qy) - oy) / res + R)), grid.height - 1)
+    if x_lo > x_hi or y_lo > y_hi:
+        return out
+    cy, cx = np.nonzero(grid.occupancy[y_lo:y_hi + 1, x_lo:x_hi + 1])
+    if not len(cx):
+        return out
+    d = segment_box_distance(px, py, qx, qy, (cx + x_lo) * res + ox, (cy + y_lo) * res + oy, res / 2)
+    return float(min(out, d.min()))
+
+
 def canonical_segments(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Swap the ends of each segment so that the lexicographically smaller point comes first."""
     swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))

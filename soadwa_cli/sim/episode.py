@@ -26,7 +26,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from soadwa_cli.accel import kernels, use_compiled
-from soadwa_cli.grids.geometry import segments_clearance
+from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
@@ -213,7 +213,7 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
             # clearance is below radius + field_err + v dt + 1.21 h: squares farther than `reach`
             # cannot be the nearest, and leaving them out changes no value.
             reach = radius + field_err + 2 * truth_field.h + decision.v * dt
-            static_gap = float(segments_clearance(truth, p0[None], p1[None], reach=reach)[0]) - radius
+            static_gap = short_segment_clearance(truth, p0, p1, reach) - radius
         gap = static_gap
         hit = "static obstacle" if static_gap < 0 else None
         if crowd:
