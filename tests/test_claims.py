@@ -164,6 +164,20 @@ def test_c31_is_read_on_travel_time_and_on_planning_time():
     assert [c for c in claims.index if not c.startswith("c31-")] == list(paper.paper_claims()["claim"])
 
 
+@pytest.mark.parametrize("planning, holds", [(0.28, None), (0.36, None), (0.2, True), (0.4, False)])
+def test_planning_time_changes_within_the_load_band_are_ties(planning, holds):
+    """c31-planning: -6.7 % and +20 % are ties (|change| < 25 %); -33 % holds, +33 % does not."""
+    t = trials_frame({(s, a): {"travel_time_s": 50.0, "planning_time_s": pt}
+                      for s in ("s1_dynamic_unknown", "s2_dynamic_unknown")
+                      for a, pt in (("dwa_dynamic_term", planning), ("dwa_baseline", 0.3))}, spread=0.001)
+    row = evaluate_claims({"table4_ablation_dwa": t}).set_index("claim").loc["c31-planning"]
+    assert row["our_change_pct"] == pytest.approx(100 * (planning - 0.3) / 0.3)
+    assert row["direction_holds"] is holds or row["direction_holds"] == holds
+    assert ("tie: a CPU-time change" in row["note"]) == (holds is None)
+    if holds is None:
+        assert row["significant"] is None  # a tie's test is not reported either: load moves it too
+
+
 def test_comparison_rows_for_both_methods_with_success_rates():
     t = trials_frame({("s1_static_known", a): {"path_length_m": v, "turning_points": 3.0,
                                                "nonsmooth_turning_points": 0.0, "total_turning_angle_deg": 100.0}

@@ -16,7 +16,14 @@ remain") is about the algorithm alone: it holds when the algorithm's mean is exa
 covered scenario where it has successful trials, whatever its baselines did. It is significant
 when Welch's test, Holm-adjusted over the view's pairwise table, gives p < alpha for every pair.
 A claim is weak when the algorithm or a baseline succeeds in fewer than half of the trials of a
-scenario it rests on. Failed trials never enter a mean; the success rates sit beside every mean.
+scenario it rests on.
+
+Planning time is CPU time, and CPU time still depends on the machine's load (caches, shared
+cores): in a quiet run and in a run beside a CPU-heavy job, the same claim's change differed by up
+to 13.5 points (c25 with soadwa's method: +20.1 % vs +6.6 %), while every other metric is a
+function of the seeds alone. So a planning-time change smaller than ``TIMING_TIE_PCT`` (25 %) in
+magnitude is a tie: its direction is undecided, and the note says so. The band was fixed from
+those two runs, before the two reproductions that check that verdicts agree. Failed trials never enter a mean; the success rates sit beside every mean.
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ PLUS_SUFFIX = "_plus"
 METHODS = ("article", "soadwa")
 CLAIM_METRICS = ["path_length_m", "turning_points", "nonsmooth_turning_points", "total_turning_angle_deg"]
 WEAK_SUCCESS = 0.5
+TIMING_METRICS = ("planning_time_s",)
+TIMING_TIE_PCT = 25.0  # planning-time changes below this are within the load noise (module docstring)
 # The article's "time for search" (Table 4, claim c31) is read two ways: as the time to reach the
 # goal (our travel time, the main verdict) and as the planners' computation time.
 C31_READINGS = {"c31": "travel_time_s", "c31-planning": "planning_time_s"}
@@ -209,12 +218,16 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
     if finite_changes:
         out["our_change_pct"] = float(np.mean(finite_changes))
     expected = np.sign(claim.paper_change_pct) if not np.isnan(claim.paper_change_pct) else -1.0
+    tie = bool(finite_changes) and metric in TIMING_METRICS and abs(out["our_change_pct"]) < TIMING_TIE_PCT
     if claim.paper_change_pct == -100:
         if alg_scenarios:
             out["direction_holds"] = bool(zero_everywhere)
+    elif tie:  # neither its direction nor its test can be told apart from the load's effect
+        notes.append(f"tie: a CPU-time change of {out['our_change_pct']:+.1f} % is within the "
+                     f"±{TIMING_TIE_PCT:.0f} % that load alone moves it")
     elif finite_changes:
         out["direction_holds"] = bool(np.sign(out["our_change_pct"]) == expected)
-    if pvals:
+    if pvals and not tie:
         out["significant"] = bool(all(np.isfinite(p) and p < alpha for p in pvals))
     rates = [r for r in alg_rates + base_rates if not np.isnan(r)]
     if rates:

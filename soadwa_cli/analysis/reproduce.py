@@ -26,7 +26,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.analysis.claims import compare_tables, evaluate_claims
+from soadwa_cli.analysis.claims import TIMING_TIE_PCT, compare_tables, evaluate_claims
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli import __version__
 from soadwa_cli.experiments.runner import make_executor, stop_executor
@@ -93,7 +93,8 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
     s_held, s_not, s_undecided = _tally(s_rows, "soadwa_")
     lines += ["## Claims", "",
               f"With the article's method, of {len(claims)} claim readings the direction holds for {a_held}, does not "
-              f"hold for {a_not} and cannot be decided for {a_undecided} (no data, or a significance-only claim). "
+              f"hold for {a_not} and cannot be decided for {a_undecided} (no data, a significance-only claim, or a "
+              f"planning-time tie: a CPU-time change under {TIMING_TIE_PCT:.0f} %, within what load alone does). "
               f"With soadwa's method, of the {len(s_rows)} claims it bears on: holds {s_held}, does not hold "
               f"{s_not}, undecided {s_undecided}. c31 is read twice: on travel time (the time to reach the goal) "
               "and on planning time (`c31-planning`). A claim is *weak* when the algorithm or a baseline succeeds "
