@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import sys
 import time
-from concurrent.futures import Executor
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -185,7 +185,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     prints = {name: fingerprint(cfg, cfg.keep_trajectories) for _, name, cfg in configs}
     own_print = json.dumps({"experiments": prints, "alpha": alpha, "figures": figures}, sort_keys=True)
     folders, trials_by, figs, references = {}, {}, {}, {}
-    done_trials, skipped, name = 0, 0, EXPERIMENTS[0][1]
+    done_trials, skipped, running = 0, 0, None
     with ResultsFolder(out, force=force, resume=resume, notify=say) as rf:
         stage = rf.stage
         state_path = rf.internal / "reproduce.json"
@@ -203,10 +203,30 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         atomic_write_json(state_path, state)
         own = executor is None
         pool = make_executor(workers) if own else executor
+        # An experiment's statistics and figures are drawn on one thread of this process while the
+        # workers run the next experiment's trials (they would idle otherwise); an experiment counts
+        # as finished, for --resume, once they are written.
+        finisher = ThreadPoolExecutor(max_workers=1, thread_name_prefix="soadwa-figures")
+        pending: dict = {}
+
+        def finish(folder: Path, reference) -> list[str]:
+            write_stats(folder, reference=reference, alpha=alpha)
+            return [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
+
+        def record(wait: bool) -> None:
+            for done_name, future in list(pending.items()):
+                if future.cancelled() or (future.done() and future.exception() is not None and not wait):
+                    continue
+                if wait or future.done():
+                    state["finished"][done_name] = {"figures": future.result()}
+                    atomic_write_json(state_path, state)
+                    del pending[done_name]
+
         try:
             for label, name, cfg in configs:
                 folder = stage / name
                 n = total_trials(cfg)
+                running = name
                 if name not in state["finished"] or not (folder / MANIFEST).is_file():
                     if not (folder / MANIFEST).is_file():
                         cb = (lambda done, tot, _l=label: progress(_l, done, tot)) if progress else None
@@ -214,33 +234,39 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                             run_into(sub, cfg, f"reproduce ({label})", executor=pool, workers=workers,
                                      progress=cb, argv=argv)
                             sub.commit()
-                    write_stats(folder, reference=cfg.reference_algorithm, alpha=alpha)
-                    made = [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
-                    state["finished"][name] = {"figures": made}
-                    atomic_write_json(state_path, state)
+                    pending[name] = finisher.submit(finish, folder, cfg.reference_algorithm)
                 else:
                     skipped += 1
                     if progress:
                         progress(label, n, n)
-                figs[name] = [out / name / rel for rel in state["finished"][name]["figures"]]
                 folders[name] = out / name
                 trials_by[name] = pd.read_csv(folder / "trials.csv")
                 references[name] = cfg.reference_algorithm
                 done_trials += n
+                running = None
+                record(wait=False)
+            record(wait=True)
         except Interrupted as exc:
             if own:
                 stop_executor(pool, now=True)
-            if (stage / name / MANIFEST).is_file():  # its trials are done; its statistics or figures are not
-                current = next(total_trials(c) for _, other, c in configs if other == name)
+            finisher.shutdown(wait=True, cancel_futures=True)
+            record(wait=False)  # figures drawn before the interrupt count as finished
+            if running is None:  # between experiments, or waiting for the last figures
+                current = 0
+            elif (stage / running / MANIFEST).is_file():  # its trials are done and not yet counted
+                current = next(total_trials(c) for _, other, c in configs if other == running)
             else:
-                current = count_finished(stage / f".{name}.partial" / INTERNAL)
+                current = count_finished(stage / f".{running}.partial" / INTERNAL)
             raise Interrupted(exc.signum, done_trials + current, total, str(stage)) from None
         except BaseException:
             if own:
                 stop_executor(pool, now=True)
+            finisher.shutdown(wait=True, cancel_futures=True)
             raise
+        finisher.shutdown(wait=True)
         if own:
             pool.shutdown(wait=True)
+        figs = {name: [out / name / rel for rel in state["finished"][name]["figures"]] for _, name in EXPERIMENTS}
         comparison = compare_tables(trials_by)
         claims = evaluate_claims(trials_by, alpha, references)
         atomic_write_csv(stage / "comparison.csv", comparison)
