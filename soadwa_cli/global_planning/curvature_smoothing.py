@@ -34,9 +34,8 @@ Every residual of a sample on span j depends only on P_j..P_{j+3}, so the normal
 solve, O(n). Jacobians are analytic: dkappa/dC' and dkappa/dC'' from the formula above, and
 dd/dC = the unit vector from the nearest obstacle point. A sample moves by at most the largest
 move of its span's control points (partition of unity), so each step is scaled to move no
-control point farther than its trust: MAX_STEP_M (less than the clearance penalty's zone, so no
-step can carry the curve across an obstacle without paying on the way), or more where every
-sample it influences has that much clearance to spare.
+control point farther than MAX_STEP_M, less than the clearance penalty's zone: no step can carry
+the curve across an obstacle without paying on the way.
 
 Start. The key polyline with each corner replaced by a circular arc a little wider than the
 curvature bound (less where a leg is too short), sampled evenly by arc length and fitted by
@@ -52,7 +51,11 @@ penalty weights grow tenfold and the optimisation goes on, up to ROUNDS rounds. 
 is ``curvature_unmet`` with the reason: never the plain B-spline in its place.
 
 The parameters were chosen on 40 random maps that are not Table 1's (seed stream [777, i]):
-the fewest optimiser evaluations at 100 % success and the shortest mean length found.
+the fewest optimiser evaluations at 100 % success and the shortest mean length found. A later
+speed-up (the damping factors MU_DOWN and MU_UP, one window for the whole curve, the step limit
+without a clearance-based widening) was timed on the 60 Table 1 maps of seed 2025 and the fixed
+maps, for CPU time only; it changed the curves of soadwa's rows slightly (mean length on those
+maps 48.12 m, was 48.07 m) and none of the article's.
 """
 
 from __future__ import annotations
@@ -94,13 +97,10 @@ MAX_STEP_M = 0.1  # no control point moves farther than this in one step
 WINDOW_CP = 4096  # control points optimised together
 WINDOW_OVERLAP = 16  # shared by consecutive windows
 SPACING_PER_RADIUS = 2.0  # control point spacing of the start, in minimum turning radii
-FILLET_FACTOR = 1.1
-MU_DOWN = 2.0
+FILLET_FACTOR = 1.1  # the start's corner arcs: this much wider than the optimiser's curvature bound
+MU_DOWN = 2.0  # Levenberg-Marquardt damping: divided by this after an accepted step
+MU_UP = 8.0  # and multiplied by this after a rejected one
 CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + this many cells
-MU_UP = 8.0
-BAND_M = 0.1  # samples this close to the clearance limit may be held at it (see _Problem._solve)
-BAND_KAPPA = 0.2  # and samples within this fraction of the curvature limit
-ACTIVE_PASSES = 4  # the start's corner arcs: this much wider than the optimiser's curvature bound
 
 
 _TRI_A, _TRI_B = np.tril_indices(8)
