@@ -108,6 +108,9 @@ def test_minus_100_rule_is_about_the_algorithm_alone():
     values[("s2_static_unknown", "soa_dwa")] = {"nonsmooth_turning_points": 1.0}
     out = _evaluate("c14", trials_frame(values, success=failed))
     assert out["direction_holds"] is False
+    # the evidence: the mean, and how many successful trials keep any (offsets -1..1: trial 0 has 0)
+    assert "s2_static_unknown: soa_dwa 1 per trial, in 9 of 10 successful trials" in out["evidence"]
+    assert "s1_static_known: soa_dwa 0 per trial, in 0 of 10 successful trials" in out["evidence"]
 
 
 def test_claims_resting_on_rare_successes_are_weak():
@@ -117,6 +120,8 @@ def test_claims_resting_on_rare_successes_are_weak():
     out = _evaluate("c13", t)
     assert out["baseline_success_rate"] == pytest.approx(0.4) and out["algorithm_success_rate"] == 1.0
     assert out["weak"] is True and "weak" in out["note"]
+    # dwa's mean over its successful trials 6-9 only: 50 + mean(linspace(-1, 1, 10)[6:]) = 50.667
+    assert out["evidence"] == "s2_dynamic_unknown: soa_dwa 45 vs dwa 50.67 (-11.2 %)"
 
 
 def test_traditional_baselines_are_astar_and_dwa_where_they_run():

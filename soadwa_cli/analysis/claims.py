@@ -10,7 +10,8 @@ with successful trials on both sides, our change in percent is
     change = 100 (m_alg - m_base) / m_base            (smaller is better: length, points, time)
     change = 100 (m_base - m_alg) / m_base            ("smoothness": the cut in total turning)
 
-and the claim's change is the mean over its pairs. Its direction holds when that mean has the
+and the claim's change is the mean over its pairs. ``evidence`` lists the means of every pair (or,
+for a "none remain" claim, the algorithm's mean and how many successful trials keep any). Its direction holds when that mean has the
 sign the article claims (a claim without a number claims a decrease). A claim of -100 % ("none
 remain") is about the algorithm alone: it holds when the algorithm's mean is exactly 0 in every
 covered scenario where it has successful trials, whatever its baselines did. It is significant
@@ -176,7 +177,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
            "our_algorithm": alg + (PLUS_SUFFIX if method == "soadwa" else ""),
            "our_baselines": " ".join(baselines), "our_change_pct": np.nan, "direction_holds": None,
            "significant": None, "n_pairs": 0, "algorithm_success_rate": np.nan,
-           "baseline_success_rate": np.nan, "weak": None, "note": ""}
+           "baseline_success_rate": np.nan, "weak": None, "note": "", "evidence": ""}
     if trials is None:
         out["note"] = f"{config} was not run"
         return out
@@ -184,7 +185,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
         out.update(_significance_claim(scenarios, pairwise, anova, alg, alpha))
         return out
     lut = summary_lookup(trials)
-    notes, changes, pvals, alg_rates, base_rates = [], [], [], [], []
+    notes, changes, pvals, alg_rates, base_rates, evidence = [], [], [], [], [], []
     zero_everywhere, alg_scenarios = True, 0
     for scen in scenarios:
         a = (scen, alg, metric)
@@ -198,6 +199,10 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
         ma = float(lut.loc[a, "mean"])
         alg_scenarios += 1
         zero_everywhere &= ma == 0.0
+        if claim.paper_change_pct == -100:
+            ok = trials[(trials["scenario"] == scen) & (trials["algorithm"] == alg) & trials["success"]]
+            evidence.append(f"{scen}: {alg} {ma:.3g} per trial, in {int((ok[metric] > 0).sum())} of {len(ok)} "
+                            f"successful trials")
         for base in baselines:
             b = (scen, base, metric)
             if b not in lut.index:
@@ -210,6 +215,8 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
                 continue
             mb = float(lut.loc[b, "mean"])
             changes.append(_change(claim.metric, ma, mb))
+            if claim.paper_change_pct != -100:
+                evidence.append(f"{scen}: {alg} {ma:.4g} vs {base} {mb:.4g} ({changes[-1]:+.1f} %)")
             pvals.append(_welch_holm(pairwise, scen, metric, alg, base) if pairwise is not None else np.nan)
     finite_changes = [c for c in changes if not np.isnan(c)]
     out["n_pairs"] = len(changes)
@@ -239,6 +246,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
         if breakdown:
             notes.append(breakdown)
     out["note"] = "; ".join(notes)
+    out["evidence"] = "; ".join(evidence)
     return out
 
 
@@ -296,7 +304,7 @@ def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.
             elif not (set(trials_by_config[config]["algorithm"]) >= {plus["our_algorithm"]}):
                 plus = {k: None for k in plus} | {"note": f"{plus['our_algorithm']} not run"}
             for k in ("our_algorithm", "our_change_pct", "direction_holds", "significant", "n_pairs",
-                      "algorithm_success_rate", "baseline_success_rate", "weak", "note"):
+                      "algorithm_success_rate", "baseline_success_rate", "weak", "note", "evidence"):
                 row[f"soadwa_{k}"] = plus.get(k)
             rows.append(row)
     return pd.DataFrame(rows)

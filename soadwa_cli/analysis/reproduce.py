@@ -111,9 +111,14 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
     lines += ["", "### Claims that do not hold or cannot be decided (article method)", ""]
     for c in claims.itertuples(index=False):
         if c.direction_holds is not True and c.metric != "all":
-            reason = c.note or "measured change " + _fmt(c.our_change_pct, 1) + " %"
+            measured = "; ".join(part for part in (c.note, c.evidence) if isinstance(part, str) and part)
+            plus = ""
+            if isinstance(c.soadwa_our_algorithm, str):
+                plus = (f" With soadwa's method ({c.soadwa_our_algorithm}): "
+                        f"{ {True: 'holds', False: 'does not hold'}.get(c.soadwa_direction_holds, 'undecided') }, "
+                        f"{_fmt(c.soadwa_our_change_pct, 1)} %.")
             lines.append(f"- **{c.claim}** ({c.statement}): ours {_fmt(c.our_change_pct, 1)} % against the "
-                         f"article's {_fmt(c.paper_change_pct, 1)} %. {reason}.")
+                         f"article's {_fmt(c.paper_change_pct, 1)} %. Measured: {measured or 'no data'}.{plus}")
     lines.append("")
     for label, name in EXPERIMENTS:
         folder = rep.folders.get(name)
