@@ -9,6 +9,7 @@ written); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kep
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import time
@@ -353,10 +354,12 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
     if scale:
         from soadwa_cli.bench_scale import run_scale_bench
 
-        results = run_scale_bench(progress=None if as_json else lambda case: console.print(f"running {case} ..."))
+        results = run_scale_bench(progress=None if as_json else
+                                  lambda case: _console(True).print(f"running {case} ...", markup=False))
         if as_json:
-            out_console.print_json(json.dumps(results))
+            _print_json(results)
             return
+        out_console = _console(False)
         if results["install_hint"]:
             out_console.print(f"numba is not installed: the pure-Python A* was timed; {results['install_hint']}",
                               markup=False, highlight=False, soft_wrap=True)
@@ -710,8 +713,12 @@ def main(argv: list[str] | None = None) -> None:
             where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
             _console(True).print(f"error: {_error_line((exc.strerror or str(exc)) + where)}", markup=False)
             code = 2
-        else:
+        elif os.environ.get("SOADWA_DEBUG"):
             raise
+        else:  # a bug of ours: one line, not a traceback (SOADWA_DEBUG=1 shows it)
+            _console(True).print(f"internal error: {type(exc).__name__}: {_error_line(exc)} (a bug in soadwa "
+                                 f"{__version__}; SOADWA_DEBUG=1 shows the traceback)", markup=False, soft_wrap=True)
+            code = 3
     finally:
         for sig, old in previous.items():
             try:

@@ -113,3 +113,43 @@ def test_bench_json(run_cli):
         assert key in data
         assert isinstance(data[key], (int, float)) and not isinstance(data[key], bool)
         assert data[key] > 0 and math.isfinite(data[key])  # no timing thresholds: only that they were measured
+
+
+def test_bench_scale_prints_json_and_targets(monkeypatch, capsys):
+    """`bench --scale` (the real cases take minutes: a stand-in result here) prints its JSON, or
+    one line per target with the hint to install numba."""
+    from soadwa_cli import bench_scale, cli
+
+    fake = {"install_hint": "pip install 'soadwa[fast]'",
+            "targets": [{"verdict": "pass", "target": "A* 1000", "measured": "70 ms", "limit": "10x",
+                         "reference": "pyastar2d 10 ms"}]}
+    monkeypatch.setattr(bench_scale, "run_scale_bench", lambda progress=None, **kw: fake)
+    with pytest.raises(SystemExit) as info:
+        cli.main(["bench", "--scale", "--json"])
+    assert info.value.code == 0
+    assert json.loads(capsys.readouterr().out) == fake
+    with pytest.raises(SystemExit) as info:
+        cli.main(["bench", "--scale"])
+    out = capsys.readouterr().out
+    assert info.value.code == 0
+    assert "[pass] A* 1000: 70 ms (limit 10x; reference: pyastar2d 10 ms)" in out
+    assert "numba is not installed" in out
+
+
+def test_an_internal_error_is_one_line_and_exit_3(monkeypatch, capsys):
+    from soadwa_cli import bench_scale, cli
+
+    def broken(progress=None, **kw):
+        raise NameError("name 'nowhere' is not defined")
+
+    monkeypatch.setattr(bench_scale, "run_scale_bench", broken)
+    monkeypatch.delenv("SOADWA_DEBUG", raising=False)
+    with pytest.raises(SystemExit) as info:
+        cli.main(["bench", "--scale", "--json"])
+    err = capsys.readouterr().err
+    assert info.value.code == 3
+    assert err.startswith("internal error: NameError: name 'nowhere' is not defined (a bug in soadwa")
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    monkeypatch.setenv("SOADWA_DEBUG", "1")
+    with pytest.raises(NameError):
+        cli.main(["bench", "--scale", "--json"])
