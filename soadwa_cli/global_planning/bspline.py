@@ -53,6 +53,7 @@ from enum import Enum
 
 import numpy as np
 
+from soadwa_cli.accel import kernels, use_compiled
 from soadwa_cli.grids.geometry import point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -265,7 +266,22 @@ def smooth_path(grid: GridMap, key_points: np.ndarray, radius: float, step: floa
     gets a control point on the leg at the foot of the perpendicular from the collision. The curve
     hugs a corner only as tightly as the obstacles force it to, which keeps its curvature as low as
     the clearance allows. `max_insertions` defaults to max(60, 6 x key points).
+
+    On maps of at least ``accel.COMPILED_MIN_CELLS`` cells with numba installed the loop runs in
+    a kernel (:func:`smooth_path_compiled`: the same result float for float, tested); otherwise
+    in numpy (:func:`smooth_path_python`).
     """
+    if use_compiled(grid.width * grid.height):
+        keys = ensure_min_points(np.asarray(key_points, dtype=float))
+        budget = max(MIN_INSERTIONS, INSERTIONS_PER_KEY * len(keys)) if max_insertions is None else max_insertions
+        return smooth_path_compiled(grid, keys, radius, step, insert_fraction, shrink, budget)
+    return smooth_path_python(grid, key_points, radius, step, insert_fraction, shrink, max_insertions)
+
+
+def smooth_path_python(grid: GridMap, key_points: np.ndarray, radius: float, step: float = 0.01,
+                       insert_fraction: float = 0.5, shrink: float = 0.7,
+                       max_insertions: int | None = None) -> SmoothingResult:
+    """:func:`smooth_path` in numpy (an :class:`IncrementalCurve`): the reference of the kernel."""
     keys = ensure_min_points(np.asarray(key_points, dtype=float))
     budget = max(MIN_INSERTIONS, INSERTIONS_PER_KEY * len(keys)) if max_insertions is None else max_insertions
     hug = np.full(len(keys), np.nan)
@@ -302,6 +318,30 @@ def smooth_path(grid: GridMap, key_points: np.ndarray, radius: float, step: floa
         else:
             hug[corner] = shrink * float(used[corner])
         insertions += 1
+
+
+_REASONS = ("", "insertion budget spent", "too few key points", "every corner fully hugged")
+
+
+def smooth_path_compiled(grid: GridMap, keys: np.ndarray, radius: float, step: float, insert_fraction: float,
+                         shrink: float, budget: int) -> SmoothingResult:
+    """:func:`smooth_path` in the numba kernel :func:`soadwa_cli.kernels.smooth_bspline`: the same
+    control points, curve, insertions and clearance (`keys` already has at least 4 points; raises
+    ImportError without numba)."""
+    m = samples_per_span(step)
+    bases = np.zeros((64, m, 4))
+    w = np.arange(m) / m
+    for left in range(DEGREE + 1):
+        for right in range(1, DEGREE + 2):
+            bases[left * 8 + right] = span_basis(left, right, w)
+    status, P, insertions, lowest, reason = kernels().smooth_bspline(
+        np.ascontiguousarray(keys, dtype=float), np.ascontiguousarray(grid.occupancy).ravel(), grid.width,
+        grid.height, float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
+        np.array(grid.bounds, dtype=float), float(radius), bases, float(insert_fraction), float(shrink), int(budget),
+        HUG_GAP, MIN_HUG_M, CORNER_REACH_M)
+    curve = evaluate(P, step)
+    return SmoothingResult(SmoothingStatus.SMOOTHED if status == 0 else SmoothingStatus.FAILED, P, curve,
+                           int(insertions), float(lowest), _REASONS[reason])
 
 
 def nearest_leg(keys: np.ndarray, point: np.ndarray) -> tuple[int, np.ndarray, float]:

@@ -55,6 +55,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from soadwa_cli.accel import kernels, use_compiled
 from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -69,6 +70,7 @@ RAY_STEP = 1.0  # cells between the samples of a marched ray (a skipped corner o
 _DISC_SHRINK = 1e-7  # cells
 _DEPTH_GROW = 1e-6  # cells
 _VISIBLE_SLACK_M = 1e-9
+RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (kernels.prune_two_pass)
 
 
 def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
@@ -77,7 +79,20 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     ``"two_pass"``: the forward and backward passes above. ``"shortest"`` (default): the shortest
     subsequence of the path nodes whose consecutive nodes see each other. It removes every node
     the two passes remove, and no further reconnection can shorten it.
+
+    On maps of at least ``accel.COMPILED_MIN_CELLS`` cells with numba installed, the kernels of
+    :func:`compiled_keep` answer (the same key points, tested); otherwise :func:`prune_path_python`.
     """
+    if use_compiled(grid.width * grid.height):
+        if method not in PRUNING_METHODS:
+            raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        return pts[compiled_keep(grid, pts, radius, method)] if len(pts) > 2 else pts.copy()
+    return prune_path_python(grid, points, radius, method)
+
+
+def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
+    """:func:`prune_path` by the visibility graph below: the pure numpy reference."""
     if method not in PRUNING_METHODS:
         raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -89,6 +104,22 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     else:
         keep = shortest_subsequence(vis, pts)
     return pts[keep]
+
+
+def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str) -> np.ndarray:
+    """Indices of the key points, from the numba kernels (:func:`soadwa_cli.kernels.prune_two_pass`,
+    ``prune_shortest``): the same key points as the reference below, by lazy exact tests (raises
+    ImportError without numba)."""
+    if method not in PRUNING_METHODS:
+        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) <= 2:
+        return np.arange(len(pts))
+    k = kernels()
+    fn = k.prune_two_pass if method == "two_pass" else k.prune_shortest
+    return fn(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
+              float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float), pts, float(radius),
+              RAY_DIRECTIONS)
 
 
 def shortest_subsequence(vis: "VisibilityGraph", pts: np.ndarray) -> list[int]:

@@ -1,0 +1,156 @@
+"""The compiled planning kernels (exact clearance, pruning's line of sight, the article's B-spline)
+against the numpy references, which the other tests check against brute force: the very same
+floats, key points, control points, curves and insertion counts, on many seeded random grids;
+and the dispatch rule (the kernels only on large maps, the references without numba)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from soadwa_cli import accel
+from soadwa_cli.global_planning import bspline, pruning
+from soadwa_cli.global_planning.astar import astar
+from soadwa_cli.grids import geometry
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.random_maps import random_map
+
+numba = pytest.importorskip("numba")
+K = accel.kernels()
+
+
+def _raw(grid: GridMap):
+    return (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
+            float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
+
+
+def test_compiled_clearance_is_the_reference_float():
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        w, h = rng.integers(1, 20, size=2)
+        res = float(rng.choice([1.0, 0.5, 0.05, 2.0]))
+        grid = GridMap(rng.random((h, w)) < rng.uniform(0, 0.6), resolution=res, origin=tuple(rng.uniform(-2, 2, 2)))
+        xmin, xmax, ymin, ymax = grid.bounds
+        p = rng.uniform([xmin - res, ymin - res], [xmax + res, ymax + res], size=(10, 2))
+        kind = rng.integers(0, 4)
+        if kind == 0:
+            q = rng.uniform([xmin - res, ymin - res], [xmax + res, ymax + res], size=(10, 2))
+        elif kind == 1:
+            q = p + rng.normal(0, 0.3 * res, size=(10, 2))
+        elif kind == 2:  # axis-parallel
+            q = p.copy()
+            q[:, 0] += rng.uniform(-3, 3, 10) * res
+        else:  # on cell centres (ties in the canonical orientation, grazing squares)
+            p = np.round(p / res) * res
+            q = np.round(rng.uniform([xmin, ymin], [xmax, ymax], size=(10, 2)) / res) * res
+        reach = float(rng.choice([0.3, 1.35, 3.0, 50.0])) * res
+        assert np.array_equal(K.segments_clearance(*_raw(grid), p, q, reach),
+                              geometry.segments_clearance(grid, p, q, reach))
+        assert np.array_equal(K.point_clearance(*_raw(grid), p, reach), geometry.point_clearance(grid, p, reach))
+
+
+def _cases(count: int, seed: int):
+    """Random maps of several sizes, densities, radii and resolutions (0.1 m cells included), each
+    with its A* path; a fifth of the paths moved off the cell centres."""
+    rng = np.random.default_rng(seed)
+    made = tries = 0
+    while made < count:
+        tries += 1
+        n = int(rng.choice([10, 14, 20, 30, 45], p=[0.3, 0.3, 0.25, 0.1, 0.05]))
+        obstacles = int(n * n * rng.choice([0.05, 0.1, 0.2, 0.25]))
+        res = float(rng.choice([1.0, 0.5, 0.1]))
+        radius = float(rng.choice([0.3, 0.3, 0.6])) * (res if res < 0.5 else 1.0)
+        try:
+            grid = random_map(n, n, obstacles, (0, 0), (n - 1, n - 1), np.random.default_rng([seed, tries]),
+                              clearance=radius, resolution=res, max_tries=50)
+        except Exception:
+            continue
+        found = astar(grid, (0, 0), (n - 1, n - 1), int(rng.choice([4, 8])), blocked=grid.inflated(radius),
+                      prefer_straight=True)
+        if not found.found:
+            continue
+        made += 1
+        pts = grid.cells_to_world(np.array(found.cells))
+        if rng.random() < 0.2:
+            pts = pts + rng.uniform(-0.3, 0.3, pts.shape) * res
+        yield (seed, tries), grid, pts, radius, rng
+
+
+def test_compiled_pruning_equals_the_reference():
+    """Both methods: the kernels' lazy exact tests give the key points of the visibility graph
+    (itself checked against the O(n^2) brute force), on 200 random maps."""
+    for tag, grid, pts, radius, _ in _cases(150, 31):
+        for method in ("two_pass", "shortest"):
+            fast = pts[pruning.compiled_keep(grid, pts, radius + 0.05 * grid.resolution, method)]
+            slow = pruning.prune_path_python(grid, pts, radius + 0.05 * grid.resolution, method)
+            assert np.array_equal(fast, slow), (tag, method)
+
+
+def test_compiled_pruning_beyond_the_thin_rays_reach():
+    """An open map: pairs farther apart than the thin rays' T_max (the centre-line check)."""
+    occ = np.zeros((8, 90), bool)
+    occ[3, 40:44] = True
+    grid = GridMap(occ, resolution=1.0)
+    res = astar(grid, (0, 0), (89, 7), 4, blocked=grid.inflated(0.3), prefer_straight=True)
+    pts = grid.cells_to_world(np.array(res.cells))
+    for method in ("two_pass", "shortest"):
+        assert np.array_equal(pts[pruning.compiled_keep(grid, pts, 0.35, method)],
+                              pruning.prune_path_python(grid, pts, 0.35, method))
+
+
+def test_compiled_bspline_equals_the_reference():
+    """The kernel's corner hugging returns float for float what the numpy loop returns (status,
+    control points, curve, insertions, clearance), from both prunings and the raw A* path (one of
+    the three in turn), and with small insertion budgets (the FAILED branch)."""
+    failed = 0
+    for k, (tag, grid, pts, radius, rng) in enumerate(_cases(150, 47)):
+        r = radius + 0.05 * grid.resolution
+        inputs = [lambda: pruning.prune_path_python(grid, pts, r, "two_pass"),
+                  lambda: pruning.prune_path_python(grid, pts, r, "shortest"), lambda: pts]
+        for keys in [inputs[k % 3]()]:
+            budget = int(rng.integers(0, 6)) if rng.random() < 0.15 else None
+            slow = bspline.smooth_path_python(grid, keys, radius, max_insertions=budget)
+            full = bspline.ensure_min_points(keys)
+            b = max(bspline.MIN_INSERTIONS, bspline.INSERTIONS_PER_KEY * len(full)) if budget is None else budget
+            fast = bspline.smooth_path_compiled(grid, full, radius, 0.01, 0.5, 0.7, b)
+            assert fast.status is slow.status, tag
+            assert np.array_equal(fast.control_points, slow.control_points), tag
+            assert np.array_equal(fast.curve, slow.curve), tag
+            assert (fast.insertions, fast.clearance, fast.reason) == (slow.insertions, slow.clearance, slow.reason), tag
+            failed += slow.status is not bspline.SmoothingStatus.SMOOTHED
+    assert failed >= 10  # the failure branches are compared too
+
+
+def test_planning_dispatches_on_map_size(monkeypatch):
+    calls = []
+    monkeypatch.setattr(pruning, "compiled_keep", lambda *a: calls.append("prune") or np.array([0, 1]))
+    monkeypatch.setattr(bspline, "smooth_path_compiled", lambda *a: calls.append("smooth"))
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    small = GridMap(np.zeros((30, 30), bool))
+    pruning.prune_path(small, pts, 0.3)
+    bspline.smooth_path(small, pts, 0.3)
+    assert calls == []  # below the threshold: the references, no numba import
+    side = int(math.ceil(math.sqrt(accel.COMPILED_MIN_CELLS)))
+    big = GridMap(np.zeros((side, side), bool))
+    pruning.prune_path(big, pts, 0.3)
+    bspline.smooth_path(big, pts, 0.3)
+    assert calls == ["prune", "smooth"]
+    monkeypatch.setattr(accel, "numba_available", lambda: False)
+    pruning.prune_path(big, pts, 0.3)
+    bspline.smooth_path(big, pts, 0.3)
+    assert calls == ["prune", "smooth"]  # without numba: the references, silently
+
+
+def test_large_map_kernels_equal_the_references():
+    """One map above the threshold, through the dispatching functions."""
+    grid = random_map(320, 320, 320 * 320 // 5, (0, 0), (319, 319), np.random.default_rng(8), clearance=0.3)
+    res = astar(grid, (0, 0), (319, 319), 4, blocked=grid.inflated(0.3), prefer_straight=True)
+    pts = grid.cells_to_world(np.array(res.cells))
+    for method in ("two_pass", "shortest"):
+        keys = pruning.prune_path(grid, pts, 0.35, method)
+        assert np.array_equal(keys, pruning.prune_path_python(grid, pts, 0.35, method))
+        fast, slow = bspline.smooth_path(grid, keys, 0.3), bspline.smooth_path_python(grid, keys, 0.3)
+        assert np.array_equal(fast.control_points, slow.control_points) and np.array_equal(fast.curve, slow.curve)
+        assert fast.insertions == slow.insertions > 0
