@@ -135,11 +135,19 @@ def span_basis(left: int, right: int, w: np.ndarray, derivative: int = 0) -> np.
     The relative knots t_{j+o} - j = clip(o - 3, -left, right), o = 0..7, hold the whole
     dependence on the span's place in the curve.
     """
-    local = np.clip(np.arange(2 * DEGREE + 2) - DEGREE, -left, right).astype(float)
     w = np.asarray(w, dtype=float)
-    if derivative == 0:
-        return basis_matrix(local, DEGREE, w)
-    return _span_derivative_basis(local, w, derivative)
+    key = (int(left), int(right), int(derivative), w.tobytes())
+    table = _SPAN_BASIS.get(key)
+    if table is None:
+        local = np.clip(np.arange(2 * DEGREE + 2) - DEGREE, -left, right).astype(float)
+        table = basis_matrix(local, DEGREE, w) if derivative == 0 else _span_derivative_basis(local, w, derivative)
+        table.setflags(write=False)
+        if len(_SPAN_BASIS) < 4096:  # the tables are pure functions of the key
+            _SPAN_BASIS[key] = table
+    return table
+
+
+_SPAN_BASIS: dict = {}
 
 
 def _span_derivative_basis(local: np.ndarray, w: np.ndarray, derivative: int) -> np.ndarray:
@@ -166,10 +174,11 @@ def spans_curve(control_points: np.ndarray, spans: np.ndarray, m: int,
                 bases: dict | None = None) -> np.ndarray:
     """(len(spans), m, 2) samples of the given spans at w = 0, 1/m, ..., (m-1)/m.
 
-    `bases` caches the span basis tables between calls (keyed by span type).
+    `bases` caches the span basis tables between calls (keyed by span type); by default a module-wide
+    cache (the tables depend on the span type and m only).
     """
     P = np.asarray(control_points, dtype=float)
-    bases = {} if bases is None else bases
+    bases = _BASES if bases is None else bases
     n_spans = len(P) - DEGREE
     spans = np.asarray(spans, dtype=np.int64)
     left, right = span_types(n_spans)
@@ -181,6 +190,7 @@ def spans_curve(control_points: np.ndarray, spans: np.ndarray, m: int,
         B = bases.get((int(k), m))
         if B is None:
             B = bases[(int(k), m)] = span_basis(int(k) // 8, int(k) % 8, w)
+            B.setflags(write=False)
         J = spans[sel]
         # a fixed order of elementwise products and sums: the same floats whatever the batch
         acc = B[None, :, 0, None] * P[J][:, None, :]
@@ -188,6 +198,9 @@ def spans_curve(control_points: np.ndarray, spans: np.ndarray, m: int,
         acc = acc + B[None, :, 2, None] * P[J + 2][:, None, :]
         out[sel] = acc + B[None, :, 3, None] * P[J + 3][:, None, :]
     return out
+
+
+_BASES: dict = {}  # (kind, m) -> the span basis table: a pure function of its key, computed once
 
 
 def evaluate(control_points: np.ndarray, step: float = 0.01) -> np.ndarray:
@@ -376,11 +389,14 @@ def segment_clearance_from_ends(grid: GridMap, a: np.ndarray, b: np.ndarray, cle
     return clear
 
 
-def curve_clearance(grid: GridMap, curve: np.ndarray, radius: float) -> np.ndarray:
+def curve_clearance(grid: GridMap, curve: np.ndarray, radius: float, reach: float | None = None) -> np.ndarray:
     """Clearance of each segment of the sampled curve, capped at radius + one cell: exact below the
-    radius, and never below it for a clear segment (:func:`segment_clearance_from_ends`)."""
+    radius, and never below it for a clear segment (:func:`segment_clearance_from_ends`).
+
+    `reach` (default radius + one cell) caps the sample clearances instead: any cap above the
+    radius gives the same exact values below the radius; a smaller one looks at fewer cells."""
     curve = np.asarray(curve, dtype=float)
-    ends = point_clearance(grid, curve, reach=radius + grid.resolution)
+    ends = point_clearance(grid, curve, reach=radius + grid.resolution if reach is None else reach)
     return segment_clearance_from_ends(grid, curve[:-1], curve[1:], ends[:-1], ends[1:], radius)
 
 
@@ -399,7 +415,7 @@ class IncrementalCurve:
         self.grid, self.radius, self.m = grid, radius, m
         self.reach = radius + grid.resolution
         self.P: np.ndarray | None = None
-        self.bases: dict = {}
+        self.bases: dict = _BASES
         self.end_clear: float | None = None
         # per span: samples (m, 2), point clearances (m,), segment clearances (m,)
         self.samples: list[np.ndarray] = []

@@ -63,6 +63,7 @@ import copy
 
 import numpy as np
 from scipy.linalg import solveh_banded
+from scipy.linalg.lapack import dpbsv as _pbsv
 
 from soadwa_cli.global_planning.bspline import (
     DEGREE,
@@ -89,12 +90,17 @@ KAPPA_MARGIN = 0.92  # and curvature below this fraction of 1 / r_min
 ROUNDS = 5  # exact checks (each failed one adds constraints and raises the penalties)
 MAX_ITER = 40  # Levenberg-Marquardt steps per round
 TOL = 1e-5  # relative decrease of the cost at which a round stops
-MAX_STEP_M = 0.1  # a control point may always move this far in one step
-FREE_STEP_M = 0.5  # and up to this far where the curve around it has that much clearance to spare
-WINDOW_CP = 96  # control points optimised together
+MAX_STEP_M = 0.1  # no control point moves farther than this in one step
+WINDOW_CP = 4096  # control points optimised together
 WINDOW_OVERLAP = 16  # shared by consecutive windows
 SPACING_PER_RADIUS = 2.0  # control point spacing of the start, in minimum turning radii
-FILLET_FACTOR = 1.1  # the start's corner arcs: this much wider than the optimiser's curvature bound
+FILLET_FACTOR = 1.1
+MU_DOWN = 2.0
+CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + this many cells
+MU_UP = 8.0
+BAND_M = 0.1  # samples this close to the clearance limit may be held at it (see _Problem._solve)
+BAND_KAPPA = 0.2  # and samples within this fraction of the curvature limit
+ACTIVE_PASSES = 4  # the start's corner arcs: this much wider than the optimiser's curvature bound
 
 
 _TRI_A, _TRI_B = np.tril_indices(8)
@@ -138,7 +144,7 @@ class Verdict:
 def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float, step: float) -> Verdict:
     """Sample `P` like every other curve; exact clearance and the metric's discrete curvature."""
     curve = evaluate(P, step)
-    seg_clear = curve_clearance(grid, curve, radius)
+    seg_clear = curve_clearance(grid, curve, radius, reach=radius + CHECK_REACH_CELLS * grid.resolution)
     clearance = float(seg_clear.min())
     _, kappa = vertex_turns(curve, MetricThresholds(min_turning_radius_m=min_turning_radius))
     kmax = float(kappa.max()) if len(kappa) else 0.0
@@ -185,37 +191,41 @@ def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     d = np.diff(K, axis=0)
     length = np.hypot(d[:, 0], d[:, 1])
     e = d / np.maximum(length, 1e-12)[:, None]
-    pieces = []  # (start point, end point, centre or None, signed turn)
-    start = K[0]
-    for i in range(1, len(K) - 1):
-        turn = float(np.arctan2(e[i - 1, 0] * e[i, 1] - e[i - 1, 1] * e[i, 0], e[i - 1] @ e[i]))
-        half = abs(turn) / 2
-        if half < 1e-6:
-            continue
-        r = min(radius, 0.5 * min(length[i - 1], length[i]) / np.tan(half))
-        t = r * np.tan(half)
-        a, b = K[i] - t * e[i - 1], K[i] + t * e[i]
-        normal = np.array([-e[i - 1, 1], e[i - 1, 0]]) * np.sign(turn)
-        pieces.append((start, a, None, 0.0))
-        pieces.append((a, b, a + r * normal, turn))
-        start = b
-    pieces.append((start, K[-1], None, 0.0))
-    lens = np.array([abs(t) * np.hypot(*(a - c)) if c is not None else np.hypot(*(b - a)) for a, b, c, t in pieces])
+    ein, eout = e[:-1], e[1:]  # the legs into and out of each interior key point
+    turn = np.arctan2(ein[:, 0] * eout[:, 1] - ein[:, 1] * eout[:, 0], (ein * eout).sum(axis=1))
+    half = np.abs(turn) / 2
+    c = np.flatnonzero(half >= 1e-6)  # the corners that turn
+    tan = np.tan(half[c])
+    r = np.minimum(radius, 0.5 * np.minimum(length[c], length[c + 1]) / tan)
+    t = r * tan
+    a = K[c + 1] - t[:, None] * ein[c]  # the arcs' tangent points
+    b = K[c + 1] + t[:, None] * eout[c]
+    normal = np.column_stack([-ein[c, 1], ein[c, 0]]) * np.sign(turn[c])[:, None]
+    centre = a + r[:, None] * normal
+    # pieces: line, arc, line, arc, ..., line (a line may have zero length)
+    n_arc = len(c)
+    starts = np.vstack([K[:1], b]) if n_arc else K[:1]
+    ends = np.vstack([a, K[-1:]]) if n_arc else K[-1:]
+    line_len = np.hypot(*(ends - starts).T)
+    arc_len = np.abs(turn[c]) * r
+    lens = np.empty(2 * n_arc + 1)
+    lens[0::2] = line_len
+    lens[1::2] = arc_len
     total = float(lens.sum())
     n_spans = max(1, int(np.ceil(total / spacing)))
     n_samples = 8 * n_spans + 1
     s = np.linspace(0.0, total, n_samples)
-    which = np.minimum(np.searchsorted(np.cumsum(lens), s, side="right"), len(pieces) - 1)
-    offset = s - (np.cumsum(lens) - lens)[which]
+    cum = np.cumsum(lens)
+    which = np.minimum(np.searchsorted(cum, s, side="right"), len(lens) - 1)
+    f = np.clip((s - (cum - lens)[which]) / np.maximum(lens[which], 1e-12), 0.0, 1.0)
     X = np.empty((n_samples, 2))
-    for k, (a, b, c, t) in enumerate(pieces):
-        sel = which == k
-        f = np.clip(offset[sel] / max(lens[k], 1e-12), 0.0, 1.0)
-        if c is None:
-            X[sel] = a + f[:, None] * (b - a)
-        else:
-            ang = np.arctan2(*(a - c)[::-1]) + f * t
-            X[sel] = c + np.hypot(*(a - c)) * np.column_stack([np.cos(ang), np.sin(ang)])
+    line = which % 2 == 0
+    k = which[line] // 2
+    X[line] = starts[k] + f[line, None] * (ends[k] - starts[k])
+    arc = ~line
+    k = which[arc] // 2
+    ang = np.arctan2(a[k, 1] - centre[k, 1], a[k, 0] - centre[k, 0]) + f[arc] * turn[c][k]
+    X[arc] = centre[k] + r[k, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     X[0], X[-1] = K[0], K[-1]
     return fit_spline(X, s / total * n_spans, n_spans)
 
@@ -305,7 +315,16 @@ class _Problem:
         self.span, self.w, self.energy = span[order], w[order], energy[order]
         self.B, self.D1, self.D2 = self._basis(self.span, self.w)
         self.idx = self.span[:, None] + np.arange(4)[None, :]
+        self.BD = np.stack([self.B, self.D1, self.D2], axis=1)
+        self.e = self.energy / self.q
+        self.bb = W_BEND * self.e  # squared row weight of C''
+        self.Q1 = (self.D1[:, :, None] * self.D1[:, None, :]).reshape(-1, 16)
+        self.Q2b = self.bb[:, None] * (self.D2[:, :, None] * self.D2[:, None, :]).reshape(-1, 16)
+        self._index_spans()
+
+    def _index_spans(self) -> None:
         self.starts = np.nonzero(np.r_[True, self.span[1:] != self.span[:-1]])[0]
+        self.span_pos = np.cumsum(np.r_[False, self.span[1:] != self.span[:-1]])  # sample -> its span's row
 
     def add_samples(self, curve_index: np.ndarray, m: int) -> None:
         """Constrain (curvature and clearance only) the given samples of the full sampling."""
@@ -322,71 +341,103 @@ class _Problem:
                           np.concatenate([self.energy, np.zeros(len(new), dtype=bool)]))
 
     # -- the residuals --------------------------------------------------------------------------
-    def evaluate(self, P: np.ndarray, weights: np.ndarray, speed0: np.ndarray | None):
-        """(cost, residual rows (R,), Jacobian rows (R, 8), sample of each row, current speeds).
-
-        With `speed0`, the length rows are the IRLS majoriser at those speeds; the cost is always
-        the true objective (length + bending + penalties)."""
+    def state(self, P: np.ndarray, weights: np.ndarray) -> "_State":
+        """Everything the cost and the Gauss-Newton system at P need: the true objective (length +
+        speed + bending energy + penalties) and the per-sample derivatives."""
         w_clear, w_kappa = weights
-        L = P[self.idx]  # (N, 4, 2)
-        C = (self.B[:, :, None] * L).sum(axis=1)
-        d1 = (self.D1[:, :, None] * L).sum(axis=1)
-        d2 = (self.D2[:, :, None] * L).sum(axis=1)
+        C, d1, d2 = (self.BD @ P[self.idx]).transpose(1, 0, 2)  # (N, 3, 4) @ (N, 4, 2)
         xp, yp, xpp, ypp = d1[:, 0], d1[:, 1], d2[:, 0], d2[:, 1]
         v2 = np.maximum(xp * xp + yp * yp, 1e-18)
         v = np.sqrt(v2)
         c = xp * ypp - yp * xpp
         kappa = np.abs(c) / (v2 * v)
         dist, normal = self.obstacles(C)
-        e = self.energy / self.q
-        over = np.maximum(kappa - self.kappa_t, 0.0)
-        short = np.maximum(self.clear_t - dist, 0.0)
-        cost = float((e * v).sum() + self.w_speed * (e * v2).sum() + W_BEND * (e * (d2 * d2).sum(axis=1)).sum()
-                     + w_kappa * (over * over).sum() + w_clear * (short * short).sum())
-        if speed0 is None:
-            return cost, v
-        # rows per sample: length x, length y, bend x, bend y, curvature, clearance (the length
-        # majoriser and the speed energy share the first two rows: both are multiples of C')
-        a = np.sqrt(e / (2 * np.maximum(speed0, 1e-9)) + self.w_speed * e)
-        self._last_a = a
-        b = np.sqrt(W_BEND * e)
-        sk, sc = np.sqrt(w_kappa), np.sqrt(w_clear)
-        n_s = len(self.span)
-        r = np.empty((n_s, 6))
-        J = np.zeros((n_s, 6, 8))
-        r[:, 0], r[:, 1] = a * xp, a * yp
-        r[:, 2], r[:, 3] = b * xpp, b * ypp
-        r[:, 4] = sk * over
-        r[:, 5] = sc * short
-        J[:, 0, 0::2] = a[:, None] * self.D1
-        J[:, 1, 1::2] = a[:, None] * self.D1
-        J[:, 2, 0::2] = b[:, None] * self.D2
-        J[:, 3, 1::2] = b[:, None] * self.D2
-        sgn = np.sign(c)
-        v3, v5 = v2 * v, v2 * v2 * v
-        act = np.where(over > 0, sk, 0.0)
-        dk_dxp = act * (sgn * ypp / v3 - 3 * np.abs(c) * xp / v5)
-        dk_dyp = act * (-sgn * xpp / v3 - 3 * np.abs(c) * yp / v5)
-        dk_dxpp = act * (-sgn * yp / v3)
-        dk_dypp = act * (sgn * xp / v3)
-        J[:, 4, 0::2] = dk_dxp[:, None] * self.D1 + dk_dxpp[:, None] * self.D2
-        J[:, 4, 1::2] = dk_dyp[:, None] * self.D1 + dk_dypp[:, None] * self.D2
-        act = np.where(short > 0, -sc, 0.0)
-        J[:, 5, 0::2] = (act * normal[:, 0])[:, None] * self.B
-        J[:, 5, 1::2] = (act * normal[:, 1])[:, None] * self.B
-        return cost, v, r, J
+        kgap = kappa - self.kappa_t
+        over = np.maximum(kgap, 0.0)
+        gap = self.clear_t - dist
+        short = np.maximum(gap, 0.0)
+        e = self.e
+        cost = float(e @ v + self.w_speed * (e @ v2) + (self.bb @ (xpp * xpp + ypp * ypp))
+                     + w_kappa * (over @ over) + w_clear * (short @ short))
+        return _State(P, cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal, weights)
 
-    def _normal_equations(self, r: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient and lower band (8, 2n) of J^T J, summed per span and scattered in one pass."""
-        n_var = 2 * self.n
-        g_s = np.add.reduceat(np.einsum("nrv,nr->nv", J, r), self.starts, axis=0)  # (spans used, 8)
-        A_s = np.add.reduceat(np.einsum("nrv,nrw->nvw", J, J), self.starts, axis=0)
+    def system(self, S: "_State") -> tuple[np.ndarray, np.ndarray]:
+        """Per-span gradient J^T r (spans, 8) and J^T J blocks (spans, 8, 8) of the least-squares
+        rows at S, with the length majorised at S's own speeds (IRLS): rows sqrt(a) C' (length and
+        speed energy), sqrt(b) C'' (bending), and the active curvature and clearance penalties.
+
+        The length and bending rows of a sample give (a D1 D1^T + b D2 D2^T) on its x and its y
+        variables alike, from the per-sample products D1 D1^T, D2 D2^T kept with the samples."""
+        e = self.e
+        a = e / (2 * S.v) + self.w_speed * e  # squared row weight of C'
+        xp, yp, xpp, ypp = S.d1[:, 0], S.d1[:, 1], S.d2[:, 0], S.d2[:, 1]
+        gx = (a * xp)[:, None] * self.D1 + (self.bb * xpp)[:, None] * self.D2
+        gy = (a * yp)[:, None] * self.D1 + (self.bb * ypp)[:, None] * self.D2
+        H = a[:, None] * self.Q1 + self.Q2b  # (N, 16)
+        n_sp = len(self.starts)
+        g_s = np.zeros((n_sp, 8))
+        g_s[:, 0::2] = np.add.reduceat(gx, self.starts, axis=0)
+        g_s[:, 1::2] = np.add.reduceat(gy, self.starts, axis=0)
+        H_s = np.add.reduceat(H, self.starts, axis=0).reshape(n_sp, 4, 4)
+        A_s = np.zeros((n_sp, 8, 8))
+        A_s[:, 0::2, 0::2] = H_s
+        A_s[:, 1::2, 1::2] = H_s
+        k, J, r = self.penalty_rows(S, S.kgap > 0, S.gap > 0)
+        self.add_rows(g_s, A_s, k, J, r)
+        return g_s, A_s
+
+    def penalty_rows(self, S: "_State", kap: np.ndarray, clear: np.ndarray):
+        """(samples, Jacobian rows (R, 8), residuals) of the curvature rows sqrt(w_kappa) (kappa -
+        kappa_t) at the samples `kap` and the clearance rows sqrt(w_clear) (clear_t - d) at the samples
+        `clear` (masks), linearised at S; a residual is negative where the limit is not reached."""
+        w_clear, w_kappa = S.weights
+        rows, vecs, res = [], [], []
+        k = np.flatnonzero(kap)
+        if len(k):
+            sk = np.sqrt(w_kappa)
+            xp, yp, xpp, ypp, c = S.d1[k, 0], S.d1[k, 1], S.d2[k, 0], S.d2[k, 1], S.c[k]
+            v2, v = S.v2[k], S.v[k]
+            v3, v5 = v2 * v, v2 * v2 * v
+            sgn, ac = np.sign(c), np.abs(c)
+            J = np.empty((len(k), 8))
+            D1, D2 = self.D1[k], self.D2[k]
+            J[:, 0::2] = sk * ((sgn * ypp / v3 - 3 * ac * xp / v5)[:, None] * D1 + (-sgn * yp / v3)[:, None] * D2)
+            J[:, 1::2] = sk * ((-sgn * xpp / v3 - 3 * ac * yp / v5)[:, None] * D1 + (sgn * xp / v3)[:, None] * D2)
+            rows.append(k)
+            vecs.append(J)
+            res.append(sk * S.kgap[k])
+        k = np.flatnonzero(clear)
+        if len(k):  # dd/dC is the unit normal
+            sc = np.sqrt(w_clear)
+            J = np.empty((len(k), 8))
+            J[:, 0::2] = (-sc * S.normal[k, 0])[:, None] * self.B[k]
+            J[:, 1::2] = (-sc * S.normal[k, 1])[:, None] * self.B[k]
+            rows.append(k)
+            vecs.append(J)
+            res.append(sc * S.gap[k])
+        if not rows:
+            return np.zeros(0, np.int64), np.zeros((0, 8)), np.zeros(0)
+        return np.concatenate(rows), np.concatenate(vecs), np.concatenate(res)
+
+    def add_rows(self, g_s: np.ndarray, A_s: np.ndarray, k: np.ndarray, J: np.ndarray, r: np.ndarray) -> None:
+        if len(k):
+            where = self.span_pos[k]
+            np.add.at(g_s, where, J * r[:, None])
+            np.add.at(A_s, where, J[:, :, None] * J[:, None, :])
+
+    def assemble(self, g_s: np.ndarray, A_s: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """The gradient (hi - lo,) and the lower band (8, hi - lo) of J^T J over the variables
+        lo..hi-1 (x and y of each control point, interleaved) from the per-span blocks."""
         first = 2 * self.span[self.starts]
-        g = np.bincount((first[:, None] + np.arange(8)).ravel(), weights=g_s.ravel(), minlength=n_var)
+        base = int(first[0])
+        size = int(first[-1]) + 8 - base
+        at = first - base
+        g = np.bincount((at[:, None] + np.arange(8)).ravel(), weights=g_s.ravel(), minlength=size)
         # lower-band entry (a - b, first + b) of each span's block entry (a, b), a >= b
-        target = ((_TRI_A - _TRI_B)[None, :] * n_var + first[:, None] + _TRI_B[None, :]).ravel()
-        band = np.bincount(target, weights=A_s[:, _TRI_A, _TRI_B].ravel(), minlength=8 * n_var)
-        return g[:n_var], band[:8 * n_var].reshape(8, n_var)
+        target = ((_TRI_A - _TRI_B)[None, :] * size + at[:, None] + _TRI_B[None, :]).ravel()
+        band = np.bincount(target, weights=A_s[:, _TRI_A, _TRI_B].ravel(), minlength=8 * size)
+        band = band[:8 * size].reshape(8, size)[:, lo - base:hi - base].copy()
+        return g[lo - base:hi - base].copy(), band
 
     def solve(self, P: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """Optimise window by window: blocks of WINDOW_CP control points, overlapping by
@@ -409,102 +460,89 @@ class _Problem:
         lo = int(np.searchsorted(self.span, max(a - DEGREE, 0), side="left"))
         hi = int(np.searchsorted(self.span, min(b - 1, self.spans - 1), side="right"))
         view = copy.copy(self)
-        for name in ("span", "w", "energy", "B", "D1", "D2", "idx"):
+        for name in _SAMPLE_ARRAYS:
             setattr(view, name, getattr(self, name)[lo:hi])
-        view.starts = np.nonzero(np.r_[True, view.span[1:] != view.span[:-1]])[0]
+        view._index_spans()
         return view
 
     def _solve(self, P: np.ndarray, weights: np.ndarray, a: int, b: int) -> np.ndarray:
-        """Levenberg-Marquardt over control points a..b-1, the others fixed."""
-        P = P.copy()
-        n_var = 2 * self.n
-        free = np.zeros(n_var, dtype=bool)
-        free[2 * a:2 * b] = True
-        fixed = np.flatnonzero(~free)
-        cost, speed = self.evaluate(P, weights, None)
-        _, _, r, J = self.evaluate(P, weights, speed)
+        """Levenberg-Marquardt over control points a..b-1 (1 <= a < b <= n - 1), the others
+        fixed: a banded system over those points' variables only."""
+        S = self.state(P.copy(), weights)
         mu = 1e-4
         for _ in range(MAX_ITER):
-            g, band = self._normal_equations(r, J)
-            g[fixed] = 0.0
-            for d in range(8):  # the end points are fixed: zero their rows and columns
-                band[d, fixed[fixed - d >= 0] - d] = 0.0
-                band[d, fixed] = 0.0
-            band[0, fixed] = 1.0
+            g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
             diag = band[0].copy()
             scale = np.maximum(diag, 1e-9)
-            trust = self.trust(P)
             accepted = False
             for _ in range(12):
                 band[0] = diag + mu * scale
-                try:
-                    delta = solveh_banded(band, -g, lower=True, check_finite=False).reshape(-1, 2)
-                except np.linalg.LinAlgError:
+                _, step, info = _pbsv(band, -g, lower=1)  # what solveh_banded calls, without its checks
+                if info != 0:
                     mu *= 10
                     continue
+                step = step.reshape(-1, 2)
                 # a sample moves by at most the largest move of its span's control points
-                # (partition of unity): a control point may move as far as the clearance slack of
-                # every sample it influences (then the samples stay clear), and at least
-                # MAX_STEP_M, less than the width of the clearance penalty's zone, so no step
-                # carries the curve across an obstacle without paying the penalty on the way
-                move = np.hypot(delta[:, 0], delta[:, 1])
-                shrink = float(np.min(trust / np.maximum(move, 1e-300)))
-                if shrink < 1.0:
-                    delta = delta * shrink  # the same direction, within every point's trust
-                trial = P + delta
-                # the trial's residuals and Jacobian in one pass (the length rows majorise at
-                # the current speeds; the cost is always the true objective)
-                cost2, speed2, r2, J2 = self.evaluate(trial, weights, speed)
-                if cost2 < cost:
-                    rel = (cost - cost2) / max(abs(cost), 1e-300)
-                    P, cost, speed = trial, cost2, speed2
-                    r, J = self._relinearise(r2, J2, speed2)
-                    mu = max(mu / 5, 1e-9)
+                # (partition of unity): no control point moves more than MAX_STEP_M, less than the
+                # width of the clearance penalty's zone, so no step carries the curve across an
+                # obstacle without paying the penalty on the way
+                biggest = float(np.sqrt((step * step).sum(axis=1).max()))
+                if biggest > MAX_STEP_M:
+                    step = step * (MAX_STEP_M / biggest)  # the same direction
+                trial = S.P.copy()
+                trial[a:b] += step
+                S2 = self.state(trial, weights)
+                if S2.cost < S.cost:
+                    rel = (S.cost - S2.cost) / max(abs(S.cost), 1e-300)
+                    S = S2
+                    mu = max(mu / MU_DOWN, 1e-9)
                     accepted = True
                     break
-                mu *= 8
+                mu *= MU_UP
             if not accepted or rel < TOL:
                 break
-        return P
+        return S.P
 
-    def trust(self, P: np.ndarray) -> np.ndarray:
-        """Per control point: how far it may move in one step (see solve)."""
-        C = (self.B[:, :, None] * P[self.idx]).sum(axis=1)
-        slack = point_clearance(self.grid, C, self.clear_t + FREE_STEP_M) - self.clear_t
-        per_span = np.full(self.spans, np.inf)
-        np.minimum.at(per_span, self.span, slack)
-        span_pad = np.concatenate([np.full(DEGREE, np.inf), per_span, np.full(DEGREE, np.inf)])
-        # control point i is in spans i-3..i
-        near = np.min(np.stack([span_pad[i:i + self.n] for i in range(DEGREE + 1)]), axis=0)
-        return np.clip(near, MAX_STEP_M, FREE_STEP_M)
+_SAMPLE_ARRAYS = ("span", "w", "energy", "B", "D1", "D2", "BD", "idx", "e", "bb", "Q1", "Q2b")
 
-    def _relinearise(self, r: np.ndarray, J: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Move the length majoriser's rows (0, 1) from the old speeds to the new ones: they are
-        sqrt(weight) x C', so rescaling rows by the ratio of the weights is exact."""
-        e = self.energy / self.q
-        new = np.sqrt(e / (2 * np.maximum(speed, 1e-9)) + self.w_speed * e)
-        old = self._last_a
-        ratio = np.where(old > 0, new / np.where(old > 0, old, 1.0), 0.0)
-        r[:, :2] *= ratio[:, None]
-        J[:, :2] *= ratio[:, None, None]
-        self._last_a = new
-        return r, J
+
+@dataclass(frozen=True)
+class _State:
+    P: np.ndarray
+    cost: float
+    C: np.ndarray
+    d1: np.ndarray
+    d2: np.ndarray
+    v: np.ndarray
+    v2: np.ndarray
+    c: np.ndarray
+    over: np.ndarray
+    kgap: np.ndarray
+    short: np.ndarray
+    gap: np.ndarray
+    normal: np.ndarray
+    weights: np.ndarray
 
 
 class ObstacleFinder:
     """Exact distance from points to the nearest occupied square or the border, capped at
-    `reach`, and the unit vector pointing away from that nearest obstacle point. The occupancy is
-    padded once (free outside: the border is measured as four walls), so each query is one gather
-    of the (2k+1)^2 cells around each point's cell."""
+    `reach`, and the unit vector pointing away from that nearest obstacle point.
+
+    A square within `reach` of a point lies in the W x W cells from ceil(u - 1/2 - R) on along each
+    axis (u the point's coordinate in cells, R = reach / cell, W = floor(2 R + 1) + 1: 2 x 2 cells
+    for the 1 m maps' 0.32 m). The occupancy is padded once (free outside: the border is measured
+    as four walls), so each query is one gather of those cells per point."""
 
     def __init__(self, grid: GridMap, reach: float):
         self.grid, self.reach = grid, reach
         self.res, (self.ox, self.oy) = grid.resolution, grid.origin
-        k = int(np.ceil(reach / self.res + 0.5))
-        self.pad = k + 1
+        R = reach / self.res + 1e-9
+        self.R = R
+        W = int(np.floor(2 * R + 1)) + 1
+        self.pad = W + 2
         self.occ = np.pad(grid.occupancy, self.pad, constant_values=False)
         self.width = self.occ.shape[1]
-        off = np.arange(-k, k + 1)
+        off = np.arange(W)
         self.wx, self.wy = (a.ravel() for a in np.meshgrid(off, off))
         self.win = self.wy * self.width + self.wx
         self.flat = self.occ.ravel()
@@ -513,14 +551,19 @@ class ObstacleFinder:
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        if self.R < 0.5:
+            return self._near_corner(pts)
         xmin, xmax, ymin, ymax = self.bounds
         walls = np.stack([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]], axis=1)
         wall = np.argmin(walls, axis=1)
         dist = np.minimum(np.maximum(walls[np.arange(len(pts)), wall], 0.0), self.reach)
         normal = self.normals[wall]
         g = self.grid
-        cx0 = np.clip(np.floor((pts[:, 0] - self.ox) / self.res + 0.5).astype(np.int64), -1, g.width)
-        cy0 = np.clip(np.floor((pts[:, 1] - self.oy) / self.res + 0.5).astype(np.int64), -1, g.height)
+        u = (pts[:, 0] - self.ox) / self.res
+        v = (pts[:, 1] - self.oy) / self.res
+        lim = self.pad - 2
+        cx0 = np.clip(np.ceil(u - 0.5 - self.R).astype(np.int64), -lim, g.width - 1)
+        cy0 = np.clip(np.ceil(v - 0.5 - self.R).astype(np.int64), -lim, g.height - 1)
         occ = self.flat.take(((cy0 + self.pad) * self.width + cx0 + self.pad)[:, None] + self.win[None, :])
         hit = np.flatnonzero(occ.any(axis=1))
         if not len(hit):
@@ -546,6 +589,75 @@ class ObstacleFinder:
         normal[rows, 1] = (ddy / norm)[closer]
         dist[rows] = dj[closer]
         return dist, normal
+
+
+def _near_corner_impl(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The finder when `reach` is less than half a cell: a point at offset (fx, fy) from the centre
+    of its cell can only be within reach of the squares of the three cells towards its nearest
+    cell corner (sx, sy) = the signs of the offset: across the x edge at h - |fx|, across the y
+    edge at h - |fy|, and the diagonal one at the corner, hypot of both (h = half a cell)."""
+    xmin, xmax, ymin, ymax = self.bounds
+    x, y = pts[:, 0], pts[:, 1]
+    walls = np.stack([x - xmin, xmax - x, y - ymin, ymax - y], axis=1)
+    wall = np.argmin(walls, axis=1)
+    dist = np.minimum(np.maximum(walls[np.arange(len(pts)), wall], 0.0), self.reach)
+    normal = self.normals[wall]
+    res, h, g = self.res, self.res / 2, self.grid
+    lim = self.pad - 2
+    u = (x - self.ox) / res
+    v = (y - self.oy) / res
+    cx = np.clip(np.floor(u + 0.5).astype(np.int64), -lim, g.width + lim - 1)
+    cy = np.clip(np.floor(v + 0.5).astype(np.int64), -lim, g.height + lim - 1)
+    fx, fy = (u - cx) * res, (v - cy) * res
+    sx = np.where(fx < 0, -1, 1)
+    sy = np.where(fy < 0, -1, 1)
+    base = (cy + self.pad) * self.width + cx + self.pad
+    flat = self.flat
+    own = flat[base]
+    ox_, oy_, od = flat[base + sx], flat[base + sy * self.width], flat[base + sy * self.width + sx]
+    ex, ey = h - np.abs(fx), h - np.abs(fy)
+    inf = np.inf
+    d_x = np.where(ox_, ex, inf)
+    d_y = np.where(oy_, ey, inf)
+    d_d = np.where(od, np.hypot(ex, ey), inf)
+    d = np.minimum(np.minimum(d_x, d_y), d_d)
+    d = np.where(own, 0.0, d)
+    closer = np.flatnonzero(d < dist)
+    if len(closer):
+        k = closer
+        nx_ = np.where(own[k], fx[k], np.where(d[k] == d_x[k], -sx[k] * 1.0, np.where(d[k] == d_y[k], 0.0, -sx[k] * ex[k])))
+        ny_ = np.where(own[k], fy[k], np.where(d[k] == d_x[k], 0.0, np.where(d[k] == d_y[k], -sy[k] * 1.0, -sy[k] * ey[k])))
+        norm = np.hypot(nx_, ny_)
+        bad = norm <= 1e-12
+        nx_ = np.where(bad, 1.0, nx_ / np.where(bad, 1.0, norm))
+        ny_ = np.where(bad, 0.0, ny_ / np.where(bad, 1.0, norm))
+        normal[k, 0] = nx_
+        normal[k, 1] = ny_
+        dist[k] = d[k]
+    return dist, normal
+
+
+def _distance_impl(self, pts: np.ndarray) -> np.ndarray:
+    """Only the distance (the same value as the first result of the call)."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    xmin, xmax, ymin, ymax = self.bounds
+    x, y = pts[:, 0], pts[:, 1]
+    dist = np.minimum(np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y)), self.reach)
+    dist = np.maximum(dist, 0.0)
+    g = self.grid
+    lim = self.pad - 2
+    cx0 = np.clip(np.ceil((x - self.ox) / self.res - 0.5 - self.R).astype(np.int64), -lim, g.width - 1)
+    cy0 = np.clip(np.ceil((y - self.oy) / self.res - 0.5 - self.R).astype(np.int64), -lim, g.height - 1)
+    occ = self.flat.take(((cy0 + self.pad) * self.width + cx0 + self.pad)[:, None] + self.win[None, :])
+    half = self.res / 2
+    dx = np.maximum(np.abs(x[:, None] - ((cx0[:, None] + self.wx) * self.res + self.ox)) - half, 0.0)
+    dy = np.maximum(np.abs(y[:, None] - ((cy0[:, None] + self.wy) * self.res + self.oy)) - half, 0.0)
+    d = np.where(occ, np.hypot(dx, dy), np.inf).min(axis=1)
+    return np.minimum(dist, d)
+
+
+ObstacleFinder._near_corner = _near_corner_impl
+ObstacleFinder.distance = _distance_impl
 
 
 def nearest_obstacle(grid: GridMap, points: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:

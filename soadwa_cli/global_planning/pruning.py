@@ -468,8 +468,10 @@ def _bound_open_sectors(grid: GridMap, pts: np.ndarray, radius: float, depth: np
 
 def _occupied(grid: GridMap, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """Occupancy of cells (gx, gy); cells outside the map are occupied (the border is a wall)."""
-    inside = (gx >= 0) & (gx < grid.width) & (gy >= 0) & (gy < grid.height)
-    flat = np.clip(gy, 0, grid.height - 1) * grid.width + np.clip(gx, 0, grid.width - 1)
+    w, h = grid.width, grid.height
+    # as unsigned, a negative index is huge: one comparison per axis tests both bounds
+    inside = (gx.astype(np.uint64) < w) & (gy.astype(np.uint64) < h)
+    flat = np.where(inside, gy * w + gx, 0)
     return grid.occupancy.ravel().take(flat) | ~inside
 
 
