@@ -13,6 +13,13 @@ such maps gains; much below, the cold start outweighs what it saves. (The first 
 a process pays that cold start inside its measured planning time.) The kernels are compiled once
 per installation and cached on disk (``cache=True``); the very first call on a fresh installation
 compiles them (10-30 s on this machine).
+
+Pruning and the article's B-spline switch at :data:`PLANNING_MIN_CELLS` instead: their numpy
+references cost far more than A*'s on fine grids, where a corner spans many cells. A 240 x 160
+ROS room at 0.05 m (38 400 cells) took 1.5-2.3 s of CPU to prune and smooth in numpy and
+5-70 ms in the kernels (0.9 s for the first call of a process); a 100 x 100 map at 1 m, 140 ms
+against 6 ms. Every bundled map has at most 2 401 cells, so the article's experiments run the
+references.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from __future__ import annotations
 import importlib.util
 
 COMPILED_MIN_CELLS = 100_000  # about 316 x 316; see the module docstring
+PLANNING_MIN_CELLS = 20_000  # pruning and smoothing kernels: about 141 x 141 (module docstring)
 INSTALL_HINT = "pip install 'soadwa[fast]' (numba) for the compiled A* and geodesic kernels"
 
 
@@ -28,9 +36,10 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def use_compiled(cells: int) -> bool:
-    """Use the compiled kernels for a map of `cells` cells?"""
-    return cells >= COMPILED_MIN_CELLS and numba_available()
+def use_compiled(cells: int, minimum: int | None = None) -> bool:
+    """Use the compiled kernels for a map of `cells` cells (from `minimum`, by default
+    :data:`COMPILED_MIN_CELLS`, on)?"""
+    return cells >= (COMPILED_MIN_CELLS if minimum is None else minimum) and numba_available()
 
 
 def kernels():

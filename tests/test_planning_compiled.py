@@ -132,7 +132,12 @@ def test_planning_dispatches_on_map_size(monkeypatch):
     pruning.prune_path(small, pts, 0.3)
     bspline.smooth_path(small, pts, 0.3)
     assert calls == []  # below the threshold: the references, no numba import
-    side = int(math.ceil(math.sqrt(accel.COMPILED_MIN_CELLS)))
+    side = int(math.ceil(math.sqrt(accel.PLANNING_MIN_CELLS)))
+    assert side * side < accel.COMPILED_MIN_CELLS  # pruning and smoothing switch earlier than A*
+    below = GridMap(np.zeros((side - 1, side - 1), bool))
+    pruning.prune_path(below, pts, 0.3)
+    bspline.smooth_path(below, pts, 0.3)
+    assert calls == []
     big = GridMap(np.zeros((side, side), bool))
     pruning.prune_path(big, pts, 0.3)
     bspline.smooth_path(big, pts, 0.3)

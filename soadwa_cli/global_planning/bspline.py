@@ -53,7 +53,7 @@ from enum import Enum
 
 import numpy as np
 
-from soadwa_cli.accel import kernels, use_compiled
+from soadwa_cli.accel import PLANNING_MIN_CELLS, kernels, use_compiled
 from soadwa_cli.grids.geometry import point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -280,11 +280,11 @@ def smooth_path(grid: GridMap, key_points: np.ndarray, radius: float, step: floa
     hugs a corner only as tightly as the obstacles force it to, which keeps its curvature as low as
     the clearance allows. `max_insertions` defaults to max(60, 6 x key points).
 
-    On maps of at least ``accel.COMPILED_MIN_CELLS`` cells with numba installed the loop runs in
+    On maps of at least ``accel.PLANNING_MIN_CELLS`` cells with numba installed the loop runs in
     a kernel (:func:`smooth_path_compiled`: the same result float for float, tested); otherwise
     in numpy (:func:`smooth_path_python`).
     """
-    if use_compiled(grid.width * grid.height):
+    if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         keys = ensure_min_points(np.asarray(key_points, dtype=float))
         budget = max(MIN_INSERTIONS, INSERTIONS_PER_KEY * len(keys)) if max_insertions is None else max_insertions
         return smooth_path_compiled(grid, keys, radius, step, insert_fraction, shrink, budget)

@@ -55,7 +55,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from soadwa_cli.accel import kernels, use_compiled
+from soadwa_cli.accel import PLANNING_MIN_CELLS, kernels, use_compiled
 from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -80,10 +80,10 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     subsequence of the path nodes whose consecutive nodes see each other. It removes every node
     the two passes remove, and no further reconnection can shorten it.
 
-    On maps of at least ``accel.COMPILED_MIN_CELLS`` cells with numba installed, the kernels of
+    On maps of at least ``accel.PLANNING_MIN_CELLS`` cells with numba installed, the kernels of
     :func:`compiled_keep` answer (the same key points, tested); otherwise :func:`prune_path_python`.
     """
-    if use_compiled(grid.width * grid.height):
+    if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         if method not in PRUNING_METHODS:
             raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
