@@ -669,6 +669,19 @@ def _visible(occ, width, height, res, ox, oy, bounds, pts, i, j, r):
                              r, r) >= r
 
 
+@njit(cache=True, inline="always")
+def _bounds_allow(occ, width, height, res, ox, oy, pts, tables, a, j, reach, t_max, w, n_dir):
+    """May node a see node j? The cheap bounds from a's side only: the reach of a's thin rays and
+    the far ray march (False: certainly not; True: the exact test decides)."""
+    dx = pts[j, 0] - pts[a, 0]
+    dy = pts[j, 1] - pts[a, 1]
+    dist = math.hypot(dx, dy)
+    if min(dist, t_max) * (1 - _SLACK) > reach:
+        return False
+    return (_ray_allows(tables, a, dx, dy, dist, t_max, w, n_dir, res)
+            and _far_ray_allows(occ, width, height, res, ox, oy, pts, a, dx, dy, dist, t_max))
+
+
 @njit(cache=True)
 def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
     """The article's two passes (:func:`soadwa_cli.global_planning.pruning.forward_pass` and
@@ -693,13 +706,7 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
             j = near[s]
             if j <= a + 1:
                 continue
-            dx = pts[j, 0] - pts[a, 0]
-            dy = pts[j, 1] - pts[a, 1]
-            dist = math.hypot(dx, dy)
-            if min(dist, t_max) * (1 - _SLACK) > reach:
-                continue
-            if (_ray_allows(tables, a, dx, dy, dist, t_max, w, n_dir, res)
-                    and _far_ray_allows(occ, width, height, res, ox, oy, pts, a, dx, dy, dist, t_max)):
+            if _bounds_allow(occ, width, height, res, ox, oy, pts, tables, a, j, reach, t_max, w, n_dir):
                 cand[c] = j
                 c += 1
         far = a + 1
@@ -726,14 +733,7 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
             a = kp[s]
             if a >= b - 1:
                 break
-            dx = pts[a, 0] - pts[b, 0]
-            dy = pts[a, 1] - pts[b, 1]
-            dist = math.hypot(dx, dy)
-            if min(dist, t_max) * (1 - _SLACK) > reach:
-                continue
-            if not _ray_allows(tables, b, dx, dy, dist, t_max, w, n_dir, res):
-                continue
-            if not _far_ray_allows(occ, width, height, res, ox, oy, pts, b, dx, dy, dist, t_max):
+            if not _bounds_allow(occ, width, height, res, ox, oy, pts, tables, b, a, reach, t_max, w, n_dir):
                 continue
             if _visible(occ, width, height, res, ox, oy, bounds, pts, a, b, r):
                 i = s

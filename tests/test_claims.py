@@ -177,7 +177,7 @@ def test_planning_time_changes_within_the_load_band_are_ties(planning, holds):
                       for a, pt in (("dwa_dynamic_term", planning), ("dwa_baseline", 0.3))}, spread=0.001)
     row = evaluate_claims({"table4_ablation_dwa": t}).set_index("claim").loc["c31-planning"]
     assert row["our_change_pct"] == pytest.approx(100 * (planning - 0.3) / 0.3)
-    assert row["direction_holds"] is holds or row["direction_holds"] == holds
+    assert row["direction_holds"] == holds
     assert ("tie: a CPU-time change" in row["note"]) == (holds is None)
     if holds is None:
         assert row["significant"] is None  # a tie's test is not reported either: load moves it too

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.global_planning.astar import astar

@@ -4,8 +4,6 @@ of the executor, and the one-line refusals (a missing extra, bad options)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import sys
 import threading
@@ -20,6 +18,7 @@ from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.executors import iter_results, open_executor
 from soadwa_cli.experiments.runner import TIMING_COLUMNS, run_experiment
+from cli_in_process import main_in_process as _main
 
 CLOSED_LOOP = """\
 name: exec_test
@@ -34,16 +33,6 @@ scenarios:
 """
 
 
-def _main(args: list[str]) -> tuple[int, str, str]:
-    from soadwa_cli import cli
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            cli.main(args)
-        except SystemExit as exc:
-            return int(exc.code or 0), out.getvalue(), err.getvalue()
-    raise AssertionError("main() did not exit")
 
 
 class CountingExecutor(Executor):

@@ -14,7 +14,7 @@ import pytest
 
 from soadwa_cli import api
 from soadwa_cli.experiments.config import load_config
-from soadwa_cli.experiments.runner import TIMING_COLUMNS, run_experiment, trial_seed, trial_seed_sequence
+from soadwa_cli.experiments.runner import TIMING_COLUMNS, run_experiment
 from soadwa_cli.metrics import MetricThresholds
 
 REQUIRED_COLUMNS = ["scenario", "map", "algorithm", "trial", "seed", "success", "outcome", "path_points",

@@ -12,19 +12,16 @@ are mutated too, but run with ``simulation.max_time_s`` at its minimum so an epi
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
-from pathlib import Path
 
 import pytest
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from soadwa_cli import cli
 from soadwa_cli.experiments.resources import bundled_dir
+from cli_in_process import main_in_process as _main
 
 RUNNABLE = ["table1_random_astar", "table3_ablation_astar"]
 CLOSED_LOOP = ["table4_ablation_dwa", "table6_lab"]
@@ -99,14 +96,6 @@ def mutated(draw):
     return name, text
 
 
-def _main(args: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            cli.main(args)
-        except SystemExit as exc:
-            return int(exc.code or 0), out.getvalue(), err.getvalue()
-    raise AssertionError("main() returned without exiting")
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
 from soadwa_cli.experiments.runner import resample_by_arc_length, turning_nodes
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance

@@ -19,7 +19,6 @@ import textwrap
 import time
 import tracemalloc
 import typing
-from pathlib import Path
 
 import pytest
 import yaml
@@ -27,6 +26,7 @@ import yaml
 from soadwa_cli import api
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import ExperimentConfig, load_config
+from cli_in_process import main_in_process as _main
 
 BASE = {
     "name": "nan_case", "trials": 1, "algorithms": ["soa_dwa"],
@@ -326,20 +326,6 @@ def test_version_help_and_configs(tmp_path, soadwa_exe, cli_env, monkeypatch):
     assert rc == 2 and "no bundled config or map named 'nosuch'" in err
 
 
-def _main(args: list[str]) -> tuple[int, str, str]:
-    """The CLI entry point in this process: (exit status, stdout, stderr)."""
-    import contextlib
-    import io
-
-    from soadwa_cli import cli
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            cli.main(args)
-        except SystemExit as exc:
-            return int(exc.code or 0), out.getvalue(), err.getvalue()
-    raise AssertionError("main() did not exit")
 
 
 @pytest.mark.parametrize("command", ["run", "ablate", "plan", "simulate", "stats", "plot", "reproduce", "bench",

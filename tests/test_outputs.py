@@ -20,6 +20,7 @@ import pytest
 from soadwa_cli import api
 from soadwa_cli.errors import InputError
 from soadwa_cli.outputs import FolderLock, ResultsFolder, lock_path, owned_files, staging_path
+from cli_in_process import main_in_process as _main
 
 # one fixed 30 x 30 map, A* only: about 0.1 s a trial
 TINY = textwrap.dedent("""\
@@ -61,20 +62,6 @@ def _cli(exe, *args, cwd, env, timeout=120):
 
 # ----------------------------------------------------------------------------- refusals (console script)
 
-def _main(args: list[str]) -> tuple[int, str, str]:
-    """The CLI entry point in this process: (exit status, stdout, stderr)."""
-    import contextlib
-    import io
-
-    from soadwa_cli import cli
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            cli.main(args)
-        except SystemExit as exc:
-            return int(exc.code or 0), out.getvalue(), err.getvalue()
-    raise AssertionError("main() did not exit")
 
 
 def test_refused_targets_are_left_untouched(tmp_path, tiny, soadwa_exe, cli_env, monkeypatch):

@@ -39,9 +39,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from soadwa_cli.analysis.stats import (_check_alpha, _check_columns, _constant, _default_reference, _join, _mean,
-                                       _parse_success, _quiet, _resolve_metrics, _std, cohens_dz, hedges_g,
-                                       holm_adjust)
+from soadwa_cli.analysis.stats import (_check_alpha, _check_columns, _default_reference, _join, _mean,
+                                       _parse_success, _resolve_metrics, _std, holm_adjust, paired_tests,
+                                       unpaired_tests)
 from soadwa_cli.errors import InputError, short
 
 SUCCESS_STAT_COLUMNS = ["test", "reference", "other", "k", "n_ref", "successes_ref", "n_other", "successes_other",
@@ -209,30 +209,11 @@ def _pair_runs(ref: pd.DataFrame, other: pd.DataFrame, metric: str) -> dict:
         if x.size < 2:
             notes.append("fewer than 2 paired trials (trials where both succeeded)")
         else:
-            d = x - y
-            if np.all(d == 0):
-                notes.append("paired differences all zero")
-            elif _constant(d):
-                notes.append("zero variance of paired differences")
-                stat_r, p_r = _quiet(sps.wilcoxon, x, y)
-            else:
-                stat_m, p_m = _quiet(sps.ttest_rel, x, y)
-                stat_r, p_r = _quiet(sps.wilcoxon, x, y)
-                effect = cohens_dz(d)
-            zeros = int(np.sum(d == 0))
-            if 0 < zeros < d.size:
-                notes.append(f"{zeros} zero paired difference(s) dropped by Wilcoxon")
+            stat_m, p_m, stat_r, p_r, effect = paired_tests(x, y, notes)
     else:
         design, mean_test, rank_test, effect_name = "unpaired", "welch", "mannwhitney", "hedges_g"
         if a.size >= 2 and b.size >= 2:
-            if _constant(a) and _constant(b):
-                notes.append("identical samples" if a[0] == b[0] else "zero variance in both runs")
-                if a[0] != b[0]:
-                    stat_r, p_r = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
-            else:
-                stat_m, p_m = _quiet(sps.ttest_ind, a, b, equal_var=False)
-                stat_r, p_r = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
-                effect = hedges_g(a, b)
+            stat_m, p_m, stat_r, p_r, effect = unpaired_tests(a, b, notes, groups="runs")
     row.update(design=design, mean_test=mean_test, mean_stat=stat_m, p_mean=p_m, rank_test=rank_test,
                rank_stat=stat_r, p_rank=p_r, effect_name=effect_name, effect=effect, note=_join(notes))
     return row

@@ -31,7 +31,7 @@ from soadwa_cli.experiments.config import load_config
 from soadwa_cli import __version__
 from soadwa_cli.experiments.runner import make_executor, stop_executor
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
-from soadwa_cli.analysis.reporting import format_mean_std, git_commit, package_sha256, package_versions, summarise
+from soadwa_cli.analysis.reporting import format_mean_std, git_commit, package_sha256, package_versions
 from soadwa_cli.analysis.stats import write_stats
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
@@ -172,8 +172,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
 
     from soadwa_cli.analysis.plots import plot_results
     from soadwa_cli.analysis.reporting import command_line, write_manifest
-    from soadwa_cli.analysis.runs import run_into, total_trials
-    from soadwa_cli.errors import InputError, Interrupted
+    from soadwa_cli.analysis.runs import folder_state, run_into, total_trials
+    from soadwa_cli.errors import Interrupted
     from soadwa_cli.experiments.checkpoint import count_finished, fingerprint
     from soadwa_cli.experiments.executors import describe_executor
     from soadwa_cli.fileio import atomic_write_json
@@ -189,23 +189,12 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     total = sum(total_trials(cfg) for _, _, cfg in configs)
     prints = {name: fingerprint(cfg, cfg.keep_trajectories) for _, name, cfg in configs}
     own_print = json.dumps({"experiments": prints, "alpha": alpha, "figures": figures}, sort_keys=True)
-    folders, trials_by, figs, references = {}, {}, {}, {}
+    folders, trials_by, references = {}, {}, {}
     done_trials, skipped, running = 0, 0, None
     with ResultsFolder(out, force=force, resume=resume, notify=say) as rf:
         stage = rf.stage
-        state_path = rf.internal / "reproduce.json"
-        state = {"fingerprint": own_print, "finished": {}}
-        if state_path.is_file():
-            try:
-                state = json.loads(state_path.read_text())
-            except ValueError:
-                state = {"fingerprint": None}
-            if state.get("fingerprint") != own_print:
-                raise InputError(f"--resume: the checkpoint in {stage} was made with other settings (trials, quick "
-                                 "or the configs differ); run without --resume to start over")
-        elif resume and not rf.resumed:
-            say(f"note: no interrupted reproduction to resume in {out}; starting from the beginning")
-        atomic_write_json(state_path, state)
+        state, state_path = folder_state(rf, "reproduce.json", own_print, {"finished": {}}, "reproduction",
+                                         "with other settings (trials, quick or the configs differ)", resume, say)
         own = executor is None
         pool = make_executor(workers) if own else executor
         # An experiment's statistics and figures are drawn on one thread of this process while the
@@ -218,14 +207,17 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             write_stats(folder, reference=reference, alpha=alpha)
             return [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
 
-        def record(wait: bool) -> None:
+        def record(wait: bool, skip_failed: bool = False) -> None:
+            """Mark the experiments whose figures are drawn as finished (all of them with `wait`); a
+            drawing that raised raises here, unless `skip_failed` (after an interrupt)."""
             for done_name, future in list(pending.items()):
-                if future.cancelled() or (future.done() and future.exception() is not None and not wait):
+                if future.cancelled() or not (wait or future.done()):
                     continue
-                if wait or future.done():
-                    state["finished"][done_name] = {"figures": future.result()}
-                    atomic_write_json(state_path, state)
-                    del pending[done_name]
+                if skip_failed and future.exception() is not None:
+                    continue
+                state["finished"][done_name] = {"figures": future.result()}
+                atomic_write_json(state_path, state)
+                del pending[done_name]
 
         try:
             for label, name, cfg in configs:
@@ -255,7 +247,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             if own:
                 stop_executor(pool, now=True)
             finisher.shutdown(wait=True, cancel_futures=True)
-            record(wait=False)  # figures drawn before the interrupt count as finished
+            record(wait=False, skip_failed=True)  # figures drawn before the interrupt count as finished
             if running is None:  # between experiments, or waiting for the last figures
                 current = 0
             elif (stage / running / MANIFEST).is_file():  # its trials are done and not yet counted

@@ -7,6 +7,7 @@ the caller owns the :class:`~soadwa_cli.outputs.ResultsFolder` (checks, lock, co
 from __future__ import annotations
 
 from concurrent.futures import Executor
+from pathlib import Path
 from typing import Callable
 
 from soadwa_cli.analysis.reporting import write_results
@@ -64,6 +65,33 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
     write_results(run, rf.stage, command, {"resume": resume_record(cp), **run_provenance(cfg, executor, workers)},
                   argv=argv)
     return run
+
+
+def folder_state(rf: ResultsFolder, file_name: str, own_print: str, empty: dict, what: str, differs: str,
+                 resume: bool, say: Callable[[str], None]) -> tuple[dict, Path]:
+    """The progress record of a folder of several runs (a reproduction, a sweep): read from
+    ``rf.internal / file_name`` when an interrupted one is resumed, else `empty`; written back at
+    once. A record made with another fingerprint is refused (`differs` says what may differ).
+    Returns the record and its path."""
+    import json
+
+    from soadwa_cli.errors import InputError
+    from soadwa_cli.fileio import atomic_write_json
+
+    path = rf.internal / file_name
+    state = {"fingerprint": own_print, **empty}
+    if path.is_file():
+        try:
+            state = json.loads(path.read_text())
+        except ValueError:
+            state = {"fingerprint": None}
+        if state.get("fingerprint") != own_print:
+            raise InputError(f"--resume: the checkpoint in {rf.stage} was made {differs}; run without --resume to "
+                             "start over")
+    elif resume and not rf.resumed:
+        say(f"note: no interrupted {what} to resume in {rf.target}; starting from the beginning")
+    atomic_write_json(path, state)
+    return state, path
 
 
 def run_provenance(cfg: ExperimentConfig, executor: Executor | None, workers: int | None) -> dict:

@@ -423,6 +423,43 @@ def anova_table(
 # --------------------------------------------------------------------------- pairwise
 
 
+def unpaired_tests(a: np.ndarray, b: np.ndarray, notes: list[str], groups: str = "groups") -> tuple:
+    """Welch's t, Mann-Whitney U (two-sided) and Hedges' g of two samples of at least 2 each:
+    (t, p_t, U, p_U, g), NaN where a test cannot run; the reason joins `notes`."""
+    t = p_t = u = p_u = g = _NAN
+    if _constant(a) and _constant(b):
+        if a[0] == b[0]:
+            notes.append("identical samples")
+        else:
+            notes.append(f"zero variance in both {groups}")
+            u, p_u = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
+    else:
+        t, p_t = _quiet(sps.ttest_ind, a, b, equal_var=False)
+        u, p_u = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
+        g = hedges_g(a, b)
+    return t, p_t, u, p_u, g
+
+
+def paired_tests(x: np.ndarray, y: np.ndarray, notes: list[str]) -> tuple:
+    """The paired t, Wilcoxon signed-rank and d_z of at least 2 pairs (x[i], y[i]):
+    (t, p_t, W, p_W, d_z), NaN where a test cannot run; the reason joins `notes`."""
+    t = p_t = w = p_w = dz = _NAN
+    d = x - y
+    if np.all(d == 0):
+        notes.append("paired differences all zero")
+    elif _constant(d):
+        notes.append("zero variance of paired differences")
+        w, p_w = _quiet(sps.wilcoxon, x, y)
+    else:
+        t, p_t = _quiet(sps.ttest_rel, x, y)
+        w, p_w = _quiet(sps.wilcoxon, x, y)
+        dz = cohens_dz(d)
+    n_zero = int(np.sum(d == 0))
+    if 0 < n_zero < d.size:
+        notes.append(f"{n_zero} zero paired difference(s) dropped by Wilcoxon")
+    return t, p_t, w, p_w, dz
+
+
 def _pair_row(ref: _Side, other: _Side) -> dict:
     a, b = ref.values, other.values
     notes = ref.notes() + other.notes()
@@ -438,18 +475,9 @@ def _pair_row(ref: _Side, other: _Side) -> dict:
     }
     welch_t = p_welch = mwu = p_mwu = g = _NAN
     if ref.n >= 2 and other.n >= 2:
-        if _constant(a) and _constant(b):
-            if a[0] == b[0]:
-                notes.append("identical samples")
-            else:
-                notes.append("zero variance in both groups")
-                mwu, p_mwu = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
-        else:
-            welch_t, p_welch = _quiet(sps.ttest_ind, a, b, equal_var=False)
-            mwu, p_mwu = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
-            g = hedges_g(a, b)
-            if np.isnan(p_welch):
-                notes.append("Welch test gave no finite result")
+        welch_t, p_welch, mwu, p_mwu, g = unpaired_tests(a, b, notes)
+        if np.isnan(p_welch) and not (_constant(a) and _constant(b)):
+            notes.append("Welch test gave no finite result")
     row.update(welch_t=welch_t, p_welch=p_welch, mannwhitney_U=mwu, p_mannwhitney=p_mwu, hedges_g=g)
 
     for side in (ref, other):
@@ -468,19 +496,7 @@ def _pair_row(ref: _Side, other: _Side) -> dict:
     elif n_paired < 2:
         notes.append("fewer than 2 paired trials")
     else:
-        d = pa - pb
-        if np.all(d == 0):
-            notes.append("paired differences all zero")
-        elif _constant(d):
-            notes.append("zero variance of paired differences")
-            w, p_w = _quiet(sps.wilcoxon, pa, pb)
-        else:
-            paired_t, p_paired = _quiet(sps.ttest_rel, pa, pb)
-            w, p_w = _quiet(sps.wilcoxon, pa, pb)
-            dz = cohens_dz(d)
-        n_zero = int(np.sum(d == 0))
-        if 0 < n_zero < n_paired:
-            notes.append(f"{n_zero} zero paired difference(s) dropped by Wilcoxon")
+        paired_t, p_paired, w, p_w, dz = paired_tests(pa, pb, notes)
     row.update(paired_t=paired_t, p_paired=p_paired, wilcoxon_W=w, p_wilcoxon=p_w, d_z=dz)
     row["note"] = _join(notes)
     return row

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli import __version__
-from soadwa_cli.analysis.reporting import SUMMARY_METRICS, format_mean_std, summarise
+from soadwa_cli.analysis.reporting import SUMMARY_METRICS, summarise
 from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.sweep import GridAxis, SweepPoint, axis_labels, load_points, parse_grids
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_text
@@ -192,7 +192,7 @@ def run_sweep(config: str | Path, grids: Sequence[str], sets: Sequence[str] = ()
     """
     from soadwa_cli.analysis.reporting import command_line, git_commit, package_sha256, package_versions, \
         write_manifest
-    from soadwa_cli.analysis.runs import run_into, total_trials
+    from soadwa_cli.analysis.runs import folder_state, run_into, total_trials
     from soadwa_cli.experiments.checkpoint import count_finished
     from soadwa_cli.experiments.config import check_run_memory
     from soadwa_cli.experiments.executors import describe_executor
@@ -218,19 +218,9 @@ def run_sweep(config: str | Path, grids: Sequence[str], sets: Sequence[str] = ()
     infos: list[dict] = []
     with ResultsFolder(out, force=force, resume=resume, notify=say) as rf:
         stage = rf.stage
-        state_path = rf.internal / "sweep.json"
-        state = {"fingerprint": own_print, "finished": []}
-        if state_path.is_file():
-            try:
-                state = json.loads(state_path.read_text())
-            except ValueError:
-                state = {"fingerprint": None}
-            if state.get("fingerprint") != own_print:
-                raise InputError(f"--resume: the checkpoint in {stage} was made for another sweep (the config, the "
-                                 "grid, the trials or the seed differ); run without --resume to start over")
-        elif resume and not rf.resumed:
-            say(f"note: no interrupted sweep to resume in {out}; starting from the beginning")
-        atomic_write_json(state_path, state)
+        state, state_path = folder_state(rf, "sweep.json", own_print, {"finished": []}, "sweep",
+                                         "for another sweep (the config, the grid, the trials or the seed differ)",
+                                         resume, say)
         pool = make_executor(workers) if own else executor
         try:
             for point, cfg in points:

@@ -20,7 +20,7 @@ import os
 import signal
 import threading
 import time
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -32,7 +32,6 @@ from soadwa_cli.experiments.config import (ExperimentConfig, GlobalPlannerConfig
 from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
-from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import METRIC_NAMES, measure_path
 from soadwa_cli.robot import RobotState

@@ -19,7 +19,6 @@ import re
 from pathlib import Path
 
 import yaml
-from yaml.composer import ComposerError
 from yaml.constructor import ConstructorError
 from yaml.nodes import MappingNode, SequenceNode
 

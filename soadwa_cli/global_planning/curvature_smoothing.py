@@ -79,7 +79,6 @@ from soadwa_cli.global_planning.bspline import (
     span_basis,
     span_types,
 )
-from soadwa_cli.grids.geometry import point_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.metrics import MetricThresholds, vertex_turns
 

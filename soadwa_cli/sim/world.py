@@ -84,19 +84,12 @@ class Crowd:
 
     def states(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Positions (P, 2) and velocities (P, 2) at time t (the same rule as Pedestrian.state)."""
-        walk = t + self.offset
-        s = np.maximum(walk * self.speed, 0.0)
-        phase = np.mod(s, self.two_length)
-        forward = phase <= self.length
-        along = np.where(self.once, np.minimum(s, self.length),
-                         np.where(forward, phase, self.two_length - phase))
-        direction = np.where(walk > 0, np.where(self.once, (s < self.length) * 1.0,
-                                                np.where(forward, 1.0, -1.0)), 0.0)
-        return self.a + along[:, None] * self.unit, (direction * self.speed)[:, None] * self.unit
+        pos, vel = self.states_at(np.array([t], dtype=float))
+        return pos[0], vel[0]
 
     def states_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions (K, P, 2) and velocities (K, P, 2) at K times: the same element-wise
-        arithmetic as :meth:`states`, so row k equals ``states(times[k])`` exactly."""
+        """Positions (K, P, 2) and velocities (K, P, 2) at K times; element-wise, so row k equals
+        ``states(times[k])`` exactly."""
         walk = np.asarray(times, dtype=float)[:, None] + self.offset
         s = np.maximum(walk * self.speed, 0.0)
         phase = np.mod(s, self.two_length)
