@@ -220,3 +220,23 @@ def test_stats_of_a_sweep_compares_its_points(tmp_path, run_cli):
     assert folder_state(sweep.out_dir).foreign == []
     rc, out, err = run_cli("stats", sweep.out_dir, sweep.out_dir / sweep.points[0]["name"])
     assert rc == 2 and "give a sweep folder alone" in err
+
+
+def test_stats_of_runs_with_nothing_in_common_is_refused(two_runs, run_cli, tmp_path):
+    """Two runs that share no (scenario, algorithm) cell: one line naming the runs' algorithms, exit 2,
+    and no folder written (not empty tables)."""
+    _, f = two_runs
+    other = tmp_path / "other"
+    other.mkdir()
+    trials = pd.read_csv(f["eight"] / "trials.csv")
+    trials["algorithm"] = trials["algorithm"].map({"astar": "dwa", "improved_astar": "soa_dwa"})
+    trials.to_csv(other / "trials.csv", index=False)
+    rc, out, err = run_cli("stats", f["four"], other, "--out", tmp_path / "cmp")
+    assert rc == 2 and err.count("\n") == 1, err
+    assert "nothing to compare" in err and "astar" in err
+    assert not (tmp_path / "cmp").exists()
+    # one shared cell is enough
+    trials.loc[trials["algorithm"] == "dwa", "algorithm"] = "astar"
+    trials.to_csv(other / "trials.csv", index=False)
+    rc, out, err = run_cli("stats", f["four"], other)
+    assert rc == 0, err

@@ -317,6 +317,21 @@ def write_success_stats(results: str | Path, reference: str | None = None, alpha
     return out
 
 
+def _check_common_cells(runs: dict[str, pd.DataFrame], reference: str, paths) -> None:
+    """Refuse a comparison in which no run shares a (scenario, algorithm) cell with the reference
+    run: every table would be empty."""
+    def cells(frame: pd.DataFrame) -> set[tuple[str, str]]:
+        return set(zip(frame["scenario"].astype(str), frame["algorithm"].astype(str)))
+
+    ref_cells = cells(runs[reference])
+    if any(ref_cells & cells(frame) for label, frame in runs.items() if label != reference):
+        return
+    names = sorted({a for _, a in ref_cells})
+    raise InputError(f"{paths[0]}: no scenario and algorithm of the reference run {short(reference)} "
+                     f"({', '.join(names[:4])}{', ...' if len(names) > 4 else ''}) is in any other run: "
+                     "nothing to compare")
+
+
 def compare_runs(paths: Sequence[str | Path], reference: str | None = None, alpha: float = 0.05,
                  metrics: Sequence[str] | None = None, out: str | Path | None = None) -> dict:
     """Compare the same algorithms across results folders (or the points of one sweep folder).
@@ -337,6 +352,7 @@ def compare_runs(paths: Sequence[str | Path], reference: str | None = None, alph
     if reference is not None and reference not in runs:
         raise InputError(f"--reference: {short(reference)} is none of the {'points' if mode == 'sweep' else 'runs'} "
                          f"({', '.join(labels)})")
+    _check_common_cells(runs, reference or labels[0], paths if mode != "sweep" else [paths[0]] * len(labels))
     pairwise = runs_pairwise_table(runs, metrics, reference, alpha)
     success = runs_success_table(runs, reference, alpha)
     files: dict[str, str] = {}
