@@ -56,3 +56,61 @@ def kernels():
     from soadwa_cli import kernels as module
 
     return module
+
+
+# --------------------------------------------------------------------------- first compile
+
+# Every module of kernels, each with a ``warm_up()`` that calls its kernels once on tiny inputs and
+# an ``ENTRY_POINTS`` tuple naming the kernels called from Python (whose cache files tell whether
+# the module is compiled).
+KERNEL_MODULES: tuple[str, ...] = ("soadwa_cli.kernels",)
+COMPILE_ESTIMATE_S = 30  # all kernels, first run, 2 cores (measured; see the README's "Speed")
+
+
+def _cache_files_present(module) -> bool:
+    import glob
+    import sys
+
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}"
+    for name in module.ENTRY_POINTS:
+        dispatcher = getattr(module, name)
+        folder = dispatcher.stats.cache_path
+        stem = module.__name__.rsplit(".", 1)[-1]
+        if not glob.glob(os.path.join(glob.escape(folder), f"{stem}.{name}-*.{tag}.nbi")):
+            return False
+    return True
+
+
+def compile_pending(modules: tuple[str, ...] = KERNEL_MODULES) -> bool:
+    """Would the first call of some kernel compile it (no machine code cached on disk yet)?"""
+    if not numba_available():
+        return False
+    import importlib
+
+    return not all(_cache_files_present(importlib.import_module(m)) for m in modules)
+
+
+def _warm_module(name: str) -> None:
+    import importlib
+
+    importlib.import_module(name).warm_up()
+
+
+def warm_up(notify=None, workers: int = 2) -> bool:
+    """Compile every kernel now if some are not cached yet (in up to `workers` processes at once, one
+    module each), saying so first through `notify` (one line); later processes load the cache.
+    Returns whether it compiled. Does nothing under ``SOADWA_REFERENCE=1``."""
+    if not compile_pending():
+        return False
+    if notify is not None:
+        notify(f"compiling soadwa's kernels: once per installation, about {COMPILE_ESTIMATE_S} s on 2 cores")
+    pending = list(KERNEL_MODULES)
+    if workers > 1 and len(pending) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
+            list(pool.map(_warm_module, pending))
+    else:
+        for name in pending:
+            _warm_module(name)
+    return True

@@ -118,3 +118,23 @@ def test_cli_plot_missing_folder(run_cli, tmp_path: Path):
     lines = stderr.strip().splitlines()
     assert len(lines) == 1, stderr
     assert "trials.csv" in lines[0] and "Traceback" not in stderr
+
+
+def test_large_point_sets_are_drawn_sparsely(tmp_path: Path):
+    """A plan with 1 354 key points (a maze) draws at most MARKER_LIMIT markers a set, first and last
+    included, and says how many of how many in the legend."""
+    import numpy as np
+
+    from soadwa_cli.analysis.plots import MARKER_LIMIT, _sparse, trajectory_figure
+
+    pts = np.column_stack([np.arange(1354.0), np.zeros(1354)])
+    drawn, note = _sparse(pts)
+    assert len(drawn) <= MARKER_LIMIT and drawn[0, 0] == 0 and drawn[-1, 0] == 1353
+    assert note == f"; {len(drawn)} of 1354 drawn"
+    few, note = _sparse(pts[:10])
+    assert len(few) == 10 and note == ""
+    occ = np.zeros((20, 1400), dtype=float)
+    path = np.column_stack([np.linspace(0, 1353, 3000), np.full(3000, 10.0)])
+    out = trajectory_figure(tmp_path / "big.png", occ, {"improved_astar": {
+        "path": path, "key_points": pts + [0, 10], "control_points": pts[::2] + [0, 10]}}, "big")
+    assert_valid_png(out)

@@ -149,6 +149,19 @@ def _group_point_sets(items: list[tuple[str, np.ndarray]]) -> list[tuple[list[st
     return groups
 
 
+MARKER_LIMIT = 60  # most point markers of one set a figure draws; more would bury the path
+
+
+def _sparse(pts: np.ndarray, limit: int = MARKER_LIMIT) -> tuple[np.ndarray, str]:
+    """At most `limit` of the points, evenly by index (the first and the last always), and a note
+    for the legend saying so when some were left out."""
+    pts = np.asarray(pts).reshape(-1, 2)
+    if len(pts) <= limit:
+        return pts, ""
+    keep = np.unique(np.round(np.linspace(0, len(pts) - 1, limit)).astype(int))
+    return pts[keep], f"; {len(keep)} of {len(pts)} drawn"
+
+
 def _fmt(value, fmt: str) -> str | None:
     try:
         v = float(value)
@@ -229,7 +242,7 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
                 lw = 1.6 if closed else (2.2 if alg == "improved_astar" else 1.6)
                 (line,) = ax.plot(p[:, 0], p[:, 1], style, color=colors[alg], lw=lw, zorder=3,
                                   label=_row_label(alg, rows.get(alg), False) + (" (global only)" if closed else ""))
-                if alg == "astar" and not closed:
+                if alg == "astar" and not closed and len(p) <= 4 * MARKER_LIMIT:  # cell dots, on short paths only
                     ax.plot(p[:, 0], p[:, 1], ".", color=colors[alg], ms=3, zorder=3)
                 handles.append(line)
 
@@ -255,13 +268,15 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
                     color = _style(spec.global_method)[0]  # the colour of the global path they come from
                 else:
                     color = colors[owners[0]] if len(owners) == 1 else "black"
-                (h,) = ax.plot(pts[:, 0], pts[:, 1], "o", ms=7, mfc="white", mec=color, mew=1.6, ls="none",
-                               zorder=5, label=_wrap(f"{kind} ({', '.join(owners)})"))
+                drawn, note = _sparse(pts)
+                (h,) = ax.plot(drawn[:, 0], drawn[:, 1], "o", ms=7, mfc="white", mec=color, mew=1.6, ls="none",
+                               zorder=5, label=_wrap(f"{kind} ({', '.join(owners)}{note})"))
                 handles.append(h)
             ctrl = [(a, art["control_points"]) for a, art in by_algorithm.items() if "control_points" in art]
             for owners, pts in _group_point_sets(ctrl):
-                (h,) = ax.plot(pts[:, 0], pts[:, 1], "x", ms=7, mew=1.6, color=colors[owners[0]], ls="none",
-                               zorder=6, label=_wrap(f"B-spline control points ({', '.join(owners)})"))
+                drawn, note = _sparse(pts)
+                (h,) = ax.plot(drawn[:, 0], drawn[:, 1], "x", ms=7, mew=1.6, color=colors[owners[0]], ls="none",
+                               zorder=6, label=_wrap(f"B-spline control points ({', '.join(owners)}{note})"))
                 handles.append(h)
 
             # pedestrians: walking segments, tracks and the pedestrian at each robot's closest approach
