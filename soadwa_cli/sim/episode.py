@@ -25,13 +25,14 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from soadwa_cli.accel import kernels, use_compiled
+from soadwa_cli.accel import kernels, loop_compiled, use_compiled
 from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
+from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
-from soadwa_cli.sim.world import CrowdTimeline, Sensor, World, WorldView
+from soadwa_cli.sim.world import CellIndex, CrowdTimeline, Sensor, World, WorldView
 
 
 class Outcome(str, Enum):
@@ -143,19 +144,33 @@ class WorldFields:
 def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
                 sim: SimulationConfig, geodesic: np.ndarray | None = None,
                 fields: WorldFields | None = None) -> Episode:
-    """Drive from `start` to `goal` under `planner` and `guidance`; a pure function of its inputs."""
+    """Drive from `start` to `goal` under `planner` and `guidance`; a pure function of its inputs.
+
+    With the loop kernels (:func:`soadwa_cli.accel.loop_compiled`) and a true-obstacle field held
+    in one table (every map whose coarse field has at most ``DENSE_MAX_SUBCELLS`` sub-cells), the
+    loop runs :func:`_run_episode_compiled`: the same episode, with everything but the DWA step
+    in the kernels of :mod:`soadwa_cli.sim.episode_kernel`.
+    """
+    fields = fields if fields is not None else WorldFields.build(world, sim)
+    goal = np.asarray(goal, float)
+    if geodesic is None:
+        geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
+    if loop_compiled() and _dense_table(fields.truth) is not None:
+        return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields)
+    return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields)
+
+
+def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
+                           sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields) -> Episode:
+    """The loop of :func:`run_episode` in numpy (the reference of the compiled loop)."""
     robot = planner.robot
     dt = planner.config.dt
     radius = robot.radius_m
     truth = world.truth
-    fields = fields if fields is not None else WorldFields.build(world, sim)
     truth_field = fields.truth
     field_err = 2 * truth_field.h  # the look-up's error bound, with room to spare
     sensor = Sensor(sim.sensor_range_m)
     view = WorldView(world.known)
-    goal = np.asarray(goal, float)
-    if geodesic is None:
-        geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
 
     local_time = 0.0
     t0 = time.thread_time()
@@ -245,4 +260,148 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
             break
     vels.append([state.v, state.omega])
     return Episode(outcome, reason, np.array(poses), np.array(vels), np.array(times), np.array(clear),
+                   local_time, braking, scored, excluded_speed, excluded_yaw)
+
+
+def _dense_table(field: DistanceField) -> np.ndarray | None:
+    """The field's whole table when it is held as one (not in tiles), else None."""
+    return field.table if field._tiles is None else None
+
+
+def _start_gap(truth_field: DistanceField, peds_now: np.ndarray, ped_radius: np.ndarray, x: float, y: float,
+               radius: float) -> float:
+    """The clearance at the start pose (as the reference loop computes it)."""
+    gap0 = truth_field.at(x, y) - radius
+    if len(peds_now):
+        gap0 = min(gap0, float((np.hypot(*(peds_now - [x, y]).T) - ped_radius - radius).min()))
+    return gap0
+
+
+def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
+                          sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields) -> Episode:
+    """:func:`_run_episode_reference` with the sensing, the waypoint guidance and everything after
+    the DWA decision in kernels (:mod:`soadwa_cli.sim.episode_kernel`); ``planner.plan`` is still
+    called from here once a step. The same trajectory, counters, outcome and reason (tested);
+    local planning time covers the same work (sensing, guidance and the DWA step).
+
+    The episode's arrays are allocated once for the longest episode, and written row by row.
+    """
+    from soadwa_cli.sim import episode_kernel as ek
+
+    dt = planner.config.dt
+    radius = planner.robot.radius_m
+    truth = world.truth
+    truth_field = fields.truth
+    known = world.known
+    sensor = Sensor(sim.sensor_range_m)
+    view = WorldView(known)
+    index = world.unknown_cells
+    n_unknown = world.unknown_count
+    test_all = len(index) <= CellIndex.BLOCK
+    cells_xs, cells_ys = index.xs.astype(np.int64), index.ys.astype(np.int64)
+    no_cells = np.empty(0, dtype=np.int64)
+    starts = np.asarray(index.starts, dtype=np.int64)
+    ox, oy = (float(v) for v in known.origin)
+    res = float(known.resolution)
+    revealed_count = 0
+    ped_radius = np.ascontiguousarray(world.crowd.radius, dtype=float)
+
+    def sense(x: float, y: float, peds_pos: np.ndarray, peds_vel: np.ndarray):
+        """Sensor.sense (revealed cells) and Sensor.in_range (pedestrians) at (x, y), in the kernel."""
+        nonlocal revealed_count
+        all_seen = revealed_count >= n_unknown
+        cells, pos, vel, rad = ek.sense(x, y, no_cells if all_seen else cells_xs, no_cells if all_seen else cells_ys,
+                                        starts, index.blocks_x, CellIndex.BLOCK, test_all, known.width, known.height,
+                                        ox, oy, res, float(sensor.range_m), view.revealed, peds_pos, peds_vel,
+                                        ped_radius)
+        if len(cells):
+            revealed_count += len(cells)
+            static_field.add_cells(cells)
+        return pos, vel, rad
+
+    local_time = 0.0
+    t0 = time.thread_time()
+    static_field = fields.known.copy()  # what the planner knows; lowered as the sensor reveals cells
+    timeline = CrowdTimeline(world.crowd, dt)
+    peds_now, peds_vel = timeline.at(0) if len(world.crowd) else (np.empty((0, 2)), np.empty((0, 2)))
+    sense(start.x, start.y, np.empty((0, 2)), np.empty((0, 2)))
+    local_time += time.thread_time() - t0
+
+    max_steps = int(np.ceil(sim.max_time_s / dt))
+    poses = np.empty((max_steps + 1, 3))
+    vels = np.empty((max_steps + 1, 2))
+    times = np.empty(max_steps + 1)
+    clear = np.empty(max_steps + 1)
+    poses[0] = start.x, start.y, start.theta
+    times[0] = 0.0
+    clear[0] = _start_gap(truth_field, peds_now, ped_radius, start.x, start.y, radius)
+    crowd = len(world.crowd) > 0
+    ped_reach = ped_radius + radius
+    ped_gaps = np.empty(len(ped_radius))
+    bx = truth.bounds
+    par = np.empty(ek.N_PAR)
+    par[[ek.DT, ek.RADIUS, ek.FIELD_ERR, ek.TRUTH_H, ek.TX0, ek.TY0, ek.TINV_H, ek.T_RES, ek.T_OX, ek.T_OY,
+         ek.GOAL_X, ek.GOAL_Y, ek.GOAL_TOL, ek.G_OX, ek.G_OY, ek.G_RES, ek.STUCK_PROGRESS, ek.STUCK_TIME]] = (
+        dt, radius, 2 * truth_field.h, truth_field.h, truth_field.x0, truth_field.y0, truth_field.inv_h,
+        truth.resolution, truth.origin[0], truth.origin[1], goal[0], goal[1], sim.goal_tolerance_m,
+        ox, oy, res, sim.stuck_progress_m, sim.stuck_time_s)
+    st = np.array([start.x, start.y, start.theta, np.inf, 0.0])
+    truth_table = _dense_table(truth_field)
+    truth_occ = np.ascontiguousarray(truth.occupancy).ravel()
+    bounds = np.array(bx, dtype=float)
+    geodesic = np.ascontiguousarray(geodesic, dtype=float)
+    waypoints = type(guidance) is WaypointGuidance  # the kernel mirrors exactly this class
+    if waypoints:
+        points = np.ascontiguousarray(guidance.points, dtype=float)
+        x0_32, y0_32, inv_h32 = (float(np.float32(v)) for v in (static_field.x0, static_field.y0,
+                                                                static_field.inv_h))
+    dense_known = _dense_table(static_field) is not None
+    no_peds = np.empty((0, 2))
+
+    state = start
+    braking = scored = excluded_speed = excluded_yaw = 0
+    outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
+    k = 0
+    for k in range(1, max_steps + 1):
+        t_plan = time.thread_time()
+        x, y = state.x, state.y
+        pos, vel, rad = sense(x, y, peds_now, peds_vel) if crowd else sense(x, y, no_peds, no_peds)
+        if waypoints and dense_known:
+            rows, cols = static_field.shape
+            guidance.index = ek.waypoint_index(points, guidance.index, x, y, guidance.switch_radius, True,
+                                               static_field.flat, rows, cols, x0_32, y0_32, inv_h32, radius)
+            seg_start, local_goal = guidance.points[guidance.index - 1], guidance.points[guidance.index]
+        else:
+            seg_start, local_goal = guidance.update(np.array([x, y]), static_field, radius)
+        if not crowd:
+            pos, vel, rad = peds_now, peds_now, ped_radius  # as the reference passes them
+        decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
+        local_time += time.thread_time() - t_plan
+        braking += decision.braking
+        scored += decision.admissible
+        excluded_speed += decision.va_excluded_speed
+        excluded_yaw += decision.va_excluded_yaw
+        if crowd:
+            peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
+        else:
+            peds_next = peds_now
+        status, hit = ek.advance(k, float(decision.v), float(decision.omega), par, st, truth_table, truth_occ,
+                                 truth.width, truth.height, bounds, peds_now, peds_next, ped_reach, ped_gaps,
+                                 geodesic, poses, vels, times, clear)
+        peds_now = peds_next
+        state = RobotState(float(st[0]), float(st[1]), float(st[2]), decision.v, decision.omega)
+        if status == ek.CONTINUE:
+            continue
+        t = float(times[k])
+        if status == ek.COLLISION:
+            what = "static obstacle" if hit == ek.STATIC_HIT else f"pedestrian {hit}"
+            outcome, reason = Outcome.COLLISION, f"collision with {what} at ({state.x:.2f}, {state.y:.2f}), t = {t:.1f} s"
+        elif status == ek.REACHED:
+            outcome, reason = Outcome.REACHED, ""
+        else:
+            outcome, reason = Outcome.STUCK, f"no progress for {sim.stuck_time_s:g} s near ({state.x:.2f}, {state.y:.2f})"
+        break
+    vels[k] = state.v, state.omega
+    n = k + 1
+    return Episode(outcome, reason, poses[:n].copy(), vels[:n].copy(), times[:n].copy(), clear[:n].copy(),
                    local_time, braking, scored, excluded_speed, excluded_yaw)
