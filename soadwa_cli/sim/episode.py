@@ -25,7 +25,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from soadwa_cli.accel import kernels, loop_compiled, use_compiled
+from soadwa_cli import accel
+from soadwa_cli.accel import kernels, use_compiled
 from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
@@ -155,7 +156,7 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
     goal = np.asarray(goal, float)
     if geodesic is None:
         geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
-    if loop_compiled() and _dense_table(fields.truth) is not None:
+    if accel.loop_compiled() and _dense_table(fields.truth) is not None:
         return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields)
     return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields)
 
@@ -284,49 +285,45 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     called from here once a step. The same trajectory, counters, outcome and reason (tested);
     local planning time covers the same work (sensing, guidance and the DWA step).
 
-    The episode's arrays are allocated once for the longest episode, and written row by row.
+    The episode's arrays are allocated once for the longest episode and written row by row; the
+    kernels get everything they need as arrays prepared here, so a step makes no numpy call.
     """
     from soadwa_cli.sim import episode_kernel as ek
 
     dt = planner.config.dt
     radius = planner.robot.radius_m
-    truth = world.truth
+    truth, known = world.truth, world.known
     truth_field = fields.truth
-    known = world.known
-    sensor = Sensor(sim.sensor_range_m)
+    range_m = float(sim.sensor_range_m)
+    # the unknown cells, for the sensing kernel
     view = WorldView(known)
+    revealed = view.revealed
     index = world.unknown_cells
-    n_unknown = world.unknown_count
+    unseen = world.unknown_count  # unknown cells not revealed yet
     test_all = len(index) <= CellIndex.BLOCK
     cells_xs, cells_ys = index.xs.astype(np.int64), index.ys.astype(np.int64)
-    no_cells = np.empty(0, dtype=np.int64)
     starts = np.asarray(index.starts, dtype=np.int64)
+    blocks_x, width, height = index.blocks_x, known.width, known.height
     ox, oy = (float(v) for v in known.origin)
     res = float(known.resolution)
-    revealed_count = 0
-    ped_radius = np.ascontiguousarray(world.crowd.radius, dtype=float)
-
-    def sense(x: float, y: float, peds_pos: np.ndarray, peds_vel: np.ndarray):
-        """Sensor.sense (revealed cells) and Sensor.in_range (pedestrians) at (x, y), in the kernel."""
-        nonlocal revealed_count
-        all_seen = revealed_count >= n_unknown
-        cells, pos, vel, rad = ek.sense(x, y, no_cells if all_seen else cells_xs, no_cells if all_seen else cells_ys,
-                                        starts, index.blocks_x, CellIndex.BLOCK, test_all, known.width, known.height,
-                                        ox, oy, res, float(sensor.range_m), view.revealed, peds_pos, peds_vel,
-                                        ped_radius)
-        if len(cells):
-            revealed_count += len(cells)
-            static_field.add_cells(cells)
-        return pos, vel, rad
 
     local_time = 0.0
     t0 = time.thread_time()
     static_field = fields.known.copy()  # what the planner knows; lowered as the sensor reveals cells
-    timeline = CrowdTimeline(world.crowd, dt)
-    peds_now, peds_vel = timeline.at(0) if len(world.crowd) else (np.empty((0, 2)), np.empty((0, 2)))
-    sense(start.x, start.y, np.empty((0, 2)), np.empty((0, 2)))
+    if unseen:
+        cells = ek.reveal(start.x, start.y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all, width,
+                          height, ox, oy, res, range_m, revealed)
+        if len(cells):
+            unseen -= len(cells)
+            static_field.add_cells(cells)
     local_time += time.thread_time() - t0
 
+    timeline = CrowdTimeline(world.crowd, dt)
+    peds_now, peds_vel = timeline.at(0)
+    crowd = len(peds_now) > 0
+    ped_radius = np.ascontiguousarray(world.crowd.radius, dtype=float)
+    ped_reach = ped_radius + radius
+    ped_gaps = np.empty(len(ped_radius))
     max_steps = int(np.ceil(sim.max_time_s / dt))
     poses = np.empty((max_steps + 1, 3))
     vels = np.empty((max_steps + 1, 2))
@@ -335,10 +332,6 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     poses[0] = start.x, start.y, start.theta
     times[0] = 0.0
     clear[0] = _start_gap(truth_field, peds_now, ped_radius, start.x, start.y, radius)
-    crowd = len(world.crowd) > 0
-    ped_reach = ped_radius + radius
-    ped_gaps = np.empty(len(ped_radius))
-    bx = truth.bounds
     par = np.empty(ek.N_PAR)
     par[[ek.DT, ek.RADIUS, ek.FIELD_ERR, ek.TRUTH_H, ek.TX0, ek.TY0, ek.TINV_H, ek.T_RES, ek.T_OX, ek.T_OY,
          ek.GOAL_X, ek.GOAL_Y, ek.GOAL_TOL, ek.G_OX, ek.G_OY, ek.G_RES, ek.STUCK_PROGRESS, ek.STUCK_TIME]] = (
@@ -348,33 +341,41 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     st = np.array([start.x, start.y, start.theta, np.inf, 0.0])
     truth_table = _dense_table(truth_field)
     truth_occ = np.ascontiguousarray(truth.occupancy).ravel()
-    bounds = np.array(bx, dtype=float)
+    t_width, t_height = truth.width, truth.height
+    bounds = np.array(truth.bounds, dtype=float)
     geodesic = np.ascontiguousarray(geodesic, dtype=float)
-    waypoints = type(guidance) is WaypointGuidance  # the kernel mirrors exactly this class
-    if waypoints:
+    # WaypointGuidance in its kernel when the planner's field is one table (the kernel reads it)
+    compiled_guidance = type(guidance) is WaypointGuidance and _dense_table(static_field) is not None
+    if compiled_guidance:
         points = np.ascontiguousarray(guidance.points, dtype=float)
+        switch_radius = guidance.switch_radius
+        field_flat = static_field.flat  # lowered in place by add_cells
+        rows, cols = static_field.shape
         x0_32, y0_32, inv_h32 = (float(np.float32(v)) for v in (static_field.x0, static_field.y0,
                                                                 static_field.inv_h))
-    dense_known = _dense_table(static_field) is not None
-    no_peds = np.empty((0, 2))
 
     state = start
     braking = scored = excluded_speed = excluded_yaw = 0
     outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
+    pos, vel, rad = peds_now, peds_now, ped_radius  # no pedestrians: what the reference passes
     k = 0
     for k in range(1, max_steps + 1):
         t_plan = time.thread_time()
         x, y = state.x, state.y
-        pos, vel, rad = sense(x, y, peds_now, peds_vel) if crowd else sense(x, y, no_peds, no_peds)
-        if waypoints and dense_known:
-            rows, cols = static_field.shape
-            guidance.index = ek.waypoint_index(points, guidance.index, x, y, guidance.switch_radius, True,
-                                               static_field.flat, rows, cols, x0_32, y0_32, inv_h32, radius)
-            seg_start, local_goal = guidance.points[guidance.index - 1], guidance.points[guidance.index]
+        if unseen:
+            cells = ek.reveal(x, y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all, width, height,
+                              ox, oy, res, range_m, revealed)
+            if len(cells):
+                unseen -= len(cells)
+                static_field.add_cells(cells)
+        if crowd:
+            pos, vel, rad = ek.in_range(peds_now, peds_vel, ped_radius, x, y, range_m)
+        if compiled_guidance:
+            i = guidance.index = ek.waypoint_index(points, guidance.index, x, y, switch_radius, True, field_flat,
+                                                   rows, cols, x0_32, y0_32, inv_h32, radius)
+            seg_start, local_goal = guidance.points[i - 1], guidance.points[i]
         else:
             seg_start, local_goal = guidance.update(np.array([x, y]), static_field, radius)
-        if not crowd:
-            pos, vel, rad = peds_now, peds_now, ped_radius  # as the reference passes them
         decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
         local_time += time.thread_time() - t_plan
         braking += decision.braking
@@ -386,8 +387,8 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
         else:
             peds_next = peds_now
         status, hit = ek.advance(k, float(decision.v), float(decision.omega), par, st, truth_table, truth_occ,
-                                 truth.width, truth.height, bounds, peds_now, peds_next, ped_reach, ped_gaps,
-                                 geodesic, poses, vels, times, clear)
+                                 t_width, t_height, bounds, peds_now, peds_next, ped_reach, ped_gaps, geodesic,
+                                 poses, vels, times, clear)
         peds_now = peds_next
         state = RobotState(float(st[0]), float(st[1]), float(st[2]), decision.v, decision.omega)
         if status == ek.CONTINUE:

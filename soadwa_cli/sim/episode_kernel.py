@@ -3,9 +3,9 @@
 Each kernel mirrors a numpy reference, with the same float operations in the same order, so that
 its results are the very floats of the reference (tested in tests/test_episode_kernel.py):
 
-* :func:`sense` -- :meth:`soadwa_cli.sim.world.Sensor.sense` with the unknown cells'
-  :class:`~soadwa_cli.sim.world.CellIndex` (the same revealed cells, in the same row-major order)
-  and :meth:`Sensor.in_range` (the pedestrians whose disc is within the sensor range);
+* :func:`reveal` -- :meth:`soadwa_cli.sim.world.Sensor.sense` with the unknown cells'
+  :class:`~soadwa_cli.sim.world.CellIndex` (the same revealed cells, in the same row-major order);
+* :func:`in_range` -- :meth:`Sensor.in_range` (the pedestrians whose disc is within the sensor range);
 * :func:`waypoint_index` -- :meth:`soadwa_cli.local_planning.guidance.WaypointGuidance.update`, with
   the blocked-waypoint test read from a dense :class:`~soadwa_cli.grids.distance_field.DistanceField`
   table by the float32 index arithmetic of ``DistanceField.__call__``;
@@ -42,25 +42,18 @@ NO_HIT, STATIC_HIT = -2, -1
 
 
 @njit(cache=True)
-def sense(x, y, cells_xs, cells_ys, starts, blocks_x, block, test_all, width, height, ox, oy, res, range_m,
-          revealed, pos, vel, rad):
-    """The newly revealed unknown cells ((N, 2) int64 x, y in row-major order, marked in
-    `revealed`) and the pedestrians in range (positions, velocities, radii) of a robot at (x, y).
-
-    Cells: ``Sensor.sense`` (the candidates of ``CellIndex.within`` over the window of
-    ``Sensor._bounds``, or every cell when `test_all`; then the square-to-centre test of
-    ``Sensor.window``). Pass no cells (``cells_xs`` empty) once everything is revealed.
-    Pedestrians: ``Sensor.in_range``.
-    """
-    n_ped = 0
+def in_range(pos, vel, rad, x, y, range_m):
+    """``Sensor.in_range``: positions, velocities and radii of the pedestrians whose disc comes
+    within `range_m` of (x, y), in their order (new arrays, as the reference's)."""
     seen = np.zeros(pos.shape[0], dtype=np.bool_)
+    n = 0
     for i in range(pos.shape[0]):
         if math.hypot(pos[i, 0] - x, pos[i, 1] - y) - rad[i] <= range_m:
             seen[i] = True
-            n_ped += 1
-    out_pos = np.empty((n_ped, 2))
-    out_vel = np.empty((n_ped, 2))
-    out_rad = np.empty(n_ped)
+            n += 1
+    out_pos = np.empty((n, 2))
+    out_vel = np.empty((n, 2))
+    out_rad = np.empty(n)
     j = 0
     for i in range(pos.shape[0]):
         if seen[i]:
@@ -68,9 +61,19 @@ def sense(x, y, cells_xs, cells_ys, starts, blocks_x, block, test_all, width, he
             out_vel[j, 0], out_vel[j, 1] = vel[i, 0], vel[i, 1]
             out_rad[j] = rad[i]
             j += 1
+    return out_pos, out_vel, out_rad
+
+
+@njit(cache=True)
+def reveal(x, y, cells_xs, cells_ys, starts, blocks_x, block, test_all, width, height, ox, oy, res, range_m,
+           revealed):
+    """``Sensor.sense``: the unknown cells newly in range of (x, y) as (N, 2) int64 x, y in row-major
+    order (by y, then x), marked in `revealed` [y, x].
+
+    The candidates are those of ``CellIndex.within`` over the window of ``Sensor._bounds`` (every
+    cell when `test_all`), tested by the square-to-centre distance of ``Sensor.window``.
+    """
     n = cells_xs.shape[0]
-    if n == 0:
-        return np.empty((0, 2), dtype=np.int64), out_pos, out_vel, out_rad
     half = res / 2
     r2 = range_m ** 2
     keys = np.empty(n, dtype=np.int64)
@@ -89,13 +92,13 @@ def sense(x, y, cells_xs, cells_ys, starts, blocks_x, block, test_all, width, he
             for by in range(y0 // block, (y1 - 1) // block + 1):
                 for i in range(starts[by * blocks_x + bx0], starts[by * blocks_x + bx1 + 1]):
                     m = _test_cell(cells_xs[i], cells_ys[i], x, y, ox, oy, res, half, r2, revealed, width, keys, m)
-    keys = np.sort(keys[:m])  # row-major: by y, then x (the reference's lexsort; keys are distinct)
+    keys = np.sort(keys[:m])  # row-major (the reference's lexsort; the keys are distinct)
     out = np.empty((m, 2), dtype=np.int64)
     for i in range(m):
         cy, cx = keys[i] // width, keys[i] % width
         out[i, 0], out[i, 1] = cx, cy
         revealed[cy, cx] = True
-    return out, out_pos, out_vel, out_rad
+    return out
 
 
 @njit(cache=True, inline="always")
