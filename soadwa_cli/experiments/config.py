@@ -18,7 +18,7 @@ from soadwa_cli.experiments.yaml_loader import read_yaml_file
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.robot import RobotConfig
 from soadwa_cli.sim.episode import SimulationConfig
-from soadwa_cli.grids.formats import MAP_SUFFIXES, load_map
+from soadwa_cli.grids.formats import MAP_SUFFIXES
 from soadwa_cli.grids.grid import GridMap, reachable
 from soadwa_cli.metrics import MetricThresholds
 from soadwa_cli.experiments.profiles import PROFILE_NAMES, PROFILE_SECTIONS, profile_defaults
@@ -342,19 +342,11 @@ def map_file_path(cfg: ExperimentConfig, spec: MapSpec) -> Path:
 
 
 def load_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
-    """The fixed map of a scenario (file maps only)."""
-    path = map_file_path(cfg, sc.map)
-    if not path.is_file():
-        raise InputError(f"map file '{sc.map.file}' not found (scenario '{sc.name}', key 'map.file')",
-                         source=cfg.source)
-    try:
-        return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as,
-                        threshold=sc.map.threshold)
-    except InputError as exc:  # name the config key that points at the bad file, too
-        raise InputError(f"{exc} (scenario '{sc.name}', key 'map.file' of {cfg.source})") from None
-    except MemoryError:
-        raise InputError(f"not enough memory to read the map (scenario '{sc.name}', key 'map.file' of "
-                         f"{cfg.source})", source=str(path)) from None
+    """The fixed map of a scenario: :func:`soadwa_cli.sim.scenario.load_scenario_map` (kept here
+    for the modules that import it from the config)."""
+    from soadwa_cli.sim.scenario import load_scenario_map as load
+
+    return load(cfg, sc)
 
 
 def check_endpoints(grid: GridMap, start, goal, radius: float, source: str, where: str,
@@ -405,16 +397,10 @@ def check_run_memory(cfg: "ExperimentConfig", workers: int) -> None:
 
 
 def unknown_mask(grid: GridMap, sc: ScenarioConfig, source: str, where: str):
-    """bool [y, x] of the scenario's unknown obstacle cells (rectangles, inclusive)."""
-    import numpy as np
+    """:func:`soadwa_cli.sim.scenario.unknown_mask` (kept here for the modules that import it)."""
+    from soadwa_cli.sim.scenario import unknown_mask as mask
 
-    mask = np.zeros_like(grid.occupancy)
-    for i, (x0, y0, x1, y1) in enumerate(sc.unknown_obstacles):
-        if not (grid.in_bounds((x0, y0)) and grid.in_bounds((x1, y1))) or x1 < x0 or y1 < y0:
-            raise InputError(f"{where}.unknown_obstacles[{i}]: rectangle {[x0, y0, x1, y1]} is not a rectangle "
-                             f"inside the {grid.width} x {grid.height} map", source=source)
-        mask[y0:y1 + 1, x0:x1 + 1] = True
-    return mask & ~grid.occupancy
+    return mask(grid, sc, source, where)
 
 
 def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> None:

@@ -27,16 +27,13 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.experiments.config import (ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings,
-                                           load_scenario_map, unknown_mask)
-from soadwa_cli.global_planning import GlobalPlan, plan_global, smooth_path
+from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings
+from soadwa_cli.global_planning import GlobalPlan, smooth_path
 from soadwa_cli.grids.grid import GridMap
-from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import METRIC_NAMES, measure_path
-from soadwa_cli.robot import RobotState
-from soadwa_cli.sim.episode import Outcome, WorldFields, geodesic_to_goal, run_episode
-from soadwa_cli.sim.world import Pedestrian, World
+from soadwa_cli.sim.episode import Outcome, run_episode
+from soadwa_cli.sim.scenario import EpisodeSetup, build_episode_setup, global_plan, scenario_map  # noqa: F401
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
 from soadwa_cli.experiments.checkpoint import normalise_row
@@ -78,19 +75,14 @@ def trial_seed(seq: np.random.SeedSequence) -> int:
     return int(seq.generate_state(1, dtype=np.uint32)[0])
 
 
-def scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig, rng: np.random.Generator) -> GridMap:
-    if sc.map.random is not None:
-        r = sc.map.random
-        return random_map(r.width, r.height, r.obstacles, sc.start, sc.goal, rng, clearance=cfg.robot.radius_m,
-                          resolution=sc.map.cell_size, name=f"random_{r.width}x{r.height}_{r.obstacles}")
-    return load_scenario_map(cfg, sc)
-
-
 def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False) -> TrialResult:
     """Run every algorithm of the scenario once on trial `key` (a pure function of its arguments).
 
     All random draws happen before any algorithm runs and in a fixed order (map, heading,
-    pedestrians), so every algorithm of a trial meets the same world.
+    pedestrians), so every algorithm of a trial meets the same world. The world comes from
+    :mod:`soadwa_cli.sim.scenario`, which keeps what depends only on the scenario (a fixed map,
+    its unknown cells, fields, geodesic distances and global plans) for the next trials; a plan
+    taken from there reports the CPU time measured when it was planned (``GlobalPlan.time_s``).
     """
     sc = cfg.scenarios[key.scenario_index]
     seq = trial_seed_sequence(cfg.base_seed, len(cfg.scenarios), key.scenario_index, cfg.trials, key.trial)
@@ -102,17 +94,14 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     plans: dict[tuple[str, GlobalPlannerConfig], GlobalPlan] = {}
 
     def plan_for(method: str, gp: GlobalPlannerConfig | None = None) -> GlobalPlan:
-        """The global plan of `method` with settings `gp` (default: the config's), planned once a trial."""
+        """The global plan of `method` with settings `gp` (default: the config's), planned once a
+        trial (once per process and scenario on a fixed map, see sim/scenario.py)."""
         gp = cfg.global_planner if gp is None else gp
         if (method, gp) not in plans and isinstance(method, PluginRef):  # a global planner plugin
             plans[method, gp] = plan_with_plugin(method, grid, sc.start, sc.goal, cfg.robot,
                                                  f"scenario {sc.name!r}, trial {key.trial}")
-        if (method, gp) not in plans:
-            plans[method, gp] = plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
-                                            gp.safety_margin_m, gp.spline_step,
-                                            prefer_straight=gp.tie_break == "straight", pruning=gp.pruning,
-                                            smoothing=gp.smoothing,
-                                            min_turning_radius=cfg.metrics.min_turning_radius_m)
+        if (method, gp) not in plans:  # a built-in planner: cached per scenario on fixed maps
+            plans[method, gp] = global_plan(cfg, sc, grid, method, gp)
         return plans[method, gp]
 
     setup = build_episode_setup(cfg, sc, grid, rng, plan_for) if any(s.closed_loop for s in specs) else None
@@ -148,60 +137,6 @@ def _global_row(cfg: ExperimentConfig, plan: GlobalPlan) -> tuple[dict, dict]:
         row.update(dict.fromkeys(METRIC_NAMES, np.nan))
     artifact = {"path": plan.path, "key_points": plan.key_points, "control_points": plan.control_points}
     return row, artifact
-
-
-@dataclass
-class EpisodeSetup:
-    """The world of one trial as every closed-loop algorithm meets it."""
-
-    world: World
-    start: RobotState
-    goal: np.ndarray
-    geodesic: np.ndarray
-    fields: WorldFields
-
-    def world_artifact(self) -> dict:
-        ys, xs = np.nonzero(self.world.unknown)
-        return {"unknown_cells": np.column_stack([xs, ys]).astype(float),
-                "pedestrian_segments": np.array([[*p.a, *p.b, p.radius] for p in self.world.pedestrians]
-                                                ).reshape(-1, 5)}
-
-
-def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, rng: np.random.Generator,
-                        plan_for) -> EpisodeSetup:
-    pert = sc.perturbation
-    goal = np.array(grid.cell_to_world(sc.goal))
-    start_xy = np.array(grid.cell_to_world(sc.start))
-    base_heading = (np.radians(sc.start_heading_deg) if sc.start_heading_deg is not None
-                    else float(np.arctan2(*(goal - start_xy)[::-1])))
-    heading = base_heading + np.radians(rng.uniform(-pert.heading_deg, pert.heading_deg))
-    peds = []
-    reference = None
-    for pc in sc.pedestrians:
-        speed = pc.speed * (1 + rng.uniform(-pert.pedestrian_speed_frac, pert.pedestrian_speed_frac))
-        jitter = rng.uniform(-pert.pedestrian_offset_s, pert.pedestrian_offset_s)
-        offset = pc.offset_s + jitter
-        if pc.sync:
-            if reference is None:
-                reference = plan_for("improved_astar")
-            offset += _sync_offset(pc, speed, reference.path, cfg.guidance.sync_speed)
-        peds.append(Pedestrian(pc.a, pc.b, speed, pc.radius, pc.mode, offset))
-    unknown = unknown_mask(grid, sc, cfg.source, sc.name)
-    world = World(grid, unknown, tuple(peds))
-    geodesic = geodesic_to_goal(grid, sc.goal)
-    return EpisodeSetup(world, RobotState(float(start_xy[0]), float(start_xy[1]), float(heading)), goal, geodesic,
-                        WorldFields.build(world, cfg.simulation))
-
-
-def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:
-    """Walk offset that puts the pedestrian at its segment middle when the robot passes nearby."""
-    mid = (np.asarray(pc.a) + np.asarray(pc.b)) / 2
-    if len(path) < 2 or speed <= 0:
-        return 0.0
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
-    meet = arc[int(np.argmin(np.hypot(*(path - mid).T)))] / sync_speed
-    half = np.hypot(*(np.asarray(pc.b) - np.asarray(pc.a))) / 2
-    return half / speed - meet
 
 
 def guidance_waypoints(cfg: ExperimentConfig, spec, plan_for, grid: GridMap) -> np.ndarray | None:

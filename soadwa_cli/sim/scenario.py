@@ -1,0 +1,256 @@
+"""The world of a trial: the scenario's map, its unknown obstacles, the pedestrians and the fields
+an episode starts from, all set up here (the runner asks, the episode receives).
+
+Per-scenario cache. On a fixed map (a map file) everything but the trial's own draws (start
+heading, pedestrian speeds and offsets) depends only on the scenario, so each process keeps, in a
+small bounded LRU (:class:`ScenarioCache`, one per process: :data:`CACHE`):
+
+* the map as read from its file, keyed by the file's path, size and modification time and the
+  map settings (resolution, unknown_as, threshold);
+* the unknown-obstacle mask, keyed by the map and the rectangles;
+* the two distance fields (:class:`~soadwa_cli.sim.episode.WorldFields`), keyed by the map, the
+  rectangles and the field subdivision;
+* the geodesic distance to the goal, keyed by the map and the goal cell (problem sets vary it);
+* the global plans, keyed by the map, start, goal, method and every planner setting.
+
+Keys are contents, never object identities, so repeated or resumed runs in one process get the
+same values as a fresh process. Random maps are drawn anew for every trial and nothing of them is
+cached. A cached value is shared by the trials: nothing may write into it (episodes copy the
+planner's field before lowering it).
+
+Planning time stays honest: a cached :class:`~soadwa_cli.global_planning.GlobalPlan` carries the
+CPU time measured when it was computed (``GlobalPlan.time_s``), and every trial that uses it
+reports that time as its global planning time, as if it had planned again (the planners are
+deterministic: the plan itself would be the same).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any, Callable, Hashable
+
+import numpy as np
+
+from soadwa_cli.errors import InputError
+from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, map_file_path
+from soadwa_cli.global_planning import GlobalPlan, plan_global
+from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.random_maps import random_map
+from soadwa_cli.robot import RobotState
+from soadwa_cli.sim.episode import WorldFields, geodesic_to_goal
+from soadwa_cli.sim.world import Pedestrian, World
+
+
+class ScenarioCache:
+    """A least-recently-used cache with a bound on entries and on the bytes of numpy arrays held.
+
+    Values are computed by the caller's function on a miss; a value larger than the whole byte
+    budget is returned but not kept."""
+
+    def __init__(self, max_entries: int = 256, max_bytes: int = 256 << 20):
+        self.max_entries = max_entries
+        self.max_bytes = max_bytes
+        self._items: OrderedDict[Hashable, tuple[Any, int]] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()  # a worker may run trials in threads (Dask)
+        self.hits = self.misses = 0
+
+    def get(self, key: Hashable, compute: Callable[[], Any]) -> Any:
+        with self._lock:
+            if key in self._items:
+                self._items.move_to_end(key)
+                self.hits += 1
+                return self._items[key][0]
+        value = compute()  # outside the lock: may take seconds, and may raise (nothing stored then)
+        size = _nbytes(value)
+        with self._lock:
+            self.misses += 1
+            if size > self.max_bytes or key in self._items:
+                return self._items[key][0] if key in self._items else value
+            self._items[key] = (value, size)
+            self._bytes += size
+            while len(self._items) > self.max_entries or self._bytes > self.max_bytes:
+                _, (_, dropped) = self._items.popitem(last=False)
+                self._bytes -= dropped
+        return value
+
+    def peek(self, key: Hashable) -> Any:
+        """The value kept under `key`, or None (no effect on the order)."""
+        with self._lock:
+            item = self._items.get(key)
+            return None if item is None else item[0]
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+            self._bytes = 0
+            self.hits = self.misses = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+
+def _nbytes(value: Any) -> int:
+    """The bytes of the numpy arrays a cached value holds (the rest is small)."""
+    if isinstance(value, np.ndarray):
+        return value.nbytes
+    if isinstance(value, GridMap):
+        return value.occupancy.nbytes * (1 if value.unmapped is None else 2)
+    if isinstance(value, WorldFields):
+        return sum(getattr(f, "table", np.empty(0)).nbytes for f in (value.truth, value.known))
+    if isinstance(value, GlobalPlan):
+        return value.path.nbytes + value.key_points.nbytes + value.control_points.nbytes
+    return 0
+
+
+CACHE = ScenarioCache()  # this process's (each worker process has its own)
+
+
+# ----------------------------------------------------------------------------- maps
+
+def _map_key(cfg: ExperimentConfig, sc: ScenarioConfig) -> tuple:
+    """What a fixed map's content depends on: its file (path, size, modification time) and settings."""
+    path = map_file_path(cfg, sc.map)
+    try:
+        stat = os.stat(path)
+        stamp = (stat.st_size, stat.st_mtime_ns)
+    except OSError:
+        stamp = None  # load_scenario_map reports it
+    return str(path), stamp, sc.map.resolution, sc.map.unknown_as, sc.map.threshold
+
+
+def read_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
+    """The fixed map of a scenario (file maps only), read from its file (not cached)."""
+    path = map_file_path(cfg, sc.map)
+    if not path.is_file():
+        raise InputError(f"map file '{sc.map.file}' not found (scenario '{sc.name}', key 'map.file')",
+                         source=cfg.source)
+    try:
+        return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as,
+                        threshold=sc.map.threshold)
+    except InputError as exc:  # name the config key that points at the bad file, too
+        raise InputError(f"{exc} (scenario '{sc.name}', key 'map.file' of {cfg.source})") from None
+    except MemoryError:
+        raise InputError(f"not enough memory to read the map (scenario '{sc.name}', key 'map.file' of "
+                         f"{cfg.source})", source=str(path)) from None
+
+
+def load_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
+    """The fixed map of a scenario (file maps only), from this process's cache."""
+    return CACHE.get(("map", _map_key(cfg, sc)), lambda: read_scenario_map(cfg, sc))
+
+
+def scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig, rng: np.random.Generator) -> GridMap:
+    """The map of a trial: a random map drawn from `rng`, or the scenario's fixed map (cached)."""
+    if sc.map.random is not None:
+        r = sc.map.random
+        return random_map(r.width, r.height, r.obstacles, sc.start, sc.goal, rng, clearance=cfg.robot.radius_m,
+                          resolution=sc.map.cell_size, name=f"random_{r.width}x{r.height}_{r.obstacles}")
+    return load_scenario_map(cfg, sc)
+
+
+def unknown_mask(grid: GridMap, sc: ScenarioConfig, source: str, where: str) -> np.ndarray:
+    """bool [y, x] of the scenario's unknown obstacle cells (rectangles, inclusive)."""
+    mask = np.zeros_like(grid.occupancy)
+    for i, (x0, y0, x1, y1) in enumerate(sc.unknown_obstacles):
+        if not (grid.in_bounds((x0, y0)) and grid.in_bounds((x1, y1))) or x1 < x0 or y1 < y0:
+            raise InputError(f"{where}.unknown_obstacles[{i}]: rectangle {[x0, y0, x1, y1]} is not a rectangle "
+                             f"inside the {grid.width} x {grid.height} map", source=source)
+        mask[y0:y1 + 1, x0:x1 + 1] = True
+    return mask & ~grid.occupancy
+
+
+def _fixed_key(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap) -> tuple | None:
+    """The cache key of the fixed map `grid` of `sc`, or None when `grid` is not that cached map
+    (a random map, or a map the caller made itself: then nothing is cached)."""
+    if sc.map.random is not None:
+        return None
+    key = _map_key(cfg, sc)
+    return key if CACHE.peek(("map", key)) is grid else None
+
+
+def global_plan(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method: str,
+                gp: GlobalPlannerConfig) -> GlobalPlan:
+    """The global plan of `method` with settings `gp` from the trial's start to its goal; cached on
+    fixed maps, with the CPU time measured when it was planned (see the module docstring)."""
+    def plan() -> GlobalPlan:
+        return plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
+                           gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
+                           pruning=gp.pruning, smoothing=gp.smoothing,
+                           min_turning_radius=cfg.metrics.min_turning_radius_m)
+
+    key = _fixed_key(cfg, sc, grid)
+    if key is None:
+        return plan()
+    return CACHE.get(("plan", key, tuple(sc.start), tuple(sc.goal), method, gp, cfg.robot.radius_m,
+                      cfg.metrics.min_turning_radius_m), plan)
+
+
+# ----------------------------------------------------------------------------- the episode's world
+
+@dataclass
+class EpisodeSetup:
+    """The world of one trial as every closed-loop algorithm meets it."""
+
+    world: World
+    start: RobotState
+    goal: np.ndarray
+    geodesic: np.ndarray
+    fields: WorldFields
+
+    def world_artifact(self) -> dict:
+        ys, xs = np.nonzero(self.world.unknown)
+        return {"unknown_cells": np.column_stack([xs, ys]).astype(float),
+                "pedestrian_segments": np.array([[*p.a, *p.b, p.radius] for p in self.world.pedestrians]
+                                                ).reshape(-1, 5)}
+
+
+def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, rng: np.random.Generator,
+                        plan_for) -> EpisodeSetup:
+    """The trial's world on `grid`: its draws from `rng` (start heading, then each pedestrian's
+    speed and walk offset, in this order), the unknown cells, the distance fields and the geodesic
+    distance to the goal (the last three from the cache on the scenario's fixed map)."""
+    pert = sc.perturbation
+    goal = np.array(grid.cell_to_world(sc.goal))
+    start_xy = np.array(grid.cell_to_world(sc.start))
+    base_heading = (np.radians(sc.start_heading_deg) if sc.start_heading_deg is not None
+                    else float(np.arctan2(*(goal - start_xy)[::-1])))
+    heading = base_heading + np.radians(rng.uniform(-pert.heading_deg, pert.heading_deg))
+    peds = []
+    reference = None
+    for pc in sc.pedestrians:
+        speed = pc.speed * (1 + rng.uniform(-pert.pedestrian_speed_frac, pert.pedestrian_speed_frac))
+        jitter = rng.uniform(-pert.pedestrian_offset_s, pert.pedestrian_offset_s)
+        offset = pc.offset_s + jitter
+        if pc.sync:
+            if reference is None:
+                reference = plan_for("improved_astar")
+            offset += _sync_offset(pc, speed, reference.path, cfg.guidance.sync_speed)
+        peds.append(Pedestrian(pc.a, pc.b, speed, pc.radius, pc.mode, offset))
+    key = _fixed_key(cfg, sc, grid)
+    rects = tuple(tuple(r) for r in sc.unknown_obstacles)
+
+    def cached(what: tuple, compute):
+        return compute() if key is None else CACHE.get((*what[:1], key, *what[1:]), compute)
+
+    unknown = cached(("unknown", rects), lambda: unknown_mask(grid, sc, cfg.source, sc.name))
+    world = World(grid, unknown, tuple(peds))
+    geodesic = cached(("geodesic", tuple(sc.goal)), lambda: geodesic_to_goal(grid, sc.goal))
+    fields = cached(("fields", rects, cfg.simulation.field_subdivision), lambda: WorldFields.build(world, cfg.simulation))
+    return EpisodeSetup(world, RobotState(float(start_xy[0]), float(start_xy[1]), float(heading)), goal, geodesic,
+                        fields)
+
+
+def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:
+    """Walk offset that puts the pedestrian at its segment middle when the robot passes nearby."""
+    mid = (np.asarray(pc.a) + np.asarray(pc.b)) / 2
+    if len(path) < 2 or speed <= 0:
+        return 0.0
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    meet = arc[int(np.argmin(np.hypot(*(path - mid).T)))] / sync_speed
+    half = np.hypot(*(np.asarray(pc.b) - np.asarray(pc.a))) / 2
+    return half / speed - meet
