@@ -20,7 +20,8 @@ results are the same (timing columns aside). Trials are submitted through
 from __future__ import annotations
 
 import logging
-from concurrent.futures import FIRST_COMPLETED, Executor, wait
+import os
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator
@@ -32,6 +33,23 @@ IN_FLIGHT_PER_WORKER = 4
 CLUSTER_EXTRA = "pip install 'soadwa[cluster]'"
 CONNECT_TIMEOUT_S = 20
 WAIT_FOR_WORKERS_S = 120
+
+
+class InProcessExecutor(Executor):
+    """Runs each task at submit time in this process (workers=1, and easy debugging)."""
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except Exception as exc:  # delivered through the future, like a pool would (not interrupts)
+            fut.set_exception(exc)
+        return fut
+
+
+def default_workers() -> int:
+    """The CPUs this process may run on (at least 1)."""
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 
 
 def in_flight_limit(workers: int | None) -> int:
@@ -126,8 +144,6 @@ def open_executor(kind: str = "local", workers: int | None = None, scheduler: st
     every worker runs our soadwa version, and closes what it opened at the end. Bad options, a
     missing extra or a scheduler that cannot be reached raise :class:`InputError`.
     """
-    from soadwa_cli.experiments.runner import default_workers
-
     check_executor_options(kind, scheduler, workers)
     if kind == "local":
         n = default_workers() if workers is None else workers
@@ -191,8 +207,6 @@ def check_worker_versions(client, where: str) -> None:
 
 def describe_executor(executor: Executor | None, workers: int | None) -> dict:
     """What the manifest records about where the trials ran."""
-    from soadwa_cli.experiments.runner import InProcessExecutor, default_workers
-
     if executor is None:
         n = default_workers() if workers is None else workers
         return {"kind": "local", "workers": n, "pool": "in-process" if n <= 1 else "processes"}

@@ -20,7 +20,7 @@ import os
 import signal
 import threading
 import time
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -39,7 +39,7 @@ from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the pl
 from soadwa_cli.experiments.checkpoint import normalise_row
 from soadwa_cli.experiments.problem_sets import endpoint_fields, trial_problem, with_length_ratio
 from soadwa_cli.experiments.plugins import PluginRef, make_local_planner, plan_with_plugin
-from soadwa_cli.experiments.executors import in_flight_limit, iter_results
+from soadwa_cli.experiments.executors import InProcessExecutor, default_workers, in_flight_limit, iter_results
 
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
@@ -209,22 +209,6 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
     if world.pedestrians:
         artifact["pedestrians"] = np.stack([world.pedestrian_states(t)[0] for t in ep.times[::5]])
     return row, artifact
-
-
-class InProcessExecutor(Executor):
-    """Runs each task at submit time in this process (workers=1, and easy debugging)."""
-
-    def submit(self, fn, /, *args, **kwargs) -> Future:
-        fut: Future = Future()
-        try:
-            fut.set_result(fn(*args, **kwargs))
-        except Exception as exc:  # delivered through the future, like a pool would (not interrupts)
-            fut.set_exception(exc)
-        return fut
-
-
-def default_workers() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 
 
 PARENT_POLL_S = 0.5
