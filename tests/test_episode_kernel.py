@@ -216,11 +216,12 @@ def _room_with_unknown():
     return World(GridMap(occ), unknown)
 
 
-@pytest.mark.parametrize("case", ["pedestrian", "wall", "stuck", "timeout", "waypoints", "tiled"])
+@pytest.mark.parametrize("case", ["pedestrian", "wall", "stuck", "timeout", "long", "waypoints", "tiled"])
 def test_every_ending_is_the_same_compiled(monkeypatch, case):
     """Collision with a pedestrian (the real DWA in a corridor) or a wall, stuck, timeout; the
     waypoint guidance among revealed cells; and the known field in tiles (the guidance then runs
-    its Python update), or the true field too (the whole reference loop)."""
+    its Python update), or the true field too (the whole reference loop). "long" turns on the spot
+    for 5000 steps (beyond the compiled loop's first allocation)."""
     dwa = DWAPlanner(RobotConfig(), DWAConfig(), ("heading", "velocity", "clearance"))
     sim, fields = SimulationConfig(), None
     start = RobotState(2.0, 1.0, 0.0)
@@ -239,6 +240,10 @@ def test_every_ending_is_the_same_compiled(monkeypatch, case):
         planner = FixedCommand(0.0, 1.0) if case == "stuck" else dwa
         sim = SimulationConfig(stuck_time_s=2.0) if case == "stuck" else SimulationConfig(max_time_s=1.0)
         expected = case
+    elif case == "long":
+        grid = GridMap(np.zeros((20, 20), bool))
+        world, goal, planner = World(grid, np.zeros_like(grid.occupancy)), np.array([18.0, 18.0]), FixedCommand(0.0, 0.5)
+        sim, expected = SimulationConfig(max_time_s=500.0, stuck_time_s=1000.0), "timeout"
     else:
         world, goal, planner, expected = _room_with_unknown(), np.array([21.0, 6.0]), dwa, "reached"
         start = RobotState(2.0, 6.0, 0.0)
@@ -254,6 +259,8 @@ def test_every_ending_is_the_same_compiled(monkeypatch, case):
     ref, com = _both(monkeypatch, run)
     _compare_episodes(ref, com)
     assert ref.outcome.value == expected, ref.reason
+    if case == "long":
+        assert ref.steps == 5000
     if case == "tiled":  # the true field in tiles too: the reference loop, the same episode
         _compare_episodes(ref, run(WorldFields(DistanceField(world.truth, world.truth.occupancy, 10, tile=64),
                                                fields.known)))

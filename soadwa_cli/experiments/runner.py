@@ -207,7 +207,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         artifact["path"] = global_path
         artifact["waypoints"] = guidance.points
     if world.pedestrians:
-        artifact["pedestrians"] = np.stack([world.pedestrian_states(t)[0] for t in ep.times[::5]])
+        artifact["pedestrians"] = world.crowd.states_at(ep.times[::5])[0]  # = states(t) for each t, at once
     return row, artifact
 
 

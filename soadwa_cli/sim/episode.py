@@ -285,8 +285,8 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     called from here once a step. The same trajectory, counters, outcome and reason (tested);
     local planning time covers the same work (sensing, guidance and the DWA step).
 
-    The episode's arrays are allocated once for the longest episode and written row by row; the
-    kernels get everything they need as arrays prepared here, so a step makes no numpy call.
+    The episode's arrays are allocated ahead (grown by doubling) and written row by row by the
+    kernels, which get everything they need as arrays prepared here: a step makes no numpy call.
     """
     from soadwa_cli.sim import episode_kernel as ek
 
@@ -325,10 +325,8 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     ped_reach = ped_radius + radius
     ped_gaps = np.empty(len(ped_radius))
     max_steps = int(np.ceil(sim.max_time_s / dt))
-    poses = np.empty((max_steps + 1, 3))
-    vels = np.empty((max_steps + 1, 2))
-    times = np.empty(max_steps + 1)
-    clear = np.empty(max_steps + 1)
+    size = min(max_steps + 1, 4096)  # rows; doubled when an episode runs longer (max_time_s has no bound)
+    poses, vels, times, clear = np.empty((size, 3)), np.empty((size, 2)), np.empty(size), np.empty(size)
     poses[0] = start.x, start.y, start.theta
     times[0] = 0.0
     clear[0] = _start_gap(truth_field, peds_now, ped_radius, start.x, start.y, radius)
@@ -386,6 +384,10 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
             peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
         else:
             peds_next = peds_now
+        if k >= size:
+            size = min(2 * size, max_steps + 1)
+            poses, vels, times, clear = (np.concatenate([a, np.empty((size - len(a),) + a.shape[1:])])
+                                         for a in (poses, vels, times, clear))
         status, hit = ek.advance(k, float(decision.v), float(decision.omega), par, st, truth_table, truth_occ,
                                  t_width, t_height, bounds, peds_now, peds_next, ped_reach, ped_gaps, geodesic,
                                  poses, vels, times, clear)
