@@ -71,16 +71,21 @@ def reveal(x, y, cells_xs, cells_ys, starts, blocks_x, block, test_all, width, h
     order (by y, then x), marked in `revealed` [y, x].
 
     The candidates are those of ``CellIndex.within`` over the window of ``Sensor._bounds`` (every
-    cell when `test_all`), tested by the square-to-centre distance of ``Sensor.window``.
+    cell when `test_all`), tested by the square-to-centre distance of ``Sensor.window``. They come
+    block row by block row, the blocks of a row from left to right and each block's cells in
+    row-major order, so the cells of one map row come in increasing x: a stable counting sort by
+    row gives the reference's lexsort order without a comparison sort.
     """
     n = cells_xs.shape[0]
     half = res / 2
     r2 = range_m ** 2
-    keys = np.empty(n, dtype=np.int64)
+    found = np.empty(n, dtype=np.int64)  # indices into cells_xs / cells_ys, in candidate order
     m = 0
     if test_all:
         for i in range(n):
-            m = _test_cell(cells_xs[i], cells_ys[i], x, y, ox, oy, res, half, r2, revealed, width, keys, m)
+            if _in_range(cells_xs[i], cells_ys[i], x, y, ox, oy, res, half, r2, revealed):
+                found[m] = i
+                m += 1
     else:
         r = range_m + res  # Sensor._bounds
         x0 = min(max(int(math.floor((x - r - ox) / res)), 0), width)
@@ -91,25 +96,37 @@ def reveal(x, y, cells_xs, cells_ys, starts, blocks_x, block, test_all, width, h
             bx0, bx1 = x0 // block, (x1 - 1) // block
             for by in range(y0 // block, (y1 - 1) // block + 1):
                 for i in range(starts[by * blocks_x + bx0], starts[by * blocks_x + bx1 + 1]):
-                    m = _test_cell(cells_xs[i], cells_ys[i], x, y, ox, oy, res, half, r2, revealed, width, keys, m)
-    keys = np.sort(keys[:m])  # row-major (the reference's lexsort; the keys are distinct)
+                    if _in_range(cells_xs[i], cells_ys[i], x, y, ox, oy, res, half, r2, revealed):
+                        found[m] = i
+                        m += 1
     out = np.empty((m, 2), dtype=np.int64)
-    for i in range(m):
-        cy, cx = keys[i] // width, keys[i] % width
-        out[i, 0], out[i, 1] = cx, cy
+    if m == 0:
+        return out
+    lo, hi = cells_ys[found[0]], cells_ys[found[0]]
+    for j in range(m):
+        lo = min(lo, cells_ys[found[j]])
+        hi = max(hi, cells_ys[found[j]])
+    slot = np.zeros(hi - lo + 2, dtype=np.int64)  # counting sort by row: first the counts ...
+    for j in range(m):
+        slot[cells_ys[found[j]] - lo + 1] += 1
+    for r in range(1, slot.shape[0]):  # ... then each row's first slot
+        slot[r] += slot[r - 1]
+    for j in range(m):
+        i = found[j]
+        cx, cy = cells_xs[i], cells_ys[i]
+        pos = slot[cy - lo]
+        slot[cy - lo] += 1
+        out[pos, 0], out[pos, 1] = cx, cy
         revealed[cy, cx] = True
     return out
 
 
 @njit(cache=True, inline="always")
-def _test_cell(cx, cy, x, y, ox, oy, res, half, r2, revealed, width, keys, m):
-    """Sensor.sense's test of one unknown cell; appends its row-major key when newly in range."""
+def _in_range(cx, cy, x, y, ox, oy, res, half, r2, revealed):
+    """Sensor.sense's test of one unknown cell: newly in range?"""
     dx = max(abs(ox + cx * res - x) - half, 0.0)
     dy = max(abs(oy + cy * res - y) - half, 0.0)
-    if dy ** 2 + dx ** 2 <= r2 and not revealed[cy, cx]:
-        keys[m] = cy * width + cx
-        m += 1
-    return m
+    return dy ** 2 + dx ** 2 <= r2 and not revealed[cy, cx]
 
 
 @njit(cache=True)
