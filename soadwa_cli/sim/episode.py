@@ -12,6 +12,11 @@ Every control period dt:
 
 "Stuck" means the geodesic distance to the goal (on the known map) has not dropped by
 ``stuck_progress_m`` within ``stuck_time_s``.
+
+Two implementations of the loop give the same episodes (tested): the numpy reference
+(:func:`_run_episode_reference`) and the compiled loop (:func:`_run_episode_compiled`, kernels in
+:mod:`soadwa_cli.sim.episode_kernel`: sensing, waypoint guidance and everything after the DWA
+decision in one call a step), used whenever :func:`soadwa_cli.accel.loop_compiled` allows it.
 """
 
 from __future__ import annotations
