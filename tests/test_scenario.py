@@ -133,7 +133,23 @@ def test_the_cache_is_a_bounded_lru():
     cache.get("d", lambda: make(600))
     cache.get("e", lambda: make(600))  # 1200 bytes > 1000: d goes
     assert cache.peek("d") is None and cache.peek("e") is not None
+    assert cache.get("g", lambda: make(1), keep=lambda v: False) is not None and cache.peek("g") is None
     with pytest.raises(ZeroDivisionError):
         cache.get("f", lambda: 1 / 0)
     assert cache.peek("f") is None  # a failure is not kept
-    assert made == [10, 10, 10, 2000, 600, 600]
+    assert made == [10, 10, 10, 2000, 600, 600, 1]
+
+
+def test_fields_in_tiles_are_not_kept(monkeypatch):
+    """A large map's fields are tiles built as episodes reach them: never cached (memory)."""
+    from soadwa_cli.grids import distance_field
+
+    monkeypatch.setattr(distance_field, "DENSE_MAX_SUBCELLS", 1000)  # every field in tiles
+    cfg = load_config("table5_soa_dwa")
+    sc = next(s for s in cfg.scenarios if s.name == "s1_static_unknown")
+    grid = scenario.scenario_map(cfg, sc, np.random.default_rng(0))
+    plan = scenario.global_plan(cfg, sc, grid, "improved_astar", cfg.global_planner)
+    a = scenario.build_episode_setup(cfg, sc, grid, np.random.default_rng(0), lambda m: plan)
+    b = scenario.build_episode_setup(cfg, sc, grid, np.random.default_rng(0), lambda m: plan)
+    assert a.fields.known._tiles is not None and b.fields is not a.fields
+    assert b.geodesic is a.geodesic and b.world.unknown is a.world.unknown  # the rest is kept

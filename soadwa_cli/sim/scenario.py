@@ -9,7 +9,7 @@ small bounded LRU (:class:`ScenarioCache`, one per process: :data:`CACHE`):
   map settings (resolution, unknown_as, threshold);
 * the unknown-obstacle mask, keyed by the map and the rectangles;
 * the two distance fields (:class:`~soadwa_cli.sim.episode.WorldFields`), keyed by the map, the
-  rectangles and the field subdivision;
+  rectangles and the field subdivision (when each is one table; fields in tiles are not kept);
 * the geodesic distance to the goal, keyed by the map and the goal cell (problem sets vary it);
 * the global plans, keyed by the map, start, goal, method and every planner setting.
 
@@ -59,16 +59,20 @@ class ScenarioCache:
         self._lock = threading.Lock()  # a worker may run trials in threads (Dask)
         self.hits = self.misses = 0
 
-    def get(self, key: Hashable, compute: Callable[[], Any]) -> Any:
+    def get(self, key: Hashable, compute: Callable[[], Any], keep: Callable[[Any], bool] | None = None) -> Any:
+        """The value under `key`, computed by `compute` on a miss and then kept (unless `keep`
+        says no for that value)."""
         with self._lock:
             if key in self._items:
                 self._items.move_to_end(key)
                 self.hits += 1
                 return self._items[key][0]
+            self.misses += 1
         value = compute()  # outside the lock: may take seconds, and may raise (nothing stored then)
+        if keep is not None and not keep(value):
+            return value
         size = _nbytes(value)
         with self._lock:
-            self.misses += 1
             if size > self.max_bytes or key in self._items:
                 return self._items[key][0] if key in self._items else value
             self._items[key] = (value, size)
@@ -101,7 +105,7 @@ def _nbytes(value: Any) -> int:
     if isinstance(value, GridMap):
         return value.occupancy.nbytes * (1 if value.unmapped is None else 2)
     if isinstance(value, WorldFields):
-        return sum(getattr(f, "table", np.empty(0)).nbytes for f in (value.truth, value.known))
+        return value.truth.table.nbytes + value.known.table.nbytes  # dense fields only (see build_episode_setup)
     if isinstance(value, GlobalPlan):
         return value.path.nbytes + value.key_points.nbytes + value.control_points.nbytes
     return 0
@@ -234,13 +238,16 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
     key = _fixed_key(cfg, sc, grid)
     rects = tuple(tuple(r) for r in sc.unknown_obstacles)
 
-    def cached(what: tuple, compute):
-        return compute() if key is None else CACHE.get((*what[:1], key, *what[1:]), compute)
+    def cached(what: tuple, compute, keep=None):
+        return compute() if key is None else CACHE.get((*what[:1], key, *what[1:]), compute, keep)
 
     unknown = cached(("unknown", rects), lambda: unknown_mask(grid, sc, cfg.source, sc.name))
     world = World(grid, unknown, tuple(peds))
     geodesic = cached(("geodesic", tuple(sc.goal)), lambda: geodesic_to_goal(grid, sc.goal))
-    fields = cached(("fields", rects, cfg.simulation.field_subdivision), lambda: WorldFields.build(world, cfg.simulation))
+    # Fields in tiles (large maps) are not kept: their tiles are built as episodes reach them, and
+    # a cached one would hold every tile any trial has touched.
+    fields = cached(("fields", rects, cfg.simulation.field_subdivision), lambda: WorldFields.build(world, cfg.simulation),
+                    keep=lambda f: f.truth._tiles is None and f.known._tiles is None)
     return EpisodeSetup(world, RobotState(float(start_xy[0]), float(start_xy[1]), float(heading)), goal, geodesic,
                         fields)
 
