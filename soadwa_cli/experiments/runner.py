@@ -95,7 +95,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
 
     def plan_for(method: str, gp: GlobalPlannerConfig | None = None) -> GlobalPlan:
         """The global plan of `method` with settings `gp` (default: the config's), planned once a
-        trial (once per process and scenario on a fixed map, see sim/scenario.py)."""
+        trial (a built-in planner's once per process and scenario on a fixed map, see sim/scenario.py)."""
         gp = cfg.global_planner if gp is None else gp
         if (method, gp) not in plans and isinstance(method, PluginRef):  # a global planner plugin
             plans[method, gp] = plan_with_plugin(method, grid, sc.start, sc.goal, cfg.robot,

@@ -11,7 +11,9 @@ small bounded LRU (:class:`ScenarioCache`, one per process: :data:`CACHE`):
 * the two distance fields (:class:`~soadwa_cli.sim.episode.WorldFields`), keyed by the map, the
   rectangles and the field subdivision (when each is one table; fields in tiles are not kept);
 * the geodesic distance to the goal, keyed by the map and the goal cell (problem sets vary it);
-* the global plans, keyed by the map, start, goal, method and every planner setting.
+* the global plans of the built-in planners, keyed by the map, start, goal, method and every
+  planner setting (a planner plugin's plans are not kept: soadwa cannot know they are
+  deterministic).
 
 Keys are contents, never object identities, so repeated or resumed runs in one process get the
 same values as a fresh process. Random maps are drawn anew for every trial and nothing of them is
