@@ -12,6 +12,11 @@ Every control period dt:
 
 "Stuck" means the geodesic distance to the goal (on the known map) has not dropped by
 ``stuck_progress_m`` within ``stuck_time_s``.
+
+Two implementations of the loop give the same episodes (tested): the numpy reference
+(:func:`_run_episode_reference`) and the compiled loop (:func:`_run_episode_compiled`, kernels in
+:mod:`soadwa_cli.sim.episode_kernel`: sensing, waypoint guidance and everything after the DWA
+decision in one call a step), used whenever :func:`soadwa_cli.accel.loop_compiled` allows it.
 """
 
 from __future__ import annotations
@@ -25,13 +30,15 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from soadwa_cli import accel
 from soadwa_cli.accel import kernels, use_compiled
 from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
+from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
-from soadwa_cli.sim.world import CrowdTimeline, Sensor, World, WorldView
+from soadwa_cli.sim.world import CellIndex, CrowdTimeline, Sensor, World, WorldView
 
 
 class Outcome(str, Enum):
@@ -143,19 +150,33 @@ class WorldFields:
 def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
                 sim: SimulationConfig, geodesic: np.ndarray | None = None,
                 fields: WorldFields | None = None) -> Episode:
-    """Drive from `start` to `goal` under `planner` and `guidance`; a pure function of its inputs."""
+    """Drive from `start` to `goal` under `planner` and `guidance`; a pure function of its inputs.
+
+    With the loop kernels (:func:`soadwa_cli.accel.loop_compiled`) and a true-obstacle field held
+    in one table (every map whose coarse field has at most ``DENSE_MAX_SUBCELLS`` sub-cells), the
+    loop runs :func:`_run_episode_compiled`: the same episode, with everything but the DWA step
+    in the kernels of :mod:`soadwa_cli.sim.episode_kernel`.
+    """
+    fields = fields if fields is not None else WorldFields.build(world, sim)
+    goal = np.asarray(goal, float)
+    if geodesic is None:
+        geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
+    if accel.loop_compiled() and _dense_table(fields.truth) is not None:
+        return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields)
+    return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields)
+
+
+def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
+                           sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields) -> Episode:
+    """The loop of :func:`run_episode` in numpy (the reference of the compiled loop)."""
     robot = planner.robot
     dt = planner.config.dt
     radius = robot.radius_m
     truth = world.truth
-    fields = fields if fields is not None else WorldFields.build(world, sim)
     truth_field = fields.truth
     field_err = 2 * truth_field.h  # the look-up's error bound, with room to spare
     sensor = Sensor(sim.sensor_range_m)
     view = WorldView(world.known)
-    goal = np.asarray(goal, float)
-    if geodesic is None:
-        geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
 
     local_time = 0.0
     t0 = time.thread_time()
@@ -245,4 +266,150 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
             break
     vels.append([state.v, state.omega])
     return Episode(outcome, reason, np.array(poses), np.array(vels), np.array(times), np.array(clear),
+                   local_time, braking, scored, excluded_speed, excluded_yaw)
+
+
+def _dense_table(field: DistanceField) -> np.ndarray | None:
+    """The field's whole table when it is held as one (not in tiles), else None."""
+    return field.table if field._tiles is None else None
+
+
+def _start_gap(truth_field: DistanceField, peds_now: np.ndarray, ped_radius: np.ndarray, x: float, y: float,
+               radius: float) -> float:
+    """The clearance at the start pose (as the reference loop computes it)."""
+    gap0 = truth_field.at(x, y) - radius
+    if len(peds_now):
+        gap0 = min(gap0, float((np.hypot(*(peds_now - [x, y]).T) - ped_radius - radius).min()))
+    return gap0
+
+
+def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
+                          sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields) -> Episode:
+    """:func:`_run_episode_reference` with the sensing, the waypoint guidance and everything after
+    the DWA decision in kernels (:mod:`soadwa_cli.sim.episode_kernel`); ``planner.plan`` is still
+    called from here once a step. The same trajectory, counters, outcome and reason (tested);
+    local planning time covers the same work (sensing, guidance and the DWA step).
+
+    The episode's arrays are allocated ahead (grown by doubling) and written row by row by the
+    kernels, which get everything they need as arrays prepared here: a step makes no numpy call.
+    """
+    from soadwa_cli.sim import episode_kernel as ek
+
+    dt = planner.config.dt
+    radius = planner.robot.radius_m
+    truth, known = world.truth, world.known
+    truth_field = fields.truth
+    range_m = float(sim.sensor_range_m)
+    # the unknown cells, for the sensing kernel
+    view = WorldView(known)
+    revealed = view.revealed
+    index = world.unknown_cells
+    unseen = world.unknown_count  # unknown cells not revealed yet
+    test_all = len(index) <= CellIndex.BLOCK
+    cells_xs, cells_ys = index.xs.astype(np.int64), index.ys.astype(np.int64)
+    starts = np.asarray(index.starts, dtype=np.int64)
+    blocks_x, width, height = index.blocks_x, known.width, known.height
+    ox, oy = (float(v) for v in known.origin)
+    res = float(known.resolution)
+
+    local_time = 0.0
+    t0 = time.thread_time()
+    static_field = fields.known.copy()  # what the planner knows; lowered as the sensor reveals cells
+    if unseen:
+        cells = ek.reveal(start.x, start.y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all, width,
+                          height, ox, oy, res, range_m, revealed)
+        if len(cells):
+            unseen -= len(cells)
+            static_field.add_cells(cells)
+    local_time += time.thread_time() - t0
+
+    timeline = CrowdTimeline(world.crowd, dt)
+    peds_now, peds_vel = timeline.at(0)
+    crowd = len(peds_now) > 0
+    ped_radius = np.ascontiguousarray(world.crowd.radius, dtype=float)
+    ped_reach = ped_radius + radius
+    ped_gaps = np.empty(len(ped_radius))
+    max_steps = int(np.ceil(sim.max_time_s / dt))
+    size = min(max_steps + 1, 4096)  # rows; doubled when an episode runs longer (max_time_s has no bound)
+    poses, vels, times, clear = np.empty((size, 3)), np.empty((size, 2)), np.empty(size), np.empty(size)
+    poses[0] = start.x, start.y, start.theta
+    times[0] = 0.0
+    clear[0] = _start_gap(truth_field, peds_now, ped_radius, start.x, start.y, radius)
+    par = np.empty(ek.N_PAR)
+    par[[ek.DT, ek.RADIUS, ek.FIELD_ERR, ek.TRUTH_H, ek.TX0, ek.TY0, ek.TINV_H, ek.T_RES, ek.T_OX, ek.T_OY,
+         ek.GOAL_X, ek.GOAL_Y, ek.GOAL_TOL, ek.G_OX, ek.G_OY, ek.G_RES, ek.STUCK_PROGRESS, ek.STUCK_TIME]] = (
+        dt, radius, 2 * truth_field.h, truth_field.h, truth_field.x0, truth_field.y0, truth_field.inv_h,
+        truth.resolution, truth.origin[0], truth.origin[1], goal[0], goal[1], sim.goal_tolerance_m,
+        ox, oy, res, sim.stuck_progress_m, sim.stuck_time_s)
+    st = np.array([start.x, start.y, start.theta, np.inf, 0.0])
+    truth_table = _dense_table(truth_field)
+    truth_occ = np.ascontiguousarray(truth.occupancy).ravel()
+    t_width, t_height = truth.width, truth.height
+    bounds = np.array(truth.bounds, dtype=float)
+    geodesic = np.ascontiguousarray(geodesic, dtype=float)
+    # WaypointGuidance in its kernel when the planner's field is one table (the kernel reads it)
+    compiled_guidance = type(guidance) is WaypointGuidance and _dense_table(static_field) is not None
+    if compiled_guidance:
+        points = np.ascontiguousarray(guidance.points, dtype=float)
+        switch_radius = guidance.switch_radius
+        field_flat = static_field.flat  # lowered in place by add_cells
+        rows, cols = static_field.shape
+        x0_32, y0_32, inv_h32 = (float(np.float32(v)) for v in (static_field.x0, static_field.y0,
+                                                                static_field.inv_h))
+
+    state = start
+    braking = scored = excluded_speed = excluded_yaw = 0
+    outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
+    pos, vel, rad = peds_now, peds_now, ped_radius  # no pedestrians: what the reference passes
+    k = 0
+    for k in range(1, max_steps + 1):
+        t_plan = time.thread_time()
+        x, y = state.x, state.y
+        if unseen:
+            cells = ek.reveal(x, y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all, width, height,
+                              ox, oy, res, range_m, revealed)
+            if len(cells):
+                unseen -= len(cells)
+                static_field.add_cells(cells)
+        if crowd:
+            pos, vel, rad = ek.in_range(peds_now, peds_vel, ped_radius, x, y, range_m)
+        if compiled_guidance:
+            i = guidance.index = ek.waypoint_index(points, guidance.index, x, y, switch_radius, True, field_flat,
+                                                   rows, cols, x0_32, y0_32, inv_h32, radius)
+            seg_start, local_goal = guidance.points[i - 1], guidance.points[i]
+        else:
+            seg_start, local_goal = guidance.update(np.array([x, y]), static_field, radius)
+        decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
+        local_time += time.thread_time() - t_plan
+        braking += decision.braking
+        scored += decision.admissible
+        excluded_speed += decision.va_excluded_speed
+        excluded_yaw += decision.va_excluded_yaw
+        if crowd:
+            peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
+        else:
+            peds_next = peds_now
+        if k >= size:
+            size = min(2 * size, max_steps + 1)
+            poses, vels, times, clear = (np.concatenate([a, np.empty((size - len(a),) + a.shape[1:])])
+                                         for a in (poses, vels, times, clear))
+        status, hit = ek.advance(k, float(decision.v), float(decision.omega), par, st, truth_table, truth_occ,
+                                 t_width, t_height, bounds, peds_now, peds_next, ped_reach, ped_gaps, geodesic,
+                                 poses, vels, times, clear)
+        peds_now = peds_next
+        state = RobotState(float(st[0]), float(st[1]), float(st[2]), decision.v, decision.omega)
+        if status == ek.CONTINUE:
+            continue
+        t = float(times[k])
+        if status == ek.COLLISION:
+            what = "static obstacle" if hit == ek.STATIC_HIT else f"pedestrian {hit}"
+            outcome, reason = Outcome.COLLISION, f"collision with {what} at ({state.x:.2f}, {state.y:.2f}), t = {t:.1f} s"
+        elif status == ek.REACHED:
+            outcome, reason = Outcome.REACHED, ""
+        else:
+            outcome, reason = Outcome.STUCK, f"no progress for {sim.stuck_time_s:g} s near ({state.x:.2f}, {state.y:.2f})"
+        break
+    vels[k] = state.v, state.omega
+    n = k + 1
+    return Episode(outcome, reason, poses[:n].copy(), vels[:n].copy(), times[:n].copy(), clear[:n].copy(),
                    local_time, braking, scored, excluded_speed, excluded_yaw)
