@@ -116,6 +116,24 @@ class DistanceField:
         ty, tx = iy >> s, ix >> s
         return float(self._tile(ty, tx)[iy - (ty << s), ix - (tx << s)])
 
+    def block(self, x_lo: float, x_hi: float, y_lo: float, y_hi: float) -> tuple[np.ndarray, int, int] | None:
+        """The table part holding every point of the world box: (array, row0, col0), where
+        array[r - row0, c - col0] is table[r, c] (the whole table of a dense field, one tile of a
+        tiled one), or None when the box spans more than one tile. Indices as in :meth:`at`, one
+        table point wider on each side for the float32 rounding of :meth:`__call__`."""
+        if self._tiles is None:
+            return self.table, 0, 0
+        c_lo = min(max(int((x_lo - self.x0) * self.inv_h) - 1, 0), self.shape[1] - 1)
+        c_hi = min(max(int((x_hi - self.x0) * self.inv_h) + 1, 0), self.shape[1] - 1)
+        r_lo = min(max(int((y_lo - self.y0) * self.inv_h) - 1, 0), self.shape[0] - 1)
+        r_hi = min(max(int((y_hi - self.y0) * self.inv_h) + 1, 0), self.shape[0] - 1)
+        store = self._tiles
+        tx, ty = c_lo >> store.shift, r_lo >> store.shift
+        c0, r0 = tx << store.shift, ty << store.shift
+        if c_hi - c0 < store.side and r_hi - r0 < store.side:
+            return self._tile(ty, tx), r0, c0
+        return None
+
     @property
     def tiles_built(self) -> int:
         """How many tiles exist (shared ones and this field's lowered ones); 1 for a dense field."""

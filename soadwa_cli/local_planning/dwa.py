@@ -51,7 +51,9 @@ from typing import Literal
 
 import numpy as np
 
-from soadwa_cli.local_planning.critics import Candidates, score
+from soadwa_cli.accel import loop_compiled
+from soadwa_cli.grids.distance_field import DistanceField
+from soadwa_cli.local_planning.critics import TERMS, Candidates, score
 from soadwa_cli.robot import RobotConfig, RobotState, rollout_time_major
 
 CURVATURE_MARGIN = 0.02  # the curvature limit keeps arcs 2 % wider than r_min
@@ -135,15 +137,44 @@ def _samples(lo: float, hi: float, n: int, include: float = 0.0) -> np.ndarray:
 
 
 class DWAPlanner:
-    """Stateless per step: all state (pose, velocities, goals) comes in through `plan`."""
+    """Stateless per step: all state (pose, velocities, goals) comes in through `plan`.
 
-    def __init__(self, robot: RobotConfig, config: DWAConfig, terms: tuple[str, ...]):
+    `plan` runs the compiled step (:mod:`soadwa_cli.local_planning.dwa_kernel`, the same decision
+    bit for bit) when `compiled` is true, by default when :func:`soadwa_cli.accel.loop_compiled`
+    is (read once, here); :meth:`plan_reference` is the numpy reference, always available. A step
+    whose states do not fall into one table block of the distance field (a tiled field, the robot
+    at a tile's edge) or whose look-up is not a :class:`DistanceField` runs the reference:
+    `reference_steps` counts those.
+    """
+
+    def __init__(self, robot: RobotConfig, config: DWAConfig, terms: tuple[str, ...],
+                 compiled: bool | None = None):
         self.robot = robot
         self.config = config
         self.weights = config.weights.restricted(terms)
         self.times = ((np.arange(config.steps) + 1) * config.dt).astype(np.float32)
         self.va_cap = max(robot.max_speed ** 2 / (2 * robot.max_accel),
                           robot.max_yaw_rate ** 2 / (2 * robot.max_yaw_accel))
+        self.compiled = loop_compiled() if compiled is None else bool(compiled)
+        self.reference_steps = 0  # compiled planner: steps that fell back to plan_reference
+        if self.compiled:
+            self._setup_kernel()
+
+    def _setup_kernel(self) -> None:
+        """The kernel's constant inputs (layouts in dwa_kernel)."""
+        cfg, robot = self.config, self.robot
+        r_min = cfg.min_turning_radius_m
+        curve_r = r_min * (1 + CURVATURE_MARGIN) if r_min else 0.0
+        self._kcfg = np.array([cfg.dt, robot.radius_m + cfg.safety_margin_m, self.va_cap, cfg.clearance_cap_m,
+                               robot.max_accel, robot.max_yaw_accel, curve_r])
+        self._kicfg = np.array([cfg.steps, ("both", "speed", "yaw_rate", "none").index(cfg.va),
+                                int(cfg.prefer_motion), int(cfg.normalization == "minmax")], np.int64)
+        self._kterms = np.array([TERMS.index(name) for name in self.weights], np.int64)
+        self._kweights = np.array(list(self.weights.values()), np.float64)
+        self._k_dt = np.arange(cfg.steps, dtype=np.float32) * np.float32(cfg.dt)  # as rollout_time_major
+        # how far a step's look-ups reach: the rollouts (at most v_max over the horizon, measured
+        # per step) or the free arc (below the cap plus one sample), with room for rounding
+        self._arc_reach = self.va_cap + min(0.05, self.va_cap / 4)
 
     def candidates(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
                    segment_start: np.ndarray) -> tuple[Candidates, np.ndarray]:
@@ -288,6 +319,50 @@ class DWAPlanner:
 
     def plan(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
              segment_start: np.ndarray) -> Decision:
+        """The decision of one control step (compiled or reference, see the class docstring)."""
+        if self.compiled:
+            decision = self._plan_compiled(state, obstacles, local_goal, segment_start)
+            if decision is not None:
+                return decision
+            self.reference_steps += 1
+        return self.plan_reference(state, obstacles, local_goal, segment_start)
+
+    def _plan_compiled(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
+                       segment_start: np.ndarray) -> Decision | None:
+        """:func:`dwa_kernel.dwa_step` on this step, or None where it cannot run it exactly."""
+        from soadwa_cli.local_planning import dwa_kernel
+
+        field = obstacles.static_clearance
+        pos, vel, rad = obstacles.pedestrian_pos, obstacles.pedestrian_vel, obstacles.pedestrian_radius
+        if not isinstance(field, DistanceField) or not (pos.dtype == vel.dtype == rad.dtype == np.float64):
+            return None  # other dtypes would round differently in the reference
+        cfg = self.config
+        v_lo, v_hi, w_lo, w_hi = window(self.robot, state.v, state.omega, cfg.dt)
+        v = _samples(v_lo, v_hi, cfg.v_samples)
+        w = _samples(w_lo, w_hi, cfg.omega_samples)
+        # numpy's float32 cos / sin of the rollout headings (the kernel's libm ones differ by an ulp)
+        heading = np.multiply.outer(self._k_dt, w.astype(np.float32))
+        heading += np.float32(state.theta)
+        reach = max(max(abs(v[0]), abs(v[-1])) * cfg.dt * cfg.steps, self._arc_reach) + 2 * field.h + 0.01
+        block = field.block(state.x - reach, state.x + reach, state.y - reach, state.y + reach)
+        if block is None:
+            return None
+        table, row0, col0 = block
+        goal = np.asarray(local_goal, float)
+        start = np.asarray(segment_start, float)
+        step = np.array([state.x, state.y, state.theta, state.v, state.omega, goal[0], goal[1], start[0], start[1],
+                         field.x0, field.y0, field.inv_h, field.shape[0], field.shape[1]], np.float64)
+        status, dv, dw, braking, n_ok, excluded_speed, excluded_yaw = dwa_kernel.dwa_step(
+            v, w, np.cos(heading), np.sin(heading), self.times, table, row0, col0, step,
+            np.ascontiguousarray(pos), np.ascontiguousarray(vel), np.ascontiguousarray(rad),
+            self._kcfg, self._kicfg, self._kterms, self._kweights)
+        if status:
+            return None
+        return Decision(float(dv), float(dw), bool(braking), int(n_ok), int(excluded_speed), int(excluded_yaw))
+
+    def plan_reference(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
+                       segment_start: np.ndarray) -> Decision:
+        """The numpy reference of one control step (what the compiled step reproduces)."""
         cands, admissible = self.candidates(state, obstacles, local_goal, segment_start)
         n_ok = int(admissible.sum())
         if n_ok == 0:

@@ -1,0 +1,458 @@
+"""One DWA control step compiled: :meth:`DWAPlanner.plan_reference` (SPEC 4.2, 4.3) in one kernel.
+
+Import this module only through :class:`soadwa_cli.local_planning.dwa.DWAPlanner` (it imports
+numba). :func:`dwa_step` gives the same :class:`~soadwa_cli.local_planning.dwa.Decision` as the
+numpy reference at every step, bit for bit: each part below repeats the reference's float
+operations in the same order and precision (numpy 2 promotion: a Python float next to a float32
+array is float32, a numpy float64 scalar or array is float64). Part by part:
+
+* rollouts, :func:`soadwa_cli.robot.rollout_time_major`: ``x_k = x + L_i * sum_{m<k} cos(theta
+  + m dt omega_j)`` in float32, L_i = float32(v_i dt), the cumulative sums sequential in float32.
+  The float32 heading cosines and sines (a (K, n_omega) table) come from numpy in the caller:
+  numpy's SIMD float32 cos / sin differ from libm's by an ulp on a sixth of the values. The
+  float64 sin, cos, atan2 and hypot used below are libm's in both (checked by the tests);
+* static clearance, :meth:`DistanceField.__call__` / :meth:`DistanceField.at`: the float32 /
+  float64 index formulas on the float32 table (or the one tile covering the step; an index
+  outside the block given returns status 1 and the caller runs the reference);
+* pedestrian clearance, ``DWAPlanner.candidates``: predictions float32(p + u t_k), squared
+  distances in float32, ``min(gap, sqrt(min d^2) - r)`` in float64 rounded to float32;
+* Va's free arc, ``DWAPlanner._free_arc``: the exact arc past the horizon in steps ds up to the
+  cap, dist = the arc length before the first sample of clearance below the limit; the loop stops
+  at the first contact, or once the arc length reached the cap (beyond which dist is the cap
+  whatever follows), and is run for clear rollouts only (touching ones get 0);
+* the window's filters: v <= sqrt(2 dist a_v), |omega| <= sqrt(2 dist a_w) by ``va`` mode and
+  their exclusion counts; the curvature window |omega| <= v / r, v >= 2 r |omega_0| - v_0;
+  ``prefer_motion``;
+* :func:`soadwa_cli.local_planning.critics.score`: the six critics, each normalised over the
+  admissible candidates by its sum (numpy's pairwise summation, :func:`_pairwise_sum`) or its
+  range, weighted and summed in the terms' order; the first maximum;
+* no admissible pair, ``DWAPlanner._brake`` and ``DWAPlanner._first_contact``: the slowest speed
+  (or the slowest that keeps the bend), the omega of the latest first contact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# term codes: the order of critics.TERMS
+HEADING, VELOCITY, CLEARANCE, PATH_DISTANCE, PATH_HEADING, DYNAMIC = range(6)
+VA_CODES = {"both": 0, "speed": 1, "yaw_rate": 2, "none": 3}
+
+# cfg (float64) and icfg (int64) layouts, see DWAPlanner
+DT, REACH, VA_CAP, CLEARANCE_CAP, MAX_ACCEL, MAX_YAW_ACCEL, CURVE_R = range(7)
+STEPS, VA_MODE, PREFER_MOTION, MINMAX = range(4)
+# step (float64) layout: the state, the goals and the field's geometry
+SX, SY, STHETA, SV, SOMEGA, GX, GY, S0X, S0Y, FX0, FY0, FINV, FROWS, FCOLS = range(14)
+
+
+@njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """numpy's pairwise summation of a[lo:lo + n] (contiguous), in a's precision: sequential below
+    8 elements, 8 accumulators up to 128, halves (split at a multiple of 8) above."""
+    if n < 8:
+        res = a[lo]
+        res = res - res  # a zero of a's dtype
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = 8
+        top = n - n % 8
+        while i < top:
+            r0 += a[lo + i]
+            r1 += a[lo + i + 1]
+            r2 += a[lo + i + 2]
+            r3 += a[lo + i + 3]
+            r4 += a[lo + i + 4]
+            r5 += a[lo + i + 5]
+            r6 += a[lo + i + 6]
+            r7 += a[lo + i + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise_sum(a, lo, n2) + _pairwise_sum(a, lo + n2, n - n2)
+
+
+@njit(cache=True)
+def _wrap_abs(angle):
+    """critics._wrap_abs: |((angle + pi) mod 2 pi) - pi| (numpy's floored remainder)."""
+    return abs((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+@njit(cache=True)
+def _index(q32, q0_32, inv32, size):
+    """DistanceField.__call__'s index of a float32 coordinate: truncated, clamped to the table."""
+    i = np.int64((q32 - q0_32) * inv32)
+    if i < 0:
+        i = 0
+    if i > size - 1:
+        i = size - 1
+    return i
+
+
+@njit(cache=True)
+def _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, i, j):
+    """State k of rollout (i, j), as rollout_time_major: cumsum(cos) * L + x in float32."""
+    return cum_cos[k, j] * step_len[i] + x32, cum_sin[k, j] * step_len[i] + y32
+
+
+@njit(cache=True)
+def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, ped_rad,
+             cfg, icfg, terms, weights):
+    """The decision of one DWA step for the sampled window v x w (see the module docstring).
+
+    Returns (status, v, omega, braking, admissible, va_excluded_speed, va_excluded_yaw); status 1:
+    some state fell outside the table block (r0, c0 its offset), nothing else is valid then.
+    """
+    K = icfg[STEPS]
+    va_mode = icfg[VA_MODE]
+    dt = cfg[DT]
+    reach = cfg[REACH]
+    cap = cfg[VA_CAP]
+    a_v = cfg[MAX_ACCEL]
+    a_w = cfg[MAX_YAW_ACCEL]
+    curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
+    x, y, theta, v0, w0 = step[SX], step[SY], step[STHETA], step[SV], step[SOMEGA]
+    fx0, fy0, finv = step[FX0], step[FY0], step[FINV]
+    rows, cols = np.int64(step[FROWS]), np.int64(step[FCOLS])
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    brows, bcols = table.shape
+    nv, nw = v.size, w.size
+    fail = (1, 0.0, 0.0, False, 0, 0, 0)
+
+    # --- clearance now (DistanceField.at in float64, then the pedestrians' discs)
+    ix = min(max(int((x - fx0) * finv), 0), cols - 1)
+    iy = min(max(int((y - fy0) * finv), 0), rows - 1)
+    if iy - r0 < 0 or iy - r0 >= brows or ix - c0 < 0 or ix - c0 >= bcols:
+        return fail
+    now = np.float64(table[iy - r0, ix - c0]) - reach
+    P = ped_pos.shape[0]
+    ped_reach = np.empty(P)
+    nearest = -1
+    if P:
+        closest = np.inf
+        nearest_gap = np.inf
+        for p in range(P):
+            ped_reach[p] = ped_rad[p] + reach
+            centre = math.hypot(ped_pos[p, 0] - x, ped_pos[p, 1] - y)
+            closest = min(closest, centre - ped_reach[p])
+            if centre - ped_rad[p] < nearest_gap:  # argmin: the first minimum
+                nearest_gap = centre - ped_rad[p]
+                nearest = p
+        if closest < now:
+            now = closest
+    allowed = now - 1e-9 if now - 1e-9 < 0.0 else 0.0
+    allowed32 = np.float32(allowed)
+    reach32 = np.float32(reach)
+    ped_x = np.empty((P, K), np.float32)
+    ped_y = np.empty((P, K), np.float32)
+    for p in range(P):
+        for k in range(K):
+            ped_x[p, k] = np.float32(ped_pos[p, 0] + ped_vel[p, 0] * np.float64(times[k]))
+            ped_y[p, k] = np.float32(ped_pos[p, 1] + ped_vel[p, 1] * np.float64(times[k]))
+
+    # --- rollouts (rollout_time_major): sequential float32 cumulative sums of the heading table
+    cum_cos = np.empty((K, nw), np.float32)
+    cum_sin = np.empty((K, nw), np.float32)
+    for j in range(nw):
+        cum_cos[0, j] = cos_t[0, j]
+        cum_sin[0, j] = sin_t[0, j]
+    for k in range(1, K):
+        for j in range(nw):
+            cum_cos[k, j] = cum_cos[k - 1, j] + cos_t[k, j]
+            cum_sin[k, j] = cum_sin[k - 1, j] + sin_t[k, j]
+    step_len = np.empty(nv, np.float32)
+    for i in range(nv):
+        step_len[i] = np.float32(v[i] * dt)
+    end_theta = np.empty(nw)
+    for j in range(nw):
+        end_theta[j] = theta + w[j] * dt * K
+    x32, y32 = np.float32(x), np.float32(y)
+
+    # --- smallest gap along every rollout: static field, then each pedestrian in turn
+    gap = np.empty((nv, nw), np.float32)
+    end_x = np.empty((nv, nw), np.float32)
+    end_y = np.empty((nv, nw), np.float32)
+    d2min = np.empty(P, np.float32)
+    for i in range(nv):
+        for j in range(nw):
+            smin = np.float32(np.inf)
+            for p in range(P):
+                d2min[p] = np.float32(np.inf)
+            xk = x32
+            yk = y32
+            for k in range(K):
+                xk, yk = _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, i, j)
+                jx = _index(xk, fx0_32, finv32, cols) - c0
+                jy = _index(yk, fy0_32, finv32, rows) - r0
+                if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
+                    return fail
+                smin = min(smin, table[jy, jx])
+                for p in range(P):
+                    dx = xk - ped_x[p, k]
+                    dy = yk - ped_y[p, k]
+                    d2 = dx * dx
+                    d2 += dy * dy
+                    d2min[p] = min(d2min[p], d2)
+            g = smin - reach32
+            for p in range(P):
+                other = np.float64(np.sqrt(d2min[p])) - ped_reach[p]
+                if other < np.float64(g):  # np.minimum in float64, rounded into the float32 gap
+                    g = np.float32(other)
+            gap[i, j] = g
+            end_x[i, j] = xk
+            end_y[i, j] = yk
+
+    # --- Va's free arc (DWAPlanner._free_arc) and the window's filters
+    horizon = dt * K
+    ds = cap / 4 if cap / 4 < 0.05 else 0.05
+    min_start = np.inf
+    for i in range(nv):
+        arc = v[i] * horizon
+        if arc < cap and v[i] > 1e-9:
+            min_start = min(min_start, arc)
+    n = int(np.ceil((cap - min_start) / ds)) if min_start < np.inf else 0
+    limit32 = np.float32(reach + allowed)
+    admissible = np.zeros((nv, nw), np.bool_)
+    excluded_speed = 0
+    excluded_yaw = 0
+    for i in range(nv):
+        vi = v[i]
+        start_arc = vi * horizon
+        short = start_arc < cap and vi > 1e-9
+        for j in range(nw):
+            if gap[i, j] < allowed32:  # touches something: dropped
+                continue
+            dist = cap
+            if short:
+                th0 = end_theta[j]
+                wj = w[j]
+                sin0, cos0 = math.sin(th0), math.cos(th0)
+                xe, ye = np.float64(end_x[i, j]), np.float64(end_y[i, j])
+                for m in range(n):
+                    before = start_arc if m == 0 else start_arc + m * ds  # arc length at sample m - 1
+                    if before >= cap:
+                        break  # dist = min(before, cap) = cap from here on
+                    t = ((m + 1) * ds) / vi
+                    if abs(wj) > 1e-9:
+                        a = th0 + wj * t
+                        dx = (math.sin(a) - sin0) * vi / wj
+                        dy = (cos0 - math.cos(a)) * vi / wj
+                    else:
+                        dx = cos0 * vi * t
+                        dy = sin0 * vi * t
+                    ex, ey = np.float32(xe + dx), np.float32(ye + dy)
+                    jx = _index(ex, fx0_32, finv32, cols) - c0
+                    jy = _index(ey, fy0_32, finv32, rows) - r0
+                    if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
+                        return fail
+                    if table[jy, jx] < limit32:
+                        dist = before
+                        break
+            speed_ok = vi <= math.sqrt(2 * dist * a_v)
+            yaw_ok = abs(w[j]) <= math.sqrt(2 * dist * a_w)
+            if not speed_ok:
+                excluded_speed += 1
+            elif not yaw_ok:
+                excluded_yaw += 1
+            ok = True
+            if va_mode == 0 or va_mode == 1:
+                ok = ok and speed_ok
+            if va_mode == 0 or va_mode == 2:
+                ok = ok and yaw_ok
+            admissible[i, j] = ok
+    if curve_r != 0.0:
+        bend = 2 * curve_r * abs(w0) - v0 - 1e-12
+        arcs = np.zeros((nv, nw), np.bool_)
+        any_moving_arc = False
+        for i in range(nv):
+            for j in range(nw):
+                a = admissible[i, j] and abs(w[j]) <= v[i] / curve_r
+                if v0 > 1e-9:
+                    a = a and v[i] >= bend
+                arcs[i, j] = a
+                any_moving_arc = any_moving_arc or (a and v[i] > 1e-9)
+        for i in range(nv):
+            for j in range(nw):
+                if any_moving_arc:
+                    admissible[i, j] = arcs[i, j]
+                else:
+                    admissible[i, j] = admissible[i, j] and not v[i] > 1e-9
+    if icfg[PREFER_MOTION]:
+        any_moving = False
+        for i in range(nv):
+            for j in range(nw):
+                any_moving = any_moving or (admissible[i, j] and v[i] > 1e-9)
+        if any_moving:
+            for i in range(nv):
+                if not v[i] > 1e-9:
+                    for j in range(nw):
+                        admissible[i, j] = False
+
+    clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
+    n_ok = 0
+    for i in range(nv):
+        for j in range(nw):
+            n_ok += admissible[i, j]
+    if n_ok == 0:
+        vb, wb = _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
+                        fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K)
+        return 0, vb, wb, True, 0, excluded_speed, excluded_yaw
+    best = _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, step,
+                  ped_vel, nearest, terms, weights, icfg[MINMAX] != 0)
+    return 0, v[best // nw], w[best % nw], False, n_ok, excluded_speed, excluded_yaw
+
+
+@njit(cache=True)
+def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, step, ped_vel, nearest,
+           terms, weights, minmax):
+    """critics.score over the admissible candidates; the flat index of the first maximum of G."""
+    nv, nw = admissible.shape
+    gx, gy, sx, sy = step[GX], step[GY], step[S0X], step[S0Y]
+    chosen = np.empty(n_ok, np.int64)  # flat indices, in numpy's C order
+    c = 0
+    for i in range(nv):
+        for j in range(nw):
+            if admissible[i, j]:
+                chosen[c] = i * nw + j
+                c += 1
+    d0, d1 = gx - sx, gy - sy
+    length = math.hypot(d0, d1)
+    total = np.zeros(n_ok)
+    vals = np.empty(n_ok)
+    vals32 = np.empty(n_ok, np.float32)
+    walk, along, direction = 0.0, False, 0.0  # set per term below
+    A = B = C = 0.0
+    for t in range(terms.size):
+        term, wt = terms[t], weights[t]
+        if wt == 0:
+            continue
+        if term == CLEARANCE:  # float32 term: sum, scale and shift in float32
+            for c in range(n_ok):
+                q = chosen[c]
+                vals32[c] = min(gap[q // nw, q % nw], clear_cap32)
+            if minmax:
+                lo, hi = np.float64(vals32.min()), np.float64(vals32.max())
+                if hi - lo > 1e-12:
+                    f = np.float32(wt / (hi - lo))
+                    lo32 = np.float32(lo)
+                    for c in range(n_ok):
+                        total[c] += np.float64(f * (vals32[c] - lo32))
+            else:
+                s = np.float64(_pairwise_sum(vals32, 0, n_ok))
+                if s > 0:
+                    f = np.float32(wt / s)
+                    for c in range(n_ok):
+                        total[c] += np.float64(f * vals32[c])
+            continue
+        if term == DYNAMIC:
+            if nearest < 0:
+                continue  # no pedestrian: zero for all, adds nothing
+            pv0, pv1 = ped_vel[nearest, 0], ped_vel[nearest, 1]
+            if math.hypot(pv0, pv1) < 1e-9:
+                continue
+            walk = math.atan2(pv1, pv0)
+            along = _wrap_abs(theta - walk) < np.pi / 2
+        if term == PATH_HEADING and length > 1e-9:
+            direction = math.atan2(d1, d0)
+        if term == PATH_DISTANCE and not length < 1e-9:
+            A, B = d1, -d0
+            C = -(A * sx + B * sy)
+        for c in range(n_ok):
+            q = chosen[c]
+            i, j = q // nw, q % nw
+            if term == VELOCITY:
+                vals[c] = v[i]
+            elif term == HEADING:
+                bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
+            elif term == PATH_DISTANCE:
+                if length < 1e-9:
+                    dist = math.hypot(np.float64(end_x[i, j]) - gx, np.float64(end_y[i, j]) - gy)
+                else:
+                    dist = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
+                vals[c] = math.cos(dist) if dist <= np.pi / 2 else 0.0
+            elif term == PATH_HEADING:
+                if not length > 1e-9:
+                    direction = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - direction)
+            else:  # DYNAMIC
+                a1 = _wrap_abs(end_theta[j] - walk)
+                vals[c] = a1 if along else np.pi - a1
+        if minmax:
+            lo, hi = vals.min(), vals.max()
+            if hi - lo > 1e-12:
+                f = wt / (hi - lo)
+                for c in range(n_ok):
+                    total[c] += f * (vals[c] - lo)
+        else:
+            s = _pairwise_sum(vals, 0, n_ok)
+            if s > 0:
+                f = wt / s
+                for c in range(n_ok):
+                    total[c] += f * vals[c]
+    best = 0
+    for c in range(1, n_ok):
+        if total[c] > total[best]:
+            best = c
+    return chosen[best]
+
+
+@njit(cache=True)
+def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
+           fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K):
+    """DWAPlanner._brake with _first_contact: (v, omega) of the braking step."""
+    nv, nw = gap.shape
+    row = 0
+    if curve_r != 0.0 and v0 > 1e-9:
+        bend = 2 * curve_r * abs(w0) - v0 - 1e-12
+        row = nv - 1
+        for i in range(nv):
+            if v[i] >= bend:
+                row = i
+                break
+    static_limit = np.float32(allowed + reach)
+    vb = v[row]
+    P = ped_pos.shape[0]
+    preference = np.empty(nw)
+    for j in range(nw):
+        ttc = K + 1
+        for k in range(K):
+            xk, yk = _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, row, j)
+            jx = _index(xk, fx0_32, finv32, cols) - c0
+            jy = _index(yk, fy0_32, finv32, rows) - r0
+            touching = table[jy, jx] < static_limit  # inside the block: read in dwa_step already
+            for p in range(P):
+                limit = ped_reach[p] + allowed
+                if limit > 0:
+                    t = np.float64(times[k])
+                    dx = np.float64(xk) - (ped_pos[p, 0] + ped_vel[p, 0] * t)
+                    dy = np.float64(yk) - (ped_pos[p, 1] + ped_vel[p, 1] * t)
+                    touching = touching or dx * dx + dy * dy < limit * limit
+            if touching:
+                ttc = k
+                break
+        preference[j] = np.float64(ttc) + np.float64(np.float32(1e-3) * min(gap[row, j], clear_cap32))
+    if curve_r != 0.0 and vb > 1e-9:
+        excess = np.empty(nw)
+        for j in range(nw):
+            excess[j] = max(abs(w[j]) - vb / curve_r, 0.0)
+        least = excess.min() + 1e-9
+        for j in range(nw):
+            if not excess[j] <= least:
+                preference[j] = -np.inf
+    best = 0
+    for j in range(1, nw):
+        if preference[j] > preference[best]:
+            best = j
+    return vb, w[best]
