@@ -49,38 +49,71 @@ SX, SY, STHETA, SV, SOMEGA, GX, GY, S0X, S0Y, FX0, FY0, FINV, FROWS, FCOLS = ran
 
 
 @njit(cache=True)
-def _pairwise_sum(a, lo, n):
-    """numpy's pairwise summation of a[lo:lo + n] (contiguous), in a's precision: sequential below
-    8 elements, 8 accumulators up to 128, halves (split at a multiple of 8) above."""
+def _block_sum(a, lo, n):
+    """numpy's pairwise_sum of a[lo:lo + n] for n <= 128: sequential below 8 elements, else 8
+    accumulators combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest."""
     if n < 8:
         res = a[lo]
         res = res - res  # a zero of a's dtype
         for i in range(n):
             res += a[lo + i]
         return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    top = n - n % 8
+    while i < top:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a, n):
+    """numpy's sum of the contiguous a[:n], in a's precision: :func:`_block_sum` up to 128
+    elements, above that the sum of the two halves, split at a multiple of 8. The recursion runs
+    on an explicit stack (numba's cache does not load recursive functions reliably)."""
     if n <= 128:
-        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-        i = 8
-        top = n - n % 8
-        while i < top:
-            r0 += a[lo + i]
-            r1 += a[lo + i + 1]
-            r2 += a[lo + i + 2]
-            r3 += a[lo + i + 3]
-            r4 += a[lo + i + 4]
-            r5 += a[lo + i + 5]
-            r6 += a[lo + i + 6]
-            r7 += a[lo + i + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[lo + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return _pairwise_sum(a, lo, n2) + _pairwise_sum(a, lo + n2, n - n2)
+        return _block_sum(a, 0, n)
+    lo_s = np.empty(64, np.int64)
+    n_s = np.empty(64, np.int64)
+    phase = np.empty(64, np.int64)
+    left = np.empty_like(a[:64])  # the left half's sum, while the right half is summed
+    ret = a[0]
+    top = 0
+    lo_s[0], n_s[0], phase[0] = 0, n, 0
+    while top >= 0:
+        lo, m = lo_s[top], n_s[top]
+        if m <= 128:
+            ret = _block_sum(a, lo, m)
+            top -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if phase[top] == 0:  # sum the left half first
+            phase[top] = 1
+            top += 1
+            lo_s[top], n_s[top], phase[top] = lo, half, 0
+        elif phase[top] == 1:  # then the right half
+            left[top] = ret
+            phase[top] = 2
+            top += 1
+            lo_s[top], n_s[top], phase[top] = lo + half, m - half, 0
+        else:
+            ret = left[top] + ret
+            top -= 1
+    return ret
 
 
 @njit(cache=True)
@@ -349,7 +382,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                     for c in range(n_ok):
                         total[c] += np.float64(f * (vals32[c] - lo32))
             else:
-                s = np.float64(_pairwise_sum(vals32, 0, n_ok))
+                s = np.float64(_pairwise_sum(vals32, n_ok))
                 if s > 0:
                     f = np.float32(wt / s)
                     for c in range(n_ok):
@@ -396,7 +429,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                 for c in range(n_ok):
                     total[c] += f * (vals[c] - lo)
         else:
-            s = _pairwise_sum(vals, 0, n_ok)
+            s = _pairwise_sum(vals, n_ok)
             if s > 0:
                 f = wt / s
                 for c in range(n_ok):
