@@ -4,9 +4,14 @@ Step times are the median over the replayed states of the best of three timings 
 
 * ``dwa_step_default_ms``: median time of one DWA control step (window, rollouts of every
   candidate, clearance from the distance field and the pedestrians' predictions, all six critics,
-  the choice) with the default window, on scenario2 with its pedestrians in sensor range;
-* ``dwa_step_5x80_ms``: the same with a 5 x 80 sample window and a 3.0 s horizon at 0.1 s (31 states
-  per rollout, counting the start), the window other public DWA implementations are often timed with;
+  the choice) as `DWAPlanner.plan` runs it (the compiled step unless ``SOADWA_REFERENCE=1``) with
+  the default window, on scenario2 with its pedestrians in sensor range;
+  ``dwa_step_default_reference_ms`` the numpy reference (`DWAPlanner.plan_reference`) on the same
+  states in the same run, timed alternately with it, and ``dwa_step_default_speedup`` the ratio of
+  the two medians;
+* ``dwa_step_5x80_ms`` (``_reference_ms``, ``_speedup``): the same with a 5 x 80 sample window and a
+  3.0 s horizon at 0.1 s (31 states per rollout, counting the start), the window other public DWA
+  implementations are often timed with;
 * ``episode_s``: median wall time of one full SOA-DWA episode on scenario2 with pedestrians.
 """
 
@@ -61,6 +66,11 @@ def _episode_states(cfg, setup, waypoints):
     return states
 
 
+def _step_args(replayed, field):
+    state, pos, vel, rad, goal, seg = replayed
+    return state, Obstacles(field, pos, vel, rad), goal, seg
+
+
 def run_bench(step_repeats: int = 3, episodes: int = 5) -> dict:
     """The three figures of the module docstring, plus what they were measured on."""
     from soadwa_cli.experiments.runner import build_episode_setup, guidance_waypoints, scenario_map, trial_seed_sequence
@@ -86,17 +96,26 @@ def run_bench(step_repeats: int = 3, episodes: int = 5) -> dict:
     for key, dwa in (("dwa_step_default_ms", cfg.dwa),
                      ("dwa_step_5x80_ms", replace(cfg.dwa, v_samples=5, omega_samples=80, horizon_s=3.0, dt=0.1))):
         planner = DWAPlanner(cfg.robot, dwa, spec.terms)
-        per_state = []
-        for state, pos, vel, rad, goal, seg in states:
-            obstacles = Obstacles(field, pos, vel, rad)
-            best = np.inf
+        planner.plan(*_step_args(states[0], field))  # compiles (or loads) the kernel before timing
+        per_state, per_state_ref = [], []
+        for replayed in states:
+            args = _step_args(replayed, field)
+            best, best_ref = np.inf, np.inf
             for _ in range(step_repeats):  # best of a few: the step's own cost, not the machine's hiccups
                 t0 = time.perf_counter()
-                planner.plan(state, obstacles, goal, seg)
-                best = min(best, time.perf_counter() - t0)
+                planner.plan(*args)
+                t1 = time.perf_counter()
+                planner.plan_reference(*args)
+                t2 = time.perf_counter()
+                best, best_ref = min(best, t1 - t0), min(best_ref, t2 - t1)
             per_state.append(best)
-        out[key] = round(float(np.median(per_state)) * 1000, 4)
+            per_state_ref.append(best_ref)
+        step_s, ref_s = float(np.median(per_state)), float(np.median(per_state_ref))
+        out[key] = round(step_s * 1000, 4)
+        out[key.replace("_ms", "_reference_ms")] = round(ref_s * 1000, 4)
+        out[key.replace("_ms", "_speedup")] = round(ref_s / step_s, 2)
     out["episode_s"] = round(_median_ms(lambda: run_trial(cfg, TrialKey(0, 0)), episodes) / 1000, 4)
     out["steps_timed"] = len(states)
     out["default_window"] = f"{cfg.dwa.v_samples} x {cfg.dwa.omega_samples} samples, {cfg.dwa.steps + 1} states"
+    out["dwa_step_compiled"] = planner.compiled
     return out

@@ -172,6 +172,8 @@ class DWAPlanner:
         self._kterms = np.array([TERMS.index(name) for name in self.weights], np.int64)
         self._kweights = np.array(list(self.weights.values()), np.float64)
         self._k_dt = np.arange(cfg.steps, dtype=np.float32) * np.float32(cfg.dt)  # as rollout_time_major
+        self._klimits = np.array([robot.min_speed, robot.max_speed, robot.max_yaw_rate, robot.max_accel,
+                                  robot.max_yaw_accel], np.float64)
         # how far a step's look-ups reach: the rollouts (at most v_max over the horizon, measured
         # per step) or the free arc (below the cap plus one sample), with room for rounding
         self._arc_reach = self.va_cap + min(0.05, self.va_cap / 4)
@@ -337,12 +339,9 @@ class DWAPlanner:
         if not isinstance(field, DistanceField) or not (pos.dtype == vel.dtype == rad.dtype == np.float64):
             return None  # other dtypes would round differently in the reference
         cfg = self.config
-        v_lo, v_hi, w_lo, w_hi = window(self.robot, state.v, state.omega, cfg.dt)
-        v = _samples(v_lo, v_hi, cfg.v_samples)
-        w = _samples(w_lo, w_hi, cfg.omega_samples)
-        # numpy's float32 cos / sin of the rollout headings (the kernel's libm ones differ by an ulp)
-        heading = np.multiply.outer(self._k_dt, w.astype(np.float32))
-        heading += np.float32(state.theta)
+        v, w, heading = dwa_kernel.window_samples(state.v, state.omega, state.theta, self._klimits, cfg.dt,
+                                                  cfg.v_samples, cfg.omega_samples, self._k_dt)
+        # numpy's float32 cos / sin of the rollout headings: numba's (libm's) differ by an ulp
         reach = max(max(abs(v[0]), abs(v[-1])) * cfg.dt * cfg.steps, self._arc_reach) + 2 * field.h + 0.01
         block = field.block(state.x - reach, state.x + reach, state.y - reach, state.y + reach)
         if block is None:

@@ -118,8 +118,20 @@ def _pairwise_sum(a, n):
 
 @njit(cache=True)
 def _wrap_abs(angle):
-    """critics._wrap_abs: |((angle + pi) mod 2 pi) - pi| (numpy's floored remainder)."""
-    return abs((angle + np.pi) % (2 * np.pi) - np.pi)
+    """critics._wrap_abs: |((angle + pi) mod 2 pi) - pi|, numpy's floored remainder: fmod, plus
+    2 pi when negative. fmod(a, b) = a - n b exactly (n = trunc(a / b)): a itself when |a| < b,
+    a -/+ b when b <= |a| < 2 b (exact by Sterbenz's lemma), the libm call only beyond."""
+    a = angle + np.pi
+    b = 2 * np.pi
+    if abs(a) < b:
+        mod = a
+    elif abs(a) < 2 * b:
+        mod = a - b if a > 0 else a + b
+    else:
+        return abs(a % b - np.pi)  # numba's float % is numpy's floored remainder
+    if mod < 0:
+        mod += b
+    return abs(mod - np.pi)
 
 
 @njit(cache=True)
@@ -137,6 +149,63 @@ def _index(q32, q0_32, inv32, size):
 def _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, i, j):
     """State k of rollout (i, j), as rollout_time_major: cumsum(cos) * L + x in float32."""
     return cum_cos[k, j] * step_len[i] + x32, cum_sin[k, j] * step_len[i] + y32
+
+
+@njit(cache=True)
+def _py_max(a, b):
+    """Python's max(a, b): the first of equal values."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def _py_min(a, b):
+    return b if b < a else a
+
+
+@njit(cache=True)
+def _samples(lo, hi, n, include):
+    """dwa._samples: n evenly spaced values lo + (hi - lo) / (n - 1) * i, the nearest to `include`
+    replaced by it when it lies strictly inside (the first nearest, as argmin)."""
+    if hi - lo < 1e-12 or n == 1:
+        out = np.empty(1)
+        out[0] = (lo + hi) / 2
+        return out
+    out = np.empty(n)
+    spacing = (hi - lo) / (n - 1)
+    for i in range(n):
+        out[i] = lo + spacing * np.float64(i)
+    if lo < include < hi:
+        best = 0
+        for i in range(1, n):
+            if abs(out[i] - include) < abs(out[best] - include):
+                best = i
+        out[best] = include
+    return out
+
+
+@njit(cache=True)
+def window_samples(v0, w0, theta, limits, dt, n_v, n_w, k_dt):
+    """dwa.window (Vs ∩ Vd) and its samples, and the float32 rollout headings
+    theta + k dt omega_j (k = 0 .. K - 1) of rollout_time_major, whose cos / sin numpy takes.
+    `limits`: min_speed, max_speed, max_yaw_rate, max_accel, max_yaw_accel."""
+    v_min, v_max, w_max, a_v, a_w = limits[0], limits[1], limits[2], limits[3], limits[4]
+    v_lo = _py_max(v_min, v0 - a_v * dt)
+    v_hi = _py_min(v_max, v0 + a_v * dt)
+    w_lo = _py_max(-w_max, w0 - a_w * dt)
+    w_hi = _py_min(w_max, w0 + a_w * dt)
+    if v_lo > v_hi:
+        v_lo = v_hi = _py_min(_py_max(v0, v_min), v_max)
+    if w_lo > w_hi:
+        w_lo = w_hi = min(max(w0, -w_max), w_max)  # np.clip
+    v = _samples(v_lo, v_hi, n_v, 0.0)
+    w = _samples(w_lo, w_hi, n_w, 0.0)
+    theta32 = np.float32(theta)
+    heading = np.empty((k_dt.size, w.size), np.float32)
+    for j in range(w.size):
+        w32 = np.float32(w[j])
+        for k in range(k_dt.size):
+            heading[k, j] = k_dt[k] * w32 + theta32
+    return v, w, heading
 
 
 @njit(cache=True)
@@ -212,39 +281,79 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
         end_theta[j] = theta + w[j] * dt * K
     x32, y32 = np.float32(x), np.float32(y)
 
-    # --- smallest gap along every rollout: static field, then each pedestrian in turn
+    # --- smallest gap along every rollout: static field, then each pedestrian in turn.
+    # A gap matters only below the clearance cap: through min(gap, cap) (the clearance critic, the
+    # braking preference) and gap < allowed <= 0. So a look-up or a pedestrian that cannot bring
+    # the gap below the cap is skipped, exactly: the table is a 1-Lipschitz function of the cell
+    # centres (distances to sets of points and squares, clipped, rounded to float32), a point is
+    # within 2 h of its cell's centre (h, plus one cell for the float32 index), and a rollout
+    # moves at most L = v dt a state. State k + m thus reads at least T_k - m L - lip.
+    clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
+    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)  # + float32 rounding of coordinates
+    no_lookup = np.float64(clear_cap32) + np.float64(reach32) + lip  # T_k above this: skip states after k
     gap = np.empty((nv, nw), np.float32)
     end_x = np.empty((nv, nw), np.float32)
     end_y = np.empty((nv, nw), np.float32)
-    d2min = np.empty(P, np.float32)
+    end_static = np.empty((nv, nw))  # a lower bound of the static clearance at the rollout's end
+    ped_near = np.zeros((nv, P), np.bool_)  # pedestrian p can bring the gaps of speed row i below the cap
+    for p in range(P):
+        far = np.inf  # the pedestrian's nearest predicted centre to the start
+        for k in range(K):
+            far = min(far, math.hypot(np.float64(ped_x[p, k]) - x, np.float64(ped_y[p, k]) - y))
+        for i in range(nv):
+            ped_near[i, p] = far - np.float64(step_len[i]) * K - ped_reach[p] - lip < np.float64(clear_cap32)
+    cos_by_w = np.ascontiguousarray(cum_cos.T)  # (nw, K): a rollout's states are contiguous
+    sin_by_w = np.ascontiguousarray(cum_sin.T)
+    xs = np.empty(K, np.float32)  # one rollout's states, when some pedestrian is near
+    ys = np.empty(K, np.float32)
     for i in range(nv):
+        L32 = step_len[i]
+        L = np.float64(L32)
+        peds_near = False
+        for p in range(P):
+            peds_near = peds_near or ped_near[i, p]
         for j in range(nw):
+            if peds_near:
+                for k in range(K):
+                    xs[k] = cos_by_w[j, k] * L32 + x32
+                    ys[k] = sin_by_w[j, k] * L32 + y32
             smin = np.float32(np.inf)
-            for p in range(P):
-                d2min[p] = np.float32(np.inf)
-            xk = x32
-            yk = y32
-            for k in range(K):
-                xk, yk = _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, i, j)
+            last_read = np.inf  # T of the last state read ...
+            last_k = -1  # ... and its index
+            k = 0
+            while k < K:
+                xk = cos_by_w[j, k] * L32 + x32
+                yk = sin_by_w[j, k] * L32 + y32
                 jx = _index(xk, fx0_32, finv32, cols) - c0
                 jy = _index(yk, fy0_32, finv32, rows) - r0
                 if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
                     return fail
-                smin = min(smin, table[jy, jx])
-                for p in range(P):
-                    dx = xk - ped_x[p, k]
-                    dy = yk - ped_y[p, k]
-                    d2 = dx * dx
-                    d2 += dy * dy
-                    d2min[p] = min(d2min[p], d2)
+                t_k = table[jy, jx]
+                smin = min(smin, t_k)
+                last_read = np.float64(t_k)
+                last_k = k
+                room = last_read - no_lookup  # states k + 1 .. k + room / L read more than the cap
+                if room >= 0 and (L == 0 or room / L >= K):
+                    break
+                k += 1 + (int(room / L) if room >= 0 else 0)
             g = smin - reach32
-            for p in range(P):
-                other = np.float64(np.sqrt(d2min[p])) - ped_reach[p]
-                if other < np.float64(g):  # np.minimum in float64, rounded into the float32 gap
-                    g = np.float32(other)
+            if peds_near:
+                for p in range(P):
+                    if ped_near[i, p]:
+                        d2min = np.float32(np.inf)
+                        for k in range(K):
+                            dx = xs[k] - ped_x[p, k]
+                            dy = ys[k] - ped_y[p, k]
+                            d2 = dx * dx
+                            d2 += dy * dy
+                            d2min = min(d2min, d2)
+                        other = np.float64(np.sqrt(d2min)) - ped_reach[p]
+                        if other < np.float64(g):  # np.minimum in float64, rounded into the float32 gap
+                            g = np.float32(other)
             gap[i, j] = g
-            end_x[i, j] = xk
-            end_y[i, j] = yk
+            end_x[i, j] = cos_by_w[j, K - 1] * L32 + x32
+            end_y[i, j] = sin_by_w[j, K - 1] * L32 + y32
+            end_static[i, j] = last_read - (K - 1 - last_k) * L - (lip if last_k < K - 1 else 0.0)
 
     # --- Va's free arc (DWAPlanner._free_arc) and the window's filters
     horizon = dt * K
@@ -256,6 +365,12 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
             min_start = min(min_start, arc)
     n = int(np.ceil((cap - min_start) / ds)) if min_start < np.inf else 0
     limit32 = np.float32(reach + allowed)
+    # A free-arc sample s along the arc from the rollout's end e cannot touch while
+    # T(e) >= limit + s + skip_margin: the table is a 1-Lipschitz function of the cell centres
+    # (a distance to a set, clipped, lowered by other distances to sets, rounded to float32), a
+    # point's cell centre is within h of it (2 h allowing for the float32 index), and the chord
+    # is no longer than the arc. Such samples are not computed: the result is the same.
+    skip_margin = lip
     admissible = np.zeros((nv, nw), np.bool_)
     excluded_speed = 0
     excluded_yaw = 0
@@ -272,7 +387,11 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
                 wj = w[j]
                 sin0, cos0 = math.sin(th0), math.cos(th0)
                 xe, ye = np.float64(end_x[i, j]), np.float64(end_y[i, j])
-                for m in range(n):
+                room = end_static[i, j] - (reach + allowed) - skip_margin
+                first = 0  # the samples before it cannot touch
+                while first < n and (first + 1) * ds <= room:
+                    first += 1
+                for m in range(first, n):
                     before = start_arc if m == 0 else start_arc + m * ds  # arc length at sample m - 1
                     if before >= cap:
                         break  # dist = min(before, cap) = cap from here on
@@ -332,14 +451,15 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
                     for j in range(nw):
                         admissible[i, j] = False
 
-    clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
     n_ok = 0
     for i in range(nv):
         for j in range(nw):
             n_ok += admissible[i, j]
     if n_ok == 0:
-        vb, wb = _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
+        ok, vb, wb = _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
                         fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K)
+        if not ok:
+            return fail
         return 0, vb, wb, True, 0, excluded_speed, excluded_yaw
     best = _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, step,
                   ped_vel, nearest, terms, weights, icfg[MINMAX] != 0)
@@ -444,8 +564,10 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
 @njit(cache=True)
 def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
            fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K):
-    """DWAPlanner._brake with _first_contact: (v, omega) of the braking step."""
+    """DWAPlanner._brake with _first_contact: (ok, v, omega) of the braking step; not ok: a state
+    fell outside the table block."""
     nv, nw = gap.shape
+    brows, bcols = table.shape
     row = 0
     if curve_r != 0.0 and v0 > 1e-9:
         bend = 2 * curve_r * abs(w0) - v0 - 1e-12
@@ -464,7 +586,9 @@ def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, 
             xk, yk = _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, row, j)
             jx = _index(xk, fx0_32, finv32, cols) - c0
             jy = _index(yk, fy0_32, finv32, rows) - r0
-            touching = table[jy, jx] < static_limit  # inside the block: read in dwa_step already
+            if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
+                return False, 0.0, 0.0
+            touching = table[jy, jx] < static_limit
             for p in range(P):
                 limit = ped_reach[p] + allowed
                 if limit > 0:
@@ -488,4 +612,4 @@ def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, 
     for j in range(1, nw):
         if preference[j] > preference[best]:
             best = j
-    return vb, w[best]
+    return True, vb, w[best]
