@@ -174,9 +174,9 @@ class DWAPlanner:
         self._k_dt = np.arange(cfg.steps, dtype=np.float32) * np.float32(cfg.dt)  # as rollout_time_major
         self._klimits = np.array([robot.min_speed, robot.max_speed, robot.max_yaw_rate, robot.max_accel,
                                   robot.max_yaw_accel], np.float64)
-        # how far a step's look-ups reach: the rollouts (at most v_max over the horizon, measured
-        # per step) or the free arc (below the cap plus one sample), with room for rounding
-        self._arc_reach = self.va_cap + min(0.05, self.va_cap / 4)
+        # how far a step's look-ups reach: the rollouts (at most max_speed over the horizon) or the
+        # free arc (below the cap plus one sample), with room for rounding
+        self._box = max(robot.max_speed * cfg.dt * cfg.steps, self.va_cap + min(0.05, self.va_cap / 4)) + 0.01
 
     def candidates(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
                    segment_start: np.ndarray) -> tuple[Candidates, np.ndarray]:
@@ -339,20 +339,19 @@ class DWAPlanner:
         if not isinstance(field, DistanceField) or not (pos.dtype == vel.dtype == rad.dtype == np.float64):
             return None  # other dtypes would round differently in the reference
         cfg = self.config
-        v, w, heading = dwa_kernel.window_samples(state.v, state.omega, state.theta, self._klimits, cfg.dt,
-                                                  cfg.v_samples, cfg.omega_samples, self._k_dt)
-        # numpy's float32 cos / sin of the rollout headings: numba's (libm's) differ by an ulp
-        reach = max(max(abs(v[0]), abs(v[-1])) * cfg.dt * cfg.steps, self._arc_reach) + 2 * field.h + 0.01
-        block = field.block(state.x - reach, state.x + reach, state.y - reach, state.y + reach)
+        x, y, theta, v0, w0 = float(state.x), float(state.y), float(state.theta), float(state.v), float(state.omega)
+        v, w, heading = dwa_kernel.window_samples(v0, w0, theta, self._klimits, cfg.dt, cfg.v_samples,
+                                                  cfg.omega_samples, self._k_dt)
+        box = self._box + 2 * field.h  # how far this step's look-ups reach
+        block = field.block(x - box, x + box, y - box, y + box)
         if block is None:
             return None
         table, row0, col0 = block
-        goal = np.asarray(local_goal, float)
-        start = np.asarray(segment_start, float)
-        step = np.array([state.x, state.y, state.theta, state.v, state.omega, goal[0], goal[1], start[0], start[1],
-                         field.x0, field.y0, field.inv_h, field.shape[0], field.shape[1]], np.float64)
+        # numpy's float32 cos / sin of the rollout headings: numba's (libm's) differ by an ulp
         status, dv, dw, braking, n_ok, excluded_speed, excluded_yaw = dwa_kernel.dwa_step(
-            v, w, np.cos(heading), np.sin(heading), self.times, table, row0, col0, step,
+            v, w, np.cos(heading), np.sin(heading), self.times, x, y, theta, v0, w0,
+            np.ascontiguousarray(local_goal, np.float64), np.ascontiguousarray(segment_start, np.float64),
+            table, row0, col0, float(field.x0), float(field.y0), float(field.inv_h), field.shape[0], field.shape[1],
             np.ascontiguousarray(pos), np.ascontiguousarray(vel), np.ascontiguousarray(rad),
             self._kcfg, self._kicfg, self._kterms, self._kweights)
         if status:

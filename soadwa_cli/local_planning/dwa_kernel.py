@@ -44,8 +44,6 @@ VA_CODES = {"both": 0, "speed": 1, "yaw_rate": 2, "none": 3}
 # cfg (float64) and icfg (int64) layouts, see DWAPlanner
 DT, REACH, VA_CAP, CLEARANCE_CAP, MAX_ACCEL, MAX_YAW_ACCEL, CURVE_R = range(7)
 STEPS, VA_MODE, PREFER_MOTION, MINMAX = range(4)
-# step (float64) layout: the state, the goals and the field's geometry
-SX, SY, STHETA, SV, SOMEGA, GX, GY, S0X, S0Y, FX0, FY0, FINV, FROWS, FCOLS = range(14)
 
 
 @njit(cache=True)
@@ -209,9 +207,12 @@ def window_samples(v0, w0, theta, limits, dt, n_v, n_w, k_dt):
 
 
 @njit(cache=True)
-def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, ped_rad,
-             cfg, icfg, terms, weights):
-    """The decision of one DWA step for the sampled window v x w (see the module docstring).
+def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table, r0, c0, fx0, fy0, finv, rows, cols,
+             ped_pos, ped_vel, ped_rad, cfg, icfg, terms, weights):
+    """The decision of one DWA step for the sampled window v x w (see the module docstring): the
+    robot at (x, y, theta) driving (v0, w0), the local goal and the segment's start, the field's
+    table block (r0, c0 its offset in the table of rows x cols points, world x = fx0 + col / finv),
+    the visible pedestrians.
 
     Returns (status, v, omega, braking, admissible, va_excluded_speed, va_excluded_yaw); status 1:
     some state fell outside the table block (r0, c0 its offset), nothing else is valid then.
@@ -224,9 +225,6 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
     a_v = cfg[MAX_ACCEL]
     a_w = cfg[MAX_YAW_ACCEL]
     curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
-    x, y, theta, v0, w0 = step[SX], step[SY], step[STHETA], step[SV], step[SOMEGA]
-    fx0, fy0, finv = step[FX0], step[FY0], step[FINV]
-    rows, cols = np.int64(step[FROWS]), np.int64(step[FCOLS])
     fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
     brows, bcols = table.shape
     nv, nw = v.size, w.size
@@ -283,18 +281,16 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
 
     # --- smallest gap along every rollout: static field, then each pedestrian in turn.
     # A gap matters only below the clearance cap: through min(gap, cap) (the clearance critic, the
-    # braking preference) and gap < allowed <= 0. So a look-up or a pedestrian that cannot bring
-    # the gap below the cap is skipped, exactly: the table is a 1-Lipschitz function of the cell
-    # centres (distances to sets of points and squares, clipped, rounded to float32), a point is
-    # within 2 h of its cell's centre (h, plus one cell for the float32 index), and a rollout
-    # moves at most L = v dt a state. State k + m thus reads at least T_k - m L - lip.
+    # braking preference) and gap < allowed <= 0. So a pedestrian that cannot bring a gap below
+    # the cap is skipped, exactly: each state is within K L of the start (L = v dt), so its
+    # distance to the pedestrian's prediction at that time is at least (that prediction's distance
+    # to the start) - K L, less float32 rounding (`lip`).
     clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
-    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)  # + float32 rounding of coordinates
-    no_lookup = np.float64(clear_cap32) + np.float64(reach32) + lip  # T_k above this: skip states after k
+    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)  # 2 h of look-up + float32 rounding
     gap = np.empty((nv, nw), np.float32)
     end_x = np.empty((nv, nw), np.float32)
     end_y = np.empty((nv, nw), np.float32)
-    end_static = np.empty((nv, nw))  # a lower bound of the static clearance at the rollout's end
+    end_static = np.empty((nv, nw), np.float32)  # the static clearance at the rollout's end
     ped_near = np.zeros((nv, P), np.bool_)  # pedestrian p can bring the gaps of speed row i below the cap
     for p in range(P):
         far = np.inf  # the pedestrian's nearest predicted centre to the start
@@ -304,38 +300,43 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
             ped_near[i, p] = far - np.float64(step_len[i]) * K - ped_reach[p] - lip < np.float64(clear_cap32)
     cos_by_w = np.ascontiguousarray(cum_cos.T)  # (nw, K): a rollout's states are contiguous
     sin_by_w = np.ascontiguousarray(cum_sin.T)
-    xs = np.empty(K, np.float32)  # one rollout's states, when some pedestrian is near
+    xs = np.empty(K, np.float32)  # one rollout's states
     ys = np.empty(K, np.float32)
+    cell = np.empty(K, np.int32)  # their flat indices into the table block ...
+    col = np.empty(K, np.int32)  # ... and columns
+    flat = table.ravel()
+    whole_table = r0 == 0 and c0 == 0 and brows == rows and bcols == cols  # no index can fall outside
+    block_size = np.int32(brows * bcols)
+    # DistanceField.__call__'s index trunc((q - q0) h^-1) clamped to the table, with the float
+    # clamped to [-1, size] first (the same index; keeps the int32 conversion defined), int32 so
+    # that the loop vectorises
+    x_hi, y_hi = np.float32(cols), np.float32(rows)
+    lo_f = np.float32(-1.0)
+    c_last, r_last = np.int32(cols - 1), np.int32(rows - 1)
+    zero = np.int32(0)
+    c0_32, r0_32, bcols32, brows32 = np.int32(c0), np.int32(r0), np.int32(bcols), np.int32(brows)
     for i in range(nv):
         L32 = step_len[i]
-        L = np.float64(L32)
         peds_near = False
         for p in range(P):
             peds_near = peds_near or ped_near[i, p]
         for j in range(nw):
-            if peds_near:
-                for k in range(K):
-                    xs[k] = cos_by_w[j, k] * L32 + x32
-                    ys[k] = sin_by_w[j, k] * L32 + y32
-            smin = np.float32(np.inf)
-            last_read = np.inf  # T of the last state read ...
-            last_k = -1  # ... and its index
-            k = 0
-            while k < K:
+            for k in range(K):
                 xk = cos_by_w[j, k] * L32 + x32
                 yk = sin_by_w[j, k] * L32 + y32
-                jx = _index(xk, fx0_32, finv32, cols) - c0
-                jy = _index(yk, fy0_32, finv32, rows) - r0
-                if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
-                    return fail
-                t_k = table[jy, jx]
-                smin = min(smin, t_k)
-                last_read = np.float64(t_k)
-                last_k = k
-                room = last_read - no_lookup  # states k + 1 .. k + room / L read more than the cap
-                if room >= 0 and (L == 0 or room / L >= K):
-                    break
-                k += 1 + (int(room / L) if room >= 0 else 0)
+                xs[k] = xk
+                ys[k] = yk
+                jx = min(max(np.int32(min(max((xk - fx0_32) * finv32, lo_f), x_hi)), zero), c_last) - c0_32
+                jy = min(max(np.int32(min(max((yk - fy0_32) * finv32, lo_f), y_hi)), zero), r_last) - r0_32
+                cell[k] = jy * bcols32 + jx
+                col[k] = jx
+            if not whole_table:  # a tile: every state must fall into it
+                for k in range(K):
+                    if col[k] < zero or col[k] >= bcols32 or cell[k] < zero or cell[k] >= block_size:
+                        return fail
+            smin = np.float32(np.inf)
+            for k in range(K):
+                smin = min(smin, flat[cell[k]])
             g = smin - reach32
             if peds_near:
                 for p in range(P):
@@ -351,9 +352,9 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
                         if other < np.float64(g):  # np.minimum in float64, rounded into the float32 gap
                             g = np.float32(other)
             gap[i, j] = g
-            end_x[i, j] = cos_by_w[j, K - 1] * L32 + x32
-            end_y[i, j] = sin_by_w[j, K - 1] * L32 + y32
-            end_static[i, j] = last_read - (K - 1 - last_k) * L - (lip if last_k < K - 1 else 0.0)
+            end_x[i, j] = xs[K - 1]
+            end_y[i, j] = ys[K - 1]
+            end_static[i, j] = flat[cell[K - 1]]
 
     # --- Va's free arc (DWAPlanner._free_arc) and the window's filters
     horizon = dt * K
@@ -387,7 +388,7 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
                 wj = w[j]
                 sin0, cos0 = math.sin(th0), math.cos(th0)
                 xe, ye = np.float64(end_x[i, j]), np.float64(end_y[i, j])
-                room = end_static[i, j] - (reach + allowed) - skip_margin
+                room = np.float64(end_static[i, j]) - (reach + allowed) - skip_margin
                 first = 0  # the samples before it cannot touch
                 while first < n and (first + 1) * ds <= room:
                     first += 1
@@ -461,17 +462,17 @@ def dwa_step(v, w, cos_t, sin_t, times, table, r0, c0, step, ped_pos, ped_vel, p
         if not ok:
             return fail
         return 0, vb, wb, True, 0, excluded_speed, excluded_yaw
-    best = _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, step,
+    best = _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, goal, start,
                   ped_vel, nearest, terms, weights, icfg[MINMAX] != 0)
     return 0, v[best // nw], w[best % nw], False, n_ok, excluded_speed, excluded_yaw
 
 
 @njit(cache=True)
-def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, step, ped_vel, nearest,
+def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, goal, start, ped_vel, nearest,
            terms, weights, minmax):
     """critics.score over the admissible candidates; the flat index of the first maximum of G."""
     nv, nw = admissible.shape
-    gx, gy, sx, sy = step[GX], step[GY], step[S0X], step[S0Y]
+    gx, gy, sx, sy = goal[0], goal[1], start[0], start[1]
     chosen = np.empty(n_ok, np.int64)  # flat indices, in numpy's C order
     c = 0
     for i in range(nv):
@@ -485,6 +486,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     vals = np.empty(n_ok)
     vals32 = np.empty(n_ok, np.float32)
     walk, along, direction = 0.0, False, 0.0  # set per term below
+    by_w = np.empty(nw)
     A = B = C = 0.0
     for t in range(terms.size):
         term, wt = terms[t], weights[t]
@@ -516,15 +518,24 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                 continue
             walk = math.atan2(pv1, pv0)
             along = _wrap_abs(theta - walk) < np.pi / 2
+        per_w = term == DYNAMIC or (term == PATH_HEADING and length > 1e-9)  # a value per omega
         if term == PATH_HEADING and length > 1e-9:
             direction = math.atan2(d1, d0)
+            for j in range(nw):
+                by_w[j] = np.pi - _wrap_abs(end_theta[j] - direction)
+        if term == DYNAMIC:
+            for j in range(nw):
+                a1 = _wrap_abs(end_theta[j] - walk)
+                by_w[j] = a1 if along else np.pi - a1
         if term == PATH_DISTANCE and not length < 1e-9:
             A, B = d1, -d0
             C = -(A * sx + B * sy)
         for c in range(n_ok):
             q = chosen[c]
             i, j = q // nw, q % nw
-            if term == VELOCITY:
+            if per_w:
+                vals[c] = by_w[j]
+            elif term == VELOCITY:
                 vals[c] = v[i]
             elif term == HEADING:
                 bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
@@ -535,13 +546,9 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                 else:
                     dist = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
                 vals[c] = math.cos(dist) if dist <= np.pi / 2 else 0.0
-            elif term == PATH_HEADING:
-                if not length > 1e-9:
-                    direction = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
-                vals[c] = np.pi - _wrap_abs(end_theta[j] - direction)
-            else:  # DYNAMIC
-                a1 = _wrap_abs(end_theta[j] - walk)
-                vals[c] = a1 if along else np.pi - a1
+            else:  # PATH_HEADING towards the goal itself (no segment)
+                bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
         if minmax:
             lo, hi = vals.min(), vals.max()
             if hi - lo > 1e-12:
