@@ -46,7 +46,7 @@ DT, REACH, VA_CAP, CLEARANCE_CAP, MAX_ACCEL, MAX_YAW_ACCEL, CURVE_R = range(7)
 STEPS, VA_MODE, PREFER_MOTION, MINMAX = range(4)
 
 
-@njit(cache=True)
+@njit(["float32(float32[::1], int64, int64)", "float64(float64[::1], int64, int64)"], cache=True)
 def _block_sum(a, lo, n):
     """numpy's pairwise_sum of a[lo:lo + n] for n <= 128: sequential below 8 elements, else 8
     accumulators combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest."""
@@ -77,13 +77,13 @@ def _block_sum(a, lo, n):
     return res
 
 
-@njit(cache=True)
+@njit(["float32(float32[::1], int64)", "float64(float64[::1], int64)"], cache=True)
 def _pairwise_sum(a, n):
     """numpy's sum of the contiguous a[:n], in a's precision: :func:`_block_sum` up to 128
     elements, above that the sum of the two halves, split at a multiple of 8. The recursion runs
     on an explicit stack (numba's cache does not load recursive functions reliably)."""
     if n <= 128:
-        return _block_sum(a, 0, n)
+        return _block_sum(a, np.int64(0), n)
     lo_s = np.empty(64, np.int64)
     n_s = np.empty(64, np.int64)
     phase = np.empty(64, np.int64)
@@ -144,23 +144,6 @@ def _index(q32, q0_32, inv32, size):
 
 
 @njit(cache=True)
-def _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, i, j):
-    """State k of rollout (i, j), as rollout_time_major: cumsum(cos) * L + x in float32."""
-    return cum_cos[k, j] * step_len[i] + x32, cum_sin[k, j] * step_len[i] + y32
-
-
-@njit(cache=True)
-def _py_max(a, b):
-    """Python's max(a, b): the first of equal values."""
-    return b if b > a else a
-
-
-@njit(cache=True)
-def _py_min(a, b):
-    return b if b < a else a
-
-
-@njit(cache=True)
 def _samples(lo, hi, n, include):
     """dwa._samples: n evenly spaced values lo + (hi - lo) / (n - 1) * i, the nearest to `include`
     replaced by it when it lies strictly inside (the first nearest, as argmin)."""
@@ -187,12 +170,15 @@ def window_samples(v0, w0, theta, limits, dt, n_v, n_w, k_dt):
     theta + k dt omega_j (k = 0 .. K - 1) of rollout_time_major, whose cos / sin numpy takes.
     `limits`: min_speed, max_speed, max_yaw_rate, max_accel, max_yaw_accel."""
     v_min, v_max, w_max, a_v, a_w = limits[0], limits[1], limits[2], limits[3], limits[4]
-    v_lo = _py_max(v_min, v0 - a_v * dt)
-    v_hi = _py_min(v_max, v0 + a_v * dt)
-    w_lo = _py_max(-w_max, w0 - a_w * dt)
-    w_hi = _py_min(w_max, w0 + a_w * dt)
+    # Python's max(a, b) / min(a, b): b only when strictly greater / smaller
+    v_lo = v0 - a_v * dt if v0 - a_v * dt > v_min else v_min
+    v_hi = v0 + a_v * dt if v0 + a_v * dt < v_max else v_max
+    w_lo = w0 - a_w * dt if w0 - a_w * dt > -w_max else -w_max
+    w_hi = w0 + a_w * dt if w0 + a_w * dt < w_max else w_max
     if v_lo > v_hi:
-        v_lo = v_hi = _py_min(_py_max(v0, v_min), v_max)
+        v_lo = v_min if v_min > v0 else v0
+        v_lo = v_max if v_max < v_lo else v_lo
+        v_hi = v_lo
     if w_lo > w_hi:
         w_lo = w_hi = min(max(w0, -w_max), w_max)  # np.clip
     v = _samples(v_lo, v_hi, n_v, 0.0)
@@ -207,86 +193,21 @@ def window_samples(v0, w0, theta, limits, dt, n_v, n_w, k_dt):
 
 
 @njit(cache=True)
-def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table, r0, c0, fx0, fy0, finv, rows, cols,
-             ped_pos, ped_vel, ped_rad, cfg, icfg, terms, weights):
-    """The decision of one DWA step for the sampled window v x w (see the module docstring): the
-    robot at (x, y, theta) driving (v0, w0), the local goal and the segment's start, the field's
-    table block (r0, c0 its offset in the table of rows x cols points, world x = fx0 + col / finv),
-    the visible pedestrians.
-
-    Returns (status, v, omega, braking, admissible, va_excluded_speed, va_excluded_yaw); status 1:
-    some state fell outside the table block (r0, c0 its offset), nothing else is valid then.
-    """
-    K = icfg[STEPS]
-    va_mode = icfg[VA_MODE]
-    dt = cfg[DT]
-    reach = cfg[REACH]
-    cap = cfg[VA_CAP]
-    a_v = cfg[MAX_ACCEL]
-    a_w = cfg[MAX_YAW_ACCEL]
-    curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
-    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, rows, cols, ped_x, ped_y, ped_reach,
+          reach32, clear_cap32, lip):
+    """The smallest gap along every rollout (float32, (nv, nw)), the rollouts' end points and the
+    static clearance there; ok False: a state fell outside the table block."""
+    nv, nw, K = v.size, cum_cos.shape[0], cum_cos.shape[1]
+    P = ped_x.shape[0]
     brows, bcols = table.shape
-    nv, nw = v.size, w.size
-    fail = (1, 0.0, 0.0, False, 0, 0, 0)
-
-    # --- clearance now (DistanceField.at in float64, then the pedestrians' discs)
-    ix = min(max(int((x - fx0) * finv), 0), cols - 1)
-    iy = min(max(int((y - fy0) * finv), 0), rows - 1)
-    if iy - r0 < 0 or iy - r0 >= brows or ix - c0 < 0 or ix - c0 >= bcols:
-        return fail
-    now = np.float64(table[iy - r0, ix - c0]) - reach
-    P = ped_pos.shape[0]
-    ped_reach = np.empty(P)
-    nearest = -1
-    if P:
-        closest = np.inf
-        nearest_gap = np.inf
-        for p in range(P):
-            ped_reach[p] = ped_rad[p] + reach
-            centre = math.hypot(ped_pos[p, 0] - x, ped_pos[p, 1] - y)
-            closest = min(closest, centre - ped_reach[p])
-            if centre - ped_rad[p] < nearest_gap:  # argmin: the first minimum
-                nearest_gap = centre - ped_rad[p]
-                nearest = p
-        if closest < now:
-            now = closest
-    allowed = now - 1e-9 if now - 1e-9 < 0.0 else 0.0
-    allowed32 = np.float32(allowed)
-    reach32 = np.float32(reach)
-    ped_x = np.empty((P, K), np.float32)
-    ped_y = np.empty((P, K), np.float32)
-    for p in range(P):
-        for k in range(K):
-            ped_x[p, k] = np.float32(ped_pos[p, 0] + ped_vel[p, 0] * np.float64(times[k]))
-            ped_y[p, k] = np.float32(ped_pos[p, 1] + ped_vel[p, 1] * np.float64(times[k]))
-
-    # --- rollouts (rollout_time_major): sequential float32 cumulative sums of the heading table
-    cum_cos = np.empty((K, nw), np.float32)
-    cum_sin = np.empty((K, nw), np.float32)
-    for j in range(nw):
-        cum_cos[0, j] = cos_t[0, j]
-        cum_sin[0, j] = sin_t[0, j]
-    for k in range(1, K):
-        for j in range(nw):
-            cum_cos[k, j] = cum_cos[k - 1, j] + cos_t[k, j]
-            cum_sin[k, j] = cum_sin[k - 1, j] + sin_t[k, j]
-    step_len = np.empty(nv, np.float32)
-    for i in range(nv):
-        step_len[i] = np.float32(v[i] * dt)
-    end_theta = np.empty(nw)
-    for j in range(nw):
-        end_theta[j] = theta + w[j] * dt * K
     x32, y32 = np.float32(x), np.float32(y)
-
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
     # --- smallest gap along every rollout: static field, then each pedestrian in turn.
     # A gap matters only below the clearance cap: through min(gap, cap) (the clearance critic, the
     # braking preference) and gap < allowed <= 0. So a pedestrian that cannot bring a gap below
     # the cap is skipped, exactly: each state is within K L of the start (L = v dt), so its
     # distance to the pedestrian's prediction at that time is at least (that prediction's distance
     # to the start) - K L, less float32 rounding (`lip`).
-    clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
-    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)  # 2 h of look-up + float32 rounding
     gap = np.empty((nv, nw), np.float32)
     end_x = np.empty((nv, nw), np.float32)
     end_y = np.empty((nv, nw), np.float32)
@@ -298,8 +219,6 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
             far = min(far, math.hypot(np.float64(ped_x[p, k]) - x, np.float64(ped_y[p, k]) - y))
         for i in range(nv):
             ped_near[i, p] = far - np.float64(step_len[i]) * K - ped_reach[p] - lip < np.float64(clear_cap32)
-    cos_by_w = np.ascontiguousarray(cum_cos.T)  # (nw, K): a rollout's states are contiguous
-    sin_by_w = np.ascontiguousarray(cum_sin.T)
     xs = np.empty(K, np.float32)  # one rollout's states
     ys = np.empty(K, np.float32)
     cell = np.empty(K, np.int32)  # their flat indices into the table block ...
@@ -322,8 +241,8 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
             peds_near = peds_near or ped_near[i, p]
         for j in range(nw):
             for k in range(K):
-                xk = cos_by_w[j, k] * L32 + x32
-                yk = sin_by_w[j, k] * L32 + y32
+                xk = cum_cos[j, k] * L32 + x32
+                yk = cum_sin[j, k] * L32 + y32
                 xs[k] = xk
                 ys[k] = yk
                 jx = min(max(np.int32(min(max((xk - fx0_32) * finv32, lo_f), x_hi)), zero), c_last) - c0_32
@@ -333,7 +252,7 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
             if not whole_table:  # a tile: every state must fall into it
                 for k in range(K):
                     if col[k] < zero or col[k] >= bcols32 or cell[k] < zero or cell[k] >= block_size:
-                        return fail
+                        return False, gap, end_x, end_y, end_static
             smin = np.float32(np.inf)
             for k in range(K):
                 smin = min(smin, flat[cell[k]])
@@ -356,7 +275,23 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
             end_y[i, j] = ys[K - 1]
             end_static[i, j] = flat[cell[K - 1]]
 
-    # --- Va's free arc (DWAPlanner._free_arc) and the window's filters
+    return True, gap, end_x, end_y, end_static
+
+
+@njit(cache=True)
+def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0, c0, fx0, fy0, finv, rows, cols,
+                      allowed, reach, v0, w0, cfg, icfg, lip):
+    """Va (DWAPlanner._free_arc and the va modes) on the clear rollouts, then the curvature window
+    and prefer_motion: (ok, admissible, va_excluded_speed, va_excluded_yaw); ok False: a state
+    fell outside the table block."""
+    nv, nw = gap.shape
+    K = icfg[STEPS]
+    va_mode = icfg[VA_MODE]
+    dt, cap, a_v, a_w = cfg[DT], cfg[VA_CAP], cfg[MAX_ACCEL], cfg[MAX_YAW_ACCEL]
+    curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
+    brows, bcols = table.shape
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    allowed32 = np.float32(allowed)
     horizon = dt * K
     ds = cap / 4 if cap / 4 < 0.05 else 0.05
     min_start = np.inf
@@ -408,7 +343,7 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
                     jx = _index(ex, fx0_32, finv32, cols) - c0
                     jy = _index(ey, fy0_32, finv32, rows) - r0
                     if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
-                        return fail
+                        return False, admissible, 0, 0
                     if table[jy, jx] < limit32:
                         dist = before
                         break
@@ -452,7 +387,90 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
                     for j in range(nw):
                         admissible[i, j] = False
 
-    n_ok = 0
+    return True, admissible, excluded_speed, excluded_yaw
+
+
+@njit(cache=True)
+def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table, r0, c0, fx0, fy0, finv, rows, cols,
+             ped_pos, ped_vel, ped_rad, cfg, icfg, terms, weights):
+    """The decision of one DWA step for the sampled window v x w (see the module docstring): the
+    robot at (x, y, theta) driving (v0, w0), the local goal and the segment's start, the field's
+    table block (r0, c0 its offset in the table of rows x cols points, world x = fx0 + col / finv),
+    the visible pedestrians.
+
+    Returns (status, v, omega, braking, admissible, va_excluded_speed, va_excluded_yaw); status 1:
+    some state fell outside the table block (r0, c0 its offset), nothing else is valid then.
+    """
+    K = icfg[STEPS]
+    dt = cfg[DT]
+    reach = cfg[REACH]
+    curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    brows, bcols = table.shape
+    nv, nw = v.size, w.size
+    fail = (1, 0.0, 0.0, False, 0, 0, 0)
+
+    # --- clearance now (DistanceField.at in float64, then the pedestrians' discs)
+    ix = min(max(int((x - fx0) * finv), 0), cols - 1)
+    iy = min(max(int((y - fy0) * finv), 0), rows - 1)
+    if iy - r0 < 0 or iy - r0 >= brows or ix - c0 < 0 or ix - c0 >= bcols:
+        return fail
+    now = np.float64(table[iy - r0, ix - c0]) - reach
+    P = ped_pos.shape[0]
+    ped_reach = np.empty(P)
+    nearest = np.int64(-1)
+    if P:
+        closest = np.inf
+        nearest_gap = np.inf
+        for p in range(P):
+            ped_reach[p] = ped_rad[p] + reach
+            centre = math.hypot(ped_pos[p, 0] - x, ped_pos[p, 1] - y)
+            closest = min(closest, centre - ped_reach[p])
+            if centre - ped_rad[p] < nearest_gap:  # argmin: the first minimum
+                nearest_gap = centre - ped_rad[p]
+                nearest = p
+        if closest < now:
+            now = closest
+    allowed = now - 1e-9 if now - 1e-9 < 0.0 else 0.0
+    reach32 = np.float32(reach)
+    ped_x = np.empty((P, K), np.float32)
+    ped_y = np.empty((P, K), np.float32)
+    for p in range(P):
+        for k in range(K):
+            ped_x[p, k] = np.float32(ped_pos[p, 0] + ped_vel[p, 0] * np.float64(times[k]))
+            ped_y[p, k] = np.float32(ped_pos[p, 1] + ped_vel[p, 1] * np.float64(times[k]))
+
+    # --- rollouts (rollout_time_major): sequential float32 cumulative sums of the heading table
+    cum_cos = np.empty((nw, K), np.float32)  # by omega: a rollout's states are contiguous
+    cum_sin = np.empty((nw, K), np.float32)
+    for j in range(nw):
+        cc, cs = cos_t[0, j], sin_t[0, j]
+        cum_cos[j, 0], cum_sin[j, 0] = cc, cs
+        for k in range(1, K):
+            cc += cos_t[k, j]
+            cs += sin_t[k, j]
+            cum_cos[j, k], cum_sin[j, k] = cc, cs
+    step_len = np.empty(nv, np.float32)
+    for i in range(nv):
+        step_len[i] = np.float32(v[i] * dt)
+    end_theta = np.empty(nw)
+    for j in range(nw):
+        end_theta[j] = theta + w[j] * dt * K
+    x32, y32 = np.float32(x), np.float32(y)
+
+    clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
+    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)  # 2 h of look-up + float32 rounding
+    ok, gap, end_x, end_y, end_static = _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv,
+                                              rows, cols, ped_x, ped_y, ped_reach, reach32, clear_cap32, lip)
+    if not ok:
+        return fail
+    ok, admissible, excluded_speed, excluded_yaw = _free_arc_filters(
+        v, w, gap, end_x, end_y, end_static, end_theta, table, r0, c0, fx0, fy0, finv, rows, cols, allowed, reach,
+        v0, w0, cfg, icfg, lip)
+    if not ok:
+        return fail
+
+    n_ok = np.int64(0)
     for i in range(nv):
         for j in range(nw):
             n_ok += admissible[i, j]
@@ -590,7 +608,8 @@ def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, 
     for j in range(nw):
         ttc = K + 1
         for k in range(K):
-            xk, yk = _rollout_point(cum_cos, cum_sin, step_len, x32, y32, k, row, j)
+            xk = cum_cos[j, k] * step_len[row] + x32
+            yk = cum_sin[j, k] * step_len[row] + y32
             jx = _index(xk, fx0_32, finv32, cols) - c0
             jy = _index(yk, fy0_32, finv32, rows) - r0
             if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
