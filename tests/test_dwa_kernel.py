@@ -1,0 +1,277 @@
+"""The compiled DWA step (local_planning/dwa_kernel.py) against the numpy reference
+(`DWAPlanner.plan_reference`): the very same Decision (v, omega, braking flag, admissible count,
+Va's exclusion counts) at every step, compared with ==, never to a tolerance.
+
+* replay: reference episodes of bundled scenarios (static known; static unknown, the field lowered
+  as cells are revealed; dynamic with pedestrians) for traditional DWA, SOA-DWA and SOA-DWA+ (the
+  curvature limit). At every control step the planner computes the reference decision (which the
+  episode follows) and the compiled one on the very same inputs, for the episode's own settings
+  and, every few steps, for variants (minmax normalisation, each `va` mode, the curvature limit
+  with minmax, prefer_motion off, a 5 x 80 window over 3 s);
+* random states on scenario1 near walls and pedestrians, and constructed braking steps (a wall
+  close ahead, a pedestrian walking at the robot, braking under the curvature limit);
+* whole trials run compiled and with ``SOADWA_REFERENCE=1``: the same outcomes, steps, counts and
+  trajectories;
+* a tiled field (tiles of 64 and 128 sub-cells) gives the dense field's decisions; steps whose
+  look-ups do not fall into one tile run the reference and are counted in `reference_steps`.
+"""
+
+from __future__ import annotations
+
+import resource
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from soadwa_cli import accel
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.experiments.resources import resolve_path
+from soadwa_cli.experiments.runner import TrialKey, run_trial
+from soadwa_cli.grids.distance_field import DistanceField
+from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner, Obstacles
+from soadwa_cli.robot import RobotConfig, RobotState
+
+pytest.importorskip("numba")
+pytestmark = pytest.mark.skipif(not accel.loop_compiled(), reason="SOADWA_REFERENCE=1: no compiled loop")
+
+ALL_TERMS = ("heading", "velocity", "clearance", "path_distance", "path_heading", "dynamic")
+ROBOT = RobotConfig()
+VARIANTS = {
+    "minmax": dict(normalization="minmax"),
+    "va_speed": dict(va="speed"),
+    "va_yaw_rate": dict(va="yaw_rate"),
+    "va_none": dict(va="none"),
+    "curvature": dict(min_turning_radius_m=0.4),
+    "curvature_minmax": dict(min_turning_radius_m=0.8, normalization="minmax", va="none"),
+    "no_prefer_motion": dict(prefer_motion=False),
+    "window_5x80": dict(v_samples=5, omega_samples=80, horizon_s=3.0),
+}
+VARIANT_EVERY = 7  # variants on every 7th step of a replay (the episode's own settings on all)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def memory_cap():
+    """At most 3 GiB more address space than the process holds when the module starts."""
+    with open("/proc/self/status") as f:
+        held = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    cap = held + (3 << 30)
+    resource.setrlimit(resource.RLIMIT_AS, (cap if hard == resource.RLIM_INFINITY else min(cap, hard), hard))
+    yield
+    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
+def compiled_planner(config: DWAConfig, terms=ALL_TERMS, robot: RobotConfig = ROBOT) -> DWAPlanner:
+    return DWAPlanner(robot, config, terms, compiled=True)
+
+
+def both(planner: DWAPlanner, state, obstacles, goal, seg):
+    """(reference decision, compiled decision or None where the kernel cannot run the step)."""
+    return (planner.plan_reference(state, obstacles, goal, seg),
+            planner._plan_compiled(state, obstacles, goal, seg))
+
+
+@lru_cache(maxsize=None)
+def scenario1() -> tuple[GridMap, DistanceField]:
+    grid = load_map(resolve_path("scenario1", "maps", (".txt",)))
+    return grid, DistanceField(grid, grid.occupancy, 20)
+
+
+# ----------------------------------------------------------------------------- replayed episodes
+
+class Replay:
+    """Replaces DWAPlanner.plan: the reference decision drives the episode, and the compiled step
+    (of the planner and of its variants) is checked on the same inputs."""
+
+    def __init__(self):
+        self.steps = self.variant_steps = self.braking = self.with_pedestrians = 0
+        self.fallbacks = 0
+        self.mismatches: list = []
+        self.variants: dict = {}
+
+    def plan(self, planner, state, obstacles, goal, seg):
+        if not hasattr(planner, "_kcfg"):
+            planner._setup_kernel()
+        ref, got = both(planner, state, obstacles, goal, seg)
+        self._record("own", ref, got, len(obstacles.pedestrian_pos))
+        if self.steps % VARIANT_EVERY == 0:
+            for name, change in VARIANTS.items():
+                key = (id(planner), name)
+                if key not in self.variants:
+                    self.variants[key] = compiled_planner(replace(planner.config, **change), tuple(planner.weights),
+                                                          planner.robot)
+                vref, vgot = both(self.variants[key], state, obstacles, goal, seg)
+                self._record(name, vref, vgot, 0)
+        self.steps += 1
+        return ref
+
+    def _record(self, name, ref, got, peds):
+        self.variant_steps += name != "own"
+        self.braking += ref.braking
+        self.with_pedestrians += peds > 0
+        self.fallbacks += got is None
+        if got != ref:
+            self.mismatches.append((name, ref, got))
+
+
+def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch, capsys):
+    replay = Replay()
+    monkeypatch.setattr(DWAPlanner, "plan", lambda self, *args: replay.plan(self, *args))
+    cfg = load_config("table5_soa_dwa")
+    names = ("s1_static_known", "s1_static_unknown", "s2_dynamic_unknown")
+    cfg = replace(cfg, algorithms=["dwa", "soa_dwa", "soa_dwa_plus"], trials=1,
+                  scenarios=[s for s in cfg.scenarios if s.name in names])
+    assert len(cfg.scenarios) == 3
+    for index in range(len(cfg.scenarios)):
+        run_trial(cfg, TrialKey(index, 0))
+    with capsys.disabled():
+        print(f"\nDWA kernel replay: {replay.steps} steps with the episodes' settings and {replay.variant_steps} "
+              f"variant steps, {replay.braking} braking, {replay.with_pedestrians} with pedestrians in view; "
+              f"{len(replay.mismatches)} differ")
+    assert replay.mismatches == []
+    assert replay.fallbacks == 0  # a dense field: every step compiled
+    assert replay.steps > 2000 and replay.with_pedestrians > 50 and replay.braking > 5
+
+
+# ----------------------------------------------------------------------------- random and braking states
+
+def test_random_states_near_walls_and_pedestrians_give_the_reference_decision():
+    grid, field = scenario1()
+    rng = np.random.default_rng(7)
+    free = np.argwhere(~grid.occupancy)  # (row, col) of free cells
+    configs = [DWAConfig(), DWAConfig(normalization="minmax", min_turning_radius_m=0.5),
+               DWAConfig(v_samples=5, omega_samples=80, horizon_s=3.0, va="speed")]
+    planners = [compiled_planner(c) for c in configs] + [compiled_planner(DWAConfig(), ("heading", "velocity",
+                                                                                        "clearance"))]
+    counts = {"steps": 0, "braking": 0}
+    for _ in range(150):
+        row, col = free[rng.integers(len(free))]
+        x, y = grid.cell_to_world((col, row))
+        x, y = x + rng.uniform(-0.5, 0.5), y + rng.uniform(-0.5, 0.5)
+        state = RobotState(float(x), float(y), float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(0, 1)),
+                           float(rng.uniform(-2, 2)))
+        n = int(rng.integers(0, 4))
+        pos = np.array([x, y]) + rng.uniform(-2.5, 2.5, (n, 2))
+        vel = rng.uniform(-1, 1, (n, 2))
+        obstacles = Obstacles(field, pos, vel, np.full(n, 0.3))
+        goal = np.array([x, y]) + rng.uniform(-6, 6, 2)
+        seg = goal if rng.random() < 0.1 else np.array([x, y]) + rng.uniform(-2, 2, 2)  # sometimes no segment
+        for planner in planners:
+            ref, got = both(planner, state, obstacles, goal, seg)
+            assert got == ref, (state, n)
+            counts["steps"] += 1
+            counts["braking"] += ref.braking
+    assert counts["braking"] > 20  # the braking path is covered too
+
+
+def wall_ahead() -> tuple[GridMap, DistanceField]:
+    occ = np.zeros((12, 12), bool)
+    occ[:, 7] = True
+    grid = GridMap(occ)
+    return grid, DistanceField(grid, occ, 20)
+
+
+@pytest.mark.parametrize("config", [DWAConfig(), DWAConfig(min_turning_radius_m=0.6),
+                                    DWAConfig(normalization="minmax", va="none")])
+@pytest.mark.parametrize("theta, omega", [(0.0, 0.0), (0.3, 0.8), (-0.2, -1.5)])
+def test_braking_in_front_of_a_wall_is_the_reference_brake(config, theta, omega):
+    _, field = wall_ahead()
+    planner = compiled_planner(config)
+    no_peds = Obstacles(field, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    braked = 0
+    for gap in (0.45, 0.6, 0.8):  # the wall's face is at x = 6.5
+        state = RobotState(6.5 - 0.3 - gap, 5.0, theta, 1.0, omega)
+        ref, got = both(planner, state, no_peds, np.array([11.0, 5.0]), np.array([1.0, 5.0]))
+        assert got == ref
+        braked += ref.braking
+    if theta == 0.0:  # driving straight at it at 1 m/s: nothing admissible (turning away may be)
+        assert braked == 3
+
+
+@pytest.mark.parametrize("config", [DWAConfig(), DWAConfig(min_turning_radius_m=0.5)])
+def test_a_pedestrian_walking_at_the_robot_gives_the_reference_brake(config):
+    grid = GridMap(np.zeros((20, 20), bool))
+    field = DistanceField(grid, grid.occupancy, 20)
+    planner = compiled_planner(config)
+    braked = 0
+    for distance in (0.9, 1.2, 1.6, 2.2):
+        for v0, omega in ((0.8, 0.0), (0.5, 0.6)):
+            state = RobotState(8.0, 8.0, 0.0, v0, omega)
+            obstacles = Obstacles(field, np.array([[8.0 + distance, 8.0]]), np.array([[-1.2, 0.0]]), np.array([0.3]))
+            ref, got = both(planner, state, obstacles, np.array([15.0, 8.0]), np.array([5.0, 8.0]))
+            assert got == ref
+            braked += ref.braking
+    assert braked > 0
+
+
+# ----------------------------------------------------------------------------- whole trials
+
+TRIAL_FIELDS = ("success", "outcome", "steps", "travel_time_s", "min_clearance_m", "dwa_candidates_scored",
+                "va_excluded_speed", "va_excluded_yaw", "length_m")
+
+
+def test_whole_trials_compiled_are_the_reference_trials(monkeypatch):
+    cfg = load_config("table5_soa_dwa")
+    names = ("s1_dynamic_unknown", "s2_static_unknown")
+    cfg = replace(cfg, algorithms=["dwa", "soa_dwa", "soa_dwa_plus"], trials=2,
+                  scenarios=[s for s in cfg.scenarios if s.name in names])
+    keys = [TrialKey(0, 1), TrialKey(1, 0)]
+    monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+    reference = [run_trial(cfg, key, keep_artifacts=True) for key in keys]
+    monkeypatch.delenv(accel.REFERENCE_ENV)
+    compiled = [run_trial(cfg, key, keep_artifacts=True) for key in keys]
+    for ref, got in zip(reference, compiled):
+        for a, b in zip(ref.rows, got.rows):
+            for name in TRIAL_FIELDS:
+                if name in a:
+                    assert a[name] == pytest.approx(b[name], abs=1e-9, nan_ok=True), (a["algorithm"], name)
+        for name in ("dwa", "soa_dwa", "soa_dwa_plus"):
+            np.testing.assert_allclose(got.artifacts[name]["trajectory"], ref.artifacts[name]["trajectory"],
+                                       rtol=0, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- tiled fields
+
+@lru_cache(maxsize=None)
+def scenario1_states() -> list:
+    """(state, pedestrians, goal, segment start) of every step of a reference SOA-DWA episode on
+    scenario1, with a few pedestrians added around the robot."""
+    grid, _ = scenario1()
+    cfg = load_config("table5_soa_dwa")
+    cfg = replace(cfg, algorithms=["soa_dwa"], trials=1, scenarios=[s for s in cfg.scenarios
+                                                                    if s.name == "s1_static_known"])
+    states = []
+
+    def record(self, state, obstacles, goal, seg):
+        states.append((state, np.array(goal, float), np.array(seg, float)))
+        return self.plan_reference(state, obstacles, goal, seg)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(DWAPlanner, "plan", record)
+        run_trial(cfg, TrialKey(0, 0))
+    return states
+
+
+@pytest.mark.parametrize("tile, horizon", [(64, 1.0), (128, 2.0)])
+def test_tiled_field_gives_the_dense_decisions(tile, horizon):
+    grid, dense = scenario1()
+    tiled = DistanceField(grid, grid.occupancy, 20, tile=tile)
+    assert tiled._tiles is not None
+    config = DWAConfig(horizon_s=horizon)
+    on_dense, on_tiles = compiled_planner(config), compiled_planner(config)
+    rng = np.random.default_rng(tile)
+    states = scenario1_states()
+    for state, goal, seg in states[::3]:
+        pos = np.array([state.x, state.y]) + rng.uniform(-2, 2, (1, 2))
+        peds = (pos, rng.uniform(-1, 1, (1, 2)), np.array([0.3]))
+        ref = on_dense.plan_reference(state, Obstacles(dense, *peds), goal, seg)
+        assert on_dense.plan(state, Obstacles(dense, *peds), goal, seg) == ref
+        assert on_tiles.plan(state, Obstacles(tiled, *peds), goal, seg) == ref
+    n = len(states[::3])
+    assert on_dense.reference_steps == 0
+    # some steps ran the kernel on one tile, others straddled tiles and ran the reference
+    assert 0 < on_tiles.reference_steps < n
