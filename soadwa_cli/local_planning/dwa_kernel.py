@@ -515,7 +515,10 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                 q = chosen[c]
                 vals32[c] = min(gap[q // nw, q % nw], clear_cap32)
             if minmax:
-                lo, hi = np.float64(vals32.min()), np.float64(vals32.max())
+                lo32, hi32 = vals32[0], vals32[0]
+                for c in range(1, n_ok):
+                    lo32, hi32 = min(lo32, vals32[c]), max(hi32, vals32[c])
+                lo, hi = np.float64(lo32), np.float64(hi32)
                 if hi - lo > 1e-12:
                     f = np.float32(wt / (hi - lo))
                     lo32 = np.float32(lo)
@@ -568,7 +571,9 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                 bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
                 vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
         if minmax:
-            lo, hi = vals.min(), vals.max()
+            lo, hi = vals[0], vals[0]
+            for c in range(1, n_ok):
+                lo, hi = min(lo, vals[c]), max(hi, vals[c])
             if hi - lo > 1e-12:
                 f = wt / (hi - lo)
                 for c in range(n_ok):
@@ -630,7 +635,10 @@ def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, 
         excess = np.empty(nw)
         for j in range(nw):
             excess[j] = max(abs(w[j]) - vb / curve_r, 0.0)
-        least = excess.min() + 1e-9
+        least = excess[0]
+        for j in range(1, nw):
+            least = min(least, excess[j])
+        least += 1e-9
         for j in range(nw):
             if not excess[j] <= least:
                 preference[j] = -np.inf
