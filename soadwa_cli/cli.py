@@ -374,8 +374,10 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
         _print_json(figures)
         return
     out = _console(False)
-    out.print(f"DWA step, default window ({figures['default_window']}): {figures['dwa_step_default_ms']:.3f} ms")
-    out.print(f"DWA step, 5 x 80 window, 3.0 s horizon at 0.1 s: {figures['dwa_step_5x80_ms']:.3f} ms")
+    for key, label in (("dwa_step_default", f"default window ({figures['default_window']})"),
+                       ("dwa_step_5x80", "5 x 80 window, 3.0 s horizon at 0.1 s")):
+        out.print(f"DWA step, {label}: {figures[key + '_ms']:.3f} ms (numpy reference "
+                  f"{figures[key + '_reference_ms']:.3f} ms, {figures[key + '_speedup']:.1f}x)")
     out.print(f"SOA-DWA episode on scenario2 with pedestrians: {figures['episode_s']:.3f} s")
     out.print(f"(median over {figures['steps_timed']} replayed steps with pedestrians in sensor range)")
 
