@@ -18,6 +18,7 @@ Va's exclusion counts) at every step, compared with ==, never to a tolerance.
 
 from __future__ import annotations
 
+import math
 import resource
 from dataclasses import replace
 from functools import lru_cache
@@ -275,3 +276,39 @@ def test_tiled_field_gives_the_dense_decisions(tile, horizon):
     assert on_dense.reference_steps == 0
     # some steps ran the kernel on one tile, others straddled tiles and ran the reference
     assert 0 < on_tiles.reference_steps < n
+
+
+# ----------------------------------------------------------------------------- the kernel's arithmetic
+
+def test_the_kernels_float_functions_are_numpys():
+    """What the kernel's exactness rests on: libm's float64 sin, cos, atan2, hypot, the float
+    remainder of the critics' angle wrap, and numpy's pairwise summation, all as numpy computes them."""
+    from numba import njit
+
+    from soadwa_cli.local_planning import dwa_kernel as K
+
+    @njit
+    def funcs(a, b):
+        out = np.empty((5, a.size))
+        for i in range(a.size):
+            out[0, i] = math.sin(a[i])
+            out[1, i] = math.cos(a[i])
+            out[2, i] = math.atan2(a[i], b[i])
+            out[3, i] = math.hypot(a[i], b[i])
+            out[4, i] = K._wrap_abs(a[i])
+        return out
+
+    rng = np.random.default_rng(3)
+    a = np.concatenate([rng.uniform(-12, 12, 20000), rng.uniform(-1e3, 1e3, 2000),
+                        np.arange(-9, 10) * np.pi, [0.0, -0.0, 1e-300]])
+    b = rng.uniform(-12, 12, a.size)
+    got = funcs(a, b)
+    np.testing.assert_array_equal(got[0], np.sin(a))
+    np.testing.assert_array_equal(got[1], np.cos(a))
+    np.testing.assert_array_equal(got[2], np.arctan2(a, b))
+    np.testing.assert_array_equal(got[3], np.hypot(a, b))
+    np.testing.assert_array_equal(got[4], np.abs((a + np.pi) % (2 * np.pi) - np.pi))
+    for dtype in (np.float32, np.float64):
+        for n in list(range(1, 300)) + [1000, 8191, 8193, 40000]:
+            x = (rng.random(n) * 10.0 ** rng.uniform(-3, 3, n)).astype(dtype)
+            assert K._pairwise_sum(x, n) == x.sum(), (dtype, n)

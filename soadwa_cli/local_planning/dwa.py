@@ -162,12 +162,14 @@ class DWAPlanner:
 
     def _setup_kernel(self) -> None:
         """The kernel's constant inputs (layouts in dwa_kernel)."""
+        from soadwa_cli.local_planning import dwa_kernel
+
         cfg, robot = self.config, self.robot
         r_min = cfg.min_turning_radius_m
         curve_r = r_min * (1 + CURVATURE_MARGIN) if r_min else 0.0
         self._kcfg = np.array([cfg.dt, robot.radius_m + cfg.safety_margin_m, self.va_cap, cfg.clearance_cap_m,
                                robot.max_accel, robot.max_yaw_accel, curve_r])
-        self._kicfg = np.array([cfg.steps, ("both", "speed", "yaw_rate", "none").index(cfg.va),
+        self._kicfg = np.array([cfg.steps, dwa_kernel.VA_CODES[cfg.va],
                                 int(cfg.prefer_motion), int(cfg.normalization == "minmax")], np.int64)
         self._kterms = np.array([TERMS.index(name) for name in self.weights], np.int64)
         self._kweights = np.array(list(self.weights.values()), np.float64)

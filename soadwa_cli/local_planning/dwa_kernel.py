@@ -1,33 +1,44 @@
-"""One DWA control step compiled: :meth:`DWAPlanner.plan_reference` (SPEC 4.2, 4.3) in one kernel.
+"""One DWA control step compiled: :meth:`DWAPlanner.plan_reference` (SPEC 4.2, 4.3) in numba.
 
 Import this module only through :class:`soadwa_cli.local_planning.dwa.DWAPlanner` (it imports
-numba). :func:`dwa_step` gives the same :class:`~soadwa_cli.local_planning.dwa.Decision` as the
-numpy reference at every step, bit for bit: each part below repeats the reference's float
-operations in the same order and precision (numpy 2 promotion: a Python float next to a float32
-array is float32, a numpy float64 scalar or array is float64). Part by part:
+numba). :func:`window_samples` and :func:`dwa_step` give the same
+:class:`~soadwa_cli.local_planning.dwa.Decision` as the numpy reference at every step, bit for
+bit: each part repeats the reference's float operations in the same order and precision (numpy 2
+promotion: a Python float next to a float32 array is float32, a numpy float64 scalar or array is
+float64, a comparison with a Python float is made in float32). Part by part:
 
-* rollouts, :func:`soadwa_cli.robot.rollout_time_major`: ``x_k = x + L_i * sum_{m<k} cos(theta
-  + m dt omega_j)`` in float32, L_i = float32(v_i dt), the cumulative sums sequential in float32.
-  The float32 heading cosines and sines (a (K, n_omega) table) come from numpy in the caller:
-  numpy's SIMD float32 cos / sin differ from libm's by an ulp on a sixth of the values. The
-  float64 sin, cos, atan2 and hypot used below are libm's in both (checked by the tests);
-* static clearance, :meth:`DistanceField.__call__` / :meth:`DistanceField.at`: the float32 /
-  float64 index formulas on the float32 table (or the one tile covering the step; an index
-  outside the block given returns status 1 and the caller runs the reference);
-* pedestrian clearance, ``DWAPlanner.candidates``: predictions float32(p + u t_k), squared
-  distances in float32, ``min(gap, sqrt(min d^2) - r)`` in float64 rounded to float32;
-* Va's free arc, ``DWAPlanner._free_arc``: the exact arc past the horizon in steps ds up to the
-  cap, dist = the arc length before the first sample of clearance below the limit; the loop stops
-  at the first contact, or once the arc length reached the cap (beyond which dist is the cap
-  whatever follows), and is run for clear rollouts only (touching ones get 0);
+* :func:`window_samples`: ``dwa.window`` (Vs ∩ Vd, Python's min / max) and ``dwa._samples`` (the
+  nearest sample to 0 replaced by 0), and the float32 headings theta + k dt omega_j of
+  :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from numpy in the
+  caller: numpy's SIMD float32 cos / sin differ from libm's by an ulp on a sixth of the values.
+  The float64 sin, cos, atan2 and hypot used here are libm's in both (checked by the tests; a
+  numpy built with SIMD float64 versions of them would need the same treatment);
+* rollouts (``dwa_step``, :func:`_gaps`): ``x_k = float32(x) + L_i * C_kj`` in float32, L_i =
+  float32(v_i dt), C the sequential float32 cumulative sums of the cosines (sines for y);
+* static clearance, :meth:`DistanceField.__call__` / :meth:`DistanceField.at`: their float32 /
+  float64 index formulas on the float32 table, or on the one tile that holds the step (an index
+  outside it returns status 1, and the caller runs the reference);
+* pedestrian clearance (``DWAPlanner.candidates``): predictions float32(p + u t_k), squared
+  distances in float32, gap = float32(min(gap, sqrt(min d^2) - r)) in float64. A pedestrian that
+  cannot bring a gap below the clearance cap is skipped: a gap enters the decision only through
+  min(gap, cap) and gap < allowed <= 0, so this changes nothing;
+* Va's free arc (:func:`_free_arc_filters`, ``DWAPlanner._free_arc``): the exact arc past the
+  horizon in samples ds apart, dist = the arc length before the first sample of clearance below
+  the limit, capped. Run for clear rollouts only (touching ones get 0), stopped at the first
+  contact or once the arc reached the cap (dist is the cap whatever follows), and samples that
+  cannot touch are not computed: the table is 1-Lipschitz over the cell centres (distances to
+  sets, clipped, lowered by distances to squares, rounded to float32), so a sample s of arc beyond
+  the rollout's end e reads at least T(e) - s - 2 h (less rounding);
 * the window's filters: v <= sqrt(2 dist a_v), |omega| <= sqrt(2 dist a_w) by ``va`` mode and
-  their exclusion counts; the curvature window |omega| <= v / r, v >= 2 r |omega_0| - v_0;
+  their exclusion counts; the curvature window |omega| <= v / r, v >= 2 r |omega_0| - v_0 - 1e-12;
   ``prefer_motion``;
-* :func:`soadwa_cli.local_planning.critics.score`: the six critics, each normalised over the
-  admissible candidates by its sum (numpy's pairwise summation, :func:`_pairwise_sum`) or its
-  range, weighted and summed in the terms' order; the first maximum;
-* no admissible pair, ``DWAPlanner._brake`` and ``DWAPlanner._first_contact``: the slowest speed
-  (or the slowest that keeps the bend), the omega of the latest first contact.
+* :func:`_score`, :func:`soadwa_cli.local_planning.critics.score`: the six critics, each
+  normalised over the admissible candidates by its sum (numpy's pairwise summation,
+  :func:`_pairwise_sum`, float32 for the clearance term) or its range, weighted and summed in the
+  terms' order; the first maximum;
+* no admissible pair, :func:`_brake` (``DWAPlanner._brake`` and ``_first_contact``): the slowest
+  speed (or the slowest that keeps the bend), the omega of the latest first contact (float64
+  distances to the pedestrians there), ties to the first.
 """
 
 from __future__ import annotations
