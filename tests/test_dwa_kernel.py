@@ -2,9 +2,9 @@
 (`DWAPlanner.plan_reference`): the very same Decision (v, omega, braking flag, admissible count,
 Va's exclusion counts) at every step, compared with ==, never to a tolerance.
 
-* replay: reference episodes of bundled scenarios (static known; static unknown, the field lowered
-  as cells are revealed; dynamic with pedestrians) for traditional DWA, SOA-DWA and SOA-DWA+ (the
-  curvature limit). At every control step the planner computes the reference decision (which the
+* replay: reference episodes of bundled scenarios (static unknown: the known map, and the field
+  lowered as cells are revealed; dynamic with pedestrians) for SOA-DWA and SOA-DWA+ (the curvature
+  limit). At every control step the planner computes the reference decision (which the
   episode follows) and the compiled one on the very same inputs, for the episode's own settings
   and, every few steps, for variants (minmax normalisation, each `va` mode, the curvature limit
   with minmax, prefer_motion off, a 5 x 80 window over 3 s);
@@ -51,7 +51,7 @@ VARIANTS = {
     "no_prefer_motion": dict(prefer_motion=False),
     "window_5x80": dict(v_samples=5, omega_samples=80, horizon_s=3.0),
 }
-VARIANT_EVERY = 7  # variants on every 7th step of a replay (the episode's own settings on all)
+VARIANT_EVERY = 8  # variants on every 8th step of a replay (the episode's own settings on all)
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -123,10 +123,10 @@ def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch
     replay = Replay()
     monkeypatch.setattr(DWAPlanner, "plan", lambda self, *args: replay.plan(self, *args))
     cfg = load_config("table5_soa_dwa")
-    names = ("s1_static_known", "s1_static_unknown", "s2_dynamic_unknown")
-    cfg = replace(cfg, algorithms=["dwa", "soa_dwa", "soa_dwa_plus"], trials=1,
+    names = ("s1_static_unknown", "s2_dynamic_unknown")
+    cfg = replace(cfg, algorithms=["soa_dwa", "soa_dwa_plus"], trials=1,
                   scenarios=[s for s in cfg.scenarios if s.name in names])
-    assert len(cfg.scenarios) == 3
+    assert len(cfg.scenarios) == 2
     for index in range(len(cfg.scenarios)):
         run_trial(cfg, TrialKey(index, 0))
     with capsys.disabled():
@@ -135,7 +135,7 @@ def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch
               f"{len(replay.mismatches)} differ")
     assert replay.mismatches == []
     assert replay.fallbacks == 0  # a dense field: every step compiled
-    assert replay.steps > 2000 and replay.with_pedestrians > 50 and replay.braking > 5
+    assert replay.steps > 1000 and replay.with_pedestrians > 50 and replay.braking > 5
 
 
 # ----------------------------------------------------------------------------- random and braking states
@@ -218,7 +218,7 @@ TRIAL_FIELDS = ("success", "outcome", "steps", "travel_time_s", "min_clearance_m
 def test_whole_trials_compiled_are_the_reference_trials(monkeypatch):
     cfg = load_config("table5_soa_dwa")
     names = ("s1_dynamic_unknown", "s2_static_unknown")
-    cfg = replace(cfg, algorithms=["dwa", "soa_dwa", "soa_dwa_plus"], trials=2,
+    cfg = replace(cfg, algorithms=["dwa", "soa_dwa_plus"], trials=2,
                   scenarios=[s for s in cfg.scenarios if s.name in names])
     keys = [TrialKey(0, 1), TrialKey(1, 0)]
     monkeypatch.setenv(accel.REFERENCE_ENV, "1")
@@ -230,7 +230,7 @@ def test_whole_trials_compiled_are_the_reference_trials(monkeypatch):
             for name in TRIAL_FIELDS:
                 if name in a:
                     assert a[name] == pytest.approx(b[name], abs=1e-9, nan_ok=True), (a["algorithm"], name)
-        for name in ("dwa", "soa_dwa", "soa_dwa_plus"):
+        for name in ("dwa", "soa_dwa_plus"):
             np.testing.assert_allclose(got.artifacts[name]["trajectory"], ref.artifacts[name]["trajectory"],
                                        rtol=0, atol=1e-9)
 

@@ -57,55 +57,48 @@ DT, REACH, VA_CAP, CLEARANCE_CAP, MAX_ACCEL, MAX_YAW_ACCEL, CURVE_R = range(7)
 STEPS, VA_MODE, PREFER_MOTION, MINMAX = range(4)
 
 
-@njit(["float32(float32[::1], int64, int64)", "float64(float64[::1], int64, int64)"], cache=True)
-def _block_sum(a, lo, n):
-    """numpy's pairwise_sum of a[lo:lo + n] for n <= 128: sequential below 8 elements, else 8
-    accumulators combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest."""
-    if n < 8:
-        res = a[lo]
-        res = res - res  # a zero of a's dtype
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-    i = 8
-    top = n - n % 8
-    while i < top:
-        r0 += a[lo + i]
-        r1 += a[lo + i + 1]
-        r2 += a[lo + i + 2]
-        r3 += a[lo + i + 3]
-        r4 += a[lo + i + 4]
-        r5 += a[lo + i + 5]
-        r6 += a[lo + i + 6]
-        r7 += a[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return res
-
-
 @njit(["float32(float32[::1], int64)", "float64(float64[::1], int64)"], cache=True)
 def _pairwise_sum(a, n):
-    """numpy's sum of the contiguous a[:n], in a's precision: :func:`_block_sum` up to 128
-    elements, above that the sum of the two halves, split at a multiple of 8. The recursion runs
-    on an explicit stack (numba's cache does not load recursive functions reliably)."""
-    if n <= 128:
-        return _block_sum(a, np.int64(0), n)
+    """numpy's sum of the contiguous a[:n] (its pairwise summation), in a's precision: a block of at
+    most 128 elements is summed sequentially below 8 elements, else with 8 accumulators combined as
+    ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest; a longer run is the sum of its
+    two halves, split at a multiple of 8. The recursion runs on an explicit stack (numba's cache does
+    not load recursive functions reliably)."""
     lo_s = np.empty(64, np.int64)
     n_s = np.empty(64, np.int64)
     phase = np.empty(64, np.int64)
-    left = np.empty_like(a[:64])  # the left half's sum, while the right half is summed
+    left = np.empty(64, a.dtype)  # a left half's sum, while its right half is summed
     ret = a[0]
     top = 0
     lo_s[0], n_s[0], phase[0] = 0, n, 0
     while top >= 0:
         lo, m = lo_s[top], n_s[top]
-        if m <= 128:
-            ret = _block_sum(a, lo, m)
+        if m <= 128:  # a block
+            res = a[lo]
+            res = res - res  # a zero of a's dtype
+            if m < 8:
+                for i in range(m):
+                    res += a[lo + i]
+            else:
+                r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+                r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+                i = 8
+                end = m - m % 8
+                while i < end:
+                    r0 += a[lo + i]
+                    r1 += a[lo + i + 1]
+                    r2 += a[lo + i + 2]
+                    r3 += a[lo + i + 3]
+                    r4 += a[lo + i + 4]
+                    r5 += a[lo + i + 5]
+                    r6 += a[lo + i + 6]
+                    r7 += a[lo + i + 7]
+                    i += 8
+                res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+                while i < m:
+                    res += a[lo + i]
+                    i += 1
+            ret = res
             top -= 1
             continue
         half = m // 2
