@@ -118,7 +118,7 @@ def _pairwise_sum(a, n):
     return ret
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _wrap_abs(angle):
     """critics._wrap_abs: |((angle + pi) mod 2 pi) - pi|, numpy's floored remainder: fmod, plus
     2 pi when negative. fmod(a, b) = a - n b exactly (n = trunc(a / b)): a itself when |a| < b,
@@ -136,7 +136,7 @@ def _wrap_abs(angle):
     return abs(mod - np.pi)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _index(q32, q0_32, inv32, size):
     """DistanceField.__call__'s index of a float32 coordinate: truncated, clamped to the table."""
     i = np.int64((q32 - q0_32) * inv32)
@@ -147,7 +147,7 @@ def _index(q32, q0_32, inv32, size):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _samples(lo, hi, n, include):
     """dwa._samples: n evenly spaced values lo + (hi - lo) / (n - 1) * i, the nearest to `include`
     replaced by it when it lies strictly inside (the first nearest, as argmin)."""
@@ -196,7 +196,7 @@ def window_samples(v0, w0, theta, limits, dt, n_v, n_w, k_dt):
     return v, w, heading
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, rows, cols, ped_x, ped_y, ped_reach,
           reach32, clear_cap32, lip):
     """The smallest gap along every rollout (float32, (nv, nw)), the rollouts' end points and the
@@ -282,7 +282,7 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
     return True, gap, end_x, end_y, end_static
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0, c0, fx0, fy0, finv, rows, cols,
                       allowed, reach, v0, w0, cfg, icfg, lip):
     """Va (DWAPlanner._free_arc and the va modes) on the clear rollouts, then the curvature window
@@ -489,7 +489,7 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
     return 0, v[best // nw], w[best % nw], False, n_ok, excluded_speed, excluded_yaw
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, goal, start, ped_vel, nearest,
            terms, weights, minmax):
     """critics.score over the admissible candidates; the flat index of the first maximum of G."""
@@ -595,7 +595,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     return chosen[best]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
            fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K):
     """DWAPlanner._brake with _first_contact: (ok, v, omega) of the braking step; not ok: a state
