@@ -42,6 +42,9 @@ With no admissible pair the robot brakes at full deceleration (the lowest speed 
 and turns to the omega whose rollout touches an obstacle latest: it never accelerates into an
 obstacle. With the curvature limit it brakes as hard as the previous step's bend allows (fully
 once it runs straight), turning no tighter than r_min (see :meth:`DWAPlanner._brake`).
+
+The numpy code here is the reference (:meth:`DWAPlanner.plan_reference`); with numba the step
+runs compiled (:mod:`soadwa_cli.local_planning.dwa_kernel`), with the very same decisions.
 """
 
 from __future__ import annotations
@@ -358,7 +361,7 @@ class DWAPlanner:
             self._kcfg, self._kicfg, self._kterms, self._kweights)
         if status:
             return None
-        return Decision(float(dv), float(dw), bool(braking), int(n_ok), int(excluded_speed), int(excluded_yaw))
+        return Decision(dv, dw, braking, n_ok, excluded_speed, excluded_yaw)  # numba returns Python scalars
 
     def plan_reference(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
                        segment_start: np.ndarray) -> Decision:
