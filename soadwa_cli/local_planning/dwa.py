@@ -42,6 +42,9 @@ With no admissible pair the robot brakes at full deceleration (the lowest speed 
 and turns to the omega whose rollout touches an obstacle latest: it never accelerates into an
 obstacle. With the curvature limit it brakes as hard as the previous step's bend allows (fully
 once it runs straight), turning no tighter than r_min (see :meth:`DWAPlanner._brake`).
+
+The numpy code here is the reference (:meth:`DWAPlanner.plan_reference`); with numba the step
+runs compiled (:mod:`soadwa_cli.local_planning.dwa_kernel`), with the very same decisions.
 """
 
 from __future__ import annotations
@@ -51,7 +54,9 @@ from typing import Literal
 
 import numpy as np
 
-from soadwa_cli.local_planning.critics import Candidates, score
+from soadwa_cli.accel import loop_compiled
+from soadwa_cli.grids.distance_field import DistanceField
+from soadwa_cli.local_planning.critics import TERMS, Candidates, score
 from soadwa_cli.robot import RobotConfig, RobotState, rollout_time_major
 
 CURVATURE_MARGIN = 0.02  # the curvature limit keeps arcs 2 % wider than r_min
@@ -135,15 +140,48 @@ def _samples(lo: float, hi: float, n: int, include: float = 0.0) -> np.ndarray:
 
 
 class DWAPlanner:
-    """Stateless per step: all state (pose, velocities, goals) comes in through `plan`."""
+    """Stateless per step: all state (pose, velocities, goals) comes in through `plan`.
 
-    def __init__(self, robot: RobotConfig, config: DWAConfig, terms: tuple[str, ...]):
+    `plan` runs the compiled step (:mod:`soadwa_cli.local_planning.dwa_kernel`, the same decision
+    bit for bit) when `compiled` is true, by default when :func:`soadwa_cli.accel.loop_compiled`
+    is (read once, here); :meth:`plan_reference` is the numpy reference, always available. A step
+    whose states do not fall into one table block of the distance field (a tiled field, the robot
+    at a tile's edge) or whose look-up is not a :class:`DistanceField` runs the reference:
+    `reference_steps` counts those.
+    """
+
+    def __init__(self, robot: RobotConfig, config: DWAConfig, terms: tuple[str, ...],
+                 compiled: bool | None = None):
         self.robot = robot
         self.config = config
         self.weights = config.weights.restricted(terms)
         self.times = ((np.arange(config.steps) + 1) * config.dt).astype(np.float32)
         self.va_cap = max(robot.max_speed ** 2 / (2 * robot.max_accel),
                           robot.max_yaw_rate ** 2 / (2 * robot.max_yaw_accel))
+        self.compiled = loop_compiled() if compiled is None else bool(compiled)
+        self.reference_steps = 0  # compiled planner: steps that fell back to plan_reference
+        if self.compiled:
+            self._setup_kernel()
+
+    def _setup_kernel(self) -> None:
+        """The kernel's constant inputs (layouts in dwa_kernel)."""
+        from soadwa_cli.local_planning import dwa_kernel
+
+        cfg, robot = self.config, self.robot
+        r_min = cfg.min_turning_radius_m
+        curve_r = r_min * (1 + CURVATURE_MARGIN) if r_min else 0.0
+        self._kcfg = np.array([cfg.dt, robot.radius_m + cfg.safety_margin_m, self.va_cap, cfg.clearance_cap_m,
+                               robot.max_accel, robot.max_yaw_accel, curve_r])
+        self._kicfg = np.array([cfg.steps, dwa_kernel.VA_CODES[cfg.va],
+                                int(cfg.prefer_motion), int(cfg.normalization == "minmax")], np.int64)
+        self._kterms = np.array([TERMS.index(name) for name in self.weights], np.int64)
+        self._kweights = np.array(list(self.weights.values()), np.float64)
+        self._k_dt = np.arange(cfg.steps, dtype=np.float32) * np.float32(cfg.dt)  # as rollout_time_major
+        self._klimits = np.array([robot.min_speed, robot.max_speed, robot.max_yaw_rate, robot.max_accel,
+                                  robot.max_yaw_accel], np.float64)
+        # how far a step's look-ups reach: the rollouts (at most max_speed over the horizon) or the
+        # free arc (below the cap plus one sample), with room for rounding
+        self._box = max(robot.max_speed * cfg.dt * cfg.steps, self.va_cap + min(0.05, self.va_cap / 4)) + 0.01
 
     def candidates(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
                    segment_start: np.ndarray) -> tuple[Candidates, np.ndarray]:
@@ -288,6 +326,46 @@ class DWAPlanner:
 
     def plan(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
              segment_start: np.ndarray) -> Decision:
+        """The decision of one control step (compiled or reference, see the class docstring)."""
+        if self.compiled:
+            decision = self._plan_compiled(state, obstacles, local_goal, segment_start)
+            if decision is not None:
+                return decision
+            self.reference_steps += 1
+        return self.plan_reference(state, obstacles, local_goal, segment_start)
+
+    def _plan_compiled(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
+                       segment_start: np.ndarray) -> Decision | None:
+        """:func:`dwa_kernel.dwa_step` on this step, or None where it cannot run it exactly."""
+        from soadwa_cli.local_planning import dwa_kernel
+
+        field = obstacles.static_clearance
+        pos, vel, rad = obstacles.pedestrian_pos, obstacles.pedestrian_vel, obstacles.pedestrian_radius
+        if not isinstance(field, DistanceField) or not (pos.dtype == vel.dtype == rad.dtype == np.float64):
+            return None  # other dtypes would round differently in the reference
+        cfg = self.config
+        x, y, theta, v0, w0 = float(state.x), float(state.y), float(state.theta), float(state.v), float(state.omega)
+        v, w, heading = dwa_kernel.window_samples(v0, w0, theta, self._klimits, cfg.dt, cfg.v_samples,
+                                                  cfg.omega_samples, self._k_dt)
+        box = self._box + 2 * field.h  # how far this step's look-ups reach
+        block = field.block(x - box, x + box, y - box, y + box)
+        if block is None:
+            return None
+        table, row0, col0 = block
+        # numpy's float32 cos / sin of the rollout headings: numba's (libm's) differ by an ulp
+        status, dv, dw, braking, n_ok, excluded_speed, excluded_yaw = dwa_kernel.dwa_step(
+            v, w, np.cos(heading), np.sin(heading), self.times, x, y, theta, v0, w0,
+            np.ascontiguousarray(local_goal, np.float64), np.ascontiguousarray(segment_start, np.float64),
+            table, row0, col0, float(field.x0), float(field.y0), float(field.inv_h), field.shape[0], field.shape[1],
+            np.ascontiguousarray(pos), np.ascontiguousarray(vel), np.ascontiguousarray(rad),
+            self._kcfg, self._kicfg, self._kterms, self._kweights)
+        if status:
+            return None
+        return Decision(dv, dw, braking, n_ok, excluded_speed, excluded_yaw)  # numba returns Python scalars
+
+    def plan_reference(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
+                       segment_start: np.ndarray) -> Decision:
+        """The numpy reference of one control step (what the compiled step reproduces)."""
         cands, admissible = self.candidates(state, obstacles, local_goal, segment_start)
         n_ok = int(admissible.sum())
         if n_ok == 0:

@@ -1,0 +1,653 @@
+"""One DWA control step compiled: :meth:`DWAPlanner.plan_reference` (SPEC 4.2, 4.3) in numba.
+
+Import this module only through :class:`soadwa_cli.local_planning.dwa.DWAPlanner` (it imports
+numba). :func:`window_samples` and :func:`dwa_step` give the same
+:class:`~soadwa_cli.local_planning.dwa.Decision` as the numpy reference at every step, bit for
+bit: each part repeats the reference's float operations in the same order and precision (numpy 2
+promotion: a Python float next to a float32 array is float32, a numpy float64 scalar or array is
+float64, a comparison with a Python float is made in float32). Part by part:
+
+* :func:`window_samples`: ``dwa.window`` (Vs ∩ Vd, Python's min / max) and ``dwa._samples`` (the
+  nearest sample to 0 replaced by 0), and the float32 headings theta + k dt omega_j of
+  :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from numpy in the
+  caller: numpy's SIMD float32 cos / sin differ from libm's by an ulp on a sixth of the values.
+  The float64 sin, cos, atan2 and hypot used here are libm's in both (checked by the tests; a
+  numpy built with SIMD float64 versions of them would need the same treatment);
+* rollouts (``dwa_step``, :func:`_gaps`): ``x_k = float32(x) + L_i * C_kj`` in float32, L_i =
+  float32(v_i dt), C the sequential float32 cumulative sums of the cosines (sines for y);
+* static clearance, :meth:`DistanceField.__call__` / :meth:`DistanceField.at`: their float32 /
+  float64 index formulas on the float32 table, or on the one tile that holds the step (an index
+  outside it returns status 1, and the caller runs the reference);
+* pedestrian clearance (``DWAPlanner.candidates``): predictions float32(p + u t_k), squared
+  distances in float32, gap = float32(min(gap, sqrt(min d^2) - r)) in float64. A pedestrian that
+  cannot bring a gap below the clearance cap is skipped: a gap enters the decision only through
+  min(gap, cap) and gap < allowed <= 0, so this changes nothing;
+* Va's free arc (:func:`_free_arc_filters`, ``DWAPlanner._free_arc``): the exact arc past the
+  horizon in samples ds apart, dist = the arc length before the first sample of clearance below
+  the limit, capped. Run for clear rollouts only (touching ones get 0), stopped at the first
+  contact or once the arc reached the cap (dist is the cap whatever follows), and samples that
+  cannot touch are not computed: the table is 1-Lipschitz over the cell centres (distances to
+  sets, clipped, lowered by distances to squares, rounded to float32), so a sample s of arc beyond
+  the rollout's end e reads at least T(e) - s - 2 h (less rounding);
+* the window's filters: v <= sqrt(2 dist a_v), |omega| <= sqrt(2 dist a_w) by ``va`` mode and
+  their exclusion counts; the curvature window |omega| <= v / r, v >= 2 r |omega_0| - v_0 - 1e-12;
+  ``prefer_motion``;
+* :func:`_score`, :func:`soadwa_cli.local_planning.critics.score`: the six critics, each
+  normalised over the admissible candidates by its sum (numpy's pairwise summation,
+  :func:`_pairwise_sum`, float32 for the clearance term) or its range, weighted and summed in the
+  terms' order; the first maximum;
+* no admissible pair, :func:`_brake` (``DWAPlanner._brake`` and ``_first_contact``): the slowest
+  speed (or the slowest that keeps the bend), the omega of the latest first contact (float64
+  distances to the pedestrians there), ties to the first.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# term codes: the order of critics.TERMS
+HEADING, VELOCITY, CLEARANCE, PATH_DISTANCE, PATH_HEADING, DYNAMIC = range(6)
+VA_CODES = {"both": 0, "speed": 1, "yaw_rate": 2, "none": 3}
+
+# cfg (float64) and icfg (int64) layouts, see DWAPlanner
+DT, REACH, VA_CAP, CLEARANCE_CAP, MAX_ACCEL, MAX_YAW_ACCEL, CURVE_R = range(7)
+STEPS, VA_MODE, PREFER_MOTION, MINMAX = range(4)
+
+
+@njit(["float32(float32[::1], int64)", "float64(float64[::1], int64)"], cache=True)
+def _pairwise_sum(a, n):
+    """numpy's sum of the contiguous a[:n] (its pairwise summation), in a's precision: a block of at
+    most 128 elements is summed sequentially below 8 elements, else with 8 accumulators combined as
+    ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest; a longer run is the sum of its
+    two halves, split at a multiple of 8. The recursion runs on an explicit stack (numba's cache does
+    not load recursive functions reliably)."""
+    lo_s = np.empty(64, np.int64)
+    n_s = np.empty(64, np.int64)
+    phase = np.empty(64, np.int64)
+    left = np.empty(64, a.dtype)  # a left half's sum, while its right half is summed
+    ret = a[0]
+    top = 0
+    lo_s[0], n_s[0], phase[0] = 0, n, 0
+    while top >= 0:
+        lo, m = lo_s[top], n_s[top]
+        if m <= 128:  # a block
+            res = a[lo]
+            res = res - res  # a zero of a's dtype
+            if m < 8:
+                for i in range(m):
+                    res += a[lo + i]
+            else:
+                r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+                r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+                i = 8
+                end = m - m % 8
+                while i < end:
+                    r0 += a[lo + i]
+                    r1 += a[lo + i + 1]
+                    r2 += a[lo + i + 2]
+                    r3 += a[lo + i + 3]
+                    r4 += a[lo + i + 4]
+                    r5 += a[lo + i + 5]
+                    r6 += a[lo + i + 6]
+                    r7 += a[lo + i + 7]
+                    i += 8
+                res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+                while i < m:
+                    res += a[lo + i]
+                    i += 1
+            ret = res
+            top -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if phase[top] == 0:  # sum the left half first
+            phase[top] = 1
+            top += 1
+            lo_s[top], n_s[top], phase[top] = lo, half, 0
+        elif phase[top] == 1:  # then the right half
+            left[top] = ret
+            phase[top] = 2
+            top += 1
+            lo_s[top], n_s[top], phase[top] = lo + half, m - half, 0
+        else:
+            ret = left[top] + ret
+            top -= 1
+    return ret
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _wrap_abs(angle):
+    """critics._wrap_abs: |((angle + pi) mod 2 pi) - pi|, numpy's floored remainder: fmod, plus
+    2 pi when negative. fmod(a, b) = a - n b exactly (n = trunc(a / b)): a itself when |a| < b,
+    a -/+ b when b <= |a| < 2 b (exact by Sterbenz's lemma), the libm call only beyond."""
+    a = angle + np.pi
+    b = 2 * np.pi
+    if abs(a) < b:
+        mod = a
+    elif abs(a) < 2 * b:
+        mod = a - b if a > 0 else a + b
+    else:
+        return abs(a % b - np.pi)  # numba's float % is numpy's floored remainder
+    if mod < 0:
+        mod += b
+    return abs(mod - np.pi)
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _index(q32, q0_32, inv32, size):
+    """DistanceField.__call__'s index of a float32 coordinate: truncated, clamped to the table."""
+    i = np.int64((q32 - q0_32) * inv32)
+    if i < 0:
+        i = 0
+    if i > size - 1:
+        i = size - 1
+    return i
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _samples(lo, hi, n, include):
+    """dwa._samples: n evenly spaced values lo + (hi - lo) / (n - 1) * i, the nearest to `include`
+    replaced by it when it lies strictly inside (the first nearest, as argmin)."""
+    if hi - lo < 1e-12 or n == 1:
+        out = np.empty(1)
+        out[0] = (lo + hi) / 2
+        return out
+    out = np.empty(n)
+    spacing = (hi - lo) / (n - 1)
+    for i in range(n):
+        out[i] = lo + spacing * np.float64(i)
+    if lo < include < hi:
+        best = 0
+        for i in range(1, n):
+            if abs(out[i] - include) < abs(out[best] - include):
+                best = i
+        out[best] = include
+    return out
+
+
+@njit(cache=True)
+def window_samples(v0, w0, theta, limits, dt, n_v, n_w, k_dt):
+    """dwa.window (Vs ∩ Vd) and its samples, and the float32 rollout headings
+    theta + k dt omega_j (k = 0 .. K - 1) of rollout_time_major, whose cos / sin numpy takes.
+    `limits`: min_speed, max_speed, max_yaw_rate, max_accel, max_yaw_accel."""
+    v_min, v_max, w_max, a_v, a_w = limits[0], limits[1], limits[2], limits[3], limits[4]
+    # Python's max(a, b) / min(a, b): b only when strictly greater / smaller
+    v_lo = v0 - a_v * dt if v0 - a_v * dt > v_min else v_min
+    v_hi = v0 + a_v * dt if v0 + a_v * dt < v_max else v_max
+    w_lo = w0 - a_w * dt if w0 - a_w * dt > -w_max else -w_max
+    w_hi = w0 + a_w * dt if w0 + a_w * dt < w_max else w_max
+    if v_lo > v_hi:
+        v_lo = v_min if v_min > v0 else v0
+        v_lo = v_max if v_max < v_lo else v_lo
+        v_hi = v_lo
+    if w_lo > w_hi:
+        w_lo = w_hi = min(max(w0, -w_max), w_max)  # np.clip
+    v = _samples(v_lo, v_hi, n_v, 0.0)
+    w = _samples(w_lo, w_hi, n_w, 0.0)
+    theta32 = np.float32(theta)
+    heading = np.empty((k_dt.size, w.size), np.float32)
+    for j in range(w.size):
+        w32 = np.float32(w[j])
+        for k in range(k_dt.size):
+            heading[k, j] = k_dt[k] * w32 + theta32
+    return v, w, heading
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, rows, cols, ped_x, ped_y, ped_reach,
+          reach32, clear_cap32, lip):
+    """The smallest gap along every rollout (float32, (nv, nw)), the rollouts' end points and the
+    static clearance there; ok False: a state fell outside the table block."""
+    nv, nw, K = v.size, cum_cos.shape[0], cum_cos.shape[1]
+    P = ped_x.shape[0]
+    brows, bcols = table.shape
+    x32, y32 = np.float32(x), np.float32(y)
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    # --- smallest gap along every rollout: static field, then each pedestrian in turn.
+    # A gap matters only below the clearance cap: through min(gap, cap) (the clearance critic, the
+    # braking preference) and gap < allowed <= 0. So a pedestrian that cannot bring a gap below
+    # the cap is skipped, exactly: each state is within K L of the start (L = v dt), so its
+    # distance to the pedestrian's prediction at that time is at least (that prediction's distance
+    # to the start) - K L, less float32 rounding (`lip`).
+    gap = np.empty((nv, nw), np.float32)
+    end_x = np.empty((nv, nw), np.float32)
+    end_y = np.empty((nv, nw), np.float32)
+    end_static = np.empty((nv, nw), np.float32)  # the static clearance at the rollout's end
+    ped_near = np.zeros((nv, P), np.bool_)  # pedestrian p can bring the gaps of speed row i below the cap
+    for p in range(P):
+        far = np.inf  # the pedestrian's nearest predicted centre to the start
+        for k in range(K):
+            far = min(far, math.hypot(np.float64(ped_x[p, k]) - x, np.float64(ped_y[p, k]) - y))
+        for i in range(nv):
+            ped_near[i, p] = far - np.float64(step_len[i]) * K - ped_reach[p] - lip < np.float64(clear_cap32)
+    xs = np.empty(K, np.float32)  # one rollout's states
+    ys = np.empty(K, np.float32)
+    cell = np.empty(K, np.int32)  # their flat indices into the table block ...
+    col = np.empty(K, np.int32)  # ... and columns
+    flat = table.ravel()
+    whole_table = r0 == 0 and c0 == 0 and brows == rows and bcols == cols  # no index can fall outside
+    block_size = np.int32(brows * bcols)
+    # DistanceField.__call__'s index trunc((q - q0) h^-1) clamped to the table, with the float
+    # clamped to [-1, size] first (the same index; keeps the int32 conversion defined), int32 so
+    # that the loop vectorises
+    x_hi, y_hi = np.float32(cols), np.float32(rows)
+    lo_f = np.float32(-1.0)
+    c_last, r_last = np.int32(cols - 1), np.int32(rows - 1)
+    zero = np.int32(0)
+    c0_32, r0_32, bcols32, brows32 = np.int32(c0), np.int32(r0), np.int32(bcols), np.int32(brows)
+    for i in range(nv):
+        L32 = step_len[i]
+        peds_near = False
+        for p in range(P):
+            peds_near = peds_near or ped_near[i, p]
+        for j in range(nw):
+            for k in range(K):
+                xk = cum_cos[j, k] * L32 + x32
+                yk = cum_sin[j, k] * L32 + y32
+                xs[k] = xk
+                ys[k] = yk
+                jx = min(max(np.int32(min(max((xk - fx0_32) * finv32, lo_f), x_hi)), zero), c_last) - c0_32
+                jy = min(max(np.int32(min(max((yk - fy0_32) * finv32, lo_f), y_hi)), zero), r_last) - r0_32
+                cell[k] = jy * bcols32 + jx
+                col[k] = jx
+            if not whole_table:  # a tile: every state must fall into it
+                for k in range(K):
+                    if col[k] < zero or col[k] >= bcols32 or cell[k] < zero or cell[k] >= block_size:
+                        return False, gap, end_x, end_y, end_static
+            smin = np.float32(np.inf)
+            for k in range(K):
+                smin = min(smin, flat[cell[k]])
+            g = smin - reach32
+            if peds_near:
+                for p in range(P):
+                    if ped_near[i, p]:
+                        d2min = np.float32(np.inf)
+                        for k in range(K):
+                            dx = xs[k] - ped_x[p, k]
+                            dy = ys[k] - ped_y[p, k]
+                            d2 = dx * dx
+                            d2 += dy * dy
+                            d2min = min(d2min, d2)
+                        other = np.float64(np.sqrt(d2min)) - ped_reach[p]
+                        if other < np.float64(g):  # np.minimum in float64, rounded into the float32 gap
+                            g = np.float32(other)
+            gap[i, j] = g
+            end_x[i, j] = xs[K - 1]
+            end_y[i, j] = ys[K - 1]
+            end_static[i, j] = flat[cell[K - 1]]
+
+    return True, gap, end_x, end_y, end_static
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0, c0, fx0, fy0, finv, rows, cols,
+                      allowed, reach, v0, w0, cfg, icfg, lip):
+    """Va (DWAPlanner._free_arc and the va modes) on the clear rollouts, then the curvature window
+    and prefer_motion: (ok, admissible, va_excluded_speed, va_excluded_yaw); ok False: a state
+    fell outside the table block."""
+    nv, nw = gap.shape
+    K = icfg[STEPS]
+    va_mode = icfg[VA_MODE]
+    dt, cap, a_v, a_w = cfg[DT], cfg[VA_CAP], cfg[MAX_ACCEL], cfg[MAX_YAW_ACCEL]
+    curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
+    brows, bcols = table.shape
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    allowed32 = np.float32(allowed)
+    horizon = dt * K
+    ds = cap / 4 if cap / 4 < 0.05 else 0.05
+    min_start = np.inf
+    for i in range(nv):
+        arc = v[i] * horizon
+        if arc < cap and v[i] > 1e-9:
+            min_start = min(min_start, arc)
+    n = int(np.ceil((cap - min_start) / ds)) if min_start < np.inf else 0
+    limit32 = np.float32(reach + allowed)
+    # A free-arc sample s along the arc from the rollout's end e cannot touch while
+    # T(e) >= limit + s + skip_margin: the table is a 1-Lipschitz function of the cell centres
+    # (a distance to a set, clipped, lowered by other distances to sets, rounded to float32), a
+    # point's cell centre is within h of it (2 h allowing for the float32 index), and the chord
+    # is no longer than the arc. Such samples are not computed: the result is the same.
+    skip_margin = lip
+    admissible = np.zeros((nv, nw), np.bool_)
+    excluded_speed = 0
+    excluded_yaw = 0
+    for i in range(nv):
+        vi = v[i]
+        start_arc = vi * horizon
+        short = start_arc < cap and vi > 1e-9
+        for j in range(nw):
+            if gap[i, j] < allowed32:  # touches something: dropped
+                continue
+            dist = cap
+            if short:
+                th0 = end_theta[j]
+                wj = w[j]
+                sin0, cos0 = math.sin(th0), math.cos(th0)
+                xe, ye = np.float64(end_x[i, j]), np.float64(end_y[i, j])
+                room = np.float64(end_static[i, j]) - (reach + allowed) - skip_margin
+                first = 0  # the samples before it cannot touch
+                while first < n and (first + 1) * ds <= room:
+                    first += 1
+                for m in range(first, n):
+                    before = start_arc if m == 0 else start_arc + m * ds  # arc length at sample m - 1
+                    if before >= cap:
+                        break  # dist = min(before, cap) = cap from here on
+                    t = ((m + 1) * ds) / vi
+                    if abs(wj) > 1e-9:
+                        a = th0 + wj * t
+                        dx = (math.sin(a) - sin0) * vi / wj
+                        dy = (cos0 - math.cos(a)) * vi / wj
+                    else:
+                        dx = cos0 * vi * t
+                        dy = sin0 * vi * t
+                    ex, ey = np.float32(xe + dx), np.float32(ye + dy)
+                    jx = _index(ex, fx0_32, finv32, cols) - c0
+                    jy = _index(ey, fy0_32, finv32, rows) - r0
+                    if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
+                        return False, admissible, 0, 0
+                    if table[jy, jx] < limit32:
+                        dist = before
+                        break
+            speed_ok = vi <= math.sqrt(2 * dist * a_v)
+            yaw_ok = abs(w[j]) <= math.sqrt(2 * dist * a_w)
+            if not speed_ok:
+                excluded_speed += 1
+            elif not yaw_ok:
+                excluded_yaw += 1
+            ok = True
+            if va_mode == 0 or va_mode == 1:
+                ok = ok and speed_ok
+            if va_mode == 0 or va_mode == 2:
+                ok = ok and yaw_ok
+            admissible[i, j] = ok
+    if curve_r != 0.0:
+        bend = 2 * curve_r * abs(w0) - v0 - 1e-12
+        arcs = np.zeros((nv, nw), np.bool_)
+        any_moving_arc = False
+        for i in range(nv):
+            for j in range(nw):
+                a = admissible[i, j] and abs(w[j]) <= v[i] / curve_r
+                if v0 > 1e-9:
+                    a = a and v[i] >= bend
+                arcs[i, j] = a
+                any_moving_arc = any_moving_arc or (a and v[i] > 1e-9)
+        for i in range(nv):
+            for j in range(nw):
+                if any_moving_arc:
+                    admissible[i, j] = arcs[i, j]
+                else:
+                    admissible[i, j] = admissible[i, j] and not v[i] > 1e-9
+    if icfg[PREFER_MOTION]:
+        any_moving = False
+        for i in range(nv):
+            for j in range(nw):
+                any_moving = any_moving or (admissible[i, j] and v[i] > 1e-9)
+        if any_moving:
+            for i in range(nv):
+                if not v[i] > 1e-9:
+                    for j in range(nw):
+                        admissible[i, j] = False
+
+    return True, admissible, excluded_speed, excluded_yaw
+
+
+@njit(cache=True)
+def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table, r0, c0, fx0, fy0, finv, rows, cols,
+             ped_pos, ped_vel, ped_rad, cfg, icfg, terms, weights):
+    """The decision of one DWA step for the sampled window v x w (see the module docstring): the
+    robot at (x, y, theta) driving (v0, w0), the local goal and the segment's start, the field's
+    table block (r0, c0 its offset in the table of rows x cols points, world x = fx0 + col / finv),
+    the visible pedestrians.
+
+    Returns (status, v, omega, braking, admissible, va_excluded_speed, va_excluded_yaw); status 1:
+    some state fell outside the table block (r0, c0 its offset), nothing else is valid then.
+    """
+    K = icfg[STEPS]
+    dt = cfg[DT]
+    reach = cfg[REACH]
+    curve_r = cfg[CURVE_R]  # r_min (1 + margin); 0: no curvature limit
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    brows, bcols = table.shape
+    nv, nw = v.size, w.size
+    fail = (1, 0.0, 0.0, False, 0, 0, 0)
+
+    # --- clearance now (DistanceField.at in float64, then the pedestrians' discs)
+    ix = min(max(int((x - fx0) * finv), 0), cols - 1)
+    iy = min(max(int((y - fy0) * finv), 0), rows - 1)
+    if iy - r0 < 0 or iy - r0 >= brows or ix - c0 < 0 or ix - c0 >= bcols:
+        return fail
+    now = np.float64(table[iy - r0, ix - c0]) - reach
+    P = ped_pos.shape[0]
+    ped_reach = np.empty(P)
+    nearest = np.int64(-1)
+    if P:
+        closest = np.inf
+        nearest_gap = np.inf
+        for p in range(P):
+            ped_reach[p] = ped_rad[p] + reach
+            centre = math.hypot(ped_pos[p, 0] - x, ped_pos[p, 1] - y)
+            closest = min(closest, centre - ped_reach[p])
+            if centre - ped_rad[p] < nearest_gap:  # argmin: the first minimum
+                nearest_gap = centre - ped_rad[p]
+                nearest = p
+        if closest < now:
+            now = closest
+    allowed = now - 1e-9 if now - 1e-9 < 0.0 else 0.0
+    reach32 = np.float32(reach)
+    ped_x = np.empty((P, K), np.float32)
+    ped_y = np.empty((P, K), np.float32)
+    for p in range(P):
+        for k in range(K):
+            ped_x[p, k] = np.float32(ped_pos[p, 0] + ped_vel[p, 0] * np.float64(times[k]))
+            ped_y[p, k] = np.float32(ped_pos[p, 1] + ped_vel[p, 1] * np.float64(times[k]))
+
+    # --- rollouts (rollout_time_major): sequential float32 cumulative sums of the heading table
+    cum_cos = np.empty((nw, K), np.float32)  # by omega: a rollout's states are contiguous
+    cum_sin = np.empty((nw, K), np.float32)
+    for j in range(nw):
+        cc, cs = cos_t[0, j], sin_t[0, j]
+        cum_cos[j, 0], cum_sin[j, 0] = cc, cs
+        for k in range(1, K):
+            cc += cos_t[k, j]
+            cs += sin_t[k, j]
+            cum_cos[j, k], cum_sin[j, k] = cc, cs
+    step_len = np.empty(nv, np.float32)
+    for i in range(nv):
+        step_len[i] = np.float32(v[i] * dt)
+    end_theta = np.empty(nw)
+    for j in range(nw):
+        end_theta[j] = theta + w[j] * dt * K
+    x32, y32 = np.float32(x), np.float32(y)
+
+    clear_cap32 = np.float32(cfg[CLEARANCE_CAP])
+    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)  # 2 h of look-up + float32 rounding
+    ok, gap, end_x, end_y, end_static = _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv,
+                                              rows, cols, ped_x, ped_y, ped_reach, reach32, clear_cap32, lip)
+    if not ok:
+        return fail
+    ok, admissible, excluded_speed, excluded_yaw = _free_arc_filters(
+        v, w, gap, end_x, end_y, end_static, end_theta, table, r0, c0, fx0, fy0, finv, rows, cols, allowed, reach,
+        v0, w0, cfg, icfg, lip)
+    if not ok:
+        return fail
+
+    n_ok = np.int64(0)
+    for i in range(nv):
+        for j in range(nw):
+            n_ok += admissible[i, j]
+    if n_ok == 0:
+        ok, vb, wb = _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
+                        fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K)
+        if not ok:
+            return fail
+        return 0, vb, wb, True, 0, excluded_speed, excluded_yaw
+    best = _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, goal, start,
+                  ped_vel, nearest, terms, weights, icfg[MINMAX] != 0)
+    return 0, v[best // nw], w[best % nw], False, n_ok, excluded_speed, excluded_yaw
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, theta, goal, start, ped_vel, nearest,
+           terms, weights, minmax):
+    """critics.score over the admissible candidates; the flat index of the first maximum of G."""
+    nv, nw = admissible.shape
+    gx, gy, sx, sy = goal[0], goal[1], start[0], start[1]
+    chosen = np.empty(n_ok, np.int64)  # flat indices, in numpy's C order
+    c = 0
+    for i in range(nv):
+        for j in range(nw):
+            if admissible[i, j]:
+                chosen[c] = i * nw + j
+                c += 1
+    d0, d1 = gx - sx, gy - sy
+    length = math.hypot(d0, d1)
+    total = np.zeros(n_ok)
+    vals = np.empty(n_ok)
+    vals32 = np.empty(n_ok, np.float32)
+    walk, along, direction = 0.0, False, 0.0  # set per term below
+    by_w = np.empty(nw)
+    A = B = C = 0.0
+    for t in range(terms.size):
+        term, wt = terms[t], weights[t]
+        if wt == 0:
+            continue
+        if term == CLEARANCE:  # float32 term: sum, scale and shift in float32
+            for c in range(n_ok):
+                q = chosen[c]
+                vals32[c] = min(gap[q // nw, q % nw], clear_cap32)
+            if minmax:
+                lo32, hi32 = vals32[0], vals32[0]
+                for c in range(1, n_ok):
+                    lo32, hi32 = min(lo32, vals32[c]), max(hi32, vals32[c])
+                lo, hi = np.float64(lo32), np.float64(hi32)
+                if hi - lo > 1e-12:
+                    f = np.float32(wt / (hi - lo))
+                    lo32 = np.float32(lo)
+                    for c in range(n_ok):
+                        total[c] += np.float64(f * (vals32[c] - lo32))
+            else:
+                s = np.float64(_pairwise_sum(vals32, n_ok))
+                if s > 0:
+                    f = np.float32(wt / s)
+                    for c in range(n_ok):
+                        total[c] += np.float64(f * vals32[c])
+            continue
+        if term == DYNAMIC:
+            if nearest < 0:
+                continue  # no pedestrian: zero for all, adds nothing
+            pv0, pv1 = ped_vel[nearest, 0], ped_vel[nearest, 1]
+            if math.hypot(pv0, pv1) < 1e-9:
+                continue
+            walk = math.atan2(pv1, pv0)
+            along = _wrap_abs(theta - walk) < np.pi / 2
+        per_w = term == DYNAMIC or (term == PATH_HEADING and length > 1e-9)  # a value per omega
+        if term == PATH_HEADING and length > 1e-9:
+            direction = math.atan2(d1, d0)
+            for j in range(nw):
+                by_w[j] = np.pi - _wrap_abs(end_theta[j] - direction)
+        if term == DYNAMIC:
+            for j in range(nw):
+                a1 = _wrap_abs(end_theta[j] - walk)
+                by_w[j] = a1 if along else np.pi - a1
+        if term == PATH_DISTANCE and not length < 1e-9:
+            A, B = d1, -d0
+            C = -(A * sx + B * sy)
+        for c in range(n_ok):
+            q = chosen[c]
+            i, j = q // nw, q % nw
+            if per_w:
+                vals[c] = by_w[j]
+            elif term == VELOCITY:
+                vals[c] = v[i]
+            elif term == HEADING:
+                bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
+            elif term == PATH_DISTANCE:
+                if length < 1e-9:
+                    dist = math.hypot(np.float64(end_x[i, j]) - gx, np.float64(end_y[i, j]) - gy)
+                else:
+                    dist = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
+                vals[c] = math.cos(dist) if dist <= np.pi / 2 else 0.0
+            else:  # PATH_HEADING towards the goal itself (no segment)
+                bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
+        if minmax:
+            lo, hi = vals[0], vals[0]
+            for c in range(1, n_ok):
+                lo, hi = min(lo, vals[c]), max(hi, vals[c])
+            if hi - lo > 1e-12:
+                f = wt / (hi - lo)
+                for c in range(n_ok):
+                    total[c] += f * (vals[c] - lo)
+        else:
+            s = _pairwise_sum(vals, n_ok)
+            if s > 0:
+                f = wt / s
+                for c in range(n_ok):
+                    total[c] += f * vals[c]
+    best = 0
+    for c in range(1, n_ok):
+        if total[c] > total[best]:
+            best = c
+    return chosen[best]
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
+           fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K):
+    """DWAPlanner._brake with _first_contact: (ok, v, omega) of the braking step; not ok: a state
+    fell outside the table block."""
+    nv, nw = gap.shape
+    brows, bcols = table.shape
+    row = 0
+    if curve_r != 0.0 and v0 > 1e-9:
+        bend = 2 * curve_r * abs(w0) - v0 - 1e-12
+        row = nv - 1
+        for i in range(nv):
+            if v[i] >= bend:
+                row = i
+                break
+    static_limit = np.float32(allowed + reach)
+    vb = v[row]
+    P = ped_pos.shape[0]
+    preference = np.empty(nw)
+    for j in range(nw):
+        ttc = K + 1
+        for k in range(K):
+            xk = cum_cos[j, k] * step_len[row] + x32
+            yk = cum_sin[j, k] * step_len[row] + y32
+            jx = _index(xk, fx0_32, finv32, cols) - c0
+            jy = _index(yk, fy0_32, finv32, rows) - r0
+            if jx < 0 or jx >= bcols or jy < 0 or jy >= brows:
+                return False, 0.0, 0.0
+            touching = table[jy, jx] < static_limit
+            for p in range(P):
+                limit = ped_reach[p] + allowed
+                if limit > 0:
+                    t = np.float64(times[k])
+                    dx = np.float64(xk) - (ped_pos[p, 0] + ped_vel[p, 0] * t)
+                    dy = np.float64(yk) - (ped_pos[p, 1] + ped_vel[p, 1] * t)
+                    touching = touching or dx * dx + dy * dy < limit * limit
+            if touching:
+                ttc = k
+                break
+        preference[j] = np.float64(ttc) + np.float64(np.float32(1e-3) * min(gap[row, j], clear_cap32))
+    if curve_r != 0.0 and vb > 1e-9:
+        excess = np.empty(nw)
+        for j in range(nw):
+            excess[j] = max(abs(w[j]) - vb / curve_r, 0.0)
+        least = excess[0]
+        for j in range(1, nw):
+            least = min(least, excess[j])
+        least += 1e-9
+        for j in range(nw):
+            if not excess[j] <= least:
+                preference[j] = -np.inf
+    best = 0
+    for j in range(1, nw):
+        if preference[j] > preference[best]:
+            best = j
+    return True, vb, w[best]
