@@ -12,7 +12,10 @@ Step times are the median over the replayed states of the best of three timings 
 * ``dwa_step_5x80_ms`` (``_reference_ms``, ``_speedup``): the same with a 5 x 80 sample window and a
   3.0 s horizon at 0.1 s (31 states per rollout, counting the start), the window other public DWA
   implementations are often timed with;
-* ``episode_s``: median wall time of one full SOA-DWA episode on scenario2 with pedestrians.
+* ``episode_s``: median wall time of one full SOA-DWA trial on scenario2 with pedestrians (its setup
+  comes from the per-scenario cache after the first), ``episode_reference_s`` the same with every
+  reference path (``SOADWA_REFERENCE=1``), timed alternately with it, and ``episode_speedup`` their
+  ratio.
 """
 
 from __future__ import annotations
@@ -41,6 +44,32 @@ def _median_ms(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return float(np.median(times) * 1000)
+
+
+def _episode_pair(trial, repeats: int) -> tuple[float, float]:
+    """Median wall times (s) of `trial` as installed and with every reference path
+    (``SOADWA_REFERENCE=1``), timed alternately, after one warm-up of each."""
+    import os
+
+    from soadwa_cli.accel import REFERENCE_ENV
+
+    def timed(reference: bool) -> float:
+        before = os.environ.get(REFERENCE_ENV)
+        if reference:
+            os.environ[REFERENCE_ENV] = "1"
+        try:
+            t0 = time.perf_counter()
+            trial()
+            return time.perf_counter() - t0
+        finally:
+            if before is None:
+                os.environ.pop(REFERENCE_ENV, None)
+            else:
+                os.environ[REFERENCE_ENV] = before
+
+    timed(False), timed(True)
+    pairs = [(timed(False), timed(True)) for _ in range(repeats)]
+    return float(np.median([a for a, _ in pairs])), float(np.median([b for _, b in pairs]))
 
 
 def _episode_states(cfg, setup, waypoints):
@@ -114,7 +143,10 @@ def run_bench(step_repeats: int = 3, episodes: int = 5) -> dict:
         out[key] = round(step_s * 1000, 4)
         out[key.replace("_ms", "_reference_ms")] = round(ref_s * 1000, 4)
         out[key.replace("_ms", "_speedup")] = round(ref_s / step_s, 2)
-    out["episode_s"] = round(_median_ms(lambda: run_trial(cfg, TrialKey(0, 0)), episodes) / 1000, 4)
+    compiled_s, reference_s = _episode_pair(lambda: run_trial(cfg, TrialKey(0, 0)), episodes)
+    out["episode_s"] = round(compiled_s, 4)
+    out["episode_reference_s"] = round(reference_s, 4)
+    out["episode_speedup"] = round(reference_s / compiled_s, 2)
     out["steps_timed"] = len(states)
     out["default_window"] = f"{cfg.dwa.v_samples} x {cfg.dwa.omega_samples} samples, {cfg.dwa.steps + 1} states"
     out["dwa_step_compiled"] = planner.compiled

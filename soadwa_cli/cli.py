@@ -378,7 +378,8 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
                        ("dwa_step_5x80", "5 x 80 window, 3.0 s horizon at 0.1 s")):
         out.print(f"DWA step, {label}: {figures[key + '_ms']:.3f} ms (numpy reference "
                   f"{figures[key + '_reference_ms']:.3f} ms, {figures[key + '_speedup']:.1f}x)")
-    out.print(f"SOA-DWA episode on scenario2 with pedestrians: {figures['episode_s']:.3f} s")
+    out.print(f"SOA-DWA episode on scenario2 with pedestrians: {figures['episode_s']:.3f} s "
+              f"(numpy reference {figures['episode_reference_s']:.3f} s, {figures['episode_speedup']:.1f}x)")
     out.print(f"(median over {figures['steps_timed']} replayed steps with pedestrians in sensor range)")
 
 

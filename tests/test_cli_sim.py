@@ -109,7 +109,7 @@ def test_bench_json(run_cli):
     assert rc == 0, err
     data = json.loads(out)
     assert isinstance(data, dict)
-    for key in ("dwa_step_default_ms", "dwa_step_5x80_ms", "episode_s"):
+    for key in ("dwa_step_default_ms", "dwa_step_5x80_ms", "episode_s", "episode_reference_s", "episode_speedup"):
         assert key in data
         assert isinstance(data[key], (int, float)) and not isinstance(data[key], bool)
         assert data[key] > 0 and math.isfinite(data[key])  # no timing thresholds: only that they were measured
