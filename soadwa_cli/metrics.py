@@ -107,26 +107,32 @@ def vertex_turns(points: np.ndarray, thresholds: MetricThresholds) -> tuple[np.n
 
 
 def turning_points(points: np.ndarray, thresholds: MetricThresholds) -> list[dict]:
-    """The turning points of a path: each with total turn (deg), max curvature and smoothness."""
+    """The turning points of a path: each with total turn (deg), max curvature and smoothness.
+
+    Runs are found at once over the bending vertices with a non-zero turn: vertex i continues the
+    run of the bending vertex before it when it is not a corner, directly follows it (i - 1), that
+    vertex is no corner, and both turn the same way; otherwise it starts a run."""
     turn, curvature = vertex_turns(points, thresholds)
-    bending = np.isinf(curvature) | (curvature >= 1.0 / thresholds.straight_radius_m)
-    runs: list[list[int]] = []
-    for i in np.nonzero(bending & (turn != 0))[0]:
-        corner = np.isinf(curvature[i])
-        prev = runs[-1] if runs else None
-        if (prev is not None and not corner and prev[-1] == i - 1 and not np.isinf(curvature[prev[-1]])
-                and np.sign(turn[prev[-1]]) == np.sign(turn[i])):
-            prev.append(i)
-        else:
-            runs.append([i])
-    out = []
-    for run in runs:
-        total = float(np.degrees(np.abs(turn[run].sum())))
-        if total >= thresholds.min_turn_angle_deg:
-            kmax = float(curvature[run].max())
-            out.append({"vertex": int(run[0]), "angle_deg": total, "max_curvature": kmax,
-                        "smooth": kmax <= 1.0 / thresholds.min_turning_radius_m})
-    return out
+    corner = np.isinf(curvature)
+    idx = np.flatnonzero((corner | (curvature >= 1.0 / thresholds.straight_radius_m)) & (turn != 0))
+    if not len(idx):
+        return []
+    sign = np.sign(turn[idx])
+    joins = (~corner[idx[1:]]) & (idx[:-1] == idx[1:] - 1) & (~corner[idx[:-1]]) & (sign[:-1] == sign[1:])
+    starts = np.flatnonzero(np.concatenate(([True], ~joins)))
+    first = idx[starts]  # a run is the consecutive vertices first .. last
+    last = idx[np.append(starts[1:], len(idx)) - 1]
+    # Sums of one or two terms are exact in any order; longer runs (smooth bends, few per path)
+    # are summed as numpy sums a slice, so the totals are bit-identical to turn[run].sum().
+    sums = np.add.reduceat(turn[idx], starts)
+    for r in np.flatnonzero(last - first >= 2):
+        sums[r] = turn[first[r]:last[r] + 1].sum()
+    total = np.degrees(np.abs(sums))
+    kmax = np.maximum.reduceat(curvature[idx], starts)
+    keep = np.flatnonzero(total >= thresholds.min_turn_angle_deg)
+    smooth_limit = 1.0 / thresholds.min_turning_radius_m
+    return [{"vertex": int(first[r]), "angle_deg": float(total[r]), "max_curvature": float(kmax[r]),
+             "smooth": bool(kmax[r] <= smooth_limit)} for r in keep]
 
 
 def path_length(points: np.ndarray) -> float:

@@ -136,3 +136,76 @@ def test_metric_names():
     m = measure_path(np.array([[0.0, 0.0], [1.0, 0.0]]), 2, T)
     assert tuple(m.as_dict()) == METRIC_NAMES == ("path_points", "turning_points", "nonsmooth_turning_points",
                                                   "total_turning_angle_deg", "path_length_m")
+
+
+# --------------------------------------------------------------------------- the vectorised runs
+
+def _turning_points_loop(points, thresholds):
+    """The former per-vertex loop of turning_points, kept as the reference of the vectorised one."""
+    from soadwa_cli.metrics import vertex_turns
+    turn, curvature = vertex_turns(points, thresholds)
+    bending = np.isinf(curvature) | (curvature >= 1.0 / thresholds.straight_radius_m)
+    runs: list[list[int]] = []
+    for i in np.nonzero(bending & (turn != 0))[0]:
+        corner = np.isinf(curvature[i])
+        prev = runs[-1] if runs else None
+        if (prev is not None and not corner and prev[-1] == i - 1 and not np.isinf(curvature[prev[-1]])
+                and np.sign(turn[prev[-1]]) == np.sign(turn[i])):
+            prev.append(i)
+        else:
+            runs.append([i])
+    out = []
+    for run in runs:
+        total = float(np.degrees(np.abs(turn[run].sum())))
+        if total >= thresholds.min_turn_angle_deg:
+            kmax = float(curvature[run].max())
+            out.append({"vertex": int(run[0]), "angle_deg": total, "max_curvature": kmax,
+                        "smooth": kmax <= 1.0 / thresholds.min_turning_radius_m})
+    return out
+
+
+def _random_polyline(rng) -> np.ndarray:
+    """Pieces of straight legs, corners, smooth arcs of either sign (some tight), zigzags and
+    repeated points, so runs of same-sign bends are broken by corners and by sign changes."""
+    pts = [np.zeros(2)]
+    heading = rng.uniform(-np.pi, np.pi)
+    for _ in range(rng.integers(1, 9)):
+        kind = rng.integers(0, 5)
+        if kind == 0:  # straight leg
+            n, step = rng.integers(1, 40), rng.uniform(0.01, 0.3)
+            turns = np.zeros(n)
+        elif kind == 1:  # a corner
+            n, step = 1, rng.uniform(0.2, 2.0)
+            turns = np.array([rng.choice([-1, 1]) * rng.uniform(np.radians(16), np.pi)])
+        elif kind == 2:  # a smooth arc, radius 0.1 .. 30 m
+            n, step = rng.integers(3, 400), rng.uniform(0.005, 0.1)
+            turns = np.full(n, rng.choice([-1, 1]) * step / rng.uniform(0.1, 30.0))
+        elif kind == 3:  # a noisy zigzag: small bends changing sign
+            n, step = rng.integers(2, 60), rng.uniform(0.01, 0.2)
+            turns = rng.normal(0, np.radians(rng.uniform(0.5, 20)), n)
+        else:  # repeated points
+            pts += [pts[-1].copy() for _ in range(rng.integers(1, 4))]
+            continue
+        for t in turns:
+            heading += t
+            pts.append(pts[-1] + step * np.array([np.cos(heading), np.sin(heading)]))
+    return np.array(pts)
+
+
+def test_vectorised_turning_points_equal_the_loop():
+    rng = np.random.default_rng(13)
+    thresholds = [T, MetricThresholds(min_turn_angle_deg=5.0, corner_angle_deg=30.0, straight_radius_m=5.0),
+                  MetricThresholds(min_turn_angle_deg=0.0, min_turning_radius_m=2.0)]
+    cases = [np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]),  # straight
+             np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),  # one corner
+             np.array([[0.0, 0.0]]), np.zeros((0, 2)),  # too short
+             np.vstack([arc(5.0, -90.0, 0.0, 300), [[6.0, 1.0], [6.0, 3.0]]]),  # a bend then a corner
+             np.vstack([arc(5.0, -90.0, 0.0, 50), arc(5.0, 180.0, 90.0, 50, centre=(10.0, 0.0))[1:]])]
+    cases += [_random_polyline(rng) for _ in range(300)]
+    n_multi = 0
+    for pts in cases:
+        for th in thresholds:
+            ref = _turning_points_loop(pts, th)
+            assert turning_points(pts, th) == ref
+            n_multi += len(ref) > 1
+    assert n_multi > 100  # the random paths do exercise several runs per path
