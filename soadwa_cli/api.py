@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
-from concurrent.futures import Executor
 from dataclasses import replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
-from soadwa_cli.experiments.config import ExperimentConfig, check_endpoints, load_config
 from soadwa_cli.errors import InputError, short
-from soadwa_cli.experiments.runner import ExperimentRun
-from soadwa_cli.global_planning import plan_global
-from soadwa_cli.grids.formats import load_map
-from soadwa_cli.metrics import MetricThresholds, measure_path
-from soadwa_cli.analysis.runs import run_into
 from soadwa_cli.experiments.resources import resolve_path
-from soadwa_cli.outputs import ResultsFolder
+
+# The rest of the library is imported by the functions that need it, so that the light commands
+# (configs, algorithms, maps info) load neither pandas, scipy, matplotlib nor numba.
+if TYPE_CHECKING:
+    from concurrent.futures import Executor
+
+    from soadwa_cli.experiments.config import ExperimentConfig
+    from soadwa_cli.experiments.runner import ExperimentRun
+    from soadwa_cli.metrics import MetricThresholds
 
 ABLATIONS = {"astar": "table3_ablation_astar", "dwa": "table4_ablation_dwa"}
 
@@ -40,6 +41,10 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
     line recorded in the manifest (default: ``sys.argv``). `sets` are ``KEY=VALUE`` changes of
     the config (``--set``), validated like its keys and recorded in the manifest.
     """
+    from soadwa_cli.analysis.runs import run_into
+    from soadwa_cli.experiments.config import ExperimentConfig, load_config
+    from soadwa_cli.outputs import ResultsFolder
+
     if isinstance(config, ExperimentConfig) and sets:
         raise InputError("--set: needs a config file or name, not a loaded config")
     cfg = config if isinstance(config, ExperimentConfig) else load_config(config, overrides=sets)
@@ -90,10 +95,12 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
     A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
     start or goal outside the map, inside an obstacle, or equal, are errors (InputError).
     """
-    from soadwa_cli.experiments.config import algorithm_settings
+    from soadwa_cli.experiments.config import algorithm_settings, check_endpoints
     from soadwa_cli.experiments.registry import get_algorithm
     from soadwa_cli.experiments.single import single_run_config
+    from soadwa_cli.global_planning import plan_global
     from soadwa_cli.memory import check_map_memory
+    from soadwa_cli.metrics import measure_path
 
     spec = _single_options(algorithm, "plan", resolution, robot_radius, connectivity, pruning, smoothing, profile,
                            unknown_as, threshold, plot)
@@ -133,6 +140,8 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
 
 def _load_single_map(path: Path, sc):
     """The map of a single run's scenario, its errors naming only the map file."""
+    from soadwa_cli.grids.formats import load_map
+
     try:
         return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as, threshold=sc.map.threshold)
     except MemoryError:
@@ -191,7 +200,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     given), then `sets`, then `robot_radius` (see :mod:`soadwa_cli.experiments.single`). With
     `plot`, the episode is drawn into that PNG.
     """
-    from soadwa_cli.experiments.config import validate_scenario
+    from soadwa_cli.experiments.config import ExperimentConfig, load_config, validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
     loaded = None
@@ -348,7 +357,6 @@ def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> di
     """The built-in algorithms, or with `config` that config's algorithms (built-in and its own,
     with the global-planner and DWA settings each runs with), and the installed planner plugins
     (the entry points of the group ``soadwa.planners``). The `soadwa algorithms` data."""
-    from soadwa_cli.experiments.config import algorithm_settings
     from soadwa_cli.experiments.plugins import ENTRY_POINT_GROUP, installed_plugins
     from soadwa_cli.experiments.registry import ALGORITHMS
     from soadwa_cli.experiments.schema import to_dict
@@ -357,6 +365,8 @@ def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> di
     if config is None:
         out["algorithms"] = [{**spec.as_dict(), "defined_in": "built-in"} for spec in ALGORITHMS.values()]
         return out
+    from soadwa_cli.experiments.config import ExperimentConfig, algorithm_settings, load_config
+
     cfg = config if isinstance(config, ExperimentConfig) else load_config(config, validate_maps=False)
     rows = []
     for name in cfg.algorithms:
@@ -373,15 +383,16 @@ def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> di
 def bundled_listing() -> dict[str, list[dict]]:
     """The bundled configs (name, description) and maps (name, size)."""
     from soadwa_cli.experiments.resources import bundled_dir
+    from soadwa_cli.experiments.yaml_loader import read_yaml_file
+    from soadwa_cli.grids.formats import load_map
 
     configs = []
     for path in sorted(bundled_dir("configs").glob("*.y*ml")):
         description = ""
         try:
-            from soadwa_cli.experiments.config import read_yaml
-
-            data = read_yaml(path)
-            description = str(data.get("description", "")) if "algorithms" in data else "the scenario library"
+            data = read_yaml_file(path)  # not config.read_yaml: the config module loads the simulator
+            if isinstance(data, dict):
+                description = str(data.get("description", "")) if "algorithms" in data else "the scenario library"
         except InputError:
             pass
         configs.append({"name": path.stem, "file": str(path), "description": description})
@@ -430,7 +441,7 @@ def bundled_file(name: str) -> Path:
 def bundled_text(name: str) -> str:
     path = bundled_file(name)
     if path.suffix == ".npy":
-        from soadwa_cli.grids.formats import format_text_map
+        from soadwa_cli.grids.formats import format_text_map, load_map
 
         return format_text_map(load_map(path).occupancy)
     return path.read_text(encoding="utf-8")

@@ -198,3 +198,57 @@ def test_comparison_rows_for_both_methods_with_success_rates():
     assert ("soadwa", "dwa_plus") not in by.index  # no twin, no soadwa row
     paper_mean = by.loc[("article", "soa_dwa"), "paper_mean"]
     assert by.loc[("article", "soa_dwa"), "diff_pct"] == pytest.approx(100 * (50.0 - paper_mean) / paper_mean)
+
+
+def _noisy_trials(algorithms, rng, n: int = 5) -> pd.DataFrame:
+    """Trials of every kind of scenario with random metric values (some algorithms differ, some
+    do not) and a few failures, so that p-values are neither all small nor all large."""
+    rows = []
+    for scen, kind in KINDS.items():
+        for k, alg in enumerate(algorithms):
+            for i in range(n):
+                ok = rng.random() > 0.1
+                row = {"scenario": scen, "scenario_kind": kind, "map": scen.split("_")[0], "algorithm": alg,
+                       "trial": i, "seed": 1000 + i, "success": ok, "outcome": "reached" if ok else "collision"}
+                for j, m in enumerate(("path_length_m", "total_turning_angle_deg", "planning_time_s",
+                                       "travel_time_s")):
+                    row[m] = 10.0 + j + 2.0 * (k % 3) + rng.normal(0, 0.5)
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_claims_from_the_reproductions_statistics_equal_those_from_scratch(tmp_path):
+    """reproduce writes each experiment's statistics once and hands them to the claims; the claims
+    and the table cells made from them are those computed from the trials alone."""
+    from soadwa_cli.analysis.reproduce import experiment_statistics
+
+    rng = np.random.default_rng(5)
+    runs = {"table5_soa_dwa": (["dwa", "soa_dwa", "soa_dwa_plus", "dwa_plus"], "soa_dwa"),
+            "table4_ablation_dwa": (["dwa_baseline", "dwa_dynamic_term", "soa_dwa"], "soa_dwa")}
+    trials_by, references, views = {}, {}, {}
+    for name, (algorithms, ref) in runs.items():
+        folder = tmp_path / name
+        folder.mkdir()
+        _noisy_trials(algorithms, rng).to_csv(folder / "trials.csv", index=False)
+        views[name] = experiment_statistics(folder, ref, 0.05)
+        trials_by[name] = pd.read_csv(folder / "trials.csv")
+        references[name] = ref
+        written = pd.read_csv(folder / "stats_pairwise.csv")
+        assert len(written) and (written["p_welch_holm"] < 0.05).any() and (written["p_welch_holm"] > 0.05).any()
+    assert set(views["table5_soa_dwa"]) == {"article", "soadwa"} and set(views["table4_ablation_dwa"]) == {"article"}
+    # the run without soadwa's rows takes the written statistics as they are
+    written = pd.read_csv(tmp_path / "table4_ablation_dwa" / "stats_pairwise.csv")
+    reused_p = views["table4_ablation_dwa"]["article"].pairwise
+    assert np.array_equal(written["p_welch_holm"].to_numpy(), reused_p["p_welch_holm"].to_numpy(), equal_nan=True)
+
+    for name, by_method in views.items():  # each view's statistics are its own (Holm over the view's table)
+        for method, view in by_method.items():
+            anova, pairwise = compute_stats(method_view(trials_by[name], method), reference="soa_dwa")
+            pd.testing.assert_frame_equal(view.pairwise, pairwise)
+            pd.testing.assert_frame_equal(view.anova, anova)
+    scratch = evaluate_claims(trials_by, 0.05, references)
+    reused = evaluate_claims(trials_by, 0.05, references, views)
+    pd.testing.assert_frame_equal(reused, scratch)
+    assert scratch["significant"].isin([True]).any() and scratch["significant"].isin([False]).any()
+    assert scratch["soadwa_direction_holds"].notna().any()
+    pd.testing.assert_frame_equal(compare_tables(trials_by, views), compare_tables(trials_by))

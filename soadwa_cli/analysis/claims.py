@@ -29,6 +29,8 @@ those two runs, before the two reproductions that check that verdicts agree. Fai
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pandas as pd
 
@@ -76,11 +78,18 @@ def summary_lookup(trials: pd.DataFrame) -> pd.DataFrame:
 
 # ----------------------------------------------------------------------------- the table cells
 
-def compare_tables(trials_by_config: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Every cell of the article's tables beside ours, for each method our runs have."""
+def compare_tables(trials_by_config: dict[str, pd.DataFrame], views: dict[str, dict] | None = None) -> pd.DataFrame:
+    """Every cell of the article's tables beside ours, for each method our runs have. `views`
+    (config -> :func:`method_views`) supplies summaries already computed."""
+    views = views or {}
+
+    def lookup(name: str, t: pd.DataFrame, method: str) -> pd.DataFrame:
+        ready = views.get(name, {}).get(method)
+        return ready.lut if ready is not None else summary_lookup(method_view(t, method))
+
     rows = []
     for method in METHODS:
-        lookups = {name: summary_lookup(method_view(t, method)) for name, t in trials_by_config.items()
+        lookups = {name: lookup(name, t, method) for name, t in trials_by_config.items()
                    if method == "article" or has_soadwa_rows(t)}
         for cell in paper.paper_tables().itertuples(index=False):
             ours = paper.locate(cell.table, cell.scenario_type, cell.scenario, cell.algorithm, cell.metric)
@@ -169,8 +178,10 @@ def _timing_breakdown(lut: pd.DataFrame, scenarios: list[str], alg: str, base: s
 
 
 def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd.DataFrame | None,
-                   anova: pd.DataFrame | None, alpha: float, method: str = "article") -> dict:
-    """One claim's verdict on one view of our trials (see the module docstring)."""
+                   anova: pd.DataFrame | None, alpha: float, method: str = "article",
+                   lut: pd.DataFrame | None = None) -> dict:
+    """One claim's verdict on one view of our trials (see the module docstring); `lut` is the
+    view's :func:`summary_lookup` if already computed."""
     config, scenarios, baselines = claim_scope(claim, trials)
     alg = paper.ALGORITHM_NAMES.get(claim.algorithm, claim.algorithm)
     out = {"our_config": config, "our_scenarios": " ".join(scenarios), "our_metric": metric,
@@ -184,7 +195,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
     if claim.metric == "all":
         out.update(_significance_claim(scenarios, pairwise, anova, alg, alpha))
         return out
-    lut = summary_lookup(trials)
+    lut = summary_lookup(trials) if lut is None else lut
     notes, changes, pvals, alg_rates, base_rates, evidence = [], [], [], [], [], []
     zero_everywhere, alg_scenarios = True, 0
     for scen in scenarios:
@@ -272,23 +283,54 @@ def claim_readings(claim) -> list[tuple[str, str]]:
     return [(claim.claim, paper.METRIC_NAMES.get(claim.metric, claim.metric))]
 
 
-def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.05,
-                    references: dict[str, str | None] | None = None) -> pd.DataFrame:
-    """Every claim of the article: its article-method verdict and, where our runs have soadwa's
-    rows, the verdict with soadwa's method (columns prefixed ``soadwa_``)."""
-    references = references or {}
-    views: dict[tuple[str, str], tuple] = {}
+class MethodView(NamedTuple):
+    """One method's view of a run's trials with what the claims read from it: the pairwise and
+    ANOVA tables of :func:`~soadwa_cli.analysis.stats.compute_stats` on the view (Holm's family is
+    the view's pairwise table) and its :func:`summary_lookup`."""
 
-    def view(config: str, method: str):
-        if (config, method) not in views:
-            t = trials_by_config.get(config)
-            if t is None or (method == "soadwa" and not has_soadwa_rows(t)):
-                views[config, method] = (None, None, None)
-            else:
-                v = method_view(t, method)
-                anova, pairwise = compute_stats(v, reference=references.get(config), alpha=alpha)
-                views[config, method] = (v, pairwise, anova)
-        return views[config, method]
+    trials: pd.DataFrame
+    pairwise: pd.DataFrame
+    anova: pd.DataFrame
+    lut: pd.DataFrame
+
+
+def method_views(trials: pd.DataFrame, reference: str | None = None, alpha: float = 0.05,
+                 stats: tuple[pd.DataFrame, pd.DataFrame] | None = None) -> dict[str, MethodView]:
+    """The views of one run that the claims and the table cells read (``soadwa`` only when the run
+    has soadwa's rows), so that :func:`evaluate_claims` and :func:`compare_tables` need not compute
+    them again. `stats` is ``(anova, pairwise)`` of the whole table with the same `reference` and
+    `alpha` (what :func:`~soadwa_cli.analysis.stats.write_stats` writes): the article view of a run
+    without soadwa's rows is that whole table, so its statistics are taken, not recomputed."""
+    out = {}
+    for method in METHODS:
+        if method == "soadwa" and not has_soadwa_rows(trials):
+            continue
+        v = method_view(trials, method)
+        if stats is not None and method == "article" and not has_soadwa_rows(trials):
+            anova, pairwise = stats
+        else:
+            anova, pairwise = compute_stats(v, reference=reference, alpha=alpha)
+        out[method] = MethodView(v, pairwise, anova, summary_lookup(v))
+    return out
+
+
+def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.05,
+                    references: dict[str, str | None] | None = None,
+                    views: dict[str, dict[str, MethodView]] | None = None) -> pd.DataFrame:
+    """Every claim of the article: its article-method verdict and, where our runs have soadwa's
+    rows, the verdict with soadwa's method (columns prefixed ``soadwa_``). `views` (config ->
+    :func:`method_views` of its trials, with the same `alpha` and its reference) are used as they
+    are; the configs missing from it get theirs computed here."""
+    references = references or {}
+    views = dict(views or {})
+
+    def view(config: str, method: str) -> tuple:
+        t = trials_by_config.get(config)
+        if t is None:
+            return None, None, None, None
+        if config not in views:
+            views[config] = method_views(t, references.get(config), alpha)
+        return views[config].get(method, (None, None, None, None))
 
     rows = []
     for claim in paper.paper_claims().itertuples(index=False):
@@ -297,8 +339,10 @@ def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.
             row = {"claim": row_id, "source": claim.source, "statement": claim.statement,
                    "algorithm": claim.algorithm, "baseline": claim.baseline, "metric": claim.metric,
                    "paper_change_pct": claim.paper_change_pct}
-            row.update(evaluate_claim(claim, metric, *view(config, "article"), alpha, "article"))
-            plus = evaluate_claim(claim, metric, *view(config, "soadwa"), alpha, "soadwa")
+            v, pairwise, anova, lut = view(config, "article")
+            row.update(evaluate_claim(claim, metric, v, pairwise, anova, alpha, "article", lut=lut))
+            v, pairwise, anova, lut = view(config, "soadwa")
+            plus = evaluate_claim(claim, metric, v, pairwise, anova, alpha, "soadwa", lut=lut)
             if view(config, "soadwa")[0] is None:
                 plus = {k: None for k in plus} | {"note": "no soadwa rows in this experiment"}
             elif not (set(trials_by_config[config]["algorithm"]) >= {plus["our_algorithm"]}):

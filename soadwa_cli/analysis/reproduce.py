@@ -26,13 +26,13 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.analysis.claims import TIMING_TIE_PCT, compare_tables, evaluate_claims
+from soadwa_cli.analysis.claims import TIMING_TIE_PCT, compare_tables, evaluate_claims, method_views
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli import __version__
 from soadwa_cli.experiments.runner import make_executor, stop_executor
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
 from soadwa_cli.analysis.reporting import format_mean_std, git_commit, package_sha256, package_versions
-from soadwa_cli.analysis.stats import write_stats
+from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
                ("Table 4", "table4_ablation_dwa"), ("Table 5", "table5_soa_dwa"),
@@ -156,6 +156,15 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
     return "\n".join(lines) + "\n"
 
 
+def experiment_statistics(folder: Path, reference: str | None, alpha: float) -> dict:
+    """Write an experiment's stats_anova.csv and stats_pairwise.csv (as ``soadwa stats`` does) and
+    return the views its claims read (:func:`~soadwa_cli.analysis.claims.method_views`), which
+    take those statistics for the article view instead of computing them again."""
+    trials, anova, pairwise = read_and_compute(folder, reference=reference, alpha=alpha)
+    write_stats_tables(folder, anova, pairwise)
+    return method_views(trials, reference, alpha, stats=(anova, pairwise))
+
+
 def reproduce(out: str | Path = "results/reproduction", trials: int | None = None, quick: bool = False,
               workers: int | None = None, executor: Executor | None = None, alpha: float = 0.05,
               progress: Callable[[str, int, int], None] | None = None, figures: bool = True, *,
@@ -197,14 +206,19 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                                          "with other settings (trials, quick or the configs differ)", resume, say)
         own = executor is None
         pool = make_executor(workers) if own else executor
-        # An experiment's statistics and figures are drawn on one thread of this process while the
-        # workers run the next experiment's trials (they would idle otherwise); an experiment counts
-        # as finished, for --resume, once they are written.
+        # An experiment's statistics, the views its claims read, and its figures are made on one
+        # thread of this process while the workers run the next experiment's trials (they would
+        # idle otherwise); an experiment counts as finished, for --resume, once they are written.
         finisher = ThreadPoolExecutor(max_workers=1, thread_name_prefix="soadwa-figures")
         pending: dict = {}
+        claim_views: dict = {}  # name -> future of claims.method_views of its trials
 
-        def finish(folder: Path, reference) -> list[str]:
-            write_stats(folder, reference=reference, alpha=alpha)
+        def views_only(folder: Path, reference) -> dict:
+            """The claims' views of an experiment finished before a --resume (its files are written)."""
+            return method_views(pd.read_csv(folder / "trials.csv"), reference, alpha)
+
+        def draw(folder: Path, stats_job) -> list[str]:
+            stats_job.result()  # ran just before on this thread: its failure is this experiment's
             return [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
 
         def record(wait: bool, skip_failed: bool = False) -> None:
@@ -231,8 +245,10 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                             run_into(sub, cfg, f"reproduce ({label})", executor=pool, workers=workers,
                                      progress=cb, argv=argv)
                             sub.commit()
-                    pending[name] = finisher.submit(finish, folder, cfg.reference_algorithm)
+                    claim_views[name] = finisher.submit(experiment_statistics, folder, cfg.reference_algorithm, alpha)
+                    pending[name] = finisher.submit(draw, folder, claim_views[name])
                 else:
+                    claim_views[name] = finisher.submit(views_only, folder, cfg.reference_algorithm)
                     skipped += 1
                     if progress:
                         progress(label, n, n)
@@ -242,6 +258,11 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                 done_trials += n
                 running = None
                 record(wait=False)
+            # The comparison and the claims read the statistics made on the finisher thread, and
+            # are made here while it draws the last experiment's figures.
+            views = {name: job.result() for name, job in claim_views.items()}
+            comparison = compare_tables(trials_by, views)
+            claims = evaluate_claims(trials_by, alpha, references, views)
             record(wait=True)
         except Interrupted as exc:
             if own:
@@ -264,8 +285,6 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         if own:
             pool.shutdown(wait=True)
         figs = {name: [out / name / rel for rel in state["finished"][name]["figures"]] for _, name in EXPERIMENTS}
-        comparison = compare_tables(trials_by)
-        claims = evaluate_claims(trials_by, alpha, references)
         atomic_write_csv(stage / "comparison.csv", comparison)
         atomic_write_csv(stage / "claims.csv", claims)
         for label, name in EXPERIMENTS:

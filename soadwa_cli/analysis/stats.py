@@ -69,6 +69,8 @@ __all__ = [
     "anova_table",
     "pairwise_table",
     "compute_stats",
+    "read_and_compute",
+    "write_stats_tables",
     "write_stats",
     "stats_rich_table",
 ]
@@ -576,15 +578,15 @@ def _trials_path(results: str | Path) -> Path:
     return path / "trials.csv" if path.is_dir() else path
 
 
-def write_stats(
+def read_and_compute(
     results: str | Path,
     reference: str | None = None,
     alpha: float = 0.05,
     *,
     metrics: Sequence[str] | None = None,
-) -> tuple[Path, Path]:
-    """Read ``trials.csv`` (``results`` is its folder or the file) and write
-    ``stats_anova.csv`` and ``stats_pairwise.csv`` next to it. Returns both paths.
+) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """Read ``trials.csv`` (``results`` is its folder or the file) and compute its statistics:
+    ``(trials, anova, pairwise)``, the tables :func:`write_stats` writes.
 
     A missing or unreadable file or a missing required column raises :class:`InputError`.
     """
@@ -605,11 +607,33 @@ def write_stats(
         if exc.source is None:
             raise InputError(str(exc), source=source) from None
         raise
-    anova_path = path.parent / "stats_anova.csv"
-    pairwise_path = path.parent / "stats_pairwise.csv"
+    return trials, anova, pairwise
+
+
+def write_stats_tables(results: str | Path, anova: pd.DataFrame, pairwise: pd.DataFrame) -> tuple[Path, Path]:
+    """Write ``stats_anova.csv`` and ``stats_pairwise.csv`` next to ``trials.csv``; both paths."""
+    folder = _trials_path(results).parent
+    anova_path = folder / "stats_anova.csv"
+    pairwise_path = folder / "stats_pairwise.csv"
     atomic_write_csv(anova_path, anova)
     atomic_write_csv(pairwise_path, pairwise)
     return anova_path, pairwise_path
+
+
+def write_stats(
+    results: str | Path,
+    reference: str | None = None,
+    alpha: float = 0.05,
+    *,
+    metrics: Sequence[str] | None = None,
+) -> tuple[Path, Path]:
+    """Read ``trials.csv`` (``results`` is its folder or the file) and write
+    ``stats_anova.csv`` and ``stats_pairwise.csv`` next to it. Returns both paths.
+
+    A missing or unreadable file or a missing required column raises :class:`InputError`.
+    """
+    _, anova, pairwise = read_and_compute(results, reference, alpha, metrics=metrics)
+    return write_stats_tables(results, anova, pairwise)
 
 
 # --------------------------------------------------------------------------- terminal

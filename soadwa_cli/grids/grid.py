@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
 
 Cell = tuple[int, int]
@@ -117,6 +116,8 @@ class GridMap:
         dx, dy = np.meshgrid(offs, offs)
         gap = np.hypot(np.maximum(np.abs(dx) - 0.5, 0), np.maximum(np.abs(dy) - 0.5, 0)) * self.resolution
         structure = gap < radius
+        from scipy import ndimage  # here, not at module level: `maps info` and `configs` need no scipy
+
         padded = np.pad(occ, reach, constant_values=True)  # the border is a wall
         grown = ndimage.binary_dilation(padded, structure=structure)
         return grown[reach:-reach, reach:-reach]
@@ -124,6 +125,8 @@ class GridMap:
 
 def reachable(grid: GridMap, start: Cell, goal: Cell, clearance: float = 0.0) -> bool:
     """Is `goal` 4-connected to `start` on the grid inflated by `clearance`?"""
+    from scipy import ndimage
+
     blocked = grid.inflated(clearance)
     if blocked[start[1], start[0]] or blocked[goal[1], goal[0]]:
         return False
