@@ -300,6 +300,7 @@ def _worker_init(parent_pid: int) -> None:
     soon as the parent is gone (a daemon thread polls the parent pid)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from soadwa_cli.threads import limit_blas_threads; limit_blas_threads()  # noqa: E702  one BLAS thread per worker
     ppid = os.getppid()
 
     def watch() -> None:
