@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import sys
 import time
-from concurrent.futures import Executor, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -217,8 +217,14 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             """The claims' views of an experiment finished before a --resume (its files are written)."""
             return method_views(pd.read_csv(folder / "trials.csv"), reference, alpha)
 
-        def draw(folder: Path, stats_job) -> list[str]:
-            stats_job.result()  # ran just before on this thread: its failure is this experiment's
+        def finish(folder: Path, reference, views: Future) -> list[str]:
+            """Statistics, then figures: one job, so that an experiment is finished or not. The
+            views are handed over as soon as they exist (the claims need not wait for figures)."""
+            try:
+                views.set_result(experiment_statistics(folder, reference, alpha))
+            except BaseException as exc:
+                views.set_exception(exc)
+                raise
             return [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
 
         def record(wait: bool, skip_failed: bool = False) -> None:
@@ -245,8 +251,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                             run_into(sub, cfg, f"reproduce ({label})", executor=pool, workers=workers,
                                      progress=cb, argv=argv)
                             sub.commit()
-                    claim_views[name] = finisher.submit(experiment_statistics, folder, cfg.reference_algorithm, alpha)
-                    pending[name] = finisher.submit(draw, folder, claim_views[name])
+                    claim_views[name] = Future()
+                    pending[name] = finisher.submit(finish, folder, cfg.reference_algorithm, claim_views[name])
                 else:
                     claim_views[name] = finisher.submit(views_only, folder, cfg.reference_algorithm)
                     skipped += 1
