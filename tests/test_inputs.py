@@ -194,8 +194,8 @@ def test_maps_beyond_the_memory_limit_are_refused(tmp_path, monkeypatch):
     import numpy as np
 
     np.save(tmp_path / "big.npy", np.zeros((600, 600), np.uint8))
-    monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "0.5")
-    with pytest.raises(InputError, match=r"a 600 x 600 map needs about 1.1 GB, more than the limit of 0.5 GB"):
+    monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "0.1")
+    with pytest.raises(InputError, match=r"a 600 x 600 map needs about 0.2 GB, more than the limit of 102 MB"):
         api.plan_once(str(tmp_path / "big.npy"), (0, 0), (599, 599))
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump({"name": "r", "algorithms": ["astar"], "scenarios": [
@@ -203,8 +203,8 @@ def test_maps_beyond_the_memory_limit_are_refused(tmp_path, monkeypatch):
          "goal": [9, 9]}]}))
     with pytest.raises(InputError, match="scenarios\\[0\\].map: a 5000 x 5000 map needs about"):
         load_config(path)
-    monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "0.005")  # 5 MB: one 30 x 30 trial fits, two at once do not
-    with pytest.raises(InputError, match="for 2 workers at once, more than the limit of 5 MB"):
+    monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "0.15")  # one 30 x 30 trial's process fits, two at once do not
+    with pytest.raises(InputError, match="for 2 workers at once, more than the limit of 0.1 GB"):
         api.run_config("table3_ablation_astar", trials=1, workers=2, out=tmp_path / "res")
     assert not (tmp_path / "res").exists() and not list(tmp_path.glob(".res*"))
     monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "lots")

@@ -381,13 +381,14 @@ def check_distinct(start, goal, source: str | None, where: str) -> None:
 
 
 def check_scenario_memory(cfg: "ExperimentConfig", sc: "ScenarioConfig", width: int, height: int, where: str,
-                          workers: int = 1) -> None:
+                          workers: int = 1, resolution: float | None = None) -> None:
     """Refuse a map too large for the memory limit (see :mod:`soadwa_cli.memory`)."""
     from soadwa_cli.memory import check_map_memory
 
     closed = any(cfg.algorithm(a).closed_loop for a in cfg.scenario_algorithms(sc))
     check_map_memory(width, height, closed_loop=closed, field_subdivision=cfg.simulation.field_subdivision,
-                     workers=workers, where=f"{where}.map", source=cfg.source)
+                     workers=workers, where=f"{where}.map", source=cfg.source,
+                     resolution=sc.map.cell_size if resolution is None else resolution)
 
 
 def check_run_memory(cfg: "ExperimentConfig", workers: int) -> None:
@@ -397,11 +398,11 @@ def check_run_memory(cfg: "ExperimentConfig", workers: int) -> None:
         return  # one trial at a time: validation checked it
     for i, sc in enumerate(cfg.scenarios):
         if sc.map.random is not None:
-            width, height = sc.map.random.width, sc.map.random.height
+            width, height, resolution = sc.map.random.width, sc.map.random.height, None
         else:
             grid = load_scenario_map(cfg, sc)
-            width, height = grid.width, grid.height
-        check_scenario_memory(cfg, sc, width, height, f"scenarios[{i}]", workers=workers)
+            width, height, resolution = grid.width, grid.height, grid.resolution
+        check_scenario_memory(cfg, sc, width, height, f"scenarios[{i}]", workers=workers, resolution=resolution)
 
 
 def unknown_mask(grid: GridMap, sc: ScenarioConfig, source: str, where: str):
@@ -440,7 +441,7 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
         check_scenario_memory(cfg, sc, r.width, r.height, where)
         return
     grid = load_scenario_map(cfg, sc)
-    check_scenario_memory(cfg, sc, grid.width, grid.height, where)
+    check_scenario_memory(cfg, sc, grid.width, grid.height, where, resolution=grid.resolution)
     if sc.scen is not None:  # the start and goal of each trial come from the problem set
         from soadwa_cli.experiments.problem_sets import validate_problem_set
 
