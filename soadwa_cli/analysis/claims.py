@@ -36,7 +36,7 @@ import pandas as pd
 
 from soadwa_cli.analysis import paper
 from soadwa_cli.analysis.reporting import summarise
-from soadwa_cli.analysis.stats import compute_stats
+from soadwa_cli.analysis.stats import anova_table, compute_stats, restrict_pairwise
 
 PLUS_SUFFIX = "_plus"
 METHODS = ("article", "soadwa")
@@ -308,6 +308,11 @@ def method_views(trials: pd.DataFrame, reference: str | None = None, alpha: floa
         v = method_view(trials, method)
         if stats is not None and method == "article" and not has_soadwa_rows(trials):
             anova, pairwise = stats
+        elif stats is not None and method == "article" and reference is not None:
+            # the article's pairs are rows of the whole table's (Holm redone over them); the
+            # ANOVA across the article's algorithms alone is its own test
+            pairwise = restrict_pairwise(stats[1], set(v["algorithm"]), alpha)
+            anova = anova_table(v, alpha=alpha)
         else:
             anova, pairwise = compute_stats(v, reference=reference, alpha=alpha)
         out[method] = MethodView(v, pairwise, anova, summary_lookup(v))

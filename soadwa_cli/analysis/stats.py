@@ -68,6 +68,7 @@ __all__ = [
     "cohens_dz",
     "anova_table",
     "pairwise_table",
+    "restrict_pairwise",
     "compute_stats",
     "read_and_compute",
     "write_stats_tables",
@@ -539,6 +540,22 @@ def pairwise_table(
                 row.update(_pair_row(ref_side, _Side(group, alg, metric)))
                 rows.append(row)
     table = pd.DataFrame(rows, columns=PAIRWISE_COLUMNS)
+    for raw, adjusted in _HOLM_PAIRS:
+        table[adjusted] = holm_adjust(table[raw].to_numpy(dtype=float)) if len(table) else []
+    p_holm = table["p_welch_holm"].to_numpy(dtype=float)
+    table["significant"] = np.isfinite(p_holm) & (p_holm < alpha)
+    return _finish(table, ["n_ref", "n_other", "n_paired", "n_failed_ref", "n_failed_other"])
+
+
+def restrict_pairwise(pairwise: pd.DataFrame, algorithms: Iterable, alpha: float = 0.05) -> pd.DataFrame:
+    """The :func:`pairwise_table` of the same trials with only `algorithms` kept, from the table of
+    all of them: a pair's tests depend on its two samples alone, so the rows whose reference and
+    other algorithm are both kept are the same; Holm's adjustment is redone over them (the family
+    is the returned table). Valid when the reference of every group is the same in both (a given
+    reference, not the per-group default)."""
+    alpha = _check_alpha(alpha)
+    keep = set(algorithms)
+    table = pairwise[pairwise["reference"].isin(keep) & pairwise["algorithm"].isin(keep)].copy()
     for raw, adjusted in _HOLM_PAIRS:
         table[adjusted] = holm_adjust(table[raw].to_numpy(dtype=float)) if len(table) else []
     p_holm = table["p_welch_holm"].to_numpy(dtype=float)
