@@ -21,12 +21,16 @@ import pytest
 
 from soadwa_cli import memory
 
+pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads VmHWM from /proc")
+
 ROOT = Path(__file__).resolve().parents[1]
 CAP_BYTES = 3 * 1024 ** 3  # RLIMIT_AS of each measured process
 TIMEOUT_S = 120
 
 # Runs the CLI in a fresh interpreter capped at CAP_BYTES; prints the exit status and the peak
-# resident size (KiB) as JSON on the last line of stderr.
+# resident size (KiB) as JSON on the last line of stderr. The peak is VmHWM, this program's own
+# high-water mark: getrusage's ru_maxrss would also count the resident size of the process that
+# started it (Linux carries it over fork and exec), here pytest's.
 PROBE = f"""
 import json, resource, sys
 resource.setrlimit(resource.RLIMIT_AS, ({CAP_BYTES}, {CAP_BYTES}))
@@ -35,7 +39,8 @@ try:
     main(sys.argv[1:])
 except SystemExit as exc:
     code = exc.code
-sys.stderr.write("\\n" + json.dumps([code, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss]) + "\\n")
+hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+sys.stderr.write("\\n" + json.dumps([code, hwm]) + "\\n")
 """
 
 
