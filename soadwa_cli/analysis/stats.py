@@ -68,7 +68,10 @@ __all__ = [
     "cohens_dz",
     "anova_table",
     "pairwise_table",
+    "restrict_pairwise",
     "compute_stats",
+    "read_and_compute",
+    "write_stats_tables",
     "write_stats",
     "stats_rich_table",
 ]
@@ -544,6 +547,22 @@ def pairwise_table(
     return _finish(table, ["n_ref", "n_other", "n_paired", "n_failed_ref", "n_failed_other"])
 
 
+def restrict_pairwise(pairwise: pd.DataFrame, algorithms: Iterable, alpha: float = 0.05) -> pd.DataFrame:
+    """The :func:`pairwise_table` of the same trials with only `algorithms` kept, from the table of
+    all of them: a pair's tests depend on its two samples alone, so the rows whose reference and
+    other algorithm are both kept are the same; Holm's adjustment is redone over them (the family
+    is the returned table). Valid when the reference of every group is the same in both (a given
+    reference, not the per-group default)."""
+    alpha = _check_alpha(alpha)
+    keep = set(algorithms)
+    table = pairwise[pairwise["reference"].isin(keep) & pairwise["algorithm"].isin(keep)].copy()
+    for raw, adjusted in _HOLM_PAIRS:
+        table[adjusted] = holm_adjust(table[raw].to_numpy(dtype=float)) if len(table) else []
+    p_holm = table["p_welch_holm"].to_numpy(dtype=float)
+    table["significant"] = np.isfinite(p_holm) & (p_holm < alpha)
+    return _finish(table, ["n_ref", "n_other", "n_paired", "n_failed_ref", "n_failed_other"])
+
+
 def _finish(table: pd.DataFrame, int_columns: list[str]) -> pd.DataFrame:
     for col in int_columns:
         table[col] = table[col].astype("int64")
@@ -576,15 +595,15 @@ def _trials_path(results: str | Path) -> Path:
     return path / "trials.csv" if path.is_dir() else path
 
 
-def write_stats(
+def read_and_compute(
     results: str | Path,
     reference: str | None = None,
     alpha: float = 0.05,
     *,
     metrics: Sequence[str] | None = None,
-) -> tuple[Path, Path]:
-    """Read ``trials.csv`` (``results`` is its folder or the file) and write
-    ``stats_anova.csv`` and ``stats_pairwise.csv`` next to it. Returns both paths.
+) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """Read ``trials.csv`` (``results`` is its folder or the file) and compute its statistics:
+    ``(trials, anova, pairwise)``, the tables :func:`write_stats` writes.
 
     A missing or unreadable file or a missing required column raises :class:`InputError`.
     """
@@ -605,11 +624,33 @@ def write_stats(
         if exc.source is None:
             raise InputError(str(exc), source=source) from None
         raise
-    anova_path = path.parent / "stats_anova.csv"
-    pairwise_path = path.parent / "stats_pairwise.csv"
+    return trials, anova, pairwise
+
+
+def write_stats_tables(results: str | Path, anova: pd.DataFrame, pairwise: pd.DataFrame) -> tuple[Path, Path]:
+    """Write ``stats_anova.csv`` and ``stats_pairwise.csv`` next to ``trials.csv``; both paths."""
+    folder = _trials_path(results).parent
+    anova_path = folder / "stats_anova.csv"
+    pairwise_path = folder / "stats_pairwise.csv"
     atomic_write_csv(anova_path, anova)
     atomic_write_csv(pairwise_path, pairwise)
     return anova_path, pairwise_path
+
+
+def write_stats(
+    results: str | Path,
+    reference: str | None = None,
+    alpha: float = 0.05,
+    *,
+    metrics: Sequence[str] | None = None,
+) -> tuple[Path, Path]:
+    """Read ``trials.csv`` (``results`` is its folder or the file) and write
+    ``stats_anova.csv`` and ``stats_pairwise.csv`` next to it. Returns both paths.
+
+    A missing or unreadable file or a missing required column raises :class:`InputError`.
+    """
+    _, anova, pairwise = read_and_compute(results, reference, alpha, metrics=metrics)
+    return write_stats_tables(results, anova, pairwise)
 
 
 # --------------------------------------------------------------------------- terminal
