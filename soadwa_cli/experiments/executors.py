@@ -179,6 +179,9 @@ def open_executor(kind: str = "local", workers: int | None = None, scheduler: st
                                  "again") from None
         threads = sum(client.nthreads().values())
         check_worker_versions(client, scheduler or "LocalCluster")
+        from soadwa_cli.threads import limit_blas_threads
+
+        client.run(limit_blas_threads)  # as in the local pool's workers: one BLAS thread each
         info = {"kind": "dask", "scheduler": client.scheduler.address,
                 "cluster": "LocalCluster" if cluster is not None else "external", "workers": threads,
                 "dask": getattr(distributed, "__version__", None)}
