@@ -68,6 +68,7 @@ import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.linalg.lapack import dpbsv as _pbsv
 
+from soadwa_cli import accel
 from soadwa_cli.global_planning.bspline import (
     DEGREE,
     SmoothingResult,
@@ -103,6 +104,16 @@ CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + 
 
 
 _TRI_A, _TRI_B = np.tril_indices(8)
+
+
+def _kernel_module():
+    """The compiled iteration (:mod:`curvature_kernel`) when numba is available, else None (the
+    numpy reference)."""
+    if not accel.numba_available():
+        return None
+    from soadwa_cli.global_planning import curvature_kernel
+
+    return curvature_kernel
 
 
 def smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_turning_radius: float,
@@ -292,6 +303,7 @@ class _Problem:
         self.w_speed = W_SPEED / spacing
         self.left, self.right = span_types(self.spans)
         self.obstacles = ObstacleFinder(grid, self.clear_t)
+        self.kernel = _kernel_module()
         span = np.repeat(np.arange(self.spans), self.q)
         w = np.tile(np.arange(self.q) / self.q, self.spans)
         self._set_samples(span, w, np.ones(len(span), dtype=bool))
@@ -359,6 +371,22 @@ class _Problem:
         cost = float(e @ v + self.w_speed * (e @ v2) + (self.bb @ (xpp * xpp + ypp * ypp))
                      + w_kappa * (over @ over) + w_clear * (short @ short))
         return _State(P, cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal, weights)
+
+    def state_compiled(self, P: np.ndarray, weights: np.ndarray) -> "_State":
+        """:meth:`state` in one kernel call (:func:`curvature_kernel.state`; the cost's sums in
+        sequential order instead of BLAS's)."""
+        w_clear, w_kappa = weights
+        cost, *arrays = self.kernel.state(P, self.span, self.B, self.D1, self.D2, self.e, self.bb, self.w_speed,
+                                          self.kappa_t, self.clear_t, float(w_clear), float(w_kappa),
+                                          *self.obstacles.kernel_args())
+        return _State(P, float(cost), *arrays, weights)
+
+    def normal_equations_compiled(self, S: "_State", lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """``assemble(*system(S), lo, hi)`` in one kernel call (:func:`curvature_kernel.normal_equations`)."""
+        w_clear, w_kappa = S.weights
+        return self.kernel.normal_equations(self.span, self.B, self.D1, self.D2, self.e, self.bb, self.w_speed,
+                                            float(np.sqrt(w_kappa)), float(np.sqrt(w_clear)), S.d1, S.d2, S.v,
+                                            S.v2, S.c, S.kgap, S.gap, S.normal, lo, hi)
 
     def system(self, S: "_State") -> tuple[np.ndarray, np.ndarray]:
         """Per-span gradient J^T r (spans, 8) and J^T J blocks (spans, 8, 8) of the least-squares
@@ -467,10 +495,14 @@ class _Problem:
     def _solve(self, P: np.ndarray, weights: np.ndarray, a: int, b: int) -> np.ndarray:
         """Levenberg-Marquardt over control points a..b-1 (1 <= a < b <= n - 1), the others
         fixed: a banded system over those points' variables only."""
-        S = self.state(P.copy(), weights)
+        state = self.state if self.kernel is None else self.state_compiled
+        S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
         mu = 1e-4
         for _ in range(MAX_ITER):
-            g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
+            if self.kernel is None:
+                g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
+            else:
+                g, band = self.normal_equations_compiled(S, 2 * a, 2 * b)
             diag = band[0].copy()
             scale = np.maximum(diag, 1e-9)
             accepted = False
@@ -490,7 +522,7 @@ class _Problem:
                     step = step * (MAX_STEP_M / biggest)  # the same direction
                 trial = S.P.copy()
                 trial[a:b] += step
-                S2 = self.state(trial, weights)
+                S2 = state(trial, weights)
                 if S2.cost < S.cost:
                     rel = (S.cost - S2.cost) / max(abs(S.cost), 1e-300)
                     S = S2
@@ -547,6 +579,14 @@ class ObstacleFinder:
         self.flat = self.occ.ravel()
         self.bounds = grid.bounds
         self.normals = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+    def kernel_args(self) -> tuple:
+        """The finder's parameters as :func:`curvature_kernel.state` takes them."""
+        xmin, xmax, ymin, ymax = self.bounds
+        W = self.pad - 2
+        return (self.flat, int(self.width), int(self.pad), int(self.pad - 2), int(self.grid.width),
+                int(self.grid.height), float(self.res), float(self.ox), float(self.oy), float(self.R), int(W),
+                float(self.reach), float(xmin), float(xmax), float(ymin), float(ymax))
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)

@@ -1,0 +1,343 @@
+"""numba kernels of the curvature smoother's Levenberg-Marquardt iteration (:mod:`curvature_smoothing`).
+
+Import this module only when :func:`soadwa_cli.accel.numba_available` says so (it imports numba).
+Each kernel fuses what the reference does in a few dozen numpy calls per step, on the same
+samples and with the same float operations:
+
+* :func:`state` is ``_Problem.state``: the curve, its derivatives C = B P, C' = D1 P, C'' = D2 P
+  at the samples, the speed v = |C'|, the cross product c = x' y'' - y' x'', the curvature gap
+  kappa - kappa_t with kappa = |c| / v^3, the exact obstacle distance d and unit normal of
+  ``ObstacleFinder`` (both of its branches) and the clearance gap clear_t - d, and the objective
+
+      F = sum e v + w_speed sum e v^2 + sum bb |C''|^2 + w_kappa sum max(0, kappa - kappa_t)^2
+          + w_clear sum max(0, clear_t - d)^2.
+
+* :func:`normal_equations` is ``_Problem.system`` followed by ``_Problem.assemble``: the per-span
+  gradient J^T r and Gauss-Newton blocks J^T J of the IRLS length rows, the bending rows and the
+  active curvature and clearance rows, summed into the gradient and the lower band (8 rows) of
+  the variables lo..hi-1.
+
+Every element-wise expression is written in the reference's operation order, and the sums run
+in the reference's order (span sums sample by sample; the penalty rows after the smooth rows, the
+curvature ones first; the band span by span). The one exception is the objective's five dot
+products, which the reference leaves to BLAS (whose order depends on the CPU and its thread
+count): here they are plain sequential sums, so F can differ in the last bits. F only decides
+whether a step is accepted and when a round stops; the tests check that the decisions agree.
+No BLAS is called here, so the kernels do not start BLAS threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _near_corner(flat, width, pad, lim, gw, gh, res, ox, oy, x, y, dist, nx, ny):
+    """ObstacleFinder._near_corner for one point (reach below half a cell): the squares of the
+    three cells towards the point's nearest cell corner. Returns (dist, nx, ny)."""
+    h = res / 2
+    u = (x - ox) / res
+    v = (y - oy) / res
+    cx = min(max(np.int64(math.floor(u + 0.5)), -lim), gw + lim - 1)
+    cy = min(max(np.int64(math.floor(v + 0.5)), -lim), gh + lim - 1)
+    fx = (u - cx) * res
+    fy = (v - cy) * res
+    sx = -1 if fx < 0 else 1
+    sy = -1 if fy < 0 else 1
+    base = (cy + pad) * width + cx + pad
+    own = flat[base]
+    ex = h - abs(fx)
+    ey = h - abs(fy)
+    d_x = ex if flat[base + sx] else np.inf
+    d_y = ey if flat[base + sy * width] else np.inf
+    d_d = math.hypot(ex, ey) if flat[base + sy * width + sx] else np.inf
+    d = min(min(d_x, d_y), d_d)
+    if own:
+        d = 0.0
+    if not d < dist:
+        return dist, nx, ny
+    if own:
+        a, b = fx, fy
+    elif d == d_x:
+        a, b = -sx * 1.0, 0.0
+    elif d == d_y:
+        a, b = 0.0, -sy * 1.0
+    else:
+        a, b = -sx * ex, -sy * ey
+    norm = math.hypot(a, b)
+    if norm <= 1e-12:
+        return d, 1.0, 0.0
+    return d, a / norm, b / norm
+
+
+@njit(cache=True)
+def _window(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, x, y, dist, nx, ny):
+    """ObstacleFinder.__call__ for one point: the nearest occupied square of the W x W cells that
+    can lie within reach, if nearer than the border. Returns (dist, nx, ny)."""
+    u = (x - ox) / res
+    v = (y - oy) / res
+    cx0 = min(max(np.int64(math.ceil(u - 0.5 - R)), -lim), gw - 1)
+    cy0 = min(max(np.int64(math.ceil(v - 0.5 - R)), -lim), gh - 1)
+    base = (cy0 + pad) * width + cx0 + pad
+    half = res / 2
+    best = np.inf
+    bx = 0.0
+    by = 0.0
+    bsx = 0.0
+    bsy = 0.0
+    hit = False
+    for i in range(W):  # window order of the reference: wy = i, wx = j
+        for j in range(W):
+            if not flat[base + i * width + j]:
+                continue
+            sx = (cx0 + j) * res + ox
+            sy = (cy0 + i) * res + oy
+            dx = x - min(max(x, sx - half), sx + half)
+            dy = y - min(max(y, sy - half), sy + half)
+            d = math.hypot(dx, dy)
+            if not hit or d < best:  # argmin: the first of equal distances
+                best, bx, by, bsx, bsy = d, dx, dy, sx, sy
+                hit = True
+    if not hit or not best < dist:
+        return dist, nx, ny
+    if best <= 1e-12:  # inside a square: push away from its centre
+        bx = x - bsx
+        by = y - bsy
+    norm = max(math.hypot(bx, by), 1e-12)
+    return best, bx / norm, by / norm
+
+
+@njit(cache=True)
+def state(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
+          flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax):
+    """``_Problem.state`` at the control points P (n, 2) over the samples (span, basis rows B, D1,
+    D2, weights e, bb): (cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal)."""
+    N = len(span)
+    C = np.empty((N, 2))
+    d1 = np.empty((N, 2))
+    d2 = np.empty((N, 2))
+    v = np.empty(N)
+    v2 = np.empty(N)
+    c = np.empty(N)
+    over = np.empty(N)
+    kgap = np.empty(N)
+    short = np.empty(N)
+    gap = np.empty(N)
+    normal = np.empty((N, 2))
+    s_v = 0.0
+    s_v2 = 0.0
+    s_bend = 0.0
+    s_over = 0.0
+    s_short = 0.0
+    near = R < 0.5
+    for i in range(N):
+        s = span[i]
+        for d in range(2):
+            a0 = B[i, 0] * P[s, d] + B[i, 1] * P[s + 1, d] + B[i, 2] * P[s + 2, d] + B[i, 3] * P[s + 3, d]
+            a1 = D1[i, 0] * P[s, d] + D1[i, 1] * P[s + 1, d] + D1[i, 2] * P[s + 2, d] + D1[i, 3] * P[s + 3, d]
+            a2 = D2[i, 0] * P[s, d] + D2[i, 1] * P[s + 1, d] + D2[i, 2] * P[s + 2, d] + D2[i, 3] * P[s + 3, d]
+            C[i, d] = a0
+            d1[i, d] = a1
+            d2[i, d] = a2
+        xp, yp, xpp, ypp = d1[i, 0], d1[i, 1], d2[i, 0], d2[i, 1]
+        q = max(xp * xp + yp * yp, 1e-18)
+        r = math.sqrt(q)
+        cr = xp * ypp - yp * xpp
+        kappa = abs(cr) / (q * r)
+        v2[i] = q
+        v[i] = r
+        c[i] = cr
+        kg = kappa - kappa_t
+        kgap[i] = kg
+        ov = max(kg, 0.0)
+        over[i] = ov
+        # the distance: the nearest border wall first (argmin: the first of equal walls)
+        x, y = C[i, 0], C[i, 1]
+        wd = x - xmin
+        nx, ny = 1.0, 0.0
+        if xmax - x < wd:
+            wd, nx, ny = xmax - x, -1.0, 0.0
+        if y - ymin < wd:
+            wd, nx, ny = y - ymin, 0.0, 1.0
+        if ymax - y < wd:
+            wd, nx, ny = ymax - y, 0.0, -1.0
+        dist = min(max(wd, 0.0), reach)
+        if near:
+            dist, nx, ny = _near_corner(flat, width, pad, lim, gw, gh, res, ox, oy, x, y, dist, nx, ny)
+        else:
+            dist, nx, ny = _window(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, x, y, dist, nx, ny)
+        normal[i, 0] = nx
+        normal[i, 1] = ny
+        gp = clear_t - dist
+        gap[i] = gp
+        sh = max(gp, 0.0)
+        short[i] = sh
+        s_v += e[i] * r
+        s_v2 += e[i] * q
+        s_bend += bb[i] * (xpp * xpp + ypp * ypp)
+        s_over += ov * ov
+        s_short += sh * sh
+    cost = s_v + w_speed * s_v2 + s_bend + w_kappa * s_over + w_clear * s_short
+    return cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal
+
+
+@njit(cache=True)
+def _pairwise(T, i0, n, j):
+    """numpy's pairwise sum of T[i0:i0 + n, j] (``DOUBLE_pairwise_sum``: sequential below 8 terms,
+    8 accumulators up to 128, the two halves added above, split at a multiple of 8), the order
+    ``np.add.reduceat`` sums in. The halving runs on an explicit stack (recursion compiles slowly)."""
+    s_a = np.empty(64, np.int64)  # frames: first row, rows, stage (0 new, 1 left done, 2 both)
+    s_n = np.empty(64, np.int64)
+    s_st = np.zeros(64, np.int64)
+    s_left = np.empty(64)
+    s_a[0], s_n[0], s_st[0] = i0, n, 0
+    sp = 0
+    ret = 0.0
+    while sp >= 0:
+        a, m = s_a[sp], s_n[sp]
+        if m <= 128:
+            if m < 8:
+                res = -0.0
+                for i in range(a, a + m):
+                    res += T[i, j]
+            else:
+                r0, r1, r2, r3 = T[a, j], T[a + 1, j], T[a + 2, j], T[a + 3, j]
+                r4, r5, r6, r7 = T[a + 4, j], T[a + 5, j], T[a + 6, j], T[a + 7, j]
+                i = 8
+                while i < m - m % 8:
+                    k = a + i
+                    r0 += T[k, j]
+                    r1 += T[k + 1, j]
+                    r2 += T[k + 2, j]
+                    r3 += T[k + 3, j]
+                    r4 += T[k + 4, j]
+                    r5 += T[k + 5, j]
+                    r6 += T[k + 6, j]
+                    r7 += T[k + 7, j]
+                    i += 8
+                res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+                while i < m:
+                    res += T[a + i, j]
+                    i += 1
+            ret = res
+            sp -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        st = s_st[sp]
+        if st == 2:  # both halves done: the right one is in ret
+            ret = s_left[sp] + ret
+            sp -= 1
+            continue
+        if st == 1:
+            s_left[sp] = ret
+        s_st[sp] = st + 1
+        sp += 1
+        s_a[sp] = a if st == 0 else a + n2
+        s_n[sp] = n2 if st == 0 else m - n2
+        s_st[sp] = 0
+    return ret
+
+
+@njit(cache=True)
+def _span_blocks(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal):
+    """``_Problem.system``: per-span gradient (spans, 8) and J^T J blocks (spans, 8, 8), and the
+    span of each block. A span's smooth rows are summed like ``np.add.reduceat``: its first
+    sample plus the pairwise sum of the others."""
+    N = len(span)
+    n_sp = 0
+    for i in range(N):
+        if i == 0 or span[i] != span[i - 1]:
+            n_sp += 1
+    # per sample: gx (4), gy (4) and H = a D1 D1^T + bb D2 D2^T (16)
+    T = np.empty((N, 24))
+    for i in range(N):
+        a = e[i] / (2 * v[i]) + w_speed * e[i]  # squared row weight of C'
+        ax = a * d1[i, 0]
+        ay = a * d1[i, 1]
+        bx = bb[i] * d2[i, 0]
+        by = bb[i] * d2[i, 1]
+        for k in range(4):
+            T[i, k] = ax * D1[i, k] + bx * D2[i, k]
+            T[i, 4 + k] = ay * D1[i, k] + by * D2[i, k]
+            for m in range(4):
+                T[i, 8 + 4 * k + m] = a * (D1[i, k] * D1[i, m]) + bb[i] * (D2[i, k] * D2[i, m])
+    g_s = np.zeros((n_sp, 8))
+    A_s = np.zeros((n_sp, 8, 8))
+    first = np.empty(n_sp, np.int64)
+    pos = np.empty(N, np.int64)
+    i0 = 0
+    for row in range(n_sp):
+        i1 = i0 + 1
+        while i1 < N and span[i1] == span[i0]:
+            i1 += 1
+        first[row] = span[i0]
+        pos[i0:i1] = row
+        for k in range(4):
+            g_s[row, 2 * k] = T[i0, k] + _pairwise(T, i0 + 1, i1 - i0 - 1, k)
+            g_s[row, 2 * k + 1] = T[i0, 4 + k] + _pairwise(T, i0 + 1, i1 - i0 - 1, 4 + k)
+            for m in range(4):
+                h = T[i0, 8 + 4 * k + m] + _pairwise(T, i0 + 1, i1 - i0 - 1, 8 + 4 * k + m)
+                A_s[row, 2 * k, 2 * m] = h
+                A_s[row, 2 * k + 1, 2 * m + 1] = h
+        i0 = i1
+    J = np.empty(8)
+    for i in range(N):  # the curvature rows, then (below) the clearance rows, as the reference adds them
+        if not kgap[i] > 0:
+            continue
+        xp, yp, xpp, ypp, cr = d1[i, 0], d1[i, 1], d2[i, 0], d2[i, 1], c[i]
+        q, r = v2[i], v[i]
+        v3 = q * r
+        v5 = q * q * r
+        sgn = np.sign(cr)
+        ac = abs(cr)
+        f1x = sgn * ypp / v3 - 3 * ac * xp / v5
+        f2x = -sgn * yp / v3
+        f1y = -sgn * xpp / v3 - 3 * ac * yp / v5
+        f2y = sgn * xp / v3
+        for k in range(4):
+            J[2 * k] = sk * (f1x * D1[i, k] + f2x * D2[i, k])
+            J[2 * k + 1] = sk * (f1y * D1[i, k] + f2y * D2[i, k])
+        _add_row(g_s, A_s, pos[i], J, sk * kgap[i])
+    for i in range(N):
+        if not gap[i] > 0:
+            continue
+        fx = -sc * normal[i, 0]
+        fy = -sc * normal[i, 1]
+        for k in range(4):
+            J[2 * k] = fx * B[i, k]
+            J[2 * k + 1] = fy * B[i, k]
+        _add_row(g_s, A_s, pos[i], J, sc * gap[i])
+    return g_s, A_s, first
+
+
+@njit(cache=True)
+def _add_row(g_s, A_s, row, J, r):
+    for k in range(8):
+        g_s[row, k] += J[k] * r
+    for k in range(8):
+        for m in range(8):
+            A_s[row, k, m] += J[k] * J[m]
+
+
+@njit(cache=True)
+def normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal, lo, hi):
+    """``_Problem.assemble(*_Problem.system(S), lo, hi)``: the gradient (hi - lo,) and the lower
+    band (8, hi - lo) of J^T J over the variables lo..hi-1 (x, y interleaved)."""
+    g_s, A_s, first = _span_blocks(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal)
+    n_sp = len(first)
+    base = 2 * first[0]
+    size = 2 * first[n_sp - 1] + 8 - base
+    g = np.zeros(size)
+    band = np.zeros((8, size))
+    for s in range(n_sp):
+        at = 2 * first[s] - base
+        for k in range(8):
+            g[at + k] += g_s[s, k]
+        for k in range(8):  # tril_indices(8) order: (0,0), (1,0), (1,1), (2,0), ...
+            for m in range(k + 1):
+                band[k - m, at + m] += A_s[s, k, m]
+    return g[lo - base:hi - base].copy(), band[:, lo - base:hi - base].copy()
