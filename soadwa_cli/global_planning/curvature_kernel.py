@@ -184,160 +184,144 @@ def state(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa
     return cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal
 
 
-@njit(cache=True)
-def _pairwise(T, i0, n, j):
-    """numpy's pairwise sum of T[i0:i0 + n, j] (``DOUBLE_pairwise_sum``: sequential below 8 terms,
-    8 accumulators up to 128, the two halves added above, split at a multiple of 8), the order
-    ``np.add.reduceat`` sums in. The halving runs on an explicit stack (recursion compiles slowly)."""
-    s_a = np.empty(64, np.int64)  # frames: first row, rows, stage (0 new, 1 left done, 2 both)
-    s_n = np.empty(64, np.int64)
-    s_st = np.zeros(64, np.int64)
-    s_left = np.empty(64)
-    s_a[0], s_n[0], s_st[0] = i0, n, 0
-    sp = 0
-    ret = 0.0
-    while sp >= 0:
-        a, m = s_a[sp], s_n[sp]
-        if m <= 128:
-            if m < 8:
-                res = -0.0
-                for i in range(a, a + m):
-                    res += T[i, j]
-            else:
-                r0, r1, r2, r3 = T[a, j], T[a + 1, j], T[a + 2, j], T[a + 3, j]
-                r4, r5, r6, r7 = T[a + 4, j], T[a + 5, j], T[a + 6, j], T[a + 7, j]
-                i = 8
-                while i < m - m % 8:
-                    k = a + i
-                    r0 += T[k, j]
-                    r1 += T[k + 1, j]
-                    r2 += T[k + 2, j]
-                    r3 += T[k + 3, j]
-                    r4 += T[k + 4, j]
-                    r5 += T[k + 5, j]
-                    r6 += T[k + 6, j]
-                    r7 += T[k + 7, j]
-                    i += 8
-                res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-                while i < m:
-                    res += T[a + i, j]
-                    i += 1
-            ret = res
-            sp -= 1
-            continue
-        n2 = m // 2
-        n2 -= n2 % 8
-        st = s_st[sp]
-        if st == 2:  # both halves done: the right one is in ret
-            ret = s_left[sp] + ret
-            sp -= 1
-            continue
-        if st == 1:
-            s_left[sp] = ret
-        s_st[sp] = st + 1
-        sp += 1
-        s_a[sp] = a if st == 0 else a + n2
-        s_n[sp] = n2 if st == 0 else m - n2
-        s_st[sp] = 0
-    return ret
+MAX_SPAN_SAMPLES = 129  # normal_equations sums at most this many samples of a span (see _span_sums)
 
 
 @njit(cache=True)
-def _span_blocks(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal):
-    """``_Problem.system``: per-span gradient (spans, 8) and J^T J blocks (spans, 8, 8), and the
-    span of each block. A span's smooth rows are summed like ``np.add.reduceat``: its first
-    sample plus the pairwise sum of the others."""
-    N = len(span)
-    n_sp = 0
-    for i in range(N):
-        if i == 0 or span[i] != span[i - 1]:
-            n_sp += 1
-    # per sample: gx (4), gy (4) and H = a D1 D1^T + bb D2 D2^T (16)
-    T = np.empty((N, 24))
-    for i in range(N):
-        a = e[i] / (2 * v[i]) + w_speed * e[i]  # squared row weight of C'
-        ax = a * d1[i, 0]
-        ay = a * d1[i, 1]
-        bx = bb[i] * d2[i, 0]
-        by = bb[i] * d2[i, 1]
-        for k in range(4):
-            T[i, k] = ax * D1[i, k] + bx * D2[i, k]
-            T[i, 4 + k] = ay * D1[i, k] + by * D2[i, k]
-            for m in range(4):
-                T[i, 8 + 4 * k + m] = a * (D1[i, k] * D1[i, m]) + bb[i] * (D2[i, k] * D2[i, m])
-    g_s = np.zeros((n_sp, 8))
-    A_s = np.zeros((n_sp, 8, 8))
-    first = np.empty(n_sp, np.int64)
-    pos = np.empty(N, np.int64)
-    i0 = 0
-    for row in range(n_sp):
-        i1 = i0 + 1
-        while i1 < N and span[i1] == span[i0]:
-            i1 += 1
-        first[row] = span[i0]
-        pos[i0:i1] = row
-        for k in range(4):
-            g_s[row, 2 * k] = T[i0, k] + _pairwise(T, i0 + 1, i1 - i0 - 1, k)
-            g_s[row, 2 * k + 1] = T[i0, 4 + k] + _pairwise(T, i0 + 1, i1 - i0 - 1, 4 + k)
-            for m in range(4):
-                h = T[i0, 8 + 4 * k + m] + _pairwise(T, i0 + 1, i1 - i0 - 1, 8 + 4 * k + m)
-                A_s[row, 2 * k, 2 * m] = h
-                A_s[row, 2 * k + 1, 2 * m + 1] = h
-        i0 = i1
-    J = np.empty(8)
-    for i in range(N):  # the curvature rows, then (below) the clearance rows, as the reference adds them
-        if not kgap[i] > 0:
-            continue
-        xp, yp, xpp, ypp, cr = d1[i, 0], d1[i, 1], d2[i, 0], d2[i, 1], c[i]
-        q, r = v2[i], v[i]
-        v3 = q * r
-        v5 = q * q * r
-        sgn = np.sign(cr)
-        ac = abs(cr)
-        f1x = sgn * ypp / v3 - 3 * ac * xp / v5
-        f2x = -sgn * yp / v3
-        f1y = -sgn * xpp / v3 - 3 * ac * yp / v5
-        f2y = sgn * xp / v3
-        for k in range(4):
-            J[2 * k] = sk * (f1x * D1[i, k] + f2x * D2[i, k])
-            J[2 * k + 1] = sk * (f1y * D1[i, k] + f2y * D2[i, k])
-        _add_row(g_s, A_s, pos[i], J, sk * kgap[i])
-    for i in range(N):
-        if not gap[i] > 0:
-            continue
-        fx = -sc * normal[i, 0]
-        fy = -sc * normal[i, 1]
-        for k in range(4):
-            J[2 * k] = fx * B[i, k]
-            J[2 * k + 1] = fy * B[i, k]
-        _add_row(g_s, A_s, pos[i], J, sc * gap[i])
-    return g_s, A_s, first
-
-
-@njit(cache=True)
-def _add_row(g_s, A_s, row, J, r):
-    for k in range(8):
-        g_s[row, k] += J[k] * r
-    for k in range(8):
-        for m in range(8):
-            A_s[row, k, m] += J[k] * J[m]
+def _span_sums(T, cnt, out):
+    """out[j] = T[0, j] + the pairwise sum of T[1:cnt, j], which is what ``np.add.reduceat`` gives
+    for a span's rows: numpy's ``DOUBLE_pairwise_sum`` of n = cnt - 1 terms, sequential from -0.0
+    below 8 terms, else 8 accumulators combined as a tree and the remainder added in order. Above
+    128 terms numpy halves the run first; the caller never passes that many
+    (``cnt <= MAX_SPAN_SAMPLES``)."""
+    n = cnt - 1
+    for j in range(T.shape[1]):
+        if n < 8:
+            res = -0.0
+            for i in range(1, cnt):
+                res += T[i, j]
+        else:
+            r0, r1, r2, r3 = T[1, j], T[2, j], T[3, j], T[4, j]
+            r4, r5, r6, r7 = T[5, j], T[6, j], T[7, j], T[8, j]
+            i = 8
+            while i < n - n % 8:
+                k = 1 + i
+                r0 += T[k, j]
+                r1 += T[k + 1, j]
+                r2 += T[k + 2, j]
+                r3 += T[k + 3, j]
+                r4 += T[k + 4, j]
+                r5 += T[k + 5, j]
+                r6 += T[k + 6, j]
+                r7 += T[k + 7, j]
+                i += 8
+            res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+            while i < n:
+                res += T[1 + i, j]
+                i += 1
+        out[j] = T[0, j] + res
 
 
 @njit(cache=True)
 def normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal, lo, hi):
     """``_Problem.assemble(*_Problem.system(S), lo, hi)``: the gradient (hi - lo,) and the lower
-    band (8, hi - lo) of J^T J over the variables lo..hi-1 (x, y interleaved)."""
-    g_s, A_s, first = _span_blocks(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal)
-    n_sp = len(first)
-    base = 2 * first[0]
-    size = 2 * first[n_sp - 1] + 8 - base
+    band (8, hi - lo) of J^T J over the variables lo..hi-1 (x, y interleaved).
+
+    Span by span (the samples are sorted by span): the smooth rows' block, summed like
+    ``np.add.reduceat`` (the span's first sample plus the pairwise sum of the others); then its
+    curvature rows and its clearance rows, each in sample order (the reference adds all curvature
+    rows before all clearance rows, which is the same order within each span); then the block goes
+    into the band, as the reference's bincount adds it (lower triangle, row by row)."""
+    N = len(span)
+    base = 2 * span[0]
+    size = 2 * span[N - 1] + 8 - base
     g = np.zeros(size)
     band = np.zeros((8, size))
-    for s in range(n_sp):
-        at = 2 * first[s] - base
+    longest = 0
+    i0 = 0
+    while i0 < N:
+        i1 = i0 + 1
+        while i1 < N and span[i1] == span[i0]:
+            i1 += 1
+        longest = max(longest, i1 - i0)
+        i0 = i1
+    T = np.empty((longest, 18))  # per sample: gx (4), gy (4), lower triangle of H (10)
+    sums = np.empty(18)
+    gs = np.empty(8)
+    A = np.zeros((8, 8))
+    J = np.empty(8)
+    i0 = 0
+    while i0 < N:
+        i1 = i0 + 1
+        while i1 < N and span[i1] == span[i0]:
+            i1 += 1
+        cnt = i1 - i0
+        for t in range(cnt):
+            i = i0 + t
+            a = e[i] / (2 * v[i]) + w_speed * e[i]  # squared row weight of C'
+            ax = a * d1[i, 0]
+            ay = a * d1[i, 1]
+            bx = bb[i] * d2[i, 0]
+            by = bb[i] * d2[i, 1]
+            h = 8
+            for k in range(4):
+                T[t, k] = ax * D1[i, k] + bx * D2[i, k]
+                T[t, 4 + k] = ay * D1[i, k] + by * D2[i, k]
+                for m in range(k + 1):
+                    T[t, h] = a * (D1[i, k] * D1[i, m]) + bb[i] * (D2[i, k] * D2[i, m])
+                    h += 1
+        _span_sums(T, cnt, sums)
+        A[:, :] = 0.0
+        h = 8
+        for k in range(4):
+            gs[2 * k] = sums[k]
+            gs[2 * k + 1] = sums[4 + k]
+            for m in range(k + 1):
+                A[2 * k, 2 * m] = sums[h]
+                A[2 * k + 1, 2 * m + 1] = sums[h]
+                h += 1
+        for i in range(i0, i1):  # the curvature rows sqrt(w_kappa) (kappa - kappa_t)
+            if not kgap[i] > 0:
+                continue
+            xp, yp, xpp, ypp, cr = d1[i, 0], d1[i, 1], d2[i, 0], d2[i, 1], c[i]
+            q, r = v2[i], v[i]
+            v3 = q * r
+            v5 = q * q * r
+            sgn = np.sign(cr)
+            ac = abs(cr)
+            f1x = sgn * ypp / v3 - 3 * ac * xp / v5
+            f2x = -sgn * yp / v3
+            f1y = -sgn * xpp / v3 - 3 * ac * yp / v5
+            f2y = sgn * xp / v3
+            for k in range(4):
+                J[2 * k] = sk * (f1x * D1[i, k] + f2x * D2[i, k])
+                J[2 * k + 1] = sk * (f1y * D1[i, k] + f2y * D2[i, k])
+            _add_row(gs, A, J, sk * kgap[i])
+        for i in range(i0, i1):  # the clearance rows sqrt(w_clear) (clear_t - d); dd/dC is the unit normal
+            if not gap[i] > 0:
+                continue
+            fx = -sc * normal[i, 0]
+            fy = -sc * normal[i, 1]
+            for k in range(4):
+                J[2 * k] = fx * B[i, k]
+                J[2 * k + 1] = fy * B[i, k]
+            _add_row(gs, A, J, sc * gap[i])
+        at = 2 * span[i0] - base
         for k in range(8):
-            g[at + k] += g_s[s, k]
+            g[at + k] += gs[k]
         for k in range(8):  # tril_indices(8) order: (0,0), (1,0), (1,1), (2,0), ...
             for m in range(k + 1):
-                band[k - m, at + m] += A_s[s, k, m]
+                band[k - m, at + m] += A[k, m]
+        i0 = i1
     return g[lo - base:hi - base].copy(), band[:, lo - base:hi - base].copy()
+
+
+@njit(cache=True)
+def _add_row(gs, A, J, r):
+    """One least-squares row (Jacobian J, residual r) into a span's gradient and block (the lower
+    triangle: the band uses no other entries)."""
+    for k in range(8):
+        gs[k] += J[k] * r
+    for k in range(8):
+        for m in range(k + 1):
+            A[k, m] += J[k] * J[m]

@@ -123,7 +123,22 @@ def smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_t
     Returns SMOOTHED when the exact checks hold (clearance >= `radius`, discrete curvature <=
     1 / `min_turning_radius` at every vertex of the sampled curve), else CURVATURE_UNMET with the
     reason. Deterministic: the same input gives the same output.
+
+    The iteration runs in the kernels of :mod:`curvature_kernel` when numba is available (they
+    call no BLAS). The numpy reference's products run on ~10^4 samples on large maps, past
+    OpenBLAS's threading threshold, where each costs far more in threads than in one: it runs with
+    BLAS limited to one thread (which also makes its sums independent of the machine's cores).
     """
+    if _kernel_module() is not None:
+        return _smooth_curvature(grid, key_points, radius, min_turning_radius, step, spacing)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _smooth_curvature(grid, key_points, radius, min_turning_radius, step, spacing)
+
+
+def _smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_turning_radius: float,
+                      step: float, spacing: float | None) -> SmoothingResult:
     keys = np.asarray(key_points, dtype=float).reshape(-1, 2)
     spacing = float(SPACING_PER_RADIUS * min_turning_radius if spacing is None else spacing)
     P = fillet_start(keys, spacing, min_turning_radius / KAPPA_MARGIN * FILLET_FACTOR)
@@ -336,6 +351,7 @@ class _Problem:
     def _index_spans(self) -> None:
         self.starts = np.nonzero(np.r_[True, self.span[1:] != self.span[:-1]])[0]
         self.span_pos = np.cumsum(np.r_[False, self.span[1:] != self.span[:-1]])  # sample -> its span's row
+        self.longest_span = int(np.diff(np.r_[self.starts, len(self.span)]).max()) if len(self.span) else 0
 
     def add_samples(self, curve_index: np.ndarray, m: int) -> None:
         """Constrain (curvature and clearance only) the given samples of the full sampling."""
@@ -496,10 +512,13 @@ class _Problem:
         """Levenberg-Marquardt over control points a..b-1 (1 <= a < b <= n - 1), the others
         fixed: a banded system over those points' variables only."""
         state = self.state if self.kernel is None else self.state_compiled
+        # the kernel sums a span's rows as numpy does up to MAX_SPAN_SAMPLES samples (plans with a
+        # spline step of 0.01 m have at most 106)
+        compiled_system = self.kernel is not None and self.longest_span <= self.kernel.MAX_SPAN_SAMPLES
         S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
         mu = 1e-4
         for _ in range(MAX_ITER):
-            if self.kernel is None:
+            if not compiled_system:
                 g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
             else:
                 g, band = self.normal_equations_compiled(S, 2 * a, 2 * b)
