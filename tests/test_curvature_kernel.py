@@ -1,0 +1,178 @@
+"""The curvature smoother's kernels (curvature_kernel.py) against its numpy reference.
+
+The kernels' state and normal equations must equal the reference's (the normal equations float
+for float on this machine; the state's curve up to BLAS's order of the 4-term products), and the
+whole smoother must take the same Levenberg-Marquardt path: the same status, the same number of
+state and system evaluations, and the same control points and curve to 1e-9.
+"""
+
+from __future__ import annotations
+
+import resource
+
+import numpy as np
+import pytest
+
+from soadwa_cli import accel
+from soadwa_cli.experiments.config import load_config, load_scenario_map
+from soadwa_cli.global_planning import curvature_smoothing as cs
+from soadwa_cli.global_planning.astar import astar
+from soadwa_cli.global_planning.bench import _corners, block_grid
+from soadwa_cli.global_planning.pruning import prune_path
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.grids.random_maps import random_map
+
+pytestmark = pytest.mark.skipif(not accel.numba_available(), reason="numba is not available")
+
+RADIUS = 0.3
+R_MIN = 0.5
+STATE_FIELDS = ("C", "d1", "d2", "v", "v2", "c", "over", "kgap", "short", "gap", "normal")
+
+
+@pytest.fixture(autouse=True)
+def _memory_cap():
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    cap = 4 << 30
+    resource.setrlimit(resource.RLIMIT_AS, (cap if hard == resource.RLIM_INFINITY else min(cap, hard), hard))
+    yield
+    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
+def _kernel():
+    from soadwa_cli.global_planning import curvature_kernel
+
+    return curvature_kernel
+
+
+def _random_problem(grid: GridMap, n_control: int, seed: int, radius: float):
+    """A problem on `grid` with extra (curvature and clearance only) samples, and a random
+    control polygon across the map that crosses obstacles and turns sharply."""
+    rng = np.random.default_rng(seed)
+    xmin, xmax, ymin, ymax = grid.bounds
+    t = np.linspace(0.05, 0.95, n_control)
+    P = np.column_stack([xmin + t * (xmax - xmin), ymin + t * (ymax - ymin)])
+    P += rng.normal(0.0, 0.04 * (xmax - xmin), P.shape)
+    problem = cs._Problem(grid, n_control, radius, R_MIN, 1.0)
+    m = 100
+    problem.add_samples(rng.integers(0, (n_control - 3) * m, 5 * n_control), m)
+    return problem, P
+
+
+def _grids():
+    coarse = random_map(30, 30, 200, (0, 0), (29, 29), np.random.default_rng([31, 1]), clearance=RADIUS)
+    fine = block_grid(120, 3, 0.05)  # reach / cell > 1/2: the finder's window branch
+    return [(coarse, RADIUS), (fine, 0.25)]
+
+
+def _rel(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300), initial=0.0))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_state_and_system_equal_the_reference(seed):
+    weights_list = [np.array([cs.W_CLEAR, cs.W_KAPPA]), np.array([cs.W_CLEAR, cs.W_KAPPA]) * 100]
+    for grid, radius in _grids():
+        problem, P = _random_problem(grid, 40, seed, radius)
+        assert problem.longest_span > 6  # added samples: spans with more than q samples
+        for weights in weights_list:
+            ref = problem.state(P, weights)
+            ker = problem.state_compiled(P, weights)
+            assert (ref.gap > 0).sum() >= 5 and (ref.kgap > 0).sum() >= 5  # both penalties active
+            for name in STATE_FIELDS:
+                a, b = getattr(ref, name), getattr(ker, name)
+                assert a.shape == b.shape, name
+                assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, float(np.abs(a).max()))), name
+            assert np.array_equal(ref.gap > 0, ker.gap > 0) and np.array_equal(ref.kgap > 0, ker.kgap > 0)
+            assert ker.cost == pytest.approx(ref.cost, rel=1e-12)
+            # the system from the same state: the reference's floats (sums in numpy's order)
+            for lo, hi in ((2, 2 * 39), (10, 50)):
+                g_ref, band_ref = problem.assemble(*problem.system(ref), lo, hi)
+                g_ker, band_ker = problem.normal_equations_compiled(ref, lo, hi)
+                assert g_ker.shape == g_ref.shape and band_ker.shape == band_ref.shape == (8, hi - lo)
+                assert _rel(g_ref, g_ker) <= 1e-12 and _rel(band_ref, band_ker) <= 1e-12
+
+
+@pytest.mark.parametrize("count", [1, 2, 7, 8, 9, 15, 16, 17, 64, 100, 128, 129])
+def test_span_sums_are_numpys_reduceat(count):
+    rng = np.random.default_rng(count)
+    T = rng.normal(size=(count, 5)) * 10.0 ** rng.integers(-6, 6, (count, 5))
+    out = np.empty(5)
+    _kernel()._span_sums(T, count, out)
+    assert np.array_equal(out, np.add.reduceat(T, [0], axis=0)[0])
+
+
+def _plans():
+    """Key points (soadwa's shortest pruning) of the bundled scenarios and of a few random maps."""
+    cfg = load_config("table3_ablation_astar")
+    cases = [(load_scenario_map(cfg, sc), sc.start, sc.goal, cfg.robot.radius_m) for sc in cfg.scenarios]
+    for i in range(4):
+        grid = random_map(30, 30, (180, 225)[i % 2], (0, 0), (29, 29), np.random.default_rng([77, i]),
+                          clearance=RADIUS)
+        cases.append((grid, (0, 0), (29, 29), RADIUS))
+    fine = block_grid(100, 1, 0.05)
+    cases.append((fine, *_corners(fine, 0.25), 0.25))
+    out = []
+    for grid, start, goal, radius in cases:
+        res = astar(grid, start, goal, 4, blocked=grid.inflated(radius), prefer_straight=True)
+        assert res.found
+        keys = prune_path(grid, grid.cells_to_world(np.array(res.cells)), radius + 0.05, "shortest")
+        out.append((grid, keys, radius))
+    return out
+
+
+def _counted_smooth(monkeypatch, grid, keys, radius):
+    """smooth_curvature and the number of state and system evaluations it made."""
+    calls = {"state": 0, "system": 0}
+
+    def counter(name, key):
+        original = getattr(cs._Problem, name)
+
+        def wrapped(self, *args):
+            calls[key] += 1
+            return original(self, *args)
+        monkeypatch.setattr(cs._Problem, name, wrapped)
+
+    for name, key in (("state", "state"), ("state_compiled", "state"), ("system", "system"),
+                      ("normal_equations_compiled", "system")):
+        counter(name, key)
+    out = cs.smooth_curvature(grid, keys, radius, R_MIN)
+    monkeypatch.undo()
+    return out, calls
+
+
+def test_smoother_takes_the_reference_path(monkeypatch):
+    statuses = set()
+    for grid, keys, radius in _plans():
+        ker, ker_calls = _counted_smooth(monkeypatch, grid, keys, radius)
+        monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+        assert cs._kernel_module() is None
+        ref, ref_calls = _counted_smooth(monkeypatch, grid, keys, radius)
+        assert cs._kernel_module() is not None
+        assert ker.status is ref.status and ker.reason == ref.reason
+        assert ker_calls == ref_calls and ref_calls["system"] >= 5
+        assert ker.control_points.shape == ref.control_points.shape
+        assert np.allclose(ker.control_points, ref.control_points, rtol=0, atol=1e-9)
+        assert ker.curve.shape == ref.curve.shape
+        assert np.allclose(ker.curve, ref.curve, rtol=0, atol=1e-9)
+        assert ker.clearance == pytest.approx(ref.clearance, abs=1e-9)
+        statuses.add(ker.status)
+    assert cs.SmoothingStatus.SMOOTHED in statuses
+
+
+def test_reference_runs_with_one_blas_thread(monkeypatch):
+    """The reference's products would start BLAS threads on large problems: it limits them."""
+    from threadpoolctl import threadpool_info
+
+    seen = []
+    original = cs._smooth_curvature
+
+    def spy(*args):
+        seen.append({i["internal_api"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+        return original(*args)
+
+    monkeypatch.setattr(cs, "_smooth_curvature", spy)
+    grid, keys, radius = _plans()[2]
+    monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+    cs.smooth_curvature(grid, keys, radius, R_MIN)
+    assert seen and all(n == 1 for n in seen[0].values())
