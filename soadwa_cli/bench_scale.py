@@ -94,6 +94,19 @@ def _warm_kernels() -> str:
     return "numba"
 
 
+def _warm_planning(pruning: str, smoothing: str) -> None:
+    """Load the pruning and smoothing kernels of one profile before timing: one plan on a map of
+    accel.PLANNING_MIN_CELLS cells (the plain A* is timed warm too)."""
+    from soadwa_cli import accel
+    from soadwa_cli.global_planning import plan_global
+    from soadwa_cli.grids.grid import GridMap
+
+    n = int(np.ceil(np.sqrt(accel.PLANNING_MIN_CELLS)))
+    occ = np.zeros((n, n), bool)
+    occ[n // 3, : 2 * n // 3] = True  # one wall, so that the plan turns
+    plan_global(GridMap(occ), (0, 0), (n - 1, n - 1), "improved_astar", pruning=pruning, smoothing=smoothing)
+
+
 # ----------------------------------------------------------------------------- cases (subprocess side)
 
 def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
@@ -153,6 +166,7 @@ def case_improved(n: int, profile: str, maps: int = 3) -> dict:
     except NotImplementedError as exc:
         return {"available": False, "note": f"not available: {exc}"}
     backend = _warm_kernels() if accel.use_compiled(n * n) else "python"
+    _warm_planning(pruning, smoothing)
     plain, improved, ratios, statuses = [], [], [], []
     for seed in range(maps):
         grid = _random_grid(n, seed)

@@ -325,3 +325,37 @@ def _add_row(gs, A, J, r):
     for k in range(8):
         for m in range(k + 1):
             A[k, m] += J[k] * J[m]
+
+
+@njit(cache=True)
+def curve(P, bases, m):
+    """``bspline.evaluate(P, 1 / m)``: m samples per span at w = 0, 1/m, ..., (m-1)/m and the end
+    point, each ((B0 P_j + B1 P_j+1) + B2 P_j+2) + B3 P_j+3 as ``bspline.spans_curve`` sums it;
+    `bases` (64, m, 4) holds the span basis of each span type left * 8 + right."""
+    n_spans = P.shape[0] - 3
+    out = np.empty((n_spans * m + 1, 2))
+    for j in range(n_spans):
+        kind = min(j, 3) * 8 + min(n_spans - j, 4)
+        for t in range(m):
+            for d in range(2):
+                out[j * m + t, d] = (bases[kind, t, 0] * P[j, d] + bases[kind, t, 1] * P[j + 1, d]
+                                     + bases[kind, t, 2] * P[j + 2, d] + bases[kind, t, 3] * P[j + 3, d])
+    out[n_spans * m, 0] = P[n_spans + 2, 0]
+    out[n_spans * m, 1] = P[n_spans + 2, 1]
+    return out
+
+
+@njit(cache=True)
+def clearance_from_ends(curve, ends, radius):
+    """``bspline.segment_clearance_from_ends`` of the curve's segments before the exact test: the
+    smaller end clearance of each segment, and the segments whose Lipschitz bound (c_a + c_b -
+    length) / 2 is below `radius` (they need the exact segment test)."""
+    n = curve.shape[0] - 1
+    clear = np.empty(n)
+    doubtful = np.zeros(n, np.bool_)
+    for i in range(n):
+        length = math.hypot(curve[i + 1, 0] - curve[i, 0], curve[i + 1, 1] - curve[i, 1])
+        lower = (ends[i] + ends[i + 1] - length) / 2
+        clear[i] = min(ends[i], ends[i + 1])
+        doubtful[i] = lower < radius
+    return clear, doubtful

@@ -147,7 +147,7 @@ def _smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_
     m = samples_per_span(step)
     for _ in range(ROUNDS):
         P = problem.solve(P, weights)
-        verdict = check(grid, P, radius, min_turning_radius, step)
+        verdict = check(grid, P, radius, min_turning_radius, step, problem.kernel)
         if verdict.ok:
             return SmoothingResult(SmoothingStatus.SMOOTHED, P, verdict.curve, 0, verdict.clearance)
         problem.add_samples(verdict.tight_samples, m)
@@ -166,10 +166,18 @@ class Verdict:
     tight_samples: np.ndarray  # curve samples near or beyond a limit
 
 
-def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float, step: float) -> Verdict:
-    """Sample `P` like every other curve; exact clearance and the metric's discrete curvature."""
-    curve = evaluate(P, step)
-    seg_clear = curve_clearance(grid, curve, radius, reach=radius + CHECK_REACH_CELLS * grid.resolution)
+def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float, step: float,
+          kernel=None) -> Verdict:
+    """Sample `P` like every other curve; exact clearance and the metric's discrete curvature.
+
+    With `kernel` (:mod:`curvature_kernel`) the curve and its clearance come from the kernels
+    (:func:`curve_and_clearance_compiled`: the same floats)."""
+    reach = radius + CHECK_REACH_CELLS * grid.resolution
+    if kernel is None:
+        curve = evaluate(P, step)
+        seg_clear = curve_clearance(grid, curve, radius, reach=reach)
+    else:
+        curve, seg_clear = curve_and_clearance_compiled(kernel, grid, P, radius, step, reach)
     clearance = float(seg_clear.min())
     _, kappa = vertex_turns(curve, MetricThresholds(min_turning_radius_m=min_turning_radius))
     kmax = float(kappa.max()) if len(kappa) else 0.0
@@ -185,6 +193,31 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
         return Verdict(False, f"clearance {clearance:.3f} m < robot radius {radius} m", curve, clearance, tight)
     return Verdict(False, f"curvature radius {1 / kmax:.3f} m < minimum turning radius {min_turning_radius} m",
                    curve, clearance, tight)
+
+
+def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: float, step: float,
+                                 reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels: the curve by
+    :func:`curvature_kernel.curve`, the sample clearances by ``kernels.point_clearance`` and the
+    exact segment test of the doubtful segments by ``kernels.segments_clearance``, which give the
+    reference's floats."""
+    m = samples_per_span(step)
+    bases = np.zeros((64, m, 4))
+    w = np.arange(m) / m
+    for left in range(DEGREE + 1):
+        for right in range(1, DEGREE + 2):
+            bases[left * 8 + right] = span_basis(left, right, w)
+    P = np.ascontiguousarray(P, dtype=float)
+    curve = kernel.curve(P, bases, m)
+    k = accel.kernels()
+    raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
+           float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
+    ends = k.point_clearance(*raw, curve, float(reach))
+    clear, doubtful = kernel.clearance_from_ends(curve, ends, float(radius))
+    idx = np.flatnonzero(doubtful)
+    if len(idx):
+        clear[idx] = k.segments_clearance(*raw, curve[idx], curve[idx + 1], float(radius + grid.resolution))
+    return curve, clear
 
 
 def analytic_curvature(P: np.ndarray, m: int) -> np.ndarray:
