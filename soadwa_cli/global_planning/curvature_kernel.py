@@ -359,3 +359,78 @@ def clearance_from_ends(curve, ends, radius):
         clear[i] = min(ends[i], ends[i + 1])
         doubtful[i] = lower < radius
     return clear, doubtful
+
+
+@njit(cache=True)
+def _turn(dh, close_pi):
+    """metrics.vertex_turns' turn of a heading change dh: angle(exp(i dh)) = atan2(sin dh, cos dh),
+    and pi for a value within `close_pi` of -pi."""
+    turn = math.atan2(math.sin(dh), math.cos(dh))
+    if abs(turn - (-math.pi)) <= close_pi:
+        turn = math.pi
+    return turn
+
+
+@njit(cache=True)
+def max_vertex_curvature(curve, min_segment, corner, close_pi):
+    """The largest discrete curvature of ``metrics.vertex_turns(curve, thresholds)`` (0 with fewer
+    than 3 vertices), the same float: the points closer than `min_segment` to the last one kept
+    dropped (the last point always ends the path); at each interior vertex the heading change
+    wrapped to (-pi, pi] as angle(exp(i dh)) = atan2(sin dh, cos dh) (|turn + pi| <= `close_pi`
+    counts as pi), over the mean of the two segment lengths; inf where |turn| > `corner` (rad).
+
+    The wrap costs a sine and a cosine, and for |dh| < 3 it changes dh by a few ulps only: the
+    vertices are screened by |dh| / mean length, within a relative 1e-9 of the exact curvature,
+    and only those that can hold the maximum (or lie near the corner angle, or turn by 3 rad or
+    more) get the exact value."""
+    n = curve.shape[0]
+    keep = np.empty(n, np.int64)
+    seg = np.empty(n)  # seg[s]: length from kept point s to kept point s + 1 (the same hypot)
+    cnt = 1
+    keep[0] = 0
+    last = 0
+    for i in range(1, n):
+        d = math.hypot(curve[i, 0] - curve[last, 0], curve[i, 1] - curve[last, 1])
+        if d < min_segment:
+            continue
+        seg[cnt - 1] = d
+        keep[cnt] = i
+        cnt += 1
+        last = i
+    if cnt > 1 and keep[cnt - 1] != n - 1:  # the goal replaces the last point kept
+        keep[cnt - 1] = n - 1
+        a = keep[cnt - 2]
+        seg[cnt - 2] = math.hypot(curve[n - 1, 0] - curve[a, 0], curve[n - 1, 1] - curve[a, 1])
+    if cnt < 3:
+        return 0.0
+    m = cnt - 2  # interior vertices
+    head = np.empty(cnt - 1)
+    for s in range(cnt - 1):
+        a = keep[s]
+        b = keep[s + 1]
+        head[s] = math.atan2(curve[b, 1] - curve[a, 1], curve[b, 0] - curve[a, 0])
+    approx = np.empty(m)
+    exact_max = -np.inf
+    approx_max = -np.inf
+    lo, hi = corner * (1 - 1e-9), corner * (1 + 1e-9)
+    for v in range(m):
+        dh = head[v + 1] - head[v]
+        mean = (seg[v] + seg[v + 1]) / 2
+        a = abs(dh)
+        if a >= 3.0 or (lo <= a <= hi):
+            turn = abs(_turn(dh, close_pi))
+            kappa = np.inf if turn > corner else turn / mean
+            exact_max = max(exact_max, kappa)
+            approx[v] = -np.inf
+        elif a > corner:
+            return np.inf
+        else:
+            approx[v] = a / mean
+            approx_max = max(approx_max, approx[v])
+    if approx_max > -np.inf:
+        bar = approx_max * (1 - 1e-9)
+        for v in range(m):
+            if approx[v] >= bar:
+                turn = abs(_turn(head[v + 1] - head[v], close_pi))
+                exact_max = max(exact_max, turn / ((seg[v] + seg[v + 1]) / 2))
+    return exact_max

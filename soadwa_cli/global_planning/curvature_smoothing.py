@@ -104,6 +104,7 @@ CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + 
 
 
 _TRI_A, _TRI_B = np.tril_indices(8)
+_CLOSE_TO_PI = 1e-08 + 1e-05 * abs(-np.pi)  # np.isclose(turn, -pi) in metrics.vertex_turns: |turn + pi| <= this
 
 
 def _kernel_module():
@@ -170,17 +171,21 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
           kernel=None) -> Verdict:
     """Sample `P` like every other curve; exact clearance and the metric's discrete curvature.
 
-    With `kernel` (:mod:`curvature_kernel`) the curve and its clearance come from the kernels
-    (:func:`curve_and_clearance_compiled`: the same floats)."""
+    With `kernel` (:mod:`curvature_kernel`) the curve, its clearance and its largest discrete
+    curvature come from the kernels (:func:`curve_and_clearance_compiled`,
+    :func:`curvature_kernel.max_vertex_curvature`: the same floats)."""
     reach = radius + CHECK_REACH_CELLS * grid.resolution
+    thresholds = MetricThresholds(min_turning_radius_m=min_turning_radius)
     if kernel is None:
         curve = evaluate(P, step)
         seg_clear = curve_clearance(grid, curve, radius, reach=reach)
+        _, kappa = vertex_turns(curve, thresholds)
+        kmax = float(kappa.max()) if len(kappa) else 0.0
     else:
         curve, seg_clear = curve_and_clearance_compiled(kernel, grid, P, radius, step, reach)
+        kmax = float(kernel.max_vertex_curvature(curve, float(thresholds.min_segment_m),
+                                                 float(np.radians(thresholds.corner_angle_deg)), _CLOSE_TO_PI))
     clearance = float(seg_clear.min())
-    _, kappa = vertex_turns(curve, MetricThresholds(min_turning_radius_m=min_turning_radius))
-    kmax = float(kappa.max()) if len(kappa) else 0.0
     if clearance >= radius and kmax <= 1.0 / min_turning_radius:
         return Verdict(True, "", curve, clearance, np.zeros(0, dtype=np.int64))
     # samples (indices into the curve) that the optimiser should constrain next time: near or
