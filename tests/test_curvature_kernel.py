@@ -176,3 +176,62 @@ def test_reference_runs_with_one_blas_thread(monkeypatch):
     monkeypatch.setenv(accel.REFERENCE_ENV, "1")
     cs.smooth_curvature(grid, keys, radius, R_MIN)
     assert seen and all(n == 1 for n in seen[0].values())
+
+
+def test_check_kernels_give_the_reference_floats():
+    """The check's curve, segment clearances and largest discrete curvature from the kernels are
+    the reference's floats, on smoothed curves and on disturbed ones (which fail the check)."""
+    from soadwa_cli.global_planning.bspline import curve_clearance, evaluate
+    from soadwa_cli.metrics import MetricThresholds, vertex_turns
+
+    K = _kernel()
+    rng = np.random.default_rng(5)
+    checked = {True: 0, False: 0}
+    for grid, keys, radius in _plans()[1:]:
+        P = cs.smooth_curvature(grid, keys, radius, R_MIN).control_points
+        for Q in (P, P + rng.normal(0, 0.05, P.shape), P + rng.normal(0, 0.3, P.shape)):
+            Q[0], Q[-1] = P[0], P[-1]
+            reach = radius + cs.CHECK_REACH_CELLS * grid.resolution
+            curve, clear = cs.curve_and_clearance_compiled(K, grid, Q, radius, 0.01, reach)
+            ref_curve = evaluate(Q, 0.01)
+            assert np.array_equal(curve, ref_curve)
+            assert np.array_equal(clear, curve_clearance(grid, ref_curve, radius, reach=reach))
+            th = MetricThresholds(min_turning_radius_m=R_MIN)
+            _, kappa = vertex_turns(ref_curve, th)
+            kmax = K.max_vertex_curvature(curve, th.min_segment_m, float(np.radians(th.corner_angle_deg)),
+                                          cs._CLOSE_TO_PI)
+            assert kmax == (kappa.max() if len(kappa) else 0.0)
+            ref, ker = cs.check(grid, Q, radius, R_MIN, 0.01), cs.check(grid, Q, radius, R_MIN, 0.01, K)
+            assert (ref.ok, ref.reason, ref.clearance) == (ker.ok, ker.reason, ker.clearance)
+            assert np.array_equal(ref.tight_samples, ker.tight_samples)
+            checked[ref.ok] += 1
+    assert checked[True] >= 3 and checked[False] >= 3
+
+
+def test_max_vertex_curvature_on_short_steps_and_corners():
+    """Points closer than the metric's minimum segment (dropped), corners (inf), straight and
+    circular stretches, turns near +-pi: the metric's value every time."""
+    from soadwa_cli.metrics import MetricThresholds, vertex_turns
+
+    K = _kernel()
+    th = MetricThresholds()
+    corner = float(np.radians(th.corner_angle_deg))
+    rng = np.random.default_rng(9)
+    finite = 0
+    for t in range(200):
+        n = int(rng.integers(2, 300))
+        if t % 4 == 0:
+            pts = np.cumsum(rng.normal(0, 0.002, (n, 2)), axis=0)  # many steps under 1 mm
+        elif t % 4 == 1:
+            u = np.linspace(0, rng.uniform(0.5, 6), n)
+            pts = rng.uniform(0.2, 5) * np.column_stack([np.cos(u), np.sin(u)])
+            pts[rng.integers(0, n, 3)] += rng.normal(0, 2e-4, (3, 2))
+        elif t % 4 == 2:  # back and forth: turns of about pi
+            pts = np.column_stack([np.tile([0.0, 1.0], n)[:n] + rng.normal(0, 1e-7, n), rng.normal(0, 1e-7, n)])
+        else:
+            pts = np.column_stack([np.linspace(0, 10, n), 0.01 * np.sin(np.linspace(0, 3, n))])
+        _, kappa = vertex_turns(pts, th)
+        ref = float(kappa.max()) if len(kappa) else 0.0
+        assert K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI) == ref
+        finite += np.isfinite(ref) and ref > 0
+    assert finite >= 50
