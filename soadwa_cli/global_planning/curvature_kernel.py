@@ -1,4 +1,4 @@
-"""numba kernels of the curvature smoother's Levenberg-Marquardt iteration (:mod:`curvature_smoothing`).
+"""numba kernels of the curvature smoother (:mod:`curvature_smoothing`): its Levenberg-Marquardt iteration and its check.
 
 Import this module only when :func:`soadwa_cli.accel.numba_available` says so (it imports numba).
 Each kernel fuses what the reference does in a few dozen numpy calls per step, on the same
@@ -17,13 +17,20 @@ samples and with the same float operations:
   active curvature and clearance rows, summed into the gradient and the lower band (8 rows) of
   the variables lo..hi-1.
 
+* :func:`curve` and :func:`max_vertex_curvature` serve the exact check of a result: the sampled
+  curve of ``bspline.evaluate`` and the largest discrete curvature of ``metrics.vertex_turns``.
+
 Every element-wise expression is written in the reference's operation order, and the sums run
-in the reference's order (span sums sample by sample; the penalty rows after the smooth rows, the
-curvature ones first; the band span by span). The one exception is the objective's five dot
-products, which the reference leaves to BLAS (whose order depends on the CPU and its thread
-count): here they are plain sequential sums, so F can differ in the last bits. F only decides
-whether a step is accepted and when a round stops; the tests check that the decisions agree.
-No BLAS is called here, so the kernels do not start BLAS threads.
+in the reference's order: a span's smooth rows as ``np.add.reduceat`` sums them (the first sample
+plus numpy's pairwise sum of the others), its penalty rows after them (the curvature ones first,
+each in sample order, as ``np.add.at`` adds them), the band span by span (``np.bincount``). So
+the normal equations of a given state are the reference's floats. Two places differ in the last
+bits, because the reference leaves them to BLAS, whose order depends on the CPU and its thread
+count: the 4-term products C = B P (BLAS gemm, with fused multiply-adds on this machine) and the
+objective's five dot products; here both are plain sums in index order. They only move the
+iterates by ulps and F decides nothing closer than that: the tests check that the smoother takes
+the reference's decisions (status, number of steps) and ends at the same curve to 1e-9 (about
+1e-12 on the bundled and Table 1 maps). No BLAS is called here, so no BLAS threads start.
 """
 
 from __future__ import annotations
@@ -187,7 +194,7 @@ def state(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa
 MAX_SPAN_SAMPLES = 129  # normal_equations sums at most this many samples of a span (see _span_sums)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _span_sums(T, cnt, out):
     """out[j] = T[0, j] + the pairwise sum of T[1:cnt, j], which is what ``np.add.reduceat`` gives
     for a span's rows: numpy's ``DOUBLE_pairwise_sum`` of n = cnt - 1 terms, sequential from -0.0
@@ -280,32 +287,38 @@ def normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, 
                 A[2 * k, 2 * m] = sums[h]
                 A[2 * k + 1, 2 * m + 1] = sums[h]
                 h += 1
-        for i in range(i0, i1):  # the curvature rows sqrt(w_kappa) (kappa - kappa_t)
-            if not kgap[i] > 0:
-                continue
-            xp, yp, xpp, ypp, cr = d1[i, 0], d1[i, 1], d2[i, 0], d2[i, 1], c[i]
-            q, r = v2[i], v[i]
-            v3 = q * r
-            v5 = q * q * r
-            sgn = np.sign(cr)
-            ac = abs(cr)
-            f1x = sgn * ypp / v3 - 3 * ac * xp / v5
-            f2x = -sgn * yp / v3
-            f1y = -sgn * xpp / v3 - 3 * ac * yp / v5
-            f2y = sgn * xp / v3
-            for k in range(4):
-                J[2 * k] = sk * (f1x * D1[i, k] + f2x * D2[i, k])
-                J[2 * k + 1] = sk * (f1y * D1[i, k] + f2y * D2[i, k])
-            _add_row(gs, A, J, sk * kgap[i])
-        for i in range(i0, i1):  # the clearance rows sqrt(w_clear) (clear_t - d); dd/dC is the unit normal
-            if not gap[i] > 0:
-                continue
-            fx = -sc * normal[i, 0]
-            fy = -sc * normal[i, 1]
-            for k in range(4):
-                J[2 * k] = fx * B[i, k]
-                J[2 * k + 1] = fy * B[i, k]
-            _add_row(gs, A, J, sc * gap[i])
+        for kind in range(2):  # the curvature rows, then the clearance rows, each in sample order
+            for i in range(i0, i1):
+                if kind == 0:  # sqrt(w_kappa) (kappa - kappa_t)
+                    if not kgap[i] > 0:
+                        continue
+                    xp, yp, xpp, ypp, cr = d1[i, 0], d1[i, 1], d2[i, 0], d2[i, 1], c[i]
+                    q, r = v2[i], v[i]
+                    v3 = q * r
+                    v5 = q * q * r
+                    sgn = np.sign(cr)
+                    ac = abs(cr)
+                    f1x = sgn * ypp / v3 - 3 * ac * xp / v5
+                    f2x = -sgn * yp / v3
+                    f1y = -sgn * xpp / v3 - 3 * ac * yp / v5
+                    f2y = sgn * xp / v3
+                    for k in range(4):
+                        J[2 * k] = sk * (f1x * D1[i, k] + f2x * D2[i, k])
+                        J[2 * k + 1] = sk * (f1y * D1[i, k] + f2y * D2[i, k])
+                    res = sk * kgap[i]
+                else:  # sqrt(w_clear) (clear_t - d); dd/dC is the unit normal
+                    if not gap[i] > 0:
+                        continue
+                    fx = -sc * normal[i, 0]
+                    fy = -sc * normal[i, 1]
+                    for k in range(4):
+                        J[2 * k] = fx * B[i, k]
+                        J[2 * k + 1] = fy * B[i, k]
+                    res = sc * gap[i]
+                for k in range(8):  # the row into the span's gradient and block (lower triangle)
+                    gs[k] += J[k] * res
+                    for m in range(k + 1):
+                        A[k, m] += J[k] * J[m]
         at = 2 * span[i0] - base
         for k in range(8):
             g[at + k] += gs[k]
@@ -314,17 +327,6 @@ def normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, 
                 band[k - m, at + m] += A[k, m]
         i0 = i1
     return g[lo - base:hi - base].copy(), band[:, lo - base:hi - base].copy()
-
-
-@njit(cache=True)
-def _add_row(gs, A, J, r):
-    """One least-squares row (Jacobian J, residual r) into a span's gradient and block (the lower
-    triangle: the band uses no other entries)."""
-    for k in range(8):
-        gs[k] += J[k] * r
-    for k in range(8):
-        for m in range(k + 1):
-            A[k, m] += J[k] * J[m]
 
 
 @njit(cache=True)
@@ -343,22 +345,6 @@ def curve(P, bases, m):
     out[n_spans * m, 0] = P[n_spans + 2, 0]
     out[n_spans * m, 1] = P[n_spans + 2, 1]
     return out
-
-
-@njit(cache=True)
-def clearance_from_ends(curve, ends, radius):
-    """``bspline.segment_clearance_from_ends`` of the curve's segments before the exact test: the
-    smaller end clearance of each segment, and the segments whose Lipschitz bound (c_a + c_b -
-    length) / 2 is below `radius` (they need the exact segment test)."""
-    n = curve.shape[0] - 1
-    clear = np.empty(n)
-    doubtful = np.zeros(n, np.bool_)
-    for i in range(n):
-        length = math.hypot(curve[i + 1, 0] - curve[i, 0], curve[i + 1, 1] - curve[i, 1])
-        lower = (ends[i] + ends[i + 1] - length) / 2
-        clear[i] = min(ends[i], ends[i + 1])
-        doubtful[i] = lower < radius
-    return clear, doubtful
 
 
 @njit(cache=True)

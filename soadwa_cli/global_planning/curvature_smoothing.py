@@ -205,7 +205,7 @@ def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: f
     """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels: the curve by
     :func:`curvature_kernel.curve`, the sample clearances by ``kernels.point_clearance`` and the
     exact segment test of the doubtful segments by ``kernels.segments_clearance``, which give the
-    reference's floats."""
+    reference's floats (tests/test_planning_compiled.py)."""
     m = samples_per_span(step)
     bases = np.zeros((64, m, 4))
     w = np.arange(m) / m
@@ -218,10 +218,13 @@ def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: f
     raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
            float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
     ends = k.point_clearance(*raw, curve, float(reach))
-    clear, doubtful = kernel.clearance_from_ends(curve, ends, float(radius))
-    idx = np.flatnonzero(doubtful)
+    # bspline.segment_clearance_from_ends, with the exact segment test in its kernel
+    a, b = curve[:-1], curve[1:]
+    lower = (ends[:-1] + ends[1:] - np.hypot(*(b - a).T)) / 2
+    clear = np.minimum(ends[:-1], ends[1:])
+    idx = np.nonzero(lower < radius)[0]
     if len(idx):
-        clear[idx] = k.segments_clearance(*raw, curve[idx], curve[idx + 1], float(radius + grid.resolution))
+        clear[idx] = k.segments_clearance(*raw, a[idx], b[idx], float(radius + grid.resolution))
     return curve, clear
 
 
