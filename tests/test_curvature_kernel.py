@@ -235,3 +235,27 @@ def test_max_vertex_curvature_on_short_steps_and_corners():
         assert K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI) == ref
         finite += np.isfinite(ref) and ref > 0
     assert finite >= 50
+
+
+def test_long_spans_keep_the_numpy_system(monkeypatch):
+    """A span with more samples than the kernel's sums follow (MAX_SPAN_SAMPLES) is assembled by the
+    reference's system; the iteration still gives the reference's control points."""
+    grid, keys, radius = _plans()[2]
+    P0 = cs.fillet_start(keys, 2 * R_MIN, R_MIN / cs.KAPPA_MARGIN * cs.FILLET_FACTOR)
+    weights = np.array([cs.W_CLEAR, cs.W_KAPPA])
+    out = {}
+    for mode in ("compiled", "reference"):
+        if mode == "reference":
+            monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+        problem = cs._Problem(grid, len(P0), radius, R_MIN, 2 * R_MIN)
+        m = 200  # a spline step of 5 mm: up to 206 samples a span
+        problem.add_samples(np.arange(0, 3 * m), m)
+        assert problem.longest_span > _kernel().MAX_SPAN_SAMPLES
+        assert (problem.kernel is None) == (mode == "reference")
+        used = []
+        monkeypatch.setattr(cs._Problem, "normal_equations_compiled", lambda *a: used.append(1) or None)
+        out[mode] = problem.solve(P0.copy(), weights)
+        assert not used
+        monkeypatch.undo()
+    assert np.allclose(out["compiled"], out["reference"], rtol=0, atol=1e-9)
+    assert not np.array_equal(out["compiled"], P0)

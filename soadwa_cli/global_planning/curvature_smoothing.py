@@ -50,6 +50,13 @@ it has no non-smooth turning point. Otherwise the offending samples join the con
 penalty weights grow tenfold and the optimisation goes on, up to ROUNDS rounds. Then the status
 is ``curvature_unmet`` with the reason: never the plain B-spline in its place.
 
+Speed. With numba (``accel.numba_available()``), each Levenberg-Marquardt step's state and normal
+equations and the check's curve, clearance and curvature run in the kernels of
+:mod:`curvature_kernel` (one call each instead of a few dozen numpy calls, and no BLAS), on every
+map: the steps' fixed numpy cost is what the kernels remove, and it is the same on small maps.
+The numpy code here stays the reference; the tests hold the two to the same decisions and the
+same curve to 1e-9 (tests/test_curvature_kernel.py).
+
 The parameters were chosen on 40 random maps that are not Table 1's (seed stream [777, i]):
 the fewest optimiser evaluations at 100 % success and the shortest mean length found. A later
 speed-up (the damping factors MU_DOWN and MU_UP, one window for the whole curve, the step limit
