@@ -214,8 +214,6 @@ def test_max_vertex_curvature_on_short_steps_and_corners():
     from soadwa_cli.metrics import MetricThresholds, vertex_turns
 
     K = _kernel()
-    th = MetricThresholds()
-    corner = float(np.radians(th.corner_angle_deg))
     rng = np.random.default_rng(9)
     finite = 0
     for t in range(200):
@@ -230,11 +228,14 @@ def test_max_vertex_curvature_on_short_steps_and_corners():
             pts = np.column_stack([np.tile([0.0, 1.0], n)[:n] + rng.normal(0, 1e-7, n), rng.normal(0, 1e-7, n)])
         else:
             pts = np.column_stack([np.linspace(0, 10, n), 0.01 * np.sin(np.linspace(0, 3, n))])
-        _, kappa = vertex_turns(pts, th)
-        ref = float(kappa.max()) if len(kappa) else 0.0
-        assert K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI) == ref
-        finite += np.isfinite(ref) and ref > 0
-    assert finite >= 50
+        for angle in (15.0, 3.0, 40.0, 100.0):  # the corner angle bounds the screening
+            th = MetricThresholds(corner_angle_deg=angle)
+            corner = float(np.radians(th.corner_angle_deg))
+            _, kappa = vertex_turns(pts, th)
+            ref = float(kappa.max()) if len(kappa) else 0.0
+            assert K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI) == ref, (t, angle)
+            finite += np.isfinite(ref) and ref > 0
+    assert finite >= 200
 
 
 def test_long_spans_keep_the_numpy_system(monkeypatch):

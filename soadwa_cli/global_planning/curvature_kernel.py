@@ -40,6 +40,8 @@ import math
 import numpy as np
 from numba import njit
 
+from soadwa_cli.kernels import _points_clearance_runs, _seg_from_ends
+
 
 @njit(cache=True)
 def _near_corner(flat, width, pad, lim, gw, gh, res, ox, oy, x, y, dist, nx, ny):
@@ -348,6 +350,24 @@ def curve(P, bases, m):
 
 
 @njit(cache=True)
+def curve_clearance(occ, width, height, res, ox, oy, bounds, curve, reach, radius):
+    """``bspline.curve_clearance(grid, curve, radius, reach=reach)``: the sample clearances capped
+    at `reach` (``kernels._points_clearance_runs``: consecutive samples in one cell share the look-up
+    of their window) and each segment's clearance from its ends, exact below `radius`
+    (``kernels._seg_from_ends``); the reference's floats."""
+    n = curve.shape[0]
+    k = min(int(math.ceil(reach / res + 0.5 + 1e-9)), max(width, height))
+    buf = np.empty(((2 * k + 1) ** 2, 2), np.int64)
+    ends = np.empty(n)
+    _points_clearance_runs(occ, width, height, res, ox, oy, bounds, curve, n, reach, ends, buf)
+    clear = np.empty(n - 1)
+    for i in range(n - 1):
+        clear[i] = _seg_from_ends(occ, width, height, res, ox, oy, bounds, curve[i, 0], curve[i, 1],
+                                  curve[i + 1, 0], curve[i + 1, 1], ends[i], ends[i + 1], radius)
+    return clear
+
+
+@njit(cache=True)
 def _turn(dh, close_pi):
     """metrics.vertex_turns' turn of a heading change dh: angle(exp(i dh)) = atan2(sin dh, cos dh),
     and pi for a value within `close_pi` of -pi."""
@@ -358,6 +378,19 @@ def _turn(dh, close_pi):
 
 
 @njit(cache=True)
+def _exact_kappa(curve, a, b, c, corner, close_pi):
+    """vertex_turns' curvature at the vertex b between the kept points a and c."""
+    l1 = math.hypot(curve[b, 0] - curve[a, 0], curve[b, 1] - curve[a, 1])
+    l2 = math.hypot(curve[c, 0] - curve[b, 0], curve[c, 1] - curve[b, 1])
+    h1 = math.atan2(curve[b, 1] - curve[a, 1], curve[b, 0] - curve[a, 0])
+    h2 = math.atan2(curve[c, 1] - curve[b, 1], curve[c, 0] - curve[b, 0])
+    turn = abs(_turn(h2 - h1, close_pi))
+    if turn > corner:
+        return np.inf
+    return turn / ((l1 + l2) / 2)
+
+
+@njit(cache=True)
 def max_vertex_curvature(curve, min_segment, corner, close_pi):
     """The largest discrete curvature of ``metrics.vertex_turns(curve, thresholds)`` (0 with fewer
     than 3 vertices), the same float: the points closer than `min_segment` to the last one kept
@@ -365,58 +398,60 @@ def max_vertex_curvature(curve, min_segment, corner, close_pi):
     wrapped to (-pi, pi] as angle(exp(i dh)) = atan2(sin dh, cos dh) (|turn + pi| <= `close_pi`
     counts as pi), over the mean of the two segment lengths; inf where |turn| > `corner` (rad).
 
-    The wrap costs a sine and a cosine, and for |dh| < 3 it changes dh by a few ulps only: the
-    vertices are screened by |dh| / mean length, within a relative 1e-9 of the exact curvature,
-    and only those that can hold the maximum (or lie near the corner angle, or turn by 3 rad or
-    more) get the exact value."""
+    The exact value takes two arc tangents, a sine, a cosine and two hypot per vertex; most
+    vertices cannot hold the maximum, which bounds show without them: a step is surely kept or
+    dropped when its squared length is off min_segment^2 by a relative 1e-6 (else hypot decides),
+    and with s = |u x v| / (|u| |v|) for the legs u, v (the sine of the turn theta when u . v > 0)
+    s <= theta <= s corner / sin(corner) below the corner angle, up to 1e-12 of rounding. Only the vertices whose upper bound reaches the largest lower bound (or whose turn
+    the bounds cannot place against the corner angle) get the exact value."""
     n = curve.shape[0]
     keep = np.empty(n, np.int64)
-    seg = np.empty(n)  # seg[s]: length from kept point s to kept point s + 1 (the same hypot)
     cnt = 1
     keep[0] = 0
     last = 0
+    lo2 = (min_segment * (1 - 1e-6)) ** 2
+    hi2 = (min_segment * (1 + 1e-6)) ** 2
     for i in range(1, n):
-        d = math.hypot(curve[i, 0] - curve[last, 0], curve[i, 1] - curve[last, 1])
-        if d < min_segment:
+        dx = curve[i, 0] - curve[last, 0]
+        dy = curve[i, 1] - curve[last, 1]
+        q = dx * dx + dy * dy
+        if q < lo2:
             continue
-        seg[cnt - 1] = d
+        if q <= hi2 and math.hypot(dx, dy) < min_segment:
+            continue
         keep[cnt] = i
         cnt += 1
         last = i
     if cnt > 1 and keep[cnt - 1] != n - 1:  # the goal replaces the last point kept
         keep[cnt - 1] = n - 1
-        a = keep[cnt - 2]
-        seg[cnt - 2] = math.hypot(curve[n - 1, 0] - curve[a, 0], curve[n - 1, 1] - curve[a, 1])
     if cnt < 3:
         return 0.0
     m = cnt - 2  # interior vertices
-    head = np.empty(cnt - 1)
-    for s in range(cnt - 1):
-        a = keep[s]
-        b = keep[s + 1]
-        head[s] = math.atan2(curve[b, 1] - curve[a, 1], curve[b, 0] - curve[a, 0])
-    approx = np.empty(m)
-    exact_max = -np.inf
-    approx_max = -np.inf
-    lo, hi = corner * (1 - 1e-9), corner * (1 + 1e-9)
+    lower = np.empty(m)
+    upper = np.empty(m)
+    best_lower = 0.0
+    s_corner = math.sin(corner)
+    # theta / sin(theta) grows on (0, pi/2): below the corner angle, theta <= s corner / sin(corner)
+    grow = corner / s_corner if 0.0 < corner < 1.5 else np.inf
     for v in range(m):
-        dh = head[v + 1] - head[v]
-        mean = (seg[v] + seg[v + 1]) / 2
-        a = abs(dh)
-        if a >= 3.0 or (lo <= a <= hi):
-            turn = abs(_turn(dh, close_pi))
-            kappa = np.inf if turn > corner else turn / mean
-            exact_max = max(exact_max, kappa)
-            approx[v] = -np.inf
-        elif a > corner:
-            return np.inf
-        else:
-            approx[v] = a / mean
-            approx_max = max(approx_max, approx[v])
-    if approx_max > -np.inf:
-        bar = approx_max * (1 - 1e-9)
-        for v in range(m):
-            if approx[v] >= bar:
-                turn = abs(_turn(head[v + 1] - head[v], close_pi))
-                exact_max = max(exact_max, turn / ((seg[v] + seg[v + 1]) / 2))
-    return exact_max
+        a, b, c = keep[v], keep[v + 1], keep[v + 2]
+        ux = curve[b, 0] - curve[a, 0]
+        uy = curve[b, 1] - curve[a, 1]
+        wx = curve[c, 0] - curve[b, 0]
+        wy = curve[c, 1] - curve[b, 1]
+        lu = math.sqrt(ux * ux + uy * uy)
+        lw = math.sqrt(wx * wx + wy * wy)
+        s = abs(ux * wy - uy * wx) / (lu * lw)
+        mean = (lu + lw) / 2
+        if ux * wx + uy * wy <= 0 or s >= s_corner * (1 - 1e-9) or grow == np.inf:  # wide, or near the corner
+            lower[v] = -1.0  # exact below
+            upper[v] = np.inf
+            continue
+        lower[v] = (s - 1e-12) / mean * (1 - 1e-9)
+        upper[v] = (grow * s + 1e-12) / mean * (1 + 1e-9)
+        best_lower = max(best_lower, lower[v])
+    kmax = -np.inf
+    for v in range(m):
+        if upper[v] >= best_lower:
+            kmax = max(kmax, _exact_kappa(curve, keep[v], keep[v + 1], keep[v + 2], corner, close_pi))
+    return kmax

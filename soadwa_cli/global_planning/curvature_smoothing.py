@@ -209,10 +209,8 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
 
 def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: float, step: float,
                                  reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels: the curve by
-    :func:`curvature_kernel.curve`, the sample clearances by ``kernels.point_clearance`` and the
-    exact segment test of the doubtful segments by ``kernels.segments_clearance``, which give the
-    reference's floats (tests/test_planning_compiled.py)."""
+    """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels
+    (:func:`curvature_kernel.curve`, :func:`curvature_kernel.curve_clearance`): the same floats."""
     m = samples_per_span(step)
     bases = np.zeros((64, m, 4))
     w = np.arange(m) / m
@@ -221,17 +219,9 @@ def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: f
             bases[left * 8 + right] = span_basis(left, right, w)
     P = np.ascontiguousarray(P, dtype=float)
     curve = kernel.curve(P, bases, m)
-    k = accel.kernels()
-    raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
-           float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
-    ends = k.point_clearance(*raw, curve, float(reach))
-    # bspline.segment_clearance_from_ends, with the exact segment test in its kernel
-    a, b = curve[:-1], curve[1:]
-    lower = (ends[:-1] + ends[1:] - np.hypot(*(b - a).T)) / 2
-    clear = np.minimum(ends[:-1], ends[1:])
-    idx = np.nonzero(lower < radius)[0]
-    if len(idx):
-        clear[idx] = k.segments_clearance(*raw, a[idx], b[idx], float(radius + grid.resolution))
+    clear = kernel.curve_clearance(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height,
+                                   float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
+                                   np.array(grid.bounds, dtype=float), curve, float(reach), float(radius))
     return curve, clear
 
 
