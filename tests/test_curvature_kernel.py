@@ -136,18 +136,8 @@ def _counted_smooth(monkeypatch, grid, keys, radius):
     for name, key in (("state", "state"), ("state_compiled", "state"), ("system", "system"),
                       ("normal_equations_compiled", "system")):
         counter(name, key)
-    problems = []  # the compiled iteration counts its own evaluations
-    init = cs._Problem.__init__
-
-    def recording_init(self, *args):
-        init(self, *args)
-        problems.append(self)
-    monkeypatch.setattr(cs._Problem, "__init__", recording_init)
     out = cs.smooth_curvature(grid, keys, radius, R_MIN)
     monkeypatch.undo()
-    for problem in problems:
-        for key in calls:
-            calls[key] += problem.evaluations[key]
     return out, calls
 
 
@@ -270,28 +260,3 @@ def test_long_spans_keep_the_numpy_system(monkeypatch):
         monkeypatch.undo()
     assert np.allclose(out["compiled"], out["reference"], rtol=0, atol=1e-9)
     assert not np.array_equal(out["compiled"], P0)
-
-
-def test_banded_solve_is_lapacks():
-    """The kernel's banded Cholesky solve against LAPACK's dpbsv (what the reference calls): the
-    same solution (float for float with this machine's OpenBLAS; 1e-12 allows another BLAS's
-    rounding) and the same failure on a matrix that is not positive definite."""
-    from scipy.linalg.lapack import dpbsv
-
-    K = _kernel()
-    rng = np.random.default_rng(4)
-    for t in range(60):
-        n = int(rng.integers(1, 300))
-        band = rng.normal(size=(8, n)) * 0.1
-        band[0] = 1.0 + rng.random(n) * 10.0 ** rng.integers(-3, 4)
-        for d in range(1, 8):  # entries beyond the matrix are ignored by both
-            band[d, max(n - d, 0):] = 0.0
-        rhs = rng.normal(size=n)
-        _, ref, info = dpbsv(band, rhs, lower=1)
-        x, kinfo = K.solve_banded(band, rhs)
-        assert kinfo == info
-        if info == 0:
-            assert np.allclose(x, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
-    bad = np.zeros((8, 5))
-    bad[0] = [1.0, 1.0, -1.0, 1.0, 1.0]
-    assert K.solve_banded(bad, np.ones(5))[1] == dpbsv(bad, np.ones(5), lower=1)[2] == 3

@@ -17,12 +17,8 @@ samples and with the same float operations:
   active curvature and clearance rows, summed into the gradient and the lower band (8 rows) of
   the variables lo..hi-1.
 
-* :func:`levenberg_marquardt` is ``_Problem._solve``, the whole iteration of a window: these two,
-  the damped banded solve (:func:`solve_banded`, LAPACK's dpbsv step by step), the step limit and
-  the acceptance test, in one call.
-* :func:`curve`, :func:`curve_clearance` and :func:`max_vertex_curvature` serve the exact check of
-  a result: the sampled curve of ``bspline.evaluate``, its ``bspline.curve_clearance`` and the
-  largest discrete curvature of ``metrics.vertex_turns``.
+* :func:`curve` and :func:`max_vertex_curvature` serve the exact check of a result: the sampled
+  curve of ``bspline.evaluate`` and the largest discrete curvature of ``metrics.vertex_turns``.
 
 Every element-wise expression is written in the reference's operation order, and the sums run
 in the reference's order: a span's smooth rows as ``np.add.reduceat`` sums them (the first sample
@@ -459,103 +455,3 @@ def max_vertex_curvature(curve, min_segment, corner, close_pi):
         if upper[v] >= best_lower:
             kmax = max(kmax, _exact_kappa(curve, keep[v], keep[v + 1], keep[v + 2], corner, close_pi))
     return kmax
-
-
-@njit(cache=True)
-def solve_banded(band, rhs):
-    """LAPACK's dpbsv (lower), which the reference calls: solve A x = rhs for the symmetric
-    positive definite band matrix whose lower band (kd + 1, n) is `band` (band[d, j] = A[j + d,
-    j]); returns (x, info), info = j + 1 when the j-th pivot is not positive (x is then
-    meaningless). The steps of dpbtf2 (the unblocked banded Cholesky that dpbtrf uses for kd <
-    32: pivot square root, column scaled by its reciprocal, rank-1 update of the trailing band
-    column by column) and of dpbtrs's two banded triangular solves, in their order (float for
-    float with this machine's OpenBLAS; tested)."""
-    kd = band.shape[0] - 1
-    n = band.shape[1]
-    L = band.copy()
-    x = rhs.copy()
-    for j in range(n):
-        ajj = L[0, j]
-        if not ajj > 0:
-            return x, j + 1
-        ajj = math.sqrt(ajj)
-        L[0, j] = ajj
-        kn = min(kd, n - 1 - j)
-        if kn > 0:
-            r = 1.0 / ajj
-            for i in range(1, kn + 1):
-                L[i, j] *= r
-            for c in range(kn):
-                t = -L[1 + c, j]
-                if t != 0.0:
-                    for q in range(c, kn):
-                        L[q - c, j + 1 + c] += L[1 + q, j] * t
-    for i in range(n):  # L y = rhs
-        x[i] /= L[0, i]
-        t = -x[i]
-        for q in range(min(n - i - 1, kd)):
-            x[i + 1 + q] += t * L[1 + q, i]
-    for i in range(n - 1, -1, -1):  # L^T x = y
-        length = min(n - i - 1, kd)
-        if length > 0:
-            dot = 0.0
-            for q in range(length):
-                dot += x[i + 1 + q] * L[1 + q, i]
-            x[i] -= dot
-        x[i] /= L[0, i]
-    return x, 0
-
-
-@njit(cache=True)
-def levenberg_marquardt(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa, sk, sc,
-                        flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
-                        max_iter, tol, max_step, mu_down, mu_up):
-    """``_Problem._solve``: Levenberg-Marquardt over the control points a..b-1 of P0, the others
-    fixed, step for step (:func:`state`, :func:`normal_equations`, :func:`solve_banded`, the step
-    limited to `max_step` per control point, accepted when the cost drops). Returns (P, number of
-    states, number of systems)."""
-    out = state(P0, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
-                flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax)
-    P = P0
-    n_states = 1
-    n_systems = 0
-    mu = 1e-4
-    for _ in range(max_iter):
-        cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal = out
-        g, band = normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal,
-                                   2 * a, 2 * b)
-        n_systems += 1
-        diag = band[0].copy()
-        scale = np.maximum(diag, 1e-9)
-        accepted = False
-        rel = 0.0
-        for _ in range(12):
-            band[0] = diag + mu * scale
-            step, info = solve_banded(band, -g)
-            if info != 0:
-                mu *= 10
-                continue
-            biggest = 0.0
-            for k in range(b - a):
-                biggest = max(biggest, step[2 * k] * step[2 * k] + step[2 * k + 1] * step[2 * k + 1])
-            biggest = math.sqrt(biggest)
-            if biggest > max_step:
-                step = step * (max_step / biggest)  # the same direction
-            trial = P.copy()
-            for k in range(b - a):
-                trial[a + k, 0] += step[2 * k]
-                trial[a + k, 1] += step[2 * k + 1]
-            out2 = state(trial, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
-                         flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax)
-            n_states += 1
-            if out2[0] < cost:
-                rel = (cost - out2[0]) / max(abs(cost), 1e-300)
-                out = out2
-                P = trial
-                mu = max(mu / mu_down, 1e-9)
-                accepted = True
-                break
-            mu *= mu_up
-        if not accepted or rel < tol:
-            break
-    return P, n_states, n_systems

@@ -50,10 +50,10 @@ it has no non-smooth turning point. Otherwise the offending samples join the con
 penalty weights grow tenfold and the optimisation goes on, up to ROUNDS rounds. Then the status
 is ``curvature_unmet`` with the reason: never the plain B-spline in its place.
 
-Speed. With numba (``accel.numba_available()``), the Levenberg-Marquardt iteration of each window
-and the check's curve, clearance and curvature run in the kernels of :mod:`curvature_kernel` (one
-call instead of a few dozen numpy calls a step, and no BLAS), on every map: the steps' fixed numpy
-cost is what the kernels remove, and it is the same on small maps.
+Speed. With numba (``accel.numba_available()``), each Levenberg-Marquardt step's state and normal
+equations and the check's curve, clearance and curvature run in the kernels of
+:mod:`curvature_kernel` (one call each instead of a few dozen numpy calls, and no BLAS), on every
+map: the steps' fixed numpy cost is what the kernels remove, and it is the same on small maps.
 The numpy code here stays the reference; the tests hold the two to the same decisions and the
 same curve to 1e-9 (tests/test_curvature_kernel.py).
 
@@ -357,7 +357,6 @@ class _Problem:
         self.left, self.right = span_types(self.spans)
         self.obstacles = ObstacleFinder(grid, self.clear_t)
         self.kernel = _kernel_module()
-        self.evaluations = {"state": 0, "system": 0}  # by the compiled iteration (shared by the windows)
         span = np.repeat(np.arange(self.spans), self.q)
         w = np.tile(np.arange(self.q) / self.q, self.spans)
         self._set_samples(span, w, np.ones(len(span), dtype=bool))
@@ -554,16 +553,6 @@ class _Problem:
         # the kernel sums a span's rows as numpy does up to MAX_SPAN_SAMPLES samples (plans with a
         # spline step of 0.01 m have at most 106)
         compiled_system = self.kernel is not None and self.longest_span <= self.kernel.MAX_SPAN_SAMPLES
-        if compiled_system:  # the whole loop below in one kernel call
-            w_clear, w_kappa = weights
-            P, n_states, n_systems = self.kernel.levenberg_marquardt(
-                np.ascontiguousarray(P, dtype=float).copy(), a, b, self.span, self.B, self.D1, self.D2, self.e,
-                self.bb, self.w_speed, self.kappa_t, self.clear_t, float(w_clear), float(w_kappa),
-                float(np.sqrt(w_kappa)), float(np.sqrt(w_clear)), *self.obstacles.kernel_args(), MAX_ITER, TOL,
-                MAX_STEP_M, MU_DOWN, MU_UP)
-            self.evaluations["state"] += n_states
-            self.evaluations["system"] += n_systems
-            return P
         S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
         mu = 1e-4
         for _ in range(MAX_ITER):
