@@ -6,7 +6,9 @@ memory is its own (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of that process
 whole process, the interpreter and numpy / scipy / numba included) and so that a case that
 overruns its time limit is stopped without stopping the others. Times are CPU time of the timing
 thread (``time.thread_time``, also for pyastar2d, which runs in the calling thread), which is
-steadier than wall time on a shared machine; medians over seeded maps.
+steadier than wall time on a shared machine; medians over seeded maps. The kernels a case uses are
+loaded (compiled, or read from numba's cache) before anything is timed: in the improved A* cases
+by one plan of the profile on a small map.
 
 Maps (seeded, 20 % occupied, reachable; start and goal in opposite corners):
 
