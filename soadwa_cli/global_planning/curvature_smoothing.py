@@ -50,6 +50,13 @@ it has no non-smooth turning point. Otherwise the offending samples join the con
 penalty weights grow tenfold and the optimisation goes on, up to ROUNDS rounds. Then the status
 is ``curvature_unmet`` with the reason: never the plain B-spline in its place.
 
+Speed. With numba (``accel.numba_available()``), each Levenberg-Marquardt step's state and normal
+equations and the check's curve, clearance and curvature run in the kernels of
+:mod:`curvature_kernel` (one call each instead of a few dozen numpy calls, and no BLAS), on every
+map: the steps' fixed numpy cost is what the kernels remove, and it is the same on small maps.
+The numpy code here stays the reference; the tests hold the two to the same decisions and the
+same curve to 1e-9 (tests/test_curvature_kernel.py).
+
 The parameters were chosen on 40 random maps that are not Table 1's (seed stream [777, i]):
 the fewest optimiser evaluations at 100 % success and the shortest mean length found. A later
 speed-up (the damping factors MU_DOWN and MU_UP, one window for the whole curve, the step limit
@@ -68,6 +75,7 @@ import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.linalg.lapack import dpbsv as _pbsv
 
+from soadwa_cli import accel
 from soadwa_cli.global_planning.bspline import (
     DEGREE,
     SmoothingResult,
@@ -103,6 +111,17 @@ CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + 
 
 
 _TRI_A, _TRI_B = np.tril_indices(8)
+_CLOSE_TO_PI = 1e-08 + 1e-05 * abs(-np.pi)  # np.isclose(turn, -pi) in metrics.vertex_turns: |turn + pi| <= this
+
+
+def _kernel_module():
+    """The compiled iteration (:mod:`curvature_kernel`) when numba is available, else None (the
+    numpy reference)."""
+    if not accel.numba_available():
+        return None
+    from soadwa_cli.global_planning import curvature_kernel
+
+    return curvature_kernel
 
 
 def smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_turning_radius: float,
@@ -112,7 +131,22 @@ def smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_t
     Returns SMOOTHED when the exact checks hold (clearance >= `radius`, discrete curvature <=
     1 / `min_turning_radius` at every vertex of the sampled curve), else CURVATURE_UNMET with the
     reason. Deterministic: the same input gives the same output.
+
+    The iteration runs in the kernels of :mod:`curvature_kernel` when numba is available (they
+    call no BLAS). The numpy reference's products run on ~10^4 samples on large maps, past
+    OpenBLAS's threading threshold, where each costs far more in threads than in one: it runs with
+    BLAS limited to one thread (which also makes its sums independent of the machine's cores).
     """
+    if _kernel_module() is not None:
+        return _smooth_curvature(grid, key_points, radius, min_turning_radius, step, spacing)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _smooth_curvature(grid, key_points, radius, min_turning_radius, step, spacing)
+
+
+def _smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_turning_radius: float,
+                      step: float, spacing: float | None) -> SmoothingResult:
     keys = np.asarray(key_points, dtype=float).reshape(-1, 2)
     spacing = float(SPACING_PER_RADIUS * min_turning_radius if spacing is None else spacing)
     P = fillet_start(keys, spacing, min_turning_radius / KAPPA_MARGIN * FILLET_FACTOR)
@@ -121,7 +155,7 @@ def smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_t
     m = samples_per_span(step)
     for _ in range(ROUNDS):
         P = problem.solve(P, weights)
-        verdict = check(grid, P, radius, min_turning_radius, step)
+        verdict = check(grid, P, radius, min_turning_radius, step, problem.kernel)
         if verdict.ok:
             return SmoothingResult(SmoothingStatus.SMOOTHED, P, verdict.curve, 0, verdict.clearance)
         problem.add_samples(verdict.tight_samples, m)
@@ -140,13 +174,25 @@ class Verdict:
     tight_samples: np.ndarray  # curve samples near or beyond a limit
 
 
-def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float, step: float) -> Verdict:
-    """Sample `P` like every other curve; exact clearance and the metric's discrete curvature."""
-    curve = evaluate(P, step)
-    seg_clear = curve_clearance(grid, curve, radius, reach=radius + CHECK_REACH_CELLS * grid.resolution)
+def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float, step: float,
+          kernel=None) -> Verdict:
+    """Sample `P` like every other curve; exact clearance and the metric's discrete curvature.
+
+    With `kernel` (:mod:`curvature_kernel`) the curve, its clearance and its largest discrete
+    curvature come from the kernels (:func:`curve_and_clearance_compiled`,
+    :func:`curvature_kernel.max_vertex_curvature`: the same floats)."""
+    reach = radius + CHECK_REACH_CELLS * grid.resolution
+    thresholds = MetricThresholds(min_turning_radius_m=min_turning_radius)
+    if kernel is None:
+        curve = evaluate(P, step)
+        seg_clear = curve_clearance(grid, curve, radius, reach=reach)
+        _, kappa = vertex_turns(curve, thresholds)
+        kmax = float(kappa.max()) if len(kappa) else 0.0
+    else:
+        curve, seg_clear = curve_and_clearance_compiled(kernel, grid, P, radius, step, reach)
+        kmax = float(kernel.max_vertex_curvature(curve, float(thresholds.min_segment_m),
+                                                 float(np.radians(thresholds.corner_angle_deg)), _CLOSE_TO_PI))
     clearance = float(seg_clear.min())
-    _, kappa = vertex_turns(curve, MetricThresholds(min_turning_radius_m=min_turning_radius))
-    kmax = float(kappa.max()) if len(kappa) else 0.0
     if clearance >= radius and kmax <= 1.0 / min_turning_radius:
         return Verdict(True, "", curve, clearance, np.zeros(0, dtype=np.int64))
     # samples (indices into the curve) that the optimiser should constrain next time: near or
@@ -159,6 +205,24 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
         return Verdict(False, f"clearance {clearance:.3f} m < robot radius {radius} m", curve, clearance, tight)
     return Verdict(False, f"curvature radius {1 / kmax:.3f} m < minimum turning radius {min_turning_radius} m",
                    curve, clearance, tight)
+
+
+def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: float, step: float,
+                                 reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels
+    (:func:`curvature_kernel.curve`, :func:`curvature_kernel.curve_clearance`): the same floats."""
+    m = samples_per_span(step)
+    bases = np.zeros((64, m, 4))
+    w = np.arange(m) / m
+    for left in range(DEGREE + 1):
+        for right in range(1, DEGREE + 2):
+            bases[left * 8 + right] = span_basis(left, right, w)
+    P = np.ascontiguousarray(P, dtype=float)
+    curve = kernel.curve(P, bases, m)
+    clear = kernel.curve_clearance(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height,
+                                   float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
+                                   np.array(grid.bounds, dtype=float), curve, float(reach), float(radius))
+    return curve, clear
 
 
 def analytic_curvature(P: np.ndarray, m: int) -> np.ndarray:
@@ -292,6 +356,7 @@ class _Problem:
         self.w_speed = W_SPEED / spacing
         self.left, self.right = span_types(self.spans)
         self.obstacles = ObstacleFinder(grid, self.clear_t)
+        self.kernel = _kernel_module()
         span = np.repeat(np.arange(self.spans), self.q)
         w = np.tile(np.arange(self.q) / self.q, self.spans)
         self._set_samples(span, w, np.ones(len(span), dtype=bool))
@@ -324,6 +389,7 @@ class _Problem:
     def _index_spans(self) -> None:
         self.starts = np.nonzero(np.r_[True, self.span[1:] != self.span[:-1]])[0]
         self.span_pos = np.cumsum(np.r_[False, self.span[1:] != self.span[:-1]])  # sample -> its span's row
+        self.longest_span = int(np.diff(np.r_[self.starts, len(self.span)]).max()) if len(self.span) else 0
 
     def add_samples(self, curve_index: np.ndarray, m: int) -> None:
         """Constrain (curvature and clearance only) the given samples of the full sampling."""
@@ -359,6 +425,22 @@ class _Problem:
         cost = float(e @ v + self.w_speed * (e @ v2) + (self.bb @ (xpp * xpp + ypp * ypp))
                      + w_kappa * (over @ over) + w_clear * (short @ short))
         return _State(P, cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal, weights)
+
+    def state_compiled(self, P: np.ndarray, weights: np.ndarray) -> "_State":
+        """:meth:`state` in one kernel call (:func:`curvature_kernel.state`; the cost's sums in
+        sequential order instead of BLAS's)."""
+        w_clear, w_kappa = weights
+        cost, *arrays = self.kernel.state(P, self.span, self.B, self.D1, self.D2, self.e, self.bb, self.w_speed,
+                                          self.kappa_t, self.clear_t, float(w_clear), float(w_kappa),
+                                          *self.obstacles.kernel_args())
+        return _State(P, float(cost), *arrays, weights)
+
+    def normal_equations_compiled(self, S: "_State", lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """``assemble(*system(S), lo, hi)`` in one kernel call (:func:`curvature_kernel.normal_equations`)."""
+        w_clear, w_kappa = S.weights
+        return self.kernel.normal_equations(self.span, self.B, self.D1, self.D2, self.e, self.bb, self.w_speed,
+                                            float(np.sqrt(w_kappa)), float(np.sqrt(w_clear)), S.d1, S.d2, S.v,
+                                            S.v2, S.c, S.kgap, S.gap, S.normal, lo, hi)
 
     def system(self, S: "_State") -> tuple[np.ndarray, np.ndarray]:
         """Per-span gradient J^T r (spans, 8) and J^T J blocks (spans, 8, 8) of the least-squares
@@ -467,10 +549,17 @@ class _Problem:
     def _solve(self, P: np.ndarray, weights: np.ndarray, a: int, b: int) -> np.ndarray:
         """Levenberg-Marquardt over control points a..b-1 (1 <= a < b <= n - 1), the others
         fixed: a banded system over those points' variables only."""
-        S = self.state(P.copy(), weights)
+        state = self.state if self.kernel is None else self.state_compiled
+        # the kernel sums a span's rows as numpy does up to MAX_SPAN_SAMPLES samples (plans with a
+        # spline step of 0.01 m have at most 106)
+        compiled_system = self.kernel is not None and self.longest_span <= self.kernel.MAX_SPAN_SAMPLES
+        S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
         mu = 1e-4
         for _ in range(MAX_ITER):
-            g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
+            if not compiled_system:
+                g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
+            else:
+                g, band = self.normal_equations_compiled(S, 2 * a, 2 * b)
             diag = band[0].copy()
             scale = np.maximum(diag, 1e-9)
             accepted = False
@@ -490,7 +579,7 @@ class _Problem:
                     step = step * (MAX_STEP_M / biggest)  # the same direction
                 trial = S.P.copy()
                 trial[a:b] += step
-                S2 = self.state(trial, weights)
+                S2 = state(trial, weights)
                 if S2.cost < S.cost:
                     rel = (S.cost - S2.cost) / max(abs(S.cost), 1e-300)
                     S = S2
@@ -547,6 +636,14 @@ class ObstacleFinder:
         self.flat = self.occ.ravel()
         self.bounds = grid.bounds
         self.normals = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+    def kernel_args(self) -> tuple:
+        """The finder's parameters as :func:`curvature_kernel.state` takes them."""
+        xmin, xmax, ymin, ymax = self.bounds
+        W = self.pad - 2
+        return (self.flat, int(self.width), int(self.pad), int(self.pad - 2), int(self.grid.width),
+                int(self.grid.height), float(self.res), float(self.ox), float(self.oy), float(self.R), int(W),
+                float(self.reach), float(xmin), float(xmax), float(ymin), float(ymax))
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
