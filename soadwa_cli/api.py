@@ -113,10 +113,10 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
                             smoothing=smoothing, profile=profile)
     sc = cfg.scenarios[0]
     grid = _load_single_map(path, sc)
-    check_map_memory(grid.width, grid.height, where="--map", source=str(path), resolution=grid.resolution,
-                     pruning=spec.global_method != "astar")
-    check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
     gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
+    check_map_memory(grid.width, grid.height, where="--map", source=str(path), resolution=grid.resolution,
+                     pruning=spec.global_method != "astar", curvature=gp.smoothing == "curvature")
+    check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
     thresholds = cfg.metrics if thresholds is None else thresholds
     plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
                        gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",

@@ -46,7 +46,9 @@ INTERPRETER_BYTES = 85 * MB  # python, numpy, scipy and soadwa imported
 PANDAS_BYTES = 40 * MB  # imported by the trial runner (closed-loop episodes, runs)
 NUMBA_BYTES = 60 * MB  # numba and llvmlite, imported by the first kernel
 PLANNING_KERNEL_CODE_BYTES = 60 * MB  # the A* / pruning / B-spline machine code loaded from the cache
-LOOP_KERNEL_CODE_BYTES = 20 * MB  # the closed-loop kernels (DWA step, move checks, sensing, Dijkstra)
+LOOP_KERNEL_CODE_BYTES = 45 * MB  # the closed-loop kernels (DWA step, move checks, sensing): 42 MB measured
+CURVATURE_KERNEL_CODE_BYTES = 100 * MB  # the curvature smoother's kernels with the clearance kernels they
+# call: 100 MB measured (a soadwa-profile plan on scenario1, against the reference)
 GRID_BYTES_PER_CELL = 18  # the map as read, the occupancy and its inflated copy (plan)
 WORLD_BYTES_PER_CELL = 8  # a trial's true and known maps, the view, the reachability labels
 ASTAR_KERNEL_BYTES_PER_CELL = 12  # g (int32 or float64 with diagonals), turns (int32), flags (uint8)
@@ -83,10 +85,11 @@ def _field_bytes(width: int, height: int, resolution: float, subdivision: int, c
 
 
 def estimate_parts(width: int, height: int, closed_loop: bool = False, field_subdivision: int = 20,
-                   resolution: float = 1.0, pruning: bool = True) -> dict[str, int]:
+                   resolution: float = 1.0, pruning: bool = True, curvature: bool = False) -> dict[str, int]:
     """The estimated peak memory of one trial on a `width` x `height` map of `resolution` metres
     a cell, by part (bytes; see the module docstring). `pruning`: the global method prunes (and
-    smooths) the A* path; `closed_loop`: an episode follows."""
+    smooths) the A* path; `curvature`: with the curvature smoother (its kernels' code); `closed_loop`: an
+    episode follows."""
     from soadwa_cli.accel import COMPILED_MIN_CELLS, PLANNING_MIN_CELLS, loop_compiled, use_compiled
 
     cells = int(width) * int(height)
@@ -95,6 +98,8 @@ def estimate_parts(width: int, height: int, closed_loop: bool = False, field_sub
     parts = {"interpreter": INTERPRETER_BYTES + (PANDAS_BYTES if closed_loop else 0),
              "grids": cells * GRID_BYTES_PER_CELL}
     code = PLANNING_KERNEL_CODE_BYTES if (compiled_astar or (pruning and compiled_planning)) else 0
+    if pruning and curvature and loop_compiled():  # numba available: the curvature smoother's kernels load
+        code += CURVATURE_KERNEL_CODE_BYTES
     astar = cells * (ASTAR_KERNEL_BYTES_PER_CELL if compiled_astar else ASTAR_PYTHON_BYTES_PER_CELL)
     prune = 0
     if pruning and not compiled_planning:
@@ -120,10 +125,10 @@ def estimate_parts(width: int, height: int, closed_loop: bool = False, field_sub
 
 
 def estimate_map_bytes(width: int, height: int, closed_loop: bool = False, field_subdivision: int = 20,
-                       resolution: float = 1.0, pruning: bool = True) -> int:
+                       resolution: float = 1.0, pruning: bool = True, curvature: bool = False) -> int:
     """Estimated peak memory (bytes) of one trial's process on a `width` x `height` map: the
     sum of :func:`estimate_parts`."""
-    return sum(estimate_parts(width, height, closed_loop, field_subdivision, resolution, pruning).values())
+    return sum(estimate_parts(width, height, closed_loop, field_subdivision, resolution, pruning, curvature).values())
 
 
 def machine_memory_bytes() -> int | None:
@@ -161,9 +166,10 @@ def memory_limit_bytes() -> int:
 
 def check_map_memory(width: int, height: int, *, closed_loop: bool = False, field_subdivision: int = 20,
                      workers: int = 1, where: str = "map", source: str | None = None, resolution: float = 1.0,
-                     pruning: bool = True) -> None:
+                     pruning: bool = True, curvature: bool = False) -> None:
     """Raise InputError when `workers` trials at once on this map would exceed the limit."""
-    need = estimate_map_bytes(width, height, closed_loop, field_subdivision, resolution, pruning) * max(1, int(workers))
+    need = estimate_map_bytes(width, height, closed_loop, field_subdivision, resolution, pruning,
+                              curvature) * max(1, int(workers))
     limit = memory_limit_bytes()
     if need > limit:
         per = f" for {int(workers)} workers at once" if workers > 1 else ""
