@@ -51,66 +51,67 @@ def loop_compiled() -> bool:
     return numba_available()
 
 
-def kernels():
-    """The kernel module (imports numba; raises ImportError without it)."""
-    from soadwa_cli import kernels as module
-
-    return module
-
-
 # --------------------------------------------------------------------------- first compile
 
-# Every module of kernels, each with a ``warm_up()`` that calls its kernels once on tiny inputs and
-# an ``ENTRY_POINTS`` tuple naming the kernels called from Python (whose cache files tell whether
-# the module is compiled).
-KERNEL_MODULES: tuple[str, ...] = ("soadwa_cli.kernels",)
-COMPILE_ESTIMATE_S = 30  # all kernels, first run, 2 cores (measured; see the README's "Speed")
+# Every module of kernels, each beside the module whose reference it mirrors.
+KERNEL_MODULES: tuple[str, ...] = (
+    "soadwa_cli.global_planning.astar_kernel", "soadwa_cli.global_planning.pruning_kernel",
+    "soadwa_cli.global_planning.bspline_kernel", "soadwa_cli.global_planning.curvature_kernel",
+    "soadwa_cli.grids.geometry_kernel", "soadwa_cli.local_planning.dwa_kernel",
+    "soadwa_cli.sim.episode_kernel", "soadwa_cli.sim.geodesic_kernel",
+)
+COMPILE_ESTIMATE_S = 30  # all kernels from an empty cache: 29 s wall on 2 cores (README, "Speed")
 
 
-def _cache_files_present(module) -> bool:
+def _module_cached(name: str) -> bool:
+    """Does numba's cache hold machine code of module `name` for this Python (its index files)?"""
     import glob
+    import importlib.util
     import sys
 
+    spec = importlib.util.find_spec(name)
+    source = spec.origin
+    stem = os.path.splitext(os.path.basename(source))[0]
     tag = f"py{sys.version_info.major}{sys.version_info.minor}"
-    for name in module.ENTRY_POINTS:
-        dispatcher = getattr(module, name)
-        folder = dispatcher.stats.cache_path
-        stem = module.__name__.rsplit(".", 1)[-1]
-        if not glob.glob(os.path.join(glob.escape(folder), f"{stem}.{name}-*.{tag}.nbi")):
-            return False
-    return True
+    folders = [os.path.join(os.path.dirname(source), "__pycache__")]
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if cache_dir:  # numba mirrors the source's absolute folder under it
+        folders.insert(0, os.path.join(cache_dir, os.path.dirname(os.path.abspath(source)).lstrip(os.sep)))
+    return any(glob.glob(os.path.join(glob.escape(f), f"{stem}.*.{tag}.nbi")) for f in folders)
 
 
-def compile_pending(modules: tuple[str, ...] = KERNEL_MODULES) -> bool:
-    """Would the first call of some kernel compile it (no machine code cached on disk yet)?"""
+def compile_pending() -> bool:
+    """Would the first call of some kernel compile it (no machine code of its module cached yet)?"""
     if not numba_available():
         return False
-    import importlib
-
-    return not all(_cache_files_present(importlib.import_module(m)) for m in modules)
+    return not all(_module_cached(m) for m in KERNEL_MODULES)
 
 
-def _warm_module(name: str) -> None:
-    import importlib
+def _warm_group(group: str) -> None:
+    from soadwa_cli import warmup
 
-    importlib.import_module(name).warm_up()
+    warmup.run(group)
 
 
 def warm_up(notify=None, workers: int = 2) -> bool:
-    """Compile every kernel now if some are not cached yet (in up to `workers` processes at once, one
-    module each), saying so first through `notify` (one line); later processes load the cache.
-    Returns whether it compiled. Does nothing under ``SOADWA_REFERENCE=1``."""
+    """Compile every kernel now if some are not cached yet, saying so first through `notify` (one
+    line), in up to `workers` processes at once (see :mod:`soadwa_cli.warmup`); later processes load
+    the cache. Returns whether it compiled. Does nothing under ``SOADWA_REFERENCE=1``."""
     if not compile_pending():
         return False
     if notify is not None:
         notify(f"compiling soadwa's kernels: once per installation, about {COMPILE_ESTIMATE_S} s on 2 cores")
-    pending = list(KERNEL_MODULES)
-    if workers > 1 and len(pending) > 1:
+    from soadwa_cli.warmup import GROUPS
+
+    if workers > 1:
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
-            list(pool.map(_warm_module, pending))
+        # fresh interpreters: a fork would copy whatever the caller holds, threads included
+        with ProcessPoolExecutor(max_workers=min(workers, len(GROUPS)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            list(pool.map(_warm_group, GROUPS))
     else:
-        for name in pending:
-            _warm_module(name)
+        for group in GROUPS:
+            _warm_group(group)
     return True

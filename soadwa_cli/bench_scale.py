@@ -89,10 +89,12 @@ def _warm_kernels() -> str:
 
     if not accel.numba_available():
         return "python"
-    k = accel.kernels()
-    k.astar_grid(np.zeros(4, bool), np.full(4, 2 ** 31 - 1, np.int32), 2, 2, 0, 3, False, False)
-    k.astar_grid(np.zeros(4, bool), np.full(4, np.inf), 2, 2, 0, 3, True, False)
-    k.grid_dijkstra(np.ones(4, bool), 2, 2, 0)
+    from soadwa_cli.global_planning.astar_kernel import astar_grid
+    from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
+
+    astar_grid(np.zeros(4, bool), np.full(4, 2 ** 31 - 1, np.int32), 2, 2, 0, 3, False, False)
+    astar_grid(np.zeros(4, bool), np.full(4, np.inf), 2, 2, 0, 3, True, False)
+    grid_dijkstra(np.ones(4, bool), 2, 2, 0)
     return "numba"
 
 

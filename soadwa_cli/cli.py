@@ -74,6 +74,13 @@ def _note(message: str) -> None:
     _console(True).print(message, markup=False, soft_wrap=True)
 
 
+def _compiled() -> None:
+    """Compile the kernels first if this installation has not yet (one line says so, once)."""
+    from soadwa_cli import accel
+
+    accel.warm_up(_note)
+
+
 def _print_json(obj) -> None:
     from soadwa_cli.fileio import strict_json
 
@@ -159,6 +166,7 @@ def _run_common(config, label: str, command: str, trials, workers, seed, out, fo
                 scheduler: str | None = None) -> None:
     from soadwa_cli.experiments.executors import open_executor
 
+    _compiled()
     with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
         run, out_dir = _api().run_config(config, trials=trials, workers=session.workers, seed=seed, out=out,
                                       command=command, force=force, resume=resume, notify=_note, argv=sys.argv,
@@ -235,6 +243,7 @@ def sweep(config: str = typer.Argument(..., help="A config file, or the name of 
 
     if trials is not None and trials < 1:
         raise InputError(f"--trials: must be at least 1, got {trials}")
+    _compiled()
     with open_executor(executor, workers, scheduler) as session, ProgressReport() as report:
         result = _api().run_sweep(config, list(grid or []), list(set_ or []), out=out, trials=trials, seed=seed,
                                   workers=session.workers, executor=session.executor, vary_seeds=vary_seeds,
@@ -286,6 +295,7 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print the result as JSON.")):
     """Plan one global path on a map and print its metrics (exit status 1 when there is no path)."""
     api = _api()
+    _compiled()
     result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
                            connectivity, robot_radius, resolution, config=config, sets=tuple(sets), pruning=pruning,
                            smoothing=smoothing, profile=profile, unknown_as=unknown_as, threshold=threshold,
@@ -327,6 +337,7 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
     if settings is not None and map is None:
         raise InputError("--config: goes with --map (for a config's own scenario, give it as CONFIG)")
     api = _api()
+    _compiled()
     result = api.simulate_once(config if map is None else settings, algorithm, trial, scenario, map,
                                api.parse_cell(start, "--start") if start else None,
                                api.parse_cell(goal, "--goal") if goal else None, resolution,
@@ -351,6 +362,7 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
                                      "pyastar2d, improved A*, episodes on 512 x 512 and 2000 x 2000 maps), each "
                                      "with its reference and pass/fail; several minutes.")):
     """Time the DWA step and a full SOA-DWA episode (median wall times on this machine)."""
+    _compiled()
     if scale:
         from soadwa_cli.bench_scale import run_scale_bench
 
@@ -457,6 +469,7 @@ def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, hel
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be at least 1, got {workers}")
     workers, run_reproduction = _with_executor(ctx, executor, workers, scheduler, run_reproduction)
+    _compiled()
     with ProgressReport() as report:
         rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
                                force=force, resume=resume, notify=_note, argv=sys.argv, sets=tuple(sets))

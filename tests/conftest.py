@@ -11,6 +11,15 @@ from pathlib import Path
 
 import pytest
 
+def pytest_sessionstart(session):
+    """Compile every kernel once, before the test processes start (xdist's controller runs this
+    before it starts them; the processes then load the cache instead of each compiling it)."""
+    if getattr(session.config, "workerinput", None) is None:
+        from soadwa_cli import accel
+
+        accel.warm_up(lambda line: print(line, file=sys.stderr))
+
+
 _SHARED_CANDIDATES = (
     Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai",
     Path("/work/shared/data/movingai"),

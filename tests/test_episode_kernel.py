@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from soadwa_cli import accel
+from soadwa_cli.grids import geometry_kernel
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_trial
 from soadwa_cli.grids.distance_field import DistanceField
@@ -63,7 +64,7 @@ def test_the_clearance_kernel_is_the_short_segment_clearance(seed, res, ends, st
     qx, qy = px + step * np.cos(ang), py + step * np.sin(ang)
     ref = short_segment_clearance(grid, np.array([px, py]), np.array([qx, qy]), reach)
     occ = np.ascontiguousarray(grid.occupancy).ravel()
-    got = accel.kernels().segment_clearance(occ, grid.width, grid.height, grid.resolution, grid.origin[0],
+    got = geometry_kernel.segment_clearance(occ, grid.width, grid.height, grid.resolution, grid.origin[0],
                                             grid.origin[1], np.array(grid.bounds, float), px, py, qx, qy, reach, -1.0)
     assert got == ref
 

@@ -18,7 +18,7 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
 
 numba = pytest.importorskip("numba")
-K = accel.kernels()
+from soadwa_cli.grids import geometry_kernel as K  # noqa: E402
 
 
 def _raw(grid: GridMap):

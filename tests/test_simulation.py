@@ -267,7 +267,7 @@ def test_short_horizon_dwa_stops_before_a_wall():
 def test_compiled_geodesic_is_bit_identical_to_scipy():
     """The grid Dijkstra kernel and scipy's Dijkstra on the sparse graph give the same floats."""
     pytest.importorskip("numba")
-    from soadwa_cli.accel import kernels
+    from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
     from soadwa_cli.sim.episode import geodesic_to_goal_scipy
 
     rng = np.random.default_rng(5)
@@ -278,7 +278,7 @@ def test_compiled_geodesic_is_bit_identical_to_scipy():
         grid = GridMap(occ, res)
         goal = (int(rng.integers(w)), int(rng.integers(h)))  # sometimes an occupied goal: reaches nothing
         ref = geodesic_to_goal_scipy(grid, goal)
-        dist = kernels().grid_dijkstra(np.ascontiguousarray(~occ).ravel(), w, h, goal[1] * w + goal[0])
+        dist = grid_dijkstra(np.ascontiguousarray(~occ).ravel(), w, h, goal[1] * w + goal[0])
         np.testing.assert_array_equal(dist.reshape(h, w) * res, ref, err_msg=f"case {case}")
 
 

@@ -11,7 +11,7 @@ exact integer offsets (correctly rounded: the same value as ``math.hypot``, and 
 compiled kernel computes).
 
 :func:`astar_python` is that reference. :func:`astar_compiled` runs the same search in a numba
-kernel (:mod:`soadwa_cli.kernels`, the optional ``soadwa[fast]`` extra) and returns the same
+kernel (:mod:`soadwa_cli.global_planning.astar_kernel`) and returns the same
 result: the same path, cost and expansion count (tested on hundreds of random grids).
 :func:`astar` picks the kernel on maps of at least ``accel.COMPILED_MIN_CELLS`` cells when numba
 is installed, and the reference otherwise.
@@ -27,7 +27,7 @@ from enum import Enum
 
 import numpy as np
 
-from soadwa_cli.accel import kernels, use_compiled
+from soadwa_cli.accel import use_compiled
 from soadwa_cli.grids.grid import Cell, GridMap
 
 
@@ -98,7 +98,9 @@ def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4
         raise ValueError("the compiled A* takes maps below 32768 cells a side and 2^31 cells")
     n = width * height
     g = np.full(n, np.inf) if connectivity == 8 else np.full(n, 2 ** 31 - 1, np.int32)
-    found, cost, flat, expanded = kernels().astar_grid(
+    from soadwa_cli.global_planning.astar_kernel import astar_grid
+
+    found, cost, flat, expanded = astar_grid(
         np.ascontiguousarray(occ_arr, dtype=np.bool_).ravel(), g, width, height,
         start[1] * width + start[0], goal[1] * width + goal[0], connectivity == 8, bool(prefer_straight))
     if not found:

@@ -53,7 +53,7 @@ from enum import Enum
 
 import numpy as np
 
-from soadwa_cli.accel import PLANNING_MIN_CELLS, kernels, use_compiled
+from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
 from soadwa_cli.grids.geometry import point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -338,7 +338,7 @@ _REASONS = ("", "insertion budget spent", "too few key points", "every corner fu
 
 def smooth_path_compiled(grid: GridMap, keys: np.ndarray, radius: float, step: float, insert_fraction: float,
                          shrink: float, budget: int) -> SmoothingResult:
-    """:func:`smooth_path` in the numba kernel :func:`soadwa_cli.kernels.smooth_bspline`: the same
+    """:func:`smooth_path` in the numba kernel :func:`soadwa_cli.global_planning.bspline_kernel.smooth_bspline`: the same
     control points, curve, insertions and clearance (`keys` already has at least 4 points; raises
     ImportError without numba)."""
     m = samples_per_span(step)
@@ -347,7 +347,9 @@ def smooth_path_compiled(grid: GridMap, keys: np.ndarray, radius: float, step: f
     for left in range(DEGREE + 1):
         for right in range(1, DEGREE + 2):
             bases[left * 8 + right] = span_basis(left, right, w)
-    status, P, insertions, lowest, reason = kernels().smooth_bspline(
+    from soadwa_cli.global_planning.bspline_kernel import smooth_bspline
+
+    status, P, insertions, lowest, reason = smooth_bspline(
         np.ascontiguousarray(keys, dtype=float), np.ascontiguousarray(grid.occupancy).ravel(), grid.width,
         grid.height, float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
         np.array(grid.bounds, dtype=float), float(radius), bases, float(insert_fraction), float(shrink), int(budget),

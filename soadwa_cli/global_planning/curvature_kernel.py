@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from soadwa_cli.kernels import _points_clearance_runs, _seg_from_ends
+from soadwa_cli.global_planning.bspline_kernel import _points_clearance_runs, _seg_from_ends
 
 
 @njit(cache=True)

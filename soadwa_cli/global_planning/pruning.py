@@ -55,7 +55,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from soadwa_cli.accel import PLANNING_MIN_CELLS, kernels, use_compiled
+from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
 from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -70,7 +70,7 @@ RAY_STEP = 1.0  # cells between the samples of a marched ray (a skipped corner o
 _DISC_SHRINK = 1e-7  # cells
 _DEPTH_GROW = 1e-6  # cells
 _VISIBLE_SLACK_M = 1e-9
-RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (kernels.prune_two_pass)
+RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (pruning_kernel.prune_two_pass)
 
 
 def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
@@ -107,7 +107,7 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
 
 
 def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str) -> np.ndarray:
-    """Indices of the key points, from the numba kernels (:func:`soadwa_cli.kernels.prune_two_pass`,
+    """Indices of the key points, from the numba kernels (:func:`soadwa_cli.global_planning.pruning_kernel.prune_two_pass`,
     ``prune_shortest``): the same key points as the reference below, by lazy exact tests (raises
     ImportError without numba)."""
     if method not in PRUNING_METHODS:
@@ -115,7 +115,8 @@ def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str)
     pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return np.arange(len(pts))
-    k = kernels()
+    from soadwa_cli.global_planning import pruning_kernel as k
+
     fn = k.prune_two_pass if method == "two_pass" else k.prune_shortest
     return fn(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
               float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float), pts, float(radius),

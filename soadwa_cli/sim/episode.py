@@ -31,7 +31,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from soadwa_cli import accel
-from soadwa_cli.accel import kernels, use_compiled
+from soadwa_cli.accel import use_compiled
 from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
@@ -97,7 +97,9 @@ def geodesic_to_goal(grid: GridMap, goal_cell: tuple[int, int]) -> np.ndarray:
     h, w = grid.occupancy.shape
     if use_compiled(h * w):
         free = np.ascontiguousarray(~grid.occupancy).ravel()
-        dist = kernels().grid_dijkstra(free, w, h, goal_cell[1] * w + goal_cell[0])
+        from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
+
+        dist = grid_dijkstra(free, w, h, goal_cell[1] * w + goal_cell[0])
         return dist.reshape(h, w) * grid.resolution
     return geodesic_to_goal_scipy(grid, goal_cell)
 

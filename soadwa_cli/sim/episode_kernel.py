@@ -13,7 +13,7 @@ its results are the very floats of the reference (tested in tests/test_episode_k
 * :func:`advance` -- everything of a control step after the DWA decision: the unicycle step of
   :func:`soadwa_cli.robot.step`, the screen by ``DistanceField.at`` of the coarse true field, the
   exact swept-segment test ``grids.geometry.short_segment_clearance`` (through the clearance kernel
-  ``soadwa_cli.kernels.segment_clearance``, which computes the same float: the minimum over a
+  ``soadwa_cli.grids.geometry_kernel.segment_clearance``, which computes the same float: the minimum over a
   superset of the squares within reach, capped at reach), the pedestrian check and the
   reached / stuck tests. It writes the step's pose, command, time and clearance into the
   episode's arrays.
@@ -26,9 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
-from soadwa_cli.accel import kernels
+from soadwa_cli.grids.geometry_kernel import segment_clearance as _segment_clearance
 
-_segment_clearance = kernels().segment_clearance
 
 # advance(): the packed constants `par` (float64) ...
 DT, RADIUS, FIELD_ERR, TRUTH_H, TX0, TY0, TINV_H, T_RES, T_OX, T_OY, GOAL_X, GOAL_Y, GOAL_TOL, G_OX, G_OY, G_RES, \

@@ -1,0 +1,85 @@
+"""Compile (or load from the on-disk cache) every kernel by running each on a small problem.
+
+:func:`soadwa_cli.accel.warm_up` runs the groups below, one process each, the first time an
+installation needs its kernels, so that the trials of a run do not each compile them. The problems
+go through the same Python wrappers as real runs, so the kernels are compiled for exactly the
+argument types real runs pass:
+
+* ``closed_loop``: two short episodes on a 12 x 12 map with an unknown obstacle and a pedestrian
+  (the DWA step with and without the curvature limit, sensing, the move checks);
+* ``pruning``: the article's B-spline after both prunings on a 145 x 145 map (over
+  ``accel.PLANNING_MIN_CELLS``, where their kernels run);
+* ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
+  and the grid Dijkstra of the geodesic field;
+* ``curvature``: soadwa's curvature smoother, whose kernels run at every map size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14 and 8 s): two processes
+# take them in this order, which balances them
+GROUPS = ("closed_loop", "pruning", "astar", "curvature")
+
+
+def _open_map(n: int, wall: tuple[slice, slice]):
+    from soadwa_cli.grids.grid import GridMap
+
+    occ = np.zeros((n, n), dtype=bool)
+    occ[wall] = True  # one wall to turn round
+    return GridMap(occ, 1.0, name="warm-up")
+
+
+def _astar() -> None:
+    from soadwa_cli.global_planning import plan_global
+    from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
+
+    grid = _open_map(330, (slice(100, 230), slice(150, 160)))  # over accel.COMPILED_MIN_CELLS
+    for connectivity in (4, 8):
+        plan_global(grid, (5, 5), (320, 320), "astar", connectivity)
+    grid_dijkstra(np.ascontiguousarray(~grid.occupancy).ravel(), grid.width, grid.height, 0)
+
+
+def _pruning() -> None:
+    from soadwa_cli.global_planning import plan_global
+
+    grid = _open_map(145, (slice(40, 100), slice(70, 75)))  # over accel.PLANNING_MIN_CELLS, under COMPILED_
+    for pruning in ("two_pass", "shortest"):
+        plan_global(grid, (5, 72), (140, 72), "improved_astar", pruning=pruning, smoothing="bspline")
+
+
+def _curvature() -> None:
+    from soadwa_cli.global_planning import plan_global
+
+    grid = _open_map(30, (slice(8, 22), slice(14, 16)))  # the smoother's kernels run at every size
+    plan_global(grid, (2, 15), (27, 15), "improved_astar", pruning="shortest", smoothing="curvature")
+
+
+def _closed_loop() -> None:
+    from dataclasses import replace
+
+    from soadwa_cli.grids.grid import GridMap
+    from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner
+    from soadwa_cli.local_planning.guidance import WaypointGuidance
+    from soadwa_cli.robot import RobotConfig, RobotState
+    from soadwa_cli.sim.episode import SimulationConfig, run_episode
+    from soadwa_cli.sim.world import Pedestrian, World
+
+    occ = np.zeros((12, 12), dtype=bool)
+    occ[4:8, 5] = True
+    unknown = np.zeros_like(occ)
+    unknown[2, 8] = True
+    world = World(GridMap(occ, 1.0, name="warm-up"), unknown, (Pedestrian((9.0, 1.0), (9.0, 10.0), 0.5),))
+    sim = SimulationConfig(max_time_s=8.0)
+    robot = RobotConfig()
+    terms = ("heading", "velocity", "clearance", "path_distance", "path_heading", "dynamic")
+    for dwa in (DWAConfig(), replace(DWAConfig(), min_turning_radius_m=0.5, normalization="minmax")):
+        guidance = WaypointGuidance(np.array([[1.0, 1.0], [3.0, 9.0], [10.0, 10.0]]), sim.switch_radius_m)
+        run_episode(world, RobotState(1.0, 1.0, 0.0), np.array([10.0, 10.0]), guidance,
+                    DWAPlanner(robot, dwa, terms), sim)
+
+
+def run(group: str) -> None:
+    """Run one group's problems (see the module docstring)."""
+    {"closed_loop": _closed_loop, "pruning": _pruning, "astar": _astar, "curvature": _curvature}[group]()

@@ -1,0 +1,59 @@
+"""The switch to the reference paths, and the first compile: one line, once, then the cache."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+
+from soadwa_cli import accel
+
+
+def test_reference_switch(monkeypatch):
+    monkeypatch.delenv(accel.REFERENCE_ENV, raising=False)
+    assert accel.loop_compiled() and accel.numba_available()
+    for value in ("1", "yes", "true"):
+        monkeypatch.setenv(accel.REFERENCE_ENV, value)
+        assert accel.reference_forced() and not accel.loop_compiled() and not accel.use_compiled(10 ** 9)
+        assert not accel.compile_pending() and accel.warm_up(lambda line: None) is False
+    for value in ("", "0", "no"):
+        monkeypatch.setenv(accel.REFERENCE_ENV, value)
+        assert not accel.reference_forced()
+
+
+def test_first_compile_says_so_once_then_loads_the_cache(tmp_path, monkeypatch):
+    """A kernel module with nothing cached: warm_up says it compiles (one line) and compiles it in
+    this process; the next call finds the cache, says nothing and compiles nothing."""
+    (tmp_path / "tiny_kernel.py").write_text(textwrap.dedent("""\
+        from numba import njit
+
+        @njit(cache=True)
+        def twice(x):
+            return 2 * x
+        """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delenv(accel.REFERENCE_ENV, raising=False)
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(accel, "KERNEL_MODULES", ("tiny_kernel",))
+    from soadwa_cli import warmup
+
+    calls = []
+    monkeypatch.setattr(warmup, "GROUPS", ("tiny",))
+    monkeypatch.setattr(warmup, "run", lambda group: calls.append(sys.modules.setdefault(
+        "tiny_kernel", __import__("tiny_kernel")).twice(21)))
+    assert accel.compile_pending()
+    lines = []
+    assert accel.warm_up(lines.append, workers=1) is True
+    assert calls == [42] and len(lines) == 1 and "compiling" in lines[0] and "once" in lines[0]
+    assert list((tmp_path / "__pycache__").glob("tiny_kernel.twice-*.nbi"))
+    assert not accel.compile_pending()
+    assert accel.warm_up(lines.append, workers=1) is False and len(lines) == 1 and calls == [42]
+
+
+def test_every_kernel_module_is_listed():
+    """accel.KERNEL_MODULES names every *_kernel module of the package (a new one must be warmed up)."""
+    from pathlib import Path
+
+    root = Path(accel.__file__).parent
+    found = {".".join(("soadwa_cli",) + p.relative_to(root).with_suffix("").parts)
+             for p in root.rglob("*_kernel.py")}
+    assert found == set(accel.KERNEL_MODULES)
