@@ -115,3 +115,18 @@ def warm_up(notify=None, workers: int = 2) -> bool:
         for group in GROUPS:
             _warm_group(group)
     return True
+
+
+def load_kernels() -> None:
+    """Load every kernel's machine code into this process now (compiling any that is not cached),
+    by running :mod:`soadwa_cli.warmup`'s small problems, unless that was done already. Called before
+    a process's first trial and single plan, so that no measured planning time includes loading
+    (about 0.1-0.5 s for a kernel's first call in a process, which a per-scenario cached plan would
+    otherwise carry into every trial of its worker). Does nothing under ``SOADWA_REFERENCE=1``."""
+    if not numba_available():
+        return
+    from soadwa_cli import warmup
+
+    for group in warmup.GROUPS:
+        if not warmup.loaded(group):
+            warmup.run(group)

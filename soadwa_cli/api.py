@@ -118,6 +118,9 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
                      pruning=spec.global_method != "astar", curvature=gp.smoothing == "curvature")
     check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
     thresholds = cfg.metrics if thresholds is None else thresholds
+    from soadwa_cli.accel import load_kernels
+
+    load_kernels()  # so that planning_time_s does not include loading them
     plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
                        gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
                        pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)

@@ -21,6 +21,19 @@ import numpy as np
 # the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14 and 8 s): two processes
 # take them in this order, which balances them
 GROUPS = ("closed_loop", "pruning", "astar", "curvature")
+# a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
+PROBES = {"closed_loop": ("soadwa_cli.local_planning.dwa_kernel", "dwa_step"),
+          "pruning": ("soadwa_cli.global_planning.pruning_kernel", "prune_two_pass"),
+          "astar": ("soadwa_cli.global_planning.astar_kernel", "astar_grid"),
+          "curvature": ("soadwa_cli.global_planning.curvature_kernel", "state")}
+
+
+def loaded(group: str) -> bool:
+    """Has this process loaded (or compiled) the kernels of `group`?"""
+    import sys
+
+    module, name = PROBES[group]
+    return module in sys.modules and bool(getattr(sys.modules[module], name).signatures)
 
 
 def _open_map(n: int, wall: tuple[slice, slice]):

@@ -57,3 +57,24 @@ def test_every_kernel_module_is_listed():
     found = {".".join(("soadwa_cli",) + p.relative_to(root).with_suffix("").parts)
              for p in root.rglob("*_kernel.py")}
     assert found == set(accel.KERNEL_MODULES)
+
+
+def test_kernels_are_loaded_before_a_trial_times_anything(monkeypatch):
+    """run_trial loads every kernel group before the first planner runs, so no trial's measured
+    planning time includes a kernel's first call in a process (which a cached plan would carry
+    into every trial of its worker); once loaded, loading again does nothing."""
+    from soadwa_cli import warmup
+    from soadwa_cli.experiments import runner
+    from soadwa_cli.experiments.config import load_config
+    from soadwa_cli.sim import scenario
+
+    monkeypatch.setattr(scenario, "CACHE", scenario.ScenarioCache())  # nothing planned yet in this process
+    events = []
+    real_load, real_plan = accel.load_kernels, scenario.plan_global
+    monkeypatch.setattr(accel, "load_kernels", lambda: (events.append("load"), real_load()))
+    monkeypatch.setattr(scenario, "plan_global", lambda *a, **k: (events.append("plan"), real_plan(*a, **k))[1])
+    runner.run_trial(load_config("table3_ablation_astar"), runner.TrialKey(0, 0))
+    assert events and events[0] == "load" and "plan" in events
+    assert all(warmup.loaded(group) for group in warmup.GROUPS)
+    monkeypatch.setattr(warmup, "run", lambda group: (_ for _ in ()).throw(AssertionError(group)))
+    real_load()  # everything loaded: runs nothing

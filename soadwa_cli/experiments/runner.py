@@ -84,6 +84,9 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     its unknown cells, fields, geodesic distances and global plans) for the next trials; a plan
     taken from there reports the CPU time measured when it was planned (``GlobalPlan.time_s``).
     """
+    from soadwa_cli.accel import load_kernels
+
+    load_kernels()  # before anything is timed (once per process; see accel.load_kernels)
     sc = cfg.scenarios[key.scenario_index]
     seq = trial_seed_sequence(cfg.base_seed, len(cfg.scenarios), key.scenario_index, cfg.trials, key.trial)
     rng = np.random.default_rng(seq)
