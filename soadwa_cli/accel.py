@@ -4,13 +4,14 @@ Every kernel has a numpy / pure-Python reference next to it, which is what the t
 with: a kernel gives the same answers (the same A* path and expansion count, bit-identical
 geodesic distances, the same DWA decision at every step), only faster.
 
-* The closed loop (the DWA step, the move checks, sensing) runs compiled at every map size: a
-  step is a few hundred numpy calls in the reference, and one kernel call compiled.
-* A* and the grid Dijkstra switch to their kernels from :data:`COMPILED_MIN_CELLS` cells, and the
-  pruning and B-spline kernels from :data:`PLANNING_MIN_CELLS` cells: below, the references take
-  about a millisecond a plan, and the article's maps (at most 2 401 cells) keep the exact code
-  paths their figures were measured with. A 240 x 160 ROS room at 0.05 m (38 400 cells) took
-  1.5-2.3 s of CPU to prune and smooth in numpy and 5-70 ms in the kernels.
+* Every kernel runs at every map size: the closed loop (the DWA step, the move checks, sensing),
+  A*, pruning, both smoothers and the grid Dijkstra. Trials time their planners, and a timing
+  claim compares planners: all of them run compiled, none in numpy beside a compiled rival. (Until
+  the closed loop was compiled, A* and the Dijkstra switched to their kernels from 100 000 cells and
+  pruning and the B-spline from 20 000, because numba's cold start of about 0.5 s a process
+  outweighed what they saved on small maps; every process now loads all kernels before it times
+  anything, :func:`load_kernels`.) :data:`COMPILED_MIN_CELLS` and :data:`PLANNING_MIN_CELLS` stay,
+  at 0, for callers that ask ``use_compiled(cells, minimum)``.
 
 ``SOADWA_REFERENCE=1`` in the environment forces every reference path (for debugging, or to time
 the references): nothing is compiled then, and numba is not even imported.
@@ -24,8 +25,8 @@ from __future__ import annotations
 import importlib.util
 import os
 
-COMPILED_MIN_CELLS = 100_000  # about 316 x 316; see the module docstring
-PLANNING_MIN_CELLS = 20_000  # pruning and smoothing kernels: about 141 x 141 (module docstring)
+COMPILED_MIN_CELLS = 0  # A* and the grid Dijkstra: kernels at every size (module docstring)
+PLANNING_MIN_CELLS = 0  # pruning and the article's B-spline: likewise
 REFERENCE_ENV = "SOADWA_REFERENCE"
 INSTALL_HINT = "numba is missing: reinstall soadwa (pip install .), which depends on it"
 

@@ -115,7 +115,7 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
     grid = _load_single_map(path, sc)
     gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
     check_map_memory(grid.width, grid.height, where="--map", source=str(path), resolution=grid.resolution,
-                     pruning=spec.global_method != "astar", curvature=gp.smoothing == "curvature")
+                     pruning=spec.global_method != "astar")
     check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
     thresholds = cfg.metrics if thresholds is None else thresholds
     from soadwa_cli.accel import load_kernels

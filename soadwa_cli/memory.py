@@ -4,18 +4,16 @@
 paths that will actually run on a map of that size and resolution (see :mod:`soadwa_cli.accel`):
 
 * the interpreter with numpy and scipy (:data:`INTERPRETER_BYTES`), pandas for a closed-loop
-  trial (the trial runner), numba once a kernel runs, and the machine code of the kernels loaded
-  from the cache (the planning kernels' is the larger);
+  trial (the trial runner), numba, and the machine code of every kernel (a process loads them all
+  before it plans or runs a trial: :func:`soadwa_cli.accel.load_kernels`);
 * the grid copies: the map as read, its occupancy, the inflated occupancy the planners use, the
   true and known maps of a world, the reachability labels (:data:`GRID_BYTES_PER_CELL`);
-* A*: the compiled kernel (flat int32 / uint8 arrays) from ``COMPILED_MIN_CELLS`` cells, else the
+* A*: the compiled kernel (flat int32 / uint8 arrays), or under ``SOADWA_REFERENCE=1`` the
   pure-Python search (lists of references and the float objects of the cells it touches);
-* pruning and smoothing: the kernels from ``PLANNING_MIN_CELLS`` cells (tables per path point:
-  small), else the numpy reference, whose visibility candidates grow with the square of the
+* pruning and smoothing: the kernels (tables per path point: small), or the numpy reference, whose visibility candidates grow with the square of the
   number of path points; the path is taken as ``width + height`` cells (a 4-connected route
   across the map; a winding maze's path can be longer, and needs more);
-* closed loop: the geodesic distance to the goal (the grid Dijkstra kernel from
-  ``COMPILED_MIN_CELLS`` cells, else scipy's Dijkstra on a sparse graph of the grid), and the two
+* closed loop: the geodesic distance to the goal (the grid Dijkstra kernel, or scipy's Dijkstra on a sparse graph of the grid), and the two
   distance fields at their resolution (``grids.distance_field.field_subdivision``): one table
   each up to ``DENSE_MAX_SUBCELLS`` sub-cells, built by a Euclidean distance transform, else the
   tiles touched, taken as a band three tiles wide along a route of ``width + height`` cells.
@@ -45,10 +43,8 @@ GB = 1024 ** 3
 INTERPRETER_BYTES = 85 * MB  # python, numpy, scipy and soadwa imported
 PANDAS_BYTES = 40 * MB  # imported by the trial runner (closed-loop episodes, runs)
 NUMBA_BYTES = 60 * MB  # numba and llvmlite, imported by the first kernel
-PLANNING_KERNEL_CODE_BYTES = 60 * MB  # the A* / pruning / B-spline machine code loaded from the cache
-LOOP_KERNEL_CODE_BYTES = 45 * MB  # the closed-loop kernels (DWA step, move checks, sensing): 42 MB measured
-CURVATURE_KERNEL_CODE_BYTES = 100 * MB  # the curvature smoother's kernels with the clearance kernels they
-# call: 100 MB measured (a soadwa-profile plan on scenario1, against the reference)
+KERNEL_CODE_BYTES = 80 * MB  # every kernel's machine code, all loaded before a process plans or runs a
+# trial (accel.load_kernels): 70 MB measured with the warm-up problems' own arrays
 GRID_BYTES_PER_CELL = 18  # the map as read, the occupancy and its inflated copy (plan)
 WORLD_BYTES_PER_CELL = 8  # a trial's true and known maps, the view, the reachability labels
 ASTAR_KERNEL_BYTES_PER_CELL = 12  # g (int32 or float64 with diagonals), turns (int32), flags (uint8)
@@ -85,11 +81,10 @@ def _field_bytes(width: int, height: int, resolution: float, subdivision: int, c
 
 
 def estimate_parts(width: int, height: int, closed_loop: bool = False, field_subdivision: int = 20,
-                   resolution: float = 1.0, pruning: bool = True, curvature: bool = False) -> dict[str, int]:
+                   resolution: float = 1.0, pruning: bool = True) -> dict[str, int]:
     """The estimated peak memory of one trial on a `width` x `height` map of `resolution` metres
     a cell, by part (bytes; see the module docstring). `pruning`: the global method prunes (and
-    smooths) the A* path; `curvature`: with the curvature smoother (its kernels' code); `closed_loop`: an
-    episode follows."""
+    smooths) the A* path; `closed_loop`: an episode follows."""
     from soadwa_cli.accel import COMPILED_MIN_CELLS, PLANNING_MIN_CELLS, loop_compiled, use_compiled
 
     cells = int(width) * int(height)
@@ -97,9 +92,7 @@ def estimate_parts(width: int, height: int, closed_loop: bool = False, field_sub
     compiled_planning = use_compiled(cells, PLANNING_MIN_CELLS)
     parts = {"interpreter": INTERPRETER_BYTES + (PANDAS_BYTES if closed_loop else 0),
              "grids": cells * GRID_BYTES_PER_CELL}
-    code = PLANNING_KERNEL_CODE_BYTES if (compiled_astar or (pruning and compiled_planning)) else 0
-    if pruning and curvature and loop_compiled():  # numba available: the curvature smoother's kernels load
-        code += CURVATURE_KERNEL_CODE_BYTES
+    code = KERNEL_CODE_BYTES if loop_compiled() else 0  # all of them or none (accel.load_kernels)
     astar = cells * (ASTAR_KERNEL_BYTES_PER_CELL if compiled_astar else ASTAR_PYTHON_BYTES_PER_CELL)
     prune = 0
     if pruning and not compiled_planning:
@@ -107,8 +100,6 @@ def estimate_parts(width: int, height: int, closed_loop: bool = False, field_sub
     plan_phase = astar + prune
     loop_phase = kept = 0
     if closed_loop:
-        if loop_compiled():
-            code += LOOP_KERNEL_CODE_BYTES
         parts["grids"] += cells * WORLD_BYTES_PER_CELL
         geodesic = GEODESIC_KERNEL_BYTES_PER_CELL if use_compiled(cells, COMPILED_MIN_CELLS) else \
             GEODESIC_SCIPY_BYTES_PER_CELL
@@ -125,10 +116,10 @@ def estimate_parts(width: int, height: int, closed_loop: bool = False, field_sub
 
 
 def estimate_map_bytes(width: int, height: int, closed_loop: bool = False, field_subdivision: int = 20,
-                       resolution: float = 1.0, pruning: bool = True, curvature: bool = False) -> int:
+                       resolution: float = 1.0, pruning: bool = True) -> int:
     """Estimated peak memory (bytes) of one trial's process on a `width` x `height` map: the
     sum of :func:`estimate_parts`."""
-    return sum(estimate_parts(width, height, closed_loop, field_subdivision, resolution, pruning, curvature).values())
+    return sum(estimate_parts(width, height, closed_loop, field_subdivision, resolution, pruning).values())
 
 
 def machine_memory_bytes() -> int | None:
@@ -166,10 +157,9 @@ def memory_limit_bytes() -> int:
 
 def check_map_memory(width: int, height: int, *, closed_loop: bool = False, field_subdivision: int = 20,
                      workers: int = 1, where: str = "map", source: str | None = None, resolution: float = 1.0,
-                     pruning: bool = True, curvature: bool = False) -> None:
+                     pruning: bool = True) -> None:
     """Raise InputError when `workers` trials at once on this map would exceed the limit."""
-    need = estimate_map_bytes(width, height, closed_loop, field_subdivision, resolution, pruning,
-                              curvature) * max(1, int(workers))
+    need = estimate_map_bytes(width, height, closed_loop, field_subdivision, resolution, pruning) * max(1, int(workers))
     limit = memory_limit_bytes()
     if need > limit:
         per = f" for {int(workers)} workers at once" if workers > 1 else ""

@@ -111,19 +111,16 @@ def test_the_heuristic_is_math_hypot():
         assert exact.tolist() == [math.hypot(dx, int(y)) for y in dy]
 
 
-def test_astar_dispatches_on_map_size(monkeypatch):
+def test_astar_dispatch(monkeypatch):
+    """The kernel at every map size; the reference under SOADWA_REFERENCE=1 (or without numba)."""
     calls = []
     monkeypatch.setattr(astar_module, "astar_compiled", lambda *a, **k: calls.append("compiled") or astar_python(*a, **k))
     small = GridMap(np.zeros((30, 30), bool))
     astar(small, (0, 0), (29, 29))
-    assert calls == []  # below the threshold: the reference, no numba import
-    side = int(math.ceil(math.sqrt(accel.COMPILED_MIN_CELLS)))
-    big = GridMap(np.zeros((side, side), bool))
-    astar(big, (0, 0), (5, 5))
     assert calls == ["compiled"]
-    monkeypatch.setattr(accel, "numba_available", lambda: False)
-    astar(big, (0, 0), (5, 5))
-    assert calls == ["compiled"]  # without numba: the reference, silently
+    monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+    astar(small, (0, 0), (29, 29))
+    assert calls == ["compiled"]  # forced reference: silently the reference
 
 
 def test_large_map_compiled_equals_reference():

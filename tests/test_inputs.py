@@ -203,7 +203,7 @@ def test_maps_beyond_the_memory_limit_are_refused(tmp_path, monkeypatch):
          "goal": [9, 9]}]}))
     with pytest.raises(InputError, match="scenarios\\[0\\].map: a 5000 x 5000 map needs about"):
         load_config(path)
-    # one 30 x 30 trial's process fits (0.25 GB with the curvature smoother's kernels), two at once do not
+    # one 30 x 30 trial's process fits (about 0.2 GB with every kernel loaded), two at once do not
     monkeypatch.setenv("SOADWA_MAX_MEMORY_GB", "0.3")
     with pytest.raises(InputError, match="for 2 workers at once, more than the limit of 0.3 GB"):
         api.run_config("table3_ablation_astar", trials=1, workers=2, out=tmp_path / "res")

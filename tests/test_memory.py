@@ -123,9 +123,11 @@ def test_the_estimate_follows_the_code_path(monkeypatch):
     monkeypatch.delenv("SOADWA_REFERENCE")
     plain = memory.estimate_parts(300, 300, resolution=0.05, pruning=False)
     assert plain["planning"] == memory.estimate_parts(300, 300, resolution=0.05)["planning"]  # pruning kernels: small
+    monkeypatch.setenv("SOADWA_REFERENCE", "1")
     small_plain = memory.estimate_parts(100, 100, resolution=0.05, pruning=False)
     small = memory.estimate_parts(100, 100, resolution=0.05)
-    assert small["planning"] > small_plain["planning"]  # the numpy reference below PLANNING_MIN_CELLS
+    assert small["planning"] > small_plain["planning"]  # the numpy pruning reference
+    monkeypatch.delenv("SOADWA_REFERENCE")
     # nav2's warehouse map at 0.03 m and a 2000 x 2000 office at 0.05 m: tiled fields, under 1 GB
     for width, height, res in ((1006, 1674, 0.03), (2000, 2000, 0.05)):
         assert memory.estimate_map_bytes(width, height, closed_loop=True, resolution=res) < 1024 ** 3

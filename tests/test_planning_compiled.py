@@ -123,29 +123,20 @@ def test_compiled_bspline_equals_the_reference():
     assert failed >= 10  # the failure branches are compared too
 
 
-def test_planning_dispatches_on_map_size(monkeypatch):
+def test_planning_dispatch(monkeypatch):
+    """The kernels at every map size; the references under SOADWA_REFERENCE=1 (or without numba)."""
     calls = []
     monkeypatch.setattr(pruning, "compiled_keep", lambda *a: calls.append("prune") or np.array([0, 1]))
     monkeypatch.setattr(bspline, "smooth_path_compiled", lambda *a: calls.append("smooth"))
-    pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
     small = GridMap(np.zeros((30, 30), bool))
     pruning.prune_path(small, pts, 0.3)
     bspline.smooth_path(small, pts, 0.3)
-    assert calls == []  # below the threshold: the references, no numba import
-    side = int(math.ceil(math.sqrt(accel.PLANNING_MIN_CELLS)))
-    assert side * side < accel.COMPILED_MIN_CELLS  # pruning and smoothing switch earlier than A*
-    below = GridMap(np.zeros((side - 1, side - 1), bool))
-    pruning.prune_path(below, pts, 0.3)
-    bspline.smooth_path(below, pts, 0.3)
-    assert calls == []
-    big = GridMap(np.zeros((side, side), bool))
-    pruning.prune_path(big, pts, 0.3)
-    bspline.smooth_path(big, pts, 0.3)
     assert calls == ["prune", "smooth"]
-    monkeypatch.setattr(accel, "numba_available", lambda: False)
-    pruning.prune_path(big, pts, 0.3)
-    bspline.smooth_path(big, pts, 0.3)
-    assert calls == ["prune", "smooth"]  # without numba: the references, silently
+    monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+    pruning.prune_path(small, pts, 0.3)
+    bspline.smooth_path(small, pts, 0.3)
+    assert calls == ["prune", "smooth"]  # forced reference: silently the references
 
 
 def test_large_map_kernels_equal_the_references():

@@ -377,11 +377,8 @@ def check_scenario_memory(cfg: "ExperimentConfig", sc: "ScenarioConfig", width: 
     """Refuse a map too large for the memory limit (see :mod:`soadwa_cli.memory`)."""
     from soadwa_cli.memory import check_map_memory
 
-    specs = [cfg.algorithm(a) for a in cfg.scenario_algorithms(sc)]
-    closed = any(s.closed_loop for s in specs)
-    curvature = any(algorithm_settings(cfg, s)[0].smoothing == "curvature" for s in specs)
+    closed = any(cfg.algorithm(a).closed_loop for a in cfg.scenario_algorithms(sc))
     check_map_memory(width, height, closed_loop=closed, field_subdivision=cfg.simulation.field_subdivision,
-                     curvature=curvature,
                      workers=workers, where=f"{where}.map", source=cfg.source,
                      resolution=sc.map.cell_size if resolution is None else resolution)
 

@@ -13,8 +13,8 @@ compiled kernel computes).
 :func:`astar_python` is that reference. :func:`astar_compiled` runs the same search in a numba
 kernel (:mod:`soadwa_cli.global_planning.astar_kernel`) and returns the same
 result: the same path, cost and expansion count (tested on hundreds of random grids).
-:func:`astar` picks the kernel on maps of at least ``accel.COMPILED_MIN_CELLS`` cells when numba
-is installed, and the reference otherwise.
+:func:`astar` runs the kernel, and the reference under ``SOADWA_REFERENCE=1`` (see
+:mod:`soadwa_cli.accel`).
 """
 
 from __future__ import annotations
@@ -59,8 +59,8 @@ def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
           blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
     """Shortest grid path from `start` to `goal` (see :func:`astar_python`).
 
-    The compiled kernel runs on maps of at least ``COMPILED_MIN_CELLS`` cells when numba is
-    installed; it gives the same result as the reference, only faster.
+    The compiled kernel runs unless ``SOADWA_REFERENCE=1``; it gives the same result as the
+    reference, only faster.
     """
     if use_compiled(grid.width * grid.height) and max(grid.width, grid.height) < 32768:
         return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight)

@@ -280,8 +280,7 @@ def smooth_path(grid: GridMap, key_points: np.ndarray, radius: float, step: floa
     hugs a corner only as tightly as the obstacles force it to, which keeps its curvature as low as
     the clearance allows. `max_insertions` defaults to max(60, 6 x key points).
 
-    On maps of at least ``accel.PLANNING_MIN_CELLS`` cells with numba installed the loop runs in
-    a kernel (:func:`smooth_path_compiled`: the same result float for float, tested); otherwise
+    The loop runs in a kernel (unless ``SOADWA_REFERENCE=1``) (:func:`smooth_path_compiled`: the same result float for float, tested); otherwise
     in numpy (:func:`smooth_path_python`).
     """
     if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):

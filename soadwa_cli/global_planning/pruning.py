@@ -80,8 +80,7 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     subsequence of the path nodes whose consecutive nodes see each other. It removes every node
     the two passes remove, and no further reconnection can shorten it.
 
-    On maps of at least ``accel.PLANNING_MIN_CELLS`` cells with numba installed, the kernels of
-    :func:`compiled_keep` answer (the same key points, tested); otherwise :func:`prune_path_python`.
+    The kernels of :func:`compiled_keep` answer (unless ``SOADWA_REFERENCE=1``) (the same key points, tested); otherwise :func:`prune_path_python`.
     """
     if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         if method not in PRUNING_METHODS:

@@ -90,8 +90,7 @@ def geodesic_to_goal(grid: GridMap, goal_cell: tuple[int, int]) -> np.ndarray:
     """Shortest 8-connected distance (m) from every cell to the goal on `grid` (inf if cut off).
 
     Diagonal steps cost sqrt(2) and need both orthogonal neighbours free (no corner cutting).
-    On maps of at least ``accel.COMPILED_MIN_CELLS`` cells with numba installed, a grid Dijkstra
-    kernel gives bit-identical distances without storing the graph (the sparse graph of the
+    A grid Dijkstra kernel (the reference under ``SOADWA_REFERENCE=1``) gives bit-identical distances without storing the graph (the sparse graph of the
     reference takes about 200 bytes a cell at its peak: 0.8 GB at 2000 x 2000).
     """
     h, w = grid.occupancy.shape
