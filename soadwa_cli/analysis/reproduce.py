@@ -206,9 +206,10 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                                          "with other settings (trials, quick or the configs differ)", resume, say)
         own = executor is None
         pool = make_executor(workers) if own else executor
-        # An experiment's statistics, the views its claims read, and its figures are made on one
-        # thread of this process while the workers run the next experiment's trials (they would
-        # idle otherwise); an experiment counts as finished, for --resume, once they are written.
+        # An experiment's statistics and the views its claims read are made on one thread of this
+        # process, and its figures by a worker, while the workers run the next experiment's trials
+        # (they would idle otherwise); an experiment counts as finished, for --resume, once they
+        # are written.
         finisher = ThreadPoolExecutor(max_workers=1, thread_name_prefix="soadwa-figures")
         pending: dict = {}
         claim_views: dict = {}  # name -> future of claims.method_views of its trials
@@ -225,7 +226,12 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             except BaseException as exc:
                 views.set_exception(exc)
                 raise
-            return [p.relative_to(folder).as_posix() for p in plot_results(folder)] if figures else []
+            if not figures:
+                return []
+            # Drawn by a worker of our own pool between trials, not on this process's cores beside
+            # the two workers (a cluster's workers may not see this folder: then here).
+            drawn = pool.submit(plot_results, folder).result() if own else plot_results(folder)
+            return [p.relative_to(folder).as_posix() for p in drawn]
 
         def record(wait: bool, skip_failed: bool = False) -> None:
             """Mark the experiments whose figures are drawn as finished (all of them with `wait`); a
