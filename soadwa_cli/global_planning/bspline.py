@@ -335,17 +335,24 @@ def smooth_path_python(grid: GridMap, key_points: np.ndarray, radius: float, ste
 _REASONS = ("", "insertion budget spent", "too few key points", "every corner fully hugged")
 
 
+def span_basis_table(m: int) -> np.ndarray:
+    """Every span type's basis at `m` samples, as the kernels take them: row ``left * 8 + right``
+    holds :func:`span_basis` (left, right, w) for w = 0, 1/m, ..., (m-1)/m."""
+    bases = np.zeros((64, m, 4))
+    w = np.arange(m) / m
+    for left in range(DEGREE + 1):
+        for right in range(1, DEGREE + 2):
+            bases[left * 8 + right] = span_basis(left, right, w)
+    return bases
+
+
 def smooth_path_compiled(grid: GridMap, keys: np.ndarray, radius: float, step: float, insert_fraction: float,
                          shrink: float, budget: int) -> SmoothingResult:
     """:func:`smooth_path` in the numba kernel :func:`soadwa_cli.global_planning.bspline_kernel.smooth_bspline`: the same
     control points, curve, insertions and clearance (`keys` already has at least 4 points; raises
     ImportError without numba)."""
     m = samples_per_span(step)
-    bases = np.zeros((64, m, 4))
-    w = np.arange(m) / m
-    for left in range(DEGREE + 1):
-        for right in range(1, DEGREE + 2):
-            bases[left * 8 + right] = span_basis(left, right, w)
+    bases = span_basis_table(m)
     from soadwa_cli.global_planning.bspline_kernel import smooth_bspline
 
     status, P, insertions, lowest, reason = smooth_bspline(

@@ -85,6 +85,7 @@ from soadwa_cli.global_planning.bspline import (
     evaluate,
     samples_per_span,
     span_basis,
+    span_basis_table,
     span_types,
 )
 from soadwa_cli.grids.grid import GridMap
@@ -212,11 +213,7 @@ def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: f
     """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels
     (:func:`curvature_kernel.curve`, :func:`curvature_kernel.curve_clearance`): the same floats."""
     m = samples_per_span(step)
-    bases = np.zeros((64, m, 4))
-    w = np.arange(m) / m
-    for left in range(DEGREE + 1):
-        for right in range(1, DEGREE + 2):
-            bases[left * 8 + right] = span_basis(left, right, w)
+    bases = span_basis_table(m)
     P = np.ascontiguousarray(P, dtype=float)
     curve = kernel.curve(P, bases, m)
     clear = kernel.curve_clearance(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height,
