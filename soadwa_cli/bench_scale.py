@@ -99,16 +99,11 @@ def _warm_kernels() -> str:
 
 
 def _warm_planning(pruning: str, smoothing: str) -> None:
-    """Load the pruning and smoothing kernels of one profile before timing: one plan on a map of
-    accel.PLANNING_MIN_CELLS cells (the plain A* is timed warm too)."""
+    """Load every kernel before timing (the plain A* is timed warm too); `pruning` and `smoothing`
+    name the profile timed, whose kernels are among them."""
     from soadwa_cli import accel
-    from soadwa_cli.global_planning import plan_global
-    from soadwa_cli.grids.grid import GridMap
 
-    n = int(np.ceil(np.sqrt(accel.PLANNING_MIN_CELLS)))
-    occ = np.zeros((n, n), bool)
-    occ[n // 3, : 2 * n // 3] = True  # one wall, so that the plan turns
-    plan_global(GridMap(occ), (0, 0), (n - 1, n - 1), "improved_astar", pruning=pruning, smoothing=smoothing)
+    accel.load_kernels()
 
 
 # ----------------------------------------------------------------------------- cases (subprocess side)
