@@ -202,7 +202,8 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     `algorithm` may be one the config defines). With `map_file`, `start` and `goal`: a static
     known scenario on that map, with the settings of the defaults, then `config`'s sections (if
     given), then `sets`, then `robot_radius` (see :mod:`soadwa_cli.experiments.single`). With
-    `plot`, the episode is drawn into that PNG.
+    `plot`, the episode is drawn into that PNG. ``status`` is the outcome (reached, collision,
+    stuck, timeout), as ``status`` is the plan's in :func:`plan_once`.
     """
     from soadwa_cli.experiments.config import ExperimentConfig, load_config, validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
@@ -259,7 +260,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     traj = art.get("trajectory")
     out = {
         "algorithm": algorithm, "scenario": cfg.scenarios[index].name, "trial": trial, "seed": row["seed"],
-        "outcome": row["outcome"], "success": bool(row["success"]), "failure_reason": row.get("failure_reason", ""),
+        "status": row["outcome"], "outcome": row["outcome"], "success": bool(row["success"]), "failure_reason": row.get("failure_reason", ""),
         "start": [row["start_x"], row["start_y"]], "goal": [row["goal_x"], row["goal_y"]],
         "metrics": {k: row.get(k) for k in ("path_points", "turning_points", "nonsmooth_turning_points",
                                             "total_turning_angle_deg", "path_length_m", "planning_time_s",

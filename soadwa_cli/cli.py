@@ -1,6 +1,7 @@
 """The `soadwa` command line: a thin layer over :mod:`soadwa_cli.api`.
 
-Exit status: 0 success; 1 a valid request with a negative result (`plan`: no path), or a worker
+Exit status: 0 success; 1 a valid request with a negative result (`plan`: any status but
+"found"; `simulate`: any outcome but "reached"; the --json result is printed first), or a worker
 process that died; 2 bad input (one line on stderr naming the file, key or cell; nothing
 written); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kept for
 ``--resume``).
@@ -293,7 +294,8 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
          threshold: Optional[float] = typer.Option(None, help=THRESHOLD_HELP),
          plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print the result as JSON.")):
-    """Plan one global path on a map and print its metrics (exit status 1 when there is no path)."""
+    """Plan one global path on a map and print its metrics (exit status 1 unless a path is found:
+    no_path, curvature_unmet, ...)."""
     api = _api()
     _compiled()
     result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
@@ -331,7 +333,8 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
              threshold: Optional[float] = typer.Option(None, help="With --map: " + THRESHOLD_HELP),
              plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
              as_json: bool = typer.Option(False, "--json", help="Print the outcome and trajectory as JSON.")):
-    """Run one closed-loop episode and print its outcome and metrics."""
+    """Run one closed-loop episode and print its outcome and metrics (exit status 1 unless the goal
+    is reached)."""
     if (config is None) == (map is None):
         raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
     if settings is not None and map is None:
@@ -347,13 +350,15 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
         _console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if as_json:
         _print_json(result)
-        return
-    out = _console(False)
-    out.print(f"{result['algorithm']} on {result['scenario']}, trial {result['trial']}: "
-              f"{result['outcome']} {result['failure_reason'] or ''}".rstrip(), markup=False)
-    for k, v in result["metrics"].items():
-        if v is not None:
-            out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
+    else:
+        out = _console(False)
+        out.print(f"{result['algorithm']} on {result['scenario']}, trial {result['trial']}: "
+                  f"{result['outcome']} {result['failure_reason'] or ''}".rstrip(), markup=False)
+        for k, v in result["metrics"].items():
+            if v is not None:
+                out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
+    if result["outcome"] != "reached":  # collision, stuck, timeout: a valid request, a negative outcome
+        raise typer.Exit(1)
 
 
 @app.command()

@@ -249,3 +249,35 @@ def test_run_trials_zero_exits_2(cli_runs):
 def test_run_negative_seed_exits_2(cli_runs):
     cwd, result = cli_runs["seed_negative"]
     _check_one_line_error(cwd, result, ["seed"])
+
+
+# ----------------------------------------------------------------------------- exit status of each plan status
+
+# a one-cell corridor turning 90 degrees every two cells: no curve of radius 2 m fits in it
+ZIGZAG_MAP = ("###########\n#######...#\n#######.###\n#####...###\n#####.#####\n###...#####\n###.#######\n"
+              "#...#######\n###########\n")
+PLAN_STATUS_CASES = {
+    "found": (OPEN_MAP, ["--start", "0,0", "--goal", "3,2"], (0, 0), (3, 2)),
+    "no_path": (WALL_MAP, ["--start", "0,0", "--goal", "3,2"], (0, 0), (3, 2)),
+    "curvature_unmet": (ZIGZAG_MAP, ["--start", "1,1", "--goal", "9,7", "--smoothing", "curvature", "--pruning",
+                                     "shortest", "--robot-radius", "0.2", "--set", "metrics.min_turning_radius_m=2"],
+                        (1, 1), (9, 7)),
+}
+
+
+@pytest.mark.parametrize("status", list(PLAN_STATUS_CASES))
+def test_plan_exit_status_of_each_status(tmp_path, status):
+    """0 only for a path found; no_path and curvature_unmet are valid requests with a negative
+    result: exit 1, the JSON (with its status, start and goal) printed first."""
+    from cli_in_process import main_in_process
+
+    map_text, args, start, goal = PLAN_STATUS_CASES[status]
+    (tmp_path / "m.txt").write_text(map_text)
+    rc, out, err = main_in_process(["plan", "--map", str(tmp_path / "m.txt"), *args, "--json"])
+    data = json.loads(out)
+    assert data["status"] == status
+    assert rc == (0 if status == "found" else 1), err
+    assert data["start"] == list(start) and data["goal"] == list(goal)
+    assert (data["metrics"] is None) is (status != "found")
+    rc_text, out_text, _ = main_in_process(["plan", "--map", str(tmp_path / "m.txt"), *args])
+    assert rc_text == rc and f"status: {status}" in out_text

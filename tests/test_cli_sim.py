@@ -153,3 +153,45 @@ def test_an_internal_error_is_one_line_and_exit_3(monkeypatch, capsys):
     monkeypatch.setenv("SOADWA_DEBUG", "1")
     with pytest.raises(NameError):
         cli.main(["bench", "--scale", "--json"])
+
+
+# ----------------------------------------------------------------------------- exit status of each outcome
+
+PEDESTRIAN = "scenarios[0].pedestrians=[{a: [11, 1], b: [0, 1], speed: 3.0, mode: once, sync: false, radius: 0.5}]"
+OUTCOME_CASES = {
+    # an open 12 x 3 map, from (0, 1) to (11, 1): 14 s of driving
+    "reached": [],
+    "timeout": ["--set", "simulation.max_time_s=1"],
+    # less than 5 m in any 1 s is no progress
+    "stuck": ["--set", "simulation.stuck_time_s=1", "--set", "simulation.stuck_progress_m=5"],
+    # a pedestrian running at the robot along its row, faster than it can turn away
+    "collision": ["--set", PEDESTRIAN, "--set", "scenarios[0].kind=dynamic_unknown"],
+}
+
+
+@pytest.fixture(scope="module")
+def open_map(tmp_path_factory):
+    import numpy as np
+
+    from soadwa_cli.grids.formats import save_map
+    from soadwa_cli.grids.grid import GridMap
+
+    path = tmp_path_factory.mktemp("open") / "open.txt"
+    save_map(GridMap(np.zeros((3, 12), bool)), path)
+    return path
+
+
+@pytest.mark.parametrize("outcome", list(OUTCOME_CASES))
+def test_simulate_exit_status_of_each_outcome(open_map, outcome):
+    """0 only when the goal is reached; 1 for collision / stuck / timeout, with the JSON printed first."""
+    from cli_in_process import main_in_process
+
+    args = ["simulate", "--map", str(open_map), "--start", "0,1", "--goal", "11,1", *OUTCOME_CASES[outcome]]
+    rc, out, err = main_in_process(args + ["--json"])
+    data = json.loads(out)
+    assert data["outcome"] == outcome and data["status"] == outcome, (data["outcome"], data["failure_reason"])
+    assert data["success"] is (outcome == "reached")
+    assert rc == (0 if outcome == "reached" else 1), err
+    rc_text, out_text, _ = main_in_process(args)
+    assert rc_text == rc
+    assert out_text.splitlines()[0].startswith(f"soa_dwa on open, trial 0: {outcome}")
