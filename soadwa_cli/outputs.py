@@ -8,6 +8,11 @@ Rules (README "Output folders"):
   says ``"tool": "soadwa"``). Anything else (a folder holding other files, a file, a symbolic
   link, the current folder or one that contains it, a path that cannot be written) is refused
   before any trial runs, and nothing is touched.
+* A target that already holds finished results (a run's, a sweep's, a reproduction's) is refused
+  before any trial runs, so that no finished run is replaced by accident: ``force`` replaces it,
+  and ``resume`` continues an interrupted run to it (its staging folder holds the checkpoint).
+  Folders nested in a staging folder (a sweep's points, a reproduction's experiments) are their
+  caller's, which passed this check.
 * A results folder is replaced only when every file in it is one soadwa wrote: those the manifest
   lists, and those that ``soadwa stats`` and ``soadwa plot`` add. With ``force``, a results folder
   holding other files is replaced too, and those files are carried over into the new folder
@@ -470,15 +475,19 @@ class ResultsFolder:
     ``resume``: the interrupted run's one, if there is one). Write the results into ``rf.stage``
     and call ``rf.commit()``. Leaving the block by an exception keeps the staging folder when it
     holds a checkpoint (for ``--resume``), except after bad input.
+
+    With `keep_finished` (default: for a locked, top-level target), a target holding finished
+    results is refused unless `force`, or `resume` with an interrupted run's staging folder.
     """
 
     def __init__(self, target: str | Path, *, force: bool = False, resume: bool = False, label: str = "--out",
-                 lock: bool = True, notify: Callable[[str], None] | None = None):
+                 lock: bool = True, notify: Callable[[str], None] | None = None, keep_finished: bool | None = None):
         self.target = Path(target)
         self.force = force
         self.resume = resume
         self.label = label
         self.lock_needed = lock
+        self.keep_finished = lock if keep_finished is None else keep_finished
         self.notify = notify or (lambda message: None)
         self.stage = staging_path(self.target)
         self.resumed = False  # True when an interrupted run's staging folder was reopened
@@ -495,11 +504,13 @@ class ResultsFolder:
     def __enter__(self) -> "ResultsFolder":
         where = f"{self.label} {self.target}"
         check_target(self.target, self.force, self.label)
+        self._check_finished()
         try:
             self._make_parents()
             if self.lock_needed:
                 self._lock = FolderLock(lock_path(self.target), where)
                 self._lock.acquire()
+            self._check_finished()  # again under the lock, before any stale checkpoint is discarded
             self._clean_stale()
             check_target(self.target, self.force, self.label)  # again, now that we hold the lock
             self._open_stage(where)
@@ -508,6 +519,21 @@ class ResultsFolder:
             self._remove_created_parents()
             raise
         return self
+
+    def _check_finished(self) -> None:
+        """Refuse a target that holds finished results (see the class docstring)."""
+        if not self.keep_finished or self.force or folder_state(self.target).kind != "results":
+            return
+        where = f"{self.label} {self.target}"
+        interrupted = self.stage.is_dir() and not self.stage.is_symlink() and read_owner(self.stage) is not None
+        if self.resume and interrupted:
+            return
+        if self.resume:
+            raise InputError(f"{where}: holds finished results and no interrupted run to resume; nothing was "
+                             f"changed; use --force to replace them, or give another {self.label}")
+        also = " (an interrupted run to it can be continued with --resume)" if interrupted else ""
+        raise InputError(f"{where}: already holds finished results{also}; nothing was changed; use --force to "
+                         f"replace them, --resume to continue an interrupted run, or give another {self.label}")
 
     def _make_parents(self) -> None:
         missing = [p for p in [self.target.parent, *self.target.parent.parents] if not p.exists()]

@@ -120,7 +120,11 @@ def test_a_results_folder_is_replaced_and_force_keeps_foreign_files(tmp_path, ti
     api.stats_files(out)  # files soadwa adds later are soadwa's too
     (out / "figures").mkdir()
     (out / "figures" / "box_s1.png").write_bytes(b"png")
-    api.run_config(tiny, workers=1, seed=5, out=out)  # replaced without --force
+    before = _tree(out)
+    with pytest.raises(InputError, match="already holds finished results; .*use --force to replace them, --resume"):
+        api.run_config(tiny, workers=1, seed=5, out=out)  # never replaced by accident
+    assert _tree(out) == before
+    api.run_config(tiny, workers=1, seed=5, out=out, force=True)
     assert json.loads((out / "manifest.json").read_text())["base_seed"] == 5
     assert not (out / "stats_anova.csv").exists() and not (out / "figures").exists()
 
@@ -161,11 +165,11 @@ def test_stale_staging_folders_of_dead_runs_are_removed(tmp_path, tiny):
     api.run_config(tiny, workers=1, out=tmp_path / "copy")
     (tmp_path / "copy").rename(old)
     (old / "user.txt").write_text("keep me")
-    with pytest.raises(InputError, match=r"holds files soadwa did not write \(user.txt\)"):
-        api.run_config(tiny, workers=1, out=out)  # user.txt is carried back into res first
+    with pytest.raises(InputError, match="already holds finished results"):
+        api.run_config(tiny, workers=1, out=out)  # refused before any stale folder is touched
+    assert (stage / "trials.csv").read_text() == "half" and (old / "user.txt").is_file()
+    api.run_config(tiny, workers=1, out=out, force=True)  # user.txt is carried back into res first
     assert not stage.exists() and not old.exists()
-    assert (out / "user.txt").read_text() == "keep me"
-    api.run_config(tiny, workers=1, out=out, force=True)
     assert (out / "user.txt").read_text() == "keep me"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res", "tiny.yaml"]
 
@@ -198,8 +202,9 @@ def test_a_second_run_to_a_locked_folder_is_refused_at_once(tmp_path, tiny, soad
 
 
 def test_concurrent_runs_to_one_folder(tmp_path, tiny, soadwa_exe, cli_env):
-    """Runs started together: each ends with 0 or with the one-line lock refusal; the folder
-    holds one complete run; no staging folder or lock file is left."""
+    """Runs started together: each ends with 0, with the one-line lock refusal, or (started once
+    the other finished) with the refusal of a folder holding finished results; the folder holds
+    one complete run; no staging folder or lock file is left."""
     procs = [subprocess.Popen([str(soadwa_exe), "run", str(tiny), "--workers", "1", "--seed", str(i), "--out", "res"],
                               cwd=tmp_path, env=cli_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for i in range(2)]
@@ -207,7 +212,8 @@ def test_concurrent_runs_to_one_folder(tmp_path, tiny, soadwa_exe, cli_env):
     assert any(rc == 0 for rc, _, _ in results)
     for rc, _, err in results:
         assert "Traceback" not in err
-        assert rc == 0 or (rc == 2 and "in use by another soadwa run" in err), err
+        assert rc == 0 or (rc == 2 and ("in use by another soadwa run" in err
+                                        or "already holds finished results" in err)), err
     manifest = json.loads((tmp_path / "res" / "manifest.json").read_text())
     assert set(manifest["files"]) == owned_files(tmp_path / "res")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res", "tiny.yaml"]
@@ -275,3 +281,66 @@ def test_a_manifest_cannot_make_soadwa_delete_files_outside_its_folder(tmp_path,
     api.run_config(tiny, workers=1, out=out, force=True)
     assert victim.read_text() == "keep" and (elsewhere / "x.png").read_bytes() == b"mine"
     assert (out / "figures").is_symlink()  # carried over, as a link
+
+
+# ----------------------------------------------------------------------------- never over finished results
+
+@pytest.fixture
+def count_trials(monkeypatch) -> list:
+    """The trials actually run in this process (runner.run_trial wrapped; workers=1 runs them here)."""
+    from soadwa_cli.experiments import runner
+
+    calls = []
+    original = runner.run_trial
+
+    def counting(cfg, key, *args, **kwargs):
+        calls.append((cfg.name, key.scenario_index, key.trial))
+        return original(cfg, key, *args, **kwargs)
+
+    monkeypatch.setattr(runner, "run_trial", counting)
+    return calls
+
+
+def _commands(tiny: Path, out: Path) -> dict[str, list[str]]:
+    """run, ablate, sweep and reproduce to `out`, each with one worker."""
+    common = ["--workers", "1", "--out", str(out)]
+    return {"run": ["run", str(tiny), *common], "ablate": ["ablate", "astar", "--trials", "1", *common],
+            "sweep": ["sweep", str(tiny), "--grid", "global_planner.connectivity=4,8", "--no-figures", *common],
+            "reproduce": ["reproduce", "--trials", "1", *common]}
+
+
+def test_no_command_replaces_finished_results_by_accident(tmp_path, tiny, count_trials):
+    """run, ablate, sweep and reproduce to a folder holding a finished run: exit 2, one line naming
+    --force and --resume, no trial run, nothing changed; --resume with nothing to resume is
+    refused too; --force replaces it."""
+    out = tmp_path / "res"
+    rc, _, err = _main(["run", str(tiny), "--workers", "1", "--out", str(out)])
+    assert rc == 0, err
+    assert len(count_trials) == 1
+    count_trials.clear()
+    before = _tree(tmp_path)
+    for name, args in _commands(tiny, out).items():
+        for extra, needle in (([], "already holds finished results"), (["--resume"], "no interrupted run to resume")):
+            rc, stdout, err = _main(args + extra)
+            lines = err.strip().splitlines()
+            assert rc == 2 and stdout == "", (name, extra, err)
+            assert lines[-1].startswith(f"error: --out {out}: ") and needle in lines[-1], (name, extra, err)
+            assert "--force" in lines[-1] and ("--resume" in lines[-1] or extra), lines[-1]
+            assert not any(line.startswith("error") for line in lines[:-1]), err
+            assert count_trials == [], (name, extra)
+            assert _tree(tmp_path) == before, (name, extra)
+    rc, _, err = _main(["run", str(tiny), "--workers", "1", "--seed", "9", "--out", str(out), "--force"])
+    assert rc == 0, err
+    assert len(count_trials) == 1 and json.loads((out / "manifest.json").read_text())["base_seed"] == 9
+
+
+def test_force_on_a_folder_that_is_not_soadwa_s_is_refused_before_any_trial(tmp_path, tiny, count_trials):
+    precious = tmp_path / "precious"
+    precious.mkdir()
+    (precious / "thesis.tex").write_text("years of work")
+    before = _tree(tmp_path)
+    for name, args in _commands(tiny, precious).items():
+        rc, _, err = _main(args + ["--force"])
+        assert rc == 2 and "not a soadwa results folder" in err and "thesis.tex" in err, (name, err)
+        assert count_trials == [], name
+        assert _tree(tmp_path) == before, name

@@ -173,7 +173,7 @@ def test_sweep_cli(config, run_cli, tmp_path):
     assert summary["status"] == "ok" and summary["rows"] == 2 * 2 * 2 and len(summary["points"]) == 2
     assert summary["points"][1]["values"] == {"global_planner.connectivity": 8}
     assert not (tmp_path / "cli" / "figures").exists()
-    # a second sweep to the same folder replaces it; a foreign file in it is refused
+    # a second sweep to the same folder is refused (it holds finished results); a foreign file in it is named
     (tmp_path / "cli" / "notes.txt").write_text("mine")
     rc, out, err = run_cli("sweep", config, "--grid", "global_planner.connectivity=4,8", "--trials", "1",
                            "--out", tmp_path / "cli")

@@ -366,7 +366,7 @@ def compare_runs(paths: Sequence[str | Path], reference: str | None = None, alph
         from soadwa_cli.analysis.reporting import write_manifest
         from soadwa_cli.outputs import ResultsFolder
 
-        with ResultsFolder(out) as rf:
+        with ResultsFolder(out, keep_finished=False) as rf:  # a comparison is rewritten, not a run
             atomic_write_csv(rf.stage / "stats_runs.csv", pairwise)
             atomic_write_csv(rf.stage / "stats_runs_success.csv", success)
             write_manifest(rf.stage, {"tool": "soadwa", "kind": "comparison", "version": __version__,

@@ -19,8 +19,8 @@ from soadwa_cli.outputs import ResultsFolder
 
 
 def checkpoint_description(cfg: ExperimentConfig) -> dict:
-    """What a refused --resume names: the values most likely to differ."""
-    return {"config": cfg.name, "trials": cfg.trials, "seed": cfg.base_seed}
+    """What a refused --resume names: the values most likely to differ (the --set changes too)."""
+    return {"config": cfg.name, "trials": cfg.trials, "seed": cfg.base_seed, "sets": list(cfg.sets)}
 
 
 def resume_record(cp: Checkpoint) -> dict:
