@@ -48,8 +48,10 @@ def _api():
 TRIALS_HELP = "Trials per scenario (overrides the config)."
 WORKERS_HELP = "Worker processes (default: all cores); the results are the same for any number."
 SEED_HELP = "Base seed (overrides the config)."
-OUT_HELP = "Results folder (default: results/<config name>). Must be missing, empty or a soadwa results folder."
-FORCE_HELP = "Also replace a results folder that holds files soadwa did not write; those files are kept."
+OUT_HELP = ("Results folder (default: results/<config name>). Must be missing or empty; one holding finished "
+            "results is replaced only with --force.")
+FORCE_HELP = ("Replace a results folder that holds finished results, even one with files soadwa did not write "
+              "(those files are kept).")
 RESUME_HELP = "Continue an interrupted run to the same folder from its checkpoint (same config, trials, seed)."
 JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr)."
 SET_HELP = ("Change one config key, as in the YAML (repeatable): --set dwa.weights.heading=2, "
@@ -230,7 +232,8 @@ def sweep(config: str = typer.Argument(..., help="A config file, or the name of 
                                                                       "same seeds at every point, for paired "
                                                                       "comparisons)."),
           out: Optional[Path] = typer.Option(None, help="Sweep folder (default: results/<config name>-sweep). Must be "
-                                                        "missing, empty or a soadwa results folder."),
+                                                        "missing or empty; a finished one is replaced only "
+                                                        "with --force."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           resume: bool = typer.Option(False, "--resume", help="Continue an interrupted sweep: skip the finished "
                                                               "points, resume the unfinished one."),
@@ -456,8 +459,9 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
 def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
               workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
               quick: bool = typer.Option(False, "--quick", help="A small run for CI (3 trials per scenario)."),
-              out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing, empty or a "
-                                                                         "previous reproduction)."),
+              out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing or empty; a "
+                                                                         "finished reproduction is replaced only "
+                                                                         "with --force)."),
               force: bool = typer.Option(False, "--force", help=FORCE_HELP),
               resume: bool = typer.Option(False, "--resume", help="Continue an interrupted reproduction: skip the "
                                                                   "finished experiments, resume the unfinished one."),

@@ -182,13 +182,17 @@ def test_no_leftover_partial_folders(runs, module_tmp: Path):
 
 
 def test_rerun_replaces_results(config_path: Path, tmp_path: Path):
-    """A results folder is replaced by the next run to it; one holding a file soadwa did not
-    write is refused, and with force replaced while that file is kept."""
+    """A results folder is replaced by the next run to it only with force (never by accident);
+    one holding a file soadwa did not write is refused, and with force replaced while that file
+    is kept."""
     from soadwa_cli.errors import InputError
 
     out = tmp_path / "again"
     api.run_config(config_path, workers=1, trials=1, out=out)
-    run, folder = api.run_config(config_path, workers=1, trials=2, out=out)
+    with pytest.raises(InputError, match="already holds finished results"):
+        api.run_config(config_path, workers=1, trials=2, out=out)
+    assert len(pd.read_csv(out / "trials.csv")) == 1 * 2 * 3  # untouched
+    run, folder = api.run_config(config_path, workers=1, trials=2, out=out, force=True)
     assert folder == out and len(pd.read_csv(out / "trials.csv")) == 2 * 2 * 3
     (out / "notes.txt").write_text("mine")
     with pytest.raises(InputError, match="notes.txt"):
