@@ -69,6 +69,40 @@ def parse_cell(text: str, option: str) -> tuple[int, int]:
     return (x, y)
 
 
+def parse_point(text: str, option: str) -> tuple[float, float]:
+    """X,Y as two finite numbers (metres, for ``--frame map``)."""
+    import math
+
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"{option}: expected X,Y (two numbers, metres), got {short(text)}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"{option}: expected X,Y (two finite numbers, metres), got {short(text)}")
+    return (x, y)
+
+
+def parse_endpoint(text: str, option: str, frame: str = "cells") -> tuple:
+    """--start / --goal: cells X,Y, or with ``frame="map"`` metres X,Y in the map's frame."""
+    from soadwa_cli.experiments.config import FRAMES
+    from soadwa_cli.experiments.single import check_option
+
+    check_option(frame, "--frame", FRAMES)
+    return parse_point(text, option) if frame == "map" else parse_cell(text, option)
+
+
+def endpoints_json(origin, resolution: float, start, goal) -> dict:
+    """``start_cell``, ``start_m``, ``goal_cell``, ``goal_m``: each end as its cell and as that
+    cell's centre in metres in the map's frame (`origin`: cell (0, 0)'s centre; as
+    GridMap.cell_to_world)."""
+    out = {}
+    for label, cell in (("start", start), ("goal", goal)):
+        x, y = float(origin[0]) + cell[0] * resolution, float(origin[1]) + cell[1] * resolution
+        out[f"{label}_cell"] = [int(cell[0]), int(cell[1])]
+        out[f"{label}_m"] = [round(x, 6), round(y, 6)]
+    return out
+
+
 def check_number(value: float, option: str, low: float, high: float, low_open: bool = False) -> float:
     """A finite number in [low, high] (or (low, high] with `low_open`), else InputError."""
     import math
@@ -81,13 +115,18 @@ def check_number(value: float, option: str, low: float, high: float, low_open: b
     return float(value)
 
 
-def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algorithm: str = "improved_astar",
-              connectivity: int | None = None, robot_radius: float | None = None, resolution: float | None = None,
-              thresholds: MetricThresholds | None = None, *, config: str | Path | None = None,
-              sets: Sequence[str] = (), pruning: str | None = None, smoothing: str | None = None,
-              profile: str | None = None, unknown_as: str | None = None, threshold: float | None = None,
-              plot: str | Path | None = None) -> dict:
+def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, float],
+              algorithm: str = "improved_astar", connectivity: int | None = None, robot_radius: float | None = None,
+              resolution: float | None = None, thresholds: MetricThresholds | None = None, *,
+              config: str | Path | None = None, sets: Sequence[str] = (), pruning: str | None = None,
+              smoothing: str | None = None, profile: str | None = None, unknown_as: str | None = None,
+              threshold: float | None = None, plot: str | Path | None = None, frame: str = "cells") -> dict:
     """Plan one global path and return it with its metrics (the `soadwa plan` JSON).
+
+    `start` and `goal` are cells, or with ``frame="map"`` metres in the map's frame (the cell each
+    point falls in is used; a point off the map is an InputError). The JSON gives both frames:
+    ``start`` / ``goal`` (cells, as ``start_cell`` / ``goal_cell``), ``start_m`` / ``goal_m``
+    (those cells' centres), ``path`` in metres and ``path_cells`` in cell units.
 
     The settings come from the defaults, then the sections of `config` (a config file), then the
     `sets` (``KEY=VALUE``), then the named arguments (see :mod:`soadwa_cli.experiments.single`).
@@ -95,6 +134,8 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
     A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
     start or goal outside the map, inside an obstacle, or equal, are errors (InputError).
     """
+    import numpy as np
+
     from soadwa_cli.experiments.config import algorithm_settings, check_endpoints
     from soadwa_cli.experiments.registry import get_algorithm
     from soadwa_cli.experiments.single import single_run_config
@@ -110,7 +151,7 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
     cfg = single_run_config(path, start, goal, algorithm, config=config, sets=sets, name="plan",
                             resolution=resolution, unknown_as=unknown_as, threshold=threshold,
                             robot_radius=robot_radius, connectivity=connectivity, pruning=pruning,
-                            smoothing=smoothing, profile=profile)
+                            smoothing=smoothing, profile=profile, frame=frame)
     sc = cfg.scenarios[0]
     grid = _load_single_map(path, sc)
     gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
@@ -124,8 +165,11 @@ def plan_once(map_file: str, start: tuple[int, int], goal: tuple[int, int], algo
     plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
                        gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
                        pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)
-    out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "start": list(sc.start),
-           "goal": list(sc.goal), "path": plan.path.round(6).tolist(), "key_points": plan.key_points.round(6).tolist(),
+    cells_of = (plan.path - np.asarray(grid.origin)) / grid.resolution if len(plan.path) else plan.path
+    out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "frame": frame, "start": list(sc.start),
+           "goal": list(sc.goal), **endpoints_json(grid.origin, grid.resolution, sc.start, sc.goal),
+           "path": plan.path.round(6).tolist(), "path_cells": np.asarray(cells_of).round(6).tolist(),
+           "key_points": plan.key_points.round(6).tolist(),
            "metrics": None, "expanded": plan.expanded, "planning_time_s": plan.time_s,
            "metric_thresholds": thresholds.as_dict(),
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
@@ -194,7 +238,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
                   start: tuple[int, int] | None = None, goal: tuple[int, int] | None = None,
                   resolution: float | None = None, *, sets: Sequence[str] = (), robot_radius: float | None = None,
                   unknown_as: str | None = None, threshold: float | None = None,
-                  plot: str | Path | None = None) -> dict:
+                  plot: str | Path | None = None, frame: str = "cells") -> dict:
     """Run one closed-loop episode and return its row and trajectory (the `soadwa simulate` JSON).
 
     Without `map_file`: trial `trial` of `scenario` (default: the first) of run config `config`
@@ -202,7 +246,9 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     `algorithm` may be one the config defines). With `map_file`, `start` and `goal`: a static
     known scenario on that map, with the settings of the defaults, then `config`'s sections (if
     given), then `sets`, then `robot_radius` (see :mod:`soadwa_cli.experiments.single`). With
-    `plot`, the episode is drawn into that PNG. ``status`` is the outcome (reached, collision,
+    `plot`, the episode is drawn into that PNG. With ``frame="map"`` (only with `map_file`),
+    `start` and `goal` are metres in the map's frame, as in :func:`plan_once`; ``start_cell``,
+    ``start_m``, ``goal_cell`` and ``goal_m`` give both frames. ``status`` is the outcome (reached, collision,
     stuck, timeout), as ``status`` is the plan's in :func:`plan_once`.
     """
     from soadwa_cli.experiments.config import ExperimentConfig, load_config, validate_scenario
@@ -210,6 +256,8 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
 
     loaded = None
     if map_file is None:
+        if frame != "cells":
+            raise InputError("--frame: goes with --map (a config's scenarios set 'frame: map' themselves)")
         if resolution is not None or unknown_as is not None or threshold is not None:
             raise InputError("--resolution, --unknown-as and --threshold go with --map (a config's scenarios set "
                              "them under 'map')")
@@ -236,7 +284,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         path = _map_path(map_file)
         cfg = single_run_config(path, start, goal, algorithm, config=config, sets=sets, name="simulate",
                                 resolution=resolution, unknown_as=unknown_as, threshold=threshold,
-                                robot_radius=robot_radius)
+                                robot_radius=robot_radius, frame=frame)
         cfg = replace(cfg, trials=trial + 1)
         _load_single_map(path, cfg.scenarios[0])  # the map's own errors first, naming the map file alone
         validate_scenario(replace(cfg, source=str(path)), cfg.scenarios[0], "map")
@@ -257,11 +305,14 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     result = run_trial(cfg, TrialKey(index, trial), keep_artifacts=True)
     row = next(r for r in result.rows if r["algorithm"] == algorithm)
     art = result.artifacts.get(algorithm, {})
+    world = result.artifacts["_world"]
     traj = art.get("trajectory")
     out = {
         "algorithm": algorithm, "scenario": cfg.scenarios[index].name, "trial": trial, "seed": row["seed"],
         "status": row["outcome"], "outcome": row["outcome"], "success": bool(row["success"]), "failure_reason": row.get("failure_reason", ""),
-        "start": [row["start_x"], row["start_y"]], "goal": [row["goal_x"], row["goal_y"]],
+        "frame": frame, "start": [row["start_x"], row["start_y"]], "goal": [row["goal_x"], row["goal_y"]],
+        **endpoints_json(world["origin"], float(world["resolution"][0]), (row["start_x"], row["start_y"]),
+                         (row["goal_x"], row["goal_y"])),
         "metrics": {k: row.get(k) for k in ("path_points", "turning_points", "nonsmooth_turning_points",
                                             "total_turning_angle_deg", "path_length_m", "planning_time_s",
                                             "global_planning_time_s", "local_planning_time_s", "travel_time_s",

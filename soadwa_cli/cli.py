@@ -276,11 +276,15 @@ RESOLUTION_HELP = "Metres per cell (default: a ROS map's own, else 1)."
 UNKNOWN_AS_HELP = "How a ROS map's unknown cells are planned: occupied (default) or free."
 THRESHOLD_HELP = "Image maps: pixels darker than this brightness (0 black - 1 white) are occupied (default 0.5)."
 PLOT_HELP = "Draw the map, the result and the outcome into this PNG file."
+FRAME_HELP = ("How --start and --goal are read: cells (default: cell X,Y) or map (metres in the map's frame: the "
+              "ROS origin of a ROS map, else the centre of cell (0, 0); the cell the point falls in is used).")
 
 
 @app.command()
 def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
-         start: str = typer.Option(..., help="Start cell X,Y."), goal: str = typer.Option(..., help="Goal cell X,Y."),
+         start: str = typer.Option(..., help="Start X,Y: a cell, or metres with --frame map."),
+         goal: str = typer.Option(..., help="Goal X,Y: a cell, or metres with --frame map."),
+         frame: str = typer.Option("cells", "--frame", help=FRAME_HELP),
          algorithm: str = typer.Option("improved_astar", help="astar, astar_pruned, improved_astar (or their _plus "
                                                               "variants)."),
          connectivity: Optional[int] = typer.Option(None, help="4 or 8 (default: the config's, else 4)."),
@@ -301,10 +305,10 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
     no_path, curvature_unmet, ...)."""
     api = _api()
     _compiled()
-    result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
-                           connectivity, robot_radius, resolution, config=config, sets=tuple(sets), pruning=pruning,
-                           smoothing=smoothing, profile=profile, unknown_as=unknown_as, threshold=threshold,
-                           plot=plot)
+    result = api.plan_once(map, api.parse_endpoint(start, "--start", frame), api.parse_endpoint(goal, "--goal", frame),
+                           algorithm, connectivity, robot_radius, resolution, config=config, sets=tuple(sets),
+                           pruning=pruning, smoothing=smoothing, profile=profile, unknown_as=unknown_as,
+                           threshold=threshold, plot=plot, frame=frame)
     if as_json:
         _print_json(result)
     else:
@@ -325,8 +329,11 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
              trial: int = typer.Option(0, help="Trial index: its seed stream gives the perturbations."),
              scenario: Optional[str] = typer.Option(None, help="Scenario of the config (default: the first)."),
              map: Optional[str] = typer.Option(None, "--map", help="Instead of CONFIG: " + MAP_HELP),
-             start: Optional[str] = typer.Option(None, help="With --map: start cell X,Y."),
-             goal: Optional[str] = typer.Option(None, help="With --map: goal cell X,Y."),
+             start: Optional[str] = typer.Option(None, help="With --map: start X,Y (a cell, or metres with --frame "
+                                                            "map)."),
+             goal: Optional[str] = typer.Option(None, help="With --map: goal X,Y (a cell, or metres with --frame "
+                                                          "map)."),
+             frame: str = typer.Option("cells", "--frame", help="With --map: " + FRAME_HELP),
              resolution: Optional[float] = typer.Option(None, help="With --map: " + RESOLUTION_HELP),
              settings: Optional[str] = typer.Option(None, "--config", help="With --map: " + CONFIG_SETTINGS_HELP),
              robot_radius: Optional[float] = typer.Option(None, help="Robot radius in metres (default: the "
@@ -345,10 +352,10 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
     api = _api()
     _compiled()
     result = api.simulate_once(config if map is None else settings, algorithm, trial, scenario, map,
-                               api.parse_cell(start, "--start") if start else None,
-                               api.parse_cell(goal, "--goal") if goal else None, resolution,
+                               api.parse_endpoint(start, "--start", frame) if start else None,
+                               api.parse_endpoint(goal, "--goal", frame) if goal else None, resolution,
                                sets=tuple(sets), robot_radius=robot_radius, unknown_as=unknown_as,
-                               threshold=threshold, plot=plot)
+                               threshold=threshold, plot=plot, frame=frame)
     if "plot" in result:
         _console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if as_json:

@@ -235,6 +235,7 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
     if overrides:
         data = apply_sets(data, overrides)
     data = apply_profile(data, str(path))
+    data = map_frame_endpoints(data, path)
     internal = ("source", "base_dir", "sets", "algorithm_specs")
     for key in internal:
         if key in data:
@@ -306,6 +307,75 @@ def algorithm_settings(cfg: "ExperimentConfig", spec, where: str | None = None
 
 
 SCENARIO_LIBRARY = "scenarios.yaml"
+
+
+FRAMES = ("cells", "map")
+
+
+def map_frame_endpoints(data: dict, path: Path) -> dict:
+    """Resolve each scenario's ``frame`` key: ``cells`` (the default) reads ``start`` and ``goal``
+    as cells X, Y; ``map`` reads them as metres in the map's frame (the ROS origin of a ROS map,
+    else the centre of cell (0, 0)), and they become the cells those points fall in
+    (:meth:`GridMap.world_to_cell`, the cell whose square holds the point). A point off the map
+    is refused. The typed scenario holds the cells, so a run is the same as one given in cells."""
+    items = data.get("scenarios")
+    if not isinstance(items, list) or not any(isinstance(s, dict) and "frame" in s for s in items):
+        return data
+    out = []
+    for i, item in enumerate(items):
+        if not isinstance(item, dict) or "frame" not in item:
+            out.append(item)
+            continue
+        item = dict(item)
+        frame = item.pop("frame")
+        where = f"scenarios[{i}]"
+        if frame not in FRAMES:
+            raise InputError(f"key '{where}.frame': expected one of {', '.join(FRAMES)}, got {short(frame)}",
+                             source=str(path))
+        if frame == "map":
+            item.update(map_frame_cells(item, where, path))
+        out.append(item)
+    return {**data, "scenarios": out}
+
+
+def map_frame_cells(item: dict, where: str, path: Path, keys: dict | None = None,
+                     source: str | None = None) -> dict:
+    """{"start": cell, "goal": cell} of a map-frame scenario's start and goal points (metres).
+    `keys` name the two in messages (default: the config keys), `source` the file (default: `path`)."""
+    import math
+    from types import SimpleNamespace
+
+    keys = keys or {label: f"key '{where}.{label}'" for label in ("start", "goal")}
+    source = source or str(path)
+
+    if "scen" in item:
+        raise InputError(f"key '{where}.frame': a problem set's start and goal are cells; frame: map is for "
+                         "'start' and 'goal'", source=str(path))
+    spec = schema.build(MapSpec, item.get("map"), f"{where}.map", str(path))
+    if spec.file is None:
+        raise InputError(f"key '{where}.frame': frame: map needs a map file (a random map has no frame)",
+                         source=str(path))
+    points = {}
+    for label in ("start", "goal"):
+        value = item.get(label)
+        ok = (isinstance(value, (list, tuple)) and len(value) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
+        if not ok:
+            raise InputError(f"{keys[label]}: with frame: map, expected [x, y] in metres, got {short(value)}",
+                             source=source)
+        points[label] = (float(value[0]), float(value[1]))
+    # the scenario's map as a run reads it (the same cache); only its file and settings matter here
+    owner = SimpleNamespace(base_dir=str(path.parent.resolve()), source=str(path))
+    grid = load_scenario_map(owner, SimpleNamespace(name=item.get("name", where), map=spec))
+    out = {}
+    for label, point in points.items():
+        cell = grid.world_to_cell(point)
+        if not grid.in_bounds(cell):
+            xmin, xmax, ymin, ymax = grid.bounds
+            raise InputError(f"{keys[label]}: point ({point[0]:g}, {point[1]:g}) m is off the map (x "
+                             f"{xmin:g} .. {xmax:g} m, y {ymin:g} .. {ymax:g} m in its frame)", source=source)
+        out[label] = [int(cell[0]), int(cell[1])]
+    return out
 
 
 def _expand_scenario_names(data: dict, path: Path) -> dict:

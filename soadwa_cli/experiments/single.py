@@ -49,23 +49,28 @@ def _section(data: dict, name: str) -> dict:
     return dict(value) if isinstance(value, dict) else {}
 
 
-def single_run_config(map_file: str | Path, start: tuple[int, int], goal: tuple[int, int], algorithm: str, *,
-                      config: str | Path | None = None, sets: Sequence[str] = (), name: str = "plan",
+def single_run_config(map_file: str | Path, start: tuple[float, float], goal: tuple[float, float], algorithm: str,
+                      *, config: str | Path | None = None, sets: Sequence[str] = (), name: str = "plan",
                       resolution: float | None = None, unknown_as: str | None = None,
                       threshold: float | None = None, robot_radius: float | None = None,
                       connectivity: int | None = None, pruning: str | None = None, smoothing: str | None = None,
-                      profile: str | None = None):
+                      profile: str | None = None, frame: str = "cells"):
     """The ExperimentConfig of one run of `algorithm` from `start` to `goal` on `map_file` (see
-    the module docstring); its maps are not validated yet (the caller does, as it needs)."""
-    from soadwa_cli.experiments.config import config_from_mapping
+    the module docstring); its maps are not validated yet (the caller does, as it needs). With
+    ``frame="map"``, `start` and `goal` are metres in the map's frame (the scenario key
+    ``frame: map``); the config's scenario holds the cells they fall in."""
+    from soadwa_cli.experiments.config import FRAMES, config_from_mapping
     from soadwa_cli.experiments.overrides import apply_sets
 
+    check_option(frame, "--frame", FRAMES)
     data, source = settings_mapping(config)
     map_path = Path(map_file)
-    data.update({"name": name, "trials": 1, "algorithms": [algorithm],
-                 "scenarios": [{"name": map_path.stem or "map", "kind": "static_known",
-                                "map": {"file": str(map_path.resolve())},
-                                "start": [int(start[0]), int(start[1])], "goal": [int(goal[0]), int(goal[1])]}]})
+    scenario = {"name": map_path.stem or "map", "kind": "static_known", "map": {"file": str(map_path.resolve())}}
+    if frame == "map":
+        scenario.update(frame="map", start=[float(start[0]), float(start[1])], goal=[float(goal[0]), float(goal[1])])
+    else:
+        scenario.update(start=[int(start[0]), int(start[1])], goal=[int(goal[0]), int(goal[1])])
+    data.update({"name": name, "trials": 1, "algorithms": [algorithm], "scenarios": [scenario]})
     if sets:
         data = apply_sets(data, sets)
     named = {("robot", "radius_m"): robot_radius, ("global_planner", "connectivity"): connectivity,
@@ -83,6 +88,12 @@ def single_run_config(map_file: str | Path, start: tuple[int, int], goal: tuple[
             if value is not None:
                 spec[key] = value
         first["map"] = spec
+        if first.get("frame") == "map" and frame == "map":  # the options' points: messages name them
+            from soadwa_cli.experiments.config import map_frame_cells
+
+            del first["frame"]
+            first.update(map_frame_cells(first, "scenarios[0]", source, {"start": "--start", "goal": "--goal"},
+                                          source=str(map_path)))
         data["scenarios"] = [first, *scenarios[1:]]
     cfg = config_from_mapping(data, source, validate_maps=False)
     return replace(cfg, sets=tuple(sets))
