@@ -32,8 +32,9 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
                argv: list[str] | None = None, sets: Sequence[str] = ()) -> tuple[ExperimentRun, Path]:
     """Load (if needed), run and write one experiment; returns the run and its results folder.
 
-    The target folder is checked and locked before any trial runs (see :mod:`soadwa_cli.outputs`;
-    `force` replaces a results folder that holds files soadwa did not write, keeping them).
+    The target folder is checked and locked before any trial runs (see :mod:`soadwa_cli.outputs`):
+    one holding finished results is refused unless `force` (which also replaces a results folder
+    holding files soadwa did not write, keeping them) or `resume` of an interrupted run to it.
     Finished trials go to a checkpoint in the staging folder as they complete; with `resume`, an
     interrupted run to the same folder continues from there (the config, trials and seed must be
     the same). An interrupt raises :class:`~soadwa_cli.errors.Interrupted`. `notify` receives

@@ -3,7 +3,7 @@
 Exit status: 0 success; 1 a valid request with a negative result (`plan`: any status but
 "found"; `simulate`: any outcome but "reached"; the --json result is printed first), or a worker
 process that died; 2 bad input (one line on stderr naming the file, key or cell; nothing
-written); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kept for
+written; also a results folder that already holds finished results, without --force or --resume); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kept for
 ``--resume``).
 """
 
