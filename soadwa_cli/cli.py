@@ -1,8 +1,9 @@
 """The `soadwa` command line: a thin layer over :mod:`soadwa_cli.api`.
 
-Exit status: 0 success; 1 a valid request with a negative result (`plan`: no path), or a worker
+Exit status: 0 success; 1 a valid request with a negative result (`plan`: any status but
+"found"; `simulate`: any outcome but "reached"; the --json result is printed first), or a worker
 process that died; 2 bad input (one line on stderr naming the file, key or cell; nothing
-written); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kept for
+written; also a results folder that already holds finished results, without --force or --resume); 130 / 143 interrupted by SIGINT / SIGTERM (the finished trials are kept for
 ``--resume``).
 """
 
@@ -47,8 +48,10 @@ def _api():
 TRIALS_HELP = "Trials per scenario (overrides the config)."
 WORKERS_HELP = "Worker processes (default: all cores); the results are the same for any number."
 SEED_HELP = "Base seed (overrides the config)."
-OUT_HELP = "Results folder (default: results/<config name>). Must be missing, empty or a soadwa results folder."
-FORCE_HELP = "Also replace a results folder that holds files soadwa did not write; those files are kept."
+OUT_HELP = ("Results folder (default: results/<config name>). Must be missing or empty; one holding finished "
+            "results is replaced only with --force.")
+FORCE_HELP = ("Replace a results folder that holds finished results, even one with files soadwa did not write "
+              "(those files are kept).")
 RESUME_HELP = "Continue an interrupted run to the same folder from its checkpoint (same config, trials, seed)."
 JSON_HELP = "Print a JSON summary on stdout (progress and notes stay on stderr)."
 SET_HELP = ("Change one config key, as in the YAML (repeatable): --set dwa.weights.heading=2, "
@@ -229,7 +232,8 @@ def sweep(config: str = typer.Argument(..., help="A config file, or the name of 
                                                                       "same seeds at every point, for paired "
                                                                       "comparisons)."),
           out: Optional[Path] = typer.Option(None, help="Sweep folder (default: results/<config name>-sweep). Must be "
-                                                        "missing, empty or a soadwa results folder."),
+                                                        "missing or empty; a finished one is replaced only "
+                                                        "with --force."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           resume: bool = typer.Option(False, "--resume", help="Continue an interrupted sweep: skip the finished "
                                                               "points, resume the unfinished one."),
@@ -272,11 +276,15 @@ RESOLUTION_HELP = "Metres per cell (default: a ROS map's own, else 1)."
 UNKNOWN_AS_HELP = "How a ROS map's unknown cells are planned: occupied (default) or free."
 THRESHOLD_HELP = "Image maps: pixels darker than this brightness (0 black - 1 white) are occupied (default 0.5)."
 PLOT_HELP = "Draw the map, the result and the outcome into this PNG file."
+FRAME_HELP = ("How --start and --goal are read: cells (default: cell X,Y) or map (metres in the map's frame: the "
+              "ROS origin of a ROS map, else the centre of cell (0, 0); the cell the point falls in is used).")
 
 
 @app.command()
 def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
-         start: str = typer.Option(..., help="Start cell X,Y."), goal: str = typer.Option(..., help="Goal cell X,Y."),
+         start: str = typer.Option(..., help="Start X,Y: a cell, or metres with --frame map."),
+         goal: str = typer.Option(..., help="Goal X,Y: a cell, or metres with --frame map."),
+         frame: str = typer.Option("cells", "--frame", help=FRAME_HELP),
          algorithm: str = typer.Option("improved_astar", help="astar, astar_pruned, improved_astar (or their _plus "
                                                               "variants)."),
          connectivity: Optional[int] = typer.Option(None, help="4 or 8 (default: the config's, else 4)."),
@@ -293,13 +301,14 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
          threshold: Optional[float] = typer.Option(None, help=THRESHOLD_HELP),
          plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print the result as JSON.")):
-    """Plan one global path on a map and print its metrics (exit status 1 when there is no path)."""
+    """Plan one global path on a map and print its metrics (exit status 1 unless a path is found:
+    no_path, curvature_unmet, ...)."""
     api = _api()
     _compiled()
-    result = api.plan_once(map, api.parse_cell(start, "--start"), api.parse_cell(goal, "--goal"), algorithm,
-                           connectivity, robot_radius, resolution, config=config, sets=tuple(sets), pruning=pruning,
-                           smoothing=smoothing, profile=profile, unknown_as=unknown_as, threshold=threshold,
-                           plot=plot)
+    result = api.plan_once(map, api.parse_endpoint(start, "--start", frame), api.parse_endpoint(goal, "--goal", frame),
+                           algorithm, connectivity, robot_radius, resolution, config=config, sets=tuple(sets),
+                           pruning=pruning, smoothing=smoothing, profile=profile, unknown_as=unknown_as,
+                           threshold=threshold, plot=plot, frame=frame)
     if as_json:
         _print_json(result)
     else:
@@ -320,8 +329,11 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
              trial: int = typer.Option(0, help="Trial index: its seed stream gives the perturbations."),
              scenario: Optional[str] = typer.Option(None, help="Scenario of the config (default: the first)."),
              map: Optional[str] = typer.Option(None, "--map", help="Instead of CONFIG: " + MAP_HELP),
-             start: Optional[str] = typer.Option(None, help="With --map: start cell X,Y."),
-             goal: Optional[str] = typer.Option(None, help="With --map: goal cell X,Y."),
+             start: Optional[str] = typer.Option(None, help="With --map: start X,Y (a cell, or metres with --frame "
+                                                            "map)."),
+             goal: Optional[str] = typer.Option(None, help="With --map: goal X,Y (a cell, or metres with --frame "
+                                                          "map)."),
+             frame: str = typer.Option("cells", "--frame", help="With --map: " + FRAME_HELP),
              resolution: Optional[float] = typer.Option(None, help="With --map: " + RESOLUTION_HELP),
              settings: Optional[str] = typer.Option(None, "--config", help="With --map: " + CONFIG_SETTINGS_HELP),
              robot_radius: Optional[float] = typer.Option(None, help="Robot radius in metres (default: the "
@@ -331,7 +343,8 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
              threshold: Optional[float] = typer.Option(None, help="With --map: " + THRESHOLD_HELP),
              plot: Optional[Path] = typer.Option(None, help=PLOT_HELP),
              as_json: bool = typer.Option(False, "--json", help="Print the outcome and trajectory as JSON.")):
-    """Run one closed-loop episode and print its outcome and metrics."""
+    """Run one closed-loop episode and print its outcome and metrics (exit status 1 unless the goal
+    is reached)."""
     if (config is None) == (map is None):
         raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
     if settings is not None and map is None:
@@ -339,21 +352,23 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
     api = _api()
     _compiled()
     result = api.simulate_once(config if map is None else settings, algorithm, trial, scenario, map,
-                               api.parse_cell(start, "--start") if start else None,
-                               api.parse_cell(goal, "--goal") if goal else None, resolution,
+                               api.parse_endpoint(start, "--start", frame) if start else None,
+                               api.parse_endpoint(goal, "--goal", frame) if goal else None, resolution,
                                sets=tuple(sets), robot_radius=robot_radius, unknown_as=unknown_as,
-                               threshold=threshold, plot=plot)
+                               threshold=threshold, plot=plot, frame=frame)
     if "plot" in result:
         _console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if as_json:
         _print_json(result)
-        return
-    out = _console(False)
-    out.print(f"{result['algorithm']} on {result['scenario']}, trial {result['trial']}: "
-              f"{result['outcome']} {result['failure_reason'] or ''}".rstrip(), markup=False)
-    for k, v in result["metrics"].items():
-        if v is not None:
-            out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
+    else:
+        out = _console(False)
+        out.print(f"{result['algorithm']} on {result['scenario']}, trial {result['trial']}: "
+                  f"{result['outcome']} {result['failure_reason'] or ''}".rstrip(), markup=False)
+        for k, v in result["metrics"].items():
+            if v is not None:
+                out.print(f"  {k}: {v:.3f}" if isinstance(v, float) else f"  {k}: {v}", markup=False)
+    if result["outcome"] != "reached":  # collision, stuck, timeout: a valid request, a negative outcome
+        raise typer.Exit(1)
 
 
 @app.command()
@@ -451,8 +466,9 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
 def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, help="Trials per scenario (default: the configs' 30)."),
               workers: Optional[int] = typer.Option(None, help=WORKERS_HELP),
               quick: bool = typer.Option(False, "--quick", help="A small run for CI (3 trials per scenario)."),
-              out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing, empty or a "
-                                                                         "previous reproduction)."),
+              out: Path = typer.Option(Path("results/reproduction"), help="Output folder (missing or empty; a "
+                                                                         "finished reproduction is replaced only "
+                                                                         "with --force)."),
               force: bool = typer.Option(False, "--force", help=FORCE_HELP),
               resume: bool = typer.Option(False, "--resume", help="Continue an interrupted reproduction: skip the "
                                                                   "finished experiments, resume the unfinished one."),
