@@ -180,7 +180,7 @@ def _single_options(algorithm: str, command: str, resolution, robot_radius, conn
     if threshold is not None:
         check_number(threshold, "--threshold", 0.0, 1.0)
     check_option(connectivity, "--connectivity", (4, 8))
-    check_option(pruning, "--pruning", ("two_pass", "shortest"))
+    check_option(pruning, "--pruning", ("two_pass", "turning_reconnect", "shortest"))
     check_option(smoothing, "--smoothing", ("bspline", "curvature"))
     check_option(profile, "--profile", ("article", "soadwa"))
     check_option(unknown_as, "--unknown-as", ("occupied", "free"))

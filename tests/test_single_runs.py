@@ -125,7 +125,7 @@ def test_plan_config_errors_name_the_file_or_option(tmp_path):
         api.plan_once("scenario1", (0, 0), (29, 29), config=str(bad))
     with pytest.raises(InputError, match="config file not found"):
         api.plan_once("scenario1", (0, 0), (29, 29), config=str(tmp_path / "none.yaml"))
-    for kwargs, expected in (({"pruning": "best"}, "--pruning: expected one of two_pass, shortest"),
+    for kwargs, expected in (({"pruning": "best"}, "--pruning: expected one of two_pass, turning_reconnect, shortest"),
                              ({"smoothing": "none"}, "--smoothing"), ({"profile": "mine"}, "--profile"),
                              ({"connectivity": 6}, "--connectivity"), ({"robot_radius": -1.0}, "--robot-radius"),
                              ({"unknown_as": "x"}, "--unknown-as"), ({"plot": "a.jpg"}, "--plot: expected a .png")):

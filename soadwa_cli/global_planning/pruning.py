@@ -5,17 +5,31 @@ Line of sight: nodes p and q see each other when the straight segment p-q keeps 
 (:func:`soadwa_cli.grids.geometry.segments_clearance` >= r). Consecutive path nodes are always
 joined: the grid path itself connects them.
 
-Pass 1 (forward line of sight): from the last kept node, the farthest later node that it sees
-makes the nodes in between redundant; it is kept and becomes the next anchor. Start and goal are
-always kept.
+``two_pass`` (forward line of sight, then a backward pass over its key points):
 
-Pass 2 (backward reconnection): walk back from the goal; from the current key point, connect
-to the earliest key point that it sees, dropping the turning points in between. This removes
-sharp turns that pass 1 keeps because it only looks forward.
+* Pass 1: from the last kept node, the farthest later node that it sees makes the nodes in
+  between redundant; it is kept and becomes the next anchor. Start and goal are always kept.
+* Pass 2: walk back from the goal; from the current key point, connect to the earliest key
+  point that it sees, dropping the key points in between. On the output of pass 1 this never
+  changes anything: if key point k_j saw an earlier key point k_i with i < j - 1, then by the
+  symmetry of line of sight k_i sees k_j, a node later than k_{i+1}, whereas pass 1 chose
+  k_{i+1} as the farthest node k_i sees. So pass 2 always steps to k_{j-1} and ``two_pass``
+  is the forward greedy pass alone (kept as it was: the tests compare it with brute force).
 
-``shortest``: their fixed point, computed directly: the shortest subsequence of the path nodes
-whose consecutive nodes see each other (dynamic programming over line of sight,
-L(j) = min_{i < j, i sees j} L(i) + |p_i p_j|; ties go to the earliest i, the longest shortcut).
+``turning_reconnect`` (the other reading of SPEC 3.2, "keep the start, the goal and the nodes
+where the path must turn; then walk back from the goal and reconnect turning points"):
+
+* Pass 1: keep the start, the goal and the nodes where the path's direction changes (node k
+  with p_k - p_{k-1} and p_{k+1} - p_k not pointing the same way); the nodes of each straight
+  run between them are redundant. Nothing is tested here: consecutive turning points are
+  joined by the straight run of the path itself.
+* Pass 2: walk back from the goal; from the current turning point, connect to the earliest
+  (farthest back) turning point that it sees, by the same exact line-of-sight test and radius
+  as above, dropping the turning points in between; the previous turning point always counts.
+  Unlike pass 2 of ``two_pass`` this does change the result: on a staircase every step is a
+  turning point and pass 2 is what cuts across them. It can only join turning points, never a
+  node in the middle of a straight run, so it keeps more of the grid path's shape (and length)
+  than ``two_pass``.
 
 Both only ever replace a sub-path by a straight segment between two of its points, so by the
 triangle inequality pruning never lengthens the path.
@@ -59,7 +73,8 @@ from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
 from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
-PRUNING_METHODS = ("shortest", "two_pass")
+PRUNING_METHODS = ("shortest", "two_pass", "turning_reconnect")
+COMPILED_PRUNING = ("shortest", "two_pass")  # methods with numba kernels (pruning_kernel.py)
 BINS = 64  # direction sectors per node (one bit each of a uint64)
 WINDOW0 = 16  # half-width, in cells, of the window of single cells around a node
 COARSE_M = 0.4  # on grids finer than half this, wholly occupied blocks of about this side also cast shadows
@@ -76,15 +91,18 @@ RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (prunin
 def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
     """Key points (K, 2) of the polyline `points` (N, 2), in world metres.
 
-    ``"two_pass"``: the forward and backward passes above. ``"shortest"`` (default): the shortest
+    ``"two_pass"``: the forward and backward passes above. ``"turning_reconnect"``: turning
+    points, then the backward reconnection above. ``"shortest"`` (default): the shortest
     subsequence of the path nodes whose consecutive nodes see each other. It removes every node
     the two passes remove, and no further reconnection can shorten it.
 
-    The kernels of :func:`compiled_keep` answer (unless ``SOADWA_REFERENCE=1``) (the same key points, tested); otherwise :func:`prune_path_python`.
+    For ``shortest`` and ``two_pass`` the kernels of :func:`compiled_keep` answer (unless
+    ``SOADWA_REFERENCE=1``) (the same key points, tested); otherwise, and always for
+    ``turning_reconnect`` (which only tests pairs of turning points), :func:`prune_path_python`.
     """
-    if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
-        if method not in PRUNING_METHODS:
-            raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    if method not in PRUNING_METHODS:
+        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    if method in COMPILED_PRUNING and use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         return pts[compiled_keep(grid, pts, radius, method)] if len(pts) > 2 else pts.copy()
     return prune_path_python(grid, points, radius, method)
@@ -97,6 +115,11 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return pts.copy()
+    if method == "turning_reconnect":
+        turns = turning_points(pts)
+        # line of sight among the turning points only; consecutive ones are joined by the path
+        back = backward_reconnect(VisibilityGraph(grid, pts[turns], radius))
+        return pts[turns[back]]
     vis = VisibilityGraph(grid, pts, radius)
     if method == "two_pass":
         keep = backward_pass(vis, forward_pass(vis))
@@ -109,8 +132,8 @@ def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str)
     """Indices of the key points, from the numba kernels (:func:`soadwa_cli.global_planning.pruning_kernel.prune_two_pass`,
     ``prune_shortest``): the same key points as the reference below, by lazy exact tests (raises
     ImportError without numba)."""
-    if method not in PRUNING_METHODS:
-        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    if method not in COMPILED_PRUNING:
+        raise ValueError(f"no pruning kernel for {method!r}; kernels: {COMPILED_PRUNING}")
     pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return np.arange(len(pts))
@@ -163,6 +186,33 @@ def backward_pass(vis: "VisibilityGraph", keep: list[int]) -> list[int]:
         i = min(i, j - 1)  # the previous key point is joined by pass 1
         out.append(keep[i])
         j = i
+    return out[::-1]
+
+
+def turning_points(pts: np.ndarray) -> np.ndarray:
+    """Indices of the start, the goal and the nodes where the polyline's direction changes
+    (pass 1 of ``turning_reconnect``). A node turns unless the step into it and the step out of
+    it point the same way (cross product 0 and dot product > 0, to 1e-9 of |a| |b|); a repeated
+    node (a zero step) counts as a turn, so nothing is dropped on a step of unknown direction."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    if len(pts) <= 2:
+        return np.arange(len(pts))
+    a = pts[1:-1] - pts[:-2]
+    b = pts[2:] - pts[1:-1]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    scale = np.hypot(a[:, 0], a[:, 1]) * np.hypot(b[:, 0], b[:, 1])
+    straight = (np.abs(cross) <= 1e-9 * scale) & (dot > 1e-9 * scale)
+    return np.r_[0, 1 + np.nonzero(~straight)[0], len(pts) - 1]
+
+
+def backward_reconnect(vis: "VisibilityGraph") -> list[int]:
+    """Pass 2 of ``turning_reconnect`` over the nodes of `vis` (the turning points): from the
+    goal back, connect each node to the earliest node it sees (the previous node always counts)."""
+    lower = vis.lower_neighbours()
+    out = [vis.n - 1]
+    while out[-1] > 0:
+        out.append(int(lower[out[-1]][0]))  # ascending: the first is the farthest back
     return out[::-1]
 
 
