@@ -1,6 +1,8 @@
 """Method profiles: named sets of defaults for existing config keys (SPEC 4.5).
 
-* ``article`` runs SPEC 3 and 4 as the article writes them: the two passes of pruning, the plain
+* ``article`` runs SPEC 3 and 4 as the article writes them: the two passes of pruning as
+  ``turning_reconnect`` reads SPEC 3.2 (corners, then reconnection back from the goal; its
+  astar_pruned lengths are closer to the article's Table 3 than ``two_pass``'s), the plain
   clamped cubic B-spline, Va as in SPEC 4.2 and no curvature limit. It is the default.
 * ``soadwa`` is the project's improved method: shortest-subsequence pruning, the curvature-aware
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
@@ -16,7 +18,7 @@ from types import MappingProxyType
 
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "two_pass", "smoothing": "bspline"}),
+        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline"}),
         "dwa": MappingProxyType({"min_turning_radius_m": None}),
     }),
     "soadwa": MappingProxyType({
