@@ -64,19 +64,23 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return pts.copy()
+    from soadwa_cli.global_planning.pruning import straight_runs
+
+    run_start, run_end = straight_runs(pts)  # nodes of one straight run are joined
     if method == "two_pass":
         keep = [0]
         last = len(pts) - 1
         while keep[-1] < last:
             anchor = keep[-1]
             seen = _visible(grid, radius, pts[anchor], pts[anchor + 1:])
-            seen[0] = True
+            seen[:run_end[anchor] - anchor] = True
             keep.append(anchor + 1 + int(np.nonzero(seen)[0][-1]))
         out = [keep[-1]]
         j = len(keep) - 1
         while j > 0:
             seen = _visible(grid, radius, pts[keep[j]], pts[keep[:j]])
             seen[j - 1] = True
+            seen[np.array(keep[:j]) >= run_start[keep[j]]] = True
             i = int(np.nonzero(seen)[0][0])
             out.append(keep[i])
             j = i
@@ -87,7 +91,7 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     parent = np.zeros(n, dtype=int)
     for j in range(1, n):
         seen = _visible(grid, radius, pts[j], pts[:j])
-        seen[j - 1] = True
+        seen[run_start[j]:] = True
         i = np.nonzero(seen)[0]
         cost = length[i] + np.hypot(*(pts[i] - pts[j]).T)
         k = int(np.argmin(cost))
@@ -95,7 +99,12 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     keep = [n - 1]
     while keep[-1] != 0:
         keep.append(int(parent[keep[-1]]))
-    return pts[keep[::-1]]
+    keep = keep[::-1]
+    merged = [keep[0]]  # key points inside one straight run between their neighbours are dropped
+    for s in range(1, len(keep) - 1):
+        if not all(run_start[k] <= merged[-1] for k in keep[s:s + 2]):
+            merged.append(keep[s])
+    return pts[merged + [keep[-1]]]
 
 
 # ----------------------------------------------------------------------------- smoothing

@@ -78,12 +78,17 @@ def _cases(count: int, seed: int):
         yield (seed, tries), grid, pts, radius, rng
 
 
+def _compiled_keys(grid, pts, r, method):
+    """The kernels' key points, with the run merge that prune_path applies to them."""
+    return pts[pruning.merge_runs(pruning.compiled_keep(grid, pts, r, method), pruning.straight_runs(pts)[0])]
+
+
 def test_compiled_pruning_equals_the_reference():
     """Both methods: the kernels' lazy exact tests give the key points of the visibility graph
     (itself checked against the O(n^2) brute force), on 200 random maps."""
     for tag, grid, pts, radius, _ in _cases(150, 31):
         for method in ("two_pass", "shortest"):
-            fast = pts[pruning.compiled_keep(grid, pts, radius + 0.05 * grid.resolution, method)]
+            fast = _compiled_keys(grid, pts, radius + 0.05 * grid.resolution, method)
             slow = pruning.prune_path_python(grid, pts, radius + 0.05 * grid.resolution, method)
             assert np.array_equal(fast, slow), (tag, method)
 
@@ -96,8 +101,27 @@ def test_compiled_pruning_beyond_the_thin_rays_reach():
     res = astar(grid, (0, 0), (89, 7), 4, blocked=grid.inflated(0.3), prefer_straight=True)
     pts = grid.cells_to_world(np.array(res.cells))
     for method in ("two_pass", "shortest"):
-        assert np.array_equal(pts[pruning.compiled_keep(grid, pts, 0.35, method)],
+        assert np.array_equal(_compiled_keys(grid, pts, 0.35, method),
                               pruning.prune_path_python(grid, pts, 0.35, method))
+
+
+def test_compiled_pruning_along_a_wall_equals_the_reference():
+    """0.05 m cells, nodes closer to a wall than the pruning radius (they see nothing): the
+    straight-run rule gives the same key points in the kernels and the reference, raw and merged."""
+    occ = np.zeros((60, 120), bool)
+    occ[20:, 30:90] = True
+    occ[:3, :] = True
+    grid = GridMap(occ, resolution=0.05)
+    for goal in ((110, 50), (20, 50), (110, 12)):
+        res = astar(grid, (9, 9), goal, 4, blocked=grid.inflated(0.3), prefer_straight=True)
+        pts = grid.cells_to_world(np.array(res.cells))
+        vis = pruning.VisibilityGraph(grid, pts, 0.35)
+        assert np.array_equal(pruning.compiled_keep(grid, pts, 0.35, "two_pass"),
+                              pruning.backward_pass(vis, pruning.forward_pass(vis)))
+        assert np.array_equal(pruning.compiled_keep(grid, pts, 0.35, "shortest"), pruning.shortest_subsequence(vis, pts))
+        for method in ("two_pass", "shortest"):
+            assert np.array_equal(_compiled_keys(grid, pts, 0.35, method),
+                                  pruning.prune_path_python(grid, pts, 0.35, method)), (goal, method)
 
 
 def test_compiled_bspline_equals_the_reference():

@@ -153,9 +153,9 @@ def test_turning_reconnect_equals_the_brute_force_and_keeps_the_radius():
             keys = prune_path(grid, pts, r, method)
             idx = [int(np.nonzero((pts == k).all(axis=1))[0][0]) for k in keys]
             assert idx[0] == 0 and idx[-1] == len(pts) - 1 and idx == sorted(idx)
-            own = {(int(a), int(b)) for a, b in zip(turns[:-1], turns[1:])} if method == "turning_reconnect" else \
-                {(k, k + 1) for k in range(len(pts) - 1)}
-            new = [(a, b) for a, b in zip(idx[:-1], idx[1:]) if (a, b) not in own]
+            run = np.searchsorted(turns, np.arange(len(pts)), side="right") - 1  # the run starting at or before k
+            # segments on one straight run of the path are the path itself; every other one keeps r
+            new = [(a, b) for a, b in zip(idx[:-1], idx[1:]) if b > turns[min(run[a] + 1, len(turns) - 1)]]
             if new:
                 a, b = np.array(new).T
                 assert (segments_clearance(grid, pts[a], pts[b], reach=r) >= r).all(), method
@@ -194,3 +194,24 @@ def test_turning_reconnect_is_selected_by_config_and_plan_option(tmp_path):
     code, _, err = main_in_process(["plan", "--map", "scenario1", "--start", "0,0", "--goal", "29,29",
                                     "--pruning", "corners"])
     assert code != 0 and "turning_reconnect" in err
+
+
+def test_no_dense_key_points_along_a_wall_on_a_fine_grid():
+    """0.05 m cells: A* keeps the robot radius (0.3 m) clear and runs along a wall with its
+    nodes 0.325 m from it, closer than the pruning radius (0.35 m with the margin), so those
+    nodes see nothing. Nodes of one straight run are joined, so the run is one segment for every
+    method, not a key point per cell; the brute force agrees."""
+    occ = np.zeros((60, 120), bool)
+    occ[20:, 30:90] = True
+    occ[:3, :] = True  # a wall: row 9 is 0.325 m from it
+    grid = GridMap(occ, resolution=0.05)
+    res = astar(grid, (9, 9), (110, 50), 4, blocked=grid.inflated(0.3), prefer_straight=True)
+    pts = grid.cells_to_world(np.array(res.cells))
+    from soadwa_cli.grids.geometry import point_clearance
+
+    assert (point_clearance(grid, pts, reach=1.0) < 0.35).sum() > 50  # many nodes closer than the radius
+    for method in ("two_pass", "turning_reconnect", "shortest"):
+        keys = prune_path(grid, pts, 0.35, method)
+        assert len(keys) <= len(turning_points(pts)) < 10, method
+        assert np.array_equal(keys, ref.prune_path(grid, pts, 0.35, method) if method != "turning_reconnect"
+                              else _brute_turning_reconnect(grid, pts, 0.35)), method

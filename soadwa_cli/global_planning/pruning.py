@@ -2,8 +2,13 @@
 
 Line of sight: nodes p and q see each other when the straight segment p-q keeps the clearance r
 (robot radius + margin) from every occupied square and the map border, measured exactly
-(:func:`soadwa_cli.grids.geometry.segments_clearance` >= r). Consecutive path nodes are always
-joined: the grid path itself connects them.
+(:func:`soadwa_cli.grids.geometry.segments_clearance` >= r). Nodes of one straight run of the
+path (between consecutive turning points, :func:`turning_points`), consecutive nodes included, are
+always joined: the segment between them is the path itself, which the planner has already
+accepted. Without that rule a node closer than r to an obstacle sees nothing, so on a fine grid
+every node of a run along a wall became a key point: A* keeps the robot radius clear, the
+pruning radius r adds the safety margin (0.05 m, one cell of a 0.05 m map), and nav2's smoother
+world left runs of ~150 such key points along straight walls.
 
 ``two_pass`` (forward line of sight, then a backward pass over its key points):
 
@@ -104,7 +109,9 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
         raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
     if method in COMPILED_PRUNING and use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        return pts[compiled_keep(grid, pts, radius, method)] if len(pts) > 2 else pts.copy()
+        if len(pts) <= 2:
+            return pts.copy()
+        return pts[merge_runs(compiled_keep(grid, pts, radius, method), straight_runs(pts)[0])]
     return prune_path_python(grid, points, radius, method)
 
 
@@ -125,7 +132,7 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
         keep = backward_pass(vis, forward_pass(vis))
     else:
         keep = shortest_subsequence(vis, pts)
-    return pts[keep]
+    return pts[merge_runs(keep, vis.run_start)]
 
 
 def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str) -> np.ndarray:
@@ -139,10 +146,11 @@ def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str)
         return np.arange(len(pts))
     from soadwa_cli.global_planning import pruning_kernel as k
 
+    run_start, run_end = straight_runs(pts)
     fn = k.prune_two_pass if method == "two_pass" else k.prune_shortest
     return fn(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
               float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float), pts, float(radius),
-              RAY_DIRECTIONS)
+              RAY_DIRECTIONS, run_start, run_end)
 
 
 def shortest_subsequence(vis: "VisibilityGraph", pts: np.ndarray) -> list[int]:
@@ -206,6 +214,33 @@ def turning_points(pts: np.ndarray) -> np.ndarray:
     return np.r_[0, 1 + np.nonzero(~straight)[0], len(pts) - 1]
 
 
+def straight_runs(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For every node k: the turning point that starts its straight run (the largest turning
+    index < k; 0 for k = 0) and the one that ends it (the smallest turning index > k; n - 1 for
+    the goal). Nodes i < j are on one run iff i >= run_start[j], iff j <= run_end[i]."""
+    n = len(pts)
+    turns = turning_points(pts)
+    k = np.arange(n)
+    run_start = turns[np.maximum(np.searchsorted(turns, k, side="left") - 1, 0)]
+    run_end = turns[np.minimum(np.searchsorted(turns, k, side="right"), len(turns) - 1)]
+    return run_start.astype(np.int64), run_end.astype(np.int64)
+
+
+def merge_runs(keep, run_start: np.ndarray) -> np.ndarray:
+    """Drop key points that lie inside one straight run of the path between their neighbours
+    (the polyline is the same). The dynamic programme of ``shortest`` otherwise keeps some: the
+    cost of going on along a run through an intermediate node differs from the direct one by
+    rounding only, and the last bit decides. Nothing changes for the other methods."""
+    keep = np.asarray(keep, dtype=np.int64)
+    out = [int(keep[0])]
+    for s in range(1, len(keep) - 1):
+        if run_start[keep[s + 1]] > out[-1]:  # the next key point is not on the run of the last one kept
+            out.append(int(keep[s]))
+    if len(keep) > 1:
+        out.append(int(keep[-1]))
+    return np.array(out, dtype=np.int64)
+
+
 def backward_reconnect(vis: "VisibilityGraph") -> list[int]:
     """Pass 2 of ``turning_reconnect`` over the nodes of `vis` (the turning points): from the
     goal back, connect each node to the earliest node it sees (the previous node always counts)."""
@@ -229,6 +264,7 @@ class VisibilityGraph:
         self.clear = point_clearance(grid, self.pts, reach=reach)
         i, j = self._candidate_pairs()
         self.pairs = self._visible(i, j)  # (2, E) visible pairs i < j - 1
+        self.run_start, self.run_end = straight_runs(self.pts)
         self._lower: list[np.ndarray] | None = None
 
     # -- candidates ---------------------------------------------------------------------------
@@ -320,19 +356,21 @@ class VisibilityGraph:
 
     # -- queries ------------------------------------------------------------------------------
     def lower_neighbours(self) -> list[np.ndarray]:
-        """For every node j, the ascending indices i < j that it sees, j - 1 included."""
+        """For every node j, the ascending indices i < j that it sees or that lie on its straight
+        run (j - 1 included)."""
         if self._lower is None:
             i, j = self.pairs
             order = np.lexsort((i, j))
             i, j = i[order], j[order]
             bounds = np.searchsorted(j, np.arange(self.n + 1))
-            self._lower = [np.append(i[bounds[k]:bounds[k + 1]], k - 1) if k else np.zeros(0, np.int64)
-                           for k in range(self.n)]
+            self._lower = [np.union1d(i[bounds[k]:bounds[k + 1]], np.arange(self.run_start[k], k)).astype(np.int64)
+                           if k else np.zeros(0, np.int64) for k in range(self.n)]
         return self._lower
 
     def farthest_upper(self) -> np.ndarray:
-        """For every node i, the largest j > i that it sees (i + 1 at least)."""
-        far = np.minimum(np.arange(self.n) + 1, self.n - 1)
+        """For every node i, the largest j > i that it sees or that lies on its straight run
+        (i + 1 at least)."""
+        far = self.run_end.copy()
         if self.pairs.shape[1]:
             np.maximum.at(far, self.pairs[0], self.pairs[1])
         return far

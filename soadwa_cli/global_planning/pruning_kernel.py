@@ -195,9 +195,10 @@ def _bounds_allow(occ, width, height, res, ox, oy, pts, tables, a, j, reach, t_m
 
 
 @njit(cache=True)
-def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
-    """The article's two passes (:func:`soadwa_cli.global_planning.pruning.forward_pass` and
-    ``backward_pass`` over the exact line of sight): the indices of the key points."""
+def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end):
+    """The two passes (:func:`soadwa_cli.global_planning.pruning.forward_pass` and
+    ``backward_pass`` over the exact line of sight, nodes of one straight run joined:
+    ``pruning.straight_runs``): the indices of the key points."""
     n = pts.shape[0]
     cos_k, sin_k, t_max, w = _los_setup(pts, r, n_dir)
     tables = np.zeros((n, n_dir))
@@ -221,9 +222,11 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
             if _bounds_allow(occ, width, height, res, ox, oy, pts, tables, a, j, reach, t_max, w, n_dir):
                 cand[c] = j
                 c += 1
-        far = a + 1
+        far = run_end[a]  # the end of its straight run, a + 1 at least
         cs = np.sort(cand[:c])
         for s in range(c - 1, -1, -1):  # the farthest along the path first
+            if cs[s] <= far:
+                break
             if _visible(occ, width, height, res, ox, oy, bounds, pts, a, cs[s], r):
                 far = cs[s]
                 break
@@ -245,6 +248,9 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
             a = kp[s]
             if a >= b - 1:
                 break
+            if a >= run_start[b]:  # on b's straight run
+                i = s
+                break
             if not _bounds_allow(occ, width, height, res, ox, oy, pts, tables, b, a, reach, t_max, w, n_dir):
                 continue
             if _visible(occ, width, height, res, ox, oy, bounds, pts, a, b, r):
@@ -259,12 +265,13 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
 
 
 @njit(cache=True)
-def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
+def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end):
     """The shortest subsequence of the path nodes whose consecutive nodes see each other
     (:func:`soadwa_cli.global_planning.pruning.shortest_subsequence`): the same dynamic programme,
     L(j) = min over visible i of L(i) + |p_i p_j|, ties to the earliest i, with the candidates of
     each j tested in increasing (cost, index) order until the first visible one (which is the
-    argmin the reference takes over all visible i)."""
+    argmin the reference takes over all visible i); the nodes of j's straight run are joined
+    without a test."""
     n = pts.shape[0]
     cos_k, sin_k, t_max, w = _los_setup(pts, r, n_dir)
     tables = np.zeros((n, n_dir))
@@ -283,6 +290,10 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir):
     for j in range(1, n):
         best = j - 1
         best_cost = length[j - 1] + math.hypot(pts[j - 1, 0] - pts[j, 0], pts[j - 1, 1] - pts[j, 1])
+        for i in range(run_start[j], j - 1):  # j's straight run, ascending (ties: the earliest)
+            cost = length[i] + math.hypot(pts[i, 0] - pts[j, 0], pts[i, 1] - pts[j, 1])
+            if cost < best_cost or (cost == best_cost and i < best):
+                best, best_cost = i, cost
         reach = _reach(lmax, j, t_max, res)
         m = _near(pts, j, reach, size, x0, y0, nx, ny, start, members, near)
         c = 0
