@@ -133,7 +133,7 @@ def _random_paths(count: int, seed: int):
             continue
         a, b = free[rng.choice(len(free), 2, replace=False)][:, ::-1]
         res_ = astar(grid, tuple(a), tuple(b), int(rng.choice([4, 8])), blocked=grid.inflated(radius),
-                     prefer_straight=True)
+                     prefer_straight=bool(rng.random() < 0.5))  # staircases too: many corners, long scans
         if not res_.found or len(res_.cells) < 4:
             continue
         made += 1
@@ -146,9 +146,10 @@ def test_turning_reconnect_equals_the_brute_force_and_keeps_the_radius():
     readings; neither is longer than the path; two_pass's pass 2 changes nothing."""
     from soadwa_cli.global_planning.pruning import VisibilityGraph, backward_pass, forward_pass
 
-    changed = 0
+    changed = most_turns = 0
     for grid, pts, r in _random_paths(60, 3):
         turns = turning_points(pts)
+        most_turns = max(most_turns, len(turns))
         for method in ("turning_reconnect", "two_pass"):
             keys = prune_path(grid, pts, r, method)
             idx = [int(np.nonzero((pts == k).all(axis=1))[0][0]) for k in keys]
@@ -166,6 +167,7 @@ def test_turning_reconnect_equals_the_brute_force_and_keeps_the_radius():
         vis = VisibilityGraph(grid, pts, r)
         assert backward_pass(vis, forward_pass(vis)) == forward_pass(vis)
     assert changed >= 30  # pass 2 of turning_reconnect removes corners on most paths
+    assert most_turns > 17  # the lazy scan goes past its first block of 16 candidates
 
 
 def test_turning_reconnect_is_selected_by_config_and_plan_option(tmp_path):

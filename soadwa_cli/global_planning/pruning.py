@@ -124,9 +124,7 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
         return pts.copy()
     if method == "turning_reconnect":
         turns = turning_points(pts)
-        # line of sight among the turning points only; consecutive ones are joined by the path
-        back = backward_reconnect(VisibilityGraph(grid, pts[turns], radius))
-        return pts[turns[back]]
+        return pts[turns[backward_reconnect(grid, pts[turns], radius)]]
     vis = VisibilityGraph(grid, pts, radius)
     if method == "two_pass":
         keep = backward_pass(vis, forward_pass(vis))
@@ -241,14 +239,44 @@ def merge_runs(keep, run_start: np.ndarray) -> np.ndarray:
     return np.array(out, dtype=np.int64)
 
 
-def backward_reconnect(vis: "VisibilityGraph") -> list[int]:
-    """Pass 2 of ``turning_reconnect`` over the nodes of `vis` (the turning points): from the
-    goal back, connect each node to the earliest node it sees (the previous node always counts)."""
-    lower = vis.lower_neighbours()
-    out = [vis.n - 1]
+def backward_reconnect(grid: GridMap, turns: np.ndarray, radius: float) -> list[int]:
+    """Pass 2 of ``turning_reconnect`` over the turning points `turns` (T, 2): from the goal
+    back, connect each one to the earliest one it sees by the exact test (the previous one is
+    joined by the path). Candidates are tested lazily from the start on, in blocks that double
+    (16, 32, ...), so the work follows the pairs tested, never all T^2 of them: a staircase of
+    2000 corners on an open 1000 x 1000 map needs one test per key point."""
+    out = [len(turns) - 1]
     while out[-1] > 0:
-        out.append(int(lower[out[-1]][0]))  # ascending: the first is the farthest back
+        j = out[-1]
+        i, lo, size = j - 1, 0, 16
+        while lo < j - 1:
+            hi = min(j - 1, lo + size)
+            seen = _sees(grid, turns[j], turns[lo:hi], radius)
+            if seen.any():
+                i = lo + int(np.argmax(seen))  # the first seen is the farthest back
+                break
+            lo, size = hi, min(2 * size, 512)
+        out.append(i)
     return out[::-1]
+
+
+def _sees(grid: GridMap, p: np.ndarray, qs: np.ndarray, radius: float) -> np.ndarray:
+    """Exact line of sight p-q for each q: a sample of the segment (one per cell length) inside
+    an occupied square proves it blocked; the rest get ``segments_clearance >= radius``."""
+    d = qs - p
+    count = np.maximum(np.ceil(np.hypot(d[:, 0], d[:, 1]) / grid.resolution).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(qs)), count)
+    t = (_ranks(count) + 0.5) / count[seg]
+    cx = np.floor((p[0] + t * d[seg, 0] - grid.origin[0]) / grid.resolution + 0.5).astype(np.int64)
+    cy = np.floor((p[1] + t * d[seg, 1] - grid.origin[1]) / grid.resolution + 0.5).astype(np.int64)
+    blocked = np.zeros(len(qs), dtype=bool)
+    blocked[seg[_occupied(grid, cx, cy)]] = True
+    seen = np.zeros(len(qs), dtype=bool)
+    test = np.nonzero(~blocked)[0]
+    if len(test):
+        seen[test] = segments_clearance(grid, np.repeat(p[None, :], len(test), axis=0), qs[test],
+                                        reach=radius) >= radius
+    return seen
 
 
 class VisibilityGraph:
