@@ -8,7 +8,9 @@ always joined: the segment between them is the path itself, which the planner ha
 accepted. Without that rule a node closer than r to an obstacle sees nothing, so on a fine grid
 every node of a run along a wall became a key point: A* keeps the robot radius clear, the
 pruning radius r adds the safety margin (0.05 m, one cell of a 0.05 m map), and nav2's smoother
-world left runs of ~150 such key points along straight walls.
+world left runs of ~150 such key points along straight walls. Below, "sees" means "is joined
+to" in this sense. Key points inside one straight run between their neighbours are dropped
+(:func:`merge_runs`: the polyline is the same).
 
 ``two_pass`` (forward line of sight, then a backward pass over its key points):
 
@@ -17,9 +19,10 @@ world left runs of ~150 such key points along straight walls.
 * Pass 2: walk back from the goal; from the current key point, connect to the earliest key
   point that it sees, dropping the key points in between. On the output of pass 1 this never
   changes anything: if key point k_j saw an earlier key point k_i with i < j - 1, then by the
-  symmetry of line of sight k_i sees k_j, a node later than k_{i+1}, whereas pass 1 chose
-  k_{i+1} as the farthest node k_i sees. So pass 2 always steps to k_{j-1} and ``two_pass``
-  is the forward greedy pass alone (kept as it was: the tests compare it with brute force).
+  symmetry of line of sight (and of sharing a run) k_i sees k_j, a node later than k_{i+1},
+  whereas pass 1 chose k_{i+1} as the farthest node k_i sees. So pass 2 always steps to
+  k_{j-1} and ``two_pass`` is the forward greedy pass alone (kept as it was: the tests check
+  that pass 2 changes nothing and compare both with brute force).
 
 ``turning_reconnect`` (the other reading of SPEC 3.2, "keep the start, the goal and the nodes
 where the path must turn; then walk back from the goal and reconnect turning points"):
@@ -34,7 +37,9 @@ where the path must turn; then walk back from the goal and reconnect turning poi
   Unlike pass 2 of ``two_pass`` this does change the result: on a staircase every step is a
   turning point and pass 2 is what cuts across them. It can only join turning points, never a
   node in the middle of a straight run, so it keeps more of the grid path's shape (and length)
-  than ``two_pass``.
+  than ``two_pass``. It is the ``article`` profile's pruning: its astar_pruned lengths are the
+  closer to the article's Table 3 (scenario1 57.1 m against 55.7 m; two_pass 52.5 m). Its
+  candidates are tested lazily (:func:`backward_reconnect`), without the visibility graph.
 
 Both only ever replace a sub-path by a straight segment between two of its points, so by the
 triangle inequality pruning never lengthens the path.
