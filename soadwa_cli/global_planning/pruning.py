@@ -2,20 +2,44 @@
 
 Line of sight: nodes p and q see each other when the straight segment p-q keeps the clearance r
 (robot radius + margin) from every occupied square and the map border, measured exactly
-(:func:`soadwa_cli.grids.geometry.segments_clearance` >= r). Consecutive path nodes are always
-joined: the grid path itself connects them.
+(:func:`soadwa_cli.grids.geometry.segments_clearance` >= r). Nodes of one straight run of the
+path (between consecutive turning points, :func:`turning_points`), consecutive nodes included, are
+always joined: the segment between them is the path itself, which the planner has already
+accepted. Without that rule a node closer than r to an obstacle sees nothing, so on a fine grid
+every node of a run along a wall became a key point: A* keeps the robot radius clear, the
+pruning radius r adds the safety margin (0.05 m, one cell of a 0.05 m map), and nav2's smoother
+world left runs of ~150 such key points along straight walls. Below, "sees" means "is joined
+to" in this sense. Key points inside one straight run between their neighbours are dropped
+(:func:`merge_runs`: the polyline is the same).
 
-Pass 1 (forward line of sight): from the last kept node, the farthest later node that it sees
-makes the nodes in between redundant; it is kept and becomes the next anchor. Start and goal are
-always kept.
+``two_pass`` (forward line of sight, then a backward pass over its key points):
 
-Pass 2 (backward reconnection): walk back from the goal; from the current key point, connect
-to the earliest key point that it sees, dropping the turning points in between. This removes
-sharp turns that pass 1 keeps because it only looks forward.
+* Pass 1: from the last kept node, the farthest later node that it sees makes the nodes in
+  between redundant; it is kept and becomes the next anchor. Start and goal are always kept.
+* Pass 2: walk back from the goal; from the current key point, connect to the earliest key
+  point that it sees, dropping the key points in between. On the output of pass 1 this never
+  changes anything: if key point k_j saw an earlier key point k_i with i < j - 1, then by the
+  symmetry of line of sight (and of sharing a run) k_i sees k_j, a node later than k_{i+1},
+  whereas pass 1 chose k_{i+1} as the farthest node k_i sees. So pass 2 always steps to
+  k_{j-1} and ``two_pass`` is the forward greedy pass alone (kept as it was: the tests check
+  that pass 2 changes nothing and compare both with brute force).
 
-``shortest``: their fixed point, computed directly: the shortest subsequence of the path nodes
-whose consecutive nodes see each other (dynamic programming over line of sight,
-L(j) = min_{i < j, i sees j} L(i) + |p_i p_j|; ties go to the earliest i, the longest shortcut).
+``turning_reconnect`` (the other reading of SPEC 3.2, "keep the start, the goal and the nodes
+where the path must turn; then walk back from the goal and reconnect turning points"):
+
+* Pass 1: keep the start, the goal and the nodes where the path's direction changes (node k
+  with p_k - p_{k-1} and p_{k+1} - p_k not pointing the same way); the nodes of each straight
+  run between them are redundant. Nothing is tested here: consecutive turning points are
+  joined by the straight run of the path itself.
+* Pass 2: walk back from the goal; from the current turning point, connect to the earliest
+  (farthest back) turning point that it sees, by the same exact line-of-sight test and radius
+  as above, dropping the turning points in between; the previous turning point always counts.
+  Unlike pass 2 of ``two_pass`` this does change the result: on a staircase every step is a
+  turning point and pass 2 is what cuts across them. It can only join turning points, never a
+  node in the middle of a straight run, so it keeps more of the grid path's shape (and length)
+  than ``two_pass``. It is the ``article`` profile's pruning: its astar_pruned lengths are the
+  closer to the article's Table 3 (scenario1 57.1 m against 55.7 m; two_pass 52.5 m). Its
+  candidates are tested lazily (:func:`backward_reconnect`), without the visibility graph.
 
 Both only ever replace a sub-path by a straight segment between two of its points, so by the
 triangle inequality pruning never lengthens the path.
@@ -59,7 +83,8 @@ from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
 from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
-PRUNING_METHODS = ("shortest", "two_pass")
+PRUNING_METHODS = ("shortest", "two_pass", "turning_reconnect")
+COMPILED_PRUNING = ("shortest", "two_pass")  # methods with numba kernels (pruning_kernel.py)
 BINS = 64  # direction sectors per node (one bit each of a uint64)
 WINDOW0 = 16  # half-width, in cells, of the window of single cells around a node
 COARSE_M = 0.4  # on grids finer than half this, wholly occupied blocks of about this side also cast shadows
@@ -76,17 +101,22 @@ RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (prunin
 def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
     """Key points (K, 2) of the polyline `points` (N, 2), in world metres.
 
-    ``"two_pass"``: the forward and backward passes above. ``"shortest"`` (default): the shortest
+    ``"two_pass"``: the forward and backward passes above. ``"turning_reconnect"``: turning
+    points, then the backward reconnection above. ``"shortest"`` (default): the shortest
     subsequence of the path nodes whose consecutive nodes see each other. It removes every node
     the two passes remove, and no further reconnection can shorten it.
 
-    The kernels of :func:`compiled_keep` answer (unless ``SOADWA_REFERENCE=1``) (the same key points, tested); otherwise :func:`prune_path_python`.
+    For ``shortest`` and ``two_pass`` the kernels of :func:`compiled_keep` answer (unless
+    ``SOADWA_REFERENCE=1``) (the same key points, tested); otherwise, and always for
+    ``turning_reconnect`` (which only tests pairs of turning points), :func:`prune_path_python`.
     """
-    if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
-        if method not in PRUNING_METHODS:
-            raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    if method not in PRUNING_METHODS:
+        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    if method in COMPILED_PRUNING and use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        return pts[compiled_keep(grid, pts, radius, method)] if len(pts) > 2 else pts.copy()
+        if len(pts) <= 2:
+            return pts.copy()
+        return pts[merge_runs(compiled_keep(grid, pts, radius, method), straight_runs(pts)[0])]
     return prune_path_python(grid, points, radius, method)
 
 
@@ -97,29 +127,33 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return pts.copy()
+    if method == "turning_reconnect":
+        turns = turning_points(pts)
+        return pts[turns[backward_reconnect(grid, pts[turns], radius)]]
     vis = VisibilityGraph(grid, pts, radius)
     if method == "two_pass":
         keep = backward_pass(vis, forward_pass(vis))
     else:
         keep = shortest_subsequence(vis, pts)
-    return pts[keep]
+    return pts[merge_runs(keep, vis.run_start)]
 
 
 def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str) -> np.ndarray:
     """Indices of the key points, from the numba kernels (:func:`soadwa_cli.global_planning.pruning_kernel.prune_two_pass`,
     ``prune_shortest``): the same key points as the reference below, by lazy exact tests (raises
     ImportError without numba)."""
-    if method not in PRUNING_METHODS:
-        raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
+    if method not in COMPILED_PRUNING:
+        raise ValueError(f"no pruning kernel for {method!r}; kernels: {COMPILED_PRUNING}")
     pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return np.arange(len(pts))
     from soadwa_cli.global_planning import pruning_kernel as k
 
+    run_start, run_end = straight_runs(pts)
     fn = k.prune_two_pass if method == "two_pass" else k.prune_shortest
     return fn(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
               float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float), pts, float(radius),
-              RAY_DIRECTIONS)
+              RAY_DIRECTIONS, run_start, run_end)
 
 
 def shortest_subsequence(vis: "VisibilityGraph", pts: np.ndarray) -> list[int]:
@@ -166,6 +200,90 @@ def backward_pass(vis: "VisibilityGraph", keep: list[int]) -> list[int]:
     return out[::-1]
 
 
+def turning_points(pts: np.ndarray) -> np.ndarray:
+    """Indices of the start, the goal and the nodes where the polyline's direction changes
+    (pass 1 of ``turning_reconnect``). A node turns unless the step into it and the step out of
+    it point the same way (cross product 0 and dot product > 0, to 1e-9 of |a| |b|); a repeated
+    node (a zero step) counts as a turn, so nothing is dropped on a step of unknown direction."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    if len(pts) <= 2:
+        return np.arange(len(pts))
+    a = pts[1:-1] - pts[:-2]
+    b = pts[2:] - pts[1:-1]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    scale = np.hypot(a[:, 0], a[:, 1]) * np.hypot(b[:, 0], b[:, 1])
+    straight = (np.abs(cross) <= 1e-9 * scale) & (dot > 1e-9 * scale)
+    return np.r_[0, 1 + np.nonzero(~straight)[0], len(pts) - 1]
+
+
+def straight_runs(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For every node k: the turning point that starts its straight run (the largest turning
+    index < k; 0 for k = 0) and the one that ends it (the smallest turning index > k; n - 1 for
+    the goal). Nodes i < j are on one run iff i >= run_start[j], iff j <= run_end[i]."""
+    n = len(pts)
+    turns = turning_points(pts)
+    k = np.arange(n)
+    run_start = turns[np.maximum(np.searchsorted(turns, k, side="left") - 1, 0)]
+    run_end = turns[np.minimum(np.searchsorted(turns, k, side="right"), len(turns) - 1)]
+    return run_start.astype(np.int64), run_end.astype(np.int64)
+
+
+def merge_runs(keep, run_start: np.ndarray) -> np.ndarray:
+    """Drop key points that lie inside one straight run of the path between their neighbours
+    (the polyline is the same). The dynamic programme of ``shortest`` otherwise keeps some: the
+    cost of going on along a run through an intermediate node differs from the direct one by
+    rounding only, and the last bit decides. Nothing changes for the other methods."""
+    keep = np.asarray(keep, dtype=np.int64)
+    out = [int(keep[0])]
+    for s in range(1, len(keep) - 1):
+        if run_start[keep[s + 1]] > out[-1]:  # the next key point is not on the run of the last one kept
+            out.append(int(keep[s]))
+    if len(keep) > 1:
+        out.append(int(keep[-1]))
+    return np.array(out, dtype=np.int64)
+
+
+def backward_reconnect(grid: GridMap, turns: np.ndarray, radius: float) -> list[int]:
+    """Pass 2 of ``turning_reconnect`` over the turning points `turns` (T, 2): from the goal
+    back, connect each one to the earliest one it sees by the exact test (the previous one is
+    joined by the path). Candidates are tested lazily from the start on, in blocks that double
+    (16, 32, ...), so the work follows the pairs tested, never all T^2 of them: a staircase of
+    2000 corners on an open 1000 x 1000 map needs one test per key point."""
+    out = [len(turns) - 1]
+    while out[-1] > 0:
+        j = out[-1]
+        i, lo, size = j - 1, 0, 16
+        while lo < j - 1:
+            hi = min(j - 1, lo + size)
+            seen = _sees(grid, turns[j], turns[lo:hi], radius)
+            if seen.any():
+                i = lo + int(np.argmax(seen))  # the first seen is the farthest back
+                break
+            lo, size = hi, min(2 * size, 512)
+        out.append(i)
+    return out[::-1]
+
+
+def _sees(grid: GridMap, p: np.ndarray, qs: np.ndarray, radius: float) -> np.ndarray:
+    """Exact line of sight p-q for each q: a sample of the segment (one per cell length) inside
+    an occupied square proves it blocked; the rest get ``segments_clearance >= radius``."""
+    d = qs - p
+    count = np.maximum(np.ceil(np.hypot(d[:, 0], d[:, 1]) / grid.resolution).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(qs)), count)
+    t = (_ranks(count) + 0.5) / count[seg]
+    cx = np.floor((p[0] + t * d[seg, 0] - grid.origin[0]) / grid.resolution + 0.5).astype(np.int64)
+    cy = np.floor((p[1] + t * d[seg, 1] - grid.origin[1]) / grid.resolution + 0.5).astype(np.int64)
+    blocked = np.zeros(len(qs), dtype=bool)
+    blocked[seg[_occupied(grid, cx, cy)]] = True
+    seen = np.zeros(len(qs), dtype=bool)
+    test = np.nonzero(~blocked)[0]
+    if len(test):
+        seen[test] = segments_clearance(grid, np.repeat(p[None, :], len(test), axis=0), qs[test],
+                                        reach=radius) >= radius
+    return seen
+
+
 class VisibilityGraph:
     """Which pairs of path nodes see each other (exact answers; see the module docstring)."""
 
@@ -179,6 +297,7 @@ class VisibilityGraph:
         self.clear = point_clearance(grid, self.pts, reach=reach)
         i, j = self._candidate_pairs()
         self.pairs = self._visible(i, j)  # (2, E) visible pairs i < j - 1
+        self.run_start, self.run_end = straight_runs(self.pts)
         self._lower: list[np.ndarray] | None = None
 
     # -- candidates ---------------------------------------------------------------------------
@@ -270,19 +389,21 @@ class VisibilityGraph:
 
     # -- queries ------------------------------------------------------------------------------
     def lower_neighbours(self) -> list[np.ndarray]:
-        """For every node j, the ascending indices i < j that it sees, j - 1 included."""
+        """For every node j, the ascending indices i < j that it sees or that lie on its straight
+        run (j - 1 included)."""
         if self._lower is None:
             i, j = self.pairs
             order = np.lexsort((i, j))
             i, j = i[order], j[order]
             bounds = np.searchsorted(j, np.arange(self.n + 1))
-            self._lower = [np.append(i[bounds[k]:bounds[k + 1]], k - 1) if k else np.zeros(0, np.int64)
-                           for k in range(self.n)]
+            self._lower = [np.union1d(i[bounds[k]:bounds[k + 1]], np.arange(self.run_start[k], k)).astype(np.int64)
+                           if k else np.zeros(0, np.int64) for k in range(self.n)]
         return self._lower
 
     def farthest_upper(self) -> np.ndarray:
-        """For every node i, the largest j > i that it sees (i + 1 at least)."""
-        far = np.minimum(np.arange(self.n) + 1, self.n - 1)
+        """For every node i, the largest j > i that it sees or that lies on its straight run
+        (i + 1 at least)."""
+        far = self.run_end.copy()
         if self.pairs.shape[1]:
             np.maximum.at(far, self.pairs[0], self.pairs[1])
         return far
