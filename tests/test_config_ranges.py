@@ -47,7 +47,7 @@ def test_out_of_range_values_are_refused_with_their_key(tmp_path, extra, key):
 def test_the_article_profile_is_the_default(tmp_path):
     cfg = load_config(write(tmp_path, ""))
     assert cfg.profile == "article"
-    assert (cfg.global_planner.pruning, cfg.global_planner.smoothing) == ("turning_reconnect", "bspline")
+    assert (cfg.global_planner.pruning, cfg.global_planner.smoothing) == ("two_pass", "bspline")
     assert cfg.dwa.min_turning_radius_m is None
 
 
@@ -67,7 +67,7 @@ def test_plus_algorithms_run_soadwa_settings_inside_an_article_config(tmp_path):
     assert (gp.pruning, gp.smoothing, dwa.min_turning_radius_m) == ("shortest", "curvature", 0.5)
     assert dwa.weights.heading == 1.5  # the config's own keys still apply
     gp, dwa = algorithm_settings(cfg, get_algorithm("soa_dwa"))
-    assert (gp.pruning, gp.smoothing, dwa.min_turning_radius_m) == ("turning_reconnect", "bspline", None)
+    assert (gp.pruning, gp.smoothing, dwa.min_turning_radius_m) == ("two_pass", "bspline", None)
 
 
 def test_every_builtin_algorithm_is_valid_data():

@@ -1,9 +1,13 @@
 """Method profiles: named sets of defaults for existing config keys (SPEC 4.5).
 
-* ``article`` runs SPEC 3 and 4 as the article writes them: the two passes of pruning as
-  ``turning_reconnect`` reads SPEC 3.2 (corners, then reconnection back from the goal; its
-  astar_pruned lengths are closer to the article's Table 3 than ``two_pass``'s), the plain
+* ``article`` runs SPEC 3 and 4 as the article writes them: ``two_pass`` pruning, the plain
   clamped cubic B-spline, Va as in SPEC 4.2 and no curvature limit. It is the default.
+  ``turning_reconnect``, the other reading of SPEC 3.2 (corners, then reconnection back from the
+  goal), won the criterion fixed for the choice (its astar_pruned lengths are closer to the
+  article's Table 3: 0.390 against 0.424, the sum of absolute relative differences of length and
+  turning points on scenario1 and scenario2), but it has no compiled kernel yet: it becomes the
+  profile's pruning once it has one, so that no reproduction times a numpy pruning beside compiled
+  planners, nor runs for seconds on a large map (3.2 s at 1000 x 1000 against 10 ms).
 * ``soadwa`` is the project's improved method: shortest-subsequence pruning, the curvature-aware
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
   max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold).
@@ -18,7 +22,7 @@ from types import MappingProxyType
 
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline"}),
+        "global_planner": MappingProxyType({"pruning": "two_pass", "smoothing": "bspline"}),
         "dwa": MappingProxyType({"min_turning_radius_m": None}),
     }),
     "soadwa": MappingProxyType({
