@@ -179,6 +179,7 @@ def _compare_episodes(ep_ref, ep_com):
         np.testing.assert_array_equal(getattr(ep_com, name), getattr(ep_ref, name), err_msg=name)
     for name in ("braking_steps", "candidates_scored", "va_excluded_speed", "va_excluded_yaw"):
         assert getattr(ep_com, name) == getattr(ep_ref, name), name
+    assert ep_com.failure == ep_ref.failure  # the failure explanation too (FAILURE_COLUMNS)
 
 
 def _both(monkeypatch, fn):

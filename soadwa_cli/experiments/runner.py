@@ -32,7 +32,7 @@ from soadwa_cli.global_planning import GlobalPlan, smooth_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import METRIC_NAMES, measure_path
-from soadwa_cli.sim.episode import Outcome, run_episode
+from soadwa_cli.sim.episode import FAILURE_COLUMNS, Outcome, run_episode
 from soadwa_cli.sim.scenario import EpisodeSetup, build_episode_setup, global_plan, scenario_map  # noqa: F401
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
@@ -45,7 +45,7 @@ TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
                  "total_turning_angle_deg", "path_length_m", "planning_time_s", "global_planning_time_s",
                  "local_planning_time_s", "travel_time_s", "min_clearance_m", "steps", "astar_expanded",
-                 "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason"]
+                 "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason", *FAILURE_COLUMNS]
 # Planning times are CPU seconds of the planner calls (time.thread_time): they do not grow with the
 # machine's load the way wall time does, but still vary a little from run to run. Everything else
 # in a row is a pure function of (config, scenario, trial).
@@ -183,6 +183,8 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         plan = plan_for(method)
         if not plan.found:
             row = {"success": False, "outcome": plan.status, "failure_reason": f"global planner: {plan.status}",
+                   **dict.fromkeys(FAILURE_COLUMNS, None), "collision_with": "", "dominant_term": "",
+                   "failure_detail": f"no global path ({plan.status})",
                    "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s,
                    "local_planning_time_s": 0.0, "astar_expanded": plan.expanded,
                    **dict.fromkeys(METRIC_NAMES, np.nan)}
@@ -203,7 +205,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
            "min_clearance_m": ep.min_clearance_m, "steps": ep.steps,
            "astar_expanded": expanded if spec.guidance != "goal" else 0,
            "dwa_candidates_scored": ep.candidates_scored, "va_excluded_speed": ep.va_excluded_speed,
-           "va_excluded_yaw": ep.va_excluded_yaw}
+           "va_excluded_yaw": ep.va_excluded_yaw, **ep.failure}
     row.update(measure_path(ep.poses[:, :2], len(ep.poses), cfg.metrics).as_dict())
     artifact = {"trajectory": ep.poses, "times": ep.times}
     if global_path is not None:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -35,6 +36,7 @@ from soadwa_cli.accel import use_compiled
 from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
+from soadwa_cli.local_planning.critics import CRITICS
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
@@ -72,6 +74,7 @@ class Episode:
     candidates_scored: int = 0  # admissible (v, omega) pairs scored over the episode: a work count
     va_excluded_speed: int = 0  # clear rollouts dropped by Va's speed part, summed over the steps
     va_excluded_yaw: int = 0  # ... by its yaw-rate part
+    failure: dict = field(default_factory=dict)  # the FAILURE_COLUMNS (see explain_failure)
 
     @property
     def steps(self) -> int:
@@ -190,6 +193,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
     poses, vels, times, clear = [[state.x, state.y, state.theta]], [], [0.0], []
     braking = 0
     scored = excluded_speed = excluded_yaw = 0
+    recent, brakes, hit_index = deque(maxlen=DIAGNOSED_STEPS), [], None  # for explain_failure
     best_progress, best_time = np.inf, 0.0
     outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
     max_steps = int(np.ceil(sim.max_time_s / dt))
@@ -217,8 +221,11 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
         pos, vel, rad = sensor.in_range(peds_now, peds_vel, ped_radius, state.x, state.y) if crowd else (
             peds_now, peds_now, ped_radius)
         seg_start, local_goal = guidance.update(p0, static_field, radius)
-        decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
+        obstacles = Obstacles(static_field, pos, vel, rad)
+        decision = planner.plan(state, obstacles, local_goal, seg_start)
         local_time += time.thread_time() - t_plan
+        recent.append(StepInputs(state, obstacles, local_goal, seg_start, decision, len(revealed) > 0))
+        brakes.append(bool(decision.braking))
         braking += decision.braking
         scored += decision.admissible
         excluded_speed += decision.va_excluded_speed
@@ -238,6 +245,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
             static_gap = short_segment_clearance(truth, p0, p1, reach) - radius
         gap = static_gap
         hit = "static obstacle" if static_gap < 0 else None
+        hit_index = -1 if hit is not None else None
         if crowd:
             peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
             ped_gaps = _pedestrian_gap(p0[None], p1[None], peds_now, peds_next, ped_reach)
@@ -245,7 +253,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
             nearest = int(np.argmin(ped_gaps))
             gap = min(gap, float(ped_gaps[nearest]))
             if hit is None and ped_gaps[nearest] < 0:
-                hit = f"pedestrian {nearest}"
+                hit, hit_index = f"pedestrian {nearest}", nearest
         p0 = p1
         state, t = new, t_new
         poses.append([state.x, state.y, state.theta])
@@ -266,8 +274,11 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
             outcome, reason = Outcome.STUCK, f"no progress for {sim.stuck_time_s:g} s near ({state.x:.2f}, {state.y:.2f})"
             break
     vels.append([state.v, state.omega])
-    return Episode(outcome, reason, np.array(poses), np.array(vels), np.array(times), np.array(clear),
-                   local_time, braking, scored, excluded_speed, excluded_yaw)
+    poses, vels = np.array(poses), np.array(vels)
+    failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
+                              static_field, truth_field)
+    return Episode(outcome, reason, poses, vels, np.array(times), np.array(clear),
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure)
 
 
 def _dense_table(field: DistanceField) -> np.ndarray | None:
@@ -362,13 +373,16 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     braking = scored = excluded_speed = excluded_yaw = 0
     outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
     pos, vel, rad = peds_now, peds_now, ped_radius  # no pedestrians: what the reference passes
+    recent, brakes, hit_index = deque(maxlen=DIAGNOSED_STEPS), [], None  # for explain_failure
     k = 0
     for k in range(1, max_steps + 1):
         t_plan = time.thread_time()
         x, y = state.x, state.y
+        any_revealed = False
         if unseen:
             cells = ek.reveal(x, y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all, width, height,
                               ox, oy, res, range_m, revealed)
+            any_revealed = len(cells) > 0
             if len(cells):
                 unseen -= len(cells)
                 static_field.add_cells(cells)
@@ -380,8 +394,11 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
             seg_start, local_goal = guidance.points[i - 1], guidance.points[i]
         else:
             seg_start, local_goal = guidance.update(np.array([x, y]), static_field, radius)
-        decision = planner.plan(state, Obstacles(static_field, pos, vel, rad), local_goal, seg_start)
+        obstacles = Obstacles(static_field, pos, vel, rad)
+        decision = planner.plan(state, obstacles, local_goal, seg_start)
         local_time += time.thread_time() - t_plan
+        recent.append(StepInputs(state, obstacles, local_goal, seg_start, decision, any_revealed))
+        brakes.append(bool(decision.braking))
         braking += decision.braking
         scored += decision.admissible
         excluded_speed += decision.va_excluded_speed
@@ -404,6 +421,7 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
         t = float(times[k])
         if status == ek.COLLISION:
             what = "static obstacle" if hit == ek.STATIC_HIT else f"pedestrian {hit}"
+            hit_index = -1 if hit == ek.STATIC_HIT else int(hit)
             outcome, reason = Outcome.COLLISION, f"collision with {what} at ({state.x:.2f}, {state.y:.2f}), t = {t:.1f} s"
         elif status == ek.REACHED:
             outcome, reason = Outcome.REACHED, ""
@@ -412,5 +430,196 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
         break
     vels[k] = state.v, state.omega
     n = k + 1
-    return Episode(outcome, reason, poses[:n].copy(), vels[:n].copy(), times[:n].copy(), clear[:n].copy(),
-                   local_time, braking, scored, excluded_speed, excluded_yaw)
+    poses, vels = poses[:n].copy(), vels[:n].copy()
+    failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
+                              static_field, truth_field)
+    return Episode(outcome, reason, poses, vels, times[:n].copy(), clear[:n].copy(),
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure)
+
+
+# ----------------------------------------------------------------------------- failure explanations
+
+DIAGNOSED_STEPS = 10  # the last decisions whose DWA terms are re-examined (1 s at dt = 0.1 s)
+MOVING_SPEED = 0.05  # m/s: above this the robot counts as moving at contact
+FAILURE_COLUMNS = ("collision_with", "robot_moving_at_contact", "robot_speed_at_contact_mps", "braking_at_contact",
+                   "pedestrian_speed_mps", "pedestrian_heading_rel_deg", "pedestrian_bearing_deg",
+                   "failure_x", "failure_y", "local_goal_x", "local_goal_y", "local_goal_clearance_m",
+                   "dominant_term", "braking_share", "failure_detail")
+
+
+@dataclass(frozen=True)
+class StepInputs:
+    """What the local planner was given at one control step, and what it decided (kept for the
+    last :data:`DIAGNOSED_STEPS` steps, for :func:`explain_failure`)."""
+
+    state: RobotState
+    obstacles: Obstacles
+    local_goal: np.ndarray
+    segment_start: np.ndarray
+    decision: object  # Decision
+    revealed: bool  # cells were revealed at this step (the known field changed before the decision)
+
+
+def _wrap_deg(angle: float) -> float:
+    """An angle in radians as degrees in (-180, 180]."""
+    deg = math.degrees(math.atan2(math.sin(angle), math.cos(angle)))
+    return 180.0 if deg == -180.0 else deg
+
+
+def term_contributions(planner: DWAPlanner, inputs: StepInputs) -> tuple[dict[str, np.ndarray], np.ndarray] | None:
+    """The weighted normalised score w_t * norm(s_t) of every term for every candidate of one step
+    (the terms of :func:`soadwa_cli.local_planning.critics.score`, recomputed by the reference
+    :meth:`DWAPlanner.candidates`), and the admissible mask; None when nothing was admissible."""
+    cands, admissible = planner.candidates(inputs.state, inputs.obstacles, inputs.local_goal, inputs.segment_start)
+    chosen = np.flatnonzero(admissible)
+    if len(chosen) == 0:
+        return None
+    out = {}
+    for name, w in planner.weights.items():
+        if w == 0:
+            continue
+        raw = CRITICS[name](cands)
+        vals = raw.take(chosen)
+        if planner.config.normalization == "sum":
+            s = float(vals.sum())
+            out[name] = (w / s) * raw if s > 0 else np.zeros(raw.shape)
+        else:
+            lo, hi = float(vals.min()), float(vals.max())
+            out[name] = (w / (hi - lo)) * (raw - lo) if hi - lo > 1e-12 else np.zeros(raw.shape)
+    out["_heading_raw"] = np.asarray(CRITICS["heading"](cands))
+    return out, admissible
+
+
+def dominant_term(planner: DWAPlanner, inputs: StepInputs) -> str:
+    """Which DWA term steered one decision away from the local goal.
+
+    The chosen candidate c (largest G) is compared with the goal-directed one g: the admissible
+    candidate whose end heading points most directly at the local goal (largest raw heading score
+    pi - |angle|; among equals, the largest G). The dominant term is the one with the largest
+    w_t norm(s_t)(c) - w_t norm(s_t)(g), the term that made the planner prefer c. "braking": no
+    candidate was admissible; "goal-directed": c is g (the planner drove at the local goal).
+    """
+    if inputs.decision.braking:
+        return "braking"
+    found = term_contributions(planner, inputs)
+    if found is None:
+        return "braking"
+    contrib, admissible = found
+    heading_raw = contrib.pop("_heading_raw")
+    total = sum(contrib.values(), np.zeros(admissible.shape))
+    total = np.where(admissible, total, -np.inf)
+    c = int(np.argmax(total))
+    best_heading = np.where(admissible, heading_raw, -np.inf)
+    ties = best_heading >= best_heading.max() - 1e-12
+    g = int(np.argmax(np.where(ties, total, -np.inf)))
+    if c == g or not contrib:
+        return "goal-directed"
+    diff = {name: float(v.flat[c] - v.flat[g]) for name, v in contrib.items()}
+    return max(diff, key=diff.get)
+
+
+def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outcome, hit: int | None,
+                    poses: np.ndarray, vels: np.ndarray, recent: list[StepInputs], brakes: list[bool],
+                    known_field: DistanceField, truth_field: DistanceField) -> dict:
+    """The :data:`FAILURE_COLUMNS` of a failed episode (all empty for a reached one), computed
+    from the episode's arrays and its last steps alike by both loops.
+
+    * collision: what was hit (``pedestrian i``, or ``static cell (cx, cy)``: the true occupied
+      cell whose square is nearest the contact point, ``map edge`` when none is within reach),
+      the commanded speed of the contact step (moving: above :data:`MOVING_SPEED`), whether that
+      step was braking; for a pedestrian its speed at contact, its walking direction relative
+      to the robot's heading (0: same way, 180: head-on) and where it was seen from the robot
+      (bearing relative to the heading: 0 ahead, +-180 behind);
+    * stuck / timeout: the position, the local goal and its clearance on the known map (below the
+      robot radius the waypoint is blocked), the share of braking steps over the last
+      ``stuck_time_s`` and the most frequent :func:`dominant_term` of the last decisions.
+    """
+    row = dict.fromkeys(FAILURE_COLUMNS, None)
+    row["collision_with"] = row["failure_detail"] = row["dominant_term"] = ""
+    if outcome is Outcome.REACHED:
+        return row
+    dt = planner.config.dt
+    x, y, theta = (float(v) for v in poses[-1])
+    row["failure_x"], row["failure_y"] = round(x, 3), round(y, 3)
+    steps = len(poses) - 1
+    window = max(1, min(steps, int(round(sim.stuck_time_s / dt))))
+    row["braking_share"] = float(np.mean(brakes[-window:])) if brakes else 0.0
+    last = recent[-1] if recent else None
+    if last is not None:
+        lg = np.asarray(last.local_goal, float)
+        row["local_goal_x"], row["local_goal_y"] = round(float(lg[0]), 3), round(float(lg[1]), 3)
+        row["local_goal_clearance_m"] = round(float(known_field.at(float(lg[0]), float(lg[1]))), 3)
+    # the terms only for the DWA itself (a plugin's or a test's own plan() has none), and only for
+    # steps after the last reveal, whose known field is the final one
+    exact = []
+    for inputs in reversed(recent):
+        exact.append(inputs)
+        if inputs.revealed:
+            break
+    terms = []
+    if isinstance(planner, DWAPlanner) and type(planner).plan is DWAPlanner.plan:
+        terms = [dominant_term(planner, inputs) for inputs in reversed(exact)]
+    if terms:
+        names, counts = np.unique(terms, return_counts=True)
+        top = int(np.argmax(counts))
+        row["dominant_term"] = str(names[top])
+        share = f"{counts[top]}/{len(terms)}"
+    if outcome is Outcome.COLLISION:
+        speed = float(vels[-2, 0])  # the command of the contact step
+        row["robot_speed_at_contact_mps"] = round(speed, 4)
+        row["robot_moving_at_contact"] = bool(abs(speed) > MOVING_SPEED)
+        row["braking_at_contact"] = bool(last.decision.braking) if last is not None else None
+        if hit is not None and hit >= 0:
+            pos, vel = CrowdTimeline(world.crowd, dt).at(steps)
+            px, py = pos[hit]
+            pvx, pvy = vel[hit]
+            pspeed = math.hypot(pvx, pvy)
+            row["collision_with"] = f"pedestrian {hit}"
+            row["pedestrian_speed_mps"] = round(pspeed, 4)
+            row["pedestrian_heading_rel_deg"] = round(_wrap_deg(math.atan2(pvy, pvx) - theta), 1) if pspeed > 1e-9 else None
+            row["pedestrian_bearing_deg"] = round(_wrap_deg(math.atan2(py - y, px - x) - theta), 1)
+            rel = row["pedestrian_heading_rel_deg"]
+            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading" if rel is not None
+                       else "standing")
+            what = f"pedestrian {hit} ({walking}, seen at bearing {row['pedestrian_bearing_deg']:+.0f} deg)"
+        else:
+            row["collision_with"] = _static_contact(world, poses[-2, :2], poses[-1, :2], planner.robot.radius_m)
+            what = row["collision_with"]
+        motion = f"robot moving at {speed:.2f} m/s" if row["robot_moving_at_contact"] else "robot (nearly) stopped"
+        brake = ", braking" if row["braking_at_contact"] else ""
+        row["failure_detail"] = f"hit {what}; {motion}{brake}"
+    else:
+        parts = [f"at ({x:.2f}, {y:.2f})"]
+        if last is not None:
+            dist = math.hypot(float(lg[0]) - x, float(lg[1]) - y)
+            blocked = " (blocked)" if row["local_goal_clearance_m"] < planner.robot.radius_m else ""
+            parts.append(f"local goal ({lg[0]:.2f}, {lg[1]:.2f}) {dist:.2f} m away, clearance "
+                         f"{row['local_goal_clearance_m']:.2f} m{blocked}")
+        parts.append(f"braking {row['braking_share']:.0%} of the last {window * dt:g} s")
+        if terms:
+            parts.append(f"dominant term {row['dominant_term']} ({share} of the last decisions)")
+        row["failure_detail"] = "; ".join(parts)
+    return row
+
+
+def _static_contact(world: World, p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
+    """The true occupied cell nearest the contact step's end (exact point-to-square distance)."""
+    truth = world.truth
+    res = truth.resolution
+    reach = radius + res + float(np.hypot(*(p1 - p0)))
+    cx0, cy0 = truth.world_to_cell((p1[0] - reach, p1[1] - reach))
+    cx1, cy1 = truth.world_to_cell((p1[0] + reach, p1[1] + reach))
+    cx0, cy0 = max(cx0, 0), max(cy0, 0)
+    cx1, cy1 = min(cx1, truth.width - 1), min(cy1, truth.height - 1)
+    if cx1 < cx0 or cy1 < cy0:
+        return "map edge"
+    ys, xs = np.nonzero(truth.occupancy[cy0:cy1 + 1, cx0:cx1 + 1])
+    if len(xs) == 0:
+        return "map edge"
+    xs, ys = xs + cx0, ys + cy0
+    centres = truth.cells_to_world(np.column_stack([xs, ys]))
+    d = np.hypot(np.maximum(np.abs(centres[:, 0] - p1[0]) - res / 2, 0.0),
+                 np.maximum(np.abs(centres[:, 1] - p1[1]) - res / 2, 0.0))
+    i = int(np.argmin(d))
+    kind = "unknown" if world.unknown[ys[i], xs[i]] else "known"
+    return f"static cell ({xs[i]}, {ys[i]}), {kind} obstacle"
