@@ -7,11 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.grids.grid import GridMap
-from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner
+from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner, Obstacles
 from soadwa_cli.local_planning.guidance import GoalGuidance
 from soadwa_cli.robot import RobotConfig, RobotState
-from soadwa_cli.sim.episode import Outcome, SimulationConfig, _pedestrian_gap, run_episode
+from soadwa_cli.sim.episode import (FAILURE_COLUMNS, Outcome, SimulationConfig, StepInputs, _pedestrian_gap,
+                                   dominant_term, run_episode)
 from soadwa_cli.sim.world import Pedestrian, World
 
 
@@ -54,3 +56,88 @@ def test_passing_through_a_pedestrian_between_two_steps_is_a_collision():
     assert end_gap > 2.0  # nothing touches at the step's end...
     assert ep.outcome is Outcome.COLLISION and ep.steps == 1  # ...but the swept check finds the meeting
     assert ep.reason.startswith("collision with pedestrian 0")
+
+
+# ----------------------------------------------------------------------------- failure explanations
+
+def test_a_pedestrian_collision_is_explained():
+    """The head-on swap above: the robot drove at 4 m/s into a pedestrian walking straight at it."""
+    grid = GridMap(np.zeros((5, 20), bool))
+    world = World(grid, np.zeros_like(grid.occupancy), (Pedestrian((8.0, 2.0), (0.0, 2.0), 4.0, mode="once"),))
+    cfg = DWAConfig(dt=1.0, horizon_s=1.0)
+    ep = run_episode(world, RobotState(5.0, 2.0, 0.0), np.array([18.0, 2.0]),
+                     GoalGuidance(np.array([5.0, 2.0]), np.array([18.0, 2.0])), Straight(4.0, cfg),
+                     SimulationConfig(max_time_s=5.0, sensor_range_m=10.0))
+    f = ep.failure
+    assert set(f) == set(FAILURE_COLUMNS)
+    assert f["collision_with"] == "pedestrian 0"
+    assert f["robot_moving_at_contact"] is True and f["robot_speed_at_contact_mps"] == 4.0
+    assert f["braking_at_contact"] is False
+    assert f["pedestrian_speed_mps"] == 4.0 and f["pedestrian_walking_for_s"] == 1.0
+    assert abs(f["pedestrian_heading_rel_deg"]) == 180.0  # head-on
+    assert f["pedestrian_bearing_deg"] == 180.0  # they swapped places: it is behind the robot now
+    assert f["failure_detail"].startswith("hit pedestrian 0 (walking 4.00 m/s")
+
+
+def test_a_standing_pedestrian_hit_by_a_slow_robot_and_a_wall_are_explained():
+    grid = GridMap(np.zeros((5, 20), bool))
+    world = World(grid, np.zeros_like(grid.occupancy), (Pedestrian((7.0, 2.0), (9.0, 2.0), 0.5, offset_s=-100.0),))
+    goal = np.array([18.0, 2.0])
+    guidance = GoalGuidance(np.array([5.0, 2.0]), goal)
+    ep = run_episode(world, RobotState(5.0, 2.0, 0.0), goal, guidance, Straight(0.04, DWAConfig()),
+                     SimulationConfig(max_time_s=60.0, stuck_time_s=100.0))
+    f = ep.failure
+    assert ep.outcome is Outcome.COLLISION and f["collision_with"] == "pedestrian 0"
+    assert f["robot_moving_at_contact"] is False  # 0.04 m/s: creeping, below MOVING_SPEED
+    assert f["pedestrian_speed_mps"] == 0.0 and f["pedestrian_heading_rel_deg"] is None
+    assert f["pedestrian_walking_for_s"] == 0.0 and f["pedestrian_bearing_deg"] == 0.0  # ahead
+    occ = np.zeros((5, 20), bool)
+    occ[:, 9] = True  # a wall across, known
+    wall = World(GridMap(occ), np.zeros_like(occ))
+    ep = run_episode(wall, RobotState(5.0, 2.0, 0.0), goal, guidance, Straight(1.0, DWAConfig()),
+                     SimulationConfig(max_time_s=60.0))
+    assert ep.outcome is Outcome.COLLISION
+    assert ep.failure["collision_with"] == "static cell (9, 2), known obstacle"
+    assert ep.failure["robot_moving_at_contact"] is True
+    unknown = World(GridMap(np.zeros_like(occ)), occ)  # the same wall, missing from the map
+    ep = run_episode(unknown, RobotState(5.0, 2.0, 0.0), goal, guidance, Straight(1.0, DWAConfig()),
+                     SimulationConfig(max_time_s=60.0))
+    assert ep.failure["collision_with"] == "static cell (9, 2), unknown obstacle"
+
+
+def test_a_reached_goal_has_no_explanation_and_a_stuck_robot_has_one():
+    grid = GridMap(np.zeros((5, 20), bool))
+    world = World(grid, np.zeros_like(grid.occupancy))
+    goal = np.array([10.0, 2.0])
+    ep = run_episode(world, RobotState(5.0, 2.0, 0.0), goal, GoalGuidance(np.array([5.0, 2.0]), goal),
+                     Straight(1.0, DWAConfig()), SimulationConfig())
+    assert ep.outcome is Outcome.REACHED
+    assert ep.failure["failure_detail"] == "" and ep.failure["failure_x"] is None
+    ep = run_episode(world, RobotState(5.0, 2.0, 0.0), goal, GoalGuidance(np.array([5.0, 2.0]), goal),
+                     Straight(0.0, DWAConfig()), SimulationConfig(stuck_time_s=3.0))
+    f = ep.failure
+    assert ep.outcome is Outcome.STUCK
+    assert (f["failure_x"], f["failure_y"], f["local_goal_x"], f["local_goal_y"]) == (5.0, 2.0, 10.0, 2.0)
+    assert f["mean_speed_mps"] == 0.0 and f["turned_deg"] == 0.0 and f["braking_share"] == 0.0
+    assert f["dominant_term"] == ""  # a planner with its own plan(): no DWA terms to read
+    assert "mean speed 0.00 m/s" in f["failure_detail"]
+
+
+def test_the_dominant_term_names_what_turned_the_robot_from_its_local_goal():
+    """A robot heading at an open local goal drives at it (goal-directed). With the goal straight
+    to its left at 0.5 m/s, the candidate turning hardest towards it is the slowest (0.4 m/s, full
+    yaw rate); the DWA picks 0.6 m/s, 0.4 rad/s instead: the velocity term. Braking: no terms."""
+    planner = DWAPlanner(RobotConfig(), DWAConfig(), ("heading", "velocity", "clearance"))
+    grid = GridMap(np.zeros((11, 20), bool))
+    field = DistanceField(grid, grid.occupancy, 20)
+    state = RobotState(2.0, 5.0, 0.0, 0.5, 0.0)
+    obstacles = Obstacles(field, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    goal, start = np.array([15.0, 5.0]), np.array([2.0, 5.0])
+    decision = planner.plan(state, obstacles, goal, start)
+    assert dominant_term(planner, StepInputs(state, obstacles, goal, start, decision, False)) == "goal-directed"
+    goal = np.array([2.0, 10.0])
+    decision = planner.plan(state, obstacles, goal, start)
+    assert (decision.v, decision.omega) == (0.6, 0.4)
+    assert dominant_term(planner, StepInputs(state, obstacles, goal, start, decision, False)) == "velocity"
+    braking = Decision(0.0, 0.0, True, 0)
+    assert dominant_term(planner, StepInputs(state, obstacles, goal, start, braking, False)) == "braking"

@@ -443,8 +443,9 @@ DIAGNOSED_STEPS = 10  # the last decisions whose DWA terms are re-examined (1 s 
 MOVING_SPEED = 0.05  # m/s: above this the robot counts as moving at contact
 FAILURE_COLUMNS = ("collision_with", "robot_moving_at_contact", "robot_speed_at_contact_mps", "braking_at_contact",
                    "pedestrian_speed_mps", "pedestrian_heading_rel_deg", "pedestrian_bearing_deg",
-                   "failure_x", "failure_y", "local_goal_x", "local_goal_y", "local_goal_clearance_m",
-                   "dominant_term", "braking_share", "failure_detail")
+                   "pedestrian_walking_for_s", "failure_x", "failure_y", "local_goal_x", "local_goal_y",
+                   "local_goal_clearance_m", "dominant_term", "braking_share", "mean_speed_mps", "turned_deg",
+                   "failure_detail")
 
 
 @dataclass(frozen=True)
@@ -529,10 +530,12 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
       the commanded speed of the contact step (moving: above :data:`MOVING_SPEED`), whether that
       step was braking; for a pedestrian its speed at contact, its walking direction relative
       to the robot's heading (0: same way, 180: head-on) and where it was seen from the robot
-      (bearing relative to the heading: 0 ahead, +-180 behind);
+      (bearing relative to the heading: 0 ahead, +-180 behind) and how long it had been walking
+      its current way (since it set off or last turned round at a segment end; 0: standing);
     * stuck / timeout: the position, the local goal and its clearance on the known map (below the
-      robot radius the waypoint is blocked), the share of braking steps over the last
-      ``stuck_time_s`` and the most frequent :func:`dominant_term` of the last decisions.
+      robot radius the waypoint is blocked), over the last ``stuck_time_s`` the share of braking
+      steps, the mean commanded speed and the total turn |d theta| (0 and 0: it stood still), and
+      the most frequent :func:`dominant_term` of the last decisions.
     """
     row = dict.fromkeys(FAILURE_COLUMNS, None)
     row["collision_with"] = row["failure_detail"] = row["dominant_term"] = ""
@@ -544,6 +547,8 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
     steps = len(poses) - 1
     window = max(1, min(steps, int(round(sim.stuck_time_s / dt))))
     row["braking_share"] = float(np.mean(brakes[-window:])) if brakes else 0.0
+    row["mean_speed_mps"] = round(float(np.mean(np.abs(vels[-window - 1:-1, 0]))), 4) if steps else 0.0
+    row["turned_deg"] = round(float(np.degrees(np.abs(np.diff(poses[-window - 1:, 2])).sum())), 1)
     last = recent[-1] if recent else None
     if last is not None:
         lg = np.asarray(last.local_goal, float)
@@ -578,9 +583,10 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
             row["pedestrian_speed_mps"] = round(pspeed, 4)
             row["pedestrian_heading_rel_deg"] = round(_wrap_deg(math.atan2(pvy, pvx) - theta), 1) if pspeed > 1e-9 else None
             row["pedestrian_bearing_deg"] = round(_wrap_deg(math.atan2(py - y, px - x) - theta), 1)
+            row["pedestrian_walking_for_s"] = round(_walking_for(world.crowd, hit, steps * dt), 2)
             rel = row["pedestrian_heading_rel_deg"]
-            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading" if rel is not None
-                       else "standing")
+            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading, for "
+                       f"{row['pedestrian_walking_for_s']:.1f} s" if rel is not None else "standing")
             what = f"pedestrian {hit} ({walking}, seen at bearing {row['pedestrian_bearing_deg']:+.0f} deg)"
         else:
             row["collision_with"] = _static_contact(world, poses[-2, :2], poses[-1, :2], planner.robot.radius_m)
@@ -595,11 +601,26 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
             blocked = " (blocked)" if row["local_goal_clearance_m"] < planner.robot.radius_m else ""
             parts.append(f"local goal ({lg[0]:.2f}, {lg[1]:.2f}) {dist:.2f} m away, clearance "
                          f"{row['local_goal_clearance_m']:.2f} m{blocked}")
-        parts.append(f"braking {row['braking_share']:.0%} of the last {window * dt:g} s")
+        parts.append(f"over the last {window * dt:g} s: braking {row['braking_share']:.0%}, mean speed "
+                     f"{row['mean_speed_mps']:.2f} m/s, turned {row['turned_deg']:.0f} deg")
         if terms:
             parts.append(f"dominant term {row['dominant_term']} ({share} of the last decisions)")
         row["failure_detail"] = "; ".join(parts)
     return row
+
+
+def _walking_for(crowd, i: int, t: float) -> float:
+    """Seconds pedestrian i has walked its current way at time t: since it set off, or since it
+    last turned round at an end of its segment (the motion of ``Crowd.states_at``); 0 while it
+    stands (before its start, or after the end of a walk done once)."""
+    walk = t + float(crowd.offset[i])
+    speed, length = float(crowd.speed[i]), float(crowd.length[i])
+    if walk <= 0 or speed <= 0:
+        return 0.0
+    s = walk * speed
+    if crowd.once[i]:
+        return walk if s < length else 0.0
+    return float(np.mod(s, length)) / speed
 
 
 def _static_contact(world: World, p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
