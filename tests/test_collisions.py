@@ -74,6 +74,7 @@ def test_a_pedestrian_collision_is_explained():
     assert f["robot_moving_at_contact"] is True and f["robot_speed_at_contact_mps"] == 4.0
     assert f["braking_at_contact"] is False
     assert f["pedestrian_speed_mps"] == 4.0 and f["pedestrian_walking_for_s"] == 1.0
+    assert f["pedestrian_began"] == "set off"
     assert abs(f["pedestrian_heading_rel_deg"]) == 180.0  # head-on
     assert f["pedestrian_bearing_deg"] == 180.0  # they swapped places: it is behind the robot now
     assert f["failure_detail"].startswith("hit pedestrian 0 (walking 4.00 m/s")
@@ -91,6 +92,7 @@ def test_a_standing_pedestrian_hit_by_a_slow_robot_and_a_wall_are_explained():
     assert f["robot_moving_at_contact"] is False  # 0.04 m/s: creeping, below MOVING_SPEED
     assert f["pedestrian_speed_mps"] == 0.0 and f["pedestrian_heading_rel_deg"] is None
     assert f["pedestrian_walking_for_s"] == 0.0 and f["pedestrian_bearing_deg"] == 0.0  # ahead
+    assert f["pedestrian_began"] == "standing"
     occ = np.zeros((5, 20), bool)
     occ[:, 9] = True  # a wall across, known
     wall = World(GridMap(occ), np.zeros_like(occ))

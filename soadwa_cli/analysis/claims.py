@@ -47,6 +47,9 @@ TIMING_TIE_PCT = 25.0  # planning-time changes below this are within the load no
 # The article's "time for search" (Table 4, claim c31) is read two ways: as the time to reach the
 # goal (our travel time, the main verdict) and as the planners' computation time.
 C31_READINGS = {"c31": "travel_time_s", "c31-planning": "planning_time_s"}
+# the article's statement is about the time to reach the goal; its second reading says what it reads
+READING_STATEMENTS = {"c31-planning": "{statement}, read as the planners' CPU time (the article gives no "
+                                      "percentage)"}
 
 
 def method_view(trials: pd.DataFrame, method: str) -> pd.DataFrame:
@@ -341,7 +344,8 @@ def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.
     for claim in paper.paper_claims().itertuples(index=False):
         for row_id, metric in claim_readings(claim):
             config, _, _ = claim_scope(claim, None)
-            row = {"claim": row_id, "source": claim.source, "statement": claim.statement,
+            statement = READING_STATEMENTS.get(row_id, "{statement}").format(statement=claim.statement)
+            row = {"claim": row_id, "source": claim.source, "statement": statement,
                    "algorithm": claim.algorithm, "baseline": claim.baseline, "metric": claim.metric,
                    "paper_change_pct": claim.paper_change_pct}
             v, pairwise, anova, lut = view(config, "article")

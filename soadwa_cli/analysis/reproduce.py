@@ -49,6 +49,7 @@ class Reproduction:
     claims: pd.DataFrame
     wall_time_s: float
     sets: tuple[str, ...] = ()  # the --set changes applied to every experiment's config
+    trials: dict[str, pd.DataFrame] | None = None  # each experiment's trials (None: read from its folder)
 
 
 # ----------------------------------------------------------------------------- report
@@ -66,6 +67,10 @@ def _tally(claims: pd.DataFrame, prefix: str = "") -> tuple[int, int, int]:
 
 def _verdict(value) -> str:
     return {True: "yes", False: "**no**"}.get(value, "n/a")
+
+
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and np.isnan(value))
 
 
 def _rate(value) -> str:
@@ -117,8 +122,10 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
                 plus = (f" With soadwa's method ({c.soadwa_our_algorithm}): "
                         f"{ {True: 'holds', False: 'does not hold'}.get(c.soadwa_direction_holds, 'undecided') }, "
                         f"{_fmt(c.soadwa_our_change_pct, 1)} %.")
-            lines.append(f"- **{c.claim}** ({c.statement}): ours {_fmt(c.our_change_pct, 1)} % against the "
-                         f"article's {_fmt(c.paper_change_pct, 1)} %. Measured: {measured or 'no data'}.{plus}")
+            paper_pct = ("the article gives the direction only, no percentage" if _missing(c.paper_change_pct)
+                         else f"against the article's {_fmt(c.paper_change_pct, 1)} %")
+            lines.append(f"- **{c.claim}** ({c.statement}): ours {_fmt(c.our_change_pct, 1)} %, {paper_pct}. "
+                         f"Measured: {measured or 'no data'}.{plus}")
     lines.append("")
     for label, name in EXPERIMENTS:
         folder = rep.folders.get(name)
@@ -138,8 +145,10 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
                              f"{_rate(r.our_success_rate)} | {paper_v} | {_fmt(r.diff_pct, 1)} |")
             lines.append("")
         elif table is None:
-            lines += ["The article gives no table for this experiment (Figure 15 gives percentages only; see the "
-                      f"claims above); our full table is in `{name}/summary.md`.", ""]
+            why = ("Figure 15 gives percentages only; see the claims above" if label == "Figure 15"
+                   else "this experiment goes beyond the article")
+            lines += [f"The article gives no table for this experiment ({why}); our full table is in "
+                      f"`{name}/summary.md`.", ""]
         figs = figures.get(name, [])
         for kind, title in (("traj_", "Trajectories"), ("box_", "Box plots")):
             chosen = [f for f in figs if f.name.startswith(kind)]
@@ -147,6 +156,10 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
                 lines += [f"{title}:", ""]
                 lines += [f"![{f.stem}]({f.relative_to(rep.out_dir).as_posix()})" for f in chosen]
                 lines.append("")
+    trials_by = rep.trials if rep.trials is not None else {
+        name: pd.read_csv(folder / "trials.csv") for name, folder in rep.folders.items()
+        if (folder / "trials.csv").is_file()}
+    lines += why_trials_fail(trials_by)
     cfg = load_config(EXPERIMENTS[3][1], overrides=sets)
     lines += ["## Parameters", "",
               f"- robot: {asdict(cfg.robot)}", f"- DWA: {asdict(cfg.dwa)}", f"- simulation: {asdict(cfg.simulation)}",
@@ -296,7 +309,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         for label, name in EXPERIMENTS:
             src = stage / name / "summary.md"
             atomic_write_text(stage / f"{name}.md", src.read_text())
-        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets)
+        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets, trials_by)
         used = n_trials if n_trials is not None else configs[0][2].trials
         atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
         argv = list(sys.argv if argv is None else argv)
@@ -312,3 +325,143 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         rf.commit()
     rep.wall_time_s = time.perf_counter() - t0
     return rep
+
+
+# ----------------------------------------------------------------------------- why trials fail
+
+# What we found behind the failures of a (config, algorithm), by looking at the trials' failure
+# columns (episode.FAILURE_COLUMNS), their figures and replays. The numbers that back each text
+# are computed from the trials by failure_evidence(), never written here.
+FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
+    ("table6_lab", "soa_dwa_plus"):
+        "Stuck in front of the unknown boxes at cells (31-32, 18), which lie on the long key-point segment "
+        "(10, 16) -> (42, 18) along the corridor. The robot comes to rest just short of them; from rest the "
+        "curvature-limited window (soadwa's profile: |omega| <= v / r_min, v <= a_v dt) keeps only arcs that "
+        "touch the boxes within the horizon, so the admissible candidates are turns on the spot; they differ "
+        "only in the heading terms, which favour facing the local goal beyond the boxes (path_heading "
+        "dominant), and the robot stands facing them until the stuck timer ends. Ours: a defect of soadwa's "
+        "curvature-limited window (nothing rewards turning away when only turns on the spot remain), not of "
+        "the article's method; left as it is here (a change of the DWA).",
+    ("table6_lab", "soa_dwa"):
+        "Stuck: dodging pedestrian 0, which walks the corridor towards it, the robot turns up into the doorway "
+        "beside the same unknown boxes and circles there (moving and turning through the whole window): its "
+        "local goal lies 12 m on, past the doorway's wall corner, and the DWA, which has no memory, turns back "
+        "towards it each time: a local minimum of the method. Collisions: pedestrian 1, crossing the last room, "
+        "walks into the robot after it has braked to a stop in its way (no admissible velocity); pedestrians do "
+        "not avoid the robot.",
+    ("rooms_local_minima", "dwa"):
+        "Goal-only DWA: the final goal is its only local goal, and the robot is caught in the wall pockets "
+        "that face it (the places in the evidence), which is what this experiment shows: the method's.",
+    ("rooms_local_minima", "soa_dwa_plus"):
+        "Every collision is with pedestrian 0 (dynamic scenario). Its walk is synchronised to a robot driving "
+        "the path at guidance.sync_speed, so until then it stands at its segment start (15.0, 19.8), about "
+        "1.3 m beside the path at the centre room's door; soadwa's robot passes there just as it sets off and "
+        "it walks into the robot's side within a second (bearings near +90 deg), the robot braking at full "
+        "deceleration. The constant-velocity prediction sees a standing pedestrian until it moves. A scenario "
+        "artefact (a waiting pedestrian beside the path) meeting the method's limit; not the sensing or the "
+        "collision check.",
+    ("figure15_comparison", "soa_dwa"):
+        "Collisions (s1): pedestrian 1 walks the plaza diagonal back and forth; it turns round at its segment "
+        "end a few seconds before contact and walks back along its line towards the robot, which finds no "
+        "admissible velocity, brakes to a stop and turns on the spot; the pedestrian walks into it from behind "
+        "(bearings near 180 deg). s2's collision is the same with pedestrian 0. The method cannot back away "
+        "and pedestrians do not avoid the robot. The stuck trials of s2 were not looked into further.",
+    ("figure15_comparison", "soa_dwa_plus"):
+        "Stuck (s2), the robot (nearly) at rest; not looked into further.",
+}
+
+
+def failure_cause(row) -> str:
+    """The cause of one failed trial, from its failure columns (older trials lack them)."""
+    outcome = str(row.get("outcome"))
+    if outcome == "collision":
+        what = str(row.get("collision_with") or "")
+        if what.startswith("pedestrian"):
+            moving = row.get("robot_moving_at_contact")
+            state = {True: "robot moving", False: "robot stopped"}.get(_bool(moving), "")
+            return "collision with a pedestrian" + (f", {state}" if state else "")
+        return "collision with a static obstacle" if what else "collision"
+    if outcome in ("stuck", "timeout"):
+        term = row.get("dominant_term")
+        return f"{outcome}, dominant term {term}" if isinstance(term, str) and term else outcome
+    return outcome
+
+
+def _bool(value):
+    if isinstance(value, str):
+        return {"true": True, "false": False}.get(value.lower())
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return None
+    return bool(value)
+
+
+def _span(values: pd.Series, fmt: str) -> str:
+    """'lo to hi' of the values (one value when they are all equal)."""
+    lo, hi = format(float(values.min()), fmt), format(float(values.max()), fmt)
+    return lo if lo == hi else f"{lo} to {hi}"
+
+
+def failure_evidence(failed: pd.DataFrame) -> str:
+    """The numbers behind an explanation: for collisions, what was hit, moving / braking at contact,
+    how long the pedestrian had walked its current way and its bearing; for stuck or timed-out
+    trials, where the robot stood (to 0.5 m), its mean speed and the dominant DWA term."""
+    parts = []
+    col = failed[failed["outcome"] == "collision"]
+    if len(col) and "collision_with" in col:
+        hit = col["collision_with"].fillna("").value_counts()
+        parts.append("hit " + ", ".join(f"{k} x{v}" for k, v in hit.items()))
+        moving = col["robot_moving_at_contact"].map(_bool)
+        braking = col["braking_at_contact"].map(_bool)
+        speed = pd.to_numeric(col["robot_speed_at_contact_mps"], errors="coerce")
+        parts.append(f"moving at contact {int((moving == True).sum())} of {len(col)} "  # noqa: E712
+                     f"(speed {_span(speed, '.2f')} m/s), braking {int((braking == True).sum())}")  # noqa: E712
+        walked = pd.to_numeric(col["pedestrian_walking_for_s"], errors="coerce").dropna()
+        bearing = pd.to_numeric(col["pedestrian_bearing_deg"], errors="coerce").dropna()
+        if len(walked):
+            began = col["pedestrian_began"].fillna("").replace("", "n/a").value_counts() \
+                if "pedestrian_began" in col else pd.Series(dtype=int)
+            parts.append(f"the pedestrian had {', '.join(f'{k} x{v}' for k, v in began.items())}, "
+                         f"{_span(walked, '.1f')} s before, and was at bearing {_span(bearing, '+.0f')} deg")
+    stuck = failed[failed["outcome"].isin(["stuck", "timeout"])]
+    if len(stuck) and "failure_x" in stuck:
+        where = (stuck["failure_x"].astype(float) * 2).round() / 2, (stuck["failure_y"].astype(float) * 2).round() / 2
+        places = pd.Series(list(zip(*where))).value_counts()
+        parts.append("stopped at " + ", ".join(f"({x:g}, {y:g}) x{n}" for (x, y), n in places.head(3).items())
+                     + (f" and {len(places) - 3} more places" if len(places) > 3 else ""))
+        speed = pd.to_numeric(stuck["mean_speed_mps"], errors="coerce")
+        parts.append(f"mean speed over the stuck window {_span(speed, '.2f')} m/s")
+        terms = stuck["dominant_term"].fillna("").replace("", "n/a").value_counts()
+        parts.append("dominant term " + ", ".join(f"{k} x{v}" for k, v in terms.items()))
+    return "; ".join(parts)
+
+
+def why_trials_fail(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
+    """The report's "Why trials fail": per experiment, scenario and algorithm, the failed trials
+    by cause (counts, from each trial's failure columns), the evidence and what we found
+    (:data:`FAILURE_EXPLANATIONS`)."""
+    lines = ["## Why trials fail", "",
+             "Every failed trial's row in `trials.csv` says what happened (`failure_reason`, `collision_with`, "
+             "`robot_moving_at_contact`, `pedestrian_walking_for_s`, `dominant_term`, `failure_detail`, ...). "
+             "The dominant term of a stuck robot is the DWA term that most favoured the chosen velocity over the "
+             "admissible one heading most directly at the local goal, over the last decisions "
+             "(`goal-directed`: they were the same). Per experiment, scenario and algorithm:", ""]
+    for label, name in EXPERIMENTS:
+        t = trials_by_config.get(name)
+        if t is None or "success" not in t:
+            continue
+        failed_all = t[~t["success"].astype(bool)]
+        if not len(failed_all):
+            continue
+        lines += [f"### {label}: {name}", ""]
+        for (scenario, algorithm), failed in failed_all.groupby(["scenario", "algorithm"], sort=False):
+            n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())
+            causes = failed.apply(failure_cause, axis=1).value_counts()
+            lines.append(f"- {scenario} / {algorithm}: {len(failed)} of {n} failed: "
+                         + ", ".join(f"{v} {k}" for k, v in causes.items())
+                         + (f". Evidence: {ev}." if (ev := failure_evidence(failed)) else "."))
+        for algorithm in dict.fromkeys(failed_all["algorithm"]):
+            text = FAILURE_EXPLANATIONS.get((name, algorithm))
+            lines.append(f"- **{algorithm}**: {text}" if text else
+                         f"- **{algorithm}**: not looked into; see `failure_detail` in `{name}/trials.csv`.")
+        lines.append("")
+    return lines

@@ -443,7 +443,7 @@ DIAGNOSED_STEPS = 10  # the last decisions whose DWA terms are re-examined (1 s 
 MOVING_SPEED = 0.05  # m/s: above this the robot counts as moving at contact
 FAILURE_COLUMNS = ("collision_with", "robot_moving_at_contact", "robot_speed_at_contact_mps", "braking_at_contact",
                    "pedestrian_speed_mps", "pedestrian_heading_rel_deg", "pedestrian_bearing_deg",
-                   "pedestrian_walking_for_s", "failure_x", "failure_y", "local_goal_x", "local_goal_y",
+                   "pedestrian_walking_for_s", "pedestrian_began", "failure_x", "failure_y", "local_goal_x", "local_goal_y",
                    "local_goal_clearance_m", "dominant_term", "braking_share", "mean_speed_mps", "turned_deg",
                    "failure_detail")
 
@@ -538,7 +538,7 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
       the most frequent :func:`dominant_term` of the last decisions.
     """
     row = dict.fromkeys(FAILURE_COLUMNS, None)
-    row["collision_with"] = row["failure_detail"] = row["dominant_term"] = ""
+    row["collision_with"] = row["failure_detail"] = row["dominant_term"] = row["pedestrian_began"] = ""
     if outcome is Outcome.REACHED:
         return row
     dt = planner.config.dt
@@ -583,10 +583,11 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
             row["pedestrian_speed_mps"] = round(pspeed, 4)
             row["pedestrian_heading_rel_deg"] = round(_wrap_deg(math.atan2(pvy, pvx) - theta), 1) if pspeed > 1e-9 else None
             row["pedestrian_bearing_deg"] = round(_wrap_deg(math.atan2(py - y, px - x) - theta), 1)
-            row["pedestrian_walking_for_s"] = round(_walking_for(world.crowd, hit, steps * dt), 2)
+            walked, began = _walking_for(world.crowd, hit, steps * dt)
+            row["pedestrian_walking_for_s"], row["pedestrian_began"] = round(walked, 2), began
             rel = row["pedestrian_heading_rel_deg"]
-            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading, for "
-                       f"{row['pedestrian_walking_for_s']:.1f} s" if rel is not None else "standing")
+            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading, "
+                       f"{row['pedestrian_walking_for_s']:.1f} s since it {began}" if rel is not None else "standing")
             what = f"pedestrian {hit} ({walking}, seen at bearing {row['pedestrian_bearing_deg']:+.0f} deg)"
         else:
             row["collision_with"] = _static_contact(world, poses[-2, :2], poses[-1, :2], planner.robot.radius_m)
@@ -609,18 +610,18 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
     return row
 
 
-def _walking_for(crowd, i: int, t: float) -> float:
-    """Seconds pedestrian i has walked its current way at time t: since it set off, or since it
-    last turned round at an end of its segment (the motion of ``Crowd.states_at``); 0 while it
-    stands (before its start, or after the end of a walk done once)."""
+def _walking_for(crowd, i: int, t: float) -> tuple[float, str]:
+    """Seconds pedestrian i has walked its current way at time t, and how that began: ``set off``
+    (from standing at its start) or ``turned round`` (at an end of its segment), as in the motion
+    of ``Crowd.states_at``; (0, ``standing``) before its start or after a walk done once."""
     walk = t + float(crowd.offset[i])
     speed, length = float(crowd.speed[i]), float(crowd.length[i])
     if walk <= 0 or speed <= 0:
-        return 0.0
+        return 0.0, "standing"
     s = walk * speed
     if crowd.once[i]:
-        return walk if s < length else 0.0
-    return float(np.mod(s, length)) / speed
+        return (walk, "set off") if s < length else (0.0, "standing")
+    return (walk, "set off") if s < length else (float(np.mod(s, length)) / speed, "turned round")
 
 
 def _static_contact(world: World, p0: np.ndarray, p1: np.ndarray, radius: float) -> str:
