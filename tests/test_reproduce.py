@@ -125,3 +125,42 @@ def test_reproduction_has_a_manifest_and_its_json_summary(reproduction):
     assert 0 < data["soadwa_claims"]["total"] < data["claims"]["total"]
     assert sum(data["claims"][k] for k in ("hold", "do_not_hold", "undecided")) == data["claims"]["total"]
     assert all(v["direction_holds"] in (True, False, None) for v in data["claim_verdicts"])
+
+
+def test_report_explains_why_trials_fail(reproduction):
+    text = (reproduction.out_dir / "report.md").read_text()
+    assert "## Why trials fail" in text
+    section = text.split("## Why trials fail")[1].split("## Parameters")[0]
+    for _, name in EXPERIMENTS:
+        t = pd.read_csv(reproduction.out_dir / name / "trials.csv")
+        for (scenario, algorithm), failed in t[~t["success"]].groupby(["scenario", "algorithm"]):
+            n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())
+            assert f"- {scenario} / {algorithm}: {len(failed)} of {n} failed: " in section, (name, scenario)
+    rooms = text.split("## Beyond the article: local minima")[1].split("\n## ")[0]
+    assert "Figure 15 gives percentages only" not in rooms
+    failing = text.split("### Claims that do not hold")[1].split("\n## ")[0]
+    assert "against the article's n/a %" not in failing
+    if "- **c31-planning**" in failing:  # the article gives c31 no percentage
+        assert "the article gives the direction only, no percentage" in failing.split("- **c31-planning**")[1]
+
+
+def test_why_trials_fail_counts_causes_and_gives_the_evidence():
+    from soadwa_cli.analysis.reproduce import FAILURE_EXPLANATIONS, why_trials_fail
+
+    rows = [dict(scenario="lab", algorithm="soa_dwa", trial=i, success=True, outcome="reached") for i in range(3)]
+    rows += [dict(scenario="lab", algorithm="soa_dwa", trial=3 + i, success=False, outcome="stuck",
+                  failure_x=30.1, failure_y=19.9, mean_speed_mps=0.3 + i / 100, dominant_term="goal-directed")
+             for i in range(2)]
+    rows += [dict(scenario="lab", algorithm="soa_dwa", trial=5, success=False, outcome="collision",
+                  collision_with="pedestrian 1", robot_moving_at_contact=False, braking_at_contact=True,
+                  robot_speed_at_contact_mps=0.0, pedestrian_walking_for_s=2.5, pedestrian_began="turned round",
+                  pedestrian_bearing_deg=170.0)]
+    lines = why_trials_fail({"table6_lab": pd.DataFrame(rows)})
+    text = "\n".join(lines)
+    assert ("- lab / soa_dwa: 3 of 6 failed: 2 stuck, dominant term goal-directed, 1 collision with a pedestrian, "
+            "robot stopped.") in text
+    assert "hit pedestrian 1 x1; moving at contact 0 of 1 (speed 0.00 m/s), braking 1" in text
+    assert "the pedestrian had turned round x1, 2.5 s before, and was at bearing +170 deg" in text
+    assert "stopped at (30, 20) x2; mean speed over the stuck window 0.30 to 0.31 m/s" in text
+    assert FAILURE_EXPLANATIONS[("table6_lab", "soa_dwa")] in text
+    assert why_trials_fail({"table6_lab": pd.DataFrame(rows[:3])}) == lines[:4]  # nothing failed: no list
