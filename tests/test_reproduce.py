@@ -149,7 +149,8 @@ def test_why_trials_fail_counts_causes_and_gives_the_evidence():
 
     rows = [dict(scenario="lab", algorithm="soa_dwa", trial=i, success=True, outcome="reached") for i in range(3)]
     rows += [dict(scenario="lab", algorithm="soa_dwa", trial=3 + i, success=False, outcome="stuck",
-                  failure_x=30.1, failure_y=19.9, mean_speed_mps=0.3 + i / 100, dominant_term="goal-directed")
+                  failure_x=30.1, failure_y=18.0, local_goal_x=42.0, local_goal_y=18.0, mean_speed_mps=0.3 + i / 100,
+                  dominant_term="goal-directed")
              for i in range(2)]
     rows += [dict(scenario="lab", algorithm="soa_dwa", trial=5, success=False, outcome="collision",
                   collision_with="pedestrian 1", robot_moving_at_contact=False, braking_at_contact=True,
@@ -161,6 +162,7 @@ def test_why_trials_fail_counts_causes_and_gives_the_evidence():
             "robot stopped.") in text
     assert "hit pedestrian 1 x1; moving at contact 0 of 1 (speed 0.00 m/s), braking 1" in text
     assert "the pedestrian had turned round x1, 2.5 s before, and was at bearing +170 deg" in text
-    assert "stopped at (30, 20) x2; mean speed over the stuck window 0.30 to 0.31 m/s" in text
+    assert ("stopped at (30, 18) x2; local goal (42, 18) x2, 11.9 m away; mean speed over the stuck window 0.30 to "
+            "0.31 m/s") in text
     assert FAILURE_EXPLANATIONS[("table6_lab", "soa_dwa")] in text
     assert why_trials_fail({"table6_lab": pd.DataFrame(rows[:3])}) == lines[:4]  # nothing failed: no list

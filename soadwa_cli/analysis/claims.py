@@ -48,8 +48,7 @@ TIMING_TIE_PCT = 25.0  # planning-time changes below this are within the load no
 # goal (our travel time, the main verdict) and as the planners' computation time.
 C31_READINGS = {"c31": "travel_time_s", "c31-planning": "planning_time_s"}
 # the article's statement is about the time to reach the goal; its second reading says what it reads
-READING_STATEMENTS = {"c31-planning": "{statement}, read as the planners' CPU time (the article gives no "
-                                      "percentage)"}
+READING_STATEMENTS = {"c31-planning": "{statement}, read as the planners' CPU time"}
 
 
 def method_view(trials: pd.DataFrame, method: str) -> pd.DataFrame:

@@ -146,7 +146,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
             lines.append("")
         elif table is None:
             why = ("Figure 15 gives percentages only; see the claims above" if label == "Figure 15"
-                   else "this experiment goes beyond the article")
+                   else "it goes beyond the article")
             lines += [f"The article gives no table for this experiment ({why}); our full table is in "
                       f"`{name}/summary.md`.", ""]
         figs = figures.get(name, [])
@@ -345,7 +345,7 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
     ("table6_lab", "soa_dwa"):
         "Stuck: dodging pedestrian 0, which walks the corridor towards it, the robot turns up into the doorway "
         "beside the same unknown boxes and circles there (moving and turning through the whole window): its "
-        "local goal lies 12 m on, past the doorway's wall corner, and the DWA, which has no memory, turns back "
+        "local goal lies far on (see the evidence), past the doorway's wall corner, and the DWA, which has no memory, turns back "
         "towards it each time: a local minimum of the method. Collisions: pedestrian 1, crossing the last room, "
         "walks into the robot after it has braked to a stop in its way (no admissible velocity); pedestrians do "
         "not avoid the robot.",
@@ -363,7 +363,7 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
     ("figure15_comparison", "soa_dwa"):
         "Collisions (s1): pedestrian 1 walks the plaza diagonal back and forth; it turns round at its segment "
         "end a few seconds before contact and walks back along its line towards the robot, which finds no "
-        "admissible velocity, brakes to a stop and turns on the spot; the pedestrian walks into it from behind "
+        "admissible velocity and brakes to a stop (in the trial replayed, 12, it then turns on the spot); the pedestrian walks into it from behind "
         "(bearings near 180 deg). s2's collision is the same with pedestrian 0. The method cannot back away "
         "and pedestrians do not avoid the robot. The stuck trials of s2 were not looked into further.",
     ("figure15_comparison", "soa_dwa_plus"):
@@ -428,6 +428,12 @@ def failure_evidence(failed: pd.DataFrame) -> str:
         places = pd.Series(list(zip(*where))).value_counts()
         parts.append("stopped at " + ", ".join(f"({x:g}, {y:g}) x{n}" for (x, y), n in places.head(3).items())
                      + (f" and {len(places) - 3} more places" if len(places) > 3 else ""))
+        if "local_goal_x" in stuck:
+            dist = np.hypot(stuck["local_goal_x"].astype(float) - stuck["failure_x"].astype(float),
+                            stuck["local_goal_y"].astype(float) - stuck["failure_y"].astype(float))
+            goals = pd.Series(list(zip(stuck["local_goal_x"], stuck["local_goal_y"]))).value_counts()
+            parts.append("local goal " + ", ".join(f"({x:g}, {y:g}) x{n}" for (x, y), n in goals.head(3).items())
+                         + f", {_span(dist, '.1f')} m away")
         speed = pd.to_numeric(stuck["mean_speed_mps"], errors="coerce")
         parts.append(f"mean speed over the stuck window {_span(speed, '.2f')} m/s")
         terms = stuck["dominant_term"].fillna("").replace("", "n/a").value_counts()
