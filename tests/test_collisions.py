@@ -143,3 +143,23 @@ def test_the_dominant_term_names_what_turned_the_robot_from_its_local_goal():
     assert dominant_term(planner, StepInputs(state, obstacles, goal, start, decision, False)) == "velocity"
     braking = Decision(0.0, 0.0, True, 0)
     assert dominant_term(planner, StepInputs(state, obstacles, goal, start, braking, False)) == "braking"
+
+
+def test_a_robot_at_rest_before_a_wall_with_only_turns_on_the_spot_left_is_explained():
+    """soadwa's curvature-limited window at rest 0.08 m before a wall across its way with the local
+    goal beyond it (the Table 6 standstill): every arc it allows touches the wall within the
+    horizon, only turns on the spot are admissible, and it keeps facing the wall, as the heading
+    terms prefer (its choice is the goal-directed one: the goal lies straight beyond the wall)."""
+    occ = np.zeros((9, 20), bool)
+    occ[:, 10] = True  # a wall from side to side
+    world = World(GridMap(occ), np.zeros_like(occ))
+    dwa = DWAPlanner(RobotConfig(), DWAConfig(min_turning_radius_m=0.5), ("heading", "velocity", "clearance",
+                                                                          "path_heading"))
+    start, goal = RobotState(9.5 - 0.38, 4.0, 0.0), np.array([15.0, 4.0])
+    ep = run_episode(world, start, goal, GoalGuidance(np.array([start.x, start.y]), goal), dwa,
+                     SimulationConfig(stuck_time_s=3.0))
+    f = ep.failure
+    assert ep.outcome is Outcome.STUCK, ep.reason
+    assert f["moving_candidates"] == 0 and f["mean_speed_mps"] == 0.0 and f["braking_share"] == 0.0
+    assert f["dominant_term"] == "goal-directed" and f["turned_deg"] == 0.0
+    assert "0 moving candidates admissible at the last decision" in f["failure_detail"]

@@ -365,9 +365,13 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
         "end a few seconds before contact and walks back along its line towards the robot, which finds no "
         "admissible velocity and brakes to a stop (in the trial replayed, 12, it then turns on the spot); the pedestrian walks into it from behind "
         "(bearings near 180 deg). s2's collision is the same with pedestrian 0. The method cannot back away "
-        "and pedestrians do not avoid the robot. The stuck trials of s2 were not looked into further.",
+        "and pedestrians do not avoid the robot: the method's, with non-reactive pedestrians. The stuck trials "
+        "of s2 were not looked into further (one beside the unknown box of soa_dwa_plus's standstill, one "
+        "circling near its local goal).",
     ("figure15_comparison", "soa_dwa_plus"):
-        "Stuck (s2), the robot (nearly) at rest; not looked into further.",
+        "Stuck (s2): the standstill of Table 6's soa_dwa_plus, in front of the unknown box at cells "
+        "(11-12, 10-11) on the key-point segment (10, 10) -> (14, 13): at rest, only turns on the spot "
+        "admissible, and the robot keeps facing the box. Ours (soadwa's curvature-limited window), as there.",
 }
 
 
@@ -438,6 +442,11 @@ def failure_evidence(failed: pd.DataFrame) -> str:
         parts.append(f"mean speed over the stuck window {_span(speed, '.2f')} m/s")
         terms = stuck["dominant_term"].fillna("").replace("", "n/a").value_counts()
         parts.append("dominant term " + ", ".join(f"{k} x{v}" for k, v in terms.items()))
+        if "moving_candidates" in stuck:
+            moving = pd.to_numeric(stuck["moving_candidates"], errors="coerce")
+            if moving.notna().any():
+                parts.append(f"only turns on the spot admissible at the last decision in {int((moving == 0).sum())} "
+                             f"of {len(stuck)}")
     return "; ".join(parts)
 
 

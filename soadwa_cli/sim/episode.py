@@ -444,7 +444,7 @@ MOVING_SPEED = 0.05  # m/s: above this the robot counts as moving at contact
 FAILURE_COLUMNS = ("collision_with", "robot_moving_at_contact", "robot_speed_at_contact_mps", "braking_at_contact",
                    "pedestrian_speed_mps", "pedestrian_heading_rel_deg", "pedestrian_bearing_deg",
                    "pedestrian_walking_for_s", "pedestrian_began", "failure_x", "failure_y", "local_goal_x", "local_goal_y",
-                   "local_goal_clearance_m", "dominant_term", "braking_share", "mean_speed_mps", "turned_deg",
+                   "local_goal_clearance_m", "dominant_term", "moving_candidates", "braking_share", "mean_speed_mps", "turned_deg",
                    "failure_detail")
 
 
@@ -534,8 +534,10 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
       its current way (since it set off or last turned round at a segment end; 0: standing);
     * stuck / timeout: the position, the local goal and its clearance on the known map (below the
       robot radius the waypoint is blocked), over the last ``stuck_time_s`` the share of braking
-      steps, the mean commanded speed and the total turn |d theta| (0 and 0: it stood still), and
-      the most frequent :func:`dominant_term` of the last decisions.
+      steps, the mean commanded speed and the total turn |d theta| (0 and 0: it stood still), the
+      most frequent :func:`dominant_term` of the last decisions, and how many admissible
+      candidates of the last decision move (v > 0; 0: only turns on the spot were left; None:
+      nothing was admissible).
     """
     row = dict.fromkeys(FAILURE_COLUMNS, None)
     row["collision_with"] = row["failure_detail"] = row["dominant_term"] = row["pedestrian_began"] = ""
@@ -564,6 +566,10 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
     terms = []
     if isinstance(planner, DWAPlanner) and type(planner).plan is DWAPlanner.plan:
         terms = [dominant_term(planner, inputs) for inputs in reversed(exact)]
+    if terms and outcome is not Outcome.COLLISION:
+        cands, admissible = planner.candidates(last.state, last.obstacles, last.local_goal, last.segment_start)
+        if admissible.any():  # (None when nothing was admissible: it braked)
+            row["moving_candidates"] = int((admissible & (cands.v[:, None] > 1e-9)).sum())
     if terms:
         names, counts = np.unique(terms, return_counts=True)
         top = int(np.argmax(counts))
@@ -606,6 +612,8 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
                      f"{row['mean_speed_mps']:.2f} m/s, turned {row['turned_deg']:.0f} deg")
         if terms:
             parts.append(f"dominant term {row['dominant_term']} ({share} of the last decisions)")
+            if row["moving_candidates"] is not None:
+                parts.append(f"{row['moving_candidates']} moving candidates admissible at the last decision")
         row["failure_detail"] = "; ".join(parts)
     return row
 
