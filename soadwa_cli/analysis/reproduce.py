@@ -345,8 +345,8 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
     ("table6_lab", "soa_dwa"):
         "Stuck: dodging pedestrian 0, which walks the corridor towards it, the robot turns up into the doorway "
         "beside the same unknown boxes and circles there (moving and turning through the whole window): its "
-        "local goal lies far on (see the evidence), past the doorway's wall corner, and the DWA, which has no memory, turns back "
-        "towards it each time: a local minimum of the method. Collisions: pedestrian 1, crossing the last room, "
+        "local goal lies far on (see the evidence), past the doorway's wall corner, and the DWA, which has no "
+        "memory, turns back towards it each time: a local minimum of the method. Collisions: pedestrian 1, crossing the last room, "
         "walks into the robot after it has braked to a stop in its way (no admissible velocity); pedestrians do "
         "not avoid the robot.",
     ("rooms_local_minima", "dwa"):
@@ -363,8 +363,8 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
     ("figure15_comparison", "soa_dwa"):
         "Collisions (s1): pedestrian 1 walks the plaza diagonal back and forth; it turns round at its segment "
         "end a few seconds before contact and walks back along its line towards the robot, which finds no "
-        "admissible velocity and brakes to a stop (in the trial replayed, 12, it then turns on the spot); the pedestrian walks into it from behind "
-        "(bearings near 180 deg). s2's collision is the same with pedestrian 0. The method cannot back away "
+        "admissible velocity and brakes to a stop (in the trial replayed, 12, it then turns on the spot); the "
+        "pedestrian walks into it from behind (bearings near 180 deg). s2's collision is the same with pedestrian 0. The method cannot back away "
         "and pedestrians do not avoid the robot: the method's, with non-reactive pedestrians. The stuck trials "
         "of s2 were not looked into further (one beside the unknown box of soa_dwa_plus's standstill, one "
         "circling near its local goal).",
@@ -428,7 +428,7 @@ def failure_evidence(failed: pd.DataFrame) -> str:
                          f"{_span(walked, '.1f')} s before, and was at bearing {_span(bearing, '+.0f')} deg")
     stuck = failed[failed["outcome"].isin(["stuck", "timeout"])]
     if len(stuck) and "failure_x" in stuck:
-        where = (stuck["failure_x"].astype(float) * 2).round() / 2, (stuck["failure_y"].astype(float) * 2).round() / 2
+        where = [(stuck[c].astype(float) * 2).round() / 2 for c in ("failure_x", "failure_y")]
         places = pd.Series(list(zip(*where))).value_counts()
         parts.append("stopped at " + ", ".join(f"({x:g}, {y:g}) x{n}" for (x, y), n in places.head(3).items())
                      + (f" and {len(places) - 3} more places" if len(places) > 3 else ""))

@@ -276,7 +276,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
     vels.append([state.v, state.omega])
     poses, vels = np.array(poses), np.array(vels)
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
-                              static_field, truth_field)
+                              static_field)
     return Episode(outcome, reason, poses, vels, np.array(times), np.array(clear),
                    local_time, braking, scored, excluded_speed, excluded_yaw, failure)
 
@@ -432,7 +432,7 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     n = k + 1
     poses, vels = poses[:n].copy(), vels[:n].copy()
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
-                              static_field, truth_field)
+                              static_field)
     return Episode(outcome, reason, poses, vels, times[:n].copy(), clear[:n].copy(),
                    local_time, braking, scored, excluded_speed, excluded_yaw, failure)
 
@@ -443,9 +443,9 @@ DIAGNOSED_STEPS = 10  # the last decisions whose DWA terms are re-examined (1 s 
 MOVING_SPEED = 0.05  # m/s: above this the robot counts as moving at contact
 FAILURE_COLUMNS = ("collision_with", "robot_moving_at_contact", "robot_speed_at_contact_mps", "braking_at_contact",
                    "pedestrian_speed_mps", "pedestrian_heading_rel_deg", "pedestrian_bearing_deg",
-                   "pedestrian_walking_for_s", "pedestrian_began", "failure_x", "failure_y", "local_goal_x", "local_goal_y",
-                   "local_goal_clearance_m", "dominant_term", "moving_candidates", "braking_share", "mean_speed_mps", "turned_deg",
-                   "failure_detail")
+                   "pedestrian_walking_for_s", "pedestrian_began", "failure_x", "failure_y", "local_goal_x",
+                   "local_goal_y", "local_goal_clearance_m", "dominant_term", "moving_candidates", "braking_share",
+                   "mean_speed_mps", "turned_deg", "failure_detail")
 
 
 @dataclass(frozen=True)
@@ -521,7 +521,7 @@ def dominant_term(planner: DWAPlanner, inputs: StepInputs) -> str:
 
 def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outcome, hit: int | None,
                     poses: np.ndarray, vels: np.ndarray, recent: list[StepInputs], brakes: list[bool],
-                    known_field: DistanceField, truth_field: DistanceField) -> dict:
+                    known_field: DistanceField) -> dict:
     """The :data:`FAILURE_COLUMNS` of a failed episode (all empty for a reached one), computed
     from the episode's arrays and its last steps alike by both loops.
 
@@ -587,13 +587,15 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
             pspeed = math.hypot(pvx, pvy)
             row["collision_with"] = f"pedestrian {hit}"
             row["pedestrian_speed_mps"] = round(pspeed, 4)
-            row["pedestrian_heading_rel_deg"] = round(_wrap_deg(math.atan2(pvy, pvx) - theta), 1) if pspeed > 1e-9 else None
+            row["pedestrian_heading_rel_deg"] = (round(_wrap_deg(math.atan2(pvy, pvx) - theta), 1)
+                                                 if pspeed > 1e-9 else None)
             row["pedestrian_bearing_deg"] = round(_wrap_deg(math.atan2(py - y, px - x) - theta), 1)
             walked, began = _walking_for(world.crowd, hit, steps * dt)
             row["pedestrian_walking_for_s"], row["pedestrian_began"] = round(walked, 2), began
             rel = row["pedestrian_heading_rel_deg"]
             walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading, "
-                       f"{row['pedestrian_walking_for_s']:.1f} s since it {began}" if rel is not None else "standing")
+                       f"{row['pedestrian_walking_for_s']:.1f} s since it {began}" if rel is not None
+                       else "standing")
             what = f"pedestrian {hit} ({walking}, seen at bearing {row['pedestrian_bearing_deg']:+.0f} deg)"
         else:
             row["collision_with"] = _static_contact(world, poses[-2, :2], poses[-1, :2], planner.robot.radius_m)
