@@ -335,13 +335,14 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
 FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
     ("table6_lab", "soa_dwa_plus"):
         "Stuck in front of the unknown boxes at cells (31-32, 18), which lie on the long key-point segment "
-        "(10, 16) -> (42, 18) along the corridor. The robot comes to rest just short of them; from rest the "
-        "curvature-limited window (soadwa's profile: |omega| <= v / r_min, v <= a_v dt) keeps only arcs that "
-        "touch the boxes within the horizon, so the admissible candidates are turns on the spot; they differ "
-        "only in the heading terms, which favour facing the local goal beyond the boxes (path_heading "
-        "dominant), and the robot stands facing them until the stuck timer ends. Ours: a defect of soadwa's "
-        "curvature-limited window (nothing rewards turning away when only turns on the spot remain), not of "
-        "the article's method; left as it is here (a change of the DWA).",
+        "(10, 16) -> (42, 18) along the corridor. The robot comes to rest just short of them, and from rest "
+        "every arc of the window (v <= a_v dt, and with soadwa's curvature limit |omega| <= v / r_min) touches "
+        "them within the horizon: only turns on the spot are admissible, they differ only in the heading "
+        "terms, which favour facing the local goal beyond the boxes (path_heading dominant), and the robot "
+        "stands facing them until the stuck timer ends. That standstill is the DWA's (the goal-only DWA of "
+        "rooms_local_minima falls into it too, with the article's window); what is ours is that soadwa's "
+        "curvature-limited arcs bring the robot to rest there, where the article's soa_dwa never stops (see "
+        "its evidence). Left as it is here (a change of the DWA).",
     ("table6_lab", "soa_dwa"):
         "Stuck: dodging pedestrian 0, which walks the corridor towards it, the robot turns up into the doorway "
         "beside the same unknown boxes and circles there (moving and turning through the whole window): its "
@@ -351,7 +352,9 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
         "not avoid the robot.",
     ("rooms_local_minima", "dwa"):
         "Goal-only DWA: the final goal is its only local goal, and the robot is caught in the wall pockets "
-        "that face it (the places in the evidence), which is what this experiment shows: the method's.",
+        "that face it (the places in the evidence), which is what this experiment shows: the method's. At one "
+        "of them it comes to rest facing the wall, with only turns on the spot admissible (the standstill of "
+        "Table 6's soa_dwa_plus); at the other it keeps moving.",
     ("rooms_local_minima", "soa_dwa_plus"):
         "Every collision is with pedestrian 0 (dynamic scenario). Its walk is synchronised to a robot driving "
         "the path at guidance.sync_speed, so until then it stands at its segment start (15.0, 19.8), about "
@@ -371,7 +374,7 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
     ("figure15_comparison", "soa_dwa_plus"):
         "Stuck (s2): the standstill of Table 6's soa_dwa_plus, in front of the unknown box at cells "
         "(11-12, 10-11) on the key-point segment (10, 10) -> (14, 13): at rest, only turns on the spot "
-        "admissible, and the robot keeps facing the box. Ours (soadwa's curvature-limited window), as there.",
+        "admissible, and the robot keeps facing the box.",
 }
 
 
