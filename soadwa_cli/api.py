@@ -178,7 +178,14 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
                         "sets": list(sets)}}
     if plan.found:
+        from soadwa_cli.grids.geometry import polyline_clearance
+
         out["metrics"] = measure_path(plan.path, plan.output_points, thresholds).as_dict()
+        # the exact distance from the path to the nearest occupied square or the map's edge (capped
+        # at 3 m), and the robot disc's gap: the margin the plan really keeps
+        clearance = polyline_clearance(grid, plan.path, reach=3.0)
+        out["metrics"]["path_clearance_m"] = clearance
+        out["metrics"]["min_gap_m"] = clearance - cfg.robot.radius_m
     if plot is not None:
         from soadwa_cli.analysis.plots import plan_figure
 

@@ -187,7 +187,7 @@ def test_plan_json(cli_runs):
     for key in ("status", "path", "key_points", "metrics", "expanded", "planning_time_s"):
         assert key in data, key
     assert data["status"] == "found"
-    assert set(data["metrics"]) == set(METRIC_NAMES)
+    assert set(data["metrics"]) == set(METRIC_NAMES) | {"path_clearance_m", "min_gap_m"}  # plan adds its clearance
     path = np.array(data["path"])
     assert path.ndim == 2 and path.shape[1] == 2
     assert np.allclose(path[0], [0, 0]) and np.allclose(path[-1], [29, 29])

@@ -219,3 +219,35 @@ def test_short_segment_clearance_equals_the_general_function_bit_for_bit():
             expected = float(segments_clearance(grid, p[None], q[None], reach=reach)[0])
             assert short_segment_clearance(grid, p, q, reach) == expected, (p, q, reach)
             assert short_segment_clearance(grid, q, p, reach) == expected
+
+
+def test_polyline_clearance_compiled_equals_the_reference(monkeypatch):
+    """The kernels' polyline clearance is the reference's float (random polylines on a random map)."""
+    from soadwa_cli import accel
+
+    rng = np.random.default_rng(5)
+    occ = rng.random((25, 30)) < 0.15
+    grid = GridMap(occ, 0.2, (1.0, -2.0))
+    xmin, xmax, ymin, ymax = grid.bounds
+    for n in (1, 2, 7):
+        pts = rng.uniform([xmin, ymin], [xmax, ymax], size=(n, 2))
+        for reach in (0.3, 3.0):
+            fast = polyline_clearance(grid, pts, reach)
+            monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+            assert polyline_clearance(grid, pts, reach) == fast
+            monkeypatch.delenv(accel.REFERENCE_ENV)
+
+
+def test_plan_reports_the_exact_clearance_of_its_path():
+    from soadwa_cli import api
+
+    out = api.plan_once("scenario1", (0, 0), (29, 29))
+    m = out["metrics"]
+    assert m["path_clearance_m"] >= out["settings"]["robot_radius_m"]
+    assert m["min_gap_m"] == pytest.approx(m["path_clearance_m"] - out["settings"]["robot_radius_m"])
+    grid_path = np.asarray(out["path"])
+    from soadwa_cli.grids.formats import load_map
+    from soadwa_cli.experiments.resources import resolve_path
+
+    grid = load_map(resolve_path("scenario1", "maps", (".txt",)))
+    assert m["path_clearance_m"] == pytest.approx(polyline_clearance(grid, grid_path), abs=1e-6)

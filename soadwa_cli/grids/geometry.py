@@ -252,8 +252,20 @@ def segment_is_free(grid: GridMap, p, q, radius: float) -> bool:
 
 
 def polyline_clearance(grid: GridMap, points: np.ndarray, reach: float = 3.0) -> float:
-    """Smallest exact clearance along a polyline (a single point is treated as a point)."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    """Smallest exact clearance along a polyline (a single point is treated as a point), capped at
+    `reach`: in the kernels of :mod:`geometry_kernel` (the same floats) unless ``SOADWA_REFERENCE=1``."""
+    from soadwa_cli.accel import numba_available
+
+    pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+    if numba_available():
+        from soadwa_cli.grids import geometry_kernel as k
+
+        raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
+               float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
+        if len(pts) == 1:
+            return float(k.point_clearance(*raw, pts, float(reach))[0])
+        return float(k.segments_clearance(*raw, np.ascontiguousarray(pts[:-1]), np.ascontiguousarray(pts[1:]),
+                                          float(reach)).min())
     if len(pts) == 1:
         return float(point_clearance(grid, pts, reach)[0])
     return float(segments_clearance(grid, pts[:-1], pts[1:], reach).min())
