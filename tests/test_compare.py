@@ -240,3 +240,16 @@ def test_stats_of_runs_with_nothing_in_common_is_refused(two_runs, run_cli, tmp_
     trials.to_csv(other / "trials.csv", index=False)
     rc, out, err = run_cli("stats", f["four"], other)
     assert rc == 0, err
+
+
+def test_chi_square_on_two_groups_has_no_continuity_correction():
+    """17/20 against 10/20, worked by hand: E = 13.5 and 6.5 successes / failures per group, so
+    X2 = 2 (3.5^2 / 13.5 + 3.5^2 / 6.5) = 5.5840, p = 0.01812 (1 dof). Yates' correction would
+    give X2 = 4.1880, p = 0.04072: a test that applied it fails here."""
+    rows = [{"scenario": "s", "map": "m", "algorithm": alg, "trial": i, "seed": i, "success": i < wins,
+             "outcome": "x"} for alg, wins in (("a", 17), ("b", 10)) for i in range(20)]
+    chi = success_table(pd.DataFrame(rows), reference="a")
+    chi = chi[chi["test"] == "chi2"].iloc[0]
+    assert chi["statistic"] == pytest.approx(2 * (3.5 ** 2 / 13.5 + 3.5 ** 2 / 6.5), rel=1e-12)
+    assert chi["statistic"] == pytest.approx(5.5840, abs=1e-4) and chi["p"] == pytest.approx(0.01812, abs=1e-5)
+    assert chi["dof"] == 1

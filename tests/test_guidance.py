@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from soadwa_cli.experiments.runner import resample_by_arc_length, turning_nodes
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
@@ -74,3 +75,20 @@ def test_cpu_time_does_not_count_sleep():
     time.sleep(0.2)
     assert time.perf_counter() - w0 >= 0.19
     assert time.thread_time() - t0 < 0.02
+
+
+def test_a_waypoint_nearer_than_the_radius_but_not_touching_is_skipped():
+    """A waypoint 0.2 m from an obstacle square (outside it) cannot hold a robot of radius 0.3 m:
+    it is skipped, on a real distance field; at 0.4 m it is kept."""
+    from soadwa_cli.grids.distance_field import DistanceField
+    from soadwa_cli.grids.grid import GridMap
+
+    occ = np.zeros((10, 12), bool)
+    occ[5, 5] = True  # the square x, y in [4.5, 5.5]
+    grid = GridMap(occ, 1.0)
+    field = DistanceField(grid, occ, 20)
+    for gap, skipped in ((0.2, True), (0.4, False)):
+        points = np.array([[1.0, 2.0], [5.5 + gap, 5.0], [10.0, 8.0]])
+        assert field(points[1:2, 0], points[1:2, 1])[0] == pytest.approx(gap, abs=0.03)
+        seg, goal = WaypointGuidance(points, switch_radius=1.0).update(np.array([1.0, 2.0]), field, radius=0.3)
+        assert np.array_equal(goal, points[2] if skipped else points[1]), gap

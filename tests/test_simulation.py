@@ -325,3 +325,22 @@ def test_the_exact_collision_check_reach_changes_no_value():
                 assert new == old
                 checked += 1
     assert checked > 200
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_creeping_robot_is_stuck_at_the_stuck_time_not_timed_out(compiled, monkeypatch):
+    """Creeping at 2 cm/s towards a far goal makes 0.4 m of progress in 20 s, less than the 0.5 m
+    asked: the episode ends as stuck just after 20 s (progress is first measured at t = 0.1 s), long
+    before the 100 s timeout; in the compiled loop and in the reference alike."""
+    from soadwa_cli import accel
+
+    monkeypatch.setattr(accel, "loop_compiled", lambda: compiled)
+    grid = corridor(40, wall_at=None)
+    world = World(grid, np.zeros_like(grid.occupancy))
+    start = RobotState(1.0, 1.0, 0.0)
+    goal = np.array([38.0, 1.0])
+    sim = SimulationConfig(max_time_s=100.0, stuck_time_s=20.0, stuck_progress_m=0.5)
+    ep = run_episode(world, start, goal, goal_guidance(start, goal), FixedCommand(0.02), sim)
+    assert ep.outcome is Outcome.STUCK, ep.reason
+    assert 20.0 < ep.travel_time_s <= 20.2 + 1e-9
+    assert "no progress for 20 s" in ep.reason

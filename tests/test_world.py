@@ -434,3 +434,18 @@ def test_add_cells_blocks_the_new_cells_and_never_raises_clearance():
     assert field.at(4.0, 6.0) == 0.0
     assert field.at(4.0, 7.0) == pytest.approx(0.5, abs=0.03)
     assert np.all(field.table <= before)
+
+
+def test_a_pedestrian_whose_disc_but_not_centre_is_in_range_is_seen():
+    """Centre 0.2 m beyond the sensor range, disc of radius 0.3 m: its edge is in range, so it is
+    reported (by the reference and by the compiled sensor); 0.31 m beyond, it is not."""
+    from soadwa_cli.sim import episode_kernel
+
+    sensor = Sensor(5.0)
+    for beyond, seen in ((0.2, True), (0.29, True), (0.31, False)):
+        pos = np.array([[1.0 + 5.0 + beyond, 2.0]])
+        vel, rad = np.array([[0.0, 1.0]]), np.array([0.3])
+        got = sensor.in_range(pos, vel, rad, 1.0, 2.0)
+        assert (len(got[0]) == 1) == seen, beyond
+        fast = episode_kernel.in_range(pos, vel, rad, 1.0, 2.0, 5.0)
+        assert all(np.array_equal(a, b) for a, b in zip(fast, got)), beyond
