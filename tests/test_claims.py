@@ -252,3 +252,34 @@ def test_claims_from_the_reproductions_statistics_equal_those_from_scratch(tmp_p
     assert scratch["significant"].isin([True]).any() and scratch["significant"].isin([False]).any()
     assert scratch["soadwa_direction_holds"].notna().any()
     pd.testing.assert_frame_equal(compare_tables(trials_by, views), compare_tables(trials_by), check_exact=True)
+
+
+def _c17_frame(s2_soa: float, s2_spread: float, soa_failed: dict) -> pd.DataFrame:
+    """c17 covers both dynamic scenarios (SOA-DWA against DWA on path length)."""
+    one = trials_frame({("s1_dynamic_unknown", "soa_dwa"): {"path_length_m": 45.0},
+                        ("s1_dynamic_unknown", "dwa"): {"path_length_m": 50.0}},
+                       success={("s1_dynamic_unknown", "soa_dwa"): soa_failed.get("s1", [])})
+    two = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": s2_soa},
+                        ("s2_dynamic_unknown", "dwa"): {"path_length_m": 50.0}}, spread=s2_spread,
+                       success={("s2_dynamic_unknown", "soa_dwa"): soa_failed.get("s2", [])})
+    return pd.concat([one, two], ignore_index=True)
+
+
+def test_a_claim_is_significant_only_when_every_pair_is():
+    """c17 over two scenarios: clearly shorter in s1 (p << 0.05), within the noise in s2: the
+    direction holds (mean change below 0) but the claim is not significant."""
+    out = _evaluate("c17", _c17_frame(49.9, 5.0, {}))
+    assert out["n_pairs"] == 2 and out["direction_holds"] is True
+    assert out["significant"] is False
+    both = _evaluate("c17", _c17_frame(45.0, 1.0, {}))
+    assert both["significant"] is True
+
+
+def test_a_claims_success_rate_is_its_worst_scenarios_and_half_is_not_weak():
+    """SOA-DWA succeeds in 7 of 10 s1 trials and 4 of 10 s2 trials: the claim rests on 40 %, the
+    worst scenario (not the pooled 55 %), so it is weak; at exactly 5 of 10 it is not (weak means
+    under half)."""
+    out = _evaluate("c17", _c17_frame(45.0, 1.0, {"s1": [0, 1, 2], "s2": [0, 1, 2, 3, 4, 5]}))
+    assert out["algorithm_success_rate"] == pytest.approx(0.4) and out["weak"] is True
+    half = _evaluate("c17", _c17_frame(45.0, 1.0, {"s1": [0, 1, 2], "s2": [0, 1, 2, 3, 4]}))
+    assert half["algorithm_success_rate"] == pytest.approx(0.5) and half["weak"] is False
