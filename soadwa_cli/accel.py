@@ -61,7 +61,7 @@ KERNEL_MODULES: tuple[str, ...] = (
     "soadwa_cli.grids.geometry_kernel", "soadwa_cli.local_planning.dwa_kernel",
     "soadwa_cli.sim.episode_kernel", "soadwa_cli.sim.geodesic_kernel",
 )
-COMPILE_ESTIMATE_S = 30  # all kernels from an empty cache: 29 s wall on 2 cores (README, "Speed")
+COMPILE_ESTIMATE_S = 30  # all kernels from an empty cache: 29 s wall on 2 cores (docs/guide.md, "Speed")
 
 
 def _module_cached(name: str) -> bool:

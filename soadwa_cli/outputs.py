@@ -1,6 +1,6 @@
 """Results folders: where a run may write, how it is staged, locked and moved into place.
 
-Rules (README "Output folders"):
+Rules (docs/guide.md, "Output files"):
 
 * A run writes into a hidden staging folder ``.<name>.partial`` next to its target, which also
   keeps its checkpoint (``.soadwa/``). At the end the staging folder is renamed into place.

@@ -1,4 +1,4 @@
-"""Scenario configuration: YAML in, validated frozen dataclasses out (see README "Configuration").
+"""Scenario configuration: YAML in, validated frozen dataclasses out (see docs/guide.md, "Configuration").
 
 Validation happens once, here: unknown keys, wrong types, out-of-range values, missing map files,
 start or goal cells outside the map or inside an obstacle, and goals the robot cannot reach all
@@ -436,7 +436,7 @@ def check_endpoints(grid: GridMap, start, goal, radius: float, source: str, wher
 
 
 def check_distinct(start, goal, source: str | None, where: str) -> None:
-    """start == goal is refused: there is nothing to plan (a choice; see the README)."""
+    """start == goal is refused: there is nothing to plan (a choice; see docs/guide.md)."""
     if tuple(start) == tuple(goal):
         raise InputError(f"{where}: start and goal are the same cell {tuple(start)}; there is nothing to plan",
                          source=source)

@@ -65,7 +65,7 @@ CURVATURE_MARGIN = 0.02  # the curvature limit keeps arcs 2 % wider than r_min
 @dataclass(frozen=True)
 class DWAWeights:
     """Weights of the evaluation terms. Defaults tuned on the committed scenarios (seed 4242, not
-    the tables' seed) for the success of all closed-loop algorithms together; see the README."""
+    the tables' seed) for the success of all closed-loop algorithms together; see the user guide, docs/guide.md."""
 
     heading: float = field(default=2.0, metadata={"min": 0.0})
     velocity: float = field(default=3.0, metadata={"min": 0.0})

@@ -1,3 +1,3 @@
-"""Example soadwa planner plugins (see the README's "Plugins" section)."""
+"""Example soadwa planner plugins (see the "Plugins" section of docs/guide.md)."""
 
 __version__ = "0.1.0"
