@@ -135,6 +135,11 @@ class DistanceField:
         return None
 
     @property
+    def tiled(self) -> bool:
+        """Is the table held in tiles (a large field), not as one array (:attr:`table`)?"""
+        return self._tiles is not None
+
+    @property
     def tiles_built(self) -> int:
         """How many tiles exist (shared ones and this field's lowered ones); 1 for a dense field."""
         if self._tiles is None:

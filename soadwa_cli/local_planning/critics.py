@@ -105,15 +105,15 @@ CRITICS: dict[str, Callable[[Candidates], np.ndarray]] = {
 }
 
 
-def score(c: Candidates, weights: dict[str, float], admissible: np.ndarray,
-          normalization: str = "sum") -> np.ndarray:
-    """G for every candidate (-inf where inadmissible): the weighted sum of normalised terms.
+def weighted_terms(c: Candidates, weights: dict[str, float], admissible: np.ndarray,
+                   normalization: str = "sum") -> dict[str, np.ndarray]:
+    """w_term * norm(s_term) for every candidate, of each term that adds something (weight not 0,
+    and not equal for all admissible candidates), in the order of `weights`.
 
     ``"sum"``: s / sum(s) over the admissible candidates (the classic choice). ``"minmax"``:
-    (s - min) / (max - min), so every term spans [0, 1] over the window; a term that is equal for
-    all candidates adds nothing either way.
+    (s - min) / (max - min), so every term spans [0, 1] over the window.
     """
-    total = np.zeros(c.end_x.shape)
+    out = {}
     chosen = np.flatnonzero(admissible)
     for name, w in weights.items():
         if w == 0:
@@ -123,9 +123,19 @@ def score(c: Candidates, weights: dict[str, float], admissible: np.ndarray,
         if normalization == "sum":
             s = float(vals.sum())
             if s > 0:
-                total += (w / s) * raw
+                out[name] = (w / s) * raw
         else:
             lo, hi = float(vals.min()), float(vals.max())
             if hi - lo > 1e-12:
-                total += (w / (hi - lo)) * (raw - lo)
+                out[name] = (w / (hi - lo)) * (raw - lo)
+    return out
+
+
+def score(c: Candidates, weights: dict[str, float], admissible: np.ndarray,
+          normalization: str = "sum") -> np.ndarray:
+    """G for every candidate (-inf where inadmissible): the sum of :func:`weighted_terms`, added in
+    their order (the order the compiled step adds them in)."""
+    total = np.zeros(c.end_x.shape)
+    for term in weighted_terms(c, weights, admissible, normalization).values():
+        total += term
     return np.where(admissible, total, -np.inf)

@@ -167,6 +167,7 @@ class DWAPlanner:
         """The kernel's constant inputs (layouts in dwa_kernel)."""
         from soadwa_cli.local_planning import dwa_kernel
 
+        self._kernel = dwa_kernel
         cfg, robot = self.config, self.robot
         r_min = cfg.min_turning_radius_m
         curve_r = r_min * (1 + CURVATURE_MARGIN) if r_min else 0.0
@@ -337,8 +338,7 @@ class DWAPlanner:
     def _plan_compiled(self, state: RobotState, obstacles: Obstacles, local_goal: np.ndarray,
                        segment_start: np.ndarray) -> Decision | None:
         """:func:`dwa_kernel.dwa_step` on this step, or None where it cannot run it exactly."""
-        from soadwa_cli.local_planning import dwa_kernel
-
+        dwa_kernel = self._kernel
         field = obstacles.static_clearance
         pos, vel, rad = obstacles.pedestrian_pos, obstacles.pedestrian_vel, obstacles.pedestrian_radius
         if not isinstance(field, DistanceField) or not (pos.dtype == vel.dtype == rad.dtype == np.float64):

@@ -237,7 +237,7 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
     lo_f = np.float32(-1.0)
     c_last, r_last = np.int32(cols - 1), np.int32(rows - 1)
     zero = np.int32(0)
-    c0_32, r0_32, bcols32, brows32 = np.int32(c0), np.int32(r0), np.int32(bcols), np.int32(brows)
+    c0_32, r0_32, bcols32 = np.int32(c0), np.int32(r0), np.int32(bcols)
     for i in range(nv):
         L32 = step_len[i]
         peds_near = False

@@ -36,7 +36,7 @@ from soadwa_cli.accel import use_compiled
 from soadwa_cli.grids.geometry import short_segment_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
-from soadwa_cli.local_planning.critics import CRITICS
+from soadwa_cli.local_planning.critics import CRITICS, weighted_terms
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
@@ -283,7 +283,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
 
 def _dense_table(field: DistanceField) -> np.ndarray | None:
     """The field's whole table when it is held as one (not in tiles), else None."""
-    return field.table if field._tiles is None else None
+    return None if field.tiled else field.table
 
 
 def _start_gap(truth_field: DistanceField, peds_now: np.ndarray, ped_radius: np.ndarray, x: float, y: float,
@@ -472,21 +472,11 @@ def term_contributions(planner: DWAPlanner, inputs: StepInputs) -> tuple[dict[st
     (the terms of :func:`soadwa_cli.local_planning.critics.score`, recomputed by the reference
     :meth:`DWAPlanner.candidates`), and the admissible mask; None when nothing was admissible."""
     cands, admissible = planner.candidates(inputs.state, inputs.obstacles, inputs.local_goal, inputs.segment_start)
-    chosen = np.flatnonzero(admissible)
-    if len(chosen) == 0:
+    if not admissible.any():
         return None
-    out = {}
-    for name, w in planner.weights.items():
-        if w == 0:
-            continue
-        raw = CRITICS[name](cands)
-        vals = raw.take(chosen)
-        if planner.config.normalization == "sum":
-            s = float(vals.sum())
-            out[name] = (w / s) * raw if s > 0 else np.zeros(raw.shape)
-        else:
-            lo, hi = float(vals.min()), float(vals.max())
-            out[name] = (w / (hi - lo)) * (raw - lo) if hi - lo > 1e-12 else np.zeros(raw.shape)
+    terms = weighted_terms(cands, planner.weights, admissible, planner.config.normalization)
+    zeros = np.zeros(admissible.shape)  # a term that adds nothing still has its (zero) entry
+    out = {name: terms.get(name, zeros) for name, w in planner.weights.items() if w != 0}
     out["_heading_raw"] = np.asarray(CRITICS["heading"](cands))
     return out, admissible
 

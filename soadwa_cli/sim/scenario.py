@@ -249,7 +249,7 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
     # Fields in tiles (large maps) are not kept: their tiles are built as episodes reach them, and
     # a cached one would hold every tile any trial has touched.
     fields = cached(("fields", rects, cfg.simulation.field_subdivision), lambda: WorldFields.build(world, cfg.simulation),
-                    keep=lambda f: f.truth._tiles is None and f.known._tiles is None)
+                    keep=lambda f: not (f.truth.tiled or f.known.tiled))
     return EpisodeSetup(world, RobotState(float(start_xy[0]), float(start_xy[1]), float(heading)), goal, geodesic,
                         fields)
 
