@@ -175,8 +175,9 @@ def test_the_guidance_kernel_is_waypoint_guidance(seed, n, switch):
 
 def _compare_episodes(ep_ref, ep_com):
     assert ep_com.outcome == ep_ref.outcome and ep_com.reason == ep_ref.reason
-    for name in ("poses", "velocities", "times", "clearance"):
+    for name in ("poses", "velocities", "times", "clearance", "crowd_positions", "crowd_velocities"):
         np.testing.assert_array_equal(getattr(ep_com, name), getattr(ep_ref, name), err_msg=name)
+    assert len(ep_com.crowd_positions) == len(ep_com.poses)  # one row of pedestrian states per pose
     for name in ("braking_steps", "candidates_scored", "va_excluded_speed", "va_excluded_yaw"):
         assert getattr(ep_com, name) == getattr(ep_ref, name), name
     assert ep_com.failure == ep_ref.failure  # the failure explanation too (FAILURE_COLUMNS)

@@ -449,3 +449,15 @@ def test_anova_alpha_and_metric_subset(trials):
     assert (tab.significant == (tab.anova_p < 0.999)).all()
     with pytest.raises(InputError):
         anova_table(trials, ["no_such_metric"])
+
+
+def test_wilson_interval_against_newcombe():
+    """Newcombe (1998), Table I, example 81/263: Wilson score interval 0.2553 to 0.3662; the ends
+    at 0 and n successes are exactly 0 and 1, and n = 0 gives NaN."""
+    from soadwa_cli.analysis.stats import wilson_interval
+
+    low, high = wilson_interval(81, 263)
+    assert round(low, 4) == 0.2553 and round(high, 4) == 0.3662
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+    assert round(wilson_interval(0, 10)[1], 4) == 0.2775  # 1 - the lower end at 10/10, by symmetry
+    assert all(np.isnan(v) for v in wilson_interval(0, 0))

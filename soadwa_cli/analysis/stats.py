@@ -256,6 +256,30 @@ def _check_alpha(alpha: float) -> float:
 # --------------------------------------------------------------------------- helpers
 
 
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (Wilson 1927; Newcombe 1998, method 3).
+
+    With p = successes / n and z the two-sided normal quantile of `confidence`:
+    centre = (p + z^2 / 2n) / (1 + z^2 / n), half-width = z sqrt(p (1 - p) / n + z^2 / 4n^2) / (1 + z^2 / n).
+    (NaN, NaN) when n = 0.
+    """
+    n = int(n)
+    k = int(successes)
+    if n <= 0:
+        return _NAN, _NAN
+    if not 0 <= k <= n:
+        raise ValueError(f"successes must lie in 0..{n}, got {k}")
+    z = float(sps.norm.ppf(0.5 + confidence / 2))
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    # the exact ends at k = 0 and k = n (rounding could leave them a hair off 0 or 1)
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return float(low), float(high)
+
+
 def holm_adjust(pvalues: Iterable[float]) -> np.ndarray:
     """Holm step-down adjusted p-values, same order as the input.
 

@@ -75,6 +75,9 @@ class Episode:
     va_excluded_speed: int = 0  # clear rollouts dropped by Va's speed part, summed over the steps
     va_excluded_yaw: int = 0  # ... by its yaw-rate part
     failure: dict = field(default_factory=dict)  # the FAILURE_COLUMNS (see explain_failure)
+    # the pedestrians' true positions and velocities (N, P, 2) at each pose's time (P = 0: none)
+    crowd_positions: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 2)))
+    crowd_velocities: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 2)))
 
     @property
     def steps(self) -> int:
@@ -205,6 +208,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
     ped_radius = world.crowd.radius
     crowd = len(peds_now) > 0
     ped_reach = ped_radius + radius
+    track_pos, track_vel = [peds_now], [peds_vel]
     gap0 = truth_field.at(state.x, state.y) - radius
     if crowd:
         gap0 = min(gap0, float((np.hypot(*(peds_now - [state.x, state.y]).T) - ped_radius - radius).min()))
@@ -248,6 +252,8 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
         hit_index = -1 if hit is not None else None
         if crowd:
             peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
+            track_pos.append(peds_next)
+            track_vel.append(peds_vel)
             ped_gaps = _pedestrian_gap(p0[None], p1[None], peds_now, peds_next, ped_reach)
             peds_now = peds_next
             nearest = int(np.argmin(ped_gaps))
@@ -278,7 +284,8 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
                               static_field)
     return Episode(outcome, reason, poses, vels, np.array(times), np.array(clear),
-                   local_time, braking, scored, excluded_speed, excluded_yaw, failure)
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure,
+                   *_track(track_pos, track_vel, len(poses), crowd))
 
 
 def _dense_table(field: DistanceField) -> np.ndarray | None:
@@ -341,6 +348,7 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     ped_radius = np.ascontiguousarray(world.crowd.radius, dtype=float)
     ped_reach = ped_radius + radius
     ped_gaps = np.empty(len(ped_radius))
+    track_pos, track_vel = [peds_now], [peds_vel]
     max_steps = int(np.ceil(sim.max_time_s / dt))
     size = min(max_steps + 1, 4096)  # rows; doubled when an episode runs longer (max_time_s has no bound)
     poses, vels, times, clear = np.empty((size, 3)), np.empty((size, 2)), np.empty(size), np.empty(size)
@@ -405,6 +413,8 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
         excluded_yaw += decision.va_excluded_yaw
         if crowd:
             peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
+            track_pos.append(peds_next)
+            track_vel.append(peds_vel)
         else:
             peds_next = peds_now
         if k >= size:
@@ -434,7 +444,15 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
                               static_field)
     return Episode(outcome, reason, poses, vels, times[:n].copy(), clear[:n].copy(),
-                   local_time, braking, scored, excluded_speed, excluded_yaw, failure)
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure,
+                   *_track(track_pos, track_vel, n, crowd))
+
+
+def _track(positions: list, velocities: list, n: int, crowd: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded pedestrian states as (n, P, 2) arrays, one row per pose."""
+    if not crowd:
+        return np.empty((n, 0, 2)), np.empty((n, 0, 2))
+    return np.stack(positions[:n]), np.stack(velocities[:n])
 
 
 # ----------------------------------------------------------------------------- failure explanations
