@@ -10,7 +10,9 @@
   planners, nor runs for seconds on a large map (3.2 s at 1000 x 1000 against 10 ms).
 * ``soadwa`` is the project's improved method: shortest-subsequence pruning, the curvature-aware
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
-  max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold).
+  max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold), which
+  gives way at a step where it leaves no moving candidate (``curvature_gives_way``, the standstill
+  recovery; see :mod:`soadwa_cli.local_planning.dwa`).
 
 A profile only fills in keys that a config (or an algorithm's own overrides) leaves out, so any
 single key can still be set by hand.
@@ -23,11 +25,11 @@ from types import MappingProxyType
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
         "global_planner": MappingProxyType({"pruning": "two_pass", "smoothing": "bspline"}),
-        "dwa": MappingProxyType({"min_turning_radius_m": None}),
+        "dwa": MappingProxyType({"min_turning_radius_m": None, "curvature_gives_way": False}),
     }),
     "soadwa": MappingProxyType({
         "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature"}),
-        "dwa": MappingProxyType({"min_turning_radius_m": 0.5}),
+        "dwa": MappingProxyType({"min_turning_radius_m": 0.5, "curvature_gives_way": True}),
     }),
 })
 PROFILE_NAMES = tuple(PROFILES)

@@ -38,6 +38,17 @@ over the mean of that step's length v_prev dt and this one's v dt (slowing down 
 turning would bend it tighter than r_min). The 2 % keeps rounding on the safe side of r_min.
 Turning in place (v = 0) is allowed only when no moving candidate is admissible.
 
+Standstill recovery (``curvature_gives_way``, soadwa's; off in the article profile): at a step
+where the curvature-limited window leaves no moving candidate, the limit gives way for that step
+and the window is the article's (Vs ∩ Vd ∩ Va, collision-free), with turns on the spot beside
+tight arcs at creeping speed. Without it only the turns on the spot stay, and the critics can
+score none of them above facing the local goal: at rest in front of an obstacle on the way (v <=
+a_v dt, so |omega| <= a_v dt / r_min: every arc nearly straight, all touching it) the robot faces
+the goal, no arc is clear, and so on (a fixed point: the standstill of Table 6's soa_dwa_plus,
+see the user guide). A recovery in the spirit of nav2's rotate-in-place behaviour, with the turn
+chosen by the DWA's own critics; it changes no decision at a step where a moving arc within the
+limit is admissible.
+
 With no admissible pair the robot brakes at full deceleration (the lowest speed of the window)
 and turns to the omega whose rollout touches an obstacle latest: it never accelerates into an
 obstacle. With the curvature limit it brakes as hard as the previous step's bend allows (fully
@@ -89,6 +100,8 @@ class DWAConfig:
     normalization: Literal["sum", "minmax"] = "sum"
     prefer_motion: bool = True  # stand still only when no moving candidate is admissible
     min_turning_radius_m: float | None = field(default=None, metadata={"min": 0.0})  # curvature limit; None: off
+    # with the curvature limit: when it leaves no moving candidate, it gives way for that step
+    curvature_gives_way: bool = False
     va: Literal["both", "speed", "yaw_rate", "none"] = "both"  # which inequalities of Va apply (article: both)
     weights: DWAWeights = DWAWeights()
 
@@ -173,8 +186,8 @@ class DWAPlanner:
         curve_r = r_min * (1 + CURVATURE_MARGIN) if r_min else 0.0
         self._kcfg = np.array([cfg.dt, robot.radius_m + cfg.safety_margin_m, self.va_cap, cfg.clearance_cap_m,
                                robot.max_accel, robot.max_yaw_accel, curve_r])
-        self._kicfg = np.array([cfg.steps, dwa_kernel.VA_CODES[cfg.va],
-                                int(cfg.prefer_motion), int(cfg.normalization == "minmax")], np.int64)
+        self._kicfg = np.array([cfg.steps, dwa_kernel.VA_CODES[cfg.va], int(cfg.prefer_motion),
+                                int(cfg.normalization == "minmax"), int(cfg.curvature_gives_way)], np.int64)
         self._kterms = np.array([TERMS.index(name) for name in self.weights], np.int64)
         self._kweights = np.array(list(self.weights.values()), np.float64)
         self._k_dt = np.arange(cfg.steps, dtype=np.float32) * np.float32(cfg.dt)  # as rollout_time_major
@@ -237,8 +250,11 @@ class DWAPlanner:
             arcs = admissible & (np.abs(w)[None, :] <= v[:, None] / r)
             if state.v > 1e-9:
                 arcs &= v[:, None] >= 2 * r * abs(state.omega) - state.v - 1e-12
-            # turning in place only when no such arc is admissible
-            admissible = arcs if (arcs & moving).any() else admissible & ~moving
+            if (arcs & moving).any():
+                admissible = arcs
+            elif not cfg.curvature_gives_way:  # turning in place only when no such arc is admissible
+                admissible = admissible & ~moving
+            # else the limit gives way this step: the article's window (standstill recovery)
         if cfg.prefer_motion and (admissible & moving).any():
             admissible = admissible & moving
         cands = Candidates(v=v, omega=w, end_x=xs[-1], end_y=ys[-1], end_theta=end_theta,

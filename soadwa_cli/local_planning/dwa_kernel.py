@@ -30,8 +30,9 @@ float64, a comparison with a Python float is made in float32). Part by part:
   sets, clipped, lowered by distances to squares, rounded to float32), so a sample s of arc beyond
   the rollout's end e reads at least T(e) - s - 2 h (less rounding);
 * the window's filters: v <= sqrt(2 dist a_v), |omega| <= sqrt(2 dist a_w) by ``va`` mode and
-  their exclusion counts; the curvature window |omega| <= v / r, v >= 2 r |omega_0| - v_0 - 1e-12;
-  ``prefer_motion``;
+  their exclusion counts; the curvature window |omega| <= v / r, v >= 2 r |omega_0| - v_0 - 1e-12,
+  with no moving arc in it: turns on the spot only, or (``curvature_gives_way``) the window
+  without it; ``prefer_motion``;
 * :func:`_score`, :func:`soadwa_cli.local_planning.critics.score`: the six critics, each
   normalised over the admissible candidates by its sum (numpy's pairwise summation,
   :func:`_pairwise_sum`, float32 for the clearance term) or its range, weighted and summed in the
@@ -54,7 +55,7 @@ VA_CODES = {"both": 0, "speed": 1, "yaw_rate": 2, "none": 3}
 
 # cfg (float64) and icfg (int64) layouts, see DWAPlanner
 DT, REACH, VA_CAP, CLEARANCE_CAP, MAX_ACCEL, MAX_YAW_ACCEL, CURVE_R = range(7)
-STEPS, VA_MODE, PREFER_MOTION, MINMAX = range(4)
+STEPS, VA_MODE, PREFER_MOTION, MINMAX, GIVES_WAY = range(5)
 
 
 @njit(["float32(float32[::1], int64)", "float64(float64[::1], int64)"], cache=True)
@@ -374,12 +375,14 @@ def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0,
                     a = a and v[i] >= bend
                 arcs[i, j] = a
                 any_moving_arc = any_moving_arc or (a and v[i] > 1e-9)
-        for i in range(nv):
-            for j in range(nw):
-                if any_moving_arc:
-                    admissible[i, j] = arcs[i, j]
-                else:
-                    admissible[i, j] = admissible[i, j] and not v[i] > 1e-9
+        gives_way = icfg[GIVES_WAY] != 0
+        if any_moving_arc or not gives_way:  # else the limit gives way: admissible stays the article's
+            for i in range(nv):
+                for j in range(nw):
+                    if any_moving_arc:
+                        admissible[i, j] = arcs[i, j]
+                    else:
+                        admissible[i, j] = admissible[i, j] and not v[i] > 1e-9
     if icfg[PREFER_MOTION]:
         any_moving = False
         for i in range(nv):
