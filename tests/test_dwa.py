@@ -11,7 +11,11 @@
   independently along the exact arc); next to a wall the yaw part drops tight arcs that Vd allows;
   with a horizon shorter than the stopping time, the speed part keeps the robot able to stop;
 * the curvature limit keeps every moving candidate on an arc no tighter than r_min and turns in
-  place only when no moving candidate is admissible.
+  place only when no moving candidate is admissible;
+* the standstill recovery (``curvature_gives_way``): the limit alone leaves the robot standing in
+  front of a box on its way (Table 6's standstill, staged); with the key, the limit gives way to
+  the article's window exactly where it admits no moving candidate and nowhere else, and the
+  robot gets round the box; only the soadwa profile sets it.
 """
 
 from __future__ import annotations
@@ -443,3 +447,122 @@ def test_curvature_limit_turns_in_place_when_no_arc_is_admissible():
     free = DWAPlanner(ROBOT, DWAConfig(horizon_s=5.0), ALL_TERMS)
     cands, admissible = free.candidates(state, no_peds(field), np.array([1.0, 6.0]), np.array([6.0, 6.0]))
     assert (admissible & (cands.v[:, None] > 0)).any()  # without the limit: creeping away on tight arcs
+
+
+# ----------------------------------------------------------------------------- standstill recovery
+
+LIMITED = DWAConfig(min_turning_radius_m=0.5)
+GIVES_WAY = DWAConfig(min_turning_radius_m=0.5, curvature_gives_way=True)
+
+
+@lru_cache(maxsize=None)
+def box_ahead() -> tuple[GridMap, DistanceField]:
+    """Table 6's standstill staged: a box of two cells (x 11.5 .. 13.5, y 5.5 .. 6.5) on the way to
+    the local goal (20, 6), on an otherwise open floor."""
+    occ = np.zeros((12, 24), bool)
+    occ[6, 12:14] = True
+    grid = GridMap(occ)
+    return grid, DistanceField(grid, occ, 20)
+
+
+def box_start() -> RobotState:
+    """At rest 3 cm before the box (the field's 5 cm cells read 2.5 cm), turned 0.1 rad from it."""
+    return RobotState(11.5 - REACH - 0.03, 6.0, 0.1, 0.0, 0.0)
+
+
+def drive(planner: DWAPlanner, field: DistanceField, state: RobotState, steps: int):
+    """The closed loop on the staged box (no pedestrians): the states and the decisions."""
+    states, decisions = [state], []
+    for _ in range(steps):
+        d = planner.plan(state, no_peds(field), np.array([20.0, 6.0]), np.array([2.0, 6.0]))
+        s = state
+        state = RobotState(s.x + d.v * 0.1 * math.cos(s.theta), s.y + d.v * 0.1 * math.sin(s.theta),
+                           s.theta + d.omega * 0.1, d.v, d.omega)
+        states.append(state)
+        decisions.append(d)
+    return states, decisions
+
+
+def test_curvature_limit_alone_stands_still_in_front_of_a_box():
+    """Without the recovery: every arc within r_min from rest touches the box, the turns on the spot
+    are scored by the heading terms alone, the best faces the goal through the box, and the robot
+    stands there: the fixed point of Table 6's soa_dwa_plus."""
+    _, field = box_ahead()
+    state = box_start()
+    art = DWAPlanner(ROBOT, CFG, ALL_TERMS, compiled=False)
+    cands, admissible = art.candidates(state, no_peds(field), np.array([20.0, 6.0]), np.array([2.0, 6.0]))
+    assert (admissible & (cands.v[:, None] > 0)).any()  # the article's window has tight arcs away from it
+    states, decisions = drive(DWAPlanner(ROBOT, LIMITED, ALL_TERMS, compiled=False), field, state, 60)
+    assert all(d.v == 0.0 and not d.braking for d in decisions)
+    assert all(d.omega == 0.0 for d in decisions[30:])  # at rest, facing the goal, for good
+    assert states[-1].x == state.x and abs(states[-1].theta) < 0.05
+
+
+def test_curvature_gives_way_where_it_leaves_no_moving_candidate():
+    """With curvature_gives_way the limited window gives way to the article's window (exactly its
+    admissible set) at the standstill, and the robot turns away from the box, gets round it and
+    on to the goal, never touching it."""
+    _, field = box_ahead()
+    state = box_start()
+    goal, seg = np.array([20.0, 6.0]), np.array([2.0, 6.0])
+    art = DWAPlanner(ROBOT, CFG, ALL_TERMS, compiled=False)
+    recovering = DWAPlanner(ROBOT, GIVES_WAY, ALL_TERMS, compiled=False)
+    _, a_art = art.candidates(state, no_peds(field), goal, seg)
+    cands, a_rec = recovering.candidates(state, no_peds(field), goal, seg)
+    np.testing.assert_array_equal(a_rec, a_art)
+    d = recovering.plan(state, no_peds(field), goal, seg)
+    assert d.v > 0 and d.omega > 0.3  # a tight arc at creeping speed, turning away (to the free side)
+    states, decisions = drive(recovering, field, state, 120)
+    assert states[-1].x > 14.0  # past the box's far end (13.5)
+    assert min(field.at(s.x, s.y) for s in states) >= REACH
+    # the limit holds again once an arc within it is admissible: the last 40 steps all keep it
+    for s, d in zip(states[-41:-1], decisions[-40:]):
+        assert abs(d.omega) <= d.v / 0.5 + 1e-9
+
+
+def test_curvature_gives_way_changes_no_decision_where_an_arc_is_admissible():
+    """The rule's criterion (fixed before it was chosen): where the curvature-limited window admits
+    a moving candidate, the admissible set and the decision are the limited window's; where it
+    admits none, the set is the article window's (collision-free, Va). Random states near the
+    walls of scenario1, at rest or slow (where the standstill happens) and faster."""
+    grid, field = scenario1()
+    limited = DWAPlanner(ROBOT, LIMITED, ALL_TERMS, compiled=False)
+    recovering = DWAPlanner(ROBOT, GIVES_WAY, ALL_TERMS, compiled=False)
+    art = DWAPlanner(ROBOT, CFG, ALL_TERMS, compiled=False)
+    rng = np.random.default_rng(14)
+    counts = {"arc": 0, "gives_way": 0}
+    for _ in range(3000):
+        x, y = rng.uniform(0, 29, 2)
+        near = rng.random() < 0.5  # at rest a few cm from a wall, or anywhere within 0.4 m of one
+        if not REACH <= field.at(x, y) < REACH + (0.06 if near else 0.4):
+            continue
+        v0 = 0.0 if near else float(rng.uniform(0, 1))
+        state = RobotState(x, y, rng.uniform(-math.pi, math.pi), v0, rng.uniform(-0.5, 0.5))
+        goal, seg = np.array([x, y]) + rng.uniform(-6, 6, 2), np.array([x, y])
+        cl, al = limited.candidates(state, no_peds(field), goal, seg)
+        _, ar = recovering.candidates(state, no_peds(field), goal, seg)
+        if (al & (cl.v[:, None] > 1e-9)).any():
+            np.testing.assert_array_equal(ar, al)
+            assert recovering.plan(state, no_peds(field), goal, seg) == limited.plan(state, no_peds(field), goal, seg)
+            counts["arc"] += 1
+        else:
+            _, aa = art.candidates(state, no_peds(field), goal, seg)
+            np.testing.assert_array_equal(ar, aa)
+            counts["gives_way"] += bool((aa & (cl.v[:, None] > 1e-9)).any())
+    assert counts["arc"] > 60 and counts["gives_way"] > 8
+
+
+def test_curvature_gives_way_is_soadwas_only():
+    """The soadwa profile (soa_dwa_plus) sets the recovery; the article's algorithms run without it,
+    and without the curvature limit the key changes nothing."""
+    from soadwa_cli.experiments.config import algorithm_settings, load_config
+
+    cfg = load_config("table6_lab")
+    for name in cfg.algorithms:
+        _, dwa = algorithm_settings(cfg, cfg.algorithm(name))
+        assert dwa.curvature_gives_way == (name == "soa_dwa_plus"), name
+        assert (dwa.min_turning_radius_m is not None) == dwa.curvature_gives_way
+    _, field = box_ahead()
+    plain = DWAPlanner(ROBOT, CFG, ALL_TERMS, compiled=False)
+    keyed = DWAPlanner(ROBOT, DWAConfig(curvature_gives_way=True), ALL_TERMS, compiled=False)
+    assert drive(plain, field, box_start(), 40) == drive(keyed, field, box_start(), 40)

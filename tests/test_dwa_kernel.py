@@ -312,3 +312,69 @@ def test_the_kernels_float_functions_are_numpys():
         for n in list(range(1, 300)) + [1000, 8191, 8193, 40000]:
             x = (rng.random(n) * 10.0 ** rng.uniform(-3, 3, n)).astype(dtype)
             assert K._pairwise_sum(x, n) == x.sum(), (dtype, n)
+
+
+# ----------------------------------------------------------------------------- standstill recovery
+
+def box_ahead() -> DistanceField:
+    """Table 6's standstill staged (as in test_dwa): a two-cell box across the way to (20, 6)."""
+    occ = np.zeros((12, 24), bool)
+    occ[6, 12:14] = True
+    return DistanceField(GridMap(occ), occ, 20)
+
+
+@pytest.mark.parametrize("gives_way", [False, True])
+def test_standstill_in_front_of_a_box_gives_the_reference_decisions(gives_way):
+    """The closed loop from rest 3 cm before the box under the curvature limit, with and without
+    curvature_gives_way: the compiled step's decision is the reference's at every step (the
+    reference drives). Without the key the robot stands (turns on the spot only); with it the
+    limit gives way at the standstill and the robot drives round the box."""
+    field = box_ahead()
+    planner = compiled_planner(DWAConfig(min_turning_radius_m=0.5, curvature_gives_way=gives_way))
+    no_peds = Obstacles(field, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    goal, seg = np.array([20.0, 6.0]), np.array([2.0, 6.0])
+    state = RobotState(11.5 - 0.35 - 0.03, 6.0, 0.1, 0.0, 0.0)
+    tight = 0  # steps whose decision is tighter than r_min while moving (the limit gave way)
+    for _ in range(120):
+        ref, got = both(planner, state, no_peds, goal, seg)
+        assert got == ref, state
+        tight += ref.v > 0 and abs(ref.omega) > ref.v / 0.5
+        s = state
+        state = RobotState(s.x + ref.v * 0.1 * math.cos(s.theta), s.y + ref.v * 0.1 * math.sin(s.theta),
+                           s.theta + ref.omega * 0.1, ref.v, ref.omega)
+    if gives_way:
+        assert tight > 0 and state.x > 14.0
+    else:
+        assert tight == 0 and state.x == 11.5 - 0.35 - 0.03
+
+
+def test_curvature_gives_way_random_states_give_the_reference_decision():
+    """At rest or slow near the walls of scenario1 (where the standstill branch is taken), with
+    pedestrians: compiled == reference with the key on; with the key but no curvature limit the
+    decisions are those without the key (it does nothing there)."""
+    grid, field = scenario1()
+    rng = np.random.default_rng(15)
+    free = np.argwhere(~grid.occupancy)
+    recovering = compiled_planner(DWAConfig(min_turning_radius_m=0.5, curvature_gives_way=True))
+    minmax = compiled_planner(DWAConfig(min_turning_radius_m=0.5, curvature_gives_way=True, normalization="minmax",
+                                        prefer_motion=False))
+    plain, keyed = compiled_planner(DWAConfig()), compiled_planner(DWAConfig(curvature_gives_way=True))
+    limited = DWAPlanner(ROBOT, DWAConfig(min_turning_radius_m=0.5), ALL_TERMS, compiled=False)
+    standstills = 0
+    for _ in range(150):
+        row, col = free[rng.integers(len(free))]
+        x, y = grid.cell_to_world((col, row))
+        x, y = float(x + rng.uniform(-0.5, 0.5)), float(y + rng.uniform(-0.5, 0.5))
+        state = RobotState(x, y, float(rng.uniform(-np.pi, np.pi)), float(rng.choice([0.0, 0.05, 0.3])),
+                           float(rng.uniform(-0.5, 0.5)))
+        n = int(rng.integers(0, 3))
+        obstacles = Obstacles(field, np.array([x, y]) + rng.uniform(-2.5, 2.5, (n, 2)), rng.uniform(-1, 1, (n, 2)),
+                              np.full(n, 0.3))
+        goal, seg = np.array([x, y]) + rng.uniform(-6, 6, 2), np.array([x, y])
+        for planner in (recovering, minmax):
+            ref, got = both(planner, state, obstacles, goal, seg)
+            assert got == ref, state
+        assert plain.plan(state, obstacles, goal, seg) == keyed.plan(state, obstacles, goal, seg)
+        cands, admissible = limited.candidates(state, obstacles, goal, seg)
+        standstills += not (admissible & (cands.v[:, None] > 1e-9)).any()
+    assert standstills > 10
