@@ -552,9 +552,10 @@ def test_curvature_gives_way_changes_no_decision_where_an_arc_is_admissible():
     assert counts["arc"] > 60 and counts["gives_way"] > 8
 
 
-def test_curvature_gives_way_is_soadwas_only():
-    """The soadwa profile (soa_dwa_plus) sets the recovery; the article's algorithms run without it,
-    and without the curvature limit the key changes nothing."""
+def test_curvature_gives_way_is_soadwas_only(tmp_path):
+    """The soadwa profile (soa_dwa_plus) sets the recovery; the article's algorithms run without it;
+    an algorithm defined on soa_dwa_plus can switch it off (the ablation); and without the
+    curvature limit the key changes nothing."""
     from soadwa_cli.experiments.config import algorithm_settings, load_config
 
     cfg = load_config("table6_lab")
@@ -562,7 +563,32 @@ def test_curvature_gives_way_is_soadwas_only():
         _, dwa = algorithm_settings(cfg, cfg.algorithm(name))
         assert dwa.curvature_gives_way == (name == "soa_dwa_plus"), name
         assert (dwa.min_turning_radius_m is not None) == dwa.curvature_gives_way
+    path = tmp_path / "ablation.yaml"
+    path.write_text("name: ablation\ntrials: 2\nscenarios: [lab]\nreference_algorithm: soa_dwa_plus\n"
+                    "algorithms:\n  - soa_dwa_plus\n  - {name: no_recovery, base: soa_dwa_plus, "
+                    "dwa: {curvature_gives_way: false}}\n")
+    cfg = load_config(path)
+    _, dwa = algorithm_settings(cfg, cfg.algorithm("no_recovery"))
+    assert (dwa.min_turning_radius_m, dwa.curvature_gives_way) == (0.5, False)
     _, field = box_ahead()
     plain = DWAPlanner(ROBOT, CFG, ALL_TERMS, compiled=False)
     keyed = DWAPlanner(ROBOT, DWAConfig(curvature_gives_way=True), ALL_TERMS, compiled=False)
     assert drive(plain, field, box_start(), 40) == drive(keyed, field, box_start(), 40)
+
+
+def test_table6_trial_stuck_without_the_recovery_reaches_the_goal_with_it(tmp_path):
+    """Table 6's lab, trial 0, soa_dwa_plus: without the recovery it stands in front of the unknown
+    boxes at (30.1, 17.7) until the stuck timer ends; with it, it reaches the goal."""
+    from soadwa_cli.experiments.config import load_config
+    from soadwa_cli.experiments.runner import TrialKey, run_trial
+
+    path = tmp_path / "t6.yaml"
+    path.write_text("name: t6\ntrials: 1\nbase_seed: 2025\nscenarios: [lab]\nreference_algorithm: soa_dwa_plus\n"
+                    "algorithms:\n  - soa_dwa_plus\n  - {name: no_recovery, base: soa_dwa_plus, "
+                    "dwa: {curvature_gives_way: false}}\n")
+    cfg = load_config(path)  # Table 6's seed and scenario: its trial 0
+    rows = {r["algorithm"]: r for r in run_trial(cfg, TrialKey(0, 0)).rows}
+    stuck = rows["no_recovery"]
+    assert stuck["outcome"] == "stuck"
+    assert math.hypot(stuck["failure_x"] - 30.1, stuck["failure_y"] - 17.7) < 0.3
+    assert rows["soa_dwa_plus"]["outcome"] == "reached"
