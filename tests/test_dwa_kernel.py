@@ -13,7 +13,10 @@ Va's exclusion counts) at every step, compared with ==, never to a tolerance.
 * whole trials run compiled and with ``SOADWA_REFERENCE=1``: the same outcomes, steps, counts and
   trajectories;
 * a tiled field (tiles of 64 and 128 sub-cells) gives the dense field's decisions; steps whose
-  look-ups do not fall into one tile run the reference and are counted in `reference_steps`.
+  look-ups do not fall into one tile run the reference and are counted in `reference_steps`;
+* the standstill recovery (``curvature_gives_way``): the closed loop from rest in front of a box
+  under the curvature limit, with the key off (the robot stands) and on (the limit gives way and
+  it drives round), and random slow states near walls with pedestrians.
 """
 
 from __future__ import annotations
