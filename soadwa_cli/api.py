@@ -388,6 +388,28 @@ def stats_files(results: str | Path, reference: str | None = None, alpha: float 
     return anova_path, pairwise_path, reference
 
 
+def barn_files(results: str | Path, reference: str | None = None, alpha: float = 0.05) -> list[Path]:
+    """For a BARN run (trials.csv has ``barn_world``): (re)write barn_summary.csv, barn_pairs.csv,
+    barn.md and the figure next to trials.csv with this reference and alpha; their paths (none for
+    another run). Called after :func:`stats_files`, which checked the table and the reference."""
+    import pandas as pd
+
+    from soadwa_cli.analysis.barn import FIGURE_NAME, is_barn, write_barn_outputs
+
+    folder = Path(results)
+    table = folder if folder.suffix == ".csv" else folder / "trials.csv"
+    trials = pd.read_csv(table)
+    if not is_barn(trials):
+        return []
+    if reference is None:
+        reference = configured_reference(results)
+    try:
+        write_barn_outputs(trials, table.parent, reference=reference, alpha=alpha)
+    except InputError as exc:
+        raise InputError(str(exc), source=str(table)) from None
+    return [table.parent / name for name in ("barn_summary.csv", "barn_pairs.csv", "barn.md", FIGURE_NAME)]
+
+
 def compare_runs(results: list[str | Path], reference: str | None = None, alpha: float = 0.05,
                  out: str | Path | None = None) -> dict:
     """Compare the same algorithms across two or more results folders, or across the points of one

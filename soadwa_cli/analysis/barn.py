@@ -85,6 +85,7 @@ __all__ = [
     "published_baselines",
     "barn_markdown",
     "barn_figure",
+    "thin",
     "write_barn_outputs",
 ]
 
@@ -506,6 +507,13 @@ def _bins(lengths: np.ndarray) -> list[np.ndarray]:
     return [b for b in np.array_split(order, n_bins) if b.size]
 
 
+def thin(frame: pd.DataFrame, limit: int = MAX_POINTS) -> pd.DataFrame:
+    """At most `limit` rows of `frame`, evenly spaced in its order (first and last kept)."""
+    if len(frame) <= limit:
+        return frame
+    return frame.iloc[np.unique(np.linspace(0, len(frame) - 1, limit).round().astype(int))]
+
+
 def barn_figure(path: str | Path, trials: pd.DataFrame) -> Path:
     """Per-world mean score (``barn_score``, 2 OT clip) against L, one panel per condition, one
     marker set per algorithm (at most :data:`MAX_POINTS`, evenly thinned by world order) and its
@@ -532,10 +540,8 @@ def barn_figure(path: str | Path, trials: pd.DataFrame) -> Path:
                     if worlds.empty:
                         continue
                     color, style = _style(alg, i)
-                    shown = worlds
-                    if len(worlds) > MAX_POINTS:
-                        shown = worlds.iloc[np.linspace(0, len(worlds) - 1, MAX_POINTS).round().astype(int)]
-                        thinned = True
+                    shown = thin(worlds)
+                    thinned = thinned or len(shown) < len(worlds)
                     marker = _MARKERS[i % len(_MARKERS)]
                     ax.plot(shown["L"], shown["score"], marker, ms=4, color=color, alpha=0.5, mec="none",
                             label=f"{alg} ({len(worlds)} worlds)")

@@ -197,15 +197,22 @@ def _cwd() -> str | None:
 def write_results(run, folder: str | Path, command: str, extra_manifest: dict | None = None,
                   extra_files: dict[str, str] | None = None, argv: list[str] | None = None) -> Path:
     """Write trials.csv, summary.csv, summary.md, trajectories.npz and manifest.json (last, with
-    the list of files) into the existing folder `folder` (a staging folder)."""
+    the list of files) into the existing folder `folder` (a staging folder); for BARN scenarios
+    also barn_summary.csv, barn_pairs.csv, barn.md and the figure (:mod:`soadwa_cli.analysis.barn`),
+    with barn.md's section appended to summary.md."""
     from soadwa_cli.analysis.trajectories import save_artifacts
 
     folder = Path(folder)
     atomic_write_csv(folder / "trials.csv", run.trials)
     summary = summarise(run.trials)
     atomic_write_csv(folder / "summary.csv", summary)
-    atomic_write_text(folder / "summary.md", summary_markdown(summary, f"{run.config.name}: summary",
-                                                              run.config.metrics.as_dict()))
+    report = summary_markdown(summary, f"{run.config.name}: summary", run.config.metrics.as_dict())
+    if "barn_world" in run.trials.columns:  # BARN scenarios: its own tables, figure and report section
+        from soadwa_cli.analysis.barn import is_barn, write_barn_outputs
+
+        if is_barn(run.trials):
+            report += "\n" + write_barn_outputs(run.trials, folder, reference=run.config.reference_algorithm)
+    atomic_write_text(folder / "summary.md", report)
     if run.artifacts:
         save_artifacts(folder / "trajectories.npz", run.artifacts)
     for name, text in (extra_files or {}).items():
