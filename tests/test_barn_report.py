@@ -86,6 +86,17 @@ def test_the_scores_are_read_not_recomputed_and_both_clips_are_kept():
     assert s.score_barn == pytest.approx(5 / 12) and s.score_4ot_barn == pytest.approx(0.25)
 
 
+def test_a_score_column_that_is_not_its_formula_is_noted():
+    rows = [trial("dwa", 0, r, True, 12.0 + 8 * r, length=10.0) for r in range(3)]  # T = 12, 20, 28
+    assert barn.barn_summary(pd.DataFrame(rows)).iloc[0].note == ""
+    wrong = pd.DataFrame(rows)
+    ot = 5.0  # clip(T, 2 OT, 4 OT) instead of clip(T, 4 OT, 8 OT): agrees at T = 4 OT = 20 only
+    wrong["barn_score_4ot"] = ot / np.clip(wrong["barn_time_s"], 2 * ot, 4 * ot)
+    note = barn.barn_summary(wrong).iloc[0].note
+    assert note == "barn_score_4ot of 2 trial(s) is not 1[success] OT / clip(T, 4 OT, 8 OT) of their L and T"
+    assert note in barn.barn_markdown(barn.barn_summary(wrong), barn.barn_pairs(wrong))
+
+
 def test_conditions_one_scenario_per_world_or_per_scenario():
     per_world = pd.DataFrame([trial("dwa", w, r, True, 20.0, scenario=f"barn_{w}") for w in (0, 6) for r in (0, 1)])
     assert list(barn.barn_summary(per_world)["condition"]) == [barn.ALL_CONDITION]

@@ -9,7 +9,10 @@ length in m), ``barn_time_s`` (T, BARN's clock), ``barn_success``, ``barn_collis
   since 2024-02-04; upper bound 8 OT, lower bound 2 OT),
 * ``barn_score_4ot`` = 1[success] OT / clip(T, 4 OT, 8 OT) (its 2022-2023 version).
 
-A third score, ``1[success] OT / T`` (no clip), is derived here from L and T: it is the metric of
+Both score columns are checked against these formulas recomputed from L and T; a trial whose
+column differs is counted in the summary's ``note`` (and so in the report), since a column that
+is not the formula its name says would put our number in the wrong column beside the published
+ones. A third score, ``1[success] OT / T`` (no clip), is derived here from L and T: it is the metric of
 the README's first published DWA numbers (commit 9eb0fa1, 2022-03-28), so that row too has a
 like-for-like number of ours.
 
@@ -153,7 +156,9 @@ def _bools(column: pd.Series, name: str) -> pd.Series:
 
 
 def barn_rows(trials: pd.DataFrame) -> pd.DataFrame:
-    """The BARN rows of a trials frame, typed, with ``condition`` and ``barn_score_noclip`` added.
+    """The BARN rows of a trials frame, typed, with ``condition`` and ``barn_score_noclip`` added
+    (and ``_barn_score_expected``, ``_barn_score_4ot_expected``: the scores recomputed from L and T,
+    which :func:`barn_summary` checks the columns against, noting any trial that differs).
 
     A missing BARN column or a non-boolean flag raises :class:`InputError`.
     """
@@ -177,6 +182,8 @@ def barn_rows(trials: pd.DataFrame) -> pd.DataFrame:
     t = frame["barn_time_s"]
     # NaN for a success without a positive time (no score), 0 for a failure
     frame["barn_score_noclip"] = np.where(frame["barn_success"], ot / t.where(t > 0), 0.0)
+    for col, low in (("barn_score", 2.0), ("barn_score_4ot", 4.0)):  # the formulas, to check the columns
+        frame[f"_{col}_expected"] = np.where(frame["barn_success"], ot / np.clip(t, low * ot, 8.0 * ot), 0.0)
     worlds_per_scenario = frame.groupby("scenario", sort=False)["barn_world"].nunique()
     one_world_each = bool(len(worlds_per_scenario)) and bool((worlds_per_scenario == 1).all())
     frame["condition"] = ALL_CONDITION if one_world_each else frame["scenario"].astype(str)
@@ -236,9 +243,13 @@ def _summary_row(g: pd.DataFrame) -> dict:
     runs = per_world.size()
     if runs.nunique() > 1:
         notes.append(f"unbalanced: {runs.min()} to {runs.max()} runs per world (the aggregations differ)")
-    for col in ("barn_score", "barn_score_4ot"):
+    for col, variant in (("barn_score", "2ot"), ("barn_score_4ot", "4ot")):
         if g[col].isna().any():
             notes.append(f"{int(g[col].isna().sum())} missing {col} left out")
+        # a column that is not the formula it is labelled with would mislabel the published comparison
+        off = int((~np.isclose(g[col], g[f"_{col}_expected"], rtol=1e-6, atol=1e-9) & g[col].notna()).sum())
+        if off:
+            notes.append(f"{col} of {off} trial(s) is not 1[success] OT / {CLIP_TEXT[variant]} of their L and T")
     row["note"] = "; ".join(notes)
     return row
 
@@ -446,6 +457,9 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
     for r in published.itertuples(index=False):
         lines.append(f"- Gazebo, README {r.source_date} (commit {r.source_commit[:7]}): score {r.score:.4f} "
                      f"with {CLIP_TEXT[r.clip_variant]} ({r.clip_formula}); time: {r.time_aggregation}.")
+    notes = [f"- {r.algorithm} ({r.condition}): {r.note}" for r in summary.itertuples(index=False) if r.note]
+    if notes:
+        lines += ["", "Notes on our rows:", ""] + notes
     lines += ["", SIMULATOR_DIFFERENCES, "",
               f"{h}# Our aggregation", "",
               "Rates over all trials with Wilson 95 % intervals (trials taken as independent); scores as "
@@ -463,9 +477,7 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
             f"{_f(r.score_mean)} ± {_f(r.score_std)} [{_f(r.score_world_std)}] | "
             f"{_f(r.score_4ot_mean)} ± {_f(r.score_4ot_std)} [{_f(r.score_4ot_world_std)}] | "
             f"{_f(r.time_success_mean_s, 2)} ± {_f(r.time_success_std_s, 2)} |")
-    notes = [f"- {r.algorithm} ({r.condition}): {r.note}" for r in summary.itertuples(index=False) if r.note]
-    lines += [""] + (notes + [""] if notes else [])
-    lines += [f"{h}# Paired tests", ""]
+    lines += ["", f"{h}# Paired tests", ""]
     if pairs.empty:
         lines += ["No pairs (one algorithm only, or the reference is missing).", ""]
     else:
