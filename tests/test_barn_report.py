@@ -147,13 +147,16 @@ def paired_case() -> pd.DataFrame:
 def test_paired_tests_on_a_hand_made_case():
     trials = paired_case()
     pairs = barn.barn_pairs(trials)
-    assert list(pairs["metric"]) == ["barn_score", "barn_score_4ot", "barn_success"]
+    assert list(zip(pairs["metric"], pairs["unit"])) == [
+        ("barn_score", "trial"), ("barn_score_4ot", "trial"), ("barn_success", "trial"),
+        ("barn_score", "world"), ("barn_score_4ot", "world")]
     assert set(pairs["reference"]) == {"soa_dwa"} and set(pairs["algorithm"]) == {"dwa"}
-    succ = pairs.set_index("metric").loc["barn_success"]
+    by = pairs.set_index(["metric", "unit"])
+    succ = by.loc[("barn_success", "trial")]
     assert (succ.n_both, succ.n_ref_only, succ.n_other_only, succ.n_neither) == (2, 6, 1, 1)
     assert succ.p_mcnemar == pytest.approx(0.125) and succ.n_pairs == 10
     assert succ.mean_ref == pytest.approx(0.8) and succ.mean_other == pytest.approx(0.3)
-    score = pairs.set_index("metric").loc["barn_score"]
+    score = by.loc[("barn_score", "trial")]
     ref = trials[trials.algorithm == "soa_dwa"]["barn_score"].to_numpy()
     other = trials[trials.algorithm == "dwa"]["barn_score"].to_numpy()
     d = ref - other
@@ -163,6 +166,11 @@ def test_paired_tests_on_a_hand_made_case():
     assert score.d_z == pytest.approx(d.mean() / d.std(ddof=1))
     assert score.mean_diff == pytest.approx(d.mean()) and score.n_pairs == 10
     assert score.p_wilcoxon == pytest.approx(sps.wilcoxon(ref, other).pvalue)
+    # by world: the mean of each world's two runs, paired over the 5 worlds
+    world = by.loc[("barn_score", "world")]
+    dw = d.reshape(5, 2).mean(axis=1)
+    assert world.n_pairs == 5 and world.mean_diff == pytest.approx(dw.mean())
+    assert world.paired_t == pytest.approx(dw.mean() / (dw.std(ddof=1) / np.sqrt(5)))
     # Holm per test over the whole table
     for raw in ("p_paired", "p_wilcoxon", "p_mcnemar"):
         np.testing.assert_allclose(pairs[f"{raw}_holm"], holm_adjust(pairs[raw].to_numpy(float)), equal_nan=True)
@@ -176,18 +184,20 @@ def test_pairs_match_on_world_run_and_seed_not_on_row_order():
     extra = pd.concat([trials, pd.DataFrame([trial("dwa", 300, 0, True, 20.0)])], ignore_index=True)
     row = barn.barn_pairs(extra).iloc[2]
     assert row.n_pairs == 10 and "1 trial(s) without a partner left out" in row.note
+    assert barn.barn_pairs(extra).iloc[3].n_pairs == 5  # the unpaired world is not a world pair
 
 
 def test_undefined_tests_have_notes_and_no_false_significance():
     same = pd.DataFrame([trial(a, 6 * i, 0, ok, 20.0) for i, ok in enumerate([True, False, True])
                          for a in ("soa_dwa", "dwa")])
-    pairs = barn.barn_pairs(same).set_index("metric")
-    assert np.isnan(pairs.loc["barn_score", "p_paired"]) and "all zero" in pairs.loc["barn_score", "note"]
-    assert np.isnan(pairs.loc["barn_success", "p_mcnemar"])
-    assert "no discordant pairs" in pairs.loc["barn_success", "note"]
+    pairs = barn.barn_pairs(same).set_index(["metric", "unit"])
+    score = pairs.loc[("barn_score", "trial")]
+    assert np.isnan(score.p_paired) and "all zero" in score.note
+    assert np.isnan(pairs.loc[("barn_success", "trial"), "p_mcnemar"])
+    assert "no discordant pairs" in pairs.loc[("barn_success", "trial"), "note"]
     assert not pairs["significant"].any()
     one = barn.barn_pairs(same[same.trial == 0])
-    assert "fewer than 2 pairs" in one.iloc[0].note
+    assert "fewer than 2 pairs" in one.iloc[0].note and "fewer than 2 worlds" in one.iloc[3].note
 
 
 def test_reference_choice_and_significance_rule():
@@ -199,9 +209,10 @@ def test_reference_choice_and_significance_rule():
     trials = pd.DataFrame(rows)
     pairs = barn.barn_pairs(trials, reference="dwa")
     assert set(pairs["reference"]) == {"dwa"} and list(pd.unique(pairs["algorithm"])) == ["soa_dwa", "soa_dwa_plus"]
-    by = pairs.set_index(["algorithm", "metric"])
-    assert by.loc[("soa_dwa", "barn_success"), "significant"]  # 35 / 0 discordant pairs
-    assert by.loc[("soa_dwa", "barn_score"), "significant"]
+    by = pairs.set_index(["algorithm", "metric", "unit"])
+    assert by.loc[("soa_dwa", "barn_success", "trial"), "significant"]  # 35 / 0 discordant pairs
+    assert by.loc[("soa_dwa", "barn_score", "trial"), "significant"]
+    assert by.loc[("soa_dwa", "barn_score", "world"), "significant"]  # one run per world: the same test
     assert (pairs["mean_diff"] < 0).all()  # reference - other, and dwa is worse
     assert barn.barn_pairs(trials, reference="missing").empty
     with pytest.raises(InputError, match="alpha"):
@@ -253,7 +264,8 @@ def test_markdown_names_the_clip_variant_of_each_published_number():
     for words in ("kinematic unicycle", "disc robot", "our own sensing", "Gazebo", "cross-check",
                   "not as a claim", "McNemar", barn.FIGURE_NAME):
         assert words in text
-    assert "| barn_test | soa_dwa | dwa | success | 10 |" in text and "6 / 1 | 0.125" in text
+    assert "| barn_test | soa_dwa | dwa | success | trial | 10 |" in text and "6 / 1 | 0.125" in text
+    assert "| barn_test | soa_dwa | dwa | score, 2 OT clip | world | 5 |" in text
 
 
 # ----------------------------------------------------------------------------- figure

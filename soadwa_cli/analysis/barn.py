@@ -47,6 +47,12 @@ are matched on (scenario, world, run, seed); every matched pair enters, failures
   p = min(1, 2 P[X <= min(b, c)]) (McNemar 1947; the exact form, as in Fagerland et al. 2013).
   With no discordant pair it is undefined (NaN, with a note).
 
+The runs of one world are repeated measures of it, not independent samples, so the same score
+tests are also run on the per-world means of the matched trials (``unit`` = "world", one pair
+per world): these respect the benchmark's design (worlds are what is sampled), the trial rows
+(``unit`` = "trial") have more pairs but take runs as independent and so overstate the evidence
+when worlds differ much.
+
 Holm's step-down adjustment runs per test (paired t, Wilcoxon, McNemar) over every row of the
 returned table (:func:`soadwa_cli.analysis.stats.holm_adjust`). ``significant`` is fixed in
 advance: the Holm-adjusted Wilcoxon p for the scores (the scores are bounded and heaped at 0, so
@@ -119,7 +125,7 @@ SUMMARY_COLUMNS: list[str] = [
 ]
 
 PAIRS_COLUMNS: list[str] = [
-    "condition", "reference", "algorithm", "metric", "n_pairs",
+    "condition", "reference", "algorithm", "metric", "unit", "n_pairs",
     "mean_ref", "mean_other", "mean_diff",
     "paired_t", "p_paired", "wilcoxon_W", "p_wilcoxon", "d_z",
     "n_both", "n_ref_only", "n_other_only", "n_neither", "p_mcnemar",
@@ -316,7 +322,9 @@ def _success_pair_row(sa: np.ndarray, sb: np.ndarray) -> dict:
 def barn_pairs(trials: pd.DataFrame, reference: str | None = None, alpha: float = 0.05) -> pd.DataFrame:
     """Paired tests of `reference` against each other algorithm, per condition, on trials matched
     on (scenario, world, run, seed): paired t and Wilcoxon on ``barn_score`` and
-    ``barn_score_4ot``, McNemar's exact test on ``barn_success``; Holm per test over the table.
+    ``barn_score_4ot``, McNemar's exact test on ``barn_success`` (``unit`` "trial"); then the
+    paired t and Wilcoxon on the per-world means of the same matched trials (``unit`` "world",
+    ``n_pairs`` counts worlds); Holm per test over the table.
 
     `reference` defaults to the first of ``soa_dwa``, ``improved_astar`` present, else the last
     algorithm; a given reference missing from a condition skips it. Columns: :data:`PAIRS_COLUMNS`.
@@ -351,7 +359,8 @@ def barn_pairs(trials: pd.DataFrame, reference: str | None = None, alpha: float 
                 extra.append(f"{unmatched} trial(s) without a partner left out")
             if paired.empty:
                 extra.append("no paired trials")
-            base = {"condition": condition, "reference": ref, "algorithm": alg, "n_pairs": int(len(paired))}
+            base = {"condition": condition, "reference": ref, "algorithm": alg, "unit": "trial",
+                    "n_pairs": int(len(paired))}
             for metric in ("barn_score", "barn_score_4ot"):
                 both = paired[[f"{metric}_ref", f"{metric}_other"]].dropna()
                 row = _score_pair_row(both.iloc[:, 0].to_numpy(float), both.iloc[:, 1].to_numpy(float))
@@ -362,6 +371,14 @@ def barn_pairs(trials: pd.DataFrame, reference: str | None = None, alpha: float 
                                     paired["barn_success_other"].to_numpy(bool))
             notes = extra + ([row["note"]] if row["note"] else [])
             rows.append({**base, "metric": "barn_success", **row, "note": "; ".join(notes)})
+            # the same pairs as per-world means: worlds are the benchmark's sampling unit
+            for metric in ("barn_score", "barn_score_4ot"):
+                both = paired[["scenario", "barn_world", f"{metric}_ref", f"{metric}_other"]].dropna()
+                worlds = both.groupby(["scenario", "barn_world"], sort=True)[[f"{metric}_ref", f"{metric}_other"]].mean()
+                row = _score_pair_row(worlds.iloc[:, 0].to_numpy(float), worlds.iloc[:, 1].to_numpy(float))
+                note = "; ".join(extra + ([row["note"].replace("pairs", "worlds")] if row["note"] else []))
+                rows.append({**base, "metric": metric, "unit": "world", "n_pairs": int(len(worlds)), **row,
+                             "note": note})
     table = pd.DataFrame(rows, columns=PAIRS_COLUMNS)
     for raw in ("p_paired", "p_wilcoxon", "p_mcnemar"):
         table[raw] = table[raw].astype(float)
@@ -487,9 +504,12 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
             "test on the discordant pairs (b: only the reference succeeds, c: only the other). Holm-adjusted "
             f"per test over this table; `*`: significant at alpha = {alpha} (Wilcoxon for scores, McNemar "
             "for success, Holm-adjusted, chosen in advance).", "",
-            "| condition | reference | other | metric | pairs | mean ref | mean other | t p (Holm) | "
+            "Rows by world test the per-world means (one pair per world, the benchmark's sampling unit); "
+            "rows by trial take the runs of a world as independent and so overstate the evidence when "
+            "worlds differ.", "",
+            "| condition | reference | other | metric | by | pairs | mean ref | mean other | t p (Holm) | "
             "Wilcoxon p (Holm) | d_z | b / c | McNemar p (Holm) | note |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         names = {"barn_score": "score, 2 OT clip", "barn_score_4ot": "score, 4 OT clip", "barn_success": "success"}
         for r in pairs.itertuples(index=False):
             star = " *" if r.significant else ""
@@ -499,7 +519,7 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
                 tests = (f"{_p(r.p_paired)} ({_p(r.p_paired_holm)}) | {_p(r.p_wilcoxon)} ({_p(r.p_wilcoxon_holm)})"
                          f"{star} | {_f(r.d_z, 2)} | – | –")
             lines.append(f"| {r.condition} | {r.reference} | {r.algorithm} | {names.get(r.metric, r.metric)} | "
-                         f"{r.n_pairs} | {_f(r.mean_ref, 3)} | {_f(r.mean_other, 3)} | {tests} | {r.note or ''} |")
+                         f"{r.unit} | {r.n_pairs} | {_f(r.mean_ref, 3)} | {_f(r.mean_other, 3)} | {tests} | {r.note or ''} |")
         lines.append("")
     if figure:
         lines += [f"{h}# Score against world difficulty", "",
