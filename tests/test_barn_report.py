@@ -56,6 +56,8 @@ def test_barn_aggregation_is_per_world_then_over_worlds_and_differs_from_ours():
     assert s.score_mean == pytest.approx(0.1)
     assert s.score_std == pytest.approx(0.2)  # sd of (0.4, 0, 0, 0), ddof = 1
     assert s.score_world_std == pytest.approx(np.sqrt(0.08))  # sd of (0.4, 0)
+    half = 12.7062 * np.sqrt(0.08) / np.sqrt(2)  # t_{0.975, 1 df} = 12.706
+    assert (s.score_barn_low, s.score_barn_high) == pytest.approx((0.2 - half, 0.2 + half), rel=1e-4)
     assert s.success_rate_barn == pytest.approx(0.5) and s.success_rate == pytest.approx(0.25)
     assert s.timeout_rate_barn == pytest.approx(0.5) and s.timeout_rate == pytest.approx(0.75)
     assert "unbalanced" in s.note

@@ -30,8 +30,10 @@ per scenario.
 * ours: rates over all trials (pooled) with Wilson 95 % score intervals
   (:func:`soadwa_cli.analysis.stats.wilson_interval`; they treat trials as independent, so they
   are too narrow when worlds differ much); scores as mean +- std (ddof = 1) over trials, and the
-  std over worlds of the per-world means (the spread BARN's aggregation averages over); the mean
-  BARN time of the successful trials.
+  std over worlds of the per-world means (the spread BARN's aggregation averages over), and a
+  95 % Student-t interval of BARN's score over worlds (``score_barn_low``, ``score_barn_high``:
+  the worlds as the sample, which the Wilson intervals of the rates are not); the mean BARN time
+  of the successful trials.
 
 The two aggregations agree on a balanced design (the same number of runs in every world) for the
 rates and scores; they differ when worlds have different numbers of runs.
@@ -95,6 +97,7 @@ __all__ = [
     "barn_markdown",
     "barn_figure",
     "thin",
+    "world_interval",
     "write_barn_outputs",
 ]
 
@@ -117,8 +120,9 @@ SUMMARY_COLUMNS: list[str] = [
     "collision_rate", "collision_low", "collision_high",
     "timeout_rate", "timeout_low", "timeout_high",
     "success_rate_barn", "collision_rate_barn", "timeout_rate_barn",
-    "score_barn", "score_mean", "score_std", "score_world_std",
-    "score_4ot_barn", "score_4ot_mean", "score_4ot_std", "score_4ot_world_std",
+    "score_barn", "score_barn_low", "score_barn_high", "score_mean", "score_std", "score_world_std",
+    "score_4ot_barn", "score_4ot_barn_low", "score_4ot_barn_high", "score_4ot_mean", "score_4ot_std",
+    "score_4ot_world_std",
     "score_noclip_barn", "score_noclip_mean", "score_noclip_std",
     "time_success_barn_s", "time_success_mean_s", "time_success_std_s",
     "path_length_mean_m", "note",
@@ -215,6 +219,17 @@ def _std(x) -> float:
     return float(x.std(ddof=1)) if x.size >= 2 else _NAN
 
 
+def world_interval(world_means, confidence: float = 0.95) -> tuple[float, float]:
+    """Student-t interval of the mean over worlds: m +- t_{n-1} s / sqrt(n), s the std (ddof = 1)
+    of the n per-world means; (NaN, NaN) for fewer than 2 worlds."""
+    x = np.asarray(world_means, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 2:
+        return _NAN, _NAN
+    half = float(sps.t.ppf(0.5 + confidence / 2, x.size - 1)) * x.std(ddof=1) / np.sqrt(x.size)
+    return float(x.mean() - half), float(x.mean() + half)
+
+
 def _summary_row(g: pd.DataFrame) -> dict:
     n = len(g)
     succ, coll, tout = (g[c].to_numpy(bool) for c in BOOL_COLUMNS)
@@ -235,6 +250,7 @@ def _summary_row(g: pd.DataFrame) -> dict:
         row[f"{key}_std"] = _std(g[col])
         if key != "score_noclip":
             row[f"{key}_world_std"] = _std(world_means)
+            row[f"{key}_barn_low"], row[f"{key}_barn_high"] = world_interval(world_means)
     ok = g[g["barn_success"]]
     row["time_success_barn_s"] = _mean(ok.groupby("barn_world")["barn_time_s"].mean()) if len(ok) else _NAN
     row["time_success_mean_s"] = _mean(ok["barn_time_s"])
@@ -481,10 +497,12 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
               f"{h}# Our aggregation", "",
               "Rates over all trials with Wilson 95 % intervals (trials taken as independent); scores as "
               "mean ± std over trials (ddof = 1) and, in brackets, the std over worlds of the per-world means; "
+              "BARN's score (per world, then over worlds) with its 95 % t-interval over worlds; "
               "time: mean ± std of BARN's clock over successful trials.", "",
               "| condition | algorithm | worlds | trials | success | collision | timeout | "
-              "score, 2 OT clip | score, 4 OT clip | time (s) |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "score, 2 OT clip | BARN score, 2 OT clip [95 %] | score, 4 OT clip | BARN score, 4 OT clip [95 %] "
+              "| time (s) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary.itertuples(index=False):
         lines.append(
             f"| {r.condition} | {r.algorithm} | {r.n_worlds} | {r.n_trials} | "
@@ -492,7 +510,9 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
             f"{_rate_ci(r.collision_rate, r.collision_low, r.collision_high)} | "
             f"{_rate_ci(r.timeout_rate, r.timeout_low, r.timeout_high)} | "
             f"{_f(r.score_mean)} ± {_f(r.score_std)} [{_f(r.score_world_std)}] | "
+            f"{_f(r.score_barn)} [{_f(r.score_barn_low)}, {_f(r.score_barn_high)}] | "
             f"{_f(r.score_4ot_mean)} ± {_f(r.score_4ot_std)} [{_f(r.score_4ot_world_std)}] | "
+            f"{_f(r.score_4ot_barn)} [{_f(r.score_4ot_barn_low)}, {_f(r.score_4ot_barn_high)}] | "
             f"{_f(r.time_success_mean_s, 2)} ± {_f(r.time_success_std_s, 2)} |")
     lines += ["", f"{h}# Paired tests", ""]
     if pairs.empty:
