@@ -31,7 +31,7 @@ from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig,
 from soadwa_cli.global_planning import GlobalPlan, smooth_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
-from soadwa_cli.metrics import METRIC_NAMES, measure_path
+from soadwa_cli.metrics import EPISODE_METRIC_NAMES, METRIC_NAMES, episode_metrics, measure_path
 from soadwa_cli.sim.episode import FAILURE_COLUMNS, Outcome, run_episode
 from soadwa_cli.sim.scenario import EpisodeSetup, build_episode_setup, global_plan, scenario_map  # noqa: F401
 
@@ -44,8 +44,8 @@ from soadwa_cli.experiments.executors import InProcessExecutor, default_workers,
 TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
                  "total_turning_angle_deg", "path_length_m", "planning_time_s", "global_planning_time_s",
-                 "local_planning_time_s", "travel_time_s", "min_clearance_m", "steps", "astar_expanded",
-                 "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason", *FAILURE_COLUMNS]
+                 "local_planning_time_s", "travel_time_s", "min_clearance_m", *EPISODE_METRIC_NAMES, "steps",
+                 "astar_expanded", "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason", *FAILURE_COLUMNS]
 # Planning times are CPU seconds of the planner calls (time.thread_time): they do not grow with the
 # machine's load the way wall time does, but still vary a little from run to run. Everything else
 # in a row is a pure function of (config, scenario, trial).
@@ -187,7 +187,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
                    "failure_detail": f"no global path ({plan.status})",
                    "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s,
                    "local_planning_time_s": 0.0, "astar_expanded": plan.expanded,
-                   **dict.fromkeys(METRIC_NAMES, np.nan)}
+                   **dict.fromkeys(METRIC_NAMES, np.nan), **dict.fromkeys(EPISODE_METRIC_NAMES, np.nan)}
             return row, {}
         t0 = time.thread_time()  # the plan is cached by now: this times only the waypoint extraction
         waypoints = guidance_waypoints(cfg, spec, plan_for, world.known)
@@ -207,6 +207,9 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
            "dwa_candidates_scored": ep.candidates_scored, "va_excluded_speed": ep.va_excluded_speed,
            "va_excluded_yaw": ep.va_excluded_yaw, **ep.failure}
     row.update(measure_path(ep.poses[:, :2], len(ep.poses), cfg.metrics).as_dict())
+    row.update(episode_metrics(ep.poses, ep.velocities, ep.times, ep.clearance, planner.robot.radius_m,
+                               ep.crowd_positions, ep.crowd_velocities, world.crowd.radius, setup.goal, reached,
+                               cfg.metrics))  # the social and motion metrics (metrics.py)
     artifact = {"trajectory": ep.poses, "times": ep.times}
     if global_path is not None:
         artifact["path"] = global_path
