@@ -209,3 +209,162 @@ def test_vectorised_turning_points_equal_the_loop():
             assert turning_points(pts, th) == ref
             n_multi += len(ref) > 1
     assert n_multi > 100  # the random paths do exercise several runs per path
+
+
+# ----------------------------------------------------------------------------- episode metrics
+
+from soadwa_cli.metrics import (  # noqa: E402
+    EPISODE_METRIC_NAMES,
+    episode_metrics,
+    jerk_rms,
+    min_time_to_collision,
+    nearest_pedestrian_gaps,
+    path_irregularity,
+    proxemic_times,
+    safety_time_share,
+)
+
+
+def _ttc(robot_xy_theta, v, ped_xy, ped_vel, r=0.3, rp=0.2):
+    poses = np.array([robot_xy_theta], float)
+    return min_time_to_collision(poses, np.array([v]), r, np.array([[ped_xy]], float), np.array([[ped_vel]], float),
+                                 np.array([rp]))
+
+
+def test_nearest_gap_and_proxemic_zones_by_hand():
+    """A robot (r 0.3) at the origin; the near pedestrian (r 0.2) at gaps -0.1, 0.2, 0.5, 1.0, 2.0,
+    4.0, 0.3 over poses of unequal durations 0.5, 1, 0.5, 1, 0.5, 0.5, (0: the end); a far one at
+    10 m never counts. Intimate: poses 0, 1 (1.5 s; the last pose lasts no time), personal: 2, 3
+    (1.5 s), social: 4 (0.5 s); 4.0 m is public."""
+    gaps = np.array([-0.1, 0.2, 0.5, 1.0, 2.0, 4.0, 0.3])
+    times = np.array([0.0, 0.5, 1.5, 2.0, 3.0, 3.5, 4.0])
+    n = len(gaps)
+    near = np.column_stack([gaps + 0.5, np.zeros(n)])
+    far = np.tile([0.0, 10.0], (n, 1))
+    crowd = np.stack([near, far], axis=1)
+    got = nearest_pedestrian_gaps(np.zeros((n, 2)), 0.3, crowd, np.array([0.2, 0.2]))
+    np.testing.assert_allclose(got, gaps, atol=1e-12)
+    z = proxemic_times(got, times)
+    assert z == pytest.approx({"intimate_time_s": 1.5, "personal_time_s": 1.5, "social_time_s": 0.5})
+    # a zone's lower edge belongs to it: a gap of exactly 0.45 is personal, 1.2 social
+    z = proxemic_times(np.array([0.45, 1.2, 3.6, 9.0]), np.arange(4.0))
+    assert z == pytest.approx({"intimate_time_s": 0.0, "personal_time_s": 1.0, "social_time_s": 1.0})
+    # no pedestrians: every one undefined
+    none = nearest_pedestrian_gaps(np.zeros((3, 2)), 0.3, np.empty((3, 0, 2)), np.empty(0))
+    assert np.isinf(none).all() and all(np.isnan(v) for v in proxemic_times(none, np.arange(3.0)).values())
+
+
+def test_time_to_collision_by_hand():
+    # head-on at 1 + 1 m/s from 10 m, R = 0.5: (10 - 0.5) / 2
+    assert _ttc((0, 0, 0), 1.0, (10, 0), (-1, 0)) == pytest.approx(4.75)
+    # the robot's velocity is its commanded speed along its heading: heading pi, the same pedestrian
+    # walking away from a robot driving away: no contact; stopped robot, pedestrian walks into it
+    assert np.isnan(_ttc((0, 0, np.pi), 1.0, (10, 0), (1, 0)))
+    assert _ttc((0, 0, 1.0), 0.0, (3, 0), (-1, 0)) == pytest.approx(2.5)
+    # crossing paths: the centres would meet at t = 5; contact when sqrt(2) |5 - t| = 0.5
+    assert _ttc((0, 0, 0), 1.0, (5, -5), (0, 1)) == pytest.approx(5 - 0.5 / np.sqrt(2))
+    # a pass 2 m to the side never touches; parallel at equal velocity never closes
+    assert np.isnan(_ttc((0, 0, 0), 1.0, (0, 2), (1, 0)))
+    assert np.isnan(_ttc((0, 0, 0), 1.0, (5, 2), (-1, 0)))
+    assert _ttc((0, 0, 0), 0.0, (0.4, 0), (0, 0)) == 0.0  # touching: 0
+    # the minimum over poses and pedestrians
+    poses = np.array([[0, 0, 0], [1, 0, 0]], float)
+    crowd = np.array([[[10, 0], [0, 5]], [[9, 0], [0, 5]]], float)
+    vel = np.array([[[-1, 0], [0, 0]], [[-1, 0], [0, 0]]], float)
+    t = min_time_to_collision(poses, np.array([1.0, 1.0]), 0.3, crowd, vel, np.array([0.2, 0.2]))
+    assert t == pytest.approx((8 - 0.5) / 2)
+    assert np.isnan(min_time_to_collision(poses, np.ones(2), 0.3, np.empty((2, 0, 2)), np.empty((2, 0, 2)),
+                                          np.empty(0)))
+
+
+def test_jerk_rms_by_hand():
+    dt = 0.1
+    times = np.arange(6) * dt
+    # speeds 0, 0, 0.1, 0, 0 over five steps: second differences 10, -20, 10 m/s^3
+    speeds = np.array([0.0, 0.0, 0.1, 0.0, 0.0, 99.0])  # the last row (no step) is not used
+    assert jerk_rms(speeds, times) == pytest.approx(np.sqrt((100 + 400 + 100) / 3))
+    assert jerk_rms(np.full(6, 0.7), times) == 0.0  # constant speed
+    assert jerk_rms(np.linspace(0, 1, 6), times) == pytest.approx(0.0, abs=1e-9)  # constant acceleration
+    # speed c m^2 at each step's midpoint m, unequal steps: d2v/dt2 = 2c exactly
+    t = np.array([0.0, 0.1, 0.3, 0.4, 0.7, 0.8])
+    mid = (t[:-1] + t[1:]) / 2
+    assert jerk_rms(np.append(1.5 * mid ** 2, 0.0), t) == pytest.approx(3.0)
+    assert np.isnan(jerk_rms(np.ones(3), np.arange(3.0)))  # two steps: no jerk
+
+
+def test_path_irregularity_by_hand():
+    # heading east, the goal due north, then facing it: (pi/2 + 0) / 2
+    poses = np.array([[0, 0, 0], [0, 0, np.pi / 2]], float)
+    assert path_irregularity(poses, (0, 10), reached=False) == pytest.approx(np.pi / 4)
+    # reached: the goal is the last point (SocNavBench), which itself has no direction and is left out
+    poses = np.array([[0, 0, 0], [1, 0, np.pi / 2], [1, 1, np.pi / 2]], float)
+    assert path_irregularity(poses, (5, 5), reached=True) == pytest.approx(np.pi / 8)
+    # the angle wraps (heading 350 deg, goal at 10 deg: 20 deg) and moving the map changes nothing
+    poses = np.array([[0, 0, np.radians(350)]], float)
+    assert path_irregularity(poses, (np.cos(0.1745329), np.sin(0.1745329)), False) == pytest.approx(np.radians(20))
+    shifted = poses + [100.0, -50.0, 0.0]
+    assert path_irregularity(shifted, (100 + np.cos(0.1745329), -50 + np.sin(0.1745329)), False) == \
+        pytest.approx(np.radians(20))
+    straight = np.column_stack([np.linspace(0, 5, 6), np.zeros(6), np.zeros(6)])
+    assert path_irregularity(straight, (5, 0), True) == 0.0
+
+
+def test_safety_time_share_by_hand():
+    clearance = np.array([0.1, 0.6, 0.4, 1.0, 0.2])
+    times = np.arange(5.0)  # four seconds; the last pose lasts none
+    assert safety_time_share(clearance, times, 0.5) == pytest.approx(0.5)
+    assert safety_time_share(clearance, times, 0.05) == 0.0
+    assert safety_time_share(clearance, times, 2.0) == 1.0
+    assert np.isnan(safety_time_share(clearance[:1], times[:1], 0.5))
+
+
+def test_episode_metrics_of_a_real_episode():
+    """A robot driven at a fixed 1 m/s from (2, 10) at a pedestrian standing at (8.02, 10) (both
+    radii 0.3): the gap is 5.42 - t, contact in the step that ends at 5.5 s. Intimate (gap < 0.45):
+    poses 5.0 .. 5.4 (0.5 s); personal: 4.3 .. 4.9 (0.7 s); social (gap < 3.6): 1.9 .. 4.2 (2.4 s);
+    the last pose overlaps by 0.08 m (time to collision 0); constant speed (no jerk), heading at
+    the goal (no irregularity); the clearance is under 0.5 m in poses 5.0 .. 5.4 of 5.5 s."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_episode_kernel import FixedCommand
+
+    from soadwa_cli.grids.grid import GridMap
+    from soadwa_cli.local_planning.guidance import GoalGuidance
+    from soadwa_cli.robot import RobotState
+    from soadwa_cli.sim.episode import SimulationConfig, run_episode
+    from soadwa_cli.sim.world import Pedestrian, World
+
+    grid = GridMap(np.zeros((21, 21), bool))
+    world = World(grid, np.zeros_like(grid.occupancy), (Pedestrian((8.02, 10.0), (8.02, 12.0), 0.0, radius=0.3),))
+    goal = np.array([15.0, 10.0])
+    planner = FixedCommand(1.0)
+    ep = run_episode(world, RobotState(2.0, 10.0, 0.0), goal, GoalGuidance(np.array([2.0, 10.0]), goal), planner,
+                     SimulationConfig(), None, None)
+    assert ep.outcome.value == "collision" and ep.times[-1] == pytest.approx(5.5)
+    m = episode_metrics(ep.poses, ep.velocities, ep.times, ep.clearance, planner.robot.radius_m, ep.crowd_positions,
+                        ep.crowd_velocities, world.crowd.radius, goal, False, T)
+    assert set(m) == set(EPISODE_METRIC_NAMES)
+    assert m["min_pedestrian_distance_m"] == pytest.approx(-0.08, abs=1e-6)
+    assert m["intimate_time_s"] == pytest.approx(0.5)
+    assert m["personal_time_s"] == pytest.approx(0.7)
+    assert m["social_time_s"] == pytest.approx(2.4)
+    assert m["min_time_to_collision_s"] == 0.0
+    assert m["jerk_rms"] == 0.0 and m["path_irregularity"] == pytest.approx(0.0, abs=1e-12)
+    assert m["safety_time_share"] == pytest.approx(0.5 / 5.5)
+    # the same without the pedestrian's arrays: the pedestrian metrics are undefined, the rest are not
+    empty = np.empty((len(ep.poses), 0, 2))
+    m = episode_metrics(ep.poses, ep.velocities, ep.times, ep.clearance, 0.3, empty, empty, np.empty(0), goal,
+                        False, T)
+    assert all(np.isnan(m[k]) for k in EPISODE_METRIC_NAMES[:5]) and m["jerk_rms"] == 0.0
+
+
+def test_safety_distance_is_a_validated_config_key():
+    from soadwa_cli.errors import InputError
+    from soadwa_cli.experiments.config import load_config
+
+    cfg = load_config("table5_soa_dwa", overrides=["metrics.safety_distance_m=0.8"])
+    assert cfg.metrics.safety_distance_m == 0.8 and MetricThresholds().safety_distance_m == 0.5
+    with pytest.raises(InputError, match="metrics.safety_distance_m"):
+        load_config("table5_soa_dwa", overrides=["metrics.safety_distance_m=-1"])
