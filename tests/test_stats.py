@@ -461,3 +461,18 @@ def test_wilson_interval_against_newcombe():
     assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
     assert round(wilson_interval(0, 10)[1], 4) == 0.2775  # 1 - the lower end at 10/10, by symmetry
     assert all(np.isnan(v) for v in wilson_interval(0, 0))
+
+
+def test_episode_metrics_are_tested_where_the_table_has_them(trials):
+    """The social and motion metrics join the default selection when a column has any value (a
+    pedestrian metric NaN throughout, e.g. no pedestrians, stays out), and are tested."""
+    from soadwa_cli.analysis.stats import EPISODE_METRICS
+
+    rng = np.random.default_rng(5)
+    table = trials.assign(jerk_rms=rng.normal(3.0, 0.5, len(trials)), min_pedestrian_distance_m=np.nan)
+    chosen = select_metrics(table)
+    assert chosen == list(DEFAULT_METRICS) + ["jerk_rms"]
+    assert "jerk_rms" in EPISODE_METRICS and "min_pedestrian_distance_m" in EPISODE_METRICS
+    anova, pairwise = compute_stats(table)
+    assert set(anova["metric"]) == set(chosen) and (pairwise["metric"] == "jerk_rms").any()
+    assert anova.loc[anova["metric"] == "jerk_rms", "anova_p"].notna().all()

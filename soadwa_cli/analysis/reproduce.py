@@ -31,7 +31,9 @@ from soadwa_cli.experiments.config import load_config
 from soadwa_cli import __version__
 from soadwa_cli.experiments.runner import make_executor, stop_executor
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
-from soadwa_cli.analysis.reporting import format_mean_std, git_commit, package_sha256, package_versions
+from soadwa_cli.sim.episode import MOVING_SPEED
+from soadwa_cli.analysis.reporting import (EPISODE_OUTCOMES, format_mean_std, format_rate, git_commit, outcome_counts,
+                                           package_sha256, package_versions)
 from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
@@ -75,6 +77,13 @@ def _missing(value) -> bool:
 
 def _rate(value) -> str:
     return "n/a" if value is None or (isinstance(value, float) and np.isnan(value)) else f"{value:.0%}"
+
+
+def _success(rate, n_trials) -> str:
+    """A success rate as successes/trials with its Wilson 95 % interval ("23/30 (59-88 %)")."""
+    if _missing(rate) or not n_trials:
+        return "n/a"
+    return format_rate(int(round(float(rate) * int(n_trials))), int(n_trials))
 
 
 def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]]) -> str:
@@ -135,14 +144,14 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
         lines += [f"## {label}: {name}", ""]
         sub = cmp_[cmp_["our_config"] == name]
         if len(sub):
-            lines += ["Ours (mean ± std over successful trials, and the success rate) beside the article's value; "
-                      "`*_plus` rows are soadwa's method.", "",
+            lines += ["Ours (mean ± std over successful trials, and successes/trials with the Wilson 95 % "
+                      "interval) beside the article's value; `*_plus` rows are soadwa's method.", "",
                       "| scenario | algorithm | metric | ours | success | paper | diff % |", "|---|---|---|---|---|---|---|"]
             for r in sub.sort_values(["our_scenario", "metric"], kind="stable").itertuples(index=False):
                 ours = format_mean_std(r.our_mean, r.our_std, r.our_metric)
                 paper_v = f"{r.paper_mean:g}" + ("" if np.isnan(r.paper_std) else f" ± {r.paper_std:g}")
                 lines.append(f"| {r.our_scenario} | {r.our_algorithm} | {r.our_metric} | {ours} | "
-                             f"{_rate(r.our_success_rate)} | {paper_v} | {_fmt(r.diff_pct, 1)} |")
+                             f"{_success(r.our_success_rate, r.our_n_trials)} | {paper_v} | {_fmt(r.diff_pct, 1)} |")
             lines.append("")
         elif table is None:
             why = ("Figure 15 gives percentages only; see the claims above" if label == "Figure 15"
@@ -159,6 +168,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
     trials_by = rep.trials if rep.trials is not None else {
         name: pd.read_csv(folder / "trials.csv") for name, folder in rep.folders.items()
         if (folder / "trials.csv").is_file()}
+    lines += collision_section(trials_by)
     lines += why_trials_fail(trials_by)
     cfg = load_config(EXPERIMENTS[3][1], overrides=sets)
     lines += ["## Parameters", "",
@@ -331,6 +341,47 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         rf.commit()
     rep.wall_time_s = time.perf_counter() - t0
     return rep
+
+
+# ----------------------------------------------------------------------------- collisions
+
+def collision_section(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
+    """The report's "Collisions": over every closed-loop trial of the reproduction, how many ended
+    in a collision, with what (a pedestrian, a static obstacle) and how many with the robot at
+    fault (moving at contact); then per experiment, scenario and algorithm that had any. Every
+    number is counted from the trials (:func:`~soadwa_cli.analysis.reporting.outcome_counts`)."""
+    rows, total = [], dict.fromkeys(("trials", "collision_rate", "pedestrian_collision_rate",
+                                     "static_collision_rate", "robot_at_fault_collision_rate"), 0)
+    for label, name in EXPERIMENTS:
+        t = trials_by_config.get(name)
+        if t is None or "outcome" not in t:
+            continue
+        episodes = t[t["outcome"].astype(str).isin(EPISODE_OUTCOMES)]
+        for (scenario, algorithm), g in episodes.groupby(["scenario", "algorithm"], sort=False):
+            n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())  # incl. no global path
+            c = outcome_counts(g)
+            total["trials"] += n
+            for key in total:
+                total[key] += c.get(key, 0)
+            if c["collision_rate"]:
+                rows.append(f"| {label} | {scenario} | {algorithm} | {format_rate(c['collision_rate'], n)} | "
+                            f"{c['pedestrian_collision_rate']} | {c['static_collision_rate']} | "
+                            f"{c['robot_at_fault_collision_rate']} |")
+    if not total["trials"]:
+        return []
+    k, fault = total["collision_rate"], total["robot_at_fault_collision_rate"]
+    stopped = f", in the other {k - fault} it had (nearly) stopped" if k > fault else ""
+    what = (f": {total['pedestrian_collision_rate']} with a pedestrian and {total['static_collision_rate']} with a "
+            f"static obstacle. In {fault} of the {k} the robot was at fault (moving at contact: its commanded "
+            f"speed above {MOVING_SPEED:g} m/s){stopped}" if k else "")
+    lines = ["## Collisions", "",
+             f"Of {total['trials']} closed-loop trials, {format_rate(k, total['trials'])} ended in a collision{what}. "
+             "Counted from the trials' `outcome`, `collision_with` and `robot_moving_at_contact`; each "
+             "experiment's `summary.csv` has these rates per scenario and algorithm with Wilson 95 % intervals.", ""]
+    if rows:
+        lines += ["| experiment | scenario | algorithm | collisions (Wilson 95 %) | with a pedestrian | "
+                  "with a static obstacle | robot at fault |", "|---|---|---|---|---|---|---|", *rows, ""]
+    return lines
 
 
 # ----------------------------------------------------------------------------- why trials fail

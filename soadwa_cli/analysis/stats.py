@@ -55,9 +55,11 @@ from scipy import stats as sps
 
 from soadwa_cli.errors import InputError
 from soadwa_cli.fileio import atomic_write_csv
+from soadwa_cli.metrics import EPISODE_METRIC_NAMES
 
 __all__ = [
     "DEFAULT_METRICS",
+    "EPISODE_METRICS",
     "REQUIRED_COLUMNS",
     "ANOVA_COLUMNS",
     "PAIRWISE_COLUMNS",
@@ -84,6 +86,10 @@ DEFAULT_METRICS: tuple[str, ...] = (
     "path_length_m",
     "planning_time_s",
 )
+
+#: The social and motion metrics of closed-loop episodes (metrics.py), tested by default where the
+#: table has a value for them (NaN throughout, e.g. no pedestrians or no episodes: left out).
+EPISODE_METRICS: tuple[str, ...] = EPISODE_METRIC_NAMES
 
 REQUIRED_COLUMNS: tuple[str, ...] = ("scenario", "map", "algorithm", "trial", "seed", "success", "outcome")
 
@@ -154,11 +160,14 @@ _FALSE_WORDS = {"false", "0", "no", "n", "f"}
 
 
 def select_metrics(trials: pd.DataFrame, extra: Iterable[str] | None = None) -> list[str]:
-    """The metrics to test: those of :data:`DEFAULT_METRICS` present in ``trials``, then ``extra``.
+    """The metrics to test: those of :data:`DEFAULT_METRICS` present in ``trials``, then those of
+    :data:`EPISODE_METRICS` with at least one value there, then ``extra``.
 
     An extra metric that is not a column of ``trials`` raises :class:`InputError`.
     """
     chosen = [m for m in DEFAULT_METRICS if m in trials.columns]
+    chosen += [m for m in EPISODE_METRICS
+               if m in trials.columns and pd.to_numeric(trials[m], errors="coerce").notna().any()]
     for name in extra or ():
         if name not in trials.columns:
             raise InputError(f"metric column {name!r} not found in the trials table")
