@@ -137,3 +137,15 @@ def test_report_gives_success_counts_with_their_interval(tmp_path):
     text = report_markdown(rep, 30, False, {})
     assert "| s1 | soa_dwa | path_length_m | 50.00 ± 1.00 | 23/30 (59-88 %) | 49 | 2.0 |" in text
     assert "## Collisions" in text and "Of 30 closed-loop trials, 0/30 (0-11 %) ended in a collision. Counted" in text
+
+
+def test_a_claims_success_is_its_worst_scenarios_count_with_the_interval():
+    """SOA-DWA succeeds in 7 of 10 s1 trials and 4 of 10 s2 trials (test_claims' staging): the
+    claim's success is s2's, "4/10 (17-69 %)", and the baselines' (all succeed) "10/10 (72-100 %)"."""
+    from test_claims import _c17_frame, _evaluate
+
+    out = _evaluate("c17", _c17_frame(45.0, 1.0, {"s1": [0, 1, 2], "s2": [0, 1, 2, 3, 4, 5]}))
+    lo, hi = _wilson(4, 10)
+    assert out["algorithm_success_rate"] == pytest.approx(0.4)
+    assert out["algorithm_success"] == f"4/10 ({100 * lo:.0f}-{100 * hi:.0f} %)" == "4/10 (17-69 %)"
+    assert out["baseline_success"] == "10/10 (72-100 %)"

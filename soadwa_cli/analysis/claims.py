@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli.analysis import paper
-from soadwa_cli.analysis.reporting import summarise
+from soadwa_cli.analysis.reporting import format_rate, summarise
 from soadwa_cli.analysis.stats import anova_table, compute_stats, restrict_pairwise
 
 PLUS_SUFFIX = "_plus"
@@ -68,6 +68,12 @@ def method_view(trials: pd.DataFrame, method: str) -> pd.DataFrame:
 
 def has_soadwa_rows(trials: pd.DataFrame) -> bool:
     return bool(trials["algorithm"].astype(str).str.endswith(PLUS_SUFFIX).any())
+
+
+def _success_count(row) -> tuple[float, int, int]:
+    """(success rate, successes, trials) of one summary row."""
+    n = int(row["n_trials"])
+    return float(row["success_rate"]), n - int(row["n_failed"]), n
 
 
 def summary_lookup(trials: pd.DataFrame) -> pd.DataFrame:
@@ -190,7 +196,8 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
            "our_algorithm": alg + (PLUS_SUFFIX if method == "soadwa" else ""),
            "our_baselines": " ".join(baselines), "our_change_pct": np.nan, "direction_holds": None,
            "significant": None, "n_pairs": 0, "algorithm_success_rate": np.nan,
-           "baseline_success_rate": np.nan, "weak": None, "note": "", "evidence": ""}
+           "baseline_success_rate": np.nan, "algorithm_success": "", "baseline_success": "", "weak": None,
+           "note": "", "evidence": ""}
     if trials is None:
         out["note"] = f"{config} was not run"
         return out
@@ -205,7 +212,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
         if a not in lut.index:
             notes.append(f"{alg} not run in {scen}")
             continue
-        alg_rates.append(float(lut.loc[a, "success_rate"]))
+        alg_rates.append(_success_count(lut.loc[a]))
         if lut.loc[a, "n"] == 0:
             notes.append(f"no successful trials for {alg} in {scen}")
             continue
@@ -222,7 +229,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
                 if claim.baseline != "traditional":  # A* does not run in the unknown scenarios
                     notes.append(f"{base} not run in {scen}")
                 continue
-            base_rates.append(float(lut.loc[b, "success_rate"]))
+            base_rates.append(_success_count(lut.loc[b]))
             if lut.loc[b, "n"] == 0:
                 notes.append(f"no successful trials for {base} in {scen}")
                 continue
@@ -233,8 +240,13 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
             pvals.append(_welch_holm(pairwise, scen, metric, alg, base) if pairwise is not None else np.nan)
     finite_changes = [c for c in changes if not np.isnan(c)]
     out["n_pairs"] = len(changes)
-    out["algorithm_success_rate"] = min(alg_rates) if alg_rates else np.nan
-    out["baseline_success_rate"] = min(base_rates) if base_rates else np.nan
+    # the worst scenario's rate, and its count with the Wilson 95 % interval ("2/3 (21-94 %)")
+    for side, found in (("algorithm", alg_rates), ("baseline", base_rates)):
+        worst = min(found) if found else None
+        out[f"{side}_success_rate"] = worst[0] if worst else np.nan
+        out[f"{side}_success"] = format_rate(worst[1], worst[2]) if worst else ""
+    alg_rates = [r[0] for r in alg_rates]
+    base_rates = [r[0] for r in base_rates]
     if finite_changes:
         out["our_change_pct"] = float(np.mean(finite_changes))
     expected = np.sign(claim.paper_change_pct) if not np.isnan(claim.paper_change_pct) else -1.0

@@ -86,6 +86,11 @@ def _success(rate, n_trials) -> str:
     return format_rate(int(round(float(rate) * int(n_trials))), int(n_trials))
 
 
+def _counted(text, rate) -> str:
+    """A claim's success as its count with the interval, else (older claims tables) its rate."""
+    return text if isinstance(text, str) and text else _rate(rate)
+
+
 def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]]) -> str:
     cmp_, claims, sets = rep.comparison, rep.claims, rep.sets
     lines = ["# SOA-DWA reproduction report", "",
@@ -112,15 +117,16 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
               f"With soadwa's method, of the {len(s_rows)} claims it bears on: holds {s_held}, does not hold "
               f"{s_not}, undecided {s_undecided}. c31 is read twice: on travel time (the time to reach the goal) "
               "and on planning time (`c31-planning`). A claim is *weak* when the algorithm or a baseline succeeds "
-              "in under half of the trials of a scenario it rests on.", "",
+              "in under half of the trials of a scenario it rests on; its success is that of its worst scenario "
+              "(successes/trials, Wilson 95 % interval).", "",
               "| claim | statement | paper % | ours % | holds | significant | success (alg / base) | weak | "
               "soadwa % | holds | significant | note |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in claims.itertuples(index=False):
         sig = {True: "yes", False: "no"}.get(c.significant, "n/a")
         s_sig = {True: "yes", False: "no"}.get(c.soadwa_significant, "n/a")
         lines.append(f"| {c.claim} | {c.statement} | {_fmt(c.paper_change_pct, 1)} | {_fmt(c.our_change_pct, 1)} | "
-                     f"{_verdict(c.direction_holds)} | {sig} | {_rate(c.algorithm_success_rate)} / "
-                     f"{_rate(c.baseline_success_rate)} | {'weak' if c.weak else ''} | "
+                     f"{_verdict(c.direction_holds)} | {sig} | {_counted(getattr(c, 'algorithm_success', None), c.algorithm_success_rate)} / "
+                     f"{_counted(getattr(c, 'baseline_success', None), c.baseline_success_rate)} | {'weak' if c.weak else ''} | "
                      f"{_fmt(c.soadwa_our_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
     lines += ["", "### Claims that do not hold or cannot be decided (article method)", ""]
     for c in claims.itertuples(index=False):
