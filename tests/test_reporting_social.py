@@ -106,8 +106,8 @@ def test_two_staged_collisions_are_counted_with_their_fault(tmp_path):
         assert row["ci_low"] == pytest.approx(max(lo, 0.0), abs=1e-12) and row["ci_high"] == pytest.approx(hi)
     assert summary.loc["robot_at_fault_collision_rate", "mean_std"] == "1/4 (5-70 %)"
     md = summary_markdown(summarise(trials), "t")
-    assert "| s1 | soa_dwa | 2/4 (15-85 %) | 1/4 (5-70 %) | 2/4 (15-85 %) | 0/4 (0-49 %) | 0/4 (0-49 %) | 1/4 (5-70 %) |" \
-        in md
+    assert ("| s1 | soa_dwa | 2/4 (15-85 %) | 1/4 (5-70 %) | 2/4 (15-85 %) | 0/4 (0-49 %) | 0/4 (0-49 %) | "
+            "1/4 (5-70 %) |") in md
 
     from soadwa_cli.analysis.reproduce import collision_section
 

@@ -70,7 +70,8 @@ def outcome_counts(trials: pd.DataFrame) -> dict[str, int]:
     moving = as_bool(trials["robot_moving_at_contact"]) if "robot_moving_at_contact" in trials else False
     pedestrian = collision & hit.str.startswith("pedestrian")
     return {"collision_rate": int(collision.sum()), "robot_at_fault_collision_rate": int((collision & moving).sum()),
-            "pedestrian_collision_rate": int(pedestrian.sum()), "static_collision_rate": int((collision & ~pedestrian).sum()),
+            "pedestrian_collision_rate": int(pedestrian.sum()),
+            "static_collision_rate": int((collision & ~pedestrian).sum()),
             "timeout_rate": int((outcome == "timeout").sum()), "stuck_rate": int((outcome == "stuck").sum())}
 
 

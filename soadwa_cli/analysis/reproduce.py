@@ -122,11 +122,12 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
               "| claim | statement | paper % | ours % | holds | significant | success (alg / base) | weak | "
               "soadwa % | holds | significant | note |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in claims.itertuples(index=False):
+        success = (f"{_counted(getattr(c, 'algorithm_success', None), c.algorithm_success_rate)} / "
+                   f"{_counted(getattr(c, 'baseline_success', None), c.baseline_success_rate)}")
         sig = {True: "yes", False: "no"}.get(c.significant, "n/a")
         s_sig = {True: "yes", False: "no"}.get(c.soadwa_significant, "n/a")
         lines.append(f"| {c.claim} | {c.statement} | {_fmt(c.paper_change_pct, 1)} | {_fmt(c.our_change_pct, 1)} | "
-                     f"{_verdict(c.direction_holds)} | {sig} | {_counted(getattr(c, 'algorithm_success', None), c.algorithm_success_rate)} / "
-                     f"{_counted(getattr(c, 'baseline_success', None), c.baseline_success_rate)} | {'weak' if c.weak else ''} | "
+                     f"{_verdict(c.direction_holds)} | {sig} | {success} | {'weak' if c.weak else ''} | "
                      f"{_fmt(c.soadwa_our_change_pct, 1)} | {_verdict(c.soadwa_direction_holds)} | {s_sig} | {c.note} |")
     lines += ["", "### Claims that do not hold or cannot be decided (article method)", ""]
     for c in claims.itertuples(index=False):

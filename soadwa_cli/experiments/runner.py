@@ -45,7 +45,8 @@ TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
                  "total_turning_angle_deg", "path_length_m", "planning_time_s", "global_planning_time_s",
                  "local_planning_time_s", "travel_time_s", "min_clearance_m", *EPISODE_METRIC_NAMES, "steps",
-                 "astar_expanded", "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason", *FAILURE_COLUMNS]
+                 "astar_expanded", "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason",
+                 *FAILURE_COLUMNS]
 # Planning times are CPU seconds of the planner calls (time.thread_time): they do not grow with the
 # machine's load the way wall time does, but still vary a little from run to run. Everything else
 # in a row is a pure function of (config, scenario, trial).
