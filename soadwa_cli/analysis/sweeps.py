@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli import __version__
-from soadwa_cli.analysis.reporting import SUMMARY_METRICS, summarise
+from soadwa_cli.analysis.reporting import SUMMARY_METRICS, format_rate, summarise
 from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.sweep import GridAxis, SweepPoint, axis_labels, load_points, parse_grids
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_text
@@ -88,7 +88,7 @@ def sweep_markdown(summary: pd.DataFrame, columns: Sequence[str], title: str) ->
             first = gp.iloc[0]
             by = gp.set_index("metric")
             cells = [name, *[str(first[c]) for c in columns],
-                     f"{int(first['n_trials'] - first['n_failed'])}/{int(first['n_trials'])}"]
+                     format_rate(int(first["n_trials"] - first["n_failed"]), int(first["n_trials"]))]
             cells += [by.loc[m, "mean_std"] if m in by.index else "" for m in metrics]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
