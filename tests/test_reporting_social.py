@@ -149,3 +149,11 @@ def test_a_claims_success_is_its_worst_scenarios_count_with_the_interval():
     assert out["algorithm_success_rate"] == pytest.approx(0.4)
     assert out["algorithm_success"] == f"4/10 ({100 * lo:.0f}-{100 * hi:.0f} %)" == "4/10 (17-69 %)"
     assert out["baseline_success"] == "10/10 (72-100 %)"
+
+
+def test_sweep_tables_give_the_interval_too():
+    from soadwa_cli.analysis.sweeps import sweep_markdown
+
+    summary = summarise(pd.DataFrame(_rows(23, 30)))
+    summary.insert(0, "point", "p01")
+    assert "| p01 | 23/30 (59-88 %) |" in sweep_markdown(summary, [], "t")
