@@ -207,8 +207,10 @@ def _load_single_map(path: Path, sc):
 def _map_path(map_file: str | Path) -> Path:
     from soadwa_cli.grids.formats import MAP_SUFFIXES
 
+    from soadwa_cli.grids.formats.barn import is_barn_path
+
     path = resolve_path(map_file, "maps", MAP_SUFFIXES)
-    if not path.is_file():
+    if not (path.is_file() or is_barn_path(path)):
         raise InputError("is a folder, not a map file" if path.is_dir() else "map file not found", source=str(path))
     return path
 
@@ -479,6 +481,12 @@ def bundled_listing() -> dict[str, list[dict]]:
         name = path.relative_to(base).as_posix()
         maps.append({"name": name if path.suffix == ".scen" else name[:-len(path.suffix)], "file": str(path),
                      "description": description})
+    from soadwa_cli.grids.formats.barn import listing_entry
+
+    try:
+        maps.append(listing_entry())  # the 300 BARN worlds, one line
+    except InputError as exc:
+        maps.append({"name": "barn_N", "file": "", "description": f"unreadable: {exc}"})
     return {"configs": configs, "maps": maps}
 
 
@@ -489,6 +497,11 @@ def bundled_file(name: str) -> Path:
     """The bundled config or map called `name` (with or without its suffix)."""
     from soadwa_cli.experiments.resources import bundled_dir
 
+    from soadwa_cli.grids.formats.barn import bundled_barn_path
+
+    barn = bundled_barn_path(name)
+    if barn is not None:  # barn_N: a virtual path into the BARN archive
+        return barn
     inside = "\\" not in name and not Path(name).is_absolute() and ".." not in Path(name).parts
     for kind, suffixes in (("configs", (".yaml", ".yml")), ("maps", BUNDLED_MAP_SUFFIXES)):
         folder = bundled_dir(kind)
@@ -504,7 +517,7 @@ def bundled_file(name: str) -> Path:
 
 def bundled_text(name: str) -> str:
     path = bundled_file(name)
-    if path.suffix == ".npy":
+    if path.suffix in (".npy", ".barn"):
         from soadwa_cli.grids.formats import format_text_map, load_map
 
         return format_text_map(load_map(path).occupancy)
@@ -517,6 +530,9 @@ def copy_bundled(name: str, dest: str | Path, force: bool = False) -> Path:
     from soadwa_cli.fileio import atomic_write_bytes
 
     src = bundled_file(name)
+    if src.suffix == ".barn":
+        raise InputError(f"{name} is a BARN world built from maps/barn/barn_worlds.npz, not a file; write it with "
+                         f"'soadwa maps convert {name} DEST.yaml' (a ROS map keeps its 0.15 m cells and origin)")
     dest = Path(dest)
     if dest.is_dir():
         dest = dest / src.name

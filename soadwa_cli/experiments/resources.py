@@ -28,6 +28,12 @@ def resolve_path(value: str | Path, kind: str, suffixes: tuple[str, ...]) -> Pat
     path = Path(value)
     if path.exists():
         return path
+    if kind == "maps":  # the BARN worlds barn_0 .. barn_299 live in one archive (grids/formats/barn.py)
+        from soadwa_cli.grids.formats.barn import bundled_barn_path
+
+        barn = bundled_barn_path(value)
+        if barn is not None:
+            return barn
     names = [path.name] if path.suffix else [path.name + s for s in suffixes]
     try:
         base = bundled_dir(kind)

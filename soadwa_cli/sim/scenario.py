@@ -40,6 +40,7 @@ from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, map_file_path
 from soadwa_cli.global_planning import GlobalPlan, plan_global
 from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.formats.barn import is_barn_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.robot import RobotState
@@ -132,7 +133,7 @@ def _map_key(cfg: ExperimentConfig, sc: ScenarioConfig) -> tuple:
 def read_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
     """The fixed map of a scenario (file maps only), read from its file (not cached)."""
     path = map_file_path(cfg, sc.map)
-    if not path.is_file():
+    if not (path.is_file() or is_barn_path(path)):
         raise InputError(f"map file '{sc.map.file}' not found (scenario '{sc.name}', key 'map.file')",
                          source=cfg.source)
     try:

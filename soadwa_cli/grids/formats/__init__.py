@@ -9,6 +9,7 @@
 | ``.map`` | MovingAI benchmark map | :mod:`.movingai` |
 | ``.yaml``, ``.yml`` | ROS map_server YAML + PGM/PNG image | :mod:`.ros` |
 | ``.png``, ``.pgm``, ... | plain image with a brightness threshold | :mod:`.image` |
+| ``barn_N`` (bundled) | a BARN world from ``maps/barn/barn_worlds.npz`` | :mod:`.barn` |
 
 :func:`save_map` writes ``.txt``, ``.npy``, ``.map`` or a ROS map (``.yaml`` + ``.pgm``).
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from soadwa_cli.errors import InputError, short
+from soadwa_cli.grids.formats.barn import is_barn_path, load_barn
 from soadwa_cli.grids.formats.image import IMAGE_SUFFIXES, load_image_map
 from soadwa_cli.grids.formats.movingai import format_movingai, load_movingai, movingai_cell
 from soadwa_cli.grids.formats.npy import load_npy, save_npy
@@ -33,8 +35,10 @@ __all__ = ["MAP_SUFFIXES", "WRITE_SUFFIXES", "UNKNOWN_AS", "load_map", "save_map
 
 
 def map_format(path: str | Path) -> str:
-    """The format :func:`load_map` reads `path` as: text, npy, movingai, ros or image."""
+    """The format :func:`load_map` reads `path` as: text, npy, movingai, ros, image or barn."""
     suffix = Path(path).suffix.lower()
+    if is_barn_path(path):
+        return "barn"
     if suffix == ".npy":
         return "npy"
     if suffix == ".map":
@@ -56,6 +60,10 @@ def load_map(path: str | Path, resolution: float | None = None, origin: tuple[fl
     `threshold` is the brightness below which an image pixel is occupied (images only).
     """
     path = Path(path)
+    if is_barn_path(path):  # a bundled BARN world: built from its archive
+        if threshold is not None:
+            raise InputError("a threshold applies to image maps (.png, .pgm, ...) only", source=str(path))
+        return load_barn(path, resolution)
     if not path.is_file():
         what = "is a folder, not a map file" if path.is_dir() else "map file not found"
         raise InputError(what, source=str(path))
