@@ -179,3 +179,15 @@ def world_list(worlds, source: str | None = None, key: str = "barn.worlds") -> l
             raise InputError(f"key '{key}[{i}]': world {w} is listed twice", source=source)
         out.append(w)
     return out
+
+
+def barn_columns(sc, trial: int, outcome: str, artifact: dict) -> dict:
+    """The BARN columns of a row of scenario `sc` (none outside BARN scenarios): world, run (the
+    trial), L from the bundled archive, and BARN's judgement of the trajectory in `artifact`."""
+    if getattr(sc, "barn", None) is None:
+        return {}
+    from soadwa_cli.grids.formats.barn import barn_path_length
+
+    world = sc.barn.world
+    return trial_columns(world, trial, barn_path_length(world), outcome, artifact.get("trajectory"),
+                         artifact.get("times"))

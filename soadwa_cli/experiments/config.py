@@ -103,6 +103,22 @@ class ScenSpec:
 
 
 @dataclass(frozen=True)
+class BarnSpec:
+    """One BARN world of a scenario (see :mod:`soadwa_cli.benchmarks.barn` and docs/guide.md, "BARN").
+
+    Written in a config as ``barn: {worlds: test | all | [0, 6], runs: 10, ...}``, which
+    :func:`expand_barn` turns into one scenario per world, each with ``barn: {world: N, ...}``.
+    Per trial (drawn from the trial's seed, after the start heading): the start point moves by a
+    uniform draw in a disc of radius `start_noise_m` around BARN's start, then every value of the
+    planner's distance field (not the true one, which judges collisions) gets Gaussian noise of
+    standard deviation `sensor_noise_m`, kept for the whole trial."""
+
+    world: int = field(metadata={"min": 0, "max": 299})
+    start_noise_m: float = field(default=0.05, metadata={"min": 0.0, "max": 0.1})
+    sensor_noise_m: float = field(default=0.01, metadata={"min": 0.0, "max": 0.05})
+
+
+@dataclass(frozen=True)
 class ScenarioConfig:
     name: str
     map: MapSpec
@@ -115,6 +131,7 @@ class ScenarioConfig:
     pedestrians: list[PedestrianConfig] = field(default_factory=list)
     perturbation: PerturbationConfig = PerturbationConfig()
     scen: ScenSpec | None = None  # start/goal pairs from a MovingAI .scen file (experiments/problem_sets.py)
+    barn: BarnSpec | None = None  # a BARN world: start, goal, noise and the barn_* columns (benchmarks/barn.py)
 
 
 @dataclass(frozen=True)
@@ -234,6 +251,7 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
     data = _expand_scenario_names(data, path)
     if overrides:
         data = apply_sets(data, overrides)
+    data = expand_barn(data, str(path))
     data = apply_profile(data, str(path))
     data = map_frame_endpoints(data, path)
     internal = ("source", "base_dir", "sets", "algorithm_specs")
@@ -378,6 +396,70 @@ def map_frame_cells(item: dict, where: str, path: Path, keys: dict | None = None
     return out
 
 
+BARN_KEYS = ("worlds", "runs", "start_noise_m", "sensor_noise_m")
+BARN_SET_KEYS = ("map", "start", "goal", "frame", "scen")  # what a BARN scenario's worlds set themselves
+
+
+def expand_barn(data: dict, source: str) -> dict:
+    """Replace each scenario with ``barn: {worlds: ..., runs: ...}`` by one scenario per world.
+
+    Scenario ``NAME`` (default ``barn``) with worlds [0, 6] becomes ``NAME_0`` and ``NAME_6``,
+    each with map ``barn_N``, BARN's start and goal cells (benchmarks/barn.py), its start heading
+    (90 degrees, unless given) and ``barn: {world: N, start_noise_m, sensor_noise_m}``; every
+    other key of the scenario is kept. ``runs`` is the config's ``trials`` (trial i of a world is
+    its run i): given without ``trials`` it sets it, and the two must agree when both are given.
+    An entry with ``barn: {world: N}`` is already expanded (a saved config) and is kept as it is."""
+    from soadwa_cli.benchmarks import barn
+
+    items = data.get("scenarios")
+    if not isinstance(items, list) or not any(isinstance(s, dict) and isinstance(s.get("barn"), dict)
+                                              and "world" not in s["barn"] for s in items):
+        return data
+    out, runs_seen = [], None
+    for i, item in enumerate(items):
+        spec = item.get("barn") if isinstance(item, dict) else None
+        if not isinstance(spec, dict) or "world" in spec:
+            out.append(item)
+            continue
+        where = f"scenarios[{i}]"
+        for key in spec:
+            if key not in BARN_KEYS:
+                raise InputError(f"unknown key '{where}.barn.{short(str(key))}' (allowed: {', '.join(BARN_KEYS)})",
+                                 source=source)
+        if "worlds" not in spec:
+            raise InputError(f"missing key '{where}.barn.worlds' (test, all or a list of world numbers)",
+                             source=source)
+        for key in BARN_SET_KEYS:
+            if key in item:
+                raise InputError(f"key '{where}.{key}': a BARN scenario sets its map, start and goal itself "
+                                 "(remove the key)", source=source)
+        worlds = barn.world_list(spec["worlds"], source, f"{where}.barn.worlds")
+        if "runs" in spec:
+            runs = spec["runs"]
+            if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+                raise InputError(f"key '{where}.barn.runs': expected a whole number >= 1, got {short(runs)}",
+                                 source=source)
+            if runs_seen is not None and runs != runs_seen:
+                raise InputError(f"key '{where}.barn.runs': {runs} runs, but another BARN scenario has {runs_seen} "
+                                 "(runs are the config's trials)", source=source)
+            if "trials" in data and data["trials"] != runs:
+                raise InputError(f"key '{where}.barn.runs': {runs} runs, but 'trials' is {short(data['trials'])} "
+                                 "(runs are the config's trials: give one of the two)", source=source)
+            runs_seen = runs
+        noise = {k: spec[k] for k in ("start_noise_m", "sensor_noise_m") if k in spec}
+        name = item.get("name", "barn")
+        rest = {k: v for k, v in item.items() if k not in ("barn", "name")}
+        for w in worlds:
+            out.append({"name": f"{name}_{w}", **rest, "map": {"file": f"barn_{w}"},
+                        "start": list(barn.START_CELL), "goal": list(barn.GOAL_CELL),
+                        "start_heading_deg": rest.get("start_heading_deg", barn.START_YAW_DEG),
+                        "barn": {"world": w, **noise}})
+    data = {**data, "scenarios": out}
+    if runs_seen is not None and "trials" not in data:
+        data["trials"] = runs_seen
+    return data
+
+
 def _expand_scenario_names(data: dict, path: Path) -> dict:
     """Replace scenario names (strings) by their entries in the scenario library.
 
@@ -484,6 +566,9 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
         raise InputError(f"{where}: unknown obstacles and pedestrians need a fixed map file", source=cfg.source)
     if sc.map.random is not None and sc.scen is not None:
         raise InputError(f"{where}.scen: a problem set needs a fixed map file", source=cfg.source)
+    if sc.barn is not None and (sc.scen is not None or sc.map.file != f"barn_{sc.barn.world}"):
+        raise InputError(f"{where}.barn: BARN world {sc.barn.world} runs on map barn_{sc.barn.world} without a problem "
+                         "set (write barn: {worlds: [...]} and let soadwa set the map)", source=cfg.source)
     if sc.map.random is not None:
         r = sc.map.random
         for label, cell in (("start", sc.start), ("goal", sc.goal)):

@@ -36,6 +36,7 @@ from soadwa_cli.sim.episode import FAILURE_COLUMNS, Outcome, run_episode
 from soadwa_cli.sim.scenario import EpisodeSetup, build_episode_setup, global_plan, scenario_map  # noqa: F401
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
+from soadwa_cli.benchmarks.barn import barn_columns
 from soadwa_cli.experiments.checkpoint import normalise_row
 from soadwa_cli.experiments.problem_sets import endpoint_fields, trial_problem, with_length_ratio
 from soadwa_cli.experiments.plugins import PluginRef, make_local_planner, plan_with_plugin
@@ -118,6 +119,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
                                              trial=key.trial)
         else:
             row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
+        row.update(barn_columns(sc, key.trial, row["outcome"], artifact))  # BARN scenarios only
         rows.append(with_length_ratio({**base, "algorithm": spec.name, **row}))
         if keep_artifacts:
             artifacts[spec.name] = artifact

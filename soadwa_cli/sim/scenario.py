@@ -219,11 +219,20 @@ class EpisodeSetup:
 def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, rng: np.random.Generator,
                         plan_for) -> EpisodeSetup:
     """The trial's world on `grid`: its draws from `rng` (start heading, then each pedestrian's
-    speed and walk offset, in this order), the unknown cells, the distance fields and the geodesic
-    distance to the goal (the last three from the cache on the scenario's fixed map)."""
+    speed and walk offset, then a BARN world's start offset and sensor noise, in this order), the
+    unknown cells, the distance fields and the geodesic distance to the goal (the last three from
+    the cache on the scenario's fixed map).
+
+    A BARN world (``sc.barn``) starts at BARN's start point and aims at BARN's goal point (Gazebo
+    metres, benchmarks/barn.py) rather than at cell centres; its planners are planned between the
+    cells that hold those points."""
     pert = sc.perturbation
     goal = np.array(grid.cell_to_world(sc.goal))
     start_xy = np.array(grid.cell_to_world(sc.start))
+    if sc.barn is not None:
+        from soadwa_cli.benchmarks.barn import GOAL, START
+
+        goal, start_xy = np.array(GOAL), np.array(START)
     base_heading = (np.radians(sc.start_heading_deg) if sc.start_heading_deg is not None
                     else float(np.arctan2(*(goal - start_xy)[::-1])))
     heading = base_heading + np.radians(rng.uniform(-pert.heading_deg, pert.heading_deg))
@@ -251,8 +260,30 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
     # a cached one would hold every tile any trial has touched.
     fields = cached(("fields", rects, cfg.simulation.field_subdivision), lambda: WorldFields.build(world, cfg.simulation),
                     keep=lambda f: not (f.truth.tiled or f.known.tiled))
+    if sc.barn is not None:
+        start_xy, fields = _barn_noise(sc.barn, start_xy, fields, rng)
     return EpisodeSetup(world, RobotState(float(start_xy[0]), float(start_xy[1]), float(heading)), goal, geodesic,
                         fields)
+
+
+def _barn_noise(spec, start_xy: np.ndarray, fields: WorldFields, rng: np.random.Generator
+                ) -> tuple[np.ndarray, WorldFields]:
+    """A BARN trial's start noise and sensor noise (see config.BarnSpec), drawn from `rng`.
+
+    Start: uniform in the disc of radius start_noise_m (r = R sqrt(u), phi = 2 pi u'), as run.py's
+    reset accepts any pose within 0.1 m of the start. Sensor: the planner's distance field plus
+    N(0, sensor_noise_m^2) per sub-cell, floored at 0, for the whole trial (a static range error;
+    the true field that judges collisions is untouched). The cached fields are never written."""
+    radius, phi = spec.start_noise_m * np.sqrt(rng.uniform()), 2 * np.pi * rng.uniform()
+    start_xy = start_xy + radius * np.array([np.cos(phi), np.sin(phi)])
+    if spec.sensor_noise_m > 0:
+        if fields.known.tiled:  # never on a BARN map (4850 cells): its field is one table
+            raise ValueError("sensor noise needs a dense distance field")
+        known = fields.known.copy()
+        noisy = known.table + rng.normal(0.0, spec.sensor_noise_m, known.table.shape)
+        np.maximum(noisy, 0.0, out=known.table, where=known.table > 0)  # obstacle sub-cells stay at 0
+        fields = WorldFields(fields.truth, known)
+    return start_xy, fields
 
 
 def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:
