@@ -424,7 +424,8 @@ def expand_barn(data: dict, source: str) -> dict:
         where = f"scenarios[{i}]"
         for key in spec:
             if key not in BARN_KEYS:
-                raise InputError(f"unknown key '{where}.barn.{short(str(key))}' (allowed: {', '.join(BARN_KEYS)})",
+                shown = str(key) if len(str(key)) <= 40 else short(str(key))
+                raise InputError(f"unknown key '{where}.barn.{shown}' (allowed: {', '.join(BARN_KEYS)})",
                                  source=source)
         if "worlds" not in spec:
             raise InputError(f"missing key '{where}.barn.worlds' (test, all or a list of world numbers)",
