@@ -145,6 +145,10 @@ def test_bundled_names_resolve_everywhere(tmp_path):
     assert load_map(tmp_path / "b.yaml").origin == pytest.approx(barn.ORIGIN)
     code, out, err = main_in_process(["maps", "info", "barn_300"])
     assert code == 2 and "barn_0 .. barn_299" in err and len(err.strip().splitlines()) == 1
+    code, out, err = main_in_process(["configs", "show", "barn_3"])
+    assert code == 0 and len(out.splitlines()) == 97 and out.splitlines()[-1].count("#") == 30
+    with pytest.raises(InputError, match="own resolution"):
+        load_map(path, resolution=1.0)
     code, out, err = main_in_process(["configs", "copy", "barn_3", str(tmp_path)])
     assert code == 2 and "maps convert" in err
     code, out, err = main_in_process(["plan", "--map", "barn_12", "--frame", "map", "--start=-2.25,3",
