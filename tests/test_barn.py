@@ -301,3 +301,16 @@ def test_a_short_barn_test_run(tmp_path):
         assert np.hypot(*(poses[0, :2] - barn.START)) <= 0.05 + 1e-9
     other = pd.read_csv(api.run_config("table3_ablation_astar", trials=1, workers=1, out=tmp_path / "t3")[1] / "trials.csv")
     assert not any(c.startswith("barn_") for c in other.columns)
+
+
+def test_same_barn_trials_with_any_number_of_workers(tmp_path):
+    from soadwa_cli.experiments.runner import TIMING_COLUMNS
+
+    sets = ["scenarios[0].barn.worlds=[18, 24]", "algorithms=[dwa]", "reference_algorithm=dwa"]
+    one = pd.read_csv(api.run_config("barn_test", trials=2, workers=1, out=tmp_path / "one", sets=sets)[1]
+                      / "trials.csv")
+    two = pd.read_csv(api.run_config("barn_test", trials=2, workers=2, out=tmp_path / "two", sets=sets)[1]
+                      / "trials.csv")
+    pd.testing.assert_frame_equal(one.drop(columns=TIMING_COLUMNS), two.drop(columns=TIMING_COLUMNS))
+    assert one.loc[0, "barn_time_s"] != one.loc[1, "barn_time_s"] or one.loc[0, "path_length_m"] != \
+        one.loc[1, "path_length_m"]  # two runs of world 18 differ
