@@ -160,14 +160,15 @@ def test_bundled_names_resolve_everywhere(tmp_path):
 
 def test_score_with_both_clips():
     L = 12.0  # OT = 6: T is clipped to [12, 48] (8 OT) or [12, 24] (4 OT)
-    assert barn.score(True, 10.0, L) == pytest.approx(0.5) and barn.score(True, 10.0, L, 4.0) == pytest.approx(0.5)
-    assert barn.score(True, 30.0, L) == pytest.approx(0.2) and barn.score(True, 30.0, L, 4.0) == pytest.approx(0.25)
-    assert barn.score(True, 60.0, L) == pytest.approx(0.125) and barn.score(True, 60.0, L, 4.0) == pytest.approx(0.25)
+    # today's clip(T, 2 OT, 8 OT) and 2022-2023's clip(T, 4 OT, 8 OT), OT = 6 s
+    assert barn.score(True, 10.0, L) == pytest.approx(0.5) and barn.score(True, 10.0, L, 4.0) == pytest.approx(0.25)
+    assert barn.score(True, 30.0, L) == pytest.approx(0.2) and barn.score(True, 30.0, L, 4.0) == pytest.approx(0.2)
+    assert barn.score(True, 60.0, L) == pytest.approx(0.125) and barn.score(True, 60.0, L, 4.0) == pytest.approx(0.125)
     assert barn.score(False, 20.0, L) == 0.0
     row = barn.trial_columns(3, 7, L, "reached", *_drive(0.5, 15.0))
     assert row["barn_world"] == 3 and row["barn_run"] == 7 and row["barn_success"]
     assert row["barn_score"] == pytest.approx(6.0 / row["barn_time_s"])
-    assert row["barn_score_4ot"] == pytest.approx(row["barn_score"])
+    assert row["barn_score_4ot"] == pytest.approx(6.0 / max(row["barn_time_s"], 24.0))  # T below 4 OT
     assert list(row) == barn.COLUMNS
 
 

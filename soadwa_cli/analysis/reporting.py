@@ -65,8 +65,9 @@ def outcome_counts(trials: pd.DataFrame) -> dict[str, int]:
     """How many of `trials` had each outcome of :data:`RATE_METRICS` (one scenario x algorithm)."""
     outcome = trials["outcome"].astype(str)
     collision = outcome == "collision"
-    hit = trials["collision_with"].fillna("").astype(str) if "collision_with" in trials else pd.Series(
-        "", index=trials.index)
+    # (an all-empty column reads back from CSV as float NaN)
+    hit = (trials["collision_with"].astype(object).where(trials["collision_with"].notna(), "").astype(str)
+           if "collision_with" in trials else pd.Series("", index=trials.index))
     moving = as_bool(trials["robot_moving_at_contact"]) if "robot_moving_at_contact" in trials else False
     pedestrian = collision & hit.str.startswith("pedestrian")
     return {"collision_rate": int(collision.sum()), "robot_at_fault_collision_rate": int((collision & moving).sum()),

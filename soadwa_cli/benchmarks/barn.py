@@ -111,12 +111,14 @@ def path_length_m(path_cells: np.ndarray) -> float:
     return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
 
-def score(success: bool, time_s: float, length_m: float, clip: float = 8.0) -> float:
-    """1[success] * OT / clip(T, 2 OT, clip OT) with OT = L / 2 (run.py; clip 8, or 4 for 2022-2023)."""
+def score(success: bool, time_s: float, length_m: float, low: float = 2.0) -> float:
+    """1[success] * OT / clip(T, low OT, 8 OT) with OT = L / 2: ``low`` = 2 is today's run.py
+    (commit bf5a226), ``low`` = 4 its 2022-2023 version (commits aa448aa to d1aaf01: "clip(actual_time,
+    4 * optimal_time, 8 * optimal_time)"), the variant behind the README's published 0.1693."""
     if not success:
         return 0.0
     ot = length_m / 2.0
-    return float(ot / np.clip(time_s, 2.0 * ot, clip * ot))
+    return float(ot / np.clip(time_s, low * ot, 8.0 * ot))
 
 
 def barn_clock(poses: np.ndarray, times: np.ndarray) -> float | None:
@@ -154,7 +156,7 @@ def trial_columns(world: int, run: int, length_m: float, outcome: str, poses, ti
     t, success, collision, timeout = judge(outcome, poses, times)
     return {"barn_world": int(world), "barn_run": int(run), "barn_path_length_m": float(length_m),
             "barn_time_s": float(t), "barn_success": bool(success), "barn_collision": bool(collision),
-            "barn_timeout": bool(timeout), "barn_score": score(success, t, length_m, 8.0),
+            "barn_timeout": bool(timeout), "barn_score": score(success, t, length_m, 2.0),
             "barn_score_4ot": score(success, t, length_m, 4.0)}
 
 
