@@ -7,7 +7,7 @@ argument types real runs pass:
 
 * ``closed_loop``: two short episodes on a 12 x 12 map with an unknown obstacle and a pedestrian
   (the DWA step with and without the curvature limit, sensing, the move checks);
-* ``pruning``: the article's B-spline after both prunings on a 145 x 145 map (over
+* ``pruning``: the article's B-spline after the three prunings on a 145 x 145 map (over
   ``accel.PLANNING_MIN_CELLS``, where their kernels run);
 * ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
   and the grid Dijkstra of the geodesic field;
@@ -58,7 +58,7 @@ def _pruning() -> None:
     from soadwa_cli.global_planning import plan_global
 
     grid = _open_map(145, (slice(40, 100), slice(70, 75)))  # over accel.PLANNING_MIN_CELLS, under COMPILED_
-    for pruning in ("two_pass", "shortest"):
+    for pruning in ("turning_reconnect", "two_pass", "shortest"):
         plan_global(grid, (5, 72), (140, 72), "improved_astar", pruning=pruning, smoothing="bspline")
 
 

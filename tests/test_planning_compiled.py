@@ -84,13 +84,90 @@ def _compiled_keys(grid, pts, r, method):
 
 
 def test_compiled_pruning_equals_the_reference():
-    """Both methods: the kernels' lazy exact tests give the key points of the visibility graph
-    (itself checked against the O(n^2) brute force), on 200 random maps."""
+    """The three methods: the kernels' lazy exact tests give the key points of the visibility graph
+    (itself checked against the O(n^2) brute force), and of turning_reconnect's lazy reference
+    (checked against its written-out form in test_pruning.py), on 150 random maps."""
     for tag, grid, pts, radius, _ in _cases(150, 31):
         for method in ("two_pass", "shortest"):
             fast = _compiled_keys(grid, pts, radius + 0.05 * grid.resolution, method)
             slow = pruning.prune_path_python(grid, pts, radius + 0.05 * grid.resolution, method)
             assert np.array_equal(fast, slow), (tag, method)
+        r = radius + 0.05 * grid.resolution
+        assert np.array_equal(pts[pruning.compiled_keep(grid, pts, r, "turning_reconnect")],
+                              pruning.prune_path_python(grid, pts, r, "turning_reconnect")), tag
+
+
+def _staircases(count: int, seed: int):
+    """Random maps of 12 to 120 cells a side (1 m, 0.5 m and 0.1 m cells, origins off zero), with
+    A* paths that do not prefer straight runs (staircases: many turning points, long scans back),
+    some moved off the cell centres; radii 0 included (a grazing segment is seen)."""
+    rng = np.random.default_rng(seed)
+    made = 0
+    while made < count:
+        n = int(rng.choice([12, 25, 40, 120], p=[0.3, 0.35, 0.3, 0.05]))
+        res = float(rng.choice([1.0, 0.5, 0.1]))
+        grid = GridMap(rng.random((n, n)) < rng.uniform(0.0, 0.25), resolution=res,
+                       origin=tuple(rng.uniform(-3, 3, 2)))
+        radius = float(rng.choice([0.3, 0.45])) * (1.0 if res >= 0.5 else res * 4)
+        free = np.argwhere(~grid.inflated(radius))
+        if len(free) < 2:
+            continue
+        a, b = free[rng.choice(len(free), 2, replace=False)][:, ::-1]
+        found = astar(grid, tuple(a), tuple(b), int(rng.choice([4, 8])), blocked=grid.inflated(radius),
+                      prefer_straight=bool(rng.random() < 0.3))
+        if not found.found:
+            continue
+        made += 1
+        pts = grid.cells_to_world(np.array(found.cells))
+        if rng.random() < 0.25:
+            pts = pts + rng.uniform(-0.3, 0.3, pts.shape) * res
+        yield grid, pts, (0.0 if rng.random() < 0.08 else radius + 0.05 * res)
+
+
+def test_compiled_turning_reconnect_equals_the_reference():
+    """turning_reconnect's kernel against its numpy reference, through prune_path (the dispatch)
+    and prune_path_python: the same key points on 120 random maps of several sizes, paths of one
+    and two nodes, a staircase across an open map (one test back to the start) and a map whose
+    walls block most pairs (the thin rays rule them out)."""
+    turns_seen = 0
+    for grid, pts, r in _staircases(120, 5):
+        fast = pruning.prune_path(grid, pts, r, "turning_reconnect")
+        assert np.array_equal(fast, pruning.prune_path_python(grid, pts, r, "turning_reconnect")), (len(pts), r)
+        turns_seen = max(turns_seen, len(pruning.turning_points(pts)))
+    assert turns_seen > 40
+    grid = GridMap(np.zeros((10, 10), bool))
+    for pts in (np.array([[2.0, 3.0]]), np.array([[2.0, 3.0], [5.0, 3.0]]), np.zeros((0, 2))):
+        assert np.array_equal(pruning.prune_path(grid, pts, 0.35, "turning_reconnect"), pts)
+        assert np.array_equal(pruning.compiled_keep(grid, pts, 0.35, "turning_reconnect"), np.arange(len(pts)))
+    from soadwa_cli.global_planning import pruning_kernel as pk  # the kernel itself on one and two points
+    for t in (np.array([[2.0, 3.0]]), np.array([[2.0, 3.0], [5.0, 3.0]])):
+        assert pk.prune_turning_reconnect(*_raw(grid), t, 0.35, 256).tolist() == list(range(len(t)))
+    open_map = GridMap(np.zeros((200, 200), bool))
+    cells = [(5, 5)]
+    while cells[-1][0] < 190:
+        x, y = cells[-1]
+        cells.append((x + 1, y) if len(cells) % 2 else (x, y + 1))
+    pts = open_map.cells_to_world(np.array(cells))
+    assert np.array_equal(pruning.prune_path(open_map, pts, 0.35, "turning_reconnect"), pts[[0, -1]])
+    occ = np.zeros((60, 60), bool)
+    occ[5:55:6, :] = True  # walls with gaps at alternate ends: a zigzag whose corners see only nearby ones
+    occ[5:55:12, :4] = False
+    occ[11:55:12, 56:] = False
+    walls = GridMap(occ, resolution=0.5)
+    found = astar(walls, (1, 1), (58, 58), 8, blocked=walls.inflated(0.3), prefer_straight=False)
+    assert found.found
+    pts = walls.cells_to_world(np.array(found.cells))
+    keys = pruning.prune_path(walls, pts, 0.35, "turning_reconnect")
+    assert np.array_equal(keys, pruning.prune_path_python(walls, pts, 0.35, "turning_reconnect"))
+    assert len(keys) > 10
+    # radius 0: a segment through the corner of an occupied square is seen by the reference (no
+    # sample falls in the square); a thin ray from (3, 0) would enter the square at that corner
+    occ = np.zeros((5, 5), bool)
+    occ[1, 1] = True
+    corner = GridMap(occ)
+    for t in (np.array([[0.0, 3.0], [0.0, 0.0], [3.0, 0.0]]), np.array([[3.0, 0.0], [3.0, 3.0], [0.0, 3.0]])):
+        assert pruning.backward_reconnect(corner, t, 0.0) == [0, 2]
+        assert pk.prune_turning_reconnect(*_raw(corner), t, 0.0, 256).tolist() == [0, 2]
 
 
 def test_compiled_pruning_beyond_the_thin_rays_reach():
@@ -98,11 +175,12 @@ def test_compiled_pruning_beyond_the_thin_rays_reach():
     occ = np.zeros((8, 90), bool)
     occ[3, 40:44] = True
     grid = GridMap(occ, resolution=1.0)
-    res = astar(grid, (0, 0), (89, 7), 4, blocked=grid.inflated(0.3), prefer_straight=True)
-    pts = grid.cells_to_world(np.array(res.cells))
-    for method in ("two_pass", "shortest"):
-        assert np.array_equal(_compiled_keys(grid, pts, 0.35, method),
-                              pruning.prune_path_python(grid, pts, 0.35, method))
+    for prefer in (True, False):
+        res = astar(grid, (0, 0), (89, 7), 4, blocked=grid.inflated(0.3), prefer_straight=prefer)
+        pts = grid.cells_to_world(np.array(res.cells))
+        for method in ("two_pass", "shortest", "turning_reconnect"):
+            assert np.array_equal(pruning.prune_path(grid, pts, 0.35, method),
+                                  pruning.prune_path_python(grid, pts, 0.35, method)), method
 
 
 def test_compiled_pruning_along_a_wall_equals_the_reference():
@@ -122,6 +200,8 @@ def test_compiled_pruning_along_a_wall_equals_the_reference():
         for method in ("two_pass", "shortest"):
             assert np.array_equal(_compiled_keys(grid, pts, 0.35, method),
                                   pruning.prune_path_python(grid, pts, 0.35, method)), (goal, method)
+        assert np.array_equal(pruning.prune_path(grid, pts, 0.35, "turning_reconnect"),
+                              pruning.prune_path_python(grid, pts, 0.35, "turning_reconnect")), goal
 
 
 def test_compiled_bspline_equals_the_reference():
@@ -150,17 +230,19 @@ def test_compiled_bspline_equals_the_reference():
 def test_planning_dispatch(monkeypatch):
     """The kernels at every map size; the references under SOADWA_REFERENCE=1 (or without numba)."""
     calls = []
-    monkeypatch.setattr(pruning, "compiled_keep", lambda *a: calls.append("prune") or np.array([0, 1]))
+    monkeypatch.setattr(pruning, "compiled_keep", lambda *a: calls.append("prune") or np.array([0, 3]))
     monkeypatch.setattr(bspline, "smooth_path_compiled", lambda *a: calls.append("smooth"))
     pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
     small = GridMap(np.zeros((30, 30), bool))
     pruning.prune_path(small, pts, 0.3)
     bspline.smooth_path(small, pts, 0.3)
-    assert calls == ["prune", "smooth"]
+    pruning.prune_path(small, pts, 0.3, "turning_reconnect")
+    assert calls == ["prune", "smooth", "prune"]
     monkeypatch.setenv(accel.REFERENCE_ENV, "1")
     pruning.prune_path(small, pts, 0.3)
     bspline.smooth_path(small, pts, 0.3)
-    assert calls == ["prune", "smooth"]  # forced reference: silently the references
+    pruning.prune_path(small, pts, 0.3, "turning_reconnect")
+    assert calls == ["prune", "smooth", "prune"]  # forced reference: silently the references
 
 
 def test_large_map_kernels_equal_the_references():
@@ -168,7 +250,7 @@ def test_large_map_kernels_equal_the_references():
     grid = random_map(320, 320, 320 * 320 // 5, (0, 0), (319, 319), np.random.default_rng(8), clearance=0.3)
     res = astar(grid, (0, 0), (319, 319), 4, blocked=grid.inflated(0.3), prefer_straight=True)
     pts = grid.cells_to_world(np.array(res.cells))
-    for method in ("two_pass", "shortest"):
+    for method in ("turning_reconnect", "two_pass", "shortest"):
         keys = pruning.prune_path(grid, pts, 0.35, method)
         assert np.array_equal(keys, pruning.prune_path_python(grid, pts, 0.35, method))
         fast, slow = bspline.smooth_path(grid, keys, 0.3), bspline.smooth_path_python(grid, keys, 0.3)

@@ -39,7 +39,10 @@ where the path must turn; then walk back from the goal and reconnect turning poi
   node in the middle of a straight run, so it keeps more of the grid path's shape (and length)
   than ``two_pass``. It is the ``article`` profile's pruning: its astar_pruned lengths are the
   closer to the article's Table 3 (scenario1 57.1 m against 55.7 m; two_pass 52.5 m). Its
-  candidates are tested lazily (:func:`backward_reconnect`), without the visibility graph.
+  candidates are tested lazily (:func:`backward_reconnect`), without the visibility graph; the
+  kernel ``pruning_kernel.prune_turning_reconnect`` scans them in the same order with the same
+  sampled exact test, after thin rays from the current point have ruled out pairs that cannot be
+  seen (the same key points, tested).
 
 Both only ever replace a sub-path by a straight segment between two of its points, so by the
 triangle inequality pruning never lengthens the path.
@@ -84,7 +87,7 @@ from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearanc
 from soadwa_cli.grids.grid import GridMap
 
 PRUNING_METHODS = ("shortest", "two_pass", "turning_reconnect")
-COMPILED_PRUNING = ("shortest", "two_pass")  # methods with numba kernels (pruning_kernel.py)
+COMPILED_PRUNING = ("shortest", "two_pass", "turning_reconnect")  # methods with numba kernels (pruning_kernel.py)
 BINS = 64  # direction sectors per node (one bit each of a uint64)
 WINDOW0 = 16  # half-width, in cells, of the window of single cells around a node
 COARSE_M = 0.4  # on grids finer than half this, wholly occupied blocks of about this side also cast shadows
@@ -95,7 +98,7 @@ RAY_STEP = 1.0  # cells between the samples of a marched ray (a skipped corner o
 _DISC_SHRINK = 1e-7  # cells
 _DEPTH_GROW = 1e-6  # cells
 _VISIBLE_SLACK_M = 1e-9
-RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (pruning_kernel.prune_two_pass)
+RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (pruning_kernel.prune_two_pass, ...)
 
 
 def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
@@ -106,9 +109,8 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     subsequence of the path nodes whose consecutive nodes see each other. It removes every node
     the two passes remove, and no further reconnection can shorten it.
 
-    For ``shortest`` and ``two_pass`` the kernels of :func:`compiled_keep` answer (unless
-    ``SOADWA_REFERENCE=1``) (the same key points, tested); otherwise, and always for
-    ``turning_reconnect`` (which only tests pairs of turning points), :func:`prune_path_python`.
+    The kernels of :func:`compiled_keep` answer (unless ``SOADWA_REFERENCE=1``) (the same key
+    points, tested); otherwise :func:`prune_path_python`.
     """
     if method not in PRUNING_METHODS:
         raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
@@ -116,7 +118,10 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         if len(pts) <= 2:
             return pts.copy()
-        return pts[merge_runs(compiled_keep(grid, pts, radius, method), straight_runs(pts)[0])]
+        keep = compiled_keep(grid, pts, radius, method)
+        if method == "turning_reconnect":  # key points are turning points: nothing to merge
+            return pts[keep]
+        return pts[merge_runs(keep, straight_runs(pts)[0])]
     return prune_path_python(grid, points, radius, method)
 
 
@@ -140,8 +145,9 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
 
 def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str) -> np.ndarray:
     """Indices of the key points, from the numba kernels (:func:`soadwa_cli.global_planning.pruning_kernel.prune_two_pass`,
-    ``prune_shortest``): the same key points as the reference below, by lazy exact tests (raises
-    ImportError without numba)."""
+    ``prune_shortest``, ``prune_turning_reconnect``): the same key points as the reference below,
+    by lazy exact tests (raises ImportError without numba). For ``two_pass`` and ``shortest``
+    before :func:`merge_runs`; ``turning_reconnect`` needs none."""
     if method not in COMPILED_PRUNING:
         raise ValueError(f"no pruning kernel for {method!r}; kernels: {COMPILED_PRUNING}")
     pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
@@ -149,11 +155,15 @@ def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str)
         return np.arange(len(pts))
     from soadwa_cli.global_planning import pruning_kernel as k
 
+    raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
+           float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
+    if method == "turning_reconnect":
+        turns = turning_points(pts)
+        return turns[k.prune_turning_reconnect(*raw, np.ascontiguousarray(pts[turns]), float(radius), RAY_DIRECTIONS)]
+
     run_start, run_end = straight_runs(pts)
     fn = k.prune_two_pass if method == "two_pass" else k.prune_shortest
-    return fn(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
-              float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float), pts, float(radius),
-              RAY_DIRECTIONS, run_start, run_end)
+    return fn(*raw, pts, float(radius), RAY_DIRECTIONS, run_start, run_end)
 
 
 def shortest_subsequence(vis: "VisibilityGraph", pts: np.ndarray) -> list[int]:

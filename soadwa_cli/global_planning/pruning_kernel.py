@@ -1,5 +1,5 @@
-"""numba kernels of path pruning's line of sight (the references: the two-pass and shortest pruning of
-:mod:`soadwa_cli.global_planning.pruning`), which keep the same key points.
+"""numba kernels of path pruning's line of sight (the references: the two-pass, shortest and
+turning-reconnect pruning of :mod:`soadwa_cli.global_planning.pruning`), which keep the same key points.
 """
 
 from __future__ import annotations
@@ -343,3 +343,79 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
         out[s] = cur
         cur = parent[cur]
     return out
+
+
+@njit(cache=True)
+def _sees_sampled(occ, width, height, res, ox, oy, bounds, px, py, qx, qy, r):
+    """:func:`soadwa_cli.global_planning.pruning._sees` for one pair, with its floats: a sample
+    of p-q (one per cell length, at t = (k + 1/2) / count from p) inside an occupied cell or off
+    the map proves it blocked; otherwise ``segment_clearance >= r`` decides."""
+    dx = qx - px
+    dy = qy - py
+    count = max(int(math.ceil(math.hypot(dx, dy) / res)), 1)
+    for k in range(count):
+        t = (k + 0.5) / count
+        cx = int(math.floor((px + t * dx - ox) / res + 0.5))
+        cy = int(math.floor((py + t * dy - oy) / res + 0.5))
+        if cx < 0 or cx >= width or cy < 0 or cy >= height or occ[cy * width + cx]:
+            return False
+    return segment_clearance(occ, width, height, res, ox, oy, bounds, px, py, qx, qy, r, r) >= r
+
+
+@njit(cache=True)
+def prune_turning_reconnect(occ, width, height, res, ox, oy, bounds, turns, r, n_dir):
+    """Pass 2 of ``turning_reconnect`` (:func:`soadwa_cli.global_planning.pruning.backward_reconnect`)
+    over the turning points `turns` (T, 2): from the goal back, connect each one to the earliest
+    one it sees (the previous one always counts); the indices into `turns` of the kept ones.
+
+    The candidates i = 0, 1, ... of the current point j are scanned in the reference's order, and
+    the first one seen is kept, so the answer is the reference's. Before a pair gets the sampled
+    exact test of the reference (:func:`_sees_sampled`), j's thin rays (the reach of its longest
+    ray, the ray nearest the pair's direction, the centre-line march beyond T_max: see the top of
+    this module) may prove it blocked; they never rule out a pair whose clearance is >= r, and a
+    pair the reference sees has clearance >= r."""
+    n = turns.shape[0]
+    out = np.empty(n, np.int64)
+    m = 0
+    out[m] = n - 1
+    m += 1
+    if n <= 1:
+        return out[:1] if n == 1 else out[:0]
+    rays = r > 0  # with r = 0 a pair grazing a square is seen, which the thin rays do not allow for
+    cos_k, sin_k, t_max, w = _los_setup(turns, max(r, 1e-300), n_dir)
+    table = np.zeros((1, n_dir))
+    lmax = np.zeros(1)
+    done = np.zeros(1, np.bool_)
+    here = np.empty((1, 2))
+    j = n - 1
+    while j > 0:
+        here[0, 0] = turns[j, 0]
+        here[0, 1] = turns[j, 1]
+        reach = np.inf
+        if rays:
+            done[0] = False
+            _ensure_table(0, table, done, lmax, occ, width, height, res, ox, oy, here, cos_k, sin_k, t_max)
+            reach = _reach(lmax, 0, t_max, res)
+        i = j - 1
+        for s in range(j - 1):
+            if rays:
+                dx = turns[s, 0] - turns[j, 0]
+                dy = turns[s, 1] - turns[j, 1]
+                dist = math.hypot(dx, dy)
+                if min(dist, t_max) * (1 - _SLACK) > reach:
+                    continue
+                if not _ray_allows(table, 0, dx, dy, dist, t_max, w, n_dir, res):
+                    continue
+                if not _far_ray_allows(occ, width, height, res, ox, oy, here, 0, dx, dy, dist, t_max):
+                    continue
+            if _sees_sampled(occ, width, height, res, ox, oy, bounds, turns[j, 0], turns[j, 1],
+                             turns[s, 0], turns[s, 1], r):
+                i = s
+                break
+        out[m] = i
+        m += 1
+        j = i
+    keep = np.empty(m, np.int64)
+    for s in range(m):
+        keep[s] = out[m - 1 - s]
+    return keep
