@@ -4,10 +4,13 @@ name: table3_ablation_astar
 description: "Table 3: A* ablation on scenario 1 and scenario 2 (static known)"
 trials: 30
 base_seed: 2025
-# The article's procedure (profile: article); rows named *_plus are soadwa's improved method
-# (profile soadwa), shown beside the article's rows, never in their place.
+# The article's procedure (profile: article, whose pruning is turning_reconnect, the reading of
+# SPEC 3.2 that the criterion fixed in advance chose); the *_two_pass rows are the other reading
+# (two_pass), and rows named *_plus are soadwa's improved method (profile soadwa), each shown beside
+# the article's rows, never in their place.
 profile: article
-algorithms: [astar, astar_pruned, improved_astar, astar_pruned_plus, improved_astar_plus]
+algorithms: [astar, astar_pruned, improved_astar, astar_pruned_two_pass, improved_astar_two_pass,
+             astar_pruned_plus, improved_astar_plus]
 robot:
   radius_m: 0.3
 global_planner:

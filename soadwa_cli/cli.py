@@ -292,7 +292,7 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
                                                                  "else 0.3)."),
          resolution: Optional[float] = typer.Option(None, help=RESOLUTION_HELP),
          config: Optional[str] = typer.Option(None, "--config", help=CONFIG_SETTINGS_HELP),
-         pruning: Optional[str] = typer.Option(None, help="two_pass (the article's), turning_reconnect (the other reading of its two passes) or shortest."),
+         pruning: Optional[str] = typer.Option(None, help="turning_reconnect (the article profile's reading of its two passes), two_pass (the other reading) or shortest."),
          smoothing: Optional[str] = typer.Option(None, help="bspline (the article's) or curvature."),
          profile: Optional[str] = typer.Option(None, help="Method profile: article (default) or soadwa; it fills "
                                                           "in what the config leaves out."),

@@ -47,7 +47,7 @@ def test_out_of_range_values_are_refused_with_their_key(tmp_path, extra, key):
 def test_the_article_profile_is_the_default(tmp_path):
     cfg = load_config(write(tmp_path, ""))
     assert cfg.profile == "article"
-    assert (cfg.global_planner.pruning, cfg.global_planner.smoothing) == ("two_pass", "bspline")
+    assert (cfg.global_planner.pruning, cfg.global_planner.smoothing) == ("turning_reconnect", "bspline")
     assert cfg.dwa.min_turning_radius_m is None
 
 
@@ -67,7 +67,19 @@ def test_plus_algorithms_run_soadwa_settings_inside_an_article_config(tmp_path):
     assert (gp.pruning, gp.smoothing, dwa.min_turning_radius_m) == ("shortest", "curvature", 0.5)
     assert dwa.weights.heading == 1.5  # the config's own keys still apply
     gp, dwa = algorithm_settings(cfg, get_algorithm("soa_dwa"))
-    assert (gp.pruning, gp.smoothing, dwa.min_turning_radius_m) == ("two_pass", "bspline", None)
+    assert (gp.pruning, gp.smoothing, dwa.min_turning_radius_m) == ("turning_reconnect", "bspline", None)
+
+
+def test_table3_runs_both_readings_of_the_two_passes():
+    """The article profile prunes by turning_reconnect; the *_two_pass rows of Table 3 by the other
+    reading, whatever the profile; both sit in the bundled Table 3 config."""
+    cfg = load_config("table3_ablation_astar")
+    assert {"astar_pruned", "improved_astar", "astar_pruned_two_pass", "improved_astar_two_pass"} <= set(cfg.algorithms)
+    for name, pruning in (("astar_pruned", "turning_reconnect"), ("improved_astar", "turning_reconnect"),
+                          ("astar_pruned_two_pass", "two_pass"), ("improved_astar_two_pass", "two_pass")):
+        gp, _ = algorithm_settings(cfg, get_algorithm(name))
+        assert (gp.pruning, gp.smoothing) == (pruning, "bspline"), name
+        assert get_algorithm(name).global_method == get_algorithm(name.replace("_two_pass", "")).global_method
 
 
 def test_every_builtin_algorithm_is_valid_data():

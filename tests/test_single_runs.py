@@ -108,7 +108,8 @@ def test_plan_takes_a_configs_settings_and_the_named_options_win(tmp_path):
     s = api.plan_once("scenario1", (0, 0), (29, 29), profile="soadwa")["settings"]
     assert (s["pruning"], s["smoothing"]) == ("shortest", "curvature")
     s = api.plan_once("scenario1", (0, 0), (29, 29))["settings"]
-    assert (s["pruning"], s["smoothing"], s["profile"], s["robot_radius_m"]) == ("two_pass", "bspline", "article", 0.3)
+    assert (s["pruning"], s["smoothing"], s["profile"], s["robot_radius_m"]) == \
+        ("turning_reconnect", "bspline", "article", 0.3)
     # the pruning and smoothing options change the plan
     a = api.plan_once("scenario2", (0, 0), (29, 29), pruning="two_pass")
     b = api.plan_once("scenario2", (0, 0), (29, 29), pruning="shortest", smoothing="curvature")

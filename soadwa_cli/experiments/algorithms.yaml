@@ -16,11 +16,21 @@ astar:
   description: "traditional A*: grid path, cell centres"
   global_method: astar
 astar_pruned:
-  description: "A* + redundant-node removal (key points)"
+  description: "A* + redundant-node removal (key points; the profile's pruning)"
   global_method: astar_pruned
 improved_astar:
   description: "A* + pruning + cubic B-spline smoothing"
   global_method: improved_astar
+# The first reading of SPEC 3.2's two passes (two_pass: forward line of sight from every node, then
+# the backward pass), beside the article profile's, turning_reconnect (experiments/profiles.py).
+astar_pruned_two_pass:
+  description: "A* + redundant-node removal, SPEC 3.2's first reading (two_pass: line of sight from every node)"
+  global_method: astar_pruned
+  global_planner: {pruning: two_pass}
+improved_astar_two_pass:
+  description: "A* + two_pass pruning (SPEC 3.2's first reading) + cubic B-spline smoothing"
+  global_method: improved_astar
+  global_planner: {pruning: two_pass}
 dwa:
   description: "traditional DWA: heads for the final goal; heading + velocity + clearance"
   guidance: goal

@@ -60,7 +60,7 @@ class GlobalPlannerConfig:
 
     connectivity: Literal[4, 8] = 4
     tie_break: Literal["straight", "first"] = "straight"  # among equal-cost A* paths: fewer turns, or first found
-    pruning: Literal["shortest", "two_pass", "turning_reconnect"] = "two_pass"  # see global_planning/pruning.py
+    pruning: Literal["shortest", "two_pass", "turning_reconnect"] = "turning_reconnect"  # see global_planning/pruning.py
     smoothing: Literal["bspline", "curvature"] = "bspline"  # see global_planning/improved_astar.py
     safety_margin_m: float = field(default=0.05, metadata={"min": 0.0})
     spline_step: float = field(default=0.01, metadata={"min": 1e-4, "max": 0.5})

@@ -1,13 +1,16 @@
 """Method profiles: named sets of defaults for existing config keys (SPEC 4.5).
 
-* ``article`` runs SPEC 3 and 4 as the article writes them: ``two_pass`` pruning, the plain
-  clamped cubic B-spline, Va as in SPEC 4.2 and no curvature limit. It is the default.
-  ``turning_reconnect``, the other reading of SPEC 3.2 (corners, then reconnection back from the
-  goal), won the criterion fixed for the choice (its astar_pruned lengths are closer to the
-  article's Table 3: 0.390 against 0.424, the sum of absolute relative differences of length and
-  turning points on scenario1 and scenario2), but it has no compiled kernel yet: it becomes the
-  profile's pruning once it has one, so that no reproduction times a numpy pruning beside compiled
-  planners, nor runs for seconds on a large map (3.2 s at 1000 x 1000 against 10 ms).
+* ``article`` runs SPEC 3 and 4 as the article writes them: ``turning_reconnect`` pruning (SPEC
+  3.2 read as: keep the start, the goal and the corners of the A* path, then walk back from the
+  goal reconnecting corners that see each other), the plain clamped cubic B-spline, Va as in SPEC
+  4.2 and no curvature limit. It is the default. SPEC 3.2 admits two readings of its two passes;
+  the criterion fixed in advance chose between them: the smaller sum, over scenario1
+  and scenario2, of the absolute relative differences between astar_pruned's path length and
+  turning points and the article's Table 3. ``turning_reconnect`` scored 0.390, ``two_pass``
+  (forward line of sight from every node, then the backward pass, which changes nothing) 0.424.
+  ``two_pass`` stays selectable (``global_planner.pruning``, the ``*_two_pass`` algorithms of
+  Table 3). Both run compiled (``pruning_kernel``); turning_reconnect's kernel takes 0.3-1.3x the
+  time of two_pass's (2-15 ms at 1000 x 1000, tools/bench_turning_reconnect.py).
 * ``soadwa`` is the project's improved method: shortest-subsequence pruning, the curvature-aware
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
   max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold).
@@ -22,7 +25,7 @@ from types import MappingProxyType
 
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "two_pass", "smoothing": "bspline"}),
+        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline"}),
         "dwa": MappingProxyType({"min_turning_radius_m": None}),
     }),
     "soadwa": MappingProxyType({
