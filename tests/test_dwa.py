@@ -186,6 +186,55 @@ def test_pedestrian_far_away_does_not_brake():
     assert not d.braking and d.v > 0
 
 
+def braking_tie(posts):
+    """A staged brake, mirror-symmetric about the robot's heading: 0.1 m cells, the robot at
+    (2, 2) heading +x at 1 m/s with omega 0 (so the window's yaw rates are symmetric about 0), and
+    one-cell posts at (dx, +-dy) cells from it for each (dx, dy) of `posts`. Every rollout touches
+    something; mirrored yaw rates touch at the same step with the same clearance. Returns
+    (state, obstacles, goal, segment start)."""
+    occ = np.zeros((41, 41), bool)
+    for dx, dy in posts:
+        occ[20 + dy, 20 + dx] = occ[20 - dy, 20 + dx] = True
+    grid = GridMap(occ, resolution=0.1)
+    obstacles = Obstacles(DistanceField(grid, occ, 4), *NO_PEDS)
+    return RobotState(2.0, 2.0, 0.0, 1.0, 0.0), obstacles, np.array([3.9, 2.0]), np.array([1.0, 2.0])
+
+
+# the staged brakes: posts, and the yaw rate the rule picks (found by a seeded search of such
+# layouts, kept where several yaw rates share the latest contact)
+BRAKING_TIES = [(((7, 6), (11, 2)), -0.04), (((14, 0), (10, 4)), -0.12), (((16, 0), (10, 6)), -0.28)]
+
+
+@pytest.mark.parametrize("posts, expected", BRAKING_TIES)
+def test_braking_among_equal_times_to_contact_takes_the_clearest_then_the_lowest_yaw_rate(posts, expected):
+    """The braking rule among equal times to contact (DWAPlanner._brake): the latest first contact;
+    among those, the largest clearance of the rollout (capped; here the least deep penetration,
+    neither the smallest |omega| nor the first sample); between mirrored yaw rates that tie
+    exactly in both, the first in the window's order, i.e. the lower yaw rate -|omega| (numpy's
+    argmax)."""
+    state, obstacles, goal, seg = braking_tie(posts)
+    planner = DWAPlanner(ROBOT, CFG, ALL_TERMS, compiled=False)
+    cands, admissible = planner.candidates(state, obstacles, goal, seg)
+    assert not admissible.any()
+    ttc = planner._first_contact(cands, obstacles, 0)
+    clearance = cands.clearance[0]
+    w = cands.omega
+    assert np.allclose(w, -w[::-1], rtol=0, atol=1e-12)  # the window's samples, to rounding
+    assert np.array_equal(ttc, ttc[::-1]) and np.array_equal(clearance, clearance[::-1])  # exact ties
+    latest = np.nonzero(ttc == ttc.max())[0]
+    assert len(latest) >= 4 and len(set(clearance[latest])) > 1  # a tie in time that clearance breaks
+    d = planner.plan_reference(state, obstacles, goal, seg)
+    assert d.braking and d.admissible == 0 and d.v == pytest.approx(0.9)
+    assert d.omega == pytest.approx(expected) and d.omega < 0
+    j = int(np.nonzero(w == d.omega)[0][0])
+    assert ttc[j] == ttc.max() and clearance[j] == clearance[latest].max()
+    assert d.omega != w[latest[np.argmin(np.abs(w[latest]))]]  # not the smallest |omega| of the latest
+    mirror = len(w) - 1 - j
+    assert ttc[mirror] == ttc[j] and clearance[mirror] == clearance[j] and w[mirror] > 0  # its mirror ties exactly
+    if posts == BRAKING_TIES[0][0]:
+        assert j != latest[0]  # clearance, not the order, picks among the latest contacts
+
+
 # ----------------------------------------------------------------------------- the choice is safe
 
 def chosen_rollout(state: RobotState, v: float, omega: float, cfg: DWAConfig = CFG):

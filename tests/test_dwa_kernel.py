@@ -209,6 +209,22 @@ def test_a_pedestrian_walking_at_the_robot_gives_the_reference_brake(config):
     assert braked > 0
 
 
+@pytest.mark.parametrize("posts, expected", [(((7, 6), (11, 2)), -0.04), (((14, 0), (10, 4)), -0.12),
+                                             (((16, 0), (10, 6)), -0.28)])
+def test_braking_among_equal_times_to_contact_is_the_reference_rule(posts, expected):
+    """The kernel's brake among equal times to contact: the staged mirror-symmetric brakes of
+    test_dwa.py (test_braking_among_equal_times_to_contact_takes_the_clearest_then_the_lowest_yaw_rate):
+    the same decision as the reference, i.e. the latest contact, then the largest clearance, then,
+    between mirrored yaw rates that tie exactly, the lower one."""
+    from test_dwa import braking_tie
+
+    state, obstacles, goal, seg = braking_tie(posts)
+    planner = compiled_planner(DWAConfig())
+    ref, got = both(planner, state, obstacles, goal, seg)
+    assert got is not None and got == ref
+    assert got.braking and got.admissible == 0 and got.omega == pytest.approx(expected)
+
+
 # ----------------------------------------------------------------------------- whole trials
 
 TRIAL_FIELDS = ("success", "outcome", "steps", "travel_time_s", "min_clearance_m", "dwa_candidates_scored",
