@@ -149,6 +149,45 @@ def test_file_plugin_relative_to_the_config(tmp_path):
     assert fingerprint(cfg, 0) != before
 
 
+def test_a_plugins_yaw_rate_is_clipped_by_the_yaw_acceleration_window(tmp_path):
+    """A plugin asking for a yaw rate inside the speed limits (|omega| <= max_yaw_rate) but beyond
+    omega_now +- max_yaw_accel dt gets the window's edge (Vd), not its request nor the speed
+    limit; in an episode its heading ramps up by max_yaw_accel dt^2 a step until the request."""
+    from soadwa_cli.experiments.plugins import PluginLocalPlanner
+    from soadwa_cli.local_planning.dwa import DWAConfig, Obstacles
+    from soadwa_cli.robot import RobotState
+
+    (tmp_path / "turner.py").write_text(textwrap.dedent("""\
+        class Turner:
+            def __init__(self, v=0.5, omega=1.5):
+                self.cmd = (v, omega)
+
+            def plan(self, obs):
+                return self.cmd
+        """))
+    robot, dwa = RobotConfig(), DWAConfig()  # max_yaw_rate 2, max_yaw_accel 4, dt 0.1: +-0.4 a step
+    grid = GridMap(np.zeros((10, 10), bool))
+    obstacles = Obstacles(DistanceField(grid, grid.occupancy), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    for omega_now, asked, edge in ((0.0, 1.5, 0.4), (0.3, -1.9, -0.1), (-1.0, 1.2, -0.6), (1.8, 1.9, 1.9)):
+        ref = PluginRef.make(f"{tmp_path / 'turner.py'}:Turner", {"omega": asked}, "local")
+        planner = PluginLocalPlanner(ref, robot, dwa, grid, np.array([9.0, 9.0]), None, "test")
+        assert abs(asked) <= robot.max_yaw_rate  # the speed limits alone would let it through
+        d = planner.plan(RobotState(5.0, 5.0, 0.0, 0.5, omega_now), obstacles, np.array([9.0, 9.0]),
+                         np.array([5.0, 5.0]))
+        assert d.omega == pytest.approx(edge, abs=1e-12)
+        assert abs(d.omega - omega_now) <= robot.max_yaw_accel * dwa.dt + 1e-12
+        assert d.v == pytest.approx(0.5)
+    # in an episode, from rest: heading steps of 0.04, 0.08, 0.12 rad, then the request's 0.15
+    path = config_with(tmp_path, """\
+        - {name: turner, base: dwa, local_planner_plugin: "turner.py:Turner"}
+        """)
+    cfg = load_config(path)
+    traj = np.array(api.simulate_once(cfg, "turner", scenario="s1_known")["trajectory"])
+    turn = np.diff(traj[:6, 2])
+    step = robot.max_yaw_accel * cfg.dwa.dt * cfg.dwa.dt
+    assert np.allclose(turn, [step, 2 * step, 3 * step, 1.5 * cfg.dwa.dt, 1.5 * cfg.dwa.dt], atol=2e-4), turn
+
+
 def test_path_through_an_obstacle_is_a_failed_plan(tmp_path):
     path = config_with(tmp_path, """\
         - {name: walls, global_planner_plugin: "soadwa_example_plugins.broken:ThroughWalls"}
