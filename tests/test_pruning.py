@@ -143,8 +143,9 @@ def _random_paths(count: int, seed: int):
 def test_turning_reconnect_equals_the_brute_force_and_keeps_the_radius():
     """On random A* paths: the key points of the written-out method; every new segment (one that
     is not the path's own straight run between consecutive corners) keeps the radius, for both
-    readings; neither is longer than the path; two_pass's pass 2 changes nothing."""
-    from soadwa_cli.global_planning.pruning import VisibilityGraph, backward_pass, forward_pass
+    readings; neither is longer than the path; two_pass's pass 2 changes nothing. prune_path runs
+    the kernels (unless SOADWA_REFERENCE=1); turning_reconnect's numpy reference is checked too."""
+    from soadwa_cli.global_planning.pruning import VisibilityGraph, backward_pass, forward_pass, prune_path_python
 
     changed = most_turns = 0
     for grid, pts, r in _random_paths(60, 3):
@@ -163,6 +164,7 @@ def test_turning_reconnect_equals_the_brute_force_and_keeps_the_radius():
             if method == "turning_reconnect":
                 assert set(idx) <= set(turns.tolist())
                 assert np.array_equal(keys, _brute_turning_reconnect(grid, pts, r))
+                assert np.array_equal(prune_path_python(grid, pts, r, method), keys)  # the numpy reference too
                 changed += len(keys) < len(turns)
         vis = VisibilityGraph(grid, pts, r)
         assert backward_pass(vis, forward_pass(vis)) == forward_pass(vis)
