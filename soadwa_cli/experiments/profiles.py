@@ -9,8 +9,8 @@
   turning points and the article's Table 3. ``turning_reconnect`` scored 0.390, ``two_pass``
   (forward line of sight from every node, then the backward pass, which changes nothing) 0.424.
   ``two_pass`` stays selectable (``global_planner.pruning``, the ``*_two_pass`` algorithms of
-  Table 3). Both run compiled (``pruning_kernel``); turning_reconnect's kernel takes 0.3-1.3x the
-  time of two_pass's (2-15 ms at 1000 x 1000, tools/bench_turning_reconnect.py).
+  Table 3). Both run compiled (``pruning_kernel``); turning_reconnect's kernel takes 0.3-1.4x the
+  time of two_pass's (1-17 ms at 1000 x 1000, tools/bench_turning_reconnect.py).
 * ``soadwa`` is the project's improved method: shortest-subsequence pruning, the curvature-aware
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
   max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold).
