@@ -91,6 +91,35 @@ def _counted(text, rate) -> str:
     return text if isinstance(text, str) and text else _rate(rate)
 
 
+#: Table 3's rows of the other reading of SPEC 3.2's two passes (experiments/algorithms.yaml)
+READING_ONE = {"astar_pruned": "astar_pruned_two_pass", "improved_astar": "improved_astar_two_pass"}
+
+
+def pruning_readings(cmp_rows: pd.DataFrame, trials: pd.DataFrame | None) -> list[str]:
+    """Table 3 under both readings of SPEC 3.2's pruning beside the article: reading 2 (the article
+    profile's ``turning_reconnect``, the comparison's rows) and reading 1 (``two_pass``: the
+    forward line-of-sight pass, whose backward pass changes nothing), computed from the trials of
+    the ``*_two_pass`` rows. Empty when the run has no such rows."""
+    if trials is None or not set(READING_ONE.values()) & set(trials["algorithm"]):
+        return []
+    ok = trials[trials["success"].astype(str).str.lower().isin(("true", "1"))]
+    means = ok.groupby(["scenario", "algorithm"]).mean(numeric_only=True)
+    rows = cmp_rows[(cmp_rows["method"] == "article") & cmp_rows["our_algorithm"].isin(list(READING_ONE))]
+    if rows.empty:
+        return []
+    out = ["Both readings of the pruning's two passes (SPEC 3.2) beside the article: reading 2 (pass 1 keeps "
+           "the corners, pass 2 reconnects back from the goal; `turning_reconnect`, the article profile's, chosen "
+           "by the criterion fixed in advance) and reading 1 (`two_pass`: a forward line-of-sight pass, whose "
+           "backward pass changes nothing; the `*_two_pass` rows).", "",
+           "| scenario | algorithm | metric | paper | reading 2 | reading 1 |", "|---|---|---|---|---|---|"]
+    for r in rows.sort_values(["our_scenario", "our_algorithm", "metric"], kind="stable").itertuples(index=False):
+        key = (r.our_scenario, READING_ONE[r.our_algorithm])
+        one = means.loc[key, r.our_metric] if key in means.index and r.our_metric in means.columns else np.nan
+        out.append(f"| {r.our_scenario} | {r.our_algorithm} | {r.our_metric} | {r.paper_mean:g} | "
+                   f"{_fmt(r.our_mean, 2)} | {_fmt(one, 2)} |")
+    return out + [""]
+
+
 def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: dict[str, list[Path]]) -> str:
     cmp_, claims, sets = rep.comparison, rep.claims, rep.sets
     lines = ["# SOA-DWA reproduction report", "",
@@ -101,7 +130,8 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
              *([f"Every config was changed by --set {', '.join(f'`{x}`' for x in sets)}."] if sets else []),
              "",
              "## Two methods", "",
-             "Every table runs the article's own procedure (profile `article`: the two passes of pruning, the "
+             "Every table runs the article's own procedure (profile `article`: the two passes of pruning read as "
+             "corners, then reconnection back from the goal (`turning_reconnect`), the "
              "plain clamped cubic B-spline, Va with both parts, no curvature limit). The rows named `*_plus` run "
              "soadwa's improved method beside it (profile `soadwa`: shortest-subsequence pruning, the "
              "curvature-aware B-spline and, for SOA-DWA, the curvature-limited window). Each claim gets two "
@@ -143,6 +173,9 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
             lines.append(f"- **{c.claim}** ({c.statement}): ours {_fmt(c.our_change_pct, 1)} %, {paper_pct}. "
                          f"Measured: {measured or 'no data'}.{plus}")
     lines.append("")
+    trials_by = rep.trials if rep.trials is not None else {
+        name: pd.read_csv(folder / "trials.csv") for name, folder in rep.folders.items()
+        if (folder / "trials.csv").is_file()}
     for label, name in EXPERIMENTS:
         folder = rep.folders.get(name)
         if folder is None:
@@ -160,6 +193,8 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
                 lines.append(f"| {r.our_scenario} | {r.our_algorithm} | {r.our_metric} | {ours} | "
                              f"{_success(r.our_success_rate, r.our_n_trials)} | {paper_v} | {_fmt(r.diff_pct, 1)} |")
             lines.append("")
+            if table == 3:
+                lines += pruning_readings(sub, trials_by.get(name))
         elif table is None:
             why = ("Figure 15 gives percentages only; see the claims above" if label == "Figure 15"
                    else "it goes beyond the article")
@@ -172,9 +207,6 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
                 lines += [f"{title}:", ""]
                 lines += [f"![{f.stem}]({f.relative_to(rep.out_dir).as_posix()})" for f in chosen]
                 lines.append("")
-    trials_by = rep.trials if rep.trials is not None else {
-        name: pd.read_csv(folder / "trials.csv") for name, folder in rep.folders.items()
-        if (folder / "trials.csv").is_file()}
     lines += collision_section(trials_by)
     lines += why_trials_fail(trials_by)
     cfg = load_config(EXPERIMENTS[3][1], overrides=sets)
