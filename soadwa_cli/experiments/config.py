@@ -66,22 +66,133 @@ class GlobalPlannerConfig:
     spline_step: float = field(default=0.01, metadata={"min": 1e-4, "max": 0.5})
 
 
+END_CHOICES = ("turn_back", "respawn", "stop")
+
+
 @dataclass(frozen=True)
 class PedestrianConfig:
-    """A pedestrian walking between two points (metres).
+    """A pedestrian walking between two points (metres), or along ``waypoints``.
 
-    With ``sync: true`` its walk is timed so that it reaches the middle of its segment when a robot
+    With ``sync: true`` its walk is timed so that it reaches the middle of its way when a robot
     driving the improved A* path at ``guidance.sync_speed`` reaches the point of that path nearest to
     the middle (so it really crosses the robot's way); ``offset_s`` then shifts that timing.
+    At the end of its way: ``at_end`` (turn_back, respawn, stop) when given, else ``mode``
+    (patrol = turn_back, once = stop).
     """
 
-    a: tuple[float, float]
-    b: tuple[float, float]
+    a: tuple[float, float] | None = None
+    b: tuple[float, float] | None = None
     speed: float = field(default=0.8, metadata={"min": 0.0})
     radius: float = field(default=0.3, metadata={"min": 0.0})
     mode: Literal["patrol", "once"] = "patrol"
     sync: bool = True
     offset_s: float = 0.0
+    waypoints: list[tuple[float, float]] | None = None  # instead of a and b: two or more points
+    at_end: Literal["turn_back", "respawn", "stop"] | None = None
+
+    def __post_init__(self) -> None:
+        if self.waypoints is not None:
+            if self.a is not None or self.b is not None:
+                raise ValueError("give either 'a' and 'b' or 'waypoints', not both")
+            if len(self.waypoints) < 2:
+                raise ValueError("'waypoints' needs at least two points")
+        elif self.a is None or self.b is None:
+            raise ValueError("give 'a' and 'b' (or 'waypoints')")
+
+    @property
+    def points(self) -> tuple[tuple[float, float], ...]:
+        """The way it walks: its waypoints, or (a, b)."""
+        return tuple(tuple(p) for p in self.waypoints) if self.waypoints is not None else (self.a, self.b)
+
+    @property
+    def end(self) -> str:
+        """turn_back, respawn or stop."""
+        return self.at_end or {"patrol": "turn_back", "once": "stop"}[self.mode]
+
+
+@dataclass(frozen=True)
+class RandomWalkersConfig:
+    """``pedestrians.random``: `count` more walkers between random points, drawn per trial by the
+    rule of :func:`soadwa_cli.sim.scenario.random_walkers` (criteria fixed there, in advance)."""
+
+    count: int = field(default=0, metadata={"min": 0, "max": 64})
+    speed: tuple[float, float] = (0.5, 1.0)  # m/s, uniform in [low, high]
+    radius: float = field(default=0.3, metadata={"min": 0.01, "max": 10.0})
+    min_start_distance_m: float = field(default=2.0, metadata={"min": 0.0, "max": 1e4})  # from the robot's start
+    min_length_m: float = field(default=2.0, metadata={"min": 0.0, "max": 1e4})  # of the walk a -> b
+
+    def __post_init__(self) -> None:
+        low, high = self.speed
+        if not 0.0 <= low <= high <= 20.0:
+            raise ValueError(f"'speed': expected [low, high] with 0 <= low <= high <= 20, got {list(self.speed)}")
+
+
+@dataclass(frozen=True)
+class CrowdConfig:
+    """How a scenario's pedestrians move: the mapping form of ``pedestrians`` without its walkers
+    (see docs/guide.md, "Pedestrian models"). The list form means the defaults (linear)."""
+
+    model: Literal["linear", "social_force", "orca"] = "linear"
+    sees_robot: bool = True
+    at_end: Literal["turn_back", "respawn", "stop"] = "turn_back"
+    random: RandomWalkersConfig | None = None
+    params: Any = None  # SocialForceParams | OrcaParams (sim/crowds.py); None: the model's defaults
+
+
+CROWD_KEYS = ("model", "sees_robot", "at_end", "walkers", "random", "params")
+
+
+def expand_pedestrian_models(data: dict, path: Path) -> dict:
+    """Type the mapping form of each scenario's ``pedestrians`` (model, sees_robot, at_end,
+    walkers, random, params): its walkers stay in ``pedestrians`` (a list; a walker without
+    ``at_end`` or ``mode`` gets the mapping's ``at_end``), the rest becomes the scenario's typed
+    ``crowd`` (:class:`CrowdConfig`). Every key is checked here, named as the user wrote it."""
+    from soadwa_cli.sim.crowds import ORCA_MISSING, PARAMS, orca_available
+
+    items = data.get("scenarios")
+    if not isinstance(items, list):
+        return data
+    out = []
+    source = str(path)
+    for i, item in enumerate(items):
+        where = f"scenarios[{i}]"
+        if isinstance(item, dict) and "crowd" in item and not isinstance(item["crowd"], CrowdConfig):
+            raise InputError(f"unknown key '{where}.crowd' (the pedestrian model goes under 'pedestrians')",
+                             source=source)
+        if not isinstance(item, dict) or not isinstance(item.get("pedestrians"), dict):
+            out.append(item)
+            continue
+        item = dict(item)
+        ped = item["pedestrians"]
+        key = f"{where}.pedestrians"
+        unknown = [k for k in ped if k not in CROWD_KEYS]
+        if unknown:
+            raise InputError(f"unknown key '{key}.{short(str(unknown[0]))}' (allowed: {', '.join(CROWD_KEYS)})",
+                             source=source)
+        model = schema.convert(Literal["linear", "social_force", "orca"], ped.get("model", "linear"), f"{key}.model", source)
+        if model == "orca" and not orca_available():
+            raise InputError(f"key '{key}.model': {ORCA_MISSING}", source=source)
+        sees = schema.convert(bool, ped.get("sees_robot", True), f"{key}.sees_robot", source)
+        at_end = schema.convert(Literal["turn_back", "respawn", "stop"], ped.get("at_end", "turn_back"),
+                                f"{key}.at_end", source)
+        walkers = ped.get("walkers", [])
+        if not isinstance(walkers, list):
+            raise InputError(f"key '{key}.walkers': expected a list, got {short(walkers)}", source=source)
+        walkers = [dict(w, at_end=at_end) if isinstance(w, dict) and "at_end" not in w and "mode" not in w else w
+                   for w in walkers]
+        schema.convert(list[PedestrianConfig], walkers, f"{key}.walkers", source)  # checked with the user's keys
+        random = (None if ped.get("random") is None else
+                  schema.build(RandomWalkersConfig, ped["random"], f"{key}.random", source))
+        if model == "linear":
+            if ped.get("params"):
+                raise InputError(f"key '{key}.params': model linear has no parameters", source=source)
+            params = None
+        else:
+            params = schema.build(PARAMS[model], ped.get("params"), f"{key}.params", source)
+        item["pedestrians"] = walkers
+        item["crowd"] = CrowdConfig(model, sees, at_end, random, params)
+        out.append(item)
+    return {**data, "scenarios": out}
 
 
 @dataclass(frozen=True)
@@ -112,9 +223,22 @@ class ScenarioConfig:
     algorithms: list[str] | None = None  # a subset of the config's algorithms for this scenario
     start_heading_deg: float | None = None  # default: towards the goal
     unknown_obstacles: list[tuple[int, int, int, int]] = field(default_factory=list)  # x0, y0, x1, y1 (cells)
-    pedestrians: list[PedestrianConfig] = field(default_factory=list)
+    pedestrians: list[PedestrianConfig] = field(default_factory=list)  # the configured walkers
+    # the mapping form of `pedestrians` typed (CrowdConfig; see expand_pedestrian_models), None:
+    # the list form (linear). Typed Any: it is never read from YAML under this name.
+    crowd: Any = None
     perturbation: PerturbationConfig = PerturbationConfig()
     scen: ScenSpec | None = None  # start/goal pairs from a MovingAI .scen file (experiments/problem_sets.py)
+
+    @property
+    def crowd_config(self) -> CrowdConfig:
+        return self.crowd if self.crowd is not None else CrowdConfig()
+
+    @property
+    def has_pedestrians(self) -> bool:
+        """Configured walkers, or random ones."""
+        r = self.crowd_config.random
+        return bool(self.pedestrians) or (r is not None and r.count > 0)
 
 
 @dataclass(frozen=True)
@@ -236,6 +360,7 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
         data = apply_sets(data, overrides)
     data = apply_profile(data, str(path))
     data = map_frame_endpoints(data, path)
+    data = expand_pedestrian_models(data, path)
     internal = ("source", "base_dir", "sets", "algorithm_specs")
     for key in internal:
         if key in data:
@@ -480,7 +605,7 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
             if name not in cfg.algorithms:
                 raise InputError(f"{where}.algorithms[{i}]: {name!r} is not among the config's 'algorithms'",
                                  source=cfg.source)
-    if sc.map.random is not None and (sc.unknown_obstacles or sc.pedestrians):
+    if sc.map.random is not None and (sc.unknown_obstacles or sc.has_pedestrians):
         raise InputError(f"{where}: unknown obstacles and pedestrians need a fixed map file", source=cfg.source)
     if sc.map.random is not None and sc.scen is not None:
         raise InputError(f"{where}.scen: a problem set needs a fixed map file", source=cfg.source)
@@ -519,8 +644,11 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
 
 def _check_pedestrians(grid: GridMap, sc: ScenarioConfig, source: str, where: str) -> None:
     xmin, xmax, ymin, ymax = grid.bounds
+    walkers = ".walkers" if sc.crowd is not None else ""  # the mapping form names them so
     for i, ped in enumerate(sc.pedestrians):
-        for label, p in (("a", ped.a), ("b", ped.b)):
+        labels = ([("a", ped.a), ("b", ped.b)] if ped.waypoints is None else
+                  [(f"waypoints[{j}]", p) for j, p in enumerate(ped.waypoints)])
+        for label, p in labels:
             if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
-                raise InputError(f"{where}.pedestrians[{i}].{label}: point {list(p)} is outside the map",
+                raise InputError(f"{where}.pedestrians{walkers}[{i}].{label}: point {list(p)} is outside the map",
                                  source=source)

@@ -10,6 +10,9 @@ Every control period dt:
    robot against every pedestrian (exact minimum distance of the two linear motions over the
    step). Touching anything ends the episode as a collision.
 
+The pedestrians move by the world's model (:mod:`soadwa_cli.sim.crowds`: linear walks, social
+force or ORCA), advanced once a step from their states and the robot's at the step's start.
+
 "Stuck" means the geodesic distance to the goal (on the known map) has not dropped by
 ``stuck_progress_m`` within ``stuck_time_s``.
 
@@ -40,7 +43,8 @@ from soadwa_cli.local_planning.critics import CRITICS, weighted_terms
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
-from soadwa_cli.sim.world import CellIndex, CrowdTimeline, Sensor, World, WorldView
+from soadwa_cli.sim.crowds import make_crowd_model
+from soadwa_cli.sim.world import CellIndex, Sensor, World, WorldView
 
 
 class Outcome(str, Enum):
@@ -203,9 +207,9 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
 
     # Pedestrian states at the current time, computed once a step: the sensor reads them at t,
     # and the collision check of the step that ends at t reads them too.
-    timeline = CrowdTimeline(world.crowd, dt)
-    peds_now, peds_vel = timeline.at(0)
-    ped_radius = world.crowd.radius
+    model = make_crowd_model(world, dt)
+    peds_now, peds_vel = model.states_at_start()
+    ped_radius = model.radius
     crowd = len(peds_now) > 0
     ped_reach = ped_radius + radius
     track_pos, track_vel = [peds_now], [peds_vel]
@@ -251,10 +255,11 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
         hit = "static obstacle" if static_gap < 0 else None
         hit_index = -1 if hit is not None else None
         if crowd:
-            peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
+            peds_next, peds_vel = model.advance(k, *_robot_motion(state), radius)  # at t_new = k dt
             track_pos.append(peds_next)
             track_vel.append(peds_vel)
-            ped_gaps = _pedestrian_gap(p0[None], p1[None], peds_now, peds_next, ped_reach)
+            ped_gaps = _pedestrian_gap(p0[None], p1[None], model.sweep_start(peds_now, peds_next), peds_next,
+                                       ped_reach)
             peds_now = peds_next
             nearest = int(np.argmin(ped_gaps))
             gap = min(gap, float(ped_gaps[nearest]))
@@ -281,11 +286,11 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
             break
     vels.append([state.v, state.omega])
     poses, vels = np.array(poses), np.array(vels)
+    track = _track(track_pos, track_vel, len(poses), crowd)
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
-                              static_field)
+                              static_field, track, model.reactive)
     return Episode(outcome, reason, poses, vels, np.array(times), np.array(clear),
-                   local_time, braking, scored, excluded_speed, excluded_yaw, failure,
-                   *_track(track_pos, track_vel, len(poses), crowd))
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure, *track)
 
 
 def _dense_table(field: DistanceField) -> np.ndarray | None:
@@ -342,10 +347,10 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
             static_field.add_cells(cells)
     local_time += time.thread_time() - t0
 
-    timeline = CrowdTimeline(world.crowd, dt)
-    peds_now, peds_vel = timeline.at(0)
+    model = make_crowd_model(world, dt)
+    peds_now, peds_vel = model.states_at_start()
     crowd = len(peds_now) > 0
-    ped_radius = np.ascontiguousarray(world.crowd.radius, dtype=float)
+    ped_radius = np.ascontiguousarray(model.radius, dtype=float)
     ped_reach = ped_radius + radius
     ped_gaps = np.empty(len(ped_radius))
     track_pos, track_vel = [peds_now], [peds_vel]
@@ -412,17 +417,18 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
         excluded_speed += decision.va_excluded_speed
         excluded_yaw += decision.va_excluded_yaw
         if crowd:
-            peds_next, peds_vel = timeline.at(k)  # at t_new = k dt
+            peds_next, peds_vel = model.advance(k, *_robot_motion(state), radius)  # at t_new = k dt
             track_pos.append(peds_next)
             track_vel.append(peds_vel)
+            sweep_from = model.sweep_start(peds_now, peds_next)
         else:
-            peds_next = peds_now
+            peds_next = sweep_from = peds_now
         if k >= size:
             size = min(2 * size, max_steps + 1)
             poses, vels, times, clear = (np.concatenate([a, np.empty((size - len(a),) + a.shape[1:])])
                                          for a in (poses, vels, times, clear))
         status, hit = ek.advance(k, float(decision.v), float(decision.omega), par, st, truth_table, truth_occ,
-                                 t_width, t_height, bounds, peds_now, peds_next, ped_reach, ped_gaps, geodesic,
+                                 t_width, t_height, bounds, sweep_from, peds_next, ped_reach, ped_gaps, geodesic,
                                  poses, vels, times, clear)
         peds_now = peds_next
         state = RobotState(float(st[0]), float(st[1]), float(st[2]), decision.v, decision.omega)
@@ -441,11 +447,16 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     vels[k] = state.v, state.omega
     n = k + 1
     poses, vels = poses[:n].copy(), vels[:n].copy()
+    track = _track(track_pos, track_vel, n, crowd)
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
-                              static_field)
+                              static_field, track, model.reactive)
     return Episode(outcome, reason, poses, vels, times[:n].copy(), clear[:n].copy(),
-                   local_time, braking, scored, excluded_speed, excluded_yaw, failure,
-                   *_track(track_pos, track_vel, n, crowd))
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure, *track)
+
+
+def _robot_motion(state: RobotState) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The robot's position and velocity vector at a pose (what reactive pedestrians see)."""
+    return (state.x, state.y), (state.v * math.cos(state.theta), state.v * math.sin(state.theta))
 
 
 def _track(positions: list, velocities: list, n: int, crowd: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -529,7 +540,8 @@ def dominant_term(planner: DWAPlanner, inputs: StepInputs) -> str:
 
 def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outcome, hit: int | None,
                     poses: np.ndarray, vels: np.ndarray, recent: list[StepInputs], brakes: list[bool],
-                    known_field: DistanceField) -> dict:
+                    known_field: DistanceField, track: tuple[np.ndarray, np.ndarray] | None = None,
+                    reactive: bool = False) -> dict:
     """The :data:`FAILURE_COLUMNS` of a failed episode (all empty for a reached one), computed
     from the episode's arrays and its last steps alike by both loops.
 
@@ -538,8 +550,10 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
       the commanded speed of the contact step (moving: above :data:`MOVING_SPEED`), whether that
       step was braking; for a pedestrian its speed at contact, its walking direction relative
       to the robot's heading (0: same way, 180: head-on) and where it was seen from the robot
-      (bearing relative to the heading: 0 ahead, +-180 behind) and how long it had been walking
-      its current way (since it set off or last turned round at a segment end; 0: standing);
+      (bearing relative to the heading: 0 ahead, +-180 behind), all from the recorded track
+      (`track`: the episode's crowd positions and velocities per pose), and how long it had been
+      walking its current way (since it set off or last turned round at a segment end; 0:
+      standing; None, began ``reactive``, for the reactive models, whose walks have no such plan);
     * stuck / timeout: the position, the local goal and its clearance on the known map (below the
       robot radius the waypoint is blocked), over the last ``stuck_time_s`` the share of braking
       steps, the mean commanded speed and the total turn |d theta| (0 and 0: it stood still), the
@@ -589,20 +603,25 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
         row["robot_moving_at_contact"] = bool(abs(speed) > MOVING_SPEED)
         row["braking_at_contact"] = bool(last.decision.braking) if last is not None else None
         if hit is not None and hit >= 0:
-            pos, vel = CrowdTimeline(world.crowd, dt).at(steps)
-            px, py = pos[hit]
-            pvx, pvy = vel[hit]
+            if track is not None:
+                pos, vel = track[0][steps], track[1][steps]
+            else:  # a caller without the track: the linear walk's
+                pos, vel = world.crowd.states(steps * dt)
+            px, py = (float(v) for v in pos[hit])
+            pvx, pvy = (float(v) for v in vel[hit])
             pspeed = math.hypot(pvx, pvy)
             row["collision_with"] = f"pedestrian {hit}"
             row["pedestrian_speed_mps"] = round(pspeed, 4)
             row["pedestrian_heading_rel_deg"] = (round(_wrap_deg(math.atan2(pvy, pvx) - theta), 1)
                                                  if pspeed > 1e-9 else None)
             row["pedestrian_bearing_deg"] = round(_wrap_deg(math.atan2(py - y, px - x) - theta), 1)
-            walked, began = _walking_for(world.crowd, hit, steps * dt)
-            row["pedestrian_walking_for_s"], row["pedestrian_began"] = round(walked, 2), began
+            walked, began = (None, "reactive") if reactive else _walking_for(world.crowd, hit, steps * dt)
+            row["pedestrian_walking_for_s"] = None if walked is None else round(walked, 2)
+            row["pedestrian_began"] = began
             rel = row["pedestrian_heading_rel_deg"]
-            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading, "
-                       f"{row['pedestrian_walking_for_s']:.1f} s since it {began}" if rel is not None
+            since = (f", {row['pedestrian_walking_for_s']:.1f} s since it {began}" if walked is not None
+                     else " (reactive model)")
+            walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading{since}" if rel is not None
                        else "standing")
             what = f"pedestrian {hit} ({walking}, seen at bearing {row['pedestrian_bearing_deg']:+.0f} deg)"
         else:
@@ -630,8 +649,9 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
 
 def _walking_for(crowd, i: int, t: float) -> tuple[float, str]:
     """Seconds pedestrian i has walked its current way at time t, and how that began: ``set off``
-    (from standing at its start) or ``turned round`` (at an end of its segment), as in the motion
-    of ``Crowd.states_at``; (0, ``standing``) before its start or after a walk done once."""
+    (from standing at its start), ``turned round`` (at an end of its way) or ``respawned`` (put
+    back at its start), as in the motion of ``Crowd.states_at``; (0, ``standing``) before its
+    start or after a walk done once."""
     walk = t + float(crowd.offset[i])
     speed, length = float(crowd.speed[i]), float(crowd.length[i])
     if walk <= 0 or speed <= 0:
@@ -639,6 +659,8 @@ def _walking_for(crowd, i: int, t: float) -> tuple[float, str]:
     s = walk * speed
     if crowd.once[i]:
         return (walk, "set off") if s < length else (0.0, "standing")
+    if crowd.respawn[i]:
+        return (walk, "set off") if s < length else (float(np.mod(s, length)) / speed, "respawned")
     return (walk, "set off") if s < length else (float(np.mod(s, length)) / speed, "turned round")
 
 

@@ -44,7 +44,8 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.robot import RobotState
 from soadwa_cli.sim.episode import WorldFields, geodesic_to_goal
-from soadwa_cli.sim.world import Pedestrian, World
+from soadwa_cli.grids.geometry import short_segment_clearance
+from soadwa_cli.sim.world import CrowdSpec, Pedestrian, World
 
 
 class ScenarioCache:
@@ -209,18 +210,25 @@ class EpisodeSetup:
     fields: WorldFields
 
     def world_artifact(self) -> dict:
+        """The unknown cells, and each walker's way as segments (x0, y0, x1, y1, radius)."""
         ys, xs = np.nonzero(self.world.unknown)
+        segments = [[*p0, *p1, p.radius] for p in self.world.pedestrians
+                    for p0, p1 in zip(p.points[:-1], p.points[1:])]
         return {"unknown_cells": np.column_stack([xs, ys]).astype(float),
-                "pedestrian_segments": np.array([[*p.a, *p.b, p.radius] for p in self.world.pedestrians]
-                                                ).reshape(-1, 5)}
+                "pedestrian_segments": np.array(segments, dtype=float).reshape(-1, 5)}
 
 
 def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, rng: np.random.Generator,
                         plan_for) -> EpisodeSetup:
-    """The trial's world on `grid`: its draws from `rng` (start heading, then each pedestrian's
-    speed and walk offset, in this order), the unknown cells, the distance fields and the geodesic
-    distance to the goal (the last three from the cache on the scenario's fixed map)."""
+    """The trial's world on `grid`: its draws from `rng` (start heading, then each configured
+    pedestrian's speed and walk offset, in this order), the unknown cells, the distance fields and
+    the geodesic distance to the goal (the last three from the cache on the scenario's fixed map).
+
+    The random walkers (``pedestrians.random``) and the pedestrian model's own noise come from
+    generators derived from the trial's seed (:func:`crowd_seeds`), never from `rng`: a config
+    without them draws exactly what it drew before they existed."""
     pert = sc.perturbation
+    crowd = sc.crowd_config
     goal = np.array(grid.cell_to_world(sc.goal))
     start_xy = np.array(grid.cell_to_world(sc.start))
     base_heading = (np.radians(sc.start_heading_deg) if sc.start_heading_deg is not None
@@ -236,7 +244,9 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
             if reference is None:
                 reference = plan_for("improved_astar")
             offset += _sync_offset(pc, speed, reference.path, cfg.guidance.sync_speed)
-        peds.append(Pedestrian(pc.a, pc.b, speed, pc.radius, pc.mode, offset))
+        points = pc.points
+        peds.append(Pedestrian(points[0], points[-1], speed, pc.radius, pc.at_end or pc.mode, offset,
+                               route=points if pc.waypoints is not None else ()))
     key = _fixed_key(cfg, sc, grid)
     rects = tuple(tuple(r) for r in sc.unknown_obstacles)
 
@@ -244,7 +254,14 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
         return compute() if key is None else CACHE.get((*what[:1], key, *what[1:]), compute, keep)
 
     unknown = cached(("unknown", rects), lambda: unknown_mask(grid, sc, cfg.source, sc.name))
-    world = World(grid, unknown, tuple(peds))
+    walkers_seed, model_seed = crowd_seeds(rng)
+    if crowd.random is not None and crowd.random.count:
+        truth = grid.with_occupancy(grid.occupancy | unknown)
+        where = f"scenarios[{cfg.scenarios.index(sc)}]" if sc in cfg.scenarios else sc.name
+        peds += random_walkers(truth, crowd.random, start_xy, crowd.at_end, np.random.default_rng(walkers_seed),
+                               f"{where}.pedestrians.random", cfg.source)
+    spec = CrowdSpec(crowd.model, crowd.sees_robot, crowd.params, model_seed)
+    world = World(grid, unknown, tuple(peds), spec)
     geodesic = cached(("geodesic", tuple(sc.goal)), lambda: geodesic_to_goal(grid, sc.goal))
     # Fields in tiles (large maps) are not kept: their tiles are built as episodes reach them, and
     # a cached one would hold every tile any trial has touched.
@@ -254,12 +271,82 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
                         fields)
 
 
+CROWD_STREAM = 0x63726F77  # "crow": the spawn-key word of the pedestrians' own generators
+
+
+def crowd_seeds(rng: np.random.Generator) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
+    """Two seed sequences derived from the trial's (the one `rng` was made from), without drawing
+    from `rng`: one for the random walkers, one for the pedestrian model's noise. The trial's
+    SeedSequence(entropy, spawn_key) gets the extra spawn-key word :data:`CROWD_STREAM`, which no
+    child the runner spawns carries, and is then split in two."""
+    seq = getattr(rng.bit_generator, "seed_seq", None)
+    if not isinstance(seq, np.random.SeedSequence):
+        raise ValueError("the trial generator must be made from a SeedSequence (np.random.default_rng(seed))")
+    derived = np.random.SeedSequence(seq.entropy, spawn_key=tuple(seq.spawn_key) + (CROWD_STREAM,),
+                                     pool_size=seq.pool_size)
+    walkers, model = derived.spawn(2)
+    return walkers, model
+
+
+RANDOM_WALKER_DRAWS = 1000  # draws of a pair of points per walker before giving up
+CLEARANCE_PIECE_M = 2.0  # the walk is checked in pieces this long (each a bounded window of the map)
+
+
+def random_walkers(truth: GridMap, spec, start_xy: np.ndarray, at_end: str, rng: np.random.Generator,
+                   where: str, source: str) -> list[Pedestrian]:
+    """``spec.count`` walkers between random points, by criteria fixed in advance: for each walker,
+    draw two cells uniformly among the free cells of the true map (their centres are a and b) and
+    keep the pair when a is at least ``min_start_distance_m`` from the robot's start, the walk is at
+    least ``min_length_m`` long (and not zero), and the segment a-b keeps the walker's radius of
+    clearance from every true obstacle square and the map's edge (exact, see
+    grids/geometry.py); then draw its speed uniformly in ``speed``. Walk offset 0, no sync, the
+    mapping's ``at_end``. After :data:`RANDOM_WALKER_DRAWS` rejected pairs the scenario is refused."""
+    free = np.flatnonzero(~truth.occupancy.ravel())
+    if not len(free):
+        raise InputError(f"key '{where}': the map has no free cell for random walkers", source=source)
+    out = []
+    for n in range(spec.count):
+        for _ in range(RANDOM_WALKER_DRAWS):
+            ia, ib = rng.integers(len(free), size=2)
+            a = np.array(truth.cell_to_world((int(free[ia] % truth.width), int(free[ia] // truth.width))))
+            b = np.array(truth.cell_to_world((int(free[ib] % truth.width), int(free[ib] // truth.width))))
+            length = float(np.hypot(*(b - a)))
+            if np.hypot(*(a - start_xy)) < spec.min_start_distance_m or length < max(spec.min_length_m, 1e-9):
+                continue
+            if _walk_clearance(truth, a, b, spec.radius) < spec.radius:
+                continue
+            speed = float(rng.uniform(spec.speed[0], spec.speed[1]))
+            out.append(Pedestrian((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), speed, spec.radius,
+                                  at_end, 0.0))
+            break
+        else:
+            raise InputError(f"key '{where}': no walk found for random walker {n} in {RANDOM_WALKER_DRAWS} draws "
+                             f"(lower count, min_start_distance_m, min_length_m or radius)", source=source)
+    return out
+
+
+def _walk_clearance(truth: GridMap, a: np.ndarray, b: np.ndarray, radius: float) -> float:
+    """The segment a-b's clearance from the true obstacles and the map edge, up to radius + a cell."""
+    length = float(np.hypot(*(b - a)))
+    pieces = max(1, int(np.ceil(length / CLEARANCE_PIECE_M)))
+    reach = radius + truth.resolution
+    ends = a + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (b - a)
+    return min(short_segment_clearance(truth, ends[i], ends[i + 1], reach) for i in range(pieces))
+
+
 def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:
-    """Walk offset that puts the pedestrian at its segment middle when the robot passes nearby."""
-    mid = (np.asarray(pc.a) + np.asarray(pc.b)) / 2
+    """Walk offset that puts the pedestrian at the middle of its way (by length) when the robot
+    passes nearby."""
+    if pc.waypoints is None:  # a segment: its midpoint
+        mid = (np.asarray(pc.a) + np.asarray(pc.b)) / 2
+        half = np.hypot(*(np.asarray(pc.b) - np.asarray(pc.a))) / 2
+    else:
+        pts = np.asarray(pc.points, dtype=float)
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        half = arc[-1] / 2
+        mid = np.array([np.interp(half, arc, pts[:, 0]), np.interp(half, arc, pts[:, 1])])
     if len(path) < 2 or speed <= 0:
         return 0.0
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
     meet = arc[int(np.argmin(np.hypot(*(path - mid).T)))] / sync_speed
-    half = np.hypot(*(np.asarray(pc.b) - np.asarray(pc.a))) / 2
     return half / speed - meet

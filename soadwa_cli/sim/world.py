@@ -2,7 +2,9 @@
 
 * ``known``: the map the planners are given;
 * ``unknown``: obstacle cells missing from that map (the true obstacles are known | unknown);
-* pedestrians: discs walking at constant speed along a segment, back and forth or once.
+* pedestrians: discs walking at constant speed along a segment or a polyline, back and forth,
+  once, or again from the start (the linear model; :mod:`soadwa_cli.sim.crowds` has the
+  reactive ones, which start from these walks).
 
 A :class:`Sensor` is a disc of radius R around the robot. It reveals every unknown cell whose
 square comes within R of the robot centre, and reports every pedestrian whose disc does. The
@@ -19,41 +21,64 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from soadwa_cli.grids.grid import GridMap
 
 
+END_MODES = {"patrol": "turn_back", "once": "stop", "turn_back": "turn_back", "respawn": "respawn", "stop": "stop"}
+
+
 @dataclass(frozen=True)
 class Pedestrian:
-    """A disc walking from `a` to `b` at `speed` (m/s), starting `offset_s` seconds into its walk.
+    """A disc walking from `a` to `b` (or along `route`) at `speed` (m/s), starting `offset_s`
+    seconds into its walk.
 
-    ``mode = "patrol"`` walks back and forth forever; ``"once"`` walks a -> b and then stands at b.
-    Before its walk starts (negative walk time) it stands at a.
+    ``mode``: what it does at the end of its way. ``"patrol"`` (= ``"turn_back"``) walks back and
+    forth forever; ``"once"`` (= ``"stop"``) walks to the end and then stands there;
+    ``"respawn"`` starts again at the first point. Before its walk starts (negative walk time) it
+    stands at the first point. `route` (two or more points, first `a`, last `b`) replaces the
+    segment a -> b by a polyline walked at constant speed.
     """
 
     a: tuple[float, float]
     b: tuple[float, float]
     speed: float
     radius: float = 0.3
-    mode: Literal["patrol", "once"] = "patrol"
+    mode: Literal["patrol", "once", "turn_back", "respawn", "stop"] = "patrol"
     offset_s: float = 0.0
+    route: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def points(self) -> tuple[tuple[float, float], ...]:
+        """The way it walks: `route`, or (a, b)."""
+        return tuple(self.route) if self.route else (tuple(self.a), tuple(self.b))
+
+    @property
+    def end(self) -> str:
+        """``turn_back``, ``respawn`` or ``stop``."""
+        return END_MODES[self.mode]
 
     @property
     def length(self) -> float:
-        return float(np.hypot(self.b[0] - self.a[0], self.b[1] - self.a[1]))
+        pts = np.asarray(self.points, dtype=float)
+        return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
     def state(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Positions (..., 2) and velocities (..., 2) at times `t`."""
+        if self.route or self.end == "respawn":  # the general rule: Crowd's
+            times = np.asarray(t, dtype=float)
+            pos, vel = Crowd((self,)).states_at(times.reshape(-1))
+            return pos[:, 0].reshape(times.shape + (2,)), vel[:, 0].reshape(times.shape + (2,))
         t = np.asarray(t, dtype=float)
         a, b = np.asarray(self.a), np.asarray(self.b)
         length = max(self.length, 1e-9)
         unit = (b - a) / length
         s = np.maximum((t + self.offset_s) * self.speed, 0.0)  # distance walked
         moving = (t + self.offset_s) > 0
-        if self.mode == "once":
+        if self.end == "stop":
             along = np.minimum(s, length)
             direction = np.where((s < length) & moving, 1.0, 0.0)
         else:
@@ -66,16 +91,42 @@ class Pedestrian:
 
 
 class Crowd:
-    """All pedestrians of a world as arrays, so their states at a time come in one computation."""
+    """All pedestrians of a world as arrays, so their states at a time come in one computation.
+
+    Walkers on polylines (``route``) have their segments padded to the longest route; when every
+    walker walks one segment the computation is exactly the one-segment rule (no look-up of the
+    segment), so two-point walkers give the same numbers bit for bit as before routes existed."""
 
     def __init__(self, pedestrians: tuple[Pedestrian, ...]):
-        self.a = np.array([p.a for p in pedestrians], dtype=float).reshape(-1, 2)
-        b = np.array([p.b for p in pedestrians], dtype=float).reshape(-1, 2)
-        self.length = np.maximum(np.hypot(*(b - self.a).T), 1e-9)
-        self.unit = (b - self.a) / self.length[:, None]
+        routes = [np.asarray(p.points, dtype=float) for p in pedestrians]
+        n_seg = max((len(r) - 1 for r in routes), default=1)
+        self.n_segments = n_seg
+        pts = np.zeros((len(routes), n_seg + 1, 2))
+        seg = np.zeros((len(routes), n_seg))
+        for i, r in enumerate(routes):
+            pts[i, :len(r)] = r
+            pts[i, len(r):] = r[-1]  # padding: zero-length segments at the end
+            seg[i, :len(r) - 1] = np.hypot(*np.diff(r, axis=0).T)
+        self.points = pts
+        self.a = pts[:, 0].reshape(-1, 2)
+        b = np.array([p.points[-1] for p in pedestrians], dtype=float).reshape(-1, 2)
+        if n_seg == 1:
+            self.length = np.maximum(np.hypot(*(b - self.a).T), 1e-9)
+            self.unit = (b - self.a) / self.length[:, None]
+        else:
+            self.length = np.maximum(seg.sum(axis=1), 1e-9)
+            self.unit = (b - self.a) / np.maximum(np.hypot(*(b - self.a).T), 1e-9)[:, None]
+        # per segment: start distance along the route, unit vector; interior boundaries (inf: padding)
+        self.cum = np.concatenate([np.zeros((len(routes), 1)), np.cumsum(seg, axis=1)], axis=1)
+        self.seg_unit = np.diff(pts, axis=1) / np.maximum(seg, 1e-9)[..., None]
+        lengths = np.array([len(r) - 1 for r in routes], dtype=int)
+        inner = self.cum[:, 1:n_seg].copy()
+        inner[np.arange(1, n_seg)[None, :] >= lengths[:, None]] = np.inf
+        self.boundaries = inner
         self.speed = np.array([p.speed for p in pedestrians], dtype=float)
         self.offset = np.array([p.offset_s for p in pedestrians], dtype=float)
-        self.once = np.array([p.mode == "once" for p in pedestrians], dtype=bool)
+        self.once = np.array([p.end == "stop" for p in pedestrians], dtype=bool)
+        self.respawn = np.array([p.end == "respawn" for p in pedestrians], dtype=bool)
         self.radius = np.array([p.radius for p in pedestrians], dtype=float)
         self.two_length = 2 * self.length
 
@@ -86,6 +137,11 @@ class Crowd:
         """Positions (P, 2) and velocities (P, 2) at time t (the same rule as Pedestrian.state)."""
         pos, vel = self.states_at(np.array([t], dtype=float))
         return pos[0], vel[0]
+
+    def walked(self, times: np.ndarray) -> np.ndarray:
+        """Distance walked (K, P) by each walker at K times (0 before its walk starts)."""
+        walk = np.asarray(times, dtype=float)[:, None] + self.offset
+        return np.maximum(walk * self.speed, 0.0)
 
     def states_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions (K, P, 2) and velocities (K, P, 2) at K times; element-wise, so row k equals
@@ -98,7 +154,31 @@ class Crowd:
                          np.where(forward, phase, self.two_length - phase))
         direction = np.where(walk > 0, np.where(self.once, (s < self.length) * 1.0,
                                                 np.where(forward, 1.0, -1.0)), 0.0)
-        return self.a + along[..., None] * self.unit, (direction * self.speed)[..., None] * self.unit
+        if self.respawn.any():  # walks the way again from its start: always forward
+            along = np.where(self.respawn, np.mod(s, self.length), along)
+            direction = np.where(self.respawn, np.where(walk > 0, 1.0, 0.0), direction)
+        if self.n_segments == 1:
+            return self.a + along[..., None] * self.unit, (direction * self.speed)[..., None] * self.unit
+        j = (self.boundaries[None] <= along[..., None]).sum(axis=-1)  # the segment of each walker (K, P)
+        rows = np.arange(len(self.speed))[None, :]
+        start, unit = self.points[rows, j], self.seg_unit[rows, j]
+        return start + (along - self.cum[rows, j])[..., None] * unit, (direction * self.speed)[..., None] * unit
+
+    def segment_and_direction(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """For each walker at time t: the index of the route segment it is on (P,) and its walking
+        direction along the route (+1 forward, -1 back, 0 standing), by the rule of
+        :meth:`states_at` (the reactive models start from these)."""
+        walk = t + self.offset
+        s = np.maximum(walk * self.speed, 0.0)
+        phase = np.mod(s, self.two_length)
+        forward = phase <= self.length
+        along = np.where(self.once, np.minimum(s, self.length),
+                         np.where(forward, phase, self.two_length - phase))
+        direction = np.where(self.once, np.where(s < self.length, 1.0, 0.0), np.where(forward, 1.0, -1.0))
+        along = np.where(self.respawn, np.mod(s, self.length), along)
+        direction = np.where(self.respawn, 1.0, direction)
+        j = (self.boundaries <= along[:, None]).sum(axis=-1)
+        return j, direction
 
 
 class CrowdTimeline:
@@ -153,10 +233,28 @@ class CellIndex:
 
 
 @dataclass(frozen=True)
+class CrowdSpec:
+    """How the pedestrians of a world move (see :mod:`soadwa_cli.sim.crowds`): the model
+    (``linear``, ``social_force``, ``orca``), whether the reactive models see the robot, the
+    model's parameters (its params dataclass; None: the defaults) and the seed of the model's own
+    random generator (a SeedSequence, derived from the trial's seed; every episode of the trial
+    starts a fresh generator from it, so every algorithm meets the same pedestrian noise)."""
+
+    model: str = "linear"
+    sees_robot: bool = True
+    params: Any = None
+    seed: np.random.SeedSequence | None = field(default=None, compare=False)
+
+    def rng(self) -> np.random.Generator:
+        return np.random.default_rng(self.seed if self.seed is not None else 0)
+
+
+@dataclass(frozen=True)
 class World:
     known: GridMap
     unknown: np.ndarray  # bool [y, x]: obstacle cells missing from the known map
     pedestrians: tuple[Pedestrian, ...] = ()
+    crowd_spec: CrowdSpec = CrowdSpec()
     crowd: Crowd = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
