@@ -301,3 +301,37 @@ def test_compiled_trials_are_the_reference_trials(monkeypatch, config, scenario,
             else:
                 assert b[key] == a[key], key
     np.testing.assert_array_equal(com.artifacts[algorithm]["trajectory"], ref.artifacts[algorithm]["trajectory"])
+
+
+@pytest.mark.parametrize("model", ["social_force", "orca"])
+def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model):
+    """With a reactive pedestrian model (sim/crowds.py: social force with its random force, ORCA),
+    seeing the robot, respawning at the ends of their ways, both loops give the same episode: the
+    model is advanced identically from the robot's state at each step's start."""
+    from soadwa_cli.sim.crowds import OrcaParams, SocialForceParams, orca_available
+    from soadwa_cli.sim.world import CrowdSpec
+
+    if model == "orca" and not orca_available():
+        pytest.skip("pyrvo missing")
+    occ = np.zeros((12, 24), bool)
+    occ[0, :] = occ[-1, :] = True
+    occ[4:8, 10] = True
+    peds = (Pedestrian((14.0, 10.0), (14.0, 1.5), 0.9, mode="respawn"),
+            Pedestrian((7.0, 1.5), (7.0, 10.0), 0.7, mode="respawn", offset_s=2.0),
+            Pedestrian((20.0, 6.0), (3.0, 6.0), 0.8, mode="patrol"))
+    params = SocialForceParams() if model == "social_force" else OrcaParams()
+    spec = CrowdSpec(model, True, params, np.random.SeedSequence(7))
+    world = World(GridMap(occ), np.zeros_like(occ), peds, spec)
+    dwa = DWAPlanner(RobotConfig(), DWAConfig(), ("heading", "velocity", "clearance"))
+    start, goal = RobotState(2.0, 6.0, 0.0), np.array([21.0, 6.0])
+
+    def run():
+        return run_episode(world, start, goal, GoalGuidance(np.array([start.x, start.y]), goal), dwa,
+                           SimulationConfig(max_time_s=40.0), None, None)
+
+    ref, com = _both(monkeypatch, run)
+    _compare_episodes(ref, com)
+    assert ref.steps > 20
+    # the pedestrians reacted: their track is not the linear walks'
+    linear = world.crowd.states_at(ref.times)[0]
+    assert np.abs(ref.crowd_positions - linear).max() > 0.05

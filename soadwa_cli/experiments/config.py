@@ -167,7 +167,8 @@ def expand_pedestrian_models(data: dict, path: Path) -> dict:
         key = f"{where}.pedestrians"
         unknown = [k for k in ped if k not in CROWD_KEYS]
         if unknown:
-            raise InputError(f"unknown key '{key}.{short(str(unknown[0]))}' (allowed: {', '.join(CROWD_KEYS)})",
+            name = str(unknown[0]) if len(str(unknown[0])) <= 40 else short(str(unknown[0]))
+            raise InputError(f"unknown key '{key}.{name}' (allowed: {', '.join(CROWD_KEYS)})",
                              source=source)
         model = schema.convert(Literal["linear", "social_force", "orca"], ped.get("model", "linear"), f"{key}.model", source)
         if model == "orca" and not orca_available():

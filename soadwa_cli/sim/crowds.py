@@ -23,7 +23,9 @@ those at (k-1) dt, explicitly (only states at (k-1) dt are read; the robot's sta
     the true map's nearest occupied square, found in a window of the occupancy grid of half-side
     ``obstacle_range_m`` around each walker, never by scanning the map);
   - repulsion from the robot (when ``sees_robot``): the robot is one more b of the elliptical
-    potential (its speed and heading of motion as v_b, e_b), scaled by ``robot_factor``;
+    potential (its speed and heading of motion as v_b, e_b), with the separation measured from
+    the robot disc's edge (r_ab shortened by the robot's radius: the potential is a pedestrian's,
+    and a robot's size must count), scaled by ``robot_factor``;
   - a seeded random force, N(0, noise_std^2) per component and step;
   - the update of pysocialforce's ``PedState.step``: v' = cap(v + dt F), x' = x + dt v', the speed
     capped at ``max_speed_multiplier`` x the preferred speed.
@@ -45,7 +47,10 @@ those at (k-1) dt, explicitly (only states at (k-1) dt are read; the robot's sta
   box of the walkers' routes widened by ``obstacle_margin_m``, merged into rectangles (runs of a row,
   joined with equal runs of the rows above), added as RVO obstacles; at most
   :data:`MAX_ORCA_RECTANGLES`. Default settings are CrowdNav's ORCA policy (Chen et al. 2019):
-  neighbour distance 10 m, 10 neighbours, time horizons 5 s. RVO2 computes in float32.
+  neighbour distance 10 m, 10 neighbours, time horizons 5 s. RVO2 computes in float32. A seeded
+  perturbation N(0, noise_std^2) of each walking agent's preferred velocity (0.01 m/s) breaks the
+  symmetric deadlocks of ORCA (a walker heading straight at a standing agent stops dead in front of
+  it), as RVO2's own examples perturb theirs.
 
 Waypoints and ends (reactive models): each walker heads for its current waypoint; within
 ``waypoint_radius_m`` of it the next becomes current. At the last one it turns back (walks the
@@ -105,6 +110,7 @@ class OrcaParams:
     time_horizon_obst_s: float = field(default=5.0, metadata={"min": 0.01, "max": 1e3})
     max_speed_multiplier: float = field(default=1.0, metadata={"min": 1.0, "max": 10.0})
     waypoint_radius_m: float = field(default=0.3, metadata={"min": 0.01, "max": 10.0})
+    noise_std: float = field(default=0.01, metadata={"min": 0.0, "max": 10.0})  # m/s, on the preferred velocity
     obstacle_margin_m: float = field(default=3.0, metadata={"min": 0.0, "max": 1e3})
 
 
@@ -335,7 +341,8 @@ class SocialForceCrowd(ReactiveCrowd):
         super().__init__(world, dt, params or SocialForceParams(), sees_robot)
         self.truth = world.truth
 
-    def forces(self, t_prev: float, robot_xy: np.ndarray, robot_vel: np.ndarray) -> dict[str, np.ndarray]:
+    def forces(self, t_prev: float, robot_xy: np.ndarray, robot_vel: np.ndarray,
+               robot_radius: float = 0.0) -> dict[str, np.ndarray]:
         """Each force (P, 2) on each walker at the current state (without the random one)."""
         p = self.params
         e = self.desired_directions(t_prev)
@@ -349,8 +356,12 @@ class SocialForceCrowd(ReactiveCrowd):
         if self.sees_robot:
             rs = float(np.hypot(*robot_vel))
             re = robot_vel / rs if rs > 0 else np.zeros(2)
+            # the separation from the robot disc's edge (the robot is no pedestrian-sized point)
+            r = self.pos - robot_xy
+            dist = np.hypot(r[:, 0], r[:, 1])
+            r = r * (np.maximum(dist - robot_radius, 1e-6) / np.maximum(dist, 1e-12))[:, None]
             out["robot"] = p.robot_factor * elliptical_repulsion(
-                (self.pos - robot_xy)[:, None, :], np.array([rs]), re[None], e, np.ones((n, 1), dtype=bool),
+                r[:, None, :], np.array([rs]), re[None], e, np.ones((n, 1), dtype=bool),
                 p.ped_v0, p.ped_sigma_m, p.ellipse_step_s, p.gradient_step_m, p.fov_deg, p.fov_factor)
         closest, found = nearest_obstacle_points(self.truth, self.pos, p.obstacle_range_m)
         out["obstacles"] = p.obstacle_factor * obstacle_repulsion(self.pos, closest, found, p.obstacle_u0,
@@ -359,7 +370,7 @@ class SocialForceCrowd(ReactiveCrowd):
 
     def _step(self, t_prev, robot_xy, robot_vel, robot_radius):
         p = self.params
-        force = sum(self.forces(t_prev, robot_xy, robot_vel).values())
+        force = sum(self.forces(t_prev, robot_xy, robot_vel, robot_radius).values())
         if p.noise_std > 0:
             force = force + self.rng.normal(0.0, p.noise_std, size=self.pos.shape)
         self.vel = capped(self.vel + self.dt * force, p.max_speed_multiplier * self.v0)
@@ -449,8 +460,11 @@ class OrcaCrowd(ReactiveCrowd):
     def _step(self, t_prev, robot_xy, robot_vel, robot_radius):
         p = self.params
         e = self.desired_directions(t_prev)
+        pref = self.v0[:, None] * e
+        if p.noise_std > 0:  # breaks the symmetric deadlocks of ORCA (as RVO2's own examples do)
+            pref = pref + np.where(self.v0[:, None] > 0, self.rng.normal(0.0, p.noise_std, pref.shape), 0.0)
         for i in range(len(self.pos)):
-            self.sim.set_agent_pref_velocity(i, tuple(self.v0[i] * e[i]))
+            self.sim.set_agent_pref_velocity(i, tuple(pref[i]))
         if self.sees_robot:
             speed = float(np.hypot(*robot_vel))
             if self.robot_agent is None:

@@ -1,0 +1,454 @@
+"""Pedestrian models (sim/crowds.py) and their config (``scenarios[].pedestrians``).
+
+* linear through the new interface is ``Crowd.states_at`` exactly; two-point walkers give the
+  same numbers whatever else the crowd holds; polylines, turn back, respawn and stop by hand;
+* social force: every force against pysocialforce 1.1.2's on the same states (two pedestrians and
+  a wall) to 1e-9, and one whole step against a hand computation;
+* ORCA: one step by hand (no constraint binds: the preferred velocity), two agents head-on never
+  overlap;
+* with ``sees_robot: true`` a pedestrian walking at a stopped robot goes round it, with false it
+  walks into it (both reactive models);
+* config: the mapping form, its errors (one line naming the key), the missing pyrvo line; random
+  walkers by their criteria, drawn without touching the trial's generator; a trial is a pure
+  function of its key (the same on any number of workers).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import resource
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import yaml
+
+from soadwa_cli.errors import InputError
+from soadwa_cli.experiments.config import load_config
+from soadwa_cli.grids.geometry import short_segment_clearance
+from soadwa_cli.grids.grid import GridMap
+from soadwa_cli.sim import crowds
+from soadwa_cli.sim.crowds import (LinearCrowd, OrcaCrowd, OrcaParams, SocialForceCrowd, SocialForceParams,
+                                   capped, elliptical_repulsion, make_crowd_model, nearest_obstacle_points,
+                                   obstacle_rectangles, obstacle_repulsion, orca_available)
+from soadwa_cli.sim.world import Crowd, CrowdSpec, Pedestrian, World
+
+needs_orca = pytest.mark.skipif(not orca_available(), reason="pyrvo missing")
+DT = 0.1
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _memory_cap():
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, hard))
+    yield
+    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
+def _open_world(peds, model="linear", params=None, sees_robot=True, wall=False, size=12) -> World:
+    occ = np.zeros((size, size), bool)
+    if wall:
+        occ[0, :] = True  # squares y in [-0.5, 0.5]
+    return World(GridMap(occ), np.zeros_like(occ), tuple(peds), CrowdSpec(model, sees_robot, params,
+                                                                          np.random.SeedSequence(3)))
+
+
+# ----------------------------------------------------------------------------- linear
+
+def test_linear_through_the_interface_is_crowd_states_at():
+    peds = (Pedestrian((6.0, 1.0), (2.0, 5.0), 0.6), Pedestrian((1.0, 1.0), (1.0, 4.0), 0.5, mode="once", offset_s=-3),
+            Pedestrian((0.0, 0.0), (3.0, 4.0), 1.1, offset_s=2.5))
+    world = _open_world(peds)
+    model = make_crowd_model(world, DT)
+    assert isinstance(model, LinearCrowd) and not model.reactive
+    pos, vel = model.states_at_start()
+    got = [(pos, vel)] + [model.advance(k, (0.0, 0.0), (0.0, 0.0), 0.3) for k in range(1, 400)]
+    ref_pos, ref_vel = world.crowd.states_at(np.arange(400) * DT)
+    np.testing.assert_array_equal(np.stack([g[0] for g in got]), ref_pos)
+    np.testing.assert_array_equal(np.stack([g[1] for g in got]), ref_vel)
+    assert not model.jumped.any()
+
+
+def test_two_point_walkers_are_unchanged_beside_a_polyline():
+    """The two-point walkers of a crowd that also holds a polyline (the gathered segments) give
+    the numbers of Pedestrian.state (the old one-segment formula) bit for bit."""
+    old = (Pedestrian((6.0, 1.0), (2.0, 5.0), 0.6, offset_s=0.3), Pedestrian((1.0, 1.0), (1.3, 4.0), 0.5, mode="once"))
+    poly = Pedestrian((0.0, 0.0), (2.0, 1.0), 1.0, route=((0.0, 0.0), (2.0, 0.0), (2.0, 1.0)))
+    times = np.linspace(-1.0, 40.0, 777)
+    pos, vel = Crowd(old + (poly,)).states_at(times)
+    for i, p in enumerate(old):
+        ref_pos, ref_vel = p.state(times)
+        np.testing.assert_array_equal(pos[:, i], ref_pos)
+        np.testing.assert_array_equal(vel[:, i], ref_vel)
+
+
+@pytest.mark.parametrize("mode, t, where, velocity", [
+    ("turn_back", 2.5, (2.0, 0.5), (0.0, 1.0)),    # on the second leg
+    ("turn_back", 3.5, (2.0, 0.5), (0.0, -1.0)),   # turned back at the end (3 m), 0.5 m back
+    ("turn_back", 4.5, (1.5, 0.0), (-1.0, 0.0)),   # back on the first leg
+    ("respawn", 3.5, (0.5, 0.0), (1.0, 0.0)),      # again from the start
+    ("stop", 5.0, (2.0, 1.0), (0.0, 0.0)),         # stands at the end
+    ("stop", -1.0, (0.0, 0.0), (0.0, 0.0)),        # before its start
+])
+def test_polyline_walks_by_hand(mode, t, where, velocity):
+    p = Pedestrian((0.0, 0.0), (2.0, 1.0), 1.0, mode=mode, route=((0.0, 0.0), (2.0, 0.0), (2.0, 1.0)))
+    pos, vel = p.state(t)
+    np.testing.assert_allclose(pos, where, atol=1e-12)
+    np.testing.assert_allclose(vel, velocity, atol=1e-12)
+
+
+def test_linear_respawn_marks_the_jump_and_the_sweep_starts_there():
+    world = _open_world([Pedestrian((1.0, 1.0), (3.0, 1.0), 1.0, mode="respawn")])  # a lap every 2 s
+    model = make_crowd_model(world, DT)
+    prev, _ = model.states_at_start()
+    jumps = []
+    for k in range(1, 65):
+        pos, _ = model.advance(k, (9.0, 9.0), (0.0, 0.0), 0.3)
+        if model.jumped.any():
+            jumps.append(k)
+            np.testing.assert_array_equal(model.sweep_start(prev, pos), pos)
+        else:
+            assert model.sweep_start(prev, pos) is prev
+        prev = pos
+    assert jumps == [20, 40, 60]
+
+
+# ----------------------------------------------------------------------------- social force
+
+@pytest.fixture(scope="module")
+def pysf():
+    pytest.importorskip("pysocialforce")
+    logging.disable(logging.DEBUG)  # pysocialforce logs at import
+    from pysocialforce import forces, potentials, scene
+    from pysocialforce.utils import stateutils
+    return potentials, scene, stateutils, forces
+
+
+# x, y, vx, vy, goal x, goal y: two pedestrians passing each other, a wall along y = 1.5
+STATE = np.array([[1.0, 2.0, 0.5, 0.1, 6.0, 2.5], [2.2, 2.4, -0.4, 0.0, -3.0, 2.0]])
+
+
+def test_pedestrian_repulsion_is_pysocialforces(pysf):
+    """The elliptical potential's force with the field of view, as PedRepulsiveForce computes it
+    (its grad_r_ab passes a tuple where it means the directions, so its value_r_ab is used with
+    the same forward differences)."""
+    potentials, _, su, _ = pysf
+    pot = potentials.PedPedPotential(1.0, v0=2.1, sigma=0.3)
+    e = su.desired_directions(STATE)[0]
+    r_ab, speeds = pot.r_ab(STATE), su.speeds(STATE)
+    v = pot.value_r_ab(r_ab, speeds, e)
+    dvdx = (pot.value_r_ab(r_ab + np.array([[[1e-3, 0.0]]]), speeds, e) - v) / 1e-3
+    dvdy = (pot.value_r_ab(r_ab + np.array([[[0.0, 1e-3]]]), speeds, e) - v) / 1e-3
+    np.fill_diagonal(dvdx, 0.0)
+    np.fill_diagonal(dvdy, 0.0)
+    f_ab = -np.stack((dvdx, dvdy), axis=-1)
+    from pysocialforce.fieldofview import FieldOfView
+    w = FieldOfView(phi=100.0, out_of_view_factor=0.5)(e, -f_ab)[..., None]
+    ref = 1.5 * np.sum(w * f_ab, axis=1)  # PedRepulsiveForce's factor
+    pos = STATE[:, :2]
+    ours = 1.5 * elliptical_repulsion(pos[:, None] - pos[None], np.linalg.norm(STATE[:, 2:4], axis=-1), e, e,
+                                      ~np.eye(2, dtype=bool), 2.1, 0.3, 1.0, 1e-3, 100.0, 0.5)
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
+    assert np.abs(ref).max() > 0.05  # a real interaction
+
+
+def test_wall_repulsion_and_desired_force_and_cap_are_pysocialforces(pysf):
+    potentials, scene, su, forces = pysf
+    env = scene.EnvState([(0.0, 5.0, 1.5, 1.5)], 10)  # a wall from (0, 1.5) to (5, 1.5), points 10 per m
+    state7 = np.concatenate([STATE, np.full((2, 1), 0.5)], axis=1)
+    space = potentials.PedSpacePotential(env.obstacles, u0=10, r=0.2)
+    ref = np.sum(-1.0 * space.grad_r_aB(state7), axis=1)
+    closest = STATE[:, :2] - space.r_aB(state7)[:, 0]
+    ours = obstacle_repulsion(STATE[:, :2], closest, np.ones(2, bool), 10.0, 0.2, 1e-3)
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
+    # the goal-attractive force (v0 e - v) / tau with v0 the speed at t = 0, as pysocialforce
+    peds = scene.PedState(STATE.copy(), None, _Cfg({"tau": 0.5}))
+    f = forces.GoalAttractiveForce()
+    f.peds, f.factor = peds, 1.0
+    e = su.desired_directions(STATE)[0]
+    v0 = np.linalg.norm(STATE[:, 2:4], axis=-1)
+    np.testing.assert_allclose((v0[:, None] * e - STATE[:, 2:4]) / 0.5, f._get_force(), rtol=0, atol=1e-12)
+    wild = np.array([[3.0, 4.0], [0.1, 0.0], [0.0, 0.0]])
+    np.testing.assert_array_equal(capped(wild, np.array([1.0, 1.0, 1.0])),
+                                  scene.PedState.capped_velocity(wild, np.array([1.0, 1.0, 1.0])))
+
+
+class _Cfg:
+    """The piece of pysocialforce's config PedState reads."""
+
+    def __init__(self, values):
+        self.values = values
+
+    def __call__(self, key, default=None):
+        return self.values.get(key, default)
+
+
+def test_the_nearest_obstacle_point_is_found_in_a_window():
+    occ = np.zeros((10, 10), bool)
+    occ[0, :] = True
+    occ[4, 7] = True
+    grid = GridMap(occ)
+    closest, found = nearest_obstacle_points(grid, np.array([[3.0, 1.5], [7.2, 5.9], [3.0, 6.0]]), 2.0)
+    np.testing.assert_allclose(closest[0], [3.0, 0.5])  # the wall row's square top
+    np.testing.assert_allclose(closest[1], [7.2, 4.5])  # the single cell's top edge
+    assert found.tolist() == [True, True, False]  # nothing within 2 m of (3, 6)
+
+
+def _b(r, speed_b, e_b, step=1.0):
+    """b of the ellipse for a separation r (2,), by hand."""
+    s = step * speed_b
+    q = (r[0] - s * e_b[0], r[1] - s * e_b[1])
+    return 0.5 * math.sqrt((math.hypot(*r) + math.hypot(*q)) ** 2 - s * s)
+
+
+def _ped_force(r, speed_b, e_b, e_a, d=1e-3):
+    v = lambda rr: 2.1 * math.exp(-_b(rr, speed_b, e_b) / 0.3)  # noqa: E731
+    f = (-(v((r[0] + d, r[1])) - v(r)) / d, -(v((r[0], r[1] + d)) - v(r)) / d)
+    in_sight = -(e_a[0] * f[0] + e_a[1] * f[1]) > math.hypot(*f) * math.cos(math.radians(100))
+    w = 1.0 if in_sight else 0.5
+    return 1.5 * w * f[0], 1.5 * w * f[1]
+
+
+def _wall_force(dist, d=1e-3):
+    u = lambda x, y: 10 * math.exp(-math.hypot(x, y) / 0.2)  # noqa: E731
+    return -(u(d, dist) - u(0, dist)) / d, -(u(0, dist + d) - u(0, dist)) / d
+
+
+def test_one_social_force_step_by_hand():
+    """A walks +x at 0.5 m/s (its preferred speed: no desired force), B stands and wants to go +y
+    at 0.8 m/s; both 1 m above a wall; the robot far away, no noise. Forces, velocity and position
+    after one step from the formulas, written out here by hand."""
+    a = Pedestrian((2.5, 1.5), (9.0, 1.5), 0.5, offset_s=1.0)  # at t = 0: (3, 1.5), walking 0.5 m/s
+    b = Pedestrian((6.0, 1.5), (6.0, 5.0), 0.8)  # at t = 0: (6, 1.5), standing
+    world = _open_world([a, b], "social_force", SocialForceParams(noise_std=0.0), sees_robot=False, wall=True)
+    model = make_crowd_model(world, DT)
+    assert isinstance(model, SocialForceCrowd)
+    forces = model.forces(0.0, np.array([50.0, 50.0]), np.zeros(2))
+    np.testing.assert_allclose(forces["desired"], [[0.0, 0.0], [0.0, 0.8 / 0.5]], atol=1e-12)
+    f_a = _ped_force((-3.0, 0.0), 0.0, (0.0, 1.0), (1.0, 0.0))  # on A from B (B stands: b = |r|)
+    f_b = _ped_force((3.0, 0.0), 0.5, (1.0, 0.0), (0.0, 1.0))  # on B from A (A walks towards it)
+    np.testing.assert_allclose(forces["pedestrians"], [f_a, f_b], rtol=0, atol=1e-12)
+    wall = _wall_force(1.0)  # both: the wall's nearest point 1 m below
+    np.testing.assert_allclose(forces["obstacles"], [wall, wall], rtol=0, atol=1e-12)
+    total = [[f_a[0] + wall[0], f_a[1] + wall[1]], [f_b[0] + wall[0], 1.6 + f_b[1] + wall[1]]]
+    v = np.array([[0.5, 0.0], [0.0, 0.0]]) + DT * np.array(total)
+    v *= np.minimum(1.0, 1.3 * np.array([0.5, 0.8]) / np.hypot(*v.T))[:, None]
+    pos, vel = model.advance(1, (50.0, 50.0), (0.0, 0.0), 0.3)
+    np.testing.assert_allclose(vel, v, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pos, np.array([[3.0, 1.5], [6.0, 1.5]]) + DT * v, rtol=0, atol=1e-12)
+
+
+def test_the_random_force_is_seeded():
+    peds = [Pedestrian((1.0, 5.0), (9.0, 5.0), 0.8)]
+
+    def track(seed):
+        world = World(GridMap(np.zeros((10, 10), bool)), np.zeros((10, 10), bool), tuple(peds),
+                      CrowdSpec("social_force", True, SocialForceParams(noise_std=0.3), np.random.SeedSequence(seed)))
+        m = make_crowd_model(world, DT)
+        return np.stack([m.advance(k, (0.0, 0.0), (0.0, 0.0), 0.3)[0] for k in range(1, 30)])
+
+    np.testing.assert_array_equal(track(1), track(1))
+    assert np.abs(track(1) - track(2)).max() > 1e-3
+
+
+# ----------------------------------------------------------------------------- ORCA
+
+@needs_orca
+def test_one_orca_step_by_hand():
+    """Far apart and walking apart, 4.5 m from a wall (in the box: margin 5 m): no ORCA line binds, so each agent takes its
+    preferred velocity (0.5 m/s along its way); RVO2 computes in float32."""
+    a = Pedestrian((1.5, 5.0), (9.0, 5.0), 0.5, offset_s=1.0)  # at (2, 5) walking +x
+    b = Pedestrian((8.0, 7.5), (8.0, 11.0), 0.5, offset_s=1.0)  # at (8, 8) walking +y
+    world = _open_world([a, b], "orca", OrcaParams(obstacle_margin_m=5.0, noise_std=0.0), sees_robot=False,
+                        wall=True)
+    model = make_crowd_model(world, DT)
+    assert isinstance(model, OrcaCrowd) and model.rectangles == [(0, 0, 11, 0)]  # the wall (within 5 m)
+    pos, vel = model.advance(1, (50.0, 50.0), (0.0, 0.0), 0.3)
+    np.testing.assert_allclose(vel, [[0.5, 0.0], [0.0, 0.5]], atol=1e-6)
+    np.testing.assert_allclose(pos, [[2.05, 5.0], [8.0, 8.05]], atol=1e-6)
+
+
+@needs_orca
+def test_orca_agents_head_on_never_overlap():
+    peds = [Pedestrian((1.0, 5.0), (11.0, 5.0), 1.0, mode="once"), Pedestrian((11.0, 5.0), (1.0, 5.0), 1.0, mode="once")]
+    model = make_crowd_model(_open_world(peds, "orca", OrcaParams(), sees_robot=False, size=13), DT)
+    gaps, track = [], []
+    for k in range(1, 200):
+        pos, _ = model.advance(k, (50.0, 50.0), (0.0, 0.0), 0.3)
+        gaps.append(math.hypot(*(pos[0] - pos[1])) - 0.6)
+        track.append(pos)
+    assert min(gaps) > 0.0
+    assert track[-1][0][0] > 9.0 and track[-1][1][0] < 3.0  # they passed each other
+
+
+def test_orca_walls_are_merged_rectangles():
+    occ = np.zeros((6, 8), bool)
+    occ[1:4, 2:5] = True  # a 3 x 3 block: one rectangle
+    occ[5, 0:2] = True
+    occ[2, 7] = True
+    rects = obstacle_rectangles(occ, 0, 7, 0, 5)
+    assert sorted(rects) == sorted([(2, 1, 4, 3), (7, 2, 7, 2), (0, 5, 1, 5)])
+    covered = np.zeros_like(occ)
+    for x0, y0, x1, y1 in rects:
+        covered[y0:y1 + 1, x0:x1 + 1] = True
+    np.testing.assert_array_equal(covered, occ)
+
+
+# ----------------------------------------------------------------------------- the robot
+
+MODELS = ["social_force", pytest.param("orca", marks=needs_orca)]
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("sees", [True, False])
+def test_a_pedestrian_goes_round_a_stopped_robot_it_sees(model, sees):
+    """A walker heading straight at a robot standing in its way: seeing it, it goes round (never
+    touching); not seeing it, it walks into it."""
+    robot, robot_radius = np.array([6.0, 6.0]), 0.3
+    ped = Pedestrian((1.0, 6.0), (11.0, 6.0), 0.8, mode="once")
+    params = SocialForceParams() if model == "social_force" else OrcaParams()
+    m = make_crowd_model(_open_world([ped], model, params, sees_robot=sees, size=13), DT)
+    gaps, xs = [], []
+    for k in range(1, 300):
+        pos, _ = m.advance(k, tuple(robot), (0.0, 0.0), robot_radius)
+        gaps.append(float(np.hypot(*(pos[0] - robot))) - robot_radius - ped.radius)
+        xs.append(pos[0][0])
+    if sees:
+        assert min(gaps) > 0.0
+        assert xs[-1] > 9.0  # it got past
+    else:
+        assert min(gaps) < 0.0
+
+
+# ----------------------------------------------------------------------------- config
+
+BASE = {"name": "crowd_case", "trials": 2, "algorithms": ["soa_dwa"],
+        "scenarios": [{"name": "s", "kind": "dynamic_unknown", "map": {"file": "scenario1"}, "start": [0, 0],
+                       "goal": [29, 29]}]}
+
+
+def _config(tmp_path, pedestrians, **extra):
+    data = yaml.safe_load(yaml.safe_dump(BASE))
+    data["scenarios"][0]["pedestrians"] = pedestrians
+    data["scenarios"][0].update(extra)
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_config(path)
+
+
+def test_the_list_form_is_linear_and_unchanged(tmp_path):
+    cfg = _config(tmp_path, [{"a": [6.0, 1.0], "b": [2.0, 5.0], "speed": 0.6, "mode": "once"}])
+    sc = cfg.scenarios[0]
+    assert sc.crowd is None and sc.crowd_config.model == "linear" and sc.pedestrians[0].end == "stop"
+
+
+def test_the_mapping_form(tmp_path):
+    cfg = _config(tmp_path, {"model": "social_force", "sees_robot": False, "at_end": "respawn",
+                             "walkers": [{"a": [6.0, 1.0], "b": [2.0, 5.0]},
+                                         {"waypoints": [[19.5, 12.5], [14.5, 17.5], [14.5, 20.0]], "mode": "once"}],
+                             "random": {"count": 3, "speed": [0.5, 0.9]}, "params": {"tau_s": 0.4}})
+    sc = cfg.scenarios[0]
+    crowd = sc.crowd_config
+    assert (crowd.model, crowd.sees_robot, crowd.at_end, crowd.random.count) == ("social_force", False, "respawn", 3)
+    assert crowd.params == SocialForceParams(tau_s=0.4)
+    assert [p.end for p in sc.pedestrians] == ["respawn", "stop"]  # the mapping's at_end; a walker's own mode
+    assert sc.pedestrians[1].points[-1] == (14.5, 20.0)
+
+
+@pytest.mark.parametrize("pedestrians, mention", [
+    ({"model": "crowdsim"}, "key 'scenarios[0].pedestrians.model': expected one of"),
+    ({"modle": "orca"}, "unknown key 'scenarios[0].pedestrians.modle'"),
+    ({"at_end": "vanish"}, "key 'scenarios[0].pedestrians.at_end'"),
+    ({"sees_robot": "yes"}, "key 'scenarios[0].pedestrians.sees_robot'"),
+    ({"model": "social_force", "params": {"tau_s": -1}}, "key 'scenarios[0].pedestrians.params.tau_s': must be >="),
+    ({"model": "social_force", "params": {"neighbor_dist_m": 3}}, "unknown key 'scenarios[0].pedestrians.params.neighbor"),
+    ({"model": "social_force", "params": {"noise_std": float("nan")}}, "pedestrians.params.noise_std': must be a finite"),
+    ({"params": {"tau_s": 1}}, "key 'scenarios[0].pedestrians.params': model linear has no parameters"),
+    ({"walkers": [{"a": [6.0, 1.0]}]}, "key 'scenarios[0].pedestrians.walkers[0]': give 'a' and 'b'"),
+    ({"walkers": [{"a": [1, 1], "b": [2, 2], "waypoints": [[1, 1], [2, 2]]}]}, "walkers[0]': give either"),
+    ({"walkers": [{"waypoints": [[1, 1], [99, 2]]}]}, "scenarios[0].pedestrians.walkers[0].waypoints[1]: point"),
+    ({"walkers": [{"a": [1, 1], "b": [2, 2], "speed": -1}]}, "key 'scenarios[0].pedestrians.walkers[0].speed'"),
+    ({"random": {"count": 2, "speed": [1.0, 0.5]}}, "key 'scenarios[0].pedestrians.random': 'speed'"),
+    ({"random": {"count": 2, "speed": [float("inf"), 0.5]}}, "pedestrians.random.speed[0]': must be a finite"),
+    ({"random": {"cnt": 2}}, "unknown key 'scenarios[0].pedestrians.random.cnt'"),
+])
+def test_bad_pedestrian_keys_are_one_line_naming_the_key(tmp_path, pedestrians, mention):
+    with pytest.raises(InputError) as info:
+        _config(tmp_path, pedestrians)
+    message = str(info.value)
+    assert mention in message and "\n" not in message, message
+
+
+def test_crowd_is_no_user_key(tmp_path):
+    with pytest.raises(InputError, match=r"unknown key 'scenarios\[0\]\.crowd'"):
+        _config(tmp_path, [], crowd={"model": "orca"})
+
+
+def test_orca_without_pyrvo_is_refused_at_validation(tmp_path, monkeypatch):
+    monkeypatch.setattr(crowds, "orca_available", lambda: False)
+    with pytest.raises(InputError) as info:
+        _config(tmp_path, {"model": "orca"})
+    assert "key 'scenarios[0].pedestrians.model': model orca needs pyrvo: pip install 'soadwa[crowds]'" in str(info.value)
+
+
+def test_bad_input_exits_2(tmp_path):
+    from cli_in_process import main_in_process
+
+    data = yaml.safe_load(yaml.safe_dump(BASE))
+    data["scenarios"][0]["pedestrians"] = {"model": "social_force", "params": {"tau_s": 0}}
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(data))
+    code, out, err = main_in_process(["run", str(path), "--out", str(tmp_path / "res")])
+    assert code == 2 and "pedestrians.params.tau_s" in err, (out, err)
+
+
+# ----------------------------------------------------------------------------- random walkers, seeds
+
+def _setup(cfg, trial=0):
+    from soadwa_cli.experiments.runner import run_trial, trial_seed_sequence  # noqa: F401
+    from soadwa_cli.sim.scenario import build_episode_setup, global_plan, scenario_map
+
+    sc = cfg.scenarios[0]
+    rng = np.random.default_rng(trial_seed_sequence(cfg.base_seed, 1, 0, cfg.trials, trial))
+    grid = scenario_map(cfg, sc, rng)
+    setup = build_episode_setup(cfg, sc, grid, rng, lambda m: global_plan(cfg, sc, grid, m, cfg.global_planner))
+    return setup, rng
+
+
+def test_random_walkers_follow_their_criteria_and_leave_the_trial_draws_alone(tmp_path):
+    walker = {"a": [6.0, 1.0], "b": [2.0, 5.0], "speed": 0.6}
+    plain = _config(tmp_path, [walker])
+    spec = {"count": 6, "speed": [0.5, 0.9], "min_start_distance_m": 4.0, "min_length_m": 3.0, "radius": 0.35}
+    rich = _config(tmp_path, {"model": "social_force", "walkers": [walker], "random": spec})
+    (s0, rng0), (s1, rng1) = _setup(plain), _setup(rich)
+    assert s0.start == s1.start  # the heading: drawn from the trial generator
+    assert s1.world.pedestrians[0] == replace(s0.world.pedestrians[0], mode="turn_back")  # speed, offset
+    assert rng0.random() == rng1.random()  # nothing more was drawn from it
+    randoms = s1.world.pedestrians[1:]
+    assert len(randoms) == 6
+    start = np.array([s1.start.x, s1.start.y])
+    truth = s1.world.truth
+    for p in randoms:
+        a, b = np.array(p.a), np.array(p.b)
+        assert np.hypot(*(a - start)) >= 4.0 and np.hypot(*(b - a)) >= 3.0 and 0.5 <= p.speed <= 0.9
+        assert short_segment_clearance(truth, a, b, 1.0) >= 0.35
+    again, _ = _setup(rich)
+    assert again.world.pedestrians == s1.world.pedestrians  # seeded
+    other, _ = _setup(rich, trial=1)
+    assert other.world.pedestrians[1:] != randoms
+
+
+def test_a_reactive_trial_is_a_pure_function_of_its_key(tmp_path):
+    """The same rows whatever ran before in the process (so on any number of workers)."""
+    from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_trial
+
+    cfg = _config(tmp_path, {"model": "social_force", "at_end": "respawn",
+                             "walkers": [{"a": [6.0, 1.0], "b": [2.0, 5.0], "speed": 0.6}],
+                             "random": {"count": 2}})
+    cfg = replace(cfg, algorithms=["dwa"])
+    first = run_trial(cfg, TrialKey(0, 1)).rows
+    run_trial(cfg, TrialKey(0, 0))
+    again = run_trial(cfg, TrialKey(0, 1)).rows
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]  # noqa: E731
+    assert strip(first) == strip(again)
