@@ -133,10 +133,13 @@ def test_pedestrian_repulsion_is_pysocialforces(pysf):
     """The elliptical potential's force with the field of view, as PedRepulsiveForce computes it
     (its grad_r_ab passes a tuple where it means the directions, so its value_r_ab is used with
     the same forward differences)."""
-    potentials, _, su, _ = pysf
+    potentials = pysf[0]
     pot = potentials.PedPedPotential(1.0, v0=2.1, sigma=0.3)
-    e = su.desired_directions(STATE)[0]
-    r_ab, speeds = pot.r_ab(STATE), su.speeds(STATE)
+    # its stateutils' r_ab, speeds and desired directions in numpy (they are numba functions that
+    # compile for seconds without a cache)
+    goal = STATE[:, 4:6] - STATE[:, :2]
+    e = goal / np.linalg.norm(goal, axis=-1)[:, None]
+    r_ab, speeds = STATE[:, None, :2] - STATE[None, :, :2], np.linalg.norm(STATE[:, 2:4], axis=-1)
     v = pot.value_r_ab(r_ab, speeds, e)
     dvdx = (pot.value_r_ab(r_ab + np.array([[[1e-3, 0.0]]]), speeds, e) - v) / 1e-3
     dvdy = (pot.value_r_ab(r_ab + np.array([[[0.0, 1e-3]]]), speeds, e) - v) / 1e-3
@@ -154,7 +157,7 @@ def test_pedestrian_repulsion_is_pysocialforces(pysf):
 
 
 def test_wall_repulsion_and_desired_force_and_cap_are_pysocialforces(pysf):
-    potentials, scene, su, forces = pysf
+    potentials, scene, _, forces = pysf
     env = scene.EnvState([(0.0, 5.0, 1.5, 1.5)], 10)  # a wall from (0, 1.5) to (5, 1.5), points 10 per m
     state7 = np.concatenate([STATE, np.full((2, 1), 0.5)], axis=1)
     space = potentials.PedSpacePotential(env.obstacles, u0=10, r=0.2)
@@ -162,26 +165,39 @@ def test_wall_repulsion_and_desired_force_and_cap_are_pysocialforces(pysf):
     closest = STATE[:, :2] - space.r_aB(state7)[:, 0]
     ours = obstacle_repulsion(STATE[:, :2], closest, np.ones(2, bool), 10.0, 0.2, 1e-3)
     np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
-    # the goal-attractive force (v0 e - v) / tau with v0 the speed at t = 0, as pysocialforce
-    peds = scene.PedState(STATE.copy(), None, _Cfg({"tau": 0.5}))
+    # the goal-attractive force (v0 e - v) / tau: pysocialforce's GoalAttractiveForce on a
+    # pedestrian state in numpy (its PedState computes the same with numba functions that compile
+    # for seconds), v0 our preferred speed where pysocialforce's is the speed at t = 0
+    goal = STATE[:, 4:6] - STATE[:, :2]
+    e = goal / np.linalg.norm(goal, axis=-1)[:, None]
+    v0 = np.array([0.6, 0.9])
     f = forces.GoalAttractiveForce()
-    f.peds, f.factor = peds, 1.0
-    e = su.desired_directions(STATE)[0]
-    v0 = np.linalg.norm(STATE[:, 2:4], axis=-1)
-    np.testing.assert_allclose((v0[:, None] * e - STATE[:, 2:4]) / 0.5, f._get_force(), rtol=0, atol=1e-12)
+    f.peds, f.factor = _Peds(e, v0, STATE[:, 2:4], 0.5), 1.0
+    world = _open_world([Pedestrian((1.0, 2.0), (6.0, 2.5), 0.6), Pedestrian((2.2, 2.4), (-3.0, 2.0), 0.9)],
+                        "social_force", SocialForceParams(noise_std=0.0), sees_robot=False)
+    model = make_crowd_model(world, DT)
+    model.vel = STATE[:, 2:4].copy()  # moving as in STATE (the walk starts standing)
+    np.testing.assert_allclose(model.forces(0.0, np.zeros(2), np.zeros(2))["desired"], f._get_force(),
+                               rtol=0, atol=1e-12)
     wild = np.array([[3.0, 4.0], [0.1, 0.0], [0.0, 0.0]])
     np.testing.assert_array_equal(capped(wild, np.array([1.0, 1.0, 1.0])),
                                   scene.PedState.capped_velocity(wild, np.array([1.0, 1.0, 1.0])))
 
 
-class _Cfg:
-    """The piece of pysocialforce's config PedState reads."""
+class _Peds:
+    """The part of pysocialforce's PedState that GoalAttractiveForce reads."""
 
-    def __init__(self, values):
-        self.values = values
+    def __init__(self, e, v0, vel, tau):
+        self._e, self.initial_speeds, self._vel, self._tau = e, v0, vel, tau
 
-    def __call__(self, key, default=None):
-        return self.values.get(key, default)
+    def tau(self):
+        return np.full((len(self._e), 1), self._tau)
+
+    def desired_directions(self):
+        return self._e
+
+    def vel(self):
+        return self._vel
 
 
 def test_the_nearest_obstacle_point_is_found_in_a_window():
@@ -452,3 +468,36 @@ def test_a_reactive_trial_is_a_pure_function_of_its_key(tmp_path):
     again = run_trial(cfg, TrialKey(0, 1)).rows
     strip = lambda rows: [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]  # noqa: E731
     assert strip(first) == strip(again)
+
+
+def test_a_reactive_collision_is_explained_from_the_recorded_track():
+    """A walker that does not see the robot walks into it standing: the failure columns read its
+    state at contact from the episode's track (not from the linear walk), and say "reactive"
+    where the linear walk's timing would be."""
+    from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner
+    from soadwa_cli.local_planning.guidance import GoalGuidance
+    from soadwa_cli.robot import RobotConfig, RobotState
+    from soadwa_cli.sim.episode import SimulationConfig, run_episode
+
+    class Standing(DWAPlanner):
+        def plan(self, state, obstacles, local_goal, segment_start):
+            return Decision(0.0, 0.0, False, 1)
+
+    world = _open_world([Pedestrian((1.0, 6.0), (11.0, 6.0), 0.8, mode="once")], "social_force",
+                        SocialForceParams(), sees_robot=False, size=13)
+    start, goal = RobotState(6.0, 6.0, 0.0), np.array([11.0, 11.0])
+    ep = run_episode(world, start, goal, GoalGuidance(np.array([6.0, 6.0]), goal),
+                     Standing(RobotConfig(), DWAConfig(), ("heading",)), SimulationConfig(max_time_s=30.0))
+    assert ep.outcome.value == "collision" and ep.failure["collision_with"] == "pedestrian 0"
+    vel = ep.crowd_velocities[-1, 0]
+    assert ep.failure["pedestrian_speed_mps"] == round(float(np.hypot(*vel)), 4)
+    assert ep.failure["pedestrian_began"] == "reactive" and ep.failure["pedestrian_walking_for_s"] is None
+    assert "reactive model" in ep.failure["failure_detail"]
+    linear = world.crowd.states(ep.times[-1])[1][0]
+    assert abs(float(np.hypot(*linear)) - float(np.hypot(*vel))) > 1e-6  # the track is not the linear walk
+
+
+def test_random_walkers_no_trial_could_place_are_refused_when_the_config_is_read(tmp_path):
+    with pytest.raises(InputError) as info:
+        _config(tmp_path, {"random": {"count": 1, "min_length_m": 100.0}})  # longer than the 30 x 30 map
+    assert "key 'scenarios[0].pedestrians.random': no walk found for random walker 0" in str(info.value)

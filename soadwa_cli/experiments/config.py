@@ -641,6 +641,14 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
         raise InputError(f"{where}.unknown_obstacles: they cut the goal cell {tuple(sc.goal)} off from the start",
                          source=cfg.source)
     _check_pedestrians(grid, sc, cfg.source, where)
+    random = sc.crowd_config.random
+    if random is not None and random.count:  # settings no trial could meet are refused now, not in a worker
+        import numpy as np
+
+        from soadwa_cli.sim.scenario import random_walkers
+
+        random_walkers(truth, random, np.array(grid.cell_to_world(sc.start)), sc.crowd_config.at_end,
+                       np.random.default_rng(0), f"{where}.pedestrians.random", cfg.source)
 
 
 def _check_pedestrians(grid: GridMap, sc: ScenarioConfig, source: str, where: str) -> None:
