@@ -211,6 +211,25 @@ def test_the_nearest_obstacle_point_is_found_in_a_window():
     assert found.tolist() == [True, True, False]  # nothing within 2 m of (3, 6)
 
 
+@pytest.mark.parametrize("seed, res", [(0, 1.0), (1, 0.25), (2, 0.05)])
+def test_the_nearest_obstacle_point_is_the_brute_force_one(seed, res):
+    """The windows find what a scan of every occupied square finds (points on and off the map)."""
+    rng = np.random.default_rng(seed)
+    grid = GridMap(rng.random((40, 30)) < 0.08, resolution=res, origin=(0.3, -0.2))
+    xmin, xmax, ymin, ymax = grid.bounds
+    pts = np.column_stack([rng.uniform(xmin - 1, xmax + 1, 300), rng.uniform(ymin - 1, ymax + 1, 300)])
+    reach = 4 * res
+    closest, found = nearest_obstacle_points(grid, pts, reach)
+    ys, xs = np.nonzero(grid.occupancy)
+    cx, cy = grid.origin[0] + xs * res, grid.origin[1] + ys * res
+    for p, c, f in zip(pts, closest, found):
+        q = np.column_stack([np.clip(p[0], cx - res / 2, cx + res / 2), np.clip(p[1], cy - res / 2, cy + res / 2)])
+        d = np.hypot(*(q - p).T)
+        assert f == (d.min() <= reach)
+        if f:
+            assert math.isclose(float(np.hypot(*(c - p))), float(d.min()), rel_tol=0, abs_tol=1e-12)
+
+
 def _b(r, speed_b, e_b, step=1.0):
     """b of the ellipse for a separation r (2,), by hand."""
     s = step * speed_b

@@ -258,26 +258,27 @@ def ellipse_b(r_ab: np.ndarray, speeds_b: np.ndarray, dirs_b: np.ndarray, step: 
     (A, B, 2), the speeds (B,) and desired directions (B, 2) of the b's (pysocialforce's
     ``PedPedPotential.b``; negative values under the root clipped to 0)."""
     s = step * speeds_b
-    in_sqrt = (np.linalg.norm(r_ab, axis=-1)
-               + np.linalg.norm(r_ab - s[None, :, None] * dirs_b[None], axis=-1)) ** 2 - (s ** 2)[None]
+    qx = r_ab[..., 0] - s * dirs_b[:, 0]
+    qy = r_ab[..., 1] - s * dirs_b[:, 1]
+    in_sqrt = (np.sqrt(r_ab[..., 0] ** 2 + r_ab[..., 1] ** 2) + np.sqrt(qx * qx + qy * qy)) ** 2 - s * s
     return 0.5 * np.sqrt(np.maximum(in_sqrt, 0.0))
 
 
 def elliptical_repulsion(r_ab: np.ndarray, speeds_b: np.ndarray, dirs_b: np.ndarray, e_a: np.ndarray,
                          pair: np.ndarray, v0: float, sigma: float, step: float, delta: float,
-                         fov_deg: float, fov_factor: float) -> np.ndarray:
-    """Sum over b of w_ab f_ab (A, 2): f_ab = -grad V(b(r_ab)) by forward differences of `delta`,
-    w_ab the field-of-view weight; `pair` (A, B) bool: the pairs that interact (not a with itself)."""
+                         fov_deg: float, fov_factor: float, weight: np.ndarray | float = 1.0) -> np.ndarray:
+    """Sum over b of weight_b w_ab f_ab (A, 2): f_ab = -grad V(b(r_ab)) by forward differences of
+    `delta`, w_ab the field-of-view weight; `pair` (A, B) bool: the pairs that interact (not a
+    with itself); `weight` (B,): a factor per b (the robot's own)."""
     def value(r):
         return v0 * np.exp(-ellipse_b(r, speeds_b, dirs_b, step) / sigma)
 
     v = value(r_ab)
-    dvdx = (value(r_ab + np.array([delta, 0.0])) - v) / delta
-    dvdy = (value(r_ab + np.array([0.0, delta])) - v) / delta
-    f = -np.stack([np.where(pair, dvdx, 0.0), np.where(pair, dvdy, 0.0)], axis=-1)
-    in_sight = np.einsum("aj,abj->ab", e_a, -f) > np.linalg.norm(f, axis=-1) * math.cos(math.radians(fov_deg))
-    w = np.where(pair, np.where(in_sight, 1.0, fov_factor), 0.0)
-    return (w[..., None] * f).sum(axis=1)
+    fx = np.where(pair, -(value(r_ab + np.array([delta, 0.0])) - v) / delta, 0.0)
+    fy = np.where(pair, -(value(r_ab + np.array([0.0, delta])) - v) / delta, 0.0)
+    in_sight = -(e_a[:, 0:1] * fx + e_a[:, 1:2] * fy) > np.sqrt(fx * fx + fy * fy) * math.cos(math.radians(fov_deg))
+    w = np.where(pair, np.where(in_sight, 1.0, fov_factor), 0.0) * weight
+    return np.stack([(w * fx).sum(axis=1), (w * fy).sum(axis=1)], axis=-1)
 
 
 def obstacle_repulsion(pos: np.ndarray, closest: np.ndarray, found: np.ndarray, u0: float, r: float,
@@ -287,7 +288,7 @@ def obstacle_repulsion(pos: np.ndarray, closest: np.ndarray, found: np.ndarray, 
     r_aB = pos - closest
 
     def value(x):
-        return u0 * np.exp(-np.linalg.norm(x, axis=-1) / r)
+        return u0 * np.exp(-np.sqrt(x[..., 0] ** 2 + x[..., 1] ** 2) / r)
 
     v = value(r_aB)
     dvdx = (value(r_aB + np.array([delta, 0.0])) - v) / delta
@@ -297,33 +298,30 @@ def obstacle_repulsion(pos: np.ndarray, closest: np.ndarray, found: np.ndarray, 
 
 def nearest_obstacle_points(grid: GridMap, pos: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
     """For each point (P, 2): the nearest point of an occupied cell square of `grid` within
-    `reach` (exact point-to-square distance, ties to the first cell in row-major order), and
-    whether there is one. Only the window of cells within `reach` of each point is read."""
+    `reach` (exact point-to-square distance, ties to the first cell in row-major order of the
+    window), and whether there is one. Only a window of cells around each point is read (all
+    windows at once: (P, 2w+1, 2w+1) cells, w = ceil(reach / resolution) + 1)."""
+    pos = np.asarray(pos, dtype=float).reshape(-1, 2)
     res = grid.resolution
     ox, oy = grid.origin
-    occ = grid.occupancy
-    closest = np.zeros((len(pos), 2))
-    found = np.zeros(len(pos), dtype=bool)
-    for i, (x, y) in enumerate(pos):
-        c0 = max(int(math.floor((x - reach - ox) / res + 0.5)), 0)
-        c1 = min(int(math.floor((x + reach - ox) / res + 0.5)), grid.width - 1)
-        r0 = max(int(math.floor((y - reach - oy) / res + 0.5)), 0)
-        r1 = min(int(math.floor((y + reach - oy) / res + 0.5)), grid.height - 1)
-        if c1 < c0 or r1 < r0:
-            continue
-        ys, xs = np.nonzero(occ[r0:r1 + 1, c0:c1 + 1])
-        if not len(xs):
-            continue
-        cx = ox + (xs + c0) * res
-        cy = oy + (ys + r0) * res
-        qx = np.clip(x, cx - res / 2, cx + res / 2)
-        qy = np.clip(y, cy - res / 2, cy + res / 2)
-        d = np.hypot(qx - x, qy - y)
-        j = int(np.argmin(d))
-        if d[j] <= reach:
-            closest[i] = qx[j], qy[j]
-            found[i] = True
-    return closest, found
+    half = int(math.ceil(reach / res)) + 1
+    offsets = np.arange(-half, half + 1)
+    cx = np.floor((pos[:, 0] - ox) / res + 0.5).astype(np.int64)[:, None] + offsets  # (P, W) columns
+    cy = np.floor((pos[:, 1] - oy) / res + 0.5).astype(np.int64)[:, None] + offsets  # (P, W) rows
+    inside = ((cy >= 0) & (cy < grid.height))[:, :, None] & ((cx >= 0) & (cx < grid.width))[:, None, :]
+    occ = grid.occupancy[np.clip(cy, 0, grid.height - 1)[:, :, None], np.clip(cx, 0, grid.width - 1)[:, None, :]]
+    occ &= inside  # (P, W rows, W columns)
+    centre_x, centre_y = ox + cx * res, oy + cy * res
+    qx = np.clip(pos[:, 0:1], centre_x - res / 2, centre_x + res / 2)  # (P, W): per column
+    qy = np.clip(pos[:, 1:2], centre_y - res / 2, centre_y + res / 2)  # (P, W): per row
+    dx, dy = qx - pos[:, 0:1], qy - pos[:, 1:2]
+    d2 = np.where(occ, dy[:, :, None] ** 2 + dx[:, None, :] ** 2, np.inf).reshape(len(pos), -1)
+    j = np.argmin(d2, axis=1)
+    best = d2[np.arange(len(pos)), j]
+    found = best <= reach * reach
+    row, col = np.divmod(j, len(offsets))
+    closest = np.column_stack([qx[np.arange(len(pos)), col], qy[np.arange(len(pos)), row]])
+    return np.where(found[:, None], closest, 0.0), found
 
 
 def capped(velocity: np.ndarray, max_speed: np.ndarray) -> np.ndarray:
@@ -343,26 +341,32 @@ class SocialForceCrowd(ReactiveCrowd):
 
     def forces(self, t_prev: float, robot_xy: np.ndarray, robot_vel: np.ndarray,
                robot_radius: float = 0.0) -> dict[str, np.ndarray]:
-        """Each force (P, 2) on each walker at the current state (without the random one)."""
+        """Each force (P, 2) on each walker at the current state (without the random one):
+        ``desired``, ``pedestrians`` (the other walkers, and the robot when seen), ``obstacles``."""
         p = self.params
         e = self.desired_directions(t_prev)
         out = {"desired": (self.v0[:, None] * e - self.vel) / p.tau_s}
         n = len(self.pos)
-        speeds = np.linalg.norm(self.vel, axis=-1)
+        speeds = np.sqrt(self.vel[:, 0] ** 2 + self.vel[:, 1] ** 2)
         r_ab = self.pos[:, None, :] - self.pos[None, :, :]
-        out["pedestrians"] = p.ped_factor * elliptical_repulsion(
-            r_ab, speeds, e, e, ~np.eye(n, dtype=bool), p.ped_v0, p.ped_sigma_m, p.ellipse_step_s,
-            p.gradient_step_m, p.fov_deg, p.fov_factor)
-        if self.sees_robot:
+        pair = ~np.eye(n, dtype=bool)
+        weight = np.full(n, p.ped_factor)
+        if self.sees_robot:  # the robot: one more column b
             rs = float(np.hypot(*robot_vel))
             re = robot_vel / rs if rs > 0 else np.zeros(2)
             # the separation from the robot disc's edge (the robot is no pedestrian-sized point)
             r = self.pos - robot_xy
             dist = np.hypot(r[:, 0], r[:, 1])
             r = r * (np.maximum(dist - robot_radius, 1e-6) / np.maximum(dist, 1e-12))[:, None]
-            out["robot"] = p.robot_factor * elliptical_repulsion(
-                r[:, None, :], np.array([rs]), re[None], e, np.ones((n, 1), dtype=bool),
-                p.ped_v0, p.ped_sigma_m, p.ellipse_step_s, p.gradient_step_m, p.fov_deg, p.fov_factor)
+            r_ab = np.concatenate([r_ab, r[:, None, :]], axis=1)
+            speeds, dirs = np.append(speeds, rs), np.vstack([e, re])
+            pair = np.concatenate([pair, np.ones((n, 1), dtype=bool)], axis=1)
+            weight = np.append(weight, p.robot_factor)
+        else:
+            dirs = e
+        out["pedestrians"] = elliptical_repulsion(r_ab, speeds, dirs, e, pair, p.ped_v0, p.ped_sigma_m,
+                                                  p.ellipse_step_s, p.gradient_step_m, p.fov_deg, p.fov_factor,
+                                                  weight)
         closest, found = nearest_obstacle_points(self.truth, self.pos, p.obstacle_range_m)
         out["obstacles"] = p.obstacle_factor * obstacle_repulsion(self.pos, closest, found, p.obstacle_u0,
                                                                   p.obstacle_r_m, p.gradient_step_m)
