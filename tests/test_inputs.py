@@ -92,7 +92,12 @@ def test_nan_and_inf_are_refused_in_every_float_key(tmp_path, key, is_tuple):
     for bad in (math.nan, math.inf, -math.inf):
         value = [bad, 1.0] if is_tuple else bad
         path = tmp_path / "c.yaml"
-        path.write_text(yaml.safe_dump(_set(BASE, key, value)))
+        data = _set(BASE, key, value)
+        if ".barn." in key:  # a BARN section needs its worlds, and sets the scenario's map, start and goal
+            data = _set(data, key.rsplit(".", 1)[0] + ".worlds", [0])
+            for name in ("map", "start", "goal"):
+                data["scenarios"][0].pop(name, None)
+        path.write_text(yaml.safe_dump(data))
         with pytest.raises(InputError) as info:
             load_config(path)
         message = str(info.value)

@@ -218,7 +218,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         artifact["path"] = global_path
         artifact["waypoints"] = guidance.points
     if world.pedestrians:
-        artifact["pedestrians"] = world.crowd.states_at(ep.times[::5])[0]  # = states(t) for each t, at once
+        artifact["pedestrians"] = ep.crowd_positions[::5]  # the recorded walks (any model), at every 5th pose
     return row, artifact
 
 
