@@ -627,7 +627,8 @@ def test_curvature_gives_way_is_soadwas_only(tmp_path):
 
 def test_table6_trial_stuck_without_the_recovery_reaches_the_goal_with_it(tmp_path):
     """Table 6's lab, trial 0, soa_dwa_plus: without the recovery it stands in front of the unknown
-    boxes at (30.1, 17.7) until the stuck timer ends; with it, it reaches the goal."""
+    boxes at about (30.1, 17.7-18.0; the pedestrians' timing follows the article profile's global path)
+    until the stuck timer ends; with it, it reaches the goal."""
     from soadwa_cli.experiments.config import load_config
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
@@ -639,5 +640,6 @@ def test_table6_trial_stuck_without_the_recovery_reaches_the_goal_with_it(tmp_pa
     rows = {r["algorithm"]: r for r in run_trial(cfg, TrialKey(0, 0)).rows}
     stuck = rows["no_recovery"]
     assert stuck["outcome"] == "stuck"
-    assert math.hypot(stuck["failure_x"] - 30.1, stuck["failure_y"] - 17.7) < 0.3
+    assert math.hypot(stuck["failure_x"] - 30.1, stuck["failure_y"] - 17.85) < 0.3
+    assert stuck["moving_candidates"] in (0, None)  # nothing forward left: the standstill, not a slow drive
     assert rows["soa_dwa_plus"]["outcome"] == "reached"
