@@ -45,7 +45,7 @@ IMPROVED_RATIO_MAX = 3.0
 MEMORY_MAX_MB = 1024.0
 DWA_STEP_MAX_MS = 0.5
 GLOBAL_PLAN_MAX_S = 2.0
-PROFILES = {"article": ("two_pass", "bspline"), "soadwa": ("shortest", "curvature")}
+PROFILES = {"article": ("turning_reconnect", "bspline"), "soadwa": ("shortest", "curvature")}
 
 
 def _peak_mb() -> float:
@@ -266,7 +266,7 @@ def case_plan(size: int, keys_path: str | None = None) -> dict:
     try:
         plan = _with_limit(GLOBAL_PLAN_LIMIT_S, lambda: plan_global(
             world.known, start_cell, goal_cell, "improved_astar", 4, robot.radius_m, dwa.safety_margin_m,
-            prefer_straight=True, pruning="two_pass", smoothing="bspline"))
+            prefer_straight=True, pruning="turning_reconnect", smoothing="bspline"))
     except _Alarm:
         out.update(global_plan_s=None, status=f"timed out (over {GLOBAL_PLAN_LIMIT_S} s)")
     except MemoryError:
@@ -466,7 +466,7 @@ def targets(r: dict) -> list[dict]:
                          "limit": f"< {DWA_STEP_MAX_MS:g} ms",
                          "verdict": _verdict(e["dwa_step_median_ms"] < DWA_STEP_MAX_MS)})
         plan_s = p.get("global_plan_s")
-        rows.append({"target": f"{label}: global plan (improved A*, two_pass + bspline)",
+        rows.append({"target": f"{label}: global plan (improved A*, turning_reconnect + bspline)",
                      "measured": f"{plan_s:.2f} s" if plan_s is not None else p.get("status", p.get("error", "?")),
                      "reference": f"plain A* {p['astar_plan_s']:.2f} s" if "astar_plan_s" in p else "",
                      "limit": f"< {GLOBAL_PLAN_MAX_S:g} s",

@@ -54,7 +54,7 @@ class GlobalPlan:
 def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_astar",
                 connectivity: int = 4, robot_radius: float = 0.3, safety_margin: float = 0.05,
                 spline_step: float = 0.01, prefer_straight: bool = True,
-                pruning: str = "two_pass", smoothing: str = "bspline",
+                pruning: str = "turning_reconnect", smoothing: str = "bspline",
                 min_turning_radius: float = 0.5) -> GlobalPlan:
     """Plan with `method`; pruning and smoothing keep ``robot_radius + safety_margin`` clear.
 
