@@ -315,3 +315,25 @@ def test_same_barn_trials_with_any_number_of_workers(tmp_path):
     pd.testing.assert_frame_equal(one.drop(columns=TIMING_COLUMNS), two.drop(columns=TIMING_COLUMNS))
     assert one.loc[0, "barn_time_s"] != one.loc[1, "barn_time_s"] or one.loc[0, "path_length_m"] != \
         one.loc[1, "path_length_m"]  # two runs of world 18 differ
+
+
+def test_a_planner_plugin_runs_on_barn_unchanged(tmp_path):
+    """Issue 16: a user's local planner (here the example pure-pursuit plugin, loaded by file path)
+    runs on BARN worlds with no change to it or to the package, and gets BARN's columns."""
+    plugin = Path(__file__).parent / "plugin_example" / "src" / "soadwa_example_plugins" / "pure_pursuit.py"
+    config = tmp_path / "barn_mine.yaml"
+    config.write_text(
+        "name: barn_mine\nbase_seed: 7\ntrials: 1\nreference_algorithm: soa_dwa\n"
+        "robot: {radius_m: 0.268, max_speed: 0.5, max_yaw_rate: 1.57, max_accel: 10.0, max_yaw_accel: 20.0}\n"
+        "simulation: {goal_tolerance_m: 1.0, max_time_s: 110.0}\n"
+        "algorithms:\n  - soa_dwa\n"
+        f"  - {{name: pursuit, base: soa_dwa, local_planner_plugin: \"{plugin}:PurePursuit\",\n"
+        "     local_planner_options: {speed: 0.5}}\n"
+        "scenarios:\n  - {name: barn, kind: static_known, barn: {worlds: [0, 6], runs: 1}}\n")
+    code, out, err = main_in_process(["run", str(config), "--workers", "1", "--out", str(tmp_path / "r")])
+    assert code == 0, err
+    trials = pd.read_csv(tmp_path / "r" / "trials.csv")
+    mine = trials[trials["algorithm"] == "pursuit"]
+    assert len(mine) == 2 and set(mine["barn_world"]) == {0, 6}
+    assert mine[list(barn.COLUMNS)].notna().all().all()
+    assert (tmp_path / "r" / "barn_summary.csv").is_file() and "pursuit" in (tmp_path / "r" / "barn.md").read_text()
