@@ -520,3 +520,31 @@ def test_random_walkers_no_trial_could_place_are_refused_when_the_config_is_read
     with pytest.raises(InputError) as info:
         _config(tmp_path, {"random": {"count": 1, "min_length_m": 100.0}})  # longer than the 30 x 30 map
     assert "key 'scenarios[0].pedestrians.random': no walk found for random walker 0" in str(info.value)
+
+
+def test_the_article_scenarios_under_an_explicit_linear_model_give_the_same_trials(tmp_path):
+    """Issue 15: with the default model the reproduction's trials do not change. Table 5's
+    s1_dynamic_unknown as bundled (list form) and the same walkers under an explicit
+    ``model: linear`` mapping give identical rows (timing aside), for DWA and SOA-DWA; the
+    linear model itself is Crowd.states_at, the walks the loops used before
+    (test_linear_through_the_interface_is_crowd_states_at)."""
+    from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_trial
+    by_name = tmp_path / "by_name.yaml"  # the scenario library's entry, as table5_soa_dwa lists it
+    by_name.write_text("name: by_name\ntrials: 2\nbase_seed: 2025\nalgorithms: [dwa, soa_dwa]\n"
+                       "reference_algorithm: soa_dwa\nscenarios: [s1_dynamic_unknown]\n")
+    bundled = load_config(by_name)
+    sc = bundled.scenarios[0]
+    data = {"name": "explicit", "trials": 2, "base_seed": bundled.base_seed, "algorithms": ["dwa", "soa_dwa"],
+            "reference_algorithm": "soa_dwa",
+            "scenarios": [{"name": sc.name, "kind": sc.kind, "map": {"file": "scenario1"}, "start": list(sc.start),
+                           "goal": list(sc.goal),
+                           "pedestrians": {"model": "linear", "walkers": [
+                               {"a": list(p.a), "b": list(p.b), "speed": p.speed, "mode": p.mode}
+                               for p in sc.pedestrians]}}]}
+    path = tmp_path / "explicit.yaml"
+    path.write_text(yaml.safe_dump(data))
+    explicit = load_config(path)
+    assert explicit.scenarios[0].crowd_config.model == "linear"
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]  # noqa: E731
+    for trial in (0, 1):
+        assert strip(run_trial(bundled, TrialKey(0, trial)).rows) == strip(run_trial(explicit, TrialKey(0, trial)).rows)
