@@ -253,3 +253,14 @@ def test_chi_square_on_two_groups_has_no_continuity_correction():
     assert chi["statistic"] == pytest.approx(2 * (3.5 ** 2 / 13.5 + 3.5 ** 2 / 6.5), rel=1e-12)
     assert chi["statistic"] == pytest.approx(5.5840, abs=1e-4) and chi["p"] == pytest.approx(0.01812, abs=1e-5)
     assert chi["dof"] == 1
+
+
+def test_success_tests_give_each_rate_its_wilson_interval():
+    from soadwa_cli.analysis.compare import _success_rows
+    from soadwa_cli.analysis.stats import wilson_interval
+
+    rows = _success_rows({"scenario": "s"}, [("a", 20, 17), ("b", 20, 10)], "a")
+    fisher = [r for r in rows if r["test"] == "fisher"][0]
+    assert (fisher["rate_ref_ci_low"], fisher["rate_ref_ci_high"]) == wilson_interval(17, 20)
+    assert (fisher["rate_other_ci_low"], fisher["rate_other_ci_high"]) == wilson_interval(10, 20)
+    assert round(fisher["rate_other_ci_low"], 4) == 0.2993 and round(fisher["rate_other_ci_high"], 4) == 0.7007

@@ -41,11 +41,12 @@ from scipy import stats as sps
 
 from soadwa_cli.analysis.stats import (_check_alpha, _check_columns, _default_reference, _join, _mean,
                                        _parse_success, _resolve_metrics, _std, holm_adjust, paired_tests,
-                                       unpaired_tests)
+                                       unpaired_tests, wilson_interval)
 from soadwa_cli.errors import InputError, short
 
 SUCCESS_STAT_COLUMNS = ["test", "reference", "other", "k", "n_ref", "successes_ref", "n_other", "successes_other",
-                        "rate_ref", "rate_other", "statistic", "dof", "odds_ratio", "p", "p_holm", "significant",
+                        "rate_ref", "rate_ref_ci_low", "rate_ref_ci_high", "rate_other", "rate_other_ci_low",
+                        "rate_other_ci_high", "statistic", "dof", "odds_ratio", "p", "p_holm", "significant",
                         "note"]
 RUNS_COLUMNS = ["scenario", "algorithm", "metric", "reference", "run", "design", "n_ref", "n_other", "n_paired",
                 "n_failed_ref", "n_failed_other", "mean_ref", "mean_other", "std_ref", "std_other", "mean_test",
@@ -65,7 +66,8 @@ def _success_rows(ident: dict, groups: list[tuple[str, int, int]], reference: st
     rows = []
     k = len(groups)
     base = {"n_ref": None, "successes_ref": None, "n_other": None, "successes_other": None, "rate_ref": _NAN,
-            "rate_other": _NAN, "odds_ratio": _NAN}
+            "rate_ref_ci_low": _NAN, "rate_ref_ci_high": _NAN, "rate_other": _NAN, "rate_other_ci_low": _NAN,
+            "rate_other_ci_high": _NAN, "odds_ratio": _NAN}
     note = ""
     chi2 = dof = p = _NAN
     table = np.array([[s, n - s] for _, n, s in groups], dtype=float)
@@ -96,6 +98,8 @@ def _success_rows(ident: dict, groups: list[tuple[str, int, int]], reference: st
         rows.append({**ident, "test": "fisher", "reference": reference, "other": label, "k": 2,
                      "n_ref": ref[1], "successes_ref": ref[2], "n_other": n, "successes_other": s,
                      "rate_ref": ref[2] / ref[1] if ref[1] else _NAN, "rate_other": s / n if n else _NAN,
+                     **dict(zip(("rate_ref_ci_low", "rate_ref_ci_high"), wilson_interval(ref[2], ref[1]))),
+                     **dict(zip(("rate_other_ci_low", "rate_other_ci_high"), wilson_interval(s, n))),
                      "statistic": _NAN, "dof": _NAN, "odds_ratio": float(odds), "p": float(pf),
                      "note": _join(notes)})
     return rows
