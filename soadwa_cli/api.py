@@ -317,6 +317,8 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     art = result.artifacts.get(algorithm, {})
     world = result.artifacts["_world"]
     traj = art.get("trajectory")
+    from soadwa_cli.metrics import EPISODE_METRIC_NAMES
+
     out = {
         "algorithm": algorithm, "scenario": cfg.scenarios[index].name, "trial": trial, "seed": row["seed"],
         "status": row["outcome"], "outcome": row["outcome"], "success": bool(row["success"]), "failure_reason": row.get("failure_reason", ""),
@@ -326,7 +328,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         "metrics": {k: row.get(k) for k in ("path_points", "turning_points", "nonsmooth_turning_points",
                                             "total_turning_angle_deg", "path_length_m", "planning_time_s",
                                             "global_planning_time_s", "local_planning_time_s", "travel_time_s",
-                                            "min_clearance_m", "steps")},
+                                            "min_clearance_m", "steps", *EPISODE_METRIC_NAMES)},
         "trajectory": [] if traj is None else [[round(float(v), 4) for v in p] for p in traj],
         "times": [] if traj is None else [round(float(t), 3) for t in art["times"]],
         "global_path": [] if "path" not in art else art["path"].round(4).tolist(),

@@ -58,6 +58,9 @@ def _check_simulate_json(data: dict) -> None:
             "trajectory", "times"} <= set(data)
     m = data["metrics"]
     assert {"travel_time_s", "min_clearance_m", "steps", *METRIC_NAMES} <= set(m)
+    from soadwa_cli.metrics import EPISODE_METRIC_NAMES  # the social and motion metrics too (null: undefined)
+
+    assert set(EPISODE_METRIC_NAMES) <= set(m) and isinstance(m["jerk_rms"], float)
     traj = data["trajectory"]
     assert isinstance(traj, list) and len(traj) == m["steps"] + 1
     assert all(isinstance(p, list) and len(p) == 3 and all(isinstance(v, (int, float)) for v in p) for p in traj)
