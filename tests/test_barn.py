@@ -4,7 +4,6 @@ radius and score, the barn: scenario section, the noise of a trial, and a short 
 from __future__ import annotations
 
 import json
-import resource
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.grids.formats import load_map, map_format
 from soadwa_cli.grids.formats.barn import archive, barn_field, barn_grid, barn_path_cells, barn_path_length
+from tests.limits import capped_address_space
 from tests.cli_in_process import main_in_process
 
 WALL_CYLINDERS = 2 * barn.START_AREA_ROWS + barn.FIELD_COLS - 2  # side walls and the back wall between them
@@ -24,10 +24,8 @@ WALL_CYLINDERS = 2 * barn.START_AREA_ROWS + barn.FIELD_COLS - 2  # side walls an
 
 @pytest.fixture(autouse=True, scope="module")
 def _memory_cap():
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    resource.setrlimit(resource.RLIMIT_AS, (8 << 30, hard))
-    yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    with capped_address_space(8 << 30):
+        yield
 
 
 def written(field: np.ndarray) -> np.ndarray:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import logging
 import math
-import resource
 from dataclasses import replace
 
 import numpy as np
@@ -33,6 +32,7 @@ from soadwa_cli.sim.crowds import (LinearCrowd, OrcaCrowd, OrcaParams, SocialFor
                                    capped, elliptical_repulsion, make_crowd_model, nearest_obstacle_points,
                                    obstacle_rectangles, obstacle_repulsion, orca_available)
 from soadwa_cli.sim.world import Crowd, CrowdSpec, Pedestrian, World
+from tests.limits import capped_address_space
 
 needs_orca = pytest.mark.skipif(not orca_available(), reason="pyrvo missing")
 DT = 0.1
@@ -40,10 +40,8 @@ DT = 0.1
 
 @pytest.fixture(autouse=True, scope="module")
 def _memory_cap():
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, hard))
-    yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    with capped_address_space(6 << 30):
+        yield
 
 
 def _open_world(peds, model="linear", params=None, sees_robot=True, wall=False, size=12) -> World:

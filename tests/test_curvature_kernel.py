@@ -8,7 +8,6 @@ state and system evaluations, and the same control points and curve to 1e-9.
 
 from __future__ import annotations
 
-import resource
 
 import numpy as np
 import pytest
@@ -21,6 +20,7 @@ from soadwa_cli.global_planning.bench import _corners, block_grid
 from soadwa_cli.global_planning.pruning import prune_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
+from tests.limits import capped_address_space
 
 pytestmark = pytest.mark.skipif(not accel.numba_available(), reason="numba is not available")
 
@@ -31,11 +31,8 @@ STATE_FIELDS = ("C", "d1", "d2", "v", "v2", "c", "over", "kgap", "short", "gap",
 
 @pytest.fixture(autouse=True)
 def _memory_cap():
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    cap = 4 << 30
-    resource.setrlimit(resource.RLIMIT_AS, (cap if hard == resource.RLIM_INFINITY else min(cap, hard), hard))
-    yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    with capped_address_space(4 << 30):
+        yield
 
 
 def _kernel():

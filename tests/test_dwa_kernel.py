@@ -22,7 +22,6 @@ Va's exclusion counts) at every step, compared with ==, never to a tolerance.
 from __future__ import annotations
 
 import math
-import resource
 from dataclasses import replace
 from functools import lru_cache
 
@@ -38,6 +37,7 @@ from soadwa_cli.grids.formats import load_map
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotConfig, RobotState
+from tests.limits import capped_address_space
 
 pytest.importorskip("numba")
 pytestmark = pytest.mark.skipif(not accel.loop_compiled(), reason="SOADWA_REFERENCE=1: no compiled loop")
@@ -62,11 +62,8 @@ def memory_cap():
     """At most 3 GiB more address space than the process holds when the module starts."""
     with open("/proc/self/status") as f:
         held = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    cap = held + (3 << 30)
-    resource.setrlimit(resource.RLIMIT_AS, (cap if hard == resource.RLIM_INFINITY else min(cap, hard), hard))
-    yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    with capped_address_space(held + (3 << 30)):
+        yield
 
 
 def compiled_planner(config: DWAConfig, terms=ALL_TERMS, robot: RobotConfig = ROBOT) -> DWAPlanner:

@@ -5,7 +5,6 @@ the same trajectories, counters and outcomes on a trial of every bundled closed-
 
 from __future__ import annotations
 
-import resource
 from dataclasses import replace
 
 import numpy as np
@@ -26,6 +25,7 @@ from soadwa_cli.robot import RobotConfig, RobotState
 from soadwa_cli.sim import episode
 from soadwa_cli.sim.episode import SimulationConfig, WorldFields, _pedestrian_gap, run_episode
 from soadwa_cli.sim.world import CellIndex, Pedestrian, Sensor, World, WorldView
+from tests.limits import capped_address_space
 
 pytestmark = pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
 
@@ -37,10 +37,8 @@ EXAMPLES = 40
 
 @pytest.fixture(autouse=True, scope="module")
 def _memory_cap():
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, hard))
-    yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    with capped_address_space(6 << 30):
+        yield
 
 
 def _grid(seed: int, w: int = 14, h: int = 11, fill: float = 0.25, res: float = 1.0, origin=(0.0, 0.0)) -> GridMap:

@@ -4,7 +4,6 @@ maps are never cached, keys are contents (a rewritten map file is read again), t
 
 from __future__ import annotations
 
-import resource
 from dataclasses import replace
 from pathlib import Path
 
@@ -17,16 +16,15 @@ from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_experime
 from soadwa_cli.sim import scenario
 from soadwa_cli.sim.episode import geodesic_to_goal
 from soadwa_cli.sim.scenario import ScenarioCache
+from tests.limits import capped_address_space
 
 
 @pytest.fixture(autouse=True)
 def _fresh_cache(monkeypatch):
     """Each test starts from an empty cache of its own (and leaves the process's alone)."""
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, hard))
     monkeypatch.setattr(scenario, "CACHE", ScenarioCache())
-    yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    with capped_address_space(6 << 30):
+        yield
 
 
 def _mixed_config(small_config: Path):
