@@ -161,8 +161,8 @@ def test_why_trials_fail_counts_causes_and_gives_the_evidence():
     assert ("- lab / soa_dwa: 3 of 6 failed: 2 stuck, dominant term goal-directed, 1 collision with a pedestrian, "
             "robot stopped.") in text
     assert "hit pedestrian 1 x1; moving at contact 0 of 1 (speed 0.00 m/s), braking 1" in text
-    assert "the pedestrian had turned round x1, 2.5 s before, and was at bearing +170 deg" in text
+    assert "the pedestrian had turned round 2.5 s before x1, at bearing +170 deg" in text
     assert ("stopped at (30, 18) x2; local goal (42, 18) x2, 11.9 m away; mean speed over the stuck window 0.30 to "
             "0.31 m/s") in text
-    assert FAILURE_EXPLANATIONS[("table6_lab", "soa_dwa")] in text
+    assert FAILURE_EXPLANATIONS[("table6_lab", "soa_dwa")].text in text
     assert why_trials_fail({"table6_lab": pd.DataFrame(rows[:3])}) == lines[:4]  # nothing failed: no list

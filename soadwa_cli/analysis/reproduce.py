@@ -16,6 +16,7 @@ then compares (see :mod:`soadwa_cli.analysis.claims` for the rules):
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
@@ -425,52 +426,136 @@ def collision_section(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
 
 # ----------------------------------------------------------------------------- why trials fail
 
-# What we found behind the failures of a (config, algorithm), by looking at the trials' failure
-# columns (episode.FAILURE_COLUMNS), their figures and replays. The numbers that back each text
-# are computed from the trials by failure_evidence(), never written here.
-FAILURE_EXPLANATIONS: dict[tuple[str, str], str] = {
-    ("table6_lab", "soa_dwa_plus"):
-        "Before soadwa's standstill recovery (dwa.curvature_gives_way), 21 of 30 trials stopped in front of the "
-        "unknown boxes at cells (31-32, 18), which lie on the long key-point segment (10, 16) -> (42, 18): at "
-        "rest 2.5 cm short of them, every arc the curvature limit allows from rest (|omega| <= v / r_min, v <= "
-        "a_v dt) touched them within the horizon, only turns on the spot were left, the heading terms chose the "
-        "one facing the local goal through the boxes (path_heading dominant), and the robot stood there. With "
-        "the recovery the limit gives way at such a step (the article's window, with tight arcs from rest) "
-        "and all 30 trials reach the goal, the recovered ones with 1-3 non-smooth turning points. A failure "
-        "here now is another one: not looked into.",
-    ("table6_lab", "soa_dwa"):
-        "Stuck: dodging pedestrian 0, which walks the corridor towards it, the robot turns up into the doorway "
-        "beside the same unknown boxes and circles there (moving and turning through the whole window): its "
-        "local goal lies far on (see the evidence), past the doorway's wall corner, and the DWA, which has no "
-        "memory, turns back towards it each time: a local minimum of the method. Collisions: pedestrian 1, crossing the last room, "
-        "walks into the robot after it has braked to a stop in its way (no admissible velocity); pedestrians do "
-        "not avoid the robot.",
-    ("rooms_local_minima", "dwa"):
+AHEAD_DEG, BEHIND_DEG = 45.0, 135.0  # |bearing| up to AHEAD_DEG: ahead; from BEHIND_DEG: behind; between: a side
+JUST_BEGAN_S = 1.0  # a pedestrian walking its current way for less than this had just set off / turned round
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """What we found behind the failures of one (experiment, algorithm), and the failures it was
+    written for (:func:`failure_signature` of that run), so that a report can flag the text when
+    this run's failures differ."""
+
+    written_for: str
+    text: str
+
+
+# What we found behind the failures of a (config, algorithm), by replaying trials (`soadwa simulate
+# --plot`) and reading their failure columns (episode.FAILURE_COLUMNS). Each entry is keyed to the
+# failures it was written for; the numbers that back it are computed from the trials by
+# failure_evidence(), and the mechanism of each trial by failure_mechanism(), never written here.
+FAILURE_EXPLANATIONS: dict[tuple[str, str], Explanation] = {
+    ("table4_ablation_dwa", "dwa_baseline"): Explanation(
+        "s1_dynamic_unknown: 1 stuck",
+        "Trial 22 replayed: giving way to pedestrian 2, which steps out of the gap at x = 22.5, at the key "
+        "point (24, 23), the robot is pushed north up the gap west of the wall block at (25-26, 24-29), "
+        "away from its local goal (28, 23) round the block's lower corner, and keeps moving there "
+        "(clearance term dominant): a local minimum, the method's (no memory, no replanning)."),
+    ("table4_ablation_dwa", "dwa_dynamic_term"): Explanation(
+        "s1_dynamic_unknown: 3 stuck",
+        "Trial 6 replayed: giving way to pedestrian 0, which crosses the first leg, the robot cuts the "
+        "corner at the key point (9, 0) above it, heading east, and makes for the next one, (9, 10), behind "
+        "the block at (10-15, 3-7): too fast to turn north at once, it slides along the block's lower face "
+        "into the pocket before the wall stub at x = 13 and keeps moving there (velocity term dominant: "
+        "the fastest arcs lead on east). A local minimum, the method's (no memory, no replanning)."),
+    ("table4_ablation_dwa", "dwa_path_terms"): Explanation(
+        "s2_dynamic_unknown: 2 collision",
+        "Trial 21 replayed: pedestrian 1 walks once north across the path by the last key points, "
+        "(22.54, 27.08) to (22.27, 29.06); the robot, without the dynamic term (the score that steers away "
+        "from a pedestrian's direction; the collision check still uses its predicted walk), turns into "
+        "the pedestrian's way round the corner, brakes, and the pedestrian walks into it from behind. "
+        "The method's (this ablation row lacks that term; pedestrians do not avoid the robot)."),
+    ("table5_soa_dwa", "dwa"): Explanation(
+        "s1_static_unknown: 2 stuck",
+        "Goal-only DWA (trial 24 replayed): on the way up the right side it is drawn into the pocket west "
+        "of the wall block at (25-26, 24-29), the goal (29, 29) straight behind it, and keeps moving there "
+        "(clearance term dominant): the local minimum that goal-only DWA meets, the method's."),
+    ("figure15_comparison", "fusion_keynode"): Explanation(
+        "s1_comparison: 1 collision + 18 stuck; s2_comparison: 9 collision",
+        "s1 stuck (trial 0 replayed): the unknown box at cells (2-3, 1-2) on the first leg sends the robot "
+        "round above it and into pedestrian 0's crossing; it comes down past its waypoint (9, 0) heading "
+        "east, slides along the lower face of the block at (10-15, 3-7) into the pocket before the wall "
+        "stub at x = 13, its next waypoint (9, 10) behind the block, and keeps moving there (clearance "
+        "term dominant): a local minimum, the method's (the "
+        "stand-in follows A* waypoints without the article's path terms). s1's collision: pedestrian 1 had "
+        "just turned round. s2 (trial 3 replayed): as soa_dwa's s2 collisions below, the robot brakes to a "
+        "stop in front of the unknown box at (11-12, 10-11) on pedestrian 0's line and the pedestrian "
+        "walks into it: the method's, with non-reactive pedestrians."),
+    ("figure15_comparison", "fusion_bspline"): Explanation(
+        "s2_comparison: 2 collision",
+        "Trial 13 replayed: the B-spline samples it tracks run through the unknown box at cells (11-12, "
+        "10-11); the robot circles round the box, comes back west to the samples it missed, brakes to a "
+        "stop on pedestrian 0's line at x = 9.9, and the pedestrian, back from its turn, walks into it. "
+        "The method's (the stand-in tracks samples planned on the known map), with non-reactive "
+        "pedestrians."),
+    ("figure15_comparison", "soa_dwa"): Explanation(
+        "s1_comparison: 1 collision + 4 stuck; s2_comparison: 10 collision",
+        "s2's collisions (trial 0 replayed): the unknown box at cells (11-12, 10-11) lies on the key-point "
+        "segment (10, 10) -> (14, 10), just past the line pedestrian 0 walks back and forth, (9.72, 7.96) "
+        "- (9.22, 11.93). Round the key point (10, 10) the robot brakes to a stop in front of the box, on "
+        "that line, and the pedestrian, back from its turn, walks into it from behind or its right. s1's "
+        "collision (trial 28) is the same at the unknown box (17-18, 15-16), which lies on pedestrian 1's "
+        "plaza diagonal. s1's stuck trials (trial 10): the unknown box at (2-3, 1-2) on the first leg "
+        "sends the robot round above it and into pedestrian 0's crossing; it comes down past the key point "
+        "(9, 0) heading east and into the pocket under the block at (10-15, 3-7), before the wall stub at "
+        "x = 13, the next key point (9, 10) behind the block. All the method's: the DWA stops "
+        "in front of an obstacle and cannot back away, the pedestrians do not avoid the robot, and nothing "
+        "takes the robot out of a local minimum."),
+    ("figure15_comparison", "soa_dwa_plus"): Explanation(
+        "s2_comparison: 2 collision",
+        "Trials 17 and 23 (17 replayed, with the recorded walks): pedestrian 1 walks once north across the "
+        "path by the last key points, (22.54, 27.08) to (22.27, 29.06), and stops at its end 0.7 s before "
+        "contact, 0.6 m beside the robot's way round the corner to the key point (23, 29). While it walked, "
+        "the dynamic term's constant-velocity prediction had it walk on north, out of the robot's way; "
+        "once it stands there, the robot (0.36 m/s) cannot stop in time and brakes into it on its left. "
+        "The method's (constant-velocity prediction, non-reactive pedestrians), met at the end of a "
+        "once walk placed beside the path. (The columns cannot tell this: `pedestrian_began` says "
+        "`standing`, not since when.)"),
+    ("table6_lab", "soa_dwa"): Explanation(
+        "lab: 4 collision + 7 stuck",
+        "Stuck (trial 0 replayed): on the 32 m key-point segment (10, 18) -> (42, 18) the robot meets "
+        "pedestrian 0, which walks the corridor towards it, near x = 25; giving way, it turns up through "
+        "the door at x = 26 into the room above the corridor, drives east in it towards its local goal, "
+        "the key point (42, 18) 12 m on, and halts against that room's lower wall at (30.1, 19.9), right "
+        "above the unknown boxes (31-32, 18), facing the local goal through the wall and turning to and "
+        "fro (goal-directed: the heading terms pull it straight at the local goal). A local minimum: the "
+        "DWA has no memory and the article plans the global path once, the method's. Collisions (trial 14 "
+        "replayed): pedestrian 1 crosses the last room once along y = 21.5; the robot, come up through "
+        "the door at x = 42, brakes to a stop in its way and the pedestrian walks into it: the method's, "
+        "with non-reactive pedestrians."),
+    ("table6_lab", "soa_dwa_plus"): Explanation(
+        "lab: 1 collision + 1 stuck",
+        "Stuck (trial 29 replayed): after giving way to pedestrian 0 it creeps up to the unknown boxes at "
+        "cells (31-32, 18) on the key-point segment (10, 16) -> (42, 18) (about 0.1 m/s for 10 s), then "
+        "the standstill recovery turns it up beside them, towards the gap between the boxes and the "
+        "corridor's upper wall, too narrow for it, and back: 20 s without progress. A local minimum in "
+        "front of an unknown obstacle on a long key-point segment, the method's (no replanning), which "
+        "soadwa's recovery turns out of but cannot drive round. Collision (trial 3 replayed): pedestrian 1, "
+        "crossing the last room once, walks into the robot's side as it comes up through the door at "
+        "x = 42, braking: the method's, with non-reactive pedestrians."),
+    ("rooms_local_minima", "dwa"): Explanation(
+        "s2r_static_known: 30 stuck; s2r_dynamic_unknown: 30 stuck",
         "Goal-only DWA: the final goal is its only local goal, and the robot is caught in the wall pockets "
-        "that face it (the places in the evidence), which is what this experiment shows: the method's. At one "
-        "of them it comes to rest facing the wall, with only turns on the spot admissible (the standstill "
-        "Table 6's soa_dwa_plus had before its recovery); at the other it keeps moving.",
-    ("rooms_local_minima", "soa_dwa_plus"):
-        "Every collision is with pedestrian 0 (dynamic scenario). Its walk is synchronised to a robot driving "
-        "the path at guidance.sync_speed, so until then it stands at its segment start (15.0, 19.8), about "
-        "1.3 m beside the path at the centre room's door; soadwa's robot passes there just as it sets off and "
-        "it walks into the robot's side within a second (bearings near +90 deg), the robot braking at full "
-        "deceleration. The constant-velocity prediction sees a standing pedestrian until it moves. A scenario "
-        "artefact (a waiting pedestrian beside the path) meeting the method's limit; not the sensing or the "
-        "collision check.",
-    ("figure15_comparison", "soa_dwa"):
-        "Collisions (s1): pedestrian 1 walks the plaza diagonal back and forth; it turns round at its segment "
-        "end a few seconds before contact and walks back along its line towards the robot, which finds no "
-        "admissible velocity and brakes to a stop (in the trial replayed, 12, it then turns on the spot); the "
-        "pedestrian walks into it from behind (bearings near 180 deg). s2's collision is the same with pedestrian 0. The method cannot back away "
-        "and pedestrians do not avoid the robot: the method's, with non-reactive pedestrians. The stuck trials "
-        "of s2 were not looked into further (one beside the unknown box of soa_dwa_plus's standstill, one "
-        "circling near its local goal).",
-    ("figure15_comparison", "soa_dwa_plus"):
-        "Before soadwa's standstill recovery (dwa.curvature_gives_way), 2 trials of s2 stopped in front of "
-        "the unknown box at cells (11-12, 10-11) on the key-point segment (10, 10) -> (14, 13) (Table 6's "
-        "standstill: at rest, only turns on the spot admissible, facing the box); with it all 30 reach the goal. "
-        "A failure here now is another one: not looked into.",
+        "that face it, which is what this experiment shows: the method's. At (5.5, 12.5) it keeps moving "
+        "in the pocket (clearance term dominant); at (20.1, 20.1), in the corner of the upper wall at "
+        "y = 21 and the wall at x = 21, it comes to rest facing the corner with only turns on the spot "
+        "admissible (trial 15 replayed)."),
+    ("rooms_local_minima", "soa_dwa"): Explanation(
+        "s2r_dynamic_unknown: 3 stuck",
+        "Trials 18 and 29 replayed: crossing the centre room the robot gives way to pedestrian 0, which "
+        "walks the room's diagonal from (15.0, 19.8), and drifts north-east past its key point (17, 18); "
+        "heading for the next one, (17, 26), behind the room's upper wall, it ends against that wall east "
+        "of the door, at (18.5-20, 20), the pocket where goal-only DWA stops. There it comes to rest "
+        "facing the wall with only turns on the spot admissible (trial 29) or keeps moving along it "
+        "(trial 18). A local minimum: the method's (no memory, no replanning)."),
+    ("rooms_local_minima", "soa_dwa_plus"): Explanation(
+        "s2r_dynamic_unknown: 2 collision",
+        "Both with pedestrian 0 (trial 17 replayed). Its walk is synchronised to a robot driving the path "
+        "at guidance.sync_speed, so until then it stands at its segment start (15.0, 19.8), beside the "
+        "path at the centre room's upper door; soadwa's robot passes there as it sets off, and it walks "
+        "into the robot's left side within a second, the robot braking. The constant-velocity prediction "
+        "sees a standing pedestrian until it moves. A scenario artefact (a waiting pedestrian beside the "
+        "path) meeting the method's limit; not the sensing or the collision check."),
 }
 
 
@@ -498,16 +583,168 @@ def _bool(value):
     return bool(value)
 
 
+def _num(value) -> float | None:
+    """A number from a trials cell (None when missing or not a number)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return None if np.isnan(v) else v
+
+
+def _text(value) -> str:
+    return value if isinstance(value, str) else ""
+
+
+def bearing_side(bearing_deg) -> str:
+    """Where a pedestrian was seen from the robot, from its bearing relative to the robot's heading
+    (``explain_failure``: 0 ahead, +90 left, -90 right, +-180 behind): ``ahead`` for |b| <=
+    :data:`AHEAD_DEG`, ``behind`` for |b| >= :data:`BEHIND_DEG`, else ``the left side`` /
+    ``the right side``; "" when unknown."""
+    b = _num(bearing_deg)
+    if b is None:
+        return ""
+    if abs(b) <= AHEAD_DEG:
+        return "ahead"
+    if abs(b) >= BEHIND_DEG:
+        return "behind"
+    return "the left side" if b > 0 else "the right side"
+
+
+def failure_mechanism(row) -> str:
+    """How one trial failed, in one sentence, from its failure columns alone (the same rules for
+    every experiment; the numbers stay in :func:`failure_evidence`, so that trials that failed the
+    same way share the sentence). The rules, in order:
+
+    * pedestrian collision, robot stopped (commanded speed <= ``episode.MOVING_SPEED``): the
+      pedestrian walked into the stopped robot (linear pedestrians never avoid it); whether the
+      robot had braked to that stop (``braking_at_contact``: no admissible velocity was left) and
+      from where the pedestrian came (:func:`bearing_side` of ``pedestrian_bearing_deg``). A
+      standing pedestrian met by a (nearly) stopped robot: the robot crept into it;
+    * pedestrian collision, robot moving: the pedestrian had just set off or turned round
+      (``pedestrian_began``, walking for under :data:`JUST_BEGAN_S`): the dynamic term's
+      constant-velocity prediction saw it standing / walking the other way until then; else it
+      stood (speed 0) and the robot drove into it; else by the bearing: it walked into the robot's
+      side, the robot ran into it ahead, or it caught the robot up from behind. "braking" is added
+      when the contact step braked (no admissible velocity left: too late);
+    * static collision: which obstacle (``collision_with``: the cell, known or unknown);
+    * stuck / timeout: came to rest with only turns on the spot admissible (``moving_candidates``
+      0: a standstill), nothing admissible at all (braking), kept moving without progress (mean
+      speed above ``MOVING_SPEED``: a local minimum; the DWA has no memory and the global path is
+      planned once), or stood with moving velocities admissible; then where: the local goal blocked (clearance below the robot radius: ``(blocked)`` in
+      ``failure_detail``) or free, within 1 m or farther (the dominant term is in
+      :func:`failure_cause`, the numbers in :func:`failure_evidence`);
+    * anything else (no global path, ...): the outcome and its ``failure_reason``.
+    """
+    outcome = str(row.get("outcome"))
+    if outcome == "collision":
+        what = _text(row.get("collision_with"))
+        moving = _bool(row.get("robot_moving_at_contact"))
+        braking = _bool(row.get("braking_at_contact"))
+        if what.startswith("pedestrian"):
+            side = bearing_side(row.get("pedestrian_bearing_deg"))
+            began = _text(row.get("pedestrian_began"))
+            walked = _num(row.get("pedestrian_walking_for_s"))
+            standing = began == "standing" or _num(row.get("pedestrian_speed_mps")) == 0.0
+            where = {"ahead": "from ahead", "behind": "from behind", "": ""}.get(side, f"from its {side[4:-5]}")
+            at = {"ahead": "ahead", "behind": "behind", "": ""}.get(side, f"on its {side[4:-5]}")
+            if moving is False:
+                if standing:
+                    return ("the (nearly) stopped robot crept into a standing pedestrian"
+                            + (f" {where}" if where else ""))
+                stop = "had braked to a stop (no admissible velocity)" if braking else "stood (nearly) still"
+                return (f"the robot {stop} and the pedestrian walked into it"
+                        + (f" {where}" if where else ""))
+            late = ", braking too late" if braking else ""
+            if began in ("set off", "turned round") and walked is not None and walked < JUST_BEGAN_S:
+                seen = "standing" if began == "set off" else "walking the other way"
+                return (f"the pedestrian had just {began} (under {JUST_BEGAN_S:g} s before contact): the dynamic "
+                        f"term's constant-velocity prediction had seen it {seen}; it met the moving robot"
+                        + (f" {at}" if at else "") + late)
+            if standing:
+                return "the moving robot drove into a standing pedestrian" + (f" {at}" if at else "") + late
+            if side in ("the left side", "the right side"):
+                return f"the pedestrian walked into the moving robot's {side[4:]}{late}"
+            if side == "ahead":
+                return f"the moving robot ran into the pedestrian ahead of it{late}"
+            if side == "behind":
+                return f"the pedestrian caught the moving robot up from behind{late}"
+            return f"the moving robot met the pedestrian{late}"
+        motion = {True: "moving", False: "(nearly) stopped"}.get(moving, "")
+        robot = f"the {motion} robot" if motion else "the robot"
+        if what.startswith("static cell"):
+            cell, _, kind = what[len("static "):].partition(", ")
+            return f"{robot} hit the {kind or 'obstacle'} at {cell}"
+        if what == "map edge":
+            return f"{robot} hit the map edge"
+        return f"{robot} collided ({what or 'with what is not recorded'})"
+    if outcome in ("stuck", "timeout"):
+        lead = "stuck: " if outcome == "stuck" else "timed out: "
+        cands = _num(row.get("moving_candidates"))
+        speed = _num(row.get("mean_speed_mps"))
+        term = _text(row.get("dominant_term"))
+        if cands == 0:
+            how = "came to rest with only turns on the spot admissible (a standstill)"
+        elif cands is None and term == "braking":
+            how = "nothing was admissible, it braked and stood"
+        elif speed is not None and speed > MOVING_SPEED:
+            how = "kept moving without progress (a local minimum)"
+        elif speed is not None:
+            how = "stood (nearly) still with moving velocities admissible"
+        else:
+            how = "made no progress"
+        gx, gy, fx, fy = (_num(row.get(c)) for c in ("local_goal_x", "local_goal_y", "failure_x", "failure_y"))
+        if None not in (gx, gy, fx, fy):
+            blocked = "(blocked)" in _text(row.get("failure_detail"))
+            near = "within 1 m" if math.hypot(gx - fx, gy - fy) <= 1.0 else "farther than 1 m"
+            how += f"; its local goal {'blocked' if blocked else 'free'}, {near}"
+        return lead + how
+    reason = _text(row.get("failure_reason"))
+    return outcome + (f" ({reason})" if reason and reason != outcome else "")
+
+
+def failure_signature(failed: pd.DataFrame) -> str:
+    """The failures an explanation was written for, as a comparable text: per scenario (in order of
+    appearance) the failed trials by outcome, e.g. ``s1: 1 collision + 4 stuck; s2: 10 collision``
+    (empty: none failed)."""
+    parts = []
+    for scenario, g in failed.groupby("scenario", sort=False):
+        counts = g["outcome"].astype(str).value_counts()
+        parts.append(f"{scenario}: " + " + ".join(f"{counts[k]} {k}" for k in sorted(counts.index)))
+    return "; ".join(parts)
+
+
 def _span(values: pd.Series, fmt: str) -> str:
     """'lo to hi' of the values (one value when they are all equal)."""
     lo, hi = format(float(values.min()), fmt), format(float(values.max()), fmt)
     return lo if lo == hi else f"{lo} to {hi}"
 
 
+def _began(col: pd.DataFrame) -> str:
+    """How the hit pedestrians' current walks began, with how long before contact: ``had set off
+    8.4 to 10.0 s before x4, was standing x2``."""
+    walked = pd.to_numeric(col["pedestrian_walking_for_s"], errors="coerce")
+    began = (col["pedestrian_began"] if "pedestrian_began" in col else pd.Series("", index=col.index))
+    began = began.fillna("").astype(str).replace("", "n/a")
+    parts = []
+    for kind, idx in began.groupby(began, sort=False).groups.items():
+        w = walked.loc[idx].dropna()
+        if kind == "standing":
+            parts.append(f"was standing x{len(idx)}")
+        elif kind == "reactive":
+            parts.append(f"was moved by a reactive model x{len(idx)}")
+        elif kind == "n/a":
+            parts.append(f"walk not recorded x{len(idx)}")
+        else:
+            parts.append(f"had {kind}" + (f" {_span(w, '.1f')} s before" if len(w) else "") + f" x{len(idx)}")
+    return ", ".join(parts)
+
+
 def failure_evidence(failed: pd.DataFrame) -> str:
     """The numbers behind an explanation: for collisions, what was hit, moving / braking at contact,
-    how long the pedestrian had walked its current way and its bearing; for stuck or timed-out
-    trials, where the robot stood (to 0.5 m), its mean speed and the dominant DWA term."""
+    how the pedestrian's current walk began and how long before, and its bearing; for stuck or
+    timed-out trials, where the robot stood (to 0.5 m), its local goal, its mean speed, the
+    dominant DWA term and how often only turns on the spot were left."""
     parts = []
     col = failed[failed["outcome"] == "collision"]
     if len(col) and "collision_with" in col:
@@ -518,13 +755,11 @@ def failure_evidence(failed: pd.DataFrame) -> str:
         speed = pd.to_numeric(col["robot_speed_at_contact_mps"], errors="coerce")
         parts.append(f"moving at contact {int((moving == True).sum())} of {len(col)} "  # noqa: E712
                      f"(speed {_span(speed, '.2f')} m/s), braking {int((braking == True).sum())}")  # noqa: E712
-        walked = pd.to_numeric(col["pedestrian_walking_for_s"], errors="coerce").dropna()
-        bearing = pd.to_numeric(col["pedestrian_bearing_deg"], errors="coerce").dropna()
-        if len(walked):
-            began = col["pedestrian_began"].fillna("").replace("", "n/a").value_counts() \
-                if "pedestrian_began" in col else pd.Series(dtype=int)
-            parts.append(f"the pedestrian had {', '.join(f'{k} x{v}' for k, v in began.items())}, "
-                         f"{_span(walked, '.1f')} s before, and was at bearing {_span(bearing, '+.0f')} deg")
+        peds = col[col["collision_with"].fillna("").astype(str).str.startswith("pedestrian")]
+        if len(peds) and "pedestrian_walking_for_s" in peds:
+            bearing = pd.to_numeric(peds["pedestrian_bearing_deg"], errors="coerce").dropna()
+            parts.append(f"the pedestrian {_began(peds)}"
+                         + (f", at bearing {_span(bearing, '+.0f')} deg" if len(bearing) else ""))
     stuck = failed[failed["outcome"].isin(["stuck", "timeout"])]
     if len(stuck) and "failure_x" in stuck:
         where = [(stuck[c].astype(float) * 2).round() / 2 for c in ("failure_x", "failure_y")]
@@ -535,10 +770,15 @@ def failure_evidence(failed: pd.DataFrame) -> str:
             dist = np.hypot(stuck["local_goal_x"].astype(float) - stuck["failure_x"].astype(float),
                             stuck["local_goal_y"].astype(float) - stuck["failure_y"].astype(float))
             goals = pd.Series(list(zip(stuck["local_goal_x"], stuck["local_goal_y"]))).value_counts()
+            clear = (f", clearance {_span(pd.to_numeric(stuck['local_goal_clearance_m'], errors='coerce'), '.2f')} m"
+                     if "local_goal_clearance_m" in stuck
+                     and pd.to_numeric(stuck["local_goal_clearance_m"], errors="coerce").notna().any() else "")
             parts.append("local goal " + ", ".join(f"({x:g}, {y:g}) x{n}" for (x, y), n in goals.head(3).items())
-                         + f", {_span(dist, '.1f')} m away")
+                         + f", {_span(dist, '.1f')} m away{clear}")
         speed = pd.to_numeric(stuck["mean_speed_mps"], errors="coerce")
         parts.append(f"mean speed over the stuck window {_span(speed, '.2f')} m/s")
+        if "turned_deg" in stuck and pd.to_numeric(stuck["turned_deg"], errors="coerce").notna().any():
+            parts.append(f"turned {_span(pd.to_numeric(stuck['turned_deg'], errors='coerce'), '.0f')} deg in it")
         terms = stuck["dominant_term"].fillna("").replace("", "n/a").value_counts()
         parts.append("dominant term " + ", ".join(f"{k} x{v}" for k, v in terms.items()))
         if "moving_candidates" in stuck:
@@ -551,14 +791,22 @@ def failure_evidence(failed: pd.DataFrame) -> str:
 
 def why_trials_fail(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
     """The report's "Why trials fail": per experiment, scenario and algorithm, the failed trials
-    by cause (counts, from each trial's failure columns), the evidence and what we found
-    (:data:`FAILURE_EXPLANATIONS`)."""
+    by cause (counts, from each trial's failure columns), how each failed
+    (:func:`failure_mechanism`, counted), the evidence (:func:`failure_evidence`), and per
+    algorithm what we found (:data:`FAILURE_EXPLANATIONS`), flagged when this run's failures
+    (:func:`failure_signature`) are not those it was written for. Without an entry the
+    mechanisms stand alone: every failing group gets its cause."""
     lines = ["## Why trials fail", "",
              "Every failed trial's row in `trials.csv` says what happened (`failure_reason`, `collision_with`, "
              "`robot_moving_at_contact`, `pedestrian_walking_for_s`, `dominant_term`, `failure_detail`, ...). "
              "The dominant term of a stuck robot is the DWA term that most favoured the chosen velocity over the "
              "admissible one heading most directly at the local goal, over the last decisions "
-             "(`goal-directed`: they were the same). Per experiment, scenario and algorithm:", ""]
+             "(`goal-directed`: they were the same). The mechanism of each trial follows from those columns by "
+             "fixed rules (`failure_mechanism` in `soadwa_cli/analysis/reproduce.py`; \"How\"). Pedestrians that "
+             "walk their lines (the linear model) never avoid the robot. A local minimum: the robot keeps moving "
+             "without progress, and nothing takes it out, since the DWA has no memory and the global path is "
+             "planned once. What we found by replaying trials follows per algorithm; a text written for other "
+             "failures than this run's says so. Per experiment, scenario and algorithm:", ""]
     for label, name in EXPERIMENTS:
         t = trials_by_config.get(name)
         if t is None or "success" not in t:
@@ -570,12 +818,19 @@ def why_trials_fail(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
         for (scenario, algorithm), failed in failed_all.groupby(["scenario", "algorithm"], sort=False):
             n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())
             causes = failed.apply(failure_cause, axis=1).value_counts()
+            how = failed.apply(failure_mechanism, axis=1).value_counts()
             lines.append(f"- {scenario} / {algorithm}: {len(failed)} of {n} failed: "
                          + ", ".join(f"{v} {k}" for k, v in causes.items())
+                         + ". How: " + "; ".join(f"{m} (x{v})" for m, v in how.items())
                          + (f". Evidence: {ev}." if (ev := failure_evidence(failed)) else "."))
         for algorithm in dict.fromkeys(failed_all["algorithm"]):
-            text = FAILURE_EXPLANATIONS.get((name, algorithm))
-            lines.append(f"- **{algorithm}**: {text}" if text else
-                         f"- **{algorithm}**: not looked into; see `failure_detail` in `{name}/trials.csv`.")
+            entry = FAILURE_EXPLANATIONS.get((name, algorithm))
+            if entry is None:
+                continue
+            now = failure_signature(failed_all[failed_all["algorithm"] == algorithm])
+            stale = ("" if now == entry.written_for else
+                     f" (*written for {entry.written_for}; this run: {now}: it may no longer be true, "
+                     "check it against the trials*)")
+            lines.append(f"- **{algorithm}**{stale}: {entry.text}")
         lines.append("")
     return lines
