@@ -651,7 +651,7 @@ def failure_mechanism(row) -> str:
             if moving is False:
                 if standing:
                     return ("the (nearly) stopped robot crept into a standing pedestrian"
-                            + (f" {where}" if where else ""))
+                            + (f" {at}" if at else ""))
                 stop = "had braked to a stop (no admissible velocity)" if braking else "stood (nearly) still"
                 return (f"the robot {stop} and the pedestrian walked into it"
                         + (f" {where}" if where else ""))
@@ -673,7 +673,7 @@ def failure_mechanism(row) -> str:
         motion = {True: "moving", False: "(nearly) stopped"}.get(moving, "")
         robot = f"the {motion} robot" if motion else "the robot"
         if what.startswith("static cell"):
-            cell, _, kind = what[len("static "):].partition(", ")
+            cell, _, kind = what[len("static "):].rpartition(", ")
             return f"{robot} hit the {kind or 'obstacle'} at {cell}"
         if what == "map edge":
             return f"{robot} hit the map edge"
