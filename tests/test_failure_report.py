@@ -59,8 +59,10 @@ def test_moving_robot_and_a_pedestrian_that_had_just_set_off_or_turned_round():
 
 
 def test_moving_robot_by_bearing_and_a_standing_pedestrian():
-    assert failure_mechanism(ped(True, -100.0)) == "the pedestrian walked into the moving robot's right side, braking too late"
-    assert failure_mechanism(ped(True, 60.0, braking=False)) == "the pedestrian walked into the moving robot's left side"
+    assert failure_mechanism(ped(True, -100.0)) == \
+        "the pedestrian walked into the moving robot's right side, braking too late"
+    assert failure_mechanism(ped(True, 60.0, braking=False)) == \
+        "the pedestrian walked into the moving robot's left side"
     assert failure_mechanism(ped(True, 20.0)).startswith("the moving robot ran into the pedestrian ahead of it")
     assert failure_mechanism(ped(True, -160.0)).startswith("the pedestrian caught the moving robot up from behind")
     m = failure_mechanism(ped(True, 85.0, began="standing", walked=0.0, speed=0.0))
@@ -70,7 +72,8 @@ def test_moving_robot_by_bearing_and_a_standing_pedestrian():
 
 
 def test_static_collision_names_the_obstacle():
-    row = dict(outcome="collision", collision_with="static cell (12, 7), unknown obstacle", robot_moving_at_contact=True)
+    row = dict(outcome="collision", collision_with="static cell (12, 7), unknown obstacle",
+               robot_moving_at_contact=True)
     assert failure_mechanism(row) == "the moving robot hit the unknown obstacle at cell (12, 7)"
     row = dict(outcome="collision", collision_with="static cell (3, 4), known obstacle", robot_moving_at_contact=False)
     assert failure_mechanism(row) == "the (nearly) stopped robot hit the known obstacle at cell (3, 4)"

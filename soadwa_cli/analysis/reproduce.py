@@ -527,10 +527,10 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], Explanation] = {
         "lab: 1 collision + 1 stuck",
         "Stuck (trial 29 replayed): after giving way to pedestrian 0 it creeps up to the unknown boxes at "
         "cells (31-32, 18) on the key-point segment (10, 16) -> (42, 18) (about 0.1 m/s for 10 s), then "
-        "the standstill recovery turns it up beside them, towards the gap between the boxes and the "
-        "corridor's upper wall, too narrow for it, and back: 20 s without progress. A local minimum in "
-        "front of an unknown obstacle on a long key-point segment, the method's (no replanning), which "
-        "soadwa's recovery turns out of but cannot drive round. Collision (trial 3 replayed): pedestrian 1, "
+        "it turns on the spot to face up beside them (the standstill recovery's window), edges up and "
+        "turns back down: 20 s without progress. A local minimum in front of an unknown obstacle on a long "
+        "key-point segment, the method's (no replanning), which soadwa's recovery turns out of but does "
+        "not drive round. Collision (trial 3 replayed): pedestrian 1, "
         "crossing the last room once, walks into the robot's side as it comes up through the door at "
         "x = 42, braking: the method's, with non-reactive pedestrians."),
     ("rooms_local_minima", "dwa"): Explanation(
@@ -631,7 +631,8 @@ def failure_mechanism(row) -> str:
     * stuck / timeout: came to rest with only turns on the spot admissible (``moving_candidates``
       0: a standstill), nothing admissible at all (braking), kept moving without progress (mean
       speed above ``MOVING_SPEED``: a local minimum; the DWA has no memory and the global path is
-      planned once), or stood with moving velocities admissible; then where: the local goal blocked (clearance below the robot radius: ``(blocked)`` in
+      planned once), or stood with moving velocities admissible; then where: the local goal
+      blocked (clearance below the robot radius: ``(blocked)`` in
       ``failure_detail``) or free, within 1 m or farther (the dominant term is in
       :func:`failure_cause`, the numbers in :func:`failure_evidence`);
     * anything else (no global path, ...): the outcome and its ``failure_reason``.
