@@ -163,3 +163,21 @@ def test_a_robot_at_rest_before_a_wall_with_only_turns_on_the_spot_left_is_expla
     assert f["moving_candidates"] == 0 and f["mean_speed_mps"] == 0.0 and f["braking_share"] == 0.0
     assert f["dominant_term"] == "goal-directed" and f["turned_deg"] == 0.0
     assert "0 moving candidates admissible at the last decision" in f["failure_detail"]
+
+
+def test_a_pedestrian_that_ended_its_walk_says_since_when_it_stopped():
+    """A walk done once ends standing: the failure columns say ``stopped`` and how long before
+    contact (the dynamic term's prediction had it walking on until then)."""
+    grid = GridMap(np.zeros((5, 20), bool))
+    # walks (12, 4) -> (12, 2) at 1 m/s, from t = 0 to 2 s, then stands in the robot's way
+    world = World(grid, np.zeros_like(grid.occupancy), (Pedestrian((12.0, 4.0), (12.0, 2.0), 1.0, mode="once"),))
+    goal = np.array([18.0, 2.0])
+    guidance = GoalGuidance(np.array([5.0, 2.0]), goal)
+    ep = run_episode(world, RobotState(5.0, 2.0, 0.0), goal, guidance, Straight(1.0, DWAConfig()),
+                     SimulationConfig(max_time_s=60.0, stuck_time_s=100.0))
+    f = ep.failure
+    assert ep.outcome is Outcome.COLLISION and f["collision_with"] == "pedestrian 0"
+    assert f["pedestrian_began"] == "stopped" and f["pedestrian_speed_mps"] == 0.0
+    # contact at t = (12 - 5 - 0.3 - 0.3) / 1 m/s = 6.4 s: 4.4 s after the walk ended at t = 2 s
+    assert f["pedestrian_walking_for_s"] == pytest.approx(ep.times[-1] - 2.0, abs=1e-9)
+    assert "since it stopped" in f["failure_detail"]

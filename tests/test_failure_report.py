@@ -157,3 +157,11 @@ def test_explanations_name_existing_experiments_and_their_algorithms():
             scenario, _, counts = part.partition(": ")
             assert scenario in scenarios and counts, (name, part)
         assert "not looked into" not in entry.text
+
+
+def test_moving_robot_and_a_pedestrian_that_had_just_stopped():
+    m = failure_mechanism(ped(True, 85.0, began="stopped", walked=0.7, speed=0.0))
+    assert "had just stopped at the end of its walk" in m and "had it walking on" in m and "on its left" in m
+    # stopped long before: a standing pedestrian
+    assert failure_mechanism(ped(True, 85.0, began="stopped", walked=5.0, speed=0.0, braking=False)) == \
+        "the moving robot drove into a standing pedestrian on its left"

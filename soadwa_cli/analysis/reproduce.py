@@ -509,8 +509,7 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], Explanation] = {
         "the dynamic term's constant-velocity prediction had it walk on north, out of the robot's way; "
         "once it stands there, the robot (0.36 m/s) cannot stop in time and brakes into it on its left. "
         "The method's (constant-velocity prediction, non-reactive pedestrians), met at the end of a "
-        "once walk placed beside the path. (The columns cannot tell this: `pedestrian_began` says "
-        "`standing`, not since when.)"),
+        "once walk placed beside the path (`pedestrian_began` `stopped`, 0.7 s before contact)."),
     ("table6_lab", "soa_dwa"): Explanation(
         "lab: 4 collision + 7 stuck",
         "Stuck (trial 0 replayed): on the 32 m key-point segment (10, 18) -> (42, 18) the robot meets "
@@ -624,8 +623,10 @@ def failure_mechanism(row) -> str:
       standing pedestrian met by a (nearly) stopped robot: the robot crept into it;
     * pedestrian collision, robot moving: the pedestrian had just set off or turned round
       (``pedestrian_began``, walking for under :data:`JUST_BEGAN_S`): the dynamic term's
-      constant-velocity prediction saw it standing / walking the other way until then; else it
-      stood (speed 0) and the robot drove into it; else by the bearing: it walked into the robot's
+      constant-velocity prediction saw it standing / walking the other way until then; or it had
+      just stopped at the end of a walk done once (``stopped``, under :data:`JUST_BEGAN_S`): the
+      prediction had it walking on; else it stood (speed 0) and the robot drove into it; else by
+      the bearing: it walked into the robot's
       side, the robot ran into it ahead, or it caught the robot up from behind. "braking" is added
       when the contact step braked (no admissible velocity left: too late);
     * static collision: which obstacle (``collision_with``: the cell, known or unknown);
@@ -647,7 +648,7 @@ def failure_mechanism(row) -> str:
             side = bearing_side(row.get("pedestrian_bearing_deg"))
             began = _text(row.get("pedestrian_began"))
             walked = _num(row.get("pedestrian_walking_for_s"))
-            standing = began == "standing" or _num(row.get("pedestrian_speed_mps")) == 0.0
+            standing = began in ("standing", "stopped") or _num(row.get("pedestrian_speed_mps")) == 0.0
             where = {"ahead": "from ahead", "behind": "from behind", "": ""}.get(side, f"from its {side[4:-5]}")
             at = {"ahead": "ahead", "behind": "behind", "": ""}.get(side, f"on its {side[4:-5]}")
             if moving is False:
@@ -663,6 +664,10 @@ def failure_mechanism(row) -> str:
                 return (f"the pedestrian had just {began} (under {JUST_BEGAN_S:g} s before contact): the dynamic "
                         f"term's constant-velocity prediction had seen it {seen}; it met the moving robot"
                         + (f" {at}" if at else "") + late)
+            if began == "stopped" and walked is not None and walked < JUST_BEGAN_S:
+                return (f"the pedestrian had just stopped at the end of its walk (under {JUST_BEGAN_S:g} s before "
+                        "contact): the dynamic term's constant-velocity prediction had it walking on; the moving "
+                        "robot drove into it" + (f" {at}" if at else "") + late)
             if standing:
                 return "the moving robot drove into a standing pedestrian" + (f" {at}" if at else "") + late
             if side in ("the left side", "the right side"):

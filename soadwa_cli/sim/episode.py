@@ -553,7 +553,8 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
       (bearing relative to the heading: 0 ahead, +-180 behind), all from the recorded track
       (`track`: the episode's crowd positions and velocities per pose), and how long it had been
       walking its current way (since it set off or last turned round at a segment end; 0:
-      standing; None, began ``reactive``, for the reactive models, whose walks have no such plan);
+      standing; after a walk done once, since it stopped; None, began ``reactive``, for the reactive
+      models, whose walks have no such plan);
     * stuck / timeout: the position, the local goal and its clearance on the known map (below the
       robot radius the waypoint is blocked), over the last ``stuck_time_s`` the share of braking
       steps, the mean commanded speed and the total turn |d theta| (0 and 0: it stood still), the
@@ -622,7 +623,7 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
             since = (f", {row['pedestrian_walking_for_s']:.1f} s since it {began}" if walked is not None
                      else " (reactive model)")
             walking = (f"walking {pspeed:.2f} m/s at {rel:+.0f} deg to the robot's heading{since}" if rel is not None
-                       else "standing")
+                       else "standing" + (f", {walked:.1f} s since it stopped" if began == "stopped" else ""))
             what = f"pedestrian {hit} ({walking}, seen at bearing {row['pedestrian_bearing_deg']:+.0f} deg)"
         else:
             row["collision_with"] = _static_contact(world, poses[-2, :2], poses[-1, :2], planner.robot.radius_m)
@@ -651,14 +652,15 @@ def _walking_for(crowd, i: int, t: float) -> tuple[float, str]:
     """Seconds pedestrian i has walked its current way at time t, and how that began: ``set off``
     (from standing at its start), ``turned round`` (at an end of its way) or ``respawned`` (put
     back at its start), as in the motion of ``Crowd.states_at``; (0, ``standing``) before its
-    start or after a walk done once."""
+    start, and after a walk done once (seconds since it ended, ``stopped``): a pedestrian that has
+    just stopped was predicted by the dynamic term to walk on."""
     walk = t + float(crowd.offset[i])
     speed, length = float(crowd.speed[i]), float(crowd.length[i])
     if walk <= 0 or speed <= 0:
         return 0.0, "standing"
     s = walk * speed
     if crowd.once[i]:
-        return (walk, "set off") if s < length else (0.0, "standing")
+        return (walk, "set off") if s < length else (walk - length / speed, "stopped")
     if crowd.respawn[i]:
         return (walk, "set off") if s < length else (float(np.mod(s, length)) / speed, "respawned")
     return (walk, "set off") if s < length else (float(np.mod(s, length)) / speed, "turned round")
