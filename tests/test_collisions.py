@@ -121,6 +121,7 @@ def test_a_reached_goal_has_no_explanation_and_a_stuck_robot_has_one():
     assert ep.outcome is Outcome.STUCK
     assert (f["failure_x"], f["failure_y"], f["local_goal_x"], f["local_goal_y"]) == (5.0, 2.0, 10.0, 2.0)
     assert f["mean_speed_mps"] == 0.0 and f["turned_deg"] == 0.0 and f["braking_share"] == 0.0
+    assert f["final_speed_mps"] == 0.0
     assert f["dominant_term"] == ""  # a planner with its own plan(): no DWA terms to read
     assert "mean speed 0.00 m/s" in f["failure_detail"]
 

@@ -165,3 +165,10 @@ def test_moving_robot_and_a_pedestrian_that_had_just_stopped():
     # stopped long before: a standing pedestrian
     assert failure_mechanism(ped(True, 85.0, began="stopped", walked=5.0, speed=0.0, braking=False)) == \
         "the moving robot drove into a standing pedestrian on its left"
+
+
+def test_a_robot_that_drove_up_and_then_rested_is_not_kept_moving():
+    row = {**stuck(3, 0.34), "final_speed_mps": 0.0}  # the mean includes its drive up to where it stopped
+    assert failure_mechanism(row).startswith("stuck: moved without progress, then came to rest")
+    row = {**stuck(3, 0.34), "final_speed_mps": 0.3}
+    assert failure_mechanism(row).startswith("stuck: kept moving without progress")

@@ -517,8 +517,7 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], Explanation] = {
         "the door at x = 26 into the room above the corridor, drives east in it towards its local goal, "
         "the key point (42, 18) 12 m on, and halts against that room's lower wall at (30.1, 19.9), right "
         "above the unknown boxes (31-32, 18), facing the local goal through the wall and turning to and "
-        "fro (goal-directed: the heading terms pull it straight at the local goal; the stuck window's mean "
-        "speed includes its drive up to the wall, so the rule reads \"kept moving\"). A local minimum: the "
+        "fro (goal-directed: the heading terms pull it straight at the local goal). A local minimum: the "
         "DWA has no memory and the article plans the global path once, the method's. Collisions (trial 14 "
         "replayed): pedestrian 1 crosses the last room once along y = 21.5; the robot, come up through "
         "the door at x = 42, brakes to a stop in its way and the pedestrian walks into it: the method's, "
@@ -633,7 +632,8 @@ def failure_mechanism(row) -> str:
     * stuck / timeout: came to rest with only turns on the spot admissible (``moving_candidates``
       0: a standstill), nothing admissible at all (braking), kept moving without progress (mean
       speed above ``MOVING_SPEED``: a local minimum; the DWA has no memory and the global path is
-      planned once), or stood with moving velocities admissible; then where: the local goal
+      planned once; "then came to rest" when its speed over the last seconds, ``final_speed_mps``,
+      is not above it), or stood with moving velocities admissible; then where: the local goal
       blocked (clearance below the robot radius: ``(blocked)`` in
       ``failure_detail``) or free, within 1 m or farther (the dominant term is in
       :func:`failure_cause`, the numbers in :func:`failure_evidence`);
@@ -695,7 +695,9 @@ def failure_mechanism(row) -> str:
         elif cands is None and term == "braking":
             how = "nothing was admissible, it braked and stood"
         elif speed is not None and speed > MOVING_SPEED:
-            how = "kept moving without progress (a local minimum)"
+            final = _num(row.get("final_speed_mps"))
+            how = ("moved without progress, then came to rest with moving velocities admissible (a local minimum)"
+                   if final is not None and final <= MOVING_SPEED else "kept moving without progress (a local minimum)")
         elif speed is not None:
             how = "stood (nearly) still with moving velocities admissible"
         else:

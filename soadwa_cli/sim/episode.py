@@ -474,7 +474,8 @@ FAILURE_COLUMNS = ("collision_with", "robot_moving_at_contact", "robot_speed_at_
                    "pedestrian_speed_mps", "pedestrian_heading_rel_deg", "pedestrian_bearing_deg",
                    "pedestrian_walking_for_s", "pedestrian_began", "failure_x", "failure_y", "local_goal_x",
                    "local_goal_y", "local_goal_clearance_m", "dominant_term", "moving_candidates", "braking_share",
-                   "mean_speed_mps", "turned_deg", "failure_detail")
+                   "mean_speed_mps", "final_speed_mps", "turned_deg", "failure_detail")
+FINAL_WINDOW_S = 2.0  # final_speed_mps: the mean commanded speed over the episode's last seconds
 
 
 @dataclass(frozen=True)
@@ -558,7 +559,8 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
     * stuck / timeout: the position, the local goal and its clearance on the known map (below the
       robot radius the waypoint is blocked), over the last ``stuck_time_s`` the share of braking
       steps, the mean commanded speed and the total turn |d theta| (0 and 0: it stood still), the
-      most frequent :func:`dominant_term` of the last decisions, and how many admissible
+      mean commanded speed over the last :data:`FINAL_WINDOW_S` (a robot that drove up to where it
+      stopped has a mean speed above it), the most frequent :func:`dominant_term` of the last decisions, and how many admissible
       candidates of the last decision move (v > 0; 0: only turns on the spot were left; None:
       nothing was admissible).
     """
@@ -573,6 +575,8 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
     window = max(1, min(steps, int(round(sim.stuck_time_s / dt))))
     row["braking_share"] = float(np.mean(brakes[-window:])) if brakes else 0.0
     row["mean_speed_mps"] = round(float(np.mean(np.abs(vels[-window - 1:-1, 0]))), 4) if steps else 0.0
+    final = max(1, min(steps, int(round(FINAL_WINDOW_S / dt))))
+    row["final_speed_mps"] = round(float(np.mean(np.abs(vels[-final - 1:-1, 0]))), 4) if steps else 0.0
     row["turned_deg"] = round(float(np.degrees(np.abs(np.diff(poses[-window - 1:, 2])).sum())), 1)
     last = recent[-1] if recent else None
     if last is not None:
@@ -639,7 +643,8 @@ def explain_failure(world: World, planner, sim: SimulationConfig, outcome: Outco
             parts.append(f"local goal ({lg[0]:.2f}, {lg[1]:.2f}) {dist:.2f} m away, clearance "
                          f"{row['local_goal_clearance_m']:.2f} m{blocked}")
         parts.append(f"over the last {window * dt:g} s: braking {row['braking_share']:.0%}, mean speed "
-                     f"{row['mean_speed_mps']:.2f} m/s, turned {row['turned_deg']:.0f} deg")
+                     f"{row['mean_speed_mps']:.2f} m/s ({row['final_speed_mps']:.2f} m/s over the last "
+                     f"{final * dt:g} s), turned {row['turned_deg']:.0f} deg")
         if terms:
             parts.append(f"dominant term {row['dominant_term']} ({share} of the last decisions)")
             if row["moving_candidates"] is not None:
