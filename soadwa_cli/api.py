@@ -54,6 +54,10 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
         raise InputError(f"--workers must be at least 1, got {workers}")
     out_dir = Path(out) if out is not None else default_out_dir(cfg)
     say = notify or (lambda message: None)
+    from soadwa_cli.experiments.config import skipped_note
+
+    if skipped_note(cfg):  # unavailable_models: skip left scenarios out
+        say(skipped_note(cfg))
     with ResultsFolder(out_dir, force=force, resume=resume, notify=say) as rf:
         if resume and not rf.resumed:
             say(f"note: no interrupted run to resume in {out_dir}; starting from the beginning")

@@ -99,6 +99,12 @@ def run_provenance(cfg: ExperimentConfig, executor: Executor | None, workers: in
     from soadwa_cli.experiments.executors import describe_executor
 
     out = {"executor": describe_executor(executor, workers)}
+    from soadwa_cli.experiments.config import missing_package_scenarios
+
+    models = sorted({sc.crowd_config.model for sc in cfg.scenarios if sc.has_pedestrians})
+    left_out = missing_package_scenarios(cfg)
+    if models or left_out:  # which pedestrian models ran, and which were left out (and why)
+        out["pedestrian_models"] = {"ran": models, "left_out": [dict(rec) for rec in left_out]}
     if any(cfg.algorithm(name).uses_plugins for name in cfg.algorithms):
         from soadwa_cli.experiments.plugins import plugin_provenance
 

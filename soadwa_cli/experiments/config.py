@@ -140,18 +140,35 @@ class CrowdConfig:
 
 
 CROWD_KEYS = ("model", "sees_robot", "at_end", "walkers", "random", "params")
+UNAVAILABLE_CHOICES = ("refuse", "skip")
+# the optional packages of the pedestrian models that need one: model -> (package, install line)
+MODEL_PACKAGES = {"orca": ("pyrvo", "pip install 'soadwa[crowds]'")}
 
 
-def expand_pedestrian_models(data: dict, path: Path) -> dict:
+def model_available(model: str) -> bool:
+    """Whether pedestrian model `model` can run here (orca needs pyrvo, the others nothing)."""
+    from soadwa_cli.sim.crowds import orca_available
+
+    return orca_available() if model == "orca" else True
+
+
+def expand_pedestrian_models(data: dict, path: Path, skipped: list | None = None) -> dict:
     """Type the mapping form of each scenario's ``pedestrians`` (model, sees_robot, at_end,
     walkers, random, params): its walkers stay in ``pedestrians`` (a list; a walker without
     ``at_end`` or ``mode`` gets the mapping's ``at_end``), the rest becomes the scenario's typed
-    ``crowd`` (:class:`CrowdConfig`). Every key is checked here, named as the user wrote it."""
-    from soadwa_cli.sim.crowds import ORCA_MISSING, PARAMS, orca_available
+    ``crowd`` (:class:`CrowdConfig`). Every key is checked here, named as the user wrote it.
+
+    A scenario whose model needs a missing optional package (orca: pyrvo) is refused in one line,
+    unless the top-level ``unavailable_models`` is ``skip``: then it is checked all the same and
+    left out, and one record per scenario left out ({index, name, model, package, install}, the
+    index its place among the scenarios as written) is appended to `skipped`."""
+    from soadwa_cli.sim.crowds import ORCA_MISSING, PARAMS
 
     items = data.get("scenarios")
     if not isinstance(items, list):
         return data
+    unavailable = schema.convert(Literal["refuse", "skip"], data.get("unavailable_models", "refuse"),
+                                 "unavailable_models", str(path))
     out = []
     source = str(path)
     for i, item in enumerate(items):
@@ -171,8 +188,10 @@ def expand_pedestrian_models(data: dict, path: Path) -> dict:
             raise InputError(f"unknown key '{key}.{name}' (allowed: {', '.join(CROWD_KEYS)})",
                              source=source)
         model = schema.convert(Literal["linear", "social_force", "orca"], ped.get("model", "linear"), f"{key}.model", source)
-        if model == "orca" and not orca_available():
-            raise InputError(f"key '{key}.model': {ORCA_MISSING}", source=source)
+        missing = not model_available(model)
+        if missing and unavailable == "refuse":
+            raise InputError(f"key '{key}.model': {ORCA_MISSING} (or set unavailable_models: skip to leave such "
+                             "scenarios out)", source=source)
         sees = schema.convert(bool, ped.get("sees_robot", True), f"{key}.sees_robot", source)
         at_end = schema.convert(Literal["turn_back", "respawn", "stop"], ped.get("at_end", "turn_back"),
                                 f"{key}.at_end", source)
@@ -192,8 +211,52 @@ def expand_pedestrian_models(data: dict, path: Path) -> dict:
             params = schema.build(PARAMS[model], ped.get("params"), f"{key}.params", source)
         item["pedestrians"] = walkers
         item["crowd"] = CrowdConfig(model, sees, at_end, random, params)
+        if missing:  # unavailable_models: skip (checked above like any other scenario)
+            package, install = MODEL_PACKAGES[model]
+            if skipped is not None:
+                skipped.append({"index": i, "name": str(item.get("name", where)), "reason": MISSING_PACKAGE,
+                                "model": model, "package": package, "install": install})
+            continue
         out.append(item)
     return {**data, "scenarios": out}
+
+
+MISSING_PACKAGE = "missing package"  # the `reason` of a scenario left out by unavailable_models: skip
+
+
+def missing_package_scenarios(cfg: "ExperimentConfig") -> list[dict]:
+    """The records of the scenarios ``unavailable_models: skip`` left out."""
+    return [rec for rec in cfg.skipped_scenarios if rec.get("reason") == MISSING_PACKAGE]
+
+
+def skipped_note(cfg: "ExperimentConfig") -> str | None:
+    """The one note of a run that left scenarios out (``unavailable_models: skip``), else None."""
+    if not missing_package_scenarios(cfg):
+        return None
+    by_model: dict[str, list] = {}
+    for rec in missing_package_scenarios(cfg):
+        by_model.setdefault(rec["model"], []).append(rec)
+    parts = [f"{len(recs)} scenario(s) of model {model} ({recs[0]['package']} is not installed: "
+             f"{recs[0]['install']})" for model, recs in by_model.items()]
+    total = len(cfg.scenarios) + len(cfg.skipped_scenarios)
+    return (f"note: {cfg.name}: unavailable_models: skip left out {'; '.join(parts)}, running "
+            f"{len(cfg.scenarios)} of {total} scenarios; the manifest lists them")
+
+
+def keep_scenarios(cfg: "ExperimentConfig", names: Sequence[str], reason: str) -> "ExperimentConfig":
+    """`cfg` with only the scenarios called `names` (a subset run, such as ``reproduce --quick``'s):
+    the others are recorded in ``skipped_scenarios`` with `reason`, and every kept scenario keeps
+    its written index, so its trials are exactly those of the full config. An unknown name is a
+    programming error (ValueError)."""
+    have = [sc.name for sc in cfg.scenarios]
+    unknown = [n for n in names if n not in have]
+    if unknown:
+        raise ValueError(f"no scenario named {unknown[0]!r} in {cfg.name}")
+    keep = set(names)
+    dropped = [{"index": cfg.written_index(i), "name": sc.name, "reason": reason}
+               for i, sc in enumerate(cfg.scenarios) if sc.name not in keep]
+    records = sorted([*cfg.skipped_scenarios, *dropped], key=lambda rec: int(rec["index"]))
+    return replace(cfg, scenarios=[sc for sc in cfg.scenarios if sc.name in keep], skipped_scenarios=tuple(records))
 
 
 @dataclass(frozen=True)
@@ -288,6 +351,20 @@ class ExperimentConfig:
     # the AlgorithmSpec of every name in `algorithms` (built-ins and the config's own definitions);
     # a name missing here is looked up in the built-in registry (see `algorithm`)
     algorithm_specs: tuple[Any, ...] = ()
+    # scenarios whose pedestrian model needs a missing optional package: refused, or with `skip`
+    # left out (recorded in skipped_scenarios, see expand_pedestrian_models and written_index)
+    unavailable_models: Literal["refuse", "skip"] = "refuse"
+    skipped_scenarios: tuple[Any, ...] = ()
+
+    def written_index(self, i: int) -> int:
+        """The place of scenario `i` among the scenarios as the config writes them (before any was
+        left out by ``unavailable_models: skip``): its seeds and messages use this index, so a
+        scenario's trials are the same whether or not other scenarios were left out."""
+        gone = sorted(int(rec["index"]) for rec in self.skipped_scenarios)
+        for g in gone:
+            if g <= i:
+                i += 1
+        return i
 
     def algorithm(self, name: str):
         """The AlgorithmSpec called `name`: the config's own (or resolved) one, else the built-in."""
@@ -379,24 +456,28 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
     data = expand_barn(data, str(path))
     data = apply_profile(data, str(path))
     data = map_frame_endpoints(data, path)
-    data = expand_pedestrian_models(data, path)
-    internal = ("source", "base_dir", "sets", "algorithm_specs")
+    internal = ("source", "base_dir", "sets", "algorithm_specs", "skipped_scenarios")
     for key in internal:
         if key in data:
             raise InputError(f"unknown key '{key}'", source=str(path))
+    skipped: list[dict] = []
+    data = expand_pedestrian_models(data, path, skipped)
+    if skipped and not data.get("scenarios"):
+        raise InputError(f"key 'scenarios': every scenario needs a missing package ({skipped[0]['package']}: "
+                         f"{skipped[0]['install']}); nothing left to run", source=str(path))
     if "algorithms" not in data:
         raise InputError("missing key 'algorithms'", source=str(path))
     names, specs = parse_algorithm_list(data["algorithms"], "algorithms", str(path))
     cfg = schema.build(ExperimentConfig, {**{k: v for k, v in data.items() if k not in internal},
                                           "algorithms": names}, "", str(path))
     cfg = replace(cfg, name=cfg.name or path.stem, source=str(path), base_dir=str(path.parent.resolve()),
-                  sets=tuple(overrides), algorithm_specs=specs)
+                  sets=tuple(overrides), algorithm_specs=specs, skipped_scenarios=tuple(skipped))
     check_name(cfg.name, "name", str(path))
     if not cfg.scenarios:
         raise InputError("key 'scenarios': needs at least one scenario", source=str(path))
     names = [s.name for s in cfg.scenarios]
     for i, name in enumerate(names):
-        check_name(name, f"scenarios[{i}].name", str(path), folder=False)
+        check_name(name, f"scenarios[{cfg.written_index(i)}].name", str(path), folder=False)
     if len(set(names)) != len(names):
         raise InputError("key 'scenarios': scenario names must be unique", source=str(path))
     if any(spec.uses_plugins for spec in specs):
@@ -410,7 +491,7 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
                          source=str(path))
     if validate_maps:
         for i, sc in enumerate(cfg.scenarios):
-            validate_scenario(cfg, sc, f"scenarios[{i}]")
+            validate_scenario(cfg, sc, f"scenarios[{cfg.written_index(i)}]")
     return cfg
 
 

@@ -1,7 +1,9 @@
 """Monte Carlo experiment runner: trials of every algorithm on every scenario of a config.
 
 Seeds: trial i of scenario s draws all its randomness (the random map, perturbations) from
-``SeedSequence(base_seed).spawn(n_scenarios)[s].spawn(trials)[i]``. Every algorithm in a trial
+``SeedSequence(base_seed).spawn(n_scenarios)[s].spawn(trials)[i]``, s the scenario's place among
+the scenarios as the config writes them (those left out by ``unavailable_models: skip`` keep
+theirs; a child's stream depends on s and i only, not on the counts). Every algorithm in a trial
 sees the same world, so trials are paired across algorithms, and a trial's result depends only on
 (config, s, i): the same whatever the number of workers or the order in which they finish.
 
@@ -90,7 +92,10 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
 
     load_kernels()  # before anything is timed (once per process; see accel.load_kernels)
     sc = cfg.scenarios[key.scenario_index]
-    seq = trial_seed_sequence(cfg.base_seed, len(cfg.scenarios), key.scenario_index, cfg.trials, key.trial)
+    # the scenario's place as the config writes it (one left out by unavailable_models: skip keeps
+    # its place), so a scenario's trials do not depend on which optional packages are installed
+    seq = trial_seed_sequence(cfg.base_seed, len(cfg.scenarios) + len(cfg.skipped_scenarios),
+                              cfg.written_index(key.scenario_index), cfg.trials, key.trial)
     rng = np.random.default_rng(seq)
     grid = scenario_map(cfg, sc, rng)
     sc, problem = trial_problem(cfg, sc, grid, key.trial)  # a problem set's start and goal (or sc as it is)
