@@ -12,8 +12,9 @@
 #   seen and unseen (sees_robot true / false); at_end turn_back;
 # - 2 maps x 5 variants x 4 densities = 40 scenarios, named <map>_<variant>_<density>;
 # - dwa, soa_dwa and soa_dwa_plus, profile article, reference soa_dwa.
-# Trials: 10, the largest round number >= 10 for which a full `soadwa run crowd_density`
-# takes at most about 4 minutes on 2 workers (criterion fixed in advance; measured on the project's 2-core machine with pyrvo: 40 scenarios x 12 trials in about 3.5 min).
+# Trials: 10, by the criterion fixed in advance: at least 10, and a full `soadwa run
+# crowd_density` of at most about 4 minutes on 2 workers. Measured on the project's 2-core machine, with pyrvo:
+# 400 trials in 238 s, the whole command 4 min 6 s (12 trials would take about 5 min).
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 name: crowd_density

@@ -20,8 +20,8 @@ experiment") say the same:
   force scenarios and leaves the orca ones out with one note.
 
 The number of trials (TRIALS) was chosen by the brief's criterion, fixed in advance: at least 10,
-and the largest round number for which a full ``soadwa run crowd_density`` takes at most about 4
-minutes on 2 workers (measured on the project's 2-core machine; see the YAML header).
+and a full ``soadwa run crowd_density`` of at most about 4 minutes on 2 workers. 10 trials took
+4 min 6 s on the project's 2-core machine (see the YAML header), so 10 it is.
 
 Run from the repository root: ``python tools/author_crowd_density.py`` writes the config;
 ``--check`` only compares it with the committed file (exit status 1 if they differ). The output
@@ -105,12 +105,13 @@ HEADER = """\
 #   seen and unseen (sees_robot true / false); at_end turn_back;
 # - 2 maps x 5 variants x 4 densities = 40 scenarios, named <map>_<variant>_<density>;
 # - dwa, soa_dwa and soa_dwa_plus, profile article, reference soa_dwa.
-# Trials: {trials}, the largest round number >= 10 for which a full `soadwa run crowd_density`
-# takes at most about 4 minutes on 2 workers (criterion fixed in advance; measured {measured}).
+# Trials: {trials}, by the criterion fixed in advance: at least 10, and a full `soadwa run
+# crowd_density` of at most about 4 minutes on 2 workers. Measured {measured}.
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 """
-MEASURED = "on the project's 2-core machine with pyrvo: 40 scenarios x 12 trials in about 3.5 min"
+MEASURED = ("on the project's 2-core machine, with pyrvo:\n# 400 trials in 238 s, the whole command 4 min 6 s "
+            "(12 trials would take about 5 min)")
 
 
 def render(library: dict | None = None) -> str:

@@ -11,7 +11,10 @@ trajectories.npz) of a finished run. :func:`plot_results` is the entry point beh
   pedestrian walking segments (green double arrows) with their tracks and the pedestrian at the
   robot's closest approach, start (black square) and goal (gold star);
 * ``box_<scenario>.png``: per scenario, one box plot per metric (successful trials only, one
-  box per algorithm, n in the tick label).
+  box per algorithm, n in the tick label);
+* ``crowd_density_<map>.png``: for a crowd design (every scenario with a pedestrian model, some map
+  and model at two densities or more, such as the ``crowd_density`` config), per map, success and
+  collision rate against the number of pedestrians (:func:`crowd_density_figure`).
 """
 
 from __future__ import annotations
@@ -557,7 +560,87 @@ def plot_results(results_dir: str | Path, out_dir: str | Path | None = None, tri
         sub = ", ".join(str(v) for v in (kind, f"map {mp}" if len(maps) == 1 else mp) if v != "")
         written.append(box_figure(out / f"box_{stems[scen]}.png", g, f"{scen}" + (f" ({sub})" if sub else ""),
                                   algorithms=[a for a in algorithms if a in set(g["algorithm"].astype(str))]))
+    written += crowd_density_figures(results_dir, table, out)
     return sorted(written)
+
+
+def _manifest_scenarios(results_dir: Path) -> list:
+    try:
+        scenarios = json.loads((results_dir / "manifest.json").read_text()).get("config", {}).get("scenarios", [])
+        return scenarios if isinstance(scenarios, list) else []
+    except (OSError, ValueError, AttributeError, TypeError):
+        return []
+
+
+def crowd_density_figures(results_dir: Path, table, out: Path) -> list[Path]:
+    """``crowd_density_<map>.png`` per map of a crowd design (read from the run's manifest, see
+    :func:`soadwa_cli.analysis.reproduce.crowd_design`); none for any other run."""
+    from soadwa_cli.analysis.reproduce import crowd_density_table, crowd_design, is_density_design
+
+    design = crowd_design(_manifest_scenarios(results_dir))
+    if not is_density_design(design):
+        return []
+    rates = crowd_density_table(table, design)
+    if rates.empty:
+        return []
+    stems = _unique_stems(list(dict.fromkeys(rates["map"])))
+    return [crowd_density_figure(out / f"crowd_density_{stems[mp]}.png", g, f"map {mp}")
+            for mp, g in rates.groupby("map", sort=False)]
+
+
+def crowd_density_figure(path: str | Path, rates, title: str) -> Path:
+    """Success rate (top row) and collision rate (bottom row, all collisions; robot-at-fault ones
+    as open markers) against the number of pedestrians, one column per model and visibility, one
+    line per algorithm, Wilson 95 % intervals as error bars. `rates` are one map's rows of
+    :func:`soadwa_cli.analysis.reproduce.crowd_density_table`. The x axis is log2 (2, 4, 8, 16);
+    algorithms are spread a little sideways so that their bars do not hide each other."""
+    plt = _pyplot()
+    variants = list(dict.fromkeys(rates["variant"]))
+    algorithms = list(dict.fromkeys(rates["algorithm"]))
+    densities = sorted(set(int(d) for d in rates["density"]))
+    n = max(1, len(variants))
+    with plt.rc_context(_FONT):
+        fig, axes = plt.subplots(2, n, figsize=(3.3 * n + 0.8, 6.4), squeeze=False, sharex=True, sharey=True)
+        try:
+            for col, variant in enumerate(variants):
+                vg = rates[rates["variant"] == variant]
+                for i, alg in enumerate(algorithms):
+                    g = vg[vg["algorithm"] == alg].sort_values("density")
+                    if g.empty:
+                        continue
+                    color, style = _style(alg, i)
+                    shift = 2.0 ** ((i - (len(algorithms) - 1) / 2) * 0.09)  # a sideways spread in log2 x
+                    x = g["density"].to_numpy(float) * shift
+                    for row, key in ((0, "success"), (1, "collision")):
+                        y = g[f"{key}_rate"].to_numpy(float)
+                        err = np.vstack([y - g[f"{key}_ci_low"].to_numpy(float), g[f"{key}_ci_high"].to_numpy(float) - y])
+                        axes[row, col].errorbar(x, y, yerr=np.clip(err, 0, None), color=color, ls=style, marker="o",
+                                                ms=4, lw=1.5, capsize=3, label=alg if row == 0 else None)
+                    axes[1, col].plot(x, g["fault_rate"].to_numpy(float), color=color, ls="none", marker="o", ms=7,
+                                      mfc="none", mew=1.0, label=f"{alg}: robot at fault" if col == 0 else None)
+                n_trials = sorted(set(int(v) for v in vg["n"]))
+                axes[0, col].set_title(f"{variant}\n(n = {', '.join(map(str, n_trials))} per point)")
+            for ax in axes.ravel():
+                ax.set_xscale("log", base=2)
+                ax.set_xticks(densities)
+                ax.set_xticklabels([str(d) for d in densities])
+                ax.set_ylim(-0.04, 1.04)
+                ax.grid(True, alpha=0.35)
+            for ax in axes[1]:
+                ax.set_xlabel("pedestrians")
+            axes[0, 0].set_ylabel("success rate")
+            axes[1, 0].set_ylabel("collision rate")
+            axes[0, 0].legend(loc="lower left", framealpha=0.9)
+            axes[1, 0].legend(loc="upper left", framealpha=0.9, fontsize=7.5)
+            fig.suptitle(f"Crowd density, {title}: success and collisions (Wilson 95 % intervals); "
+                         "not an article figure")
+            fig.tight_layout()
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(path, dpi=DPI)
+        finally:
+            plt.close(fig)
+    return path
 
 
 # ------------------------------------------------------------------------------------- single runs

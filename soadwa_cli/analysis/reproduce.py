@@ -1,6 +1,7 @@
 """`soadwa reproduce`: every table of the article, its statistics and its claims, from our runs.
 
-For each experiment (Tables 1, 3, 4, 5, 6, Figure 15 and one experiment beyond the article) this
+For each experiment (Tables 1, 3, 4, 5, 6, Figure 15 and two experiments beyond the article: local
+minima, and crowds against density, :func:`crowd_section`) this
 runs the bundled config into its own results folder, writes its statistics, draws its figures, and
 then compares (see :mod:`soadwa_cli.analysis.claims` for the rules):
 
@@ -39,8 +40,17 @@ from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
                ("Table 4", "table4_ablation_dwa"), ("Table 5", "table5_soa_dwa"),
                ("Figure 15", "figure15_comparison"), ("Table 6", "table6_lab"),
-               ("Beyond the article: local minima", "rooms_local_minima")]
+               ("Beyond the article: local minima", "rooms_local_minima"),
+               ("Beyond the article: crowds", "crowd_density")]
 QUICK_TRIALS = 3
+CROWD_EXPERIMENT = "crowd_density"
+# `reproduce --quick` runs these scenarios of an experiment only (the others are recorded as left
+# out; the kept ones keep their seeds, so their trials are the full run's). The crowd experiment's
+# subset, fixed for speed (about 20 s): map s1, the sparsest and densest crowds, the models that
+# need no optional package, so that --quick gives the same trials with or without pyrvo.
+QUICK_SCENARIOS = {CROWD_EXPERIMENT: ("s1_linear_2", "s1_linear_16", "s1_sf_seen_2", "s1_sf_seen_16",
+                                      "s1_sf_unseen_2", "s1_sf_unseen_16")}
+QUICK_REASON = "reproduce --quick"
 
 
 @dataclass
@@ -52,6 +62,33 @@ class Reproduction:
     wall_time_s: float
     sets: tuple[str, ...] = ()  # the --set changes applied to every experiment's config
     trials: dict[str, pd.DataFrame] | None = None  # each experiment's trials (None: read from its folder)
+    configs: dict[str, dict] | None = None  # each experiment's config as run (as_dict; None: from its manifest)
+
+
+def experiment_config(name: str, sets: tuple[str, ...] = (), trials: int | None = None, quick: bool = False):
+    """The config an experiment of the reproduction runs: the bundled one with `sets` and
+    `trials`; with `quick`, only its :data:`QUICK_SCENARIOS` (those the config still has)."""
+    from soadwa_cli.experiments.config import keep_scenarios
+
+    cfg = load_config(name, overrides=sets).with_overrides(trials=trials)
+    if quick and name in QUICK_SCENARIOS:
+        have = {sc.name for sc in cfg.scenarios}
+        keep = [n for n in QUICK_SCENARIOS[name] if n in have]
+        if keep:
+            cfg = keep_scenarios(cfg, keep, QUICK_REASON)
+    return cfg
+
+
+def _config_dict(rep: "Reproduction", name: str) -> dict:
+    """An experiment's config as it ran: from the reproduction, else its folder's manifest."""
+    import json
+
+    if rep.configs is not None and name in rep.configs:
+        return rep.configs[name]
+    try:
+        return json.loads((rep.folders[name] / "manifest.json").read_text()).get("config", {})
+    except (KeyError, OSError, ValueError):
+        return {}
 
 
 # ----------------------------------------------------------------------------- report
@@ -128,6 +165,9 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
              f"versions: " + ", ".join(f"{k} {v}" for k, v in package_versions().items() if k != 'platform') + ".",
              "Each experiment's folder holds its trials, summary, statistics, manifest (config and seeds) and figures.",
              *([f"Every config was changed by --set {', '.join(f'`{x}`' for x in sets)}."] if sets else []),
+             *([f"With --quick, `{CROWD_EXPERIMENT}` runs {len(QUICK_SCENARIOS[CROWD_EXPERIMENT])} of its scenarios "
+                f"({', '.join(QUICK_SCENARIOS[CROWD_EXPERIMENT])}: map s1, 2 and 16 pedestrians, linear and social "
+                "force), with the seeds of the full run."] if quick else []),
              "",
              "## Two methods", "",
              "Every table runs the article's own procedure (profile `article`: the two passes of pruning read as "
@@ -182,6 +222,9 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
             continue
         table = {"Table 1": 1, "Table 3": 3, "Table 4": 4, "Table 5": 5, "Table 6": 6}.get(label)
         lines += [f"## {label}: {name}", ""]
+        if name == CROWD_EXPERIMENT:
+            lines += crowd_section(trials_by.get(name), _config_dict(rep, name), figures.get(name, []), rep.out_dir)
+            continue
         sub = cmp_[cmp_["our_config"] == name]
         if len(sub):
             lines += ["Ours (mean ± std over successful trials, and successes/trials with the Wilson 95 % "
@@ -255,8 +298,12 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     out = Path(out)
     say = notify or (lambda message: None)
     sets = tuple(sets)
-    configs = [(label, name, load_config(name, overrides=sets).with_overrides(trials=n_trials))
-               for label, name in EXPERIMENTS]
+    configs = [(label, name, experiment_config(name, sets, n_trials, quick)) for label, name in EXPERIMENTS]
+    from soadwa_cli.experiments.config import skipped_note
+
+    for _, _, cfg in configs:
+        if skipped_note(cfg):  # unavailable_models: skip left scenarios out (orca without pyrvo)
+            say(skipped_note(cfg))
     total = sum(total_trials(cfg) for _, _, cfg in configs)
     prints = {name: fingerprint(cfg, cfg.keep_trajectories) for _, name, cfg in configs}
     own_print = json.dumps({"experiments": prints, "alpha": alpha, "figures": figures}, sort_keys=True)
@@ -364,7 +411,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         for label, name in EXPERIMENTS:
             src = stage / name / "summary.md"
             atomic_write_text(stage / f"{name}.md", src.read_text())
-        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets, trials_by)
+        rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets, trials_by,
+                           {name: cfg.as_dict() for _, name, cfg in configs})
         used = n_trials if n_trials is not None else configs[0][2].trials
         atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
         argv = list(sys.argv if argv is None else argv)
@@ -420,6 +468,148 @@ def collision_section(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
     if rows:
         lines += ["| experiment | scenario | algorithm | collisions (Wilson 95 %) | with a pedestrian | "
                   "with a static obstacle | robot at fault |", "|---|---|---|---|---|---|---|", *rows, ""]
+    return lines
+
+
+# ----------------------------------------------------------------------------- crowds against density
+
+MODEL_LABELS = {"linear": "linear", "social_force": "social force", "orca": "ORCA"}
+# the social metrics of the crowd section (mean +- std over successful trials); the others are in
+# summary.csv. close_time_s is intimate_time_s + personal_time_s: the time within 1.2 m, edge to edge.
+CROWD_METRICS = (("min_pedestrian_distance_m", "min gap to a pedestrian (m)"),
+                 ("close_time_s", "time within 1.2 m (s)"), ("min_time_to_collision_s", "min time to collision (s)"))
+
+
+def crowd_variant(model: str, sees_robot: bool) -> str:
+    """The label of a model and visibility: "linear" (it never reacts to the robot), else e.g.
+    "social force, robot seen"."""
+    label = MODEL_LABELS.get(model, model)
+    return label if model == "linear" else f"{label}, robot {'seen' if sees_robot else 'unseen'}"
+
+
+def crowd_design(scenarios: list[dict]) -> pd.DataFrame:
+    """Per scenario of a config (its ``as_dict`` form, as a manifest holds it): its map, pedestrian
+    model, sees_robot, variant label and density (configured walkers + random ones). Empty unless
+    every scenario has a pedestrian model (the mapping form of ``pedestrians``)."""
+    rows = []
+    for sc in scenarios or []:
+        crowd = sc.get("crowd") if isinstance(sc, dict) else None
+        if not isinstance(crowd, dict) or "model" not in crowd:
+            return pd.DataFrame()
+        random = crowd.get("random") or {}
+        mp = sc.get("map") or {}
+        rows.append({"scenario": str(sc.get("name")), "map": str(mp.get("file") or "random map"),
+                     "model": str(crowd["model"]), "sees_robot": bool(crowd.get("sees_robot", True)),
+                     "variant": crowd_variant(str(crowd["model"]), bool(crowd.get("sees_robot", True))),
+                     "density": len(sc.get("pedestrians") or []) + int(random.get("count") or 0)})
+    return pd.DataFrame(rows)
+
+
+def is_density_design(design: pd.DataFrame) -> bool:
+    """A crowd design worth a density figure: some map and variant at two densities or more."""
+    return len(design) > 0 and bool((design.groupby(["map", "variant"])["density"].nunique() > 1).any())
+
+
+def crowd_density_table(trials: pd.DataFrame, design: pd.DataFrame) -> pd.DataFrame:
+    """One row per map, variant, density and algorithm: trials n, successes, collisions (with a
+    pedestrian, with the robot at fault: moving at contact), their Wilson 95 % intervals, and each
+    :data:`CROWD_METRICS` entry's mean, std and n over the successful trials. Counted from the
+    trials (:func:`~soadwa_cli.analysis.reporting.outcome_counts`); rows in the design's order of
+    maps and variants, densities ascending, algorithms in the trials' order."""
+    from soadwa_cli.analysis.reporting import as_bool
+    from soadwa_cli.analysis.stats import wilson_interval
+
+    t = trials[trials["scenario"].astype(str).isin(set(design["scenario"]))].copy()
+    t["scenario"] = t["scenario"].astype(str)
+    t = t.merge(design[["scenario", "map", "variant", "density"]].rename(columns={"map": "crowd_map"}),
+                on="scenario", how="left")
+    if {"intimate_time_s", "personal_time_s"} <= set(t.columns):
+        t["close_time_s"] = t["intimate_time_s"].astype(float) + t["personal_time_s"].astype(float)
+    maps = list(dict.fromkeys(design["map"]))
+    variants = list(dict.fromkeys(design["variant"]))
+    algorithms = list(dict.fromkeys(t["algorithm"].astype(str)))
+    rows = []
+    for (mp, variant, density, alg), g in t.groupby(["crowd_map", "variant", "density", "algorithm"], sort=False):
+        n = len(g)
+        ok = g[as_bool(g["success"])]
+        c = outcome_counts(g) if "outcome" in g else {}
+        row = {"map": mp, "variant": variant, "density": int(density), "algorithm": str(alg), "n": n,
+               "successes": len(ok), "collisions": c.get("collision_rate", 0),
+               "pedestrian_collisions": c.get("pedestrian_collision_rate", 0),
+               "robot_at_fault": c.get("robot_at_fault_collision_rate", 0)}
+        for key, count in (("success", len(ok)), ("collision", row["collisions"]), ("fault", row["robot_at_fault"])):
+            row[f"{key}_rate"] = count / n if n else np.nan
+            row[f"{key}_ci_low"], row[f"{key}_ci_high"] = wilson_interval(count, n)
+        for metric, _ in CROWD_METRICS:
+            vals = ok[metric].astype(float).dropna() if metric in ok else pd.Series(dtype=float)
+            row[f"{metric}_mean"] = float(vals.mean()) if len(vals) else np.nan
+            row[f"{metric}_std"] = float(vals.std(ddof=1)) if len(vals) > 1 else np.nan
+            row[f"{metric}_n"] = len(vals)
+        rows.append(row)
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    out["_m"] = out["map"].map(maps.index)
+    out["_v"] = out["variant"].map(variants.index)
+    out["_a"] = out["algorithm"].map(algorithms.index)
+    return out.sort_values(["_m", "_v", "density", "_a"], kind="stable").drop(columns=["_m", "_v", "_a"]) \
+        .reset_index(drop=True)
+
+
+def _mean_std(row, metric: str) -> str:
+    mean, std = row[f"{metric}_mean"], row[f"{metric}_std"]
+    if _missing(mean):
+        return "n/a"
+    return f"{mean:.2f}" + ("" if _missing(std) else f" ± {std:.2f}")
+
+
+def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path], out_dir: Path) -> list[str]:
+    """The report's section of the crowd experiment: not an article table; which models ran and
+    which were left out (with the install line); per map, success, collisions and robot-at-fault
+    collisions (k/n, Wilson 95 %) and the social metrics (mean ± std over successful trials)
+    against density, per model and visibility and algorithm; the density figures."""
+    lines = ["This is **not an article table**: the article has no crowd experiment. It runs the article's two "
+             "dynamic scenarios (s1, s2) with 2, 4, 8 and 16 pedestrians (the scenario's own synced walkers "
+             "first, topped up with random walkers drawn per trial) under each pedestrian model, with the robot "
+             "seen and unseen by the pedestrians, for `dwa`, `soa_dwa` and `soa_dwa_plus` (design: docs/guide.md, "
+             "\"Crowd experiment\").", ""]
+    design = crowd_design(config.get("scenarios", []))
+    if trials is None or design.empty:
+        return lines + ["No crowd trials in this reproduction.", ""]
+    ran = set(design["model"])
+    models = [m for m in MODEL_LABELS if m in ran] + sorted(ran - set(MODEL_LABELS))
+    lines.append(f"Pedestrian models run: {', '.join(models)}; trials per scenario: {config.get('trials', 'n/a')}.")
+    skipped = config.get("skipped_scenarios") or []
+    missing = [r for r in skipped if r.get("reason") == "missing package"]
+    for model in dict.fromkeys(r["model"] for r in missing):
+        recs = [r for r in missing if r["model"] == model]
+        lines.append(f"Model {model} did **not** run: {recs[0]['package']} is not installed "
+                     f"(`{recs[0]['install']}`); its {len(recs)} scenarios were left out (`unavailable_models: skip`).")
+    quick = [r for r in skipped if r.get("reason") == QUICK_REASON]
+    if quick:
+        lines.append(f"With --quick, {len(quick)} scenarios were left out; those shown ran with the full run's seeds.")
+    lines += ["", "Success, collisions (any) and collisions with the robot at fault (moving at contact) are "
+              "successes or collisions / trials with the Wilson 95 % interval. The social metrics are mean ± std "
+              "over the successful trials (min time to collision over those in which a contact was ever "
+              "predicted); `summary.csv` has every metric.", ""]
+    table = crowd_density_table(trials, design)
+    heads = " | ".join(label for _, label in CROWD_METRICS)
+    for mp, g in table.groupby("map", sort=False):
+        lines += [f"### Map {mp}", "",
+                  f"| model, visibility | pedestrians | algorithm | success | collisions | robot at fault | {heads} |",
+                  "|---|---|---|---|---|---|" + "---|" * len(CROWD_METRICS)]
+        for r in g.to_dict("records"):
+            social = " | ".join(_mean_std(r, metric) for metric, _ in CROWD_METRICS)
+            lines.append(f"| {r['variant']} | {r['density']} | {r['algorithm']} | {format_rate(r['successes'], r['n'])} "
+                         f"| {format_rate(r['collisions'], r['n'])} | {format_rate(r['robot_at_fault'], r['n'])} | "
+                         f"{social} |")
+        lines.append("")
+    chosen = [f for f in figures if f.name.startswith("crowd_density")]
+    if chosen:
+        lines += ["Success and collision rate against density (Wilson 95 % intervals as error bars):", ""]
+        lines += [f"![{f.stem}]({f.relative_to(out_dir).as_posix()})" for f in chosen]
+        lines.append("")
+    lines += [f"Trajectory and box-plot figures of every scenario are in `{CROWD_EXPERIMENT}/figures/`.", ""]
     return lines
 
 
