@@ -106,6 +106,37 @@ def test_report_names_tables_claims_and_figures(reproduction):
         assert (reproduction.out_dir / link).is_file(), link
 
 
+def test_the_crowd_experiment_has_its_section_figure_and_quick_subset(reproduction):
+    from soadwa_cli.analysis.reproduce import QUICK_REASON, QUICK_SCENARIOS
+
+    folder = reproduction.out_dir / "crowd_density"
+    trials = pd.read_csv(folder / "trials.csv")
+    quick = QUICK_SCENARIOS["crowd_density"]
+    assert list(dict.fromkeys(trials["scenario"])) == list(quick)
+    assert set(trials["algorithm"]) == {"dwa", "soa_dwa", "soa_dwa_plus"}
+    manifest = json.loads((folder / "manifest.json").read_text())
+    left_out = manifest["config"]["skipped_scenarios"]
+    assert len(left_out) == 40 - len(quick) and {r["reason"] for r in left_out} == {QUICK_REASON}
+    assert manifest["pedestrian_models"] == {"ran": ["linear", "social_force"], "left_out": []}
+    # the kept scenarios have the full config's seeds (their places as written)
+    from soadwa_cli.experiments.config import load_config
+    from soadwa_cli.experiments.runner import trial_seed, trial_seed_sequence
+
+    names = [sc.name for sc in load_config("crowd_density", validate_maps=False).scenarios]
+    for name in quick:
+        seeds = manifest["trial_seeds"][name]
+        assert seeds == [trial_seed(trial_seed_sequence(2025, 40, names.index(name), 3, i)) for i in range(3)]
+    assert (folder / "figures" / "crowd_density_scenario1.png").read_bytes()[:8] == PNG
+    text = (reproduction.out_dir / "report.md").read_text()
+    assert "With --quick, `crowd_density` runs 4 of its scenarios" in text.split("## Two methods")[0]
+    section = text.split("## Beyond the article: crowds: crowd_density")[1].split("\n## ")[0]
+    assert "**not an article table**" in section and "### Map scenario1" in section
+    assert "![crowd_density_scenario1](crowd_density/figures/crowd_density_scenario1.png)" in section
+    for variant in ("linear", "social force, robot seen"):
+        for density in (2, 16):
+            assert sum(line.startswith(f"| {variant} | {density} | ") for line in section.splitlines()) == 3
+
+
 def test_cli_reproduce_quick_rejects_bad_trials(run_cli):
     rc, _, err = run_cli("reproduce", "--trials", "0")
     assert rc == 2 and "trials" in err and "Traceback" not in err

@@ -46,10 +46,10 @@ QUICK_TRIALS = 3
 CROWD_EXPERIMENT = "crowd_density"
 # `reproduce --quick` runs these scenarios of an experiment only (the others are recorded as left
 # out; the kept ones keep their seeds, so their trials are the full run's). The crowd experiment's
-# subset, fixed for speed (about 20 s): map s1, the sparsest and densest crowds, the models that
-# need no optional package, so that --quick gives the same trials with or without pyrvo.
-QUICK_SCENARIOS = {CROWD_EXPERIMENT: ("s1_linear_2", "s1_linear_16", "s1_sf_seen_2", "s1_sf_seen_16",
-                                      "s1_sf_unseen_2", "s1_sf_unseen_16")}
+# subset, fixed for speed (about 20 s): map s1, the sparsest and the densest crowd, linear and
+# social force with the robot seen: models that need no optional package, so that --quick gives
+# the same trials with or without pyrvo.
+QUICK_SCENARIOS = {CROWD_EXPERIMENT: ("s1_linear_2", "s1_linear_16", "s1_sf_seen_2", "s1_sf_seen_16")}
 QUICK_REASON = "reproduce --quick"
 
 
@@ -68,14 +68,17 @@ class Reproduction:
 def experiment_config(name: str, sets: tuple[str, ...] = (), trials: int | None = None, quick: bool = False):
     """The config an experiment of the reproduction runs: the bundled one with `sets` and
     `trials`; with `quick`, only its :data:`QUICK_SCENARIOS` (those the config still has)."""
-    from soadwa_cli.experiments.config import keep_scenarios
+    from soadwa_cli.experiments.config import keep_scenarios, validate_scenario
 
-    cfg = load_config(name, overrides=sets).with_overrides(trials=trials)
-    if quick and name in QUICK_SCENARIOS:
-        have = {sc.name for sc in cfg.scenarios}
-        keep = [n for n in QUICK_SCENARIOS[name] if n in have]
-        if keep:
-            cfg = keep_scenarios(cfg, keep, QUICK_REASON)
+    if not (quick and name in QUICK_SCENARIOS):
+        return load_config(name, overrides=sets).with_overrides(trials=trials)
+    cfg = load_config(name, validate_maps=False, overrides=sets).with_overrides(trials=trials)
+    have = {sc.name for sc in cfg.scenarios}
+    keep = [n for n in QUICK_SCENARIOS[name] if n in have]
+    if keep:
+        cfg = keep_scenarios(cfg, keep, QUICK_REASON)
+    for i, sc in enumerate(cfg.scenarios):  # only the scenarios that run are validated (as load_config would)
+        validate_scenario(cfg, sc, f"scenarios[{cfg.written_index(i)}]")
     return cfg
 
 
@@ -167,7 +170,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
              *([f"Every config was changed by --set {', '.join(f'`{x}`' for x in sets)}."] if sets else []),
              *([f"With --quick, `{CROWD_EXPERIMENT}` runs {len(QUICK_SCENARIOS[CROWD_EXPERIMENT])} of its scenarios "
                 f"({', '.join(QUICK_SCENARIOS[CROWD_EXPERIMENT])}: map s1, 2 and 16 pedestrians, linear and social "
-                "force), with the seeds of the full run."] if quick else []),
+                "force with the robot seen), with the seeds of the full run."] if quick else []),
              "",
              "## Two methods", "",
              "Every table runs the article's own procedure (profile `article`: the two passes of pruning read as "
