@@ -308,6 +308,11 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
             raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
         cfg = loaded
         names = [s.name for s in cfg.scenarios]
+        gone = {rec["name"]: rec for rec in cfg.skipped_scenarios if rec.get("install")}
+        if scenario in gone and scenario not in names:  # left out by unavailable_models: skip
+            rec = gone[scenario]
+            raise InputError(f"--scenario: {scenario!r} needs model {rec['model']}, and {rec['package']} is not "
+                             f"installed: {rec['install']}")
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
         index = names.index(scenario) if scenario else 0

@@ -110,6 +110,10 @@ def test_without_pyrvo_skip_leaves_the_orca_scenarios_out_with_their_seeds(no_py
         load_config("crowd_density", validate_maps=False, overrides=["unavailable_models=maybe"])
     with pytest.raises(InputError, match="unknown key 'skipped_scenarios'"):
         load_config("crowd_density", validate_maps=False, overrides=["skipped_scenarios=[]"])
+    from soadwa_cli import api
+
+    with pytest.raises(InputError, match="'s1_orca_seen_2' needs model orca, and pyrvo is not installed: pip install"):
+        api.simulate_once(cfg, scenario="s1_orca_seen_2")
 
 
 def test_refuse_is_the_default(tmp_path, no_pyrvo):
