@@ -199,7 +199,9 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
     assert "| social force, robot unseen | 4 | soa_dwa_plus | " in text
     assert "![crowd_density_scenario1](run/figures/crowd_density_scenario1.png)" in text
     rows = [line for line in text.splitlines() if line.startswith("| linear | 2 |")]
-    assert len(rows) == 3 and all(line.count("|") == 10 for line in rows)
+    assert len(rows) == 3 and all(line.count("|") == 11 for line in rows)
+    header = next(line for line in text.splitlines() if line.startswith("| model, visibility"))
+    assert header.count("|") == 11 and text.split(header + "\n")[1].startswith("|---" * 10 + "|\n")
 
 
 def test_no_density_figure_for_other_runs():

@@ -592,19 +592,21 @@ def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path]
     if quick:
         lines.append(f"With --quick, {len(quick)} scenarios were left out; those shown ran with the full run's seeds.")
     lines += ["", "Success, collisions (any) and collisions with the robot at fault (moving at contact) are "
-              "successes or collisions / trials with the Wilson 95 % interval. The social metrics are mean ± std "
+              "successes or collisions / trials with the Wilson 95 % interval; \"with a pedestrian\" counts the "
+              "collisions with a pedestrian (the others were with a static obstacle). The social metrics are mean ± std "
               "over the successful trials (min time to collision over those in which a contact was ever "
               "predicted); `summary.csv` has every metric.", ""]
     table = crowd_density_table(trials, design)
     heads = " | ".join(label for _, label in CROWD_METRICS)
     for mp, g in table.groupby("map", sort=False):
         lines += [f"### Map {mp}", "",
-                  f"| model, visibility | pedestrians | algorithm | success | collisions | robot at fault | {heads} |",
-                  "|---|---|---|---|---|---|" + "---|" * len(CROWD_METRICS)]
+                  f"| model, visibility | pedestrians | algorithm | success | collisions | with a pedestrian | "
+                  f"robot at fault | {heads} |", "|---|---|---|---|---|---|---|" + "---|" * len(CROWD_METRICS)]
         for r in g.to_dict("records"):
             social = " | ".join(_mean_std(r, metric) for metric, _ in CROWD_METRICS)
             lines.append(f"| {r['variant']} | {r['density']} | {r['algorithm']} | {format_rate(r['successes'], r['n'])} "
-                         f"| {format_rate(r['collisions'], r['n'])} | {format_rate(r['robot_at_fault'], r['n'])} | "
+                         f"| {format_rate(r['collisions'], r['n'])} | {r['pedestrian_collisions']} | "
+                         f"{format_rate(r['robot_at_fault'], r['n'])} | "
                          f"{social} |")
         lines.append("")
     chosen = [f for f in figures if f.name.startswith("crowd_density")]
