@@ -54,6 +54,10 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
         raise InputError(f"--workers must be at least 1, got {workers}")
     out_dir = Path(out) if out is not None else default_out_dir(cfg)
     say = notify or (lambda message: None)
+    from soadwa_cli.experiments.config import skipped_note
+
+    if skipped_note(cfg):  # unavailable_models: skip left scenarios out
+        say(skipped_note(cfg))
     with ResultsFolder(out_dir, force=force, resume=resume, notify=say) as rf:
         if resume and not rf.resumed:
             say(f"note: no interrupted run to resume in {out_dir}; starting from the beginning")
@@ -304,6 +308,11 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
             raise InputError("simulate: give either CONFIG or --map (with --start and --goal)")
         cfg = loaded
         names = [s.name for s in cfg.scenarios]
+        gone = {rec["name"]: rec for rec in cfg.skipped_scenarios if rec.get("install")}
+        if scenario in gone and scenario not in names:  # left out by unavailable_models: skip
+            rec = gone[scenario]
+            raise InputError(f"--scenario: {scenario!r} needs model {rec['model']}, and {rec['package']} is not "
+                             f"installed: {rec['install']}")
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
         index = names.index(scenario) if scenario else 0
