@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 import yaml
 
+from soadwa_cli import accel
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.grids.geometry import short_segment_clearance
@@ -470,6 +471,46 @@ def test_random_walkers_follow_their_criteria_and_leave_the_trial_draws_alone(tm
     assert again.world.pedestrians == s1.world.pedestrians  # seeded
     other, _ = _setup(rich, trial=1)
     assert other.world.pedestrians[1:] != randoms
+
+
+needs_numba = pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+
+
+@needs_numba
+@pytest.mark.parametrize("seed, res, origin", [(0, 1.0, (0.0, 0.0)), (1, 0.25, (0.3, -0.2)), (2, 0.05, (-1.0, 2.5)),
+                                               (3, 0.5, (0.25, 0.25))])
+def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
+    """random_walkers' clearance check of a drawn walk (pieces of CLEARANCE_PIECE_M): the compiled
+    clearance gives the very float of the numpy reference, on random maps, for walks between cell
+    centres (as drawn: axis-parallel and diagonal ones among them), long and short, near the edge."""
+    from soadwa_cli.sim import scenario
+
+    rng = np.random.default_rng(seed)
+    grid = GridMap(rng.random((60, 45)) < 0.06, resolution=res, origin=origin)
+    free = np.flatnonzero(~grid.occupancy.ravel())
+    cells = rng.choice(free, size=(150, 2))
+    walks = [(np.array(grid.cell_to_world((int(i % grid.width), int(i // grid.width)))),
+              np.array(grid.cell_to_world((int(j % grid.width), int(j // grid.width))))) for i, j in cells]
+    walks += [(a, a + np.array([0.0, 7 * res])) for a, _ in walks[:10]] + [(a, a + 5 * res) for a, _ in walks[10:20]]
+    radii = rng.uniform(0.1, 0.6, len(walks)) * res / 0.25
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: False)
+    ref = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: True)
+    got = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
+    assert got == ref
+    kept = [g >= r for g, r in zip(got, radii)]
+    assert 0 < sum(kept) < len(kept)  # both decisions occur
+
+
+@needs_numba
+def test_random_walkers_are_the_same_compiled(monkeypatch, tmp_path):
+    """The same walkers, drawn with the compiled and the reference walk check."""
+    spec = {"count": 8, "speed": [0.5, 0.9], "min_start_distance_m": 2.0, "min_length_m": 3.0, "radius": 0.35}
+    cfg = _config(tmp_path, {"model": "social_force", "random": spec})
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: False)
+    ref = _setup(cfg)[0].world.pedestrians
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: True)
+    assert _setup(cfg)[0].world.pedestrians == ref
 
 
 def test_a_reactive_trial_is_a_pure_function_of_its_key(tmp_path):
