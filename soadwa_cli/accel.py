@@ -48,7 +48,8 @@ def use_compiled(cells: int, minimum: int | None = None) -> bool:
 
 
 def loop_compiled() -> bool:
-    """Run the closed loop (DWA step, move checks, sensing) in its kernels?"""
+    """Run the closed loop (DWA step, move checks, sensing, the social force pedestrians' step) in
+    its kernels?"""
     return numba_available()
 
 
@@ -59,7 +60,7 @@ KERNEL_MODULES: tuple[str, ...] = (
     "soadwa_cli.global_planning.astar_kernel", "soadwa_cli.global_planning.pruning_kernel",
     "soadwa_cli.global_planning.bspline_kernel", "soadwa_cli.global_planning.curvature_kernel",
     "soadwa_cli.grids.geometry_kernel", "soadwa_cli.local_planning.dwa_kernel",
-    "soadwa_cli.sim.episode_kernel", "soadwa_cli.sim.geodesic_kernel",
+    "soadwa_cli.sim.episode_kernel", "soadwa_cli.sim.geodesic_kernel", "soadwa_cli.sim.crowds_kernel",
 )
 COMPILE_ESTIMATE_S = 30  # all kernels from an empty cache: 29 s wall on 2 cores (docs/guide.md, "Speed")
 

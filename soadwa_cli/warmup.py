@@ -11,7 +11,9 @@ argument types real runs pass:
   ``accel.PLANNING_MIN_CELLS``, where their kernels run);
 * ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
   and the grid Dijkstra of the geodesic field;
-* ``curvature``: soadwa's curvature smoother, whose kernels run at every map size.
+* ``curvature``: soadwa's curvature smoother, whose kernels run at every map size;
+* ``crowds``: the social force pedestrians' step (sim/crowds_kernel.py) on a 12 x 12 map with a
+  wall, seeing the robot and not, and the nearest-obstacle kernel on its own.
 """
 
 from __future__ import annotations
@@ -20,12 +22,13 @@ import numpy as np
 
 # the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14 and 8 s): two processes
 # take them in this order, which balances them
-GROUPS = ("closed_loop", "pruning", "astar", "curvature")
+GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds")
 # a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
 PROBES = {"closed_loop": ("soadwa_cli.local_planning.dwa_kernel", "dwa_step"),
           "pruning": ("soadwa_cli.global_planning.pruning_kernel", "prune_two_pass"),
           "astar": ("soadwa_cli.global_planning.astar_kernel", "astar_grid"),
-          "curvature": ("soadwa_cli.global_planning.curvature_kernel", "state")}
+          "curvature": ("soadwa_cli.global_planning.curvature_kernel", "state"),
+          "crowds": ("soadwa_cli.sim.crowds_kernel", "social_force_finish")}
 
 
 def loaded(group: str) -> bool:
@@ -93,6 +96,25 @@ def _closed_loop() -> None:
                     DWAPlanner(robot, dwa, terms), sim)
 
 
+def _crowds() -> None:
+    from soadwa_cli.grids.grid import GridMap
+    from soadwa_cli.sim import crowds_kernel
+    from soadwa_cli.sim.crowds import SocialForceCrowd, SocialForceParams
+    from soadwa_cli.sim.world import CrowdSpec, Pedestrian, World
+
+    occ = np.zeros((12, 12), dtype=bool)
+    occ[0, :] = True
+    peds = (Pedestrian((2.0, 1.5), (9.0, 1.5), 0.8), Pedestrian((9.0, 2.0), (2.0, 2.0), 0.6))
+    for sees in (True, False):
+        world = World(GridMap(occ, 1.0, name="warm-up"), np.zeros_like(occ), peds,
+                      CrowdSpec("social_force", sees, SocialForceParams(), np.random.SeedSequence(0)))
+        crowd = SocialForceCrowd(world, 0.1, world.crowd_spec.params, sees)
+        for k in range(1, 4):
+            crowd.advance(k, (5.0, 5.0), (0.3, 0.0), 0.3)
+    crowds_kernel.nearest_obstacle_points(occ, 1.0, 0.0, 0.0, np.array([[3.0, 1.5]]), 2.0)
+
+
 def run(group: str) -> None:
     """Run one group's problems (see the module docstring)."""
-    {"closed_loop": _closed_loop, "pruning": _pruning, "astar": _astar, "curvature": _curvature}[group]()
+    {"closed_loop": _closed_loop, "pruning": _pruning, "astar": _astar, "curvature": _curvature,
+     "crowds": _crowds}[group]()

@@ -229,6 +229,100 @@ def test_the_nearest_obstacle_point_is_the_brute_force_one(seed, res):
             assert math.isclose(float(np.hypot(*(c - p))), float(d.min()), rel_tol=0, abs_tol=1e-12)
 
 
+def _bits(a):
+    """The float64 bits of `a` (so that -0.0 differs from 0.0 and NaN equals itself)."""
+    return np.ascontiguousarray(a, dtype=float).view(np.int64)
+
+
+@pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+@pytest.mark.parametrize("seed, res, origin", [(0, 1.0, (0.0, 0.0)), (1, 0.25, (0.3, -0.2)), (2, 0.05, (-1.0, 2.5)),
+                                               (3, 0.1, (0.05, 0.05)), (4, 0.5, (-3.25, 0.75))])
+def test_the_nearest_obstacle_kernel_is_the_reference(seed, res, origin):
+    """crowds_kernel.nearest_obstacle_points gives the numpy reference's floats bit for bit: random
+    grids and points on and off the map, at several resolutions and origins, and ties (points on
+    cell centres, edges and corners, and midway between two occupied squares)."""
+    from soadwa_cli.sim import crowds_kernel
+
+    rng = np.random.default_rng(seed)
+    grid = GridMap(rng.random((40, 30)) < rng.uniform(0.03, 0.2), resolution=res, origin=origin)
+    xmin, xmax, ymin, ymax = grid.bounds
+    rand = np.column_stack([rng.uniform(xmin - 1, xmax + 1, 300), rng.uniform(ymin - 1, ymax + 1, 300)])
+    cells = np.column_stack([rng.integers(-2, 32, 300), rng.integers(-2, 42, 300)]).astype(float)
+    on_grid = np.array(origin) + res * (cells + rng.choice([0.0, 0.5, -0.5, 0.25, 1.0], size=(300, 2)))
+    pts = np.vstack([rand, on_grid])
+    for reach in (2.0, 3.3 * res, 0.0):
+        ref_c, ref_f = nearest_obstacle_points(grid, pts, reach)
+        got_c, got_f = crowds_kernel.nearest_obstacle_points(np.ascontiguousarray(grid.occupancy), res, origin[0],
+                                                             origin[1], pts, reach)
+        np.testing.assert_array_equal(_bits(got_c), _bits(ref_c))
+        np.testing.assert_array_equal(got_f, ref_f)
+    # a tie by construction: a point midway between two occupied squares takes the first (lower row)
+    occ = np.zeros((5, 5), bool)
+    occ[1, 2] = occ[3, 2] = True
+    tie = np.array([[2.0, 2.0]])
+    ref_c, _ = nearest_obstacle_points(GridMap(occ), tie, 2.0)
+    got_c, _ = crowds_kernel.nearest_obstacle_points(occ, 1.0, 0.0, 0.0, tie, 2.0)
+    np.testing.assert_array_equal(got_c, [[2.0, 1.5]])
+    np.testing.assert_array_equal(_bits(got_c), _bits(ref_c))
+
+
+def _random_crowd(seed: int, n: int, sees: bool, noise: bool, monkeypatch, compiled: bool):
+    """A social force crowd of n walkers on a random 20 x 16 map with walls (res 0.5), in a random
+    state: positions near the walls and each other, random velocities, some standing (done or not
+    yet started); the same for both `compiled` values."""
+    rng = np.random.default_rng(seed)
+    occ = rng.random((16, 20)) < 0.08
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    grid = GridMap(occ, resolution=0.5, origin=(-0.25, 0.25))
+    peds = []
+    for i in range(n):
+        a = rng.uniform([0.5, 0.8], [9.0, 7.5])
+        b = rng.uniform([0.5, 0.8], [9.0, 7.5])
+        mode = ("patrol", "respawn", "once")[i % 3]
+        peds.append(Pedestrian(tuple(a), tuple(b), float(rng.uniform(0.0, 1.4)), 0.3, mode=mode,
+                               offset_s=float(rng.choice([0.0, -3.0, 2.0]))))
+    params = SocialForceParams(noise_std=0.05 if noise else 0.0)
+    world = World(grid, np.zeros_like(occ), tuple(peds), CrowdSpec("social_force", sees, params,
+                                                                   np.random.SeedSequence(seed)))
+    monkeypatch.setattr(accel, "loop_compiled", lambda: compiled)
+    model = make_crowd_model(world, DT)
+    assert model.compiled == compiled
+    model.pos = rng.uniform([0.0, 0.5], [9.5, 7.9], (n, 2))
+    if n > 1:
+        model.pos[1] = model.pos[0] + rng.normal(0, 0.05, 2)  # two walkers almost on top of each other
+    model.vel = rng.normal(0.0, 0.6, (n, 2)) * (rng.random((n, 1)) < 0.8)  # some stand still
+    model.done[:] = rng.random(n) < 0.2
+    return model, rng
+
+
+@pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 8, 9, 16, 20])
+@pytest.mark.parametrize("sees, noise", [(True, True), (False, True), (True, False)])
+def test_the_compiled_social_force_step_is_the_reference(monkeypatch, n, sees, noise):
+    """From random crowd states (walls near, 1..20 walkers: the sums over b below and from 8
+    elements, with and without the robot seen, with and without the random force), the compiled
+    step's positions, velocities and total force are the reference's bits, step after step."""
+    for seed in range(3):
+        ref, rng = _random_crowd(seed * 100 + n, n, sees, noise, monkeypatch, False)
+        com, _ = _random_crowd(seed * 100 + n, n, sees, noise, monkeypatch, True)
+        np.testing.assert_array_equal(_bits(com.pos), _bits(ref.pos))
+        for k in range(1, 6):
+            robot = rng.uniform([0.0, 0.0], [10.0, 8.0])
+            robot_vel = rng.normal(0, 0.5, 2) if k % 3 else np.zeros(2)
+            radius = float(rng.uniform(0.1, 0.4))
+            if not noise:  # the total force too (the random one is added after)
+                total = sum(ref.forces((k - 1) * DT, robot, robot_vel, radius).values())
+                before = (com.pos.copy(), com.vel.copy())
+                force = com._step_compiled((k - 1) * DT, robot, robot_vel, radius)
+                np.testing.assert_array_equal(_bits(force), _bits(total))
+                com.pos, com.vel = before
+            got = com.advance(k, robot, robot_vel, radius)
+            want = ref.advance(k, robot, robot_vel, radius)
+            for g, w, name in zip(got, want, ("positions", "velocities")):
+                np.testing.assert_array_equal(_bits(g), _bits(w), err_msg=f"{name}, seed {seed}, step {k}")
+            assert np.array_equal(com.target, ref.target) and np.array_equal(com.done, ref.done)
+
+
 def _b(r, speed_b, e_b, step=1.0):
     """b of the ellipse for a separation r (2,), by hand."""
     s = step * speed_b

@@ -70,6 +70,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from soadwa_cli import accel
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.sim.world import CrowdTimeline, World
 
@@ -338,6 +339,16 @@ class SocialForceCrowd(ReactiveCrowd):
     def __init__(self, world: World, dt: float, params: SocialForceParams | None = None, sees_robot: bool = True):
         super().__init__(world, dt, params or SocialForceParams(), sees_robot)
         self.truth = world.truth
+        # the step in the kernels of sim/crowds_kernel.py (the same floats) unless SOADWA_REFERENCE=1
+        self.compiled = accel.loop_compiled()
+        if self.compiled:
+            p = self.params
+            self._occ = np.ascontiguousarray(self.truth.occupancy, dtype=bool)
+            self._points = np.ascontiguousarray(self.points, dtype=float)
+            self._fp = np.array([p.tau_s, p.ped_factor, p.ped_v0, p.ped_sigma_m, p.ellipse_step_s, p.gradient_step_m,
+                                 math.cos(math.radians(p.fov_deg)), p.fov_factor, p.robot_factor, p.obstacle_factor,
+                                 p.obstacle_u0, p.obstacle_r_m, p.obstacle_range_m, self.dt, p.max_speed_multiplier],
+                                dtype=float)  # the layout of crowds_kernel.TAU ... MAX_SPEED_MULTIPLIER
 
     def forces(self, t_prev: float, robot_xy: np.ndarray, robot_vel: np.ndarray,
                robot_radius: float = 0.0) -> dict[str, np.ndarray]:
@@ -373,12 +384,35 @@ class SocialForceCrowd(ReactiveCrowd):
         return out
 
     def _step(self, t_prev, robot_xy, robot_vel, robot_radius):
+        if self.compiled:
+            self._step_compiled(t_prev, robot_xy, robot_vel, robot_radius)
+            return
         p = self.params
         force = sum(self.forces(t_prev, robot_xy, robot_vel, robot_radius).values())
         if p.noise_std > 0:
             force = force + self.rng.normal(0.0, p.noise_std, size=self.pos.shape)
         self.vel = capped(self.vel + self.dt * force, p.max_speed_multiplier * self.v0)
         self.pos = self.pos + self.dt * self.vel
+
+    def _step_compiled(self, t_prev, robot_xy, robot_vel, robot_radius) -> np.ndarray:
+        """:meth:`_step` in the kernels of :mod:`~soadwa_cli.sim.crowds_kernel` (bit-identical):
+        the exponents, numpy's exp of them (one call: numpy's exp on every machine), the rest.
+        The random force is drawn here, as in the reference (the same draws in the same order).
+        Returns the total force without the random one (for the tests)."""
+        from soadwa_cli.sim import crowds_kernel as k
+
+        p = self.params
+        noisy = p.noise_std > 0
+        noise = self.rng.normal(0.0, p.noise_std, size=self.pos.shape) if noisy else self.pos
+        grid = self.truth
+        robot = np.array([robot_xy[0], robot_xy[1], robot_vel[0], robot_vel[1], robot_radius], dtype=float)
+        x, e, desired, found = k.social_force_exponents(
+            self.pos, self.vel, self._points, self.target, self.done, self.start_time, self.v0, float(t_prev), robot,
+            self.sees_robot, self._occ, float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
+            self._fp)
+        self.pos, self.vel, force = k.social_force_finish(np.exp(x), e, desired, found, self.pos, self.vel, self.v0,
+                                                          self.sees_robot, noise, noisy, self._fp)
+        return force
 
 
 # ----------------------------------------------------------------------------- ORCA
