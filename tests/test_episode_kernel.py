@@ -301,12 +301,15 @@ def test_compiled_trials_are_the_reference_trials(monkeypatch, config, scenario,
     np.testing.assert_array_equal(com.artifacts[algorithm]["trajectory"], ref.artifacts[algorithm]["trajectory"])
 
 
-@pytest.mark.parametrize("model", ["social_force", "orca"])
-def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model):
+@pytest.mark.parametrize("model, sees, crowded", [("social_force", True, False), ("social_force", False, False),
+                                                   ("social_force", True, True), ("orca", True, False)])
+def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model, sees, crowded):
     """With a reactive pedestrian model (sim/crowds.py: social force with its random force, ORCA),
-    seeing the robot, respawning at the ends of their ways, both loops give the same episode: the
-    model is advanced identically from the robot's state at each step's start."""
-    from soadwa_cli.sim.crowds import OrcaParams, SocialForceParams, orca_available
+    seeing the robot or not, respawning at the ends of their ways, both loops give the same episode:
+    the model is advanced identically from the robot's state at each step's start. The social
+    force step runs in its kernels in the compiled loop (sim/crowds_kernel.py), in numpy in the
+    reference one; `crowded`: 10 walkers near the walls (the sums over b of 8 and more)."""
+    from soadwa_cli.sim.crowds import OrcaParams, SocialForceCrowd, SocialForceParams, orca_available
     from soadwa_cli.sim.world import CrowdSpec
 
     if model == "orca" and not orca_available():
@@ -317,11 +320,19 @@ def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model
     peds = (Pedestrian((14.0, 10.0), (14.0, 1.5), 0.9, mode="respawn"),
             Pedestrian((7.0, 1.5), (7.0, 10.0), 0.7, mode="respawn", offset_s=2.0),
             Pedestrian((20.0, 6.0), (3.0, 6.0), 0.8, mode="patrol"))
+    if crowded:
+        peds += tuple(Pedestrian((3.0 + 2 * i, 1.3 + 9.4 * (i % 2)), (20.0 - 2 * i, 1.3 + 9.4 * (i % 2)),
+                                 0.5 + 0.1 * i, mode=("patrol", "respawn", "once")[i % 3]) for i in range(7))
     params = SocialForceParams() if model == "social_force" else OrcaParams()
-    spec = CrowdSpec(model, True, params, np.random.SeedSequence(7))
+    spec = CrowdSpec(model, sees, params, np.random.SeedSequence(7))
     world = World(GridMap(occ), np.zeros_like(occ), peds, spec)
     dwa = DWAPlanner(RobotConfig(), DWAConfig(), ("heading", "velocity", "clearance"))
     start, goal = RobotState(2.0, 6.0, 0.0), np.array([21.0, 6.0])
+    calls = []
+    if model == "social_force":
+        compiled_step = SocialForceCrowd._step_compiled
+        monkeypatch.setattr(SocialForceCrowd, "_step_compiled",
+                            lambda self, *a: calls.append(1) or compiled_step(self, *a))
 
     def run():
         return run_episode(world, start, goal, GoalGuidance(np.array([start.x, start.y]), goal), dwa,
@@ -330,6 +341,8 @@ def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model
     ref, com = _both(monkeypatch, run)
     _compare_episodes(ref, com)
     assert ref.steps > 20
+    if model == "social_force":  # the compiled loop stepped the crowd in its kernels, the reference never
+        assert len(calls) == com.steps
     # the pedestrians reacted: their track is not the linear walks'
     linear = world.crowd.states_at(ref.times)[0]
     assert np.abs(ref.crowd_positions - linear).max() > 0.05
