@@ -21,7 +21,8 @@ experiment") say the same:
 
 The number of trials (TRIALS) was chosen by the brief's criterion, fixed in advance: at least 10,
 and a full ``soadwa run crowd_density`` of at most about 4 minutes on 2 workers. 10 trials took
-4 min 6 s on the project's 2-core machine (see the YAML header), so 10 it is.
+4 min 6 s on the project's 2-core machine (see the YAML header), so 10 it is. (That was with the
+social force step in numpy; compiled since, the full run takes 1 min 9 s; the trials stay 10.)
 
 Run from the repository root: ``python tools/author_crowd_density.py`` writes the config;
 ``--check`` only compares it with the committed file (exit status 1 if they differ). The output
@@ -111,7 +112,8 @@ HEADER = """\
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 """
 MEASURED = ("on the project's 2-core machine, with pyrvo:\n# 400 trials in 238 s, the whole command 4 min 6 s "
-            "(12 trials would take about 5 min)")
+            "(12 trials would take about 5 min), with the\n# social force step in numpy; compiled since "
+            "(tools/bench_crowd_speed.py): 400 trials in 64 s, the whole command 1 min 9 s")
 
 
 def render(library: dict | None = None) -> str:
