@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-# the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14 and 8 s): two processes
+# the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s): two processes
 # take them in this order, which balances them
 GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds")
 # a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
