@@ -3,14 +3,18 @@
 * linear through the new interface is ``Crowd.states_at`` exactly; two-point walkers give the
   same numbers whatever else the crowd holds; polylines, turn back, respawn and stop by hand;
 * social force: every force against pysocialforce 1.1.2's on the same states (two pedestrians and
-  a wall) to 1e-9, and one whole step against a hand computation;
+  a wall) to 1e-9, and one whole step against a hand computation; its kernels (sim/crowds_kernel.py)
+  against the numpy reference bit for bit: the nearest obstacle point (random grids, resolutions,
+  origins, ties) and the whole step from random crowd states (1..20 walkers, walls near, the robot
+  seen or not, with and without the random force);
 * ORCA: one step by hand (no constraint binds: the preferred velocity), two agents head-on never
   overlap;
 * with ``sees_robot: true`` a pedestrian walking at a stopped robot goes round it, with false it
   walks into it (both reactive models);
 * config: the mapping form, its errors (one line naming the key), the missing pyrvo line; random
-  walkers by their criteria, drawn without touching the trial's generator; a trial is a pure
-  function of its key (the same on any number of workers).
+  walkers by their criteria, drawn without touching the trial's generator, their walk check the
+  same float compiled and in numpy; a trial is a pure function of its key (the same on any number
+  of workers).
 """
 
 from __future__ import annotations

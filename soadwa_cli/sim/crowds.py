@@ -38,6 +38,9 @@ those at (k-1) dt, explicitly (only states at (k-1) dt are read; the robot's sta
   the square root of b negative values (possible only when e_b = 0 and v_b > 0) are clipped to 0
   instead of giving NaN; the obstacle cut-off (``obstacle_range_m``, 2 m: U0/r e^-10 < 0.0023 m/s^2).
   The models coincide otherwise: tests/test_crowds.py checks the forces against pysocialforce's to 1e-9.
+  The numpy code here (``forces`` + ``_step``, ``nearest_obstacle_points``) is the reference; the
+  closed loop runs the step in :mod:`~soadwa_cli.sim.crowds_kernel` (numba, bit-identical, numpy's
+  own exp kept) when ``accel.loop_compiled()`` (not under ``SOADWA_REFERENCE=1``).
 * ``orca`` (:class:`OrcaCrowd`): optimal reciprocal collision avoidance, van den Berg, Guy, Lin &
   Manocha (2011), "Reciprocal n-body collision avoidance", via RVO2 (``pyrvo``, the optional
   ``crowds`` extra). Each walker's preferred velocity is v0 e; the robot (when ``sees_robot``) is one
