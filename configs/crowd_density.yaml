@@ -15,7 +15,8 @@
 # Trials: 10, by the criterion fixed in advance: at least 10, and a full `soadwa run
 # crowd_density` of at most about 4 minutes on 2 workers. Measured on the project's 2-core machine, with pyrvo:
 # 400 trials in 238 s, the whole command 4 min 6 s (12 trials would take about 5 min), with the
-# social force step in numpy; compiled since (tools/bench_crowd_speed.py): 400 trials in 64 s, the whole command 1 min 9 s.
+# social force step in numpy; compiled since (tools/bench_crowd_speed.py):
+# 400 trials in 64 s, the whole command 1 min 9 s.
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 name: crowd_density

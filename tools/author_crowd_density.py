@@ -113,7 +113,7 @@ HEADER = """\
 """
 MEASURED = ("on the project's 2-core machine, with pyrvo:\n# 400 trials in 238 s, the whole command 4 min 6 s "
             "(12 trials would take about 5 min), with the\n# social force step in numpy; compiled since "
-            "(tools/bench_crowd_speed.py): 400 trials in 64 s, the whole command 1 min 9 s")
+            "(tools/bench_crowd_speed.py):\n# 400 trials in 64 s, the whole command 1 min 9 s")
 
 
 def render(library: dict | None = None) -> str:
