@@ -3,14 +3,18 @@
 * linear through the new interface is ``Crowd.states_at`` exactly; two-point walkers give the
   same numbers whatever else the crowd holds; polylines, turn back, respawn and stop by hand;
 * social force: every force against pysocialforce 1.1.2's on the same states (two pedestrians and
-  a wall) to 1e-9, and one whole step against a hand computation;
+  a wall) to 1e-9, and one whole step against a hand computation; its kernels (sim/crowds_kernel.py)
+  against the numpy reference bit for bit: the nearest obstacle point (random grids, resolutions,
+  origins, ties) and the whole step from random crowd states (1..20 walkers, walls near, the robot
+  seen or not, with and without the random force);
 * ORCA: one step by hand (no constraint binds: the preferred velocity), two agents head-on never
   overlap;
 * with ``sees_robot: true`` a pedestrian walking at a stopped robot goes round it, with false it
   walks into it (both reactive models);
 * config: the mapping form, its errors (one line naming the key), the missing pyrvo line; random
-  walkers by their criteria, drawn without touching the trial's generator; a trial is a pure
-  function of its key (the same on any number of workers).
+  walkers by their criteria, drawn without touching the trial's generator, their walk check the
+  same float compiled and in numpy; a trial is a pure function of its key (the same on any number
+  of workers).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 import pytest
 import yaml
 
+from soadwa_cli import accel
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.grids.geometry import short_segment_clearance
@@ -226,6 +231,100 @@ def test_the_nearest_obstacle_point_is_the_brute_force_one(seed, res):
         assert f == (d.min() <= reach)
         if f:
             assert math.isclose(float(np.hypot(*(c - p))), float(d.min()), rel_tol=0, abs_tol=1e-12)
+
+
+def _bits(a):
+    """The float64 bits of `a` (so that -0.0 differs from 0.0 and NaN equals itself)."""
+    return np.ascontiguousarray(a, dtype=float).view(np.int64)
+
+
+@pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+@pytest.mark.parametrize("seed, res, origin", [(0, 1.0, (0.0, 0.0)), (1, 0.25, (0.3, -0.2)), (2, 0.05, (-1.0, 2.5)),
+                                               (3, 0.1, (0.05, 0.05)), (4, 0.5, (-3.25, 0.75))])
+def test_the_nearest_obstacle_kernel_is_the_reference(seed, res, origin):
+    """crowds_kernel.nearest_obstacle_points gives the numpy reference's floats bit for bit: random
+    grids and points on and off the map, at several resolutions and origins, and ties (points on
+    cell centres, edges and corners, and midway between two occupied squares)."""
+    from soadwa_cli.sim import crowds_kernel
+
+    rng = np.random.default_rng(seed)
+    grid = GridMap(rng.random((40, 30)) < rng.uniform(0.03, 0.2), resolution=res, origin=origin)
+    xmin, xmax, ymin, ymax = grid.bounds
+    rand = np.column_stack([rng.uniform(xmin - 1, xmax + 1, 300), rng.uniform(ymin - 1, ymax + 1, 300)])
+    cells = np.column_stack([rng.integers(-2, 32, 300), rng.integers(-2, 42, 300)]).astype(float)
+    on_grid = np.array(origin) + res * (cells + rng.choice([0.0, 0.5, -0.5, 0.25, 1.0], size=(300, 2)))
+    pts = np.vstack([rand, on_grid])
+    for reach in (2.0, 3.3 * res, 0.0):
+        ref_c, ref_f = nearest_obstacle_points(grid, pts, reach)
+        got_c, got_f = crowds_kernel.nearest_obstacle_points(np.ascontiguousarray(grid.occupancy), res, origin[0],
+                                                             origin[1], pts, reach)
+        np.testing.assert_array_equal(_bits(got_c), _bits(ref_c))
+        np.testing.assert_array_equal(got_f, ref_f)
+    # a tie by construction: a point midway between two occupied squares takes the first (lower row)
+    occ = np.zeros((5, 5), bool)
+    occ[1, 2] = occ[3, 2] = True
+    tie = np.array([[2.0, 2.0]])
+    ref_c, _ = nearest_obstacle_points(GridMap(occ), tie, 2.0)
+    got_c, _ = crowds_kernel.nearest_obstacle_points(occ, 1.0, 0.0, 0.0, tie, 2.0)
+    np.testing.assert_array_equal(got_c, [[2.0, 1.5]])
+    np.testing.assert_array_equal(_bits(got_c), _bits(ref_c))
+
+
+def _random_crowd(seed: int, n: int, sees: bool, noise: bool, monkeypatch, compiled: bool):
+    """A social force crowd of n walkers on a random 20 x 16 map with walls (res 0.5), in a random
+    state: positions near the walls and each other, random velocities, some standing (done or not
+    yet started); the same for both `compiled` values."""
+    rng = np.random.default_rng(seed)
+    occ = rng.random((16, 20)) < 0.08
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    grid = GridMap(occ, resolution=0.5, origin=(-0.25, 0.25))
+    peds = []
+    for i in range(n):
+        a = rng.uniform([0.5, 0.8], [9.0, 7.5])
+        b = rng.uniform([0.5, 0.8], [9.0, 7.5])
+        mode = ("patrol", "respawn", "once")[i % 3]
+        peds.append(Pedestrian(tuple(a), tuple(b), float(rng.uniform(0.0, 1.4)), 0.3, mode=mode,
+                               offset_s=float(rng.choice([0.0, -3.0, 2.0]))))
+    params = SocialForceParams(noise_std=0.05 if noise else 0.0)
+    world = World(grid, np.zeros_like(occ), tuple(peds), CrowdSpec("social_force", sees, params,
+                                                                   np.random.SeedSequence(seed)))
+    monkeypatch.setattr(accel, "loop_compiled", lambda: compiled)
+    model = make_crowd_model(world, DT)
+    assert model.compiled == compiled
+    model.pos = rng.uniform([0.0, 0.5], [9.5, 7.9], (n, 2))
+    if n > 1:
+        model.pos[1] = model.pos[0] + rng.normal(0, 0.05, 2)  # two walkers almost on top of each other
+    model.vel = rng.normal(0.0, 0.6, (n, 2)) * (rng.random((n, 1)) < 0.8)  # some stand still
+    model.done[:] = rng.random(n) < 0.2
+    return model, rng
+
+
+@pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 8, 9, 16, 20])
+@pytest.mark.parametrize("sees, noise", [(True, True), (False, True), (True, False)])
+def test_the_compiled_social_force_step_is_the_reference(monkeypatch, n, sees, noise):
+    """From random crowd states (walls near, 1..20 walkers: the sums over b below and from 8
+    elements, with and without the robot seen, with and without the random force), the compiled
+    step's positions, velocities and total force are the reference's bits, step after step."""
+    for seed in range(3):
+        ref, rng = _random_crowd(seed * 100 + n, n, sees, noise, monkeypatch, False)
+        com, _ = _random_crowd(seed * 100 + n, n, sees, noise, monkeypatch, True)
+        np.testing.assert_array_equal(_bits(com.pos), _bits(ref.pos))
+        for k in range(1, 6):
+            robot = rng.uniform([0.0, 0.0], [10.0, 8.0])
+            robot_vel = rng.normal(0, 0.5, 2) if k % 3 else np.zeros(2)
+            radius = float(rng.uniform(0.1, 0.4))
+            if not noise:  # the total force too (the random one is added after)
+                total = sum(ref.forces((k - 1) * DT, robot, robot_vel, radius).values())
+                before = (com.pos.copy(), com.vel.copy())
+                force = com._step_compiled((k - 1) * DT, robot, robot_vel, radius)
+                np.testing.assert_array_equal(_bits(force), _bits(total))
+                com.pos, com.vel = before
+            got = com.advance(k, robot, robot_vel, radius)
+            want = ref.advance(k, robot, robot_vel, radius)
+            for g, w, name in zip(got, want, ("positions", "velocities")):
+                np.testing.assert_array_equal(_bits(g), _bits(w), err_msg=f"{name}, seed {seed}, step {k}")
+            assert np.array_equal(com.target, ref.target) and np.array_equal(com.done, ref.done)
 
 
 def _b(r, speed_b, e_b, step=1.0):
@@ -470,6 +569,46 @@ def test_random_walkers_follow_their_criteria_and_leave_the_trial_draws_alone(tm
     assert again.world.pedestrians == s1.world.pedestrians  # seeded
     other, _ = _setup(rich, trial=1)
     assert other.world.pedestrians[1:] != randoms
+
+
+needs_numba = pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+
+
+@needs_numba
+@pytest.mark.parametrize("seed, res, origin", [(0, 1.0, (0.0, 0.0)), (1, 0.25, (0.3, -0.2)), (2, 0.05, (-1.0, 2.5)),
+                                               (3, 0.5, (0.25, 0.25))])
+def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
+    """random_walkers' clearance check of a drawn walk (pieces of CLEARANCE_PIECE_M): the compiled
+    clearance gives the very float of the numpy reference, on random maps, for walks between cell
+    centres (as drawn: axis-parallel and diagonal ones among them), long and short, near the edge."""
+    from soadwa_cli.sim import scenario
+
+    rng = np.random.default_rng(seed)
+    grid = GridMap(rng.random((60, 45)) < 0.06, resolution=res, origin=origin)
+    free = np.flatnonzero(~grid.occupancy.ravel())
+    cells = rng.choice(free, size=(150, 2))
+    walks = [(np.array(grid.cell_to_world((int(i % grid.width), int(i // grid.width)))),
+              np.array(grid.cell_to_world((int(j % grid.width), int(j // grid.width))))) for i, j in cells]
+    walks += [(a, a + np.array([0.0, 7 * res])) for a, _ in walks[:10]] + [(a, a + 5 * res) for a, _ in walks[10:20]]
+    radii = rng.uniform(0.1, 0.6, len(walks)) * res / 0.25
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: False)
+    ref = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: True)
+    got = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
+    assert got == ref
+    kept = [g >= r for g, r in zip(got, radii)]
+    assert 0 < sum(kept) < len(kept)  # both decisions occur
+
+
+@needs_numba
+def test_random_walkers_are_the_same_compiled(monkeypatch, tmp_path):
+    """The same walkers, drawn with the compiled and the reference walk check."""
+    spec = {"count": 8, "speed": [0.5, 0.9], "min_start_distance_m": 2.0, "min_length_m": 3.0, "radius": 0.35}
+    cfg = _config(tmp_path, {"model": "social_force", "random": spec})
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: False)
+    ref = _setup(cfg)[0].world.pedestrians
+    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: True)
+    assert _setup(cfg)[0].world.pedestrians == ref
 
 
 def test_a_reactive_trial_is_a_pure_function_of_its_key(tmp_path):
