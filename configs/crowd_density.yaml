@@ -12,16 +12,15 @@
 #   seen and unseen (sees_robot true / false); at_end turn_back;
 # - 2 maps x 5 variants x 4 densities = 40 scenarios, named <map>_<variant>_<density>;
 # - dwa, soa_dwa and soa_dwa_plus, profile article, reference soa_dwa.
-# Trials: 10, by the criterion fixed in advance: at least 10, and a full `soadwa run
-# crowd_density` of at most about 4 minutes on 2 workers. Measured on the project's 2-core machine, with pyrvo:
-# 400 trials in 238 s, the whole command 4 min 6 s (12 trials would take about 5 min), with the
-# social force step in numpy; compiled since (tools/bench_crowd_speed.py):
-# 400 trials in 64 s, the whole command 1 min 9 s.
+# Trials: 30, by the criterion fixed in advance: at least 10, and a full `soadwa run
+# crowd_density` of at most about 4 minutes on 2 workers. Measured on the project's 2-core machine, with pyrvo and the social force step
+# compiled (tools/bench_crowd_speed.py): 1200 trials in 182 s, the whole command 3 min 13 s
+# (10 trials took 4 min 6 s with the step in numpy).
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 name: crowd_density
 description: "Beyond the article: success, collisions and social metrics against crowd density, per pedestrian model"
-trials: 10
+trials: 30
 base_seed: 2025
 profile: article
 algorithms: [dwa, soa_dwa, soa_dwa_plus]

@@ -19,10 +19,10 @@ experiment") say the same:
   ``unavailable_models: skip``, so that the default install (no pyrvo) runs the linear and social
   force scenarios and leaves the orca ones out with one note.
 
-The number of trials (TRIALS) was chosen by the brief's criterion, fixed in advance: at least 10,
-and a full ``soadwa run crowd_density`` of at most about 4 minutes on 2 workers. 10 trials took
-4 min 6 s on the project's 2-core machine (see the YAML header), so 10 it is. (That was with the
-social force step in numpy; compiled since, the full run takes 1 min 9 s; the trials stay 10.)
+The number of trials (TRIALS) was chosen by the criterion fixed in advance: at least 10, and a
+full ``soadwa run crowd_density`` of at most about 4 minutes on 2 workers. With the social force
+step in numpy 10 trials took 4 min 6 s; with it compiled, 30 trials (the article's count per
+cell) take 3 min 13 s (see the YAML header), so 30 it is.
 
 Run from the repository root: ``python tools/author_crowd_density.py`` writes the config;
 ``--check`` only compares it with the committed file (exit status 1 if they differ). The output
@@ -45,7 +45,7 @@ DENSITIES = (2, 4, 8, 16)
 VARIANTS = (("linear", "linear", None), ("sf_seen", "social_force", True), ("sf_unseen", "social_force", False),
             ("orca_seen", "orca", True), ("orca_unseen", "orca", False))
 ALGORITHMS = ("dwa", "soa_dwa", "soa_dwa_plus")
-TRIALS = 10
+TRIALS = 30
 BASE_SEED = 2025
 KEEP_TRAJECTORIES = 1  # one trajectory figure per scenario (40 scenarios)
 
@@ -111,9 +111,9 @@ HEADER = """\
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 """
-MEASURED = ("on the project's 2-core machine, with pyrvo:\n# 400 trials in 238 s, the whole command 4 min 6 s "
-            "(12 trials would take about 5 min), with the\n# social force step in numpy; compiled since "
-            "(tools/bench_crowd_speed.py):\n# 400 trials in 64 s, the whole command 1 min 9 s")
+MEASURED = ("on the project's 2-core machine, with pyrvo and the social force step\n# compiled "
+            "(tools/bench_crowd_speed.py): 1200 trials in 182 s, the whole command 3 min 13 s\n# (10 trials "
+            "took 4 min 6 s with the step in numpy)")
 
 
 def render(library: dict | None = None) -> str:
