@@ -685,3 +685,21 @@ def test_the_article_scenarios_under_an_explicit_linear_model_give_the_same_tria
     strip = lambda rows: [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]  # noqa: E731
     for trial in (0, 1):
         assert strip(run_trial(bundled, TrialKey(0, trial)).rows) == strip(run_trial(explicit, TrialKey(0, trial)).rows)
+
+
+@needs_orca
+def test_orca_agents_carry_the_safety_space_and_keep_clear_of_a_slow_robot():
+    """RVO2 gets every radius plus safety_space_m (CrowdNav's 0.01 m): without it ORCA lets a walker
+    skim a slow robot exactly touching, and RVO2's float32 state puts the discs a hair inside each
+    other (collisions the robot did nothing for)."""
+    peds = [Pedestrian((1.0, 5.0), (11.0, 5.0), 1.0, mode="once")]
+    model = make_crowd_model(_open_world(peds, "orca", OrcaParams(noise_std=0.0), sees_robot=True, size=13), DT)
+    robot = np.array([6.0, 5.05])
+    gaps = []
+    for k in range(1, 160):
+        robot = robot + DT * np.array([-0.05, 0.0])  # creeping towards the walker, as a hesitant DWA does
+        pos, _ = model.advance(k, robot, (-0.05, 0.0), 0.3)
+        gaps.append(math.hypot(*(pos[0] - robot)) - 0.6)
+    assert model.sim.get_agent_radius(0) == pytest.approx(0.31, abs=1e-6)
+    assert model.sim.get_agent_radius(model.robot_agent) == pytest.approx(0.31, abs=1e-6)
+    assert min(gaps) > 0.005  # clear by about the margin (0.002 m without it in this staging)

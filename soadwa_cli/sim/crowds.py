@@ -50,7 +50,8 @@ those at (k-1) dt, explicitly (only states at (k-1) dt are read; the robot's sta
   box of the walkers' routes widened by ``obstacle_margin_m``, merged into rectangles (runs of a row,
   joined with equal runs of the rows above), added as RVO obstacles; at most
   :data:`MAX_ORCA_RECTANGLES`. Default settings are CrowdNav's ORCA policy (Chen et al. 2019):
-  neighbour distance 10 m, 10 neighbours, time horizons 5 s. RVO2 computes in float32. A seeded
+  neighbour distance 10 m, 10 neighbours, time horizons 5 s, and its 0.01 m added to every agent's
+  radius (``safety_space_m``; the collision test uses the true radii). RVO2 computes in float32. A seeded
   perturbation N(0, noise_std^2) of each walking agent's preferred velocity (0.01 m/s) breaks the
   symmetric deadlocks of ORCA (a walker heading straight at a standing agent stops dead in front of
   it), as RVO2's own examples perturb theirs.
@@ -116,6 +117,10 @@ class OrcaParams:
     waypoint_radius_m: float = field(default=0.3, metadata={"min": 0.01, "max": 10.0})
     noise_std: float = field(default=0.01, metadata={"min": 0.0, "max": 10.0})  # m/s, on the preferred velocity
     obstacle_margin_m: float = field(default=3.0, metadata={"min": 0.0, "max": 1e3})
+    # added to every agent's radius in RVO2 (walkers and the robot), as CrowdNav's ORCA policy adds
+    # 0.01 m + safety_space (0): ORCA lets agents pass exactly touching, and RVO2's float32 state
+    # then leaves discs a hair inside each other
+    safety_space_m: float = field(default=0.01, metadata={"min": 0.0, "max": 10.0})
 
 
 PARAMS = {"social_force": SocialForceParams, "orca": OrcaParams}
@@ -454,7 +459,8 @@ class OrcaCrowd(ReactiveCrowd):
         sim.set_time_step(self.dt)
         for i in range(len(self.pos)):
             sim.add_agent(tuple(self.pos[i]), p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s,
-                          p.time_horizon_obst_s, float(self.radius[i]), float(self.max_speed[i]), tuple(self.vel[i]))
+                          p.time_horizon_obst_s, float(self.radius[i]) + p.safety_space_m, float(self.max_speed[i]),
+                          tuple(self.vel[i]))
         self.rectangles = self._walls(world.truth)
         res = world.truth.resolution
         ox, oy = world.truth.origin
@@ -510,13 +516,14 @@ class OrcaCrowd(ReactiveCrowd):
             speed = float(np.hypot(*robot_vel))
             if self.robot_agent is None:
                 self.robot_agent = self.sim.add_agent(tuple(robot_xy), p.neighbor_dist_m, p.max_neighbors,
-                                                      p.time_horizon_s, p.time_horizon_obst_s, robot_radius,
-                                                      max(speed, 1e-3), tuple(robot_vel))
+                                                      p.time_horizon_s, p.time_horizon_obst_s,
+                                                      robot_radius + p.safety_space_m, max(speed, 1e-3),
+                                                      tuple(robot_vel))
             r = self.robot_agent
             self.sim.set_agent_position(r, tuple(robot_xy))
             self.sim.set_agent_velocity(r, tuple(robot_vel))
             self.sim.set_agent_pref_velocity(r, tuple(robot_vel))
-            self.sim.set_agent_radius(r, robot_radius)
+            self.sim.set_agent_radius(r, robot_radius + p.safety_space_m)
             self.sim.set_agent_max_speed(r, max(speed, 1e-3))
         self.sim.do_step()
         self._sync()
