@@ -643,3 +643,31 @@ def test_table6_trial_stuck_without_the_recovery_reaches_the_goal_with_it(tmp_pa
     assert math.hypot(stuck["failure_x"] - 30.1, stuck["failure_y"] - 17.85) < 0.3
     assert stuck["moving_candidates"] in (0, None)  # nothing forward left: the standstill, not a slow drive
     assert rows["soa_dwa_plus"]["outcome"] == "reached"
+
+
+def ring_around(x: float = 2.0, y: float = 2.0, radius: float = 1.0):
+    """A ring of occupied 0.1 m cells `radius` from (x, y): every rollout that moves touches it."""
+    ys, xs = np.mgrid[0:41, 0:41]
+    d = np.hypot(xs * 0.1 - x, ys * 0.1 - y)
+    occ = np.abs(d - radius) < 0.06
+    grid = GridMap(occ, resolution=0.1)
+    return Obstacles(DistanceField(grid, occ, 4), *NO_PEDS)
+
+
+def test_braking_with_curvature_gives_way_is_the_articles_braking():
+    """Nothing admissible in a tight bend (1 m/s, 1.9 rad/s, a ring 1 m round): the curvature-limited
+    brake keeps the bend and so most of the speed (0.95 m/s instead of 0.9), which drove soadwa's
+    robot into walls while it braked for pedestrians; with curvature_gives_way the limit gives way
+    here too and it brakes as the article does, at full deceleration."""
+    obstacles = ring_around()
+    state = RobotState(2.0, 2.0, 0.0, 1.0, 1.9)
+    goal, seg = np.array([3.9, 2.0]), np.array([1.0, 2.0])
+    article = DWAPlanner(ROBOT, DWAConfig(), ALL_TERMS, compiled=False).plan(state, obstacles, goal, seg)
+    limited = DWAPlanner(ROBOT, DWAConfig(min_turning_radius_m=0.5), ALL_TERMS, compiled=False).plan(
+        state, obstacles, goal, seg)
+    gives_way = DWAPlanner(ROBOT, DWAConfig(min_turning_radius_m=0.5, curvature_gives_way=True), ALL_TERMS,
+                           compiled=False).plan(state, obstacles, goal, seg)
+    assert article.braking and limited.braking and gives_way.braking
+    assert article.v == pytest.approx(1.0 - ROBOT.max_accel * CFG.dt)  # full deceleration
+    assert limited.v > article.v + 0.01
+    assert (gives_way.v, gives_way.omega) == (article.v, article.omega)

@@ -394,3 +394,17 @@ def test_curvature_gives_way_random_states_give_the_reference_decision():
         cands, admissible = limited.candidates(state, obstacles, goal, seg)
         standstills += not (admissible & (cands.v[:, None] > 1e-9)).any()
     assert standstills > 10
+
+
+@pytest.mark.parametrize("gives_way", [False, True])
+def test_braking_in_a_bend_with_the_curvature_limit_is_the_reference(gives_way):
+    """The kernel's brake under the curvature limit, kept (gives_way off) or given way (on: the
+    article's braking), on test_dwa.py's ring: the reference's decision."""
+    from test_dwa import ring_around
+
+    obstacles = ring_around()
+    planner = compiled_planner(DWAConfig(min_turning_radius_m=0.5, curvature_gives_way=gives_way))
+    for omega in (0.0, 1.0, 1.9, -1.9):
+        state = RobotState(2.0, 2.0, 0.0, 1.0, omega)
+        ref, got = both(planner, state, obstacles, np.array([3.9, 2.0]), np.array([1.0, 2.0]))
+        assert got is not None and got == ref and got.braking

@@ -323,10 +323,13 @@ class DWAPlanner:
 
         With the curvature limit the bend stays within r_min while braking too: the speed is the
         slowest that keeps the previous step's bend (it brakes fully once the robot runs straight),
-        and the yaw rate is one the limit allows at that speed, or the nearest to them.
+        and the yaw rate is one the limit allows at that speed, or the nearest to them. With
+        ``curvature_gives_way`` the limit gives way at this step too (nothing is admissible, so no
+        moving candidate either): the article's braking, at full deceleration (keeping the bend
+        kept the robot's speed up and drove it into walls while it braked for pedestrians).
         """
         row = 0
-        r_min = self.config.min_turning_radius_m
+        r_min = None if self.config.curvature_gives_way else self.config.min_turning_radius_m
         if r_min:
             r = r_min * (1 + CURVATURE_MARGIN)
             if state.v > 1e-9:

@@ -482,8 +482,10 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
         for j in range(nw):
             n_ok += admissible[i, j]
     if n_ok == 0:
+        # nothing admissible: with curvature_gives_way the limit gives way here too (the article's braking)
+        brake_r = 0.0 if icfg[GIVES_WAY] != 0 else curve_r
         ok, vb, wb = _brake(v, w, gap, clear_cap32, cum_cos, cum_sin, step_len, x32, y32, table, r0, c0, rows, cols,
-                        fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, curve_r, v0, w0, K)
+                        fx0_32, fy0_32, finv32, ped_pos, ped_vel, ped_reach, times, allowed, reach, brake_r, v0, w0, K)
         if not ok:
             return fail
         return 0, vb, wb, True, 0, excluded_speed, excluded_yaw
