@@ -697,14 +697,16 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], Explanation] = {
         "in front of an obstacle and cannot back away, the pedestrians do not avoid the robot, and nothing "
         "takes the robot out of a local minimum."),
     ("figure15_comparison", "soa_dwa_plus"): Explanation(
-        "s2_comparison: 2 collision",
-        "Trials 17 and 23 (17 replayed, with the recorded walks): pedestrian 1 walks once north across the "
-        "path by the last key points, (22.54, 27.08) to (22.27, 29.06), and stops at its end 0.7 s before "
-        "contact, 0.6 m beside the robot's way round the corner to the key point (23, 29). While it walked, "
-        "the dynamic term's constant-velocity prediction had it walk on north, out of the robot's way; "
-        "once it stands there, the robot (0.36 m/s) cannot stop in time and brakes into it on its left. "
-        "The method's (constant-velocity prediction, non-reactive pedestrians), met at the end of a "
-        "once walk placed beside the path (`pedestrian_began` `stopped`, 0.7 s before contact)."),
+        "s2_comparison: 2 stuck",
+        "Trials 0 and 1 (0 replayed): pedestrian 1 walks once north across the way to the last key point "
+        "(23, 29), (22.54, 27.08) to (22.27, 29.06); braking for it at full deceleration (the standstill "
+        "recovery's braking), the robot comes to rest at (23.3, 28.8), 0.35 m (radius and margin, exactly) "
+        "from the corner (23.5, 28.5) of the block at cells (24-25, 27-28), in the 1 m passage between that "
+        "block and the map's edge. Every arc from rest first closes on that corner, so even the article's "
+        "window leaves only turns on the spot, and the heading terms keep it facing the local goal (29, 29): "
+        "a standstill no window rule undoes, since the DWA cannot back away (the method's). Before the "
+        "recovery also braked as the article does, this scenario's 2 failures were collisions with "
+        "pedestrian 1 stopping at its walk's end beside the robot's way (trials 17 and 23)."),
     ("table6_lab", "soa_dwa"): Explanation(
         "lab: 4 collision + 7 stuck",
         "Stuck (trial 0 replayed): on the 32 m key-point segment (10, 18) -> (42, 18) the robot meets "
