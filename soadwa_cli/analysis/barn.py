@@ -570,7 +570,7 @@ def barn_figure(path: str | Path, trials: pd.DataFrame) -> Path:
     """Per-world mean score (``barn_score``, 2 OT clip) against L, one panel per condition, one
     marker set per algorithm (at most :data:`MAX_POINTS`, evenly thinned by world order) and its
     binned mean line (over all worlds). Written to `path` (PNG)."""
-    from soadwa_cli.analysis.plots import DPI, _FONT, _pyplot, _style
+    from soadwa_cli.analysis.plots import _FONT, _pyplot, _style, save_figure
 
     frame = barn_rows(trials)
     conditions = _conditions(frame)
@@ -609,10 +609,7 @@ def barn_figure(path: str | Path, trials: pd.DataFrame) -> Path:
             axes[0, 0].set_ylabel("per-world mean score, 2 OT clip")
             axes[0, 0].set_ylim(bottom=-0.01)
             fig.suptitle("BARN: score against world difficulty (lines: binned means)")
-            fig.tight_layout()
-            path = Path(path)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fig.savefig(path, dpi=DPI)
+            path = save_figure(fig, path)
         finally:
             plt.close(fig)
     return path

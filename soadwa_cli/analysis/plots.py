@@ -52,6 +52,17 @@ UNKNOWN_FACE, UNKNOWN_EDGE = "#f4a6a6", "#b22222"
 UNMAPPED = "#c8c8c8"  # unknown in the map file (ROS -1), as ROS's map_saver greys them
 PEDESTRIAN = "#1a9641"
 DPI = 110
+
+
+def save_figure(fig, path) -> Path:
+    """Lay `fig` out and write it to `path` (its folder made first)."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
 _FONT = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "xtick.labelsize": 9,
          "ytick.labelsize": 9, "legend.fontsize": 8.5, "figure.titlesize": 12}
 
@@ -441,10 +452,7 @@ def box_figure(path: str | Path, scenario_rows, title: str, metrics=BOX_METRICS,
                 ax.set_title(METRIC_LABELS.get(m, m))
                 ax.grid(True, axis="y", alpha=0.35)
             fig.suptitle(f"{title}\n{success_line}")
-            fig.tight_layout()
-            path = Path(path)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fig.savefig(path, dpi=DPI)
+            path = save_figure(fig, path)
         finally:
             plt.close(fig)
     return path
@@ -634,10 +642,7 @@ def crowd_density_figure(path: str | Path, rates, title: str) -> Path:
             axes[1, 0].legend(loc="upper left", framealpha=0.9, fontsize=7.5)
             fig.suptitle(f"Crowd density, {title}: success and collisions (Wilson 95 % intervals); "
                          "not an article figure")
-            fig.tight_layout()
-            path = Path(path)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fig.savefig(path, dpi=DPI)
+            path = save_figure(fig, path)
         finally:
             plt.close(fig)
     return path
