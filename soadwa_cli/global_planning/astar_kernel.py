@@ -46,19 +46,23 @@ def _grow(arr, size):
 
 
 @njit(cache=True)
+def _insert_descending(cf, ct, n, f, t):
+    """Insert (f, t) into the first n pairs, kept in descending order (slot n must exist)."""
+    j = n - 1
+    while j >= 0 and _lt(cf[j], ct[j], f, t):
+        cf[j + 1] = cf[j]
+        ct[j + 1] = ct[j]
+        j -= 1
+    cf[j + 1] = f
+    ct[j + 1] = t
+
+
+@njit(cache=True)
 def _sort_descending(cf, ct, m):
     """Sort the first m (f, t) pairs in descending order, in place."""
     if m <= 32:  # insertion sort: buckets hold a few keys
         for i in range(1, m):
-            f = cf[i]
-            t = ct[i]
-            j = i - 1
-            while j >= 0 and _lt(cf[j], ct[j], f, t):
-                cf[j + 1] = cf[j]
-                ct[j + 1] = ct[j]
-                j -= 1
-            cf[j + 1] = f
-            ct[j + 1] = t
+            _insert_descending(cf, ct, i, cf[i], ct[i])
         return
     by_t = np.argsort(ct[:m], kind="mergesort")
     order = by_t[np.argsort(cf[:m][by_t], kind="mergesort")]  # stable: by f, then t
@@ -205,13 +209,7 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
                     if csize == cf.shape[0]:
                         cf = _grow(cf, csize)
                         ct = _grow(ct, csize)
-                    j = csize - 1
-                    while j >= 0 and _lt(cf[j], ct[j], f, t):
-                        cf[j + 1] = cf[j]
-                        ct[j + 1] = ct[j]
-                        j -= 1
-                    cf[j + 1] = f
-                    ct[j + 1] = t
+                    _insert_descending(cf, ct, csize, f, t)
                     csize += 1
                 else:
                     slot = bk & mask
