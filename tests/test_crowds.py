@@ -538,7 +538,7 @@ def test_bad_input_exits_2(tmp_path):
 # ----------------------------------------------------------------------------- random walkers, seeds
 
 def _setup(cfg, trial=0):
-    from soadwa_cli.experiments.runner import run_trial, trial_seed_sequence  # noqa: F401
+    from soadwa_cli.experiments.runner import trial_seed_sequence
     from soadwa_cli.sim.scenario import build_episode_setup, global_plan, scenario_map
 
     sc = cfg.scenarios[0]

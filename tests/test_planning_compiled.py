@@ -1,11 +1,9 @@
 """The compiled planning kernels (exact clearance, pruning's line of sight, the article's B-spline)
 against the numpy references, which the other tests check against brute force: the very same
 floats, key points, control points, curves and insertion counts, on many seeded random grids;
-and the dispatch rule (the kernels only on large maps, the references without numba)."""
+and the dispatch rule (the kernels at every size, the references without numba)."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
