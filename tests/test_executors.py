@@ -5,8 +5,12 @@ of the executor, and the one-line refusals (a missing extra, bad options)."""
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
 import sys
+import textwrap
 import threading
+import time
 from concurrent.futures import Executor, ThreadPoolExecutor
 from pathlib import Path
 
@@ -16,7 +20,7 @@ import pytest
 from soadwa_cli import api
 from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.config import load_config
-from soadwa_cli.experiments.executors import iter_results, open_executor
+from soadwa_cli.experiments.executors import iter_results, open_executor, signals_noted
 from soadwa_cli.experiments.runner import TIMING_COLUMNS, run_experiment
 from cli_in_process import main_in_process as _main
 
@@ -77,6 +81,68 @@ def test_iter_results_cancels_what_has_not_started_when_the_caller_stops():
     gen.close()
     ex.shutdown()
     assert ex.submitted <= 6  # never the whole list
+
+
+class _Stop(Exception):
+    pass
+
+
+def _raise_stop(signum, frame):
+    raise _Stop(signum)
+
+
+def test_a_signal_while_trials_run_is_noted_and_handled_where_it_is_safe():
+    old = signal.signal(signal.SIGTERM, _raise_stop)
+    try:
+        with signals_noted() as signals:
+            signal.raise_signal(signal.SIGTERM)  # no exception here, in the middle of a wait
+            assert signals.noted == signal.SIGTERM
+            with pytest.raises(_Stop):
+                signals.hand_on()
+            assert signal.getsignal(signal.SIGTERM) is _raise_stop
+        with pytest.raises(_Stop):  # a second signal is handed on at once
+            with signals_noted():
+                signal.raise_signal(signal.SIGTERM)
+                signal.raise_signal(signal.SIGTERM)
+        with pytest.raises(_Stop):  # one noted as the block ends is handled then
+            with signals_noted():
+                signal.raise_signal(signal.SIGTERM)
+        assert signal.getsignal(signal.SIGTERM) is _raise_stop
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def test_iter_results_hands_a_signal_on_between_two_waits():
+    ex = CountingExecutor(1)
+    old = signal.signal(signal.SIGTERM, _raise_stop)
+    got = []
+    try:
+        with pytest.raises(_Stop):
+            for value in iter_results(ex, time.sleep, ((0.05,) for _ in range(100)), max_in_flight=2):
+                got.append(value)
+                if len(got) == 3:
+                    signal.raise_signal(signal.SIGTERM)  # while the caller holds a result
+        assert len(got) == 3  # handled before the next result was given
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        ex.shutdown()
+
+
+def test_stopping_a_pool_whose_worker_died_in_the_middle_of_a_result_does_not_hang():
+    """A worker killed while it writes a result leaves half a message in the result pipe; the
+    stop must still end (in a subprocess, so that a regression fails instead of hanging)."""
+    script = textwrap.dedent("""\
+        import struct
+        from concurrent.futures import ProcessPoolExecutor
+        from soadwa_cli.experiments.runner import stop_executor
+        pool = ProcessPoolExecutor(max_workers=1)
+        assert pool.submit(abs, -1).result() == 1
+        pool._result_queue._writer._send(struct.pack("!i", 10000) + b"x" * 100)  # half a message
+        stop_executor(pool, now=True)
+        print("stopped")
+        """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
 
 
 @pytest.fixture(scope="module")

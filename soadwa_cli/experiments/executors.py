@@ -14,13 +14,18 @@ Whatever runs them, a trial is the same pure function of (config, scenario, tria
 results are the same (timing columns aside). Trials are submitted through
 :func:`iter_results`, which keeps a bounded number of them in flight
 (:data:`IN_FLIGHT_PER_WORKER` per worker) and submits the next as one finishes: a run of
-100,000 trials never holds 100,000 futures.
+100,000 trials never holds 100,000 futures. While it waits, SIGINT and SIGTERM are only noted,
+and are handed to their own handlers between two waits (see :class:`signals_noted`): an exception
+raised by a handler inside ``concurrent.futures.wait`` could leave a future's lock held, and the
+pool's shutdown would then wait for it forever.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -57,12 +62,62 @@ def in_flight_limit(workers: int | None) -> int:
     return max(1, IN_FLIGHT_PER_WORKER * max(1, int(workers or 1)))
 
 
+WAIT_SLICE_S = 0.25  # how long a signal may wait to be handed on while trials run
+
+
+class signals_noted:
+    """For the length of a block, in the main thread: SIGINT and SIGTERM are noted, not handled.
+
+    :meth:`hand_on` (called where it is safe to stop) restores the previous handlers and raises
+    the noted signal again, so it is handled then exactly as it would have been (the CLI's
+    handler raises Interrupted; Python's default raises KeyboardInterrupt). A second signal while
+    one is noted is handed on at once. Signals that are ignored, or handled outside Python, are
+    left alone, as is everything outside the main thread.
+    """
+
+    def __init__(self) -> None:
+        self.noted: int | None = None
+        self._previous: dict = {}
+
+    def __enter__(self) -> "signals_noted":
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old = signal.getsignal(sig)
+            if old is None or old == signal.SIG_IGN:
+                continue
+            self._previous[sig] = old
+            signal.signal(sig, self._note)
+        return self
+
+    def _note(self, signum, frame) -> None:
+        if self.noted is not None:
+            self.hand_on()  # a second signal: no more waiting
+        self.noted = signum
+
+    def _restore(self) -> None:
+        previous, self._previous = self._previous, {}
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+    def hand_on(self) -> None:
+        """Restore the previous handlers; then raise the noted signal, if any, to them."""
+        self._restore()
+        noted, self.noted = self.noted, None
+        if noted is not None:
+            signal.raise_signal(noted)
+
+    def __exit__(self, *exc) -> None:
+        self.hand_on()  # a signal noted while the block ended is handled as it would have been
+
+
 def iter_results(executor: Executor, fn: Callable, argsets: Iterable[tuple], max_in_flight: int) -> Iterator[Any]:
     """``fn(*args)`` for every tuple of `argsets`, run on `executor`, yielded as each finishes.
 
     At most `max_in_flight` calls are submitted and unfinished at any time; the next is submitted
     as one finishes. When the caller stops listening (an error, an interrupt) the calls not yet
-    started are cancelled.
+    started are cancelled. A SIGINT or SIGTERM that arrives meanwhile is handled between two waits
+    (within :data:`WAIT_SLICE_S`), never inside one.
     """
     pending: set = set()
     todo = iter(argsets)
@@ -79,14 +134,17 @@ def iter_results(executor: Executor, fn: Callable, argsets: Iterable[tuple], max
             pending.add(executor.submit(fn, *args))
 
     try:
-        top_up()
-        while pending:
-            done, rest = wait(pending, return_when=FIRST_COMPLETED)
-            pending.clear()
-            pending.update(rest)
-            for fut in done:
-                yield fut.result()
+        with signals_noted() as signals:
             top_up()
+            while pending:
+                done, rest = wait(pending, timeout=WAIT_SLICE_S, return_when=FIRST_COMPLETED)
+                if signals.noted is not None:
+                    signals.hand_on()
+                pending.clear()
+                pending.update(rest)
+                for fut in done:
+                    yield fut.result()
+                top_up()
     finally:
         for fut in pending:
             fut.cancel()

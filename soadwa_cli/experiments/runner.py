@@ -277,6 +277,16 @@ def stop_executor(executor: Executor, now: bool = False) -> None:
                     proc.terminate()
                 except (OSError, AttributeError, ValueError):
                     pass
+        # A worker killed while it wrote a result leaves half a message in the result pipe, and
+        # the pool's manager thread then waits in recv() for the rest forever (and shutdown with
+        # it). Closing our copy of the pipe's write end (the workers held the only others) turns
+        # that wait into end-of-file, which the pool treats as a broken pool and winds up.
+        writer = getattr(getattr(executor, "_result_queue", None), "_writer", None)
+        if writer is not None:
+            try:
+                writer.close()
+            except OSError:
+                pass
     executor.shutdown(wait=True, cancel_futures=True)
 
 
