@@ -70,11 +70,15 @@ COMPILE_ESTIMATE_S = 35
 def _module_cached(name: str) -> bool:
     """Does numba's cache hold machine code of module `name` for this Python (its index files)?"""
     import glob
-    import importlib.util
     import sys
 
-    spec = importlib.util.find_spec(name)
-    source = spec.origin
+    # ours from the package's own folder: find_spec would import the parent packages (the
+    # planners, scipy), a second of a light command's start
+    parts = name.split(".")
+    if parts[0] == __name__.split(".")[0]:
+        source = os.path.join(os.path.dirname(os.path.abspath(__file__)), *parts[1:]) + ".py"
+    else:
+        source = importlib.util.find_spec(name).origin
     stem = os.path.splitext(os.path.basename(source))[0]
     tag = f"py{sys.version_info.major}{sys.version_info.minor}"
     folders = [os.path.join(os.path.dirname(source), "__pycache__")]
@@ -121,16 +125,18 @@ def warm_up(notify=None, workers: int = 2) -> bool:
     return True
 
 
-def load_kernels() -> None:
-    """Load every kernel's machine code into this process now (compiling any that is not cached),
-    by running :mod:`soadwa_cli.warmup`'s small problems, unless that was done already. Called before
-    a process's first trial and single plan, so that no measured planning time includes loading
-    (about 0.1-0.5 s for a kernel's first call in a process, which a per-scenario cached plan would
-    otherwise carry into every trial of its worker). Does nothing under ``SOADWA_REFERENCE=1``."""
+def load_kernels(groups: tuple[str, ...] | None = None) -> None:
+    """Load the machine code of every kernel (or of `groups`, of :data:`soadwa_cli.warmup.GROUPS`)
+    into this process now, compiling any that is not cached, by running :mod:`soadwa_cli.warmup`'s
+    small problems, unless that was done already. Called before a process's first trial (every
+    group) and single plan (:data:`soadwa_cli.warmup.PLANNING_GROUPS`), so that no measured planning
+    time includes loading (about 0.1-0.5 s for a kernel's first call in a process, which a
+    per-scenario cached plan would otherwise carry into every trial of its worker). Does nothing
+    under ``SOADWA_REFERENCE=1``."""
     if not numba_available():
         return
     from soadwa_cli import warmup
 
-    for group in warmup.GROUPS:
+    for group in warmup.GROUPS if groups is None else groups:
         if not warmup.loaded(group):
             warmup.run(group)

@@ -42,9 +42,7 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
     line recorded in the manifest (default: ``sys.argv``). `sets` are ``KEY=VALUE`` changes of
     the config (``--set``), validated like its keys and recorded in the manifest.
     """
-    from soadwa_cli.analysis.runs import run_into
     from soadwa_cli.experiments.config import ExperimentConfig, load_config
-    from soadwa_cli.outputs import ResultsFolder
 
     if isinstance(config, ExperimentConfig) and sets:
         raise InputError("--set: needs a config file or name, not a loaded config")
@@ -58,6 +56,11 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
 
     if skipped_note(cfg):  # unavailable_models: skip left scenarios out
         say(skipped_note(cfg))
+    # imported once the config is known to be good: a bad one is refused without loading the
+    # statistics and reporting stack (about a second)
+    from soadwa_cli.analysis.runs import run_into
+    from soadwa_cli.outputs import ResultsFolder
+
     with ResultsFolder(out_dir, force=force, resume=resume, notify=say) as rf:
         if resume and not rf.resumed:
             say(f"note: no interrupted run to resume in {out_dir}; starting from the beginning")
@@ -165,8 +168,9 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
     thresholds = cfg.metrics if thresholds is None else thresholds
     from soadwa_cli.accel import load_kernels
+    from soadwa_cli.warmup import PLANNING_GROUPS
 
-    load_kernels()  # so that planning_time_s does not include loading them
+    load_kernels(PLANNING_GROUPS)  # so that planning_time_s does not include loading them
     plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
                        gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
                        pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)

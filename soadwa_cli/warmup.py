@@ -23,6 +23,7 @@ import numpy as np
 # the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s): two processes
 # take them in this order, which balances them
 GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds")
+PLANNING_GROUPS = ("astar", "pruning", "curvature")  # what a single global plan calls (soadwa plan)
 # a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
 PROBES = {"closed_loop": ("soadwa_cli.local_planning.dwa_kernel", "dwa_step"),
           "pruning": ("soadwa_cli.global_planning.pruning_kernel", "prune_two_pass"),

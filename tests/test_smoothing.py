@@ -344,6 +344,9 @@ def test_no_cusp_and_exact_clearance_on_500_random_maps():
 
 # ----------------------------------------------------------------------------- equivalence with the references
 
+REFERENCE_RANDOM_MAPS = 100  # of every size, density, radius and resolution drawn; 240 took 45 s of the suite
+
+
 def _reference_cases():
     """The fixed maps (4- and 8-connected) and random maps of several sizes, densities, robot radii
     and resolutions, each with its A* path."""
@@ -356,7 +359,7 @@ def _reference_cases():
     rng = np.random.default_rng(5)
     made = 0
     seed = 0
-    while made < 240:
+    while made < REFERENCE_RANDOM_MAPS:
         seed += 1
         n = int(rng.choice([10, 14, 20, 30], p=[0.35, 0.35, 0.25, 0.05]))
         obstacles = int(n * n * rng.choice([0.1, 0.2, 0.25]))
@@ -376,7 +379,7 @@ def _reference_cases():
 
 def test_pruning_matches_the_brute_force_reference():
     """Both pruning methods give exactly the key points of the O(n^2) passes over the brute-force
-    exact line of sight, on the fixed maps and 240 random maps."""
+    exact line of sight, on the fixed maps and REFERENCE_RANDOM_MAPS (100) random maps."""
     import planning_reference as ref
 
     for tag, grid, pts, radius in _reference_cases():

@@ -331,9 +331,13 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             """The claims' views of an experiment finished before a --resume (its files are written)."""
             return method_views(pd.read_csv(folder / "trials.csv"), reference, alpha)
 
-        def finish(folder: Path, reference, views: Future) -> list[str]:
-            """Statistics, then figures: one job, so that an experiment is finished or not. The
-            views are handed over as soon as they exist (the claims need not wait for figures)."""
+        def finish(folder: Path, reference, views: Future) -> list | Future:
+            """Statistics, then figures, so that an experiment is finished or not. The views are
+            handed over as soon as they exist (the claims need not wait for figures). Returns the
+            figures drawn, or the future of their drawing by a worker of our own pool: drawn there
+            between trials, not on this process's cores beside the workers, and several
+            experiments' at once once the trials are done (a cluster's workers may not see this
+            folder: then here)."""
             try:
                 views.set_result(experiment_statistics(folder, reference, alpha))
             except BaseException as exc:
@@ -341,20 +345,35 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                 raise
             if not figures:
                 return []
-            # Drawn by a worker of our own pool between trials, not on this process's cores beside
-            # the two workers (a cluster's workers may not see this folder: then here).
-            drawn = pool.submit(plot_results, folder).result() if own else plot_results(folder)
-            return [p.relative_to(folder).as_posix() for p in drawn]
+            return pool.submit(plot_results, folder) if own else plot_results(folder)
+
+        def drawn_or_none(future: Future, wait: bool, skip_failed: bool) -> list | None:
+            """An experiment's figures once its finishing job and their drawing are done (waited
+            for, with `wait`); None while not, or, with `skip_failed`, if either failed or was
+            cancelled. Otherwise a failure raises."""
+            def ready(job: Future) -> bool:
+                if job.cancelled() or not (wait or job.done()):
+                    return False
+                return not (skip_failed and job.exception() is not None)
+
+            if not ready(future):
+                return None
+            drawn = future.result()
+            if isinstance(drawn, Future):
+                if not ready(drawn):
+                    return None
+                drawn = drawn.result()
+            return drawn
 
         def record(wait: bool, skip_failed: bool = False) -> None:
             """Mark the experiments whose figures are drawn as finished (all of them with `wait`); a
             drawing that raised raises here, unless `skip_failed` (after an interrupt)."""
             for done_name, future in list(pending.items()):
-                if future.cancelled() or not (wait or future.done()):
+                drawn = drawn_or_none(future, wait, skip_failed)
+                if drawn is None:
                     continue
-                if skip_failed and future.exception() is not None:
-                    continue
-                state["finished"][done_name] = {"figures": future.result()}
+                folder = stage / done_name
+                state["finished"][done_name] = {"figures": [p.relative_to(folder).as_posix() for p in drawn]}
                 atomic_write_json(state_path, state)
                 del pending[done_name]
 

@@ -80,7 +80,6 @@ would), which is what the dynamic programme needs.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
 from soadwa_cli.grids.geometry import _ranks, point_clearance, segments_clearance
@@ -323,6 +322,8 @@ class VisibilityGraph:
         finite = np.where(np.isfinite(self.depth), self.depth, 0.0)
         reach = finite.max(axis=1)
         chunks_i, chunks_j = [], []
+        from scipy.spatial import cKDTree  # here: it costs a process about 0.3-0.7 s to import
+
         balls = cKDTree(self.pts).query_ball_point(self.pts, r=reach)
         counts = np.fromiter((len(x) for x in balls), dtype=np.int64, count=n)
         if counts.sum():

@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from soadwa_cli.grids.grid import GridMap
 
@@ -329,6 +328,8 @@ def _transform(fine: np.ndarray, h: float, cap: float) -> np.ndarray:
     """Clearance (float32, clipped to [0, cap]) of every sub-cell centre of `fine` (True = occupied)."""
     if not fine.any():
         return np.full(fine.shape, cap, np.float32)
+    from scipy import ndimage  # here: importing it costs a light command's start about 0.3 s
+
     dist = ndimage.distance_transform_edt(~fine, sampling=h) - h / 2
     return np.clip(dist, 0.0, cap).astype(np.float32)
 

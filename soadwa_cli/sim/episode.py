@@ -31,8 +31,6 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from soadwa_cli import accel
 from soadwa_cli.accel import use_compiled
@@ -129,6 +127,9 @@ def geodesic_to_goal_scipy(grid: GridMap, goal_cell: tuple[int, int]) -> np.ndar
         rows.append(idx[a][ok])
         cols.append(idx[b][ok])
         vals.append(np.full(int(ok.sum()), np.hypot(dx, dy)))
+    from scipy.sparse import csr_matrix  # here: the reference path only, and slow to import
+    from scipy.sparse.csgraph import dijkstra
+
     graph = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w))
     dist = dijkstra(graph, directed=False, indices=goal_cell[1] * w + goal_cell[0])
     return dist.reshape(h, w) * grid.resolution
