@@ -7,6 +7,7 @@ import pytest
 from scipy.interpolate import BSpline
 
 from soadwa_cli.experiments import resources
+from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import load_config, load_scenario_map
 from soadwa_cli.grids.geometry import polyline_clearance, segment_clearance
 from soadwa_cli.global_planning import plan_global
@@ -365,13 +366,16 @@ def _reference_cases():
         obstacles = int(n * n * rng.choice([0.1, 0.2, 0.25]))
         radius = float(rng.choice([0.3, 0.3, 0.6]))
         res_m = float(rng.choice([1.0, 0.5]))
+        # one cell in from the corners: a corner cell's centre is half a cell from the map's edge,
+        # nearer than a 0.6 m radius at 1 m and a 0.3 m one at 0.5 m, so no map would be made
+        start, goal = (1, 1), (n - 2, n - 2)
         try:
-            grid = random_map(n, n, obstacles, (0, 0), (n - 1, n - 1), np.random.default_rng(seed),
-                              clearance=radius, resolution=res_m, max_tries=50)
-        except Exception:
+            grid = random_map(n, n, obstacles, start, goal, np.random.default_rng(seed), clearance=radius,
+                              resolution=res_m, max_tries=50)
+        except InputError:
             continue
         conn = int(rng.choice([4, 8]))
-        res = astar(grid, (0, 0), (n - 1, n - 1), conn, blocked=grid.inflated(radius), prefer_straight=True)
+        res = astar(grid, start, goal, conn, blocked=grid.inflated(radius), prefer_straight=True)
         if res.found:
             made += 1
             yield (seed, n, obstacles, radius, res_m, conn), grid, grid.cells_to_world(np.array(res.cells)), radius
