@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from soadwa_cli import accel
+from soadwa_cli.errors import InputError
 from soadwa_cli.global_planning import bspline, pruning
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.grids import geometry
@@ -60,12 +61,13 @@ def _cases(count: int, seed: int):
         obstacles = int(n * n * rng.choice([0.05, 0.1, 0.2, 0.25]))
         res = float(rng.choice([1.0, 0.5, 0.1]))
         radius = float(rng.choice([0.3, 0.3, 0.6])) * (res if res < 0.5 else 1.0)
+        start, goal = (1, 1), (n - 2, n - 2)  # a corner cell is nearer the edge than some radii
         try:
-            grid = random_map(n, n, obstacles, (0, 0), (n - 1, n - 1), np.random.default_rng([seed, tries]),
+            grid = random_map(n, n, obstacles, start, goal, np.random.default_rng([seed, tries]),
                               clearance=radius, resolution=res, max_tries=50)
-        except Exception:
+        except InputError:
             continue
-        found = astar(grid, (0, 0), (n - 1, n - 1), int(rng.choice([4, 8])), blocked=grid.inflated(radius),
+        found = astar(grid, start, goal, int(rng.choice([4, 8])), blocked=grid.inflated(radius),
                       prefer_straight=True)
         if not found.found:
             continue
