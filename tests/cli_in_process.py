@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import sys
 
 
 def main_in_process(args: list[str]) -> tuple[int, str, str]:
@@ -12,9 +13,14 @@ def main_in_process(args: list[str]) -> tuple[int, str, str]:
     from soadwa_cli import cli
 
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            cli.main(args)
-        except SystemExit as exc:
-            return int(exc.code or 0), out.getvalue(), err.getvalue()
+    argv = sys.argv
+    sys.argv = ["soadwa", *args]  # what a manifest records as the command line
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                cli.main(args)
+            except SystemExit as exc:
+                return int(exc.code or 0), out.getvalue(), err.getvalue()
+    finally:
+        sys.argv = argv
     raise AssertionError("main() did not exit")

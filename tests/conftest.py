@@ -120,9 +120,40 @@ def cli_env() -> dict:
     return _cli_env()
 
 
+def _run_in_process(args, cwd: Path) -> tuple[int, str, str]:
+    """`soadwa args` in this process, in folder `cwd` and the CLI tests' environment (see
+    :func:`_cli_env`): its exit status and what it printed. No interpreter start, no import, no
+    kernel load: a second or more less per call than a subprocess."""
+    from cli_in_process import main_in_process
+
+    old_cwd, old_env = os.getcwd(), dict(os.environ)
+    os.chdir(cwd)
+    os.environ.clear()
+    os.environ.update(_cli_env())
+    try:
+        return main_in_process([str(a) for a in args])
+    finally:
+        os.environ.clear()
+        os.environ.update(old_env)
+        os.chdir(old_cwd)
+
+
 @pytest.fixture
 def run_cli(tmp_path: Path):
-    """run_cli(*args, cwd=tmp_path) -> (returncode, stdout, stderr) of `python -m soadwa_cli args`."""
+    """run_cli(*args, cwd=tmp_path) -> (returncode, stdout, stderr) of `soadwa args`, run in this
+    process (the console script itself is exercised by test_startup and test_signals, and every
+    call of :func:`run_cli_subprocess`)."""
+
+    def _run(*args, cwd: Path | None = None, timeout: float = 120) -> tuple[int, str, str]:
+        return _run_in_process(args, cwd or tmp_path)
+
+    return _run
+
+
+@pytest.fixture
+def run_cli_subprocess(tmp_path: Path):
+    """run_cli_subprocess(*args, cwd=tmp_path) -> (returncode, stdout, stderr) of `python -m
+    soadwa_cli args` in a new process."""
 
     def _run(*args, cwd: Path | None = None, timeout: float = 120) -> tuple[int, str, str]:
         proc = subprocess.run(_command(args), cwd=cwd or tmp_path, capture_output=True, text=True,
@@ -132,24 +163,15 @@ def run_cli(tmp_path: Path):
     return _run
 
 
-def _run_many(jobs: dict[str, tuple[list, Path]], timeout: float = 120,
-              parallel: int = 4) -> dict[str, tuple[int, str, str]]:
-    """Run several CLI invocations, `parallel` at a time: {name: (args, cwd)} -> {name: (rc, stdout, stderr)}."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    def one(item):
-        name, (args, cwd) = item
-        proc = subprocess.run(_command(args), cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                              env=_cli_env())
-        return name, (proc.returncode, proc.stdout, proc.stderr)
-
-    with ThreadPoolExecutor(max_workers=parallel) as pool:
-        return dict(pool.map(one, jobs.items()))
+def _run_many(jobs: dict[str, tuple[list, Path]]) -> dict[str, tuple[int, str, str]]:
+    """Several CLI invocations, one after another in this process: {name: (args, cwd)} ->
+    {name: (rc, stdout, stderr)}."""
+    return {name: _run_in_process(args, cwd) for name, (args, cwd) in jobs.items()}
 
 
 @pytest.fixture(scope="session")
 def run_cli_many():
-    """run_cli_many({name: (args, cwd)}) -> {name: (rc, stdout, stderr)}, the runs in parallel."""
+    """run_cli_many({name: (args, cwd)}) -> {name: (rc, stdout, stderr)}."""
     return _run_many
 
 

@@ -35,7 +35,7 @@ def error_runs(run_cli_many, tmp_path_factory):
     for name, (args, _) in ERROR_CASES.items():
         folder = tmp_path_factory.mktemp(name)
         jobs[name] = (args, folder)
-    results = run_cli_many(jobs, parallel=4)
+    results = run_cli_many(jobs)
     return {name: (*results[name], jobs[name][1]) for name in jobs}
 
 
