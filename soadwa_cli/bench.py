@@ -88,7 +88,11 @@ def _episode_states(cfg, setup, waypoints):
     for i in range(1, len(ep.poses) - 1):
         x, y, theta = ep.poses[i]
         seg, goal = replay.update(np.array([x, y]))
-        pos, vel, rad = sensor.visible_pedestrians(setup.world, x, y, float(ep.times[i]))
+        if not ep.crowd_positions.shape[1]:
+            continue
+        # the walkers' recorded states, of whatever model the scenario's crowd is
+        pos, vel, rad = sensor.in_range(ep.crowd_positions[i], ep.crowd_velocities[i], setup.world.crowd.radius,
+                                        x, y)
         if len(pos):
             v, omega = ep.velocities[i - 1]
             states.append((RobotState(x, y, theta, v, omega), pos, vel, rad, goal, seg))

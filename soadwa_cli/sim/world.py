@@ -274,7 +274,9 @@ class World:
         return CellIndex(self.unknown)
 
     def pedestrian_states(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Positions (P, 2), velocities (P, 2) and radii (P,) of all pedestrians at time t."""
+        """Positions (P, 2), velocities (P, 2) and radii (P,) of all pedestrians at time t, on their
+        `linear` walks (the article's model; an episode records the states of any model in
+        ``Episode.crowd_positions`` and ``crowd_velocities``)."""
         pos, vel = self.crowd.states(t)
         return pos, vel, self.crowd.radius
 
@@ -373,7 +375,8 @@ class Sensor:
         return np.column_stack([xs, ys])
 
     def visible_pedestrians(self, world: World, x: float, y: float, t: float):
-        """Positions, velocities and radii of the pedestrians whose disc is within range at time t."""
+        """Positions, velocities and radii of the pedestrians whose disc is within range at time t, on
+        their `linear` walks (see :meth:`World.pedestrian_states`)."""
         pos, vel, rad = world.pedestrian_states(t)
         return self.in_range(pos, vel, rad, x, y)
 
