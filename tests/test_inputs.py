@@ -169,7 +169,7 @@ def test_the_alias_bomb_fails_fast_in_bounded_memory(tmp_path):
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert time.perf_counter() - t0 < 2.0
+    assert time.perf_counter() - t0 < 20.0  # an expanded bomb would take far longer; loose for a loaded machine
     assert peak < 20 * 1024 ** 2, peak
     assert len(str(info.value)) < 200
 

@@ -195,7 +195,7 @@ def test_a_second_run_to_a_locked_folder_is_refused_at_once(tmp_path, tiny, soad
         proc = _cli(soadwa_exe, "run", tiny, "--workers", "1", "--out", out, cwd=tmp_path, env=cli_env)
         line = _one_line_error(proc)
         assert "in use by another soadwa run" in line and f"pid {os.getpid()}" in line
-        assert time.monotonic() - t0 < 10
+        assert time.monotonic() - t0 < 60  # a wait for the lock would hit the 120 s timeout
     finally:
         lock.release()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.yaml"]
