@@ -1,5 +1,5 @@
 """Shared fixtures: the MovingAI test data, a results folder, a small experiment config and a
-helper that runs the `soadwa` CLI as a subprocess."""
+helpers that run the `soadwa` CLI (in the test process, or as a subprocess)."""
 
 from __future__ import annotations
 

@@ -1,9 +1,9 @@
-"""Tests of the `soadwa` command line, run as a subprocess: bad input gives exit status 2 and one
+"""Tests of the `soadwa` command line, run in the test process (conftest's `run_cli`): bad input gives exit status 2 and one
 line on stderr naming the file and the key or the cell, with no traceback and no results folder;
 `plan --json` and `run` work end to end.
 
-The error cases are launched in parallel once per module (each in its own folder) to keep the
-suite fast; each test then checks one of them.
+The error cases are run once per module (each in its own folder) and each test then checks one
+of them.
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ PLAN_CASES = {
 
 @pytest.fixture(scope="module")
 def cli_runs(tmp_path_factory, run_cli_many, small_config_text) -> dict:
-    """Every CLI run of this module, launched concurrently, each in its own folder:
+    """Every CLI run of this module, one after another, each in its own folder:
     name -> (folder, (rc, stdout, stderr))."""
     root = tmp_path_factory.mktemp("cli")
     (root / "small.yaml").write_text(small_config_text)

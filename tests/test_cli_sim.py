@@ -1,7 +1,7 @@
-"""Tests of `soadwa simulate` and `soadwa bench`, run as subprocesses through the conftest helpers.
+"""Tests of `soadwa simulate` and `soadwa bench`, run in the test process through the conftest helpers.
 
-The error cases are launched in parallel once per module (with `run_cli_many`, the parallel form
-of `run_cli`) and each test then checks one of them, to keep the file fast.
+The error cases are run once per module (with `run_cli_many`, the many-commands form of
+`run_cli`) and each test then checks one of them.
 """
 
 from __future__ import annotations
