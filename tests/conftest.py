@@ -1,4 +1,4 @@
-"""Shared fixtures: the MovingAI test data, a results folder, a small experiment config and a
+"""Shared fixtures: the MovingAI test data, a results folder, a small experiment config and the
 helpers that run the `soadwa` CLI (in the test process, or as a subprocess)."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""Tests of the `soadwa` command line, run in the test process (conftest's `run_cli`): bad input gives exit status 2 and one
-line on stderr naming the file and the key or the cell, with no traceback and no results folder;
-`plan --json` and `run` work end to end.
+"""Tests of the `soadwa` command line, run in the test process (conftest's `run_cli`): bad input
+gives exit status 2 and one line on stderr naming the file and the key or the cell, with no
+traceback and no results folder; `plan --json` and `run` work end to end.
 
 The error cases are run once per module (each in its own folder) and each test then checks one
 of them.
