@@ -141,8 +141,8 @@ def _run_in_process(args, cwd: Path) -> tuple[int, str, str]:
 @pytest.fixture
 def run_cli(tmp_path: Path):
     """run_cli(*args, cwd=tmp_path) -> (returncode, stdout, stderr) of `soadwa args`, run in this
-    process (the console script itself is exercised by test_startup and test_signals, and every
-    call of :func:`run_cli_subprocess`)."""
+    process (the console script is started as a process by test_startup, test_signals,
+    test_outputs and test_inputs, and ``python -m soadwa_cli`` by :func:`run_cli_subprocess`)."""
 
     def _run(*args, cwd: Path | None = None, timeout: float = 120) -> tuple[int, str, str]:
         return _run_in_process(args, cwd or tmp_path)

@@ -281,3 +281,12 @@ def test_plan_exit_status_of_each_status(tmp_path, status):
     assert (data["metrics"] is None) is (status != "found")
     rc_text, out_text, _ = main_in_process(["plan", "--map", str(tmp_path / "m.txt"), *args])
     assert rc_text == rc and f"status: {status}" in out_text
+
+
+def test_python_m_soadwa_cli_runs_a_config_on_two_workers(run_cli_subprocess, small_config, tmp_path):
+    """The module entry point in a fresh interpreter, with a real pool of workers (the tests above
+    run the CLI in the test process)."""
+    rc, out, err = run_cli_subprocess("run", small_config, "--workers", "2", "--out", tmp_path / "res", "--json")
+    assert rc == 0, err
+    summary = json.loads(out)
+    assert summary["workers"] == 2 and (tmp_path / "res" / "trials.csv").is_file()
