@@ -144,6 +144,8 @@ def iter_results(executor: Executor, fn: Callable, argsets: Iterable[tuple], max
                 pending.update(rest)
                 for fut in done:
                     yield fut.result()
+                    if signals.noted is not None:  # noted while the caller held that result
+                        signals.hand_on()
                 top_up()
     finally:
         for fut in pending:
