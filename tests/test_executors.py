@@ -145,6 +145,35 @@ def test_stopping_a_pool_whose_worker_died_in_the_middle_of_a_result_does_not_ha
     assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
 
 
+def test_a_pool_holding_cancelled_work_drops_it_before_its_workers_are_killed():
+    """Killing a pool's workers while it holds work the caller cancelled made the pool's manager
+    thread raise InvalidStateError on Python 3.11 (a traceback on stderr, its clean-up undone):
+    stop_executor kills them only once the pool has dropped the cancelled work."""
+    script = textwrap.dedent("""\
+        import time
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing.process import BaseProcess
+        from soadwa_cli.experiments.runner import stop_executor
+        pool = ProcessPoolExecutor(max_workers=1)
+        assert pool.submit(abs, -1).result() == 1
+        futures = [pool.submit(time.sleep, 5) for _ in range(6)]
+        time.sleep(0.5)
+        assert sum(f.cancel() for f in futures) >= 3  # those not yet handed to the worker
+        manager, terminate, held = pool._executor_manager_thread, BaseProcess.terminate, []
+
+        def spy(process):
+            held.append(sum(i.future.cancelled() for i in list(manager.pending_work_items.values())))
+            terminate(process)
+
+        BaseProcess.terminate = spy
+        stop_executor(pool, now=True)
+        print(held[0])  # at our kill (the broken pool then kills its workers again)
+        """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.strip() == "0", (done.stdout, done.stderr)
+    assert "Traceback" not in done.stderr, done.stderr
+
+
 @pytest.fixture(scope="module")
 def closed_loop_config(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("executors") / "exec.yaml"

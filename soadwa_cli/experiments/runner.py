@@ -266,28 +266,55 @@ def make_executor(workers: int | None) -> Executor:
 
 def stop_executor(executor: Executor, now: bool = False) -> None:
     """Shut an executor down; with `now`, kill its worker processes first instead of waiting for
-    their running tasks (a ProcessPoolExecutor's)."""
-    if now:
-        terminate = getattr(executor, "terminate_workers", None)  # Python 3.14+
-        if callable(terminate):
-            terminate()
-        else:
-            for proc in list((getattr(executor, "_processes", None) or {}).values()):
-                try:
-                    proc.terminate()
-                except (OSError, AttributeError, ValueError):
-                    pass
-        # A worker killed while it wrote a result leaves half a message in the result pipe, and
-        # the pool's manager thread then waits in recv() for the rest forever (and shutdown with
-        # it). Closing our copy of the pipe's write end (the workers held the only others) turns
-        # that wait into end-of-file, which the pool treats as a broken pool and winds up.
-        writer = getattr(getattr(executor, "_result_queue", None), "_writer", None)
-        if writer is not None:
-            try:
-                writer.close()
-            except OSError:
-                pass
-    executor.shutdown(wait=True, cancel_futures=True)
+    their running tasks (a ProcessPoolExecutor's: see :func:`_kill_pool`)."""
+    if now and isinstance(executor, ProcessPoolExecutor):
+        _kill_pool(executor)
+    else:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
+CANCELLED_DROP_WAIT_S = 2.0
+
+
+def _kill_pool(pool: ProcessPoolExecutor) -> None:
+    """Kill a process pool's workers and wind it up, neither stuck nor noisy. It reads the pool's
+    private attributes (defensively), for two faults of CPython's pool:
+
+    * a pool broken by killed workers sets an exception on every work item it still holds, and on
+      Python 3.11 one that the caller has cancelled raises InvalidStateError in its manager thread
+      (a traceback on stderr, and the pool's clean-up left undone; fixed in 3.12). So the pool is
+      first told to shut down, cancelling what has not started, and the workers are killed once its
+      manager thread has dropped the cancelled items (within :data:`CANCELLED_DROP_WAIT_S`);
+    * a worker killed while it wrote a result leaves half a message in the result pipe, and the
+      manager thread then waits in recv() for the rest forever (and shutdown with it). Closing our
+      copy of the pipe's write end (the workers held the only others) turns that wait into
+      end-of-file, which the pool treats as a broken pool and winds up.
+    """
+    manager = getattr(pool, "_executor_manager_thread", None)
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    pool.shutdown(wait=False, cancel_futures=True)  # wakes the manager thread, which drops the cancelled
+    deadline = time.monotonic() + CANCELLED_DROP_WAIT_S
+    while manager is not None and manager.is_alive() and time.monotonic() < deadline:
+        try:
+            items = list(getattr(manager, "pending_work_items", {}).values())
+        except RuntimeError:  # changed while we read it
+            continue
+        if not any(item.future.cancelled() for item in items):
+            break
+        time.sleep(0.005)
+    for proc in processes:
+        try:
+            proc.terminate()
+        except (OSError, AttributeError, ValueError):
+            pass
+    if writer is not None:
+        try:
+            writer.close()
+        except OSError:
+            pass
+    if manager is not None:
+        manager.join()
 
 
 @dataclass
