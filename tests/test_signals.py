@@ -179,3 +179,24 @@ def test_sigkill_of_the_parent_leaves_no_worker_and_the_run_resumes(tmp_path, so
     assert again.returncode == 0, again.stderr
     _same_results(out, reference)
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]
+
+
+def test_an_interrupt_while_the_results_are_written_counts_every_trial_and_resumes(tmp_path, monkeypatch, reference):
+    """A signal after the last trial, while the tables are written: the interrupt says every trial
+    is done (so the CLI prints the resume line), and the resume writes the same results."""
+    from soadwa_cli.analysis import runs
+    from soadwa_cli.errors import Interrupted
+
+    out = tmp_path / "late"
+
+    def interrupted(*args, **kwargs):
+        raise Interrupted(signal.SIGTERM)
+
+    monkeypatch.setattr(runs, "write_results", interrupted)
+    with pytest.raises(Interrupted) as info:
+        api.run_config(CONFIG, trials=TRIALS, workers=1, out=out)
+    assert (info.value.done, info.value.total, info.value.signum) == (2 * TRIALS, 2 * TRIALS, signal.SIGTERM)
+    assert info.value.checkpoint and not out.exists()
+    monkeypatch.undo()
+    api.run_config(CONFIG, trials=TRIALS, workers=1, out=out, resume=True)
+    _same_results(out, reference)

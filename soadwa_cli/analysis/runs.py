@@ -62,8 +62,12 @@ def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor
     except Interrupted as exc:
         exc.checkpoint = exc.checkpoint or str(rf.stage)
         raise
-    write_results(run, rf.stage, command, {"resume": resume_record(cp), **run_provenance(cfg, executor, workers)},
-                  argv=argv)
+    try:
+        write_results(run, rf.stage, command, {"resume": resume_record(cp), **run_provenance(cfg, executor, workers)},
+                      argv=argv)
+    except Interrupted as exc:  # every trial is in the checkpoint: a resume only writes the files
+        n = total_trials(cfg)
+        raise Interrupted(exc.signum, n, n, str(rf.stage)) from None
     return run
 
 
