@@ -37,7 +37,11 @@ def loaded(group: str) -> bool:
     import sys
 
     module, name = PROBES[group]
-    return module in sys.modules and bool(getattr(sys.modules[module], name).signatures)
+    # another thread may be importing the module (a threaded executor's first trials): then it is
+    # in sys.modules without its kernels yet, and not loaded here; warming up imports it again,
+    # which waits for that import to finish
+    kernel = getattr(sys.modules.get(module), name, None)
+    return bool(getattr(kernel, "signatures", None))
 
 
 def _open_map(n: int, wall: tuple[slice, slice]):

@@ -78,3 +78,15 @@ def test_kernels_are_loaded_before_a_trial_times_anything(monkeypatch):
     assert all(warmup.loaded(group) for group in warmup.GROUPS)
     monkeypatch.setattr(warmup, "run", lambda group: (_ for _ in ()).throw(AssertionError(group)))
     real_load()  # everything loaded: runs nothing
+
+
+def test_a_kernel_module_another_thread_is_importing_is_not_loaded(monkeypatch):
+    """A threaded executor's first trials load the kernels at once: one thread may find a kernel
+    module in sys.modules before its kernels exist (a Dask worker raised AttributeError there)."""
+    import types
+
+    from soadwa_cli import warmup
+
+    module, _ = warmup.PROBES["closed_loop"]
+    monkeypatch.setitem(sys.modules, module, types.ModuleType(module))  # as while it is imported
+    assert warmup.loaded("closed_loop") is False
