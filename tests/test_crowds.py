@@ -591,9 +591,9 @@ def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
               np.array(grid.cell_to_world((int(j % grid.width), int(j // grid.width))))) for i, j in cells]
     walks += [(a, a + np.array([0.0, 7 * res])) for a, _ in walks[:10]] + [(a, a + 5 * res) for a, _ in walks[10:20]]
     radii = rng.uniform(0.1, 0.6, len(walks)) * res / 0.25
-    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: False)
+    monkeypatch.setattr(accel, "numba_available", lambda: False)
     ref = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
-    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: True)
+    monkeypatch.undo()
     got = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
     assert got == ref
     kept = [g >= r for g, r in zip(got, radii)]
@@ -605,9 +605,9 @@ def test_random_walkers_are_the_same_compiled(monkeypatch, tmp_path):
     """The same walkers, drawn with the compiled and the reference walk check."""
     spec = {"count": 8, "speed": [0.5, 0.9], "min_start_distance_m": 2.0, "min_length_m": 3.0, "radius": 0.35}
     cfg = _config(tmp_path, {"model": "social_force", "random": spec})
-    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: False)
+    monkeypatch.setattr(accel, "numba_available", lambda: False)
     ref = _setup(cfg)[0].world.pedestrians
-    monkeypatch.setattr(accel, "use_compiled", lambda cells, minimum=None: True)
+    monkeypatch.undo()
     assert _setup(cfg)[0].world.pedestrians == ref
 
 

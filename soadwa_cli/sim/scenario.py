@@ -36,7 +36,6 @@ from typing import Any, Callable, Hashable
 
 import numpy as np
 
-from soadwa_cli import accel
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, map_file_path
 from soadwa_cli.global_planning import GlobalPlan, plan_global
@@ -46,7 +45,7 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.robot import RobotState
 from soadwa_cli.sim.episode import WorldFields, geodesic_to_goal
-from soadwa_cli.grids.geometry import short_segment_clearance
+from soadwa_cli.grids.geometry import polyline_clearance
 from soadwa_cli.sim.world import CrowdSpec, Pedestrian, World
 
 
@@ -360,22 +359,12 @@ def random_walkers(truth: GridMap, spec, start_xy: np.ndarray, at_end: str, rng:
 
 def _walk_clearance(truth: GridMap, a: np.ndarray, b: np.ndarray, radius: float) -> float:
     """The segment a-b's clearance from the true obstacles and the map edge, up to radius + a cell:
-    the smallest of its pieces' (each :data:`CLEARANCE_PIECE_M` long at most). In the clearance
-    kernel (``geometry_kernel.segments_clearance``, the same float as
-    ``geometry.short_segment_clearance`` of each piece: tested) when ``accel.use_compiled`` allows
-    it, in the numpy reference otherwise."""
+    the :func:`~soadwa_cli.grids.geometry.polyline_clearance` of its pieces (each
+    :data:`CLEARANCE_PIECE_M` long at most), compiled unless ``SOADWA_REFERENCE=1``, the same float."""
     length = float(np.hypot(*(b - a)))
     pieces = max(1, int(np.ceil(length / CLEARANCE_PIECE_M)))
-    reach = radius + truth.resolution
     ends = a + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (b - a)
-    if accel.use_compiled(truth.width * truth.height):
-        from soadwa_cli.grids import geometry_kernel as k
-
-        raw = (np.ascontiguousarray(truth.occupancy).ravel(), truth.width, truth.height, float(truth.resolution),
-               float(truth.origin[0]), float(truth.origin[1]), np.array(truth.bounds, dtype=float))
-        return float(k.segments_clearance(*raw, np.ascontiguousarray(ends[:-1]), np.ascontiguousarray(ends[1:]),
-                                          float(reach)).min())
-    return min(short_segment_clearance(truth, ends[i], ends[i + 1], reach) for i in range(pieces))
+    return polyline_clearance(truth, ends, radius + truth.resolution)
 
 
 def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:
