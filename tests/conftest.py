@@ -7,9 +7,47 @@ import os
 import subprocess
 import sys
 import textwrap
+from collections import Counter
 from pathlib import Path
 
 import pytest
+
+from limits import HANG_GUARD_S
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "kernel_contract: a compiled kernel against its numpy reference, by the "
+                                       "contract of tests/contract.py (.ci/run runs these under every CPU feature set)")
+    config.contract_tally = Counter()
+
+
+@pytest.fixture(scope="session")
+def contract_tally(pytestconfig) -> Counter:
+    """What the kernel-contract tests compared, by kind ("DWA decisions", "episodes", ...): summed
+    over the test processes and printed at the end of the run, with the CPU features numpy used."""
+    return pytestconfig.contract_tally
+
+
+def pytest_sessionfinish(session):
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:  # an xdist test process: hand the tally to the controller
+        workeroutput["contract_tally"] = dict(session.config.contract_tally)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    node.config.contract_tally.update(getattr(node, "workeroutput", {}).get("contract_tally", {}))
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    tally = config.contract_tally
+    if tally:
+        from contract import numpy_dispatch_in_use
+
+        terminalreporter.write_line(
+            "kernel contract: " + ", ".join(f"{n} {kind}" for kind, n in sorted(tally.items()))
+            + f" agreed with their references; numpy's dispatch targets in use: "
+            + (" ".join(numpy_dispatch_in_use()) or "none (baseline only)"))
+
 
 def pytest_sessionstart(session):
     """Compile every kernel once, before the test processes start (xdist's controller runs this
@@ -88,8 +126,15 @@ def small_config(tmp_path: Path) -> Path:
     return path
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
 def _cli_env() -> dict:
+    """The environment of the CLI's processes: no colour, no COLUMNS, and this checkout first on
+    PYTHONPATH, so that they run the code under test (the installed copy may be older) and load the
+    kernels the session compiled for it (test_startup checks the installed copy on its own)."""
     env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
     env.pop("COLUMNS", None)
     env["NO_COLOR"] = "1"
     env["PYTHONDONTWRITEBYTECODE"] = "1"
@@ -144,7 +189,7 @@ def run_cli(tmp_path: Path):
     process (the console script is started as a process by test_startup, test_signals,
     test_outputs and test_inputs, and ``python -m soadwa_cli`` by :func:`run_cli_subprocess`)."""
 
-    def _run(*args, cwd: Path | None = None, timeout: float = 120) -> tuple[int, str, str]:
+    def _run(*args, cwd: Path | None = None) -> tuple[int, str, str]:
         return _run_in_process(args, cwd or tmp_path)
 
     return _run
@@ -155,9 +200,9 @@ def run_cli_subprocess(tmp_path: Path):
     """run_cli_subprocess(*args, cwd=tmp_path) -> (returncode, stdout, stderr) of `python -m
     soadwa_cli args` in a new process."""
 
-    def _run(*args, cwd: Path | None = None, timeout: float = 120) -> tuple[int, str, str]:
+    def _run(*args, cwd: Path | None = None) -> tuple[int, str, str]:
         proc = subprocess.run(_command(args), cwd=cwd or tmp_path, capture_output=True, text=True,
-                              timeout=timeout, env=_cli_env())
+                              timeout=HANG_GUARD_S, env=_cli_env())
         return proc.returncode, proc.stdout, proc.stderr
 
     return _run

@@ -32,6 +32,9 @@ def _grid_case(rng: np.random.Generator, width: int, height: int, density: float
     return GridMap(occ), (int(sx), int(sy)), (int(gx), int(gy))
 
 
+pytestmark = pytest.mark.kernel_contract
+
+
 def _same(a, b) -> None:
     assert a.status is b.status
     assert a.cells == b.cells
@@ -46,7 +49,7 @@ SIZES = [(w, h) for w in (1, 2, 5, 9, 16) for h in (1, 3, 8, 15)] + [(30, 30)] *
 
 @pytest.mark.parametrize("connectivity", [4, 8])
 @pytest.mark.parametrize("prefer_straight", [False, True])
-def test_compiled_equals_reference_on_random_grids(connectivity, prefer_straight):
+def test_compiled_equals_reference_on_random_grids(connectivity, prefer_straight, contract_tally):
     rng = np.random.default_rng(1000 + connectivity + 10 * prefer_straight)
     n_found = 0
     for i, (w, h) in enumerate(SIZES * 2):  # 192 grids per setting, 768 in all
@@ -55,6 +58,7 @@ def test_compiled_equals_reference_on_random_grids(connectivity, prefer_straight
         fast = astar_compiled(grid, start, goal, connectivity, prefer_straight=prefer_straight)
         _same(ref, fast)
         n_found += ref.found
+        contract_tally["A* searches"] += 1
     assert n_found > 60  # many searches find a path: the comparison covers real paths
 
 

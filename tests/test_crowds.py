@@ -241,6 +241,7 @@ def _bits(a):
 @pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
 @pytest.mark.parametrize("seed, res, origin", [(0, 1.0, (0.0, 0.0)), (1, 0.25, (0.3, -0.2)), (2, 0.05, (-1.0, 2.5)),
                                                (3, 0.1, (0.05, 0.05)), (4, 0.5, (-3.25, 0.75))])
+@pytest.mark.kernel_contract
 def test_the_nearest_obstacle_kernel_is_the_reference(seed, res, origin):
     """crowds_kernel.nearest_obstacle_points gives the numpy reference's floats bit for bit: random
     grids and points on and off the map, at several resolutions and origins, and ties (points on
@@ -299,6 +300,7 @@ def _random_crowd(seed: int, n: int, sees: bool, noise: bool, monkeypatch, compi
     return model, rng
 
 
+@pytest.mark.kernel_contract
 @pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 8, 9, 16, 20])
 @pytest.mark.parametrize("sees, noise", [(True, True), (False, True), (True, False)])
@@ -577,6 +579,7 @@ needs_numba = pytest.mark.skipif(not accel.numba_available(), reason="numba miss
 @needs_numba
 @pytest.mark.parametrize("seed, res, origin", [(0, 1.0, (0.0, 0.0)), (1, 0.25, (0.3, -0.2)), (2, 0.05, (-1.0, 2.5)),
                                                (3, 0.5, (0.25, 0.25))])
+@pytest.mark.kernel_contract
 def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
     """random_walkers' clearance check of a drawn walk (pieces of CLEARANCE_PIECE_M): the compiled
     clearance gives the very float of the numpy reference, on random maps, for walks between cell
@@ -600,6 +603,7 @@ def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
     assert 0 < sum(kept) < len(kept)  # both decisions occur
 
 
+@pytest.mark.kernel_contract
 @needs_numba
 def test_random_walkers_are_the_same_compiled(monkeypatch, tmp_path):
     """The same walkers, drawn with the compiled and the reference walk check."""

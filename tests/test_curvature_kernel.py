@@ -1,9 +1,12 @@
-"""The curvature smoother's kernels (curvature_kernel.py) against its numpy reference.
+"""The curvature smoother's kernels (curvature_kernel.py) against its numpy reference, by the
+kernels' contract (tests/contract.py).
 
 The kernels' state and normal equations must equal the reference's (the normal equations float
-for float on this machine; the state's curve up to BLAS's order of the 4-term products), and the
-whole smoother must take the same Levenberg-Marquardt path: the same status, the same number of
-state and system evaluations, and the same control points and curve to 1e-9.
+for float; the state's curve up to BLAS's order of the 4-term products), and the whole smoother
+must take the same Levenberg-Marquardt path: the same status, the same number of state and system
+evaluations, and the same control points and curve to 1e-9. The check's curve and clearances are
+arithmetic (the same floats on every CPU); its largest curvature goes through atan2 and agrees
+within the contract's bound.
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ from soadwa_cli.global_planning.bench import _corners, block_grid
 from soadwa_cli.global_planning.pruning import prune_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
+from tests.contract import assert_floats_agree
 from tests.limits import capped_address_space
 
-pytestmark = pytest.mark.skipif(not accel.numba_available(), reason="numba is not available")
+pytestmark = [pytest.mark.kernel_contract,
+              pytest.mark.skipif(not accel.numba_available(), reason="numba is not available")]
 
 RADIUS = 0.3
 R_MIN = 0.5
@@ -138,7 +143,7 @@ def _counted_smooth(monkeypatch, grid, keys, radius):
     return out, calls
 
 
-def test_smoother_takes_the_reference_path(monkeypatch):
+def test_smoother_takes_the_reference_path(monkeypatch, contract_tally):
     statuses = set()
     for grid, keys, radius in _plans():
         ker, ker_calls = _counted_smooth(monkeypatch, grid, keys, radius)
@@ -154,6 +159,7 @@ def test_smoother_takes_the_reference_path(monkeypatch):
         assert np.allclose(ker.curve, ref.curve, rtol=0, atol=1e-9)
         assert ker.clearance == pytest.approx(ref.clearance, abs=1e-9)
         statuses.add(ker.status)
+        contract_tally["curvature smoothings"] += 1
     assert cs.SmoothingStatus.SMOOTHED in statuses
 
 
@@ -191,15 +197,18 @@ def test_check_kernels_give_the_reference_floats():
             reach = radius + cs.CHECK_REACH_CELLS * grid.resolution
             curve, clear = cs.curve_and_clearance_compiled(K, grid, Q, radius, 0.01, reach)
             ref_curve = evaluate(Q, 0.01)
+            # arithmetic only: the same floats on every CPU
             assert np.array_equal(curve, ref_curve)
             assert np.array_equal(clear, curve_clearance(grid, ref_curve, radius, reach=reach))
             th = MetricThresholds(min_turning_radius_m=R_MIN)
             _, kappa = vertex_turns(ref_curve, th)
             kmax = K.max_vertex_curvature(curve, th.min_segment_m, float(np.radians(th.corner_angle_deg)),
                                           cs._CLOSE_TO_PI)
-            assert kmax == (kappa.max() if len(kappa) else 0.0)
+            # through atan2 (numpy's may be SIMD code): within the contract's bound
+            assert_floats_agree(kmax, kappa.max() if len(kappa) else 0.0, "largest vertex curvature")
             ref, ker = cs.check(grid, Q, radius, R_MIN, 0.01), cs.check(grid, Q, radius, R_MIN, 0.01, K)
-            assert (ref.ok, ref.reason, ref.clearance) == (ker.ok, ker.reason, ker.clearance)
+            assert (ref.ok, ref.reason) == (ker.ok, ker.reason)
+            assert_floats_agree(ker.clearance, ref.clearance, "the check's clearance")
             assert np.array_equal(ref.tight_samples, ker.tight_samples)
             checked[ref.ok] += 1
     assert checked[True] >= 3 and checked[False] >= 3
@@ -230,7 +239,9 @@ def test_max_vertex_curvature_on_short_steps_and_corners():
             corner = float(np.radians(th.corner_angle_deg))
             _, kappa = vertex_turns(pts, th)
             ref = float(kappa.max()) if len(kappa) else 0.0
-            assert K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI) == ref, (t, angle)
+            # inf at a corner on both sides: a turn within an ulp of the corner angle would flip it (none here)
+            assert_floats_agree(K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI), ref,
+                                f"case {t}, corner {angle} deg")
             finite += np.isfinite(ref) and ref > 0
     assert finite >= 200
 

@@ -1,6 +1,7 @@
 """The compiled DWA step (local_planning/dwa_kernel.py) against the numpy reference
-(`DWAPlanner.plan_reference`): the very same Decision (v, omega, braking flag, admissible count,
-Va's exclusion counts) at every step, compared with ==, never to a tolerance.
+(`DWAPlanner.plan_reference`), by the kernels' contract (tests/contract.py): the very same Decision
+(v, omega, braking flag, admissible count, Va's exclusion counts: discrete, compared with ==) at
+every step, and floats within the contract's bound.
 
 * replay: reference episodes of bundled scenarios (static unknown: the known map, and the field
   lowered as cells are revealed; dynamic with pedestrians) for SOA-DWA and SOA-DWA+ (the curvature
@@ -37,10 +38,12 @@ from soadwa_cli.grids.formats import load_map
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotConfig, RobotState
+from tests.contract import assert_floats_agree, ulps_apart
 from tests.limits import capped_address_space
 
 pytest.importorskip("numba")
-pytestmark = pytest.mark.skipif(not accel.loop_compiled(), reason="SOADWA_REFERENCE=1: no compiled loop")
+pytestmark = [pytest.mark.kernel_contract,
+              pytest.mark.skipif(not accel.loop_compiled(), reason="SOADWA_REFERENCE=1: no compiled loop")]
 
 ALL_TERMS = ("heading", "velocity", "clearance", "path_distance", "path_heading", "dynamic")
 ROBOT = RobotConfig()
@@ -119,7 +122,8 @@ class Replay:
             self.mismatches.append((name, ref, got))
 
 
-def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch, capsys):
+def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch, capsys, contract_tally):
+    accel.load_kernels()  # before the patch: the warm-up's own episodes are not the replay's steps
     replay = Replay()
     monkeypatch.setattr(DWAPlanner, "plan", lambda self, *args: replay.plan(self, *args))
     cfg = load_config("table5_soa_dwa")
@@ -134,13 +138,14 @@ def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch
               f"variant steps, {replay.braking} braking, {replay.with_pedestrians} with pedestrians in view; "
               f"{len(replay.mismatches)} differ")
     assert replay.mismatches == []
+    contract_tally["DWA decisions"] += replay.steps + replay.variant_steps
     assert replay.fallbacks == 0  # a dense field: every step compiled
     assert replay.steps > 1000 and replay.with_pedestrians > 50 and replay.braking > 5
 
 
 # ----------------------------------------------------------------------------- random and braking states
 
-def test_random_states_near_walls_and_pedestrians_give_the_reference_decision():
+def test_random_states_near_walls_and_pedestrians_give_the_reference_decision(contract_tally):
     grid, field = scenario1()
     rng = np.random.default_rng(7)
     free = np.argwhere(~grid.occupancy)  # (row, col) of free cells
@@ -166,6 +171,7 @@ def test_random_states_near_walls_and_pedestrians_give_the_reference_decision():
             assert got == ref, (state, n)
             counts["steps"] += 1
             counts["braking"] += ref.braking
+    contract_tally["DWA decisions"] += counts["steps"]
     assert counts["braking"] > 20  # the braking path is covered too
 
 
@@ -227,11 +233,11 @@ def test_braking_among_equal_times_to_contact_is_the_reference_rule(posts, expec
 
 # ----------------------------------------------------------------------------- whole trials
 
-TRIAL_FIELDS = ("success", "outcome", "steps", "travel_time_s", "min_clearance_m", "dwa_candidates_scored",
-                "va_excluded_speed", "va_excluded_yaw", "length_m")
+TRIAL_COUNTS = ("success", "outcome", "steps", "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw")
+TRIAL_FLOATS = ("travel_time_s", "min_clearance_m", "length_m")
 
 
-def test_whole_trials_compiled_are_the_reference_trials(monkeypatch):
+def test_whole_trials_compiled_are_the_reference_trials(monkeypatch, contract_tally):
     cfg = load_config("table5_soa_dwa")
     names = ("s1_dynamic_unknown", "s2_static_unknown")
     cfg = replace(cfg, algorithms=["dwa", "soa_dwa_plus"], trials=2,
@@ -243,12 +249,13 @@ def test_whole_trials_compiled_are_the_reference_trials(monkeypatch):
     compiled = [run_trial(cfg, key, keep_artifacts=True) for key in keys]
     for ref, got in zip(reference, compiled):
         for a, b in zip(ref.rows, got.rows):
-            for name in TRIAL_FIELDS:
+            assert [b[name] for name in TRIAL_COUNTS if name in a] == [a[name] for name in TRIAL_COUNTS if name in a]
+            for name in TRIAL_FLOATS:
                 if name in a:
-                    assert a[name] == pytest.approx(b[name], abs=1e-9, nan_ok=True), (a["algorithm"], name)
+                    assert_floats_agree(b[name], a[name], f"{a['algorithm']} {name}")
         for name in ("dwa", "soa_dwa_plus"):
-            np.testing.assert_allclose(got.artifacts[name]["trajectory"], ref.artifacts[name]["trajectory"],
-                                       rtol=0, atol=1e-9)
+            assert_floats_agree(got.artifacts[name]["trajectory"], ref.artifacts[name]["trajectory"], name)
+        contract_tally["trials"] += len(ref.rows)
 
 
 # ----------------------------------------------------------------------------- tiled fields
@@ -296,9 +303,12 @@ def test_tiled_field_gives_the_dense_decisions(tile, horizon):
 
 # ----------------------------------------------------------------------------- the kernel's arithmetic
 
-def test_the_kernels_float_functions_are_numpys():
-    """What the kernel's exactness rests on: libm's float64 sin, cos, atan2, hypot, the float
-    remainder of the critics' angle wrap, and numpy's pairwise summation, all as numpy computes them."""
+def test_the_kernels_float_functions_are_numpys_within_the_contract():
+    """What the kernel's agreement rests on. Its float64 sin, cos, atan2 and hypot are the C
+    library's; numpy's may be its own SIMD versions (AVX-512: atan2 differs on about 7 % of these
+    values), each within 1 ulp of the true value, so at most 2 ulps apart on any CPU. The critics'
+    angle wrap (a float remainder) and numpy's pairwise summation are arithmetic: the same floats
+    on every CPU."""
     from numba import njit
 
     from soadwa_cli.local_planning import dwa_kernel as K
@@ -319,10 +329,9 @@ def test_the_kernels_float_functions_are_numpys():
                         np.arange(-9, 10) * np.pi, [0.0, -0.0, 1e-300]])
     b = rng.uniform(-12, 12, a.size)
     got = funcs(a, b)
-    np.testing.assert_array_equal(got[0], np.sin(a))
-    np.testing.assert_array_equal(got[1], np.cos(a))
-    np.testing.assert_array_equal(got[2], np.arctan2(a, b))
-    np.testing.assert_array_equal(got[3], np.hypot(a, b))
+    for row, ref in enumerate((np.sin(a), np.cos(a), np.arctan2(a, b), np.hypot(a, b))):
+        assert ulps_apart(got[row], ref).max() <= 2, row
+        assert_floats_agree(got[row], ref, ("sin", "cos", "atan2", "hypot")[row])
     np.testing.assert_array_equal(got[4], np.abs((a + np.pi) % (2 * np.pi) - np.pi))
     for dtype in (np.float32, np.float64):
         for n in list(range(1, 300)) + [1000, 8191, 8193, 40000]:

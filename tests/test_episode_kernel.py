@@ -24,9 +24,11 @@ from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.robot import RobotConfig, RobotState
 from soadwa_cli.sim.episode import SimulationConfig, WorldFields, _pedestrian_gap, run_episode
 from soadwa_cli.sim.world import CellIndex, Pedestrian, Sensor, World, WorldView
+from tests.contract import assert_floats_agree
 from tests.limits import capped_address_space
 
-pytestmark = pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+pytestmark = [pytest.mark.kernel_contract,
+              pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")]
 
 if accel.numba_available():
     from soadwa_cli.sim import episode_kernel as ek
@@ -283,7 +285,7 @@ def _closed_loop_cases():
 
 
 @pytest.mark.parametrize("config,scenario,algorithm,trial", _closed_loop_cases())
-def test_compiled_trials_are_the_reference_trials(monkeypatch, config, scenario, algorithm, trial):
+def test_compiled_trials_are_the_reference_trials(monkeypatch, contract_tally, config, scenario, algorithm, trial):
     cfg = load_config(config)
     sc = next(s for s in cfg.scenarios if s.name == scenario)
     cfg = replace(cfg, scenarios=[sc], algorithms=[algorithm], trials=trial + 1)
@@ -294,10 +296,11 @@ def test_compiled_trials_are_the_reference_trials(monkeypatch, config, scenario,
             if key in TIMING_COLUMNS:
                 continue
             if isinstance(a[key], float):
-                np.testing.assert_allclose(b[key], a[key], rtol=0, atol=1e-9, err_msg=key)
+                assert_floats_agree(b[key], a[key], key)
             else:
                 assert b[key] == a[key], key
-    np.testing.assert_array_equal(com.artifacts[algorithm]["trajectory"], ref.artifacts[algorithm]["trajectory"])
+    assert_floats_agree(com.artifacts[algorithm]["trajectory"], ref.artifacts[algorithm]["trajectory"], "trajectory")
+    contract_tally["trials"] += len(ref.rows)
 
 
 @pytest.mark.parametrize("model, sees, crowded", [("social_force", True, False), ("social_force", False, False),

@@ -221,6 +221,7 @@ def test_short_segment_clearance_equals_the_general_function_bit_for_bit():
             assert short_segment_clearance(grid, q, p, reach) == expected
 
 
+@pytest.mark.kernel_contract
 def test_polyline_clearance_compiled_equals_the_reference(monkeypatch):
     """The kernels' polyline clearance is the reference's float (random polylines on a random map)."""
     from soadwa_cli import accel

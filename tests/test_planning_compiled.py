@@ -19,6 +19,8 @@ from soadwa_cli.grids.random_maps import random_map
 numba = pytest.importorskip("numba")
 from soadwa_cli.grids import geometry_kernel as K  # noqa: E402
 
+pytestmark = pytest.mark.kernel_contract
+
 
 def _raw(grid: GridMap):
     return (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
@@ -83,7 +85,7 @@ def _compiled_keys(grid, pts, r, method):
     return pts[pruning.merge_runs(pruning.compiled_keep(grid, pts, r, method), pruning.straight_runs(pts)[0])]
 
 
-def test_compiled_pruning_equals_the_reference():
+def test_compiled_pruning_equals_the_reference(contract_tally):
     """The three methods: the kernels' lazy exact tests give the key points of the visibility graph
     (itself checked against the O(n^2) brute force), and of turning_reconnect's lazy reference
     (checked against its written-out form in test_pruning.py), on 150 random maps."""
@@ -95,6 +97,7 @@ def test_compiled_pruning_equals_the_reference():
         r = radius + 0.05 * grid.resolution
         assert np.array_equal(pts[pruning.compiled_keep(grid, pts, r, "turning_reconnect")],
                               pruning.prune_path_python(grid, pts, r, "turning_reconnect")), tag
+        contract_tally["prunings"] += 3
 
 
 def _staircases(count: int, seed: int):

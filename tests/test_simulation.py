@@ -264,6 +264,7 @@ def test_short_horizon_dwa_stops_before_a_wall():
 
 # ----------------------------------------------------------------------------- the geodesic distance
 
+@pytest.mark.kernel_contract
 def test_compiled_geodesic_is_bit_identical_to_scipy():
     """The grid Dijkstra kernel and scipy's Dijkstra on the sparse graph give the same floats."""
     pytest.importorskip("numba")
