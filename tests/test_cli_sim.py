@@ -108,7 +108,7 @@ def test_simulate_plain_text_output(run_cli):
 
 
 def test_bench_json(run_cli):
-    rc, out, err = run_cli("bench", "--json", timeout=300)
+    rc, out, err = run_cli("bench", "--json")
     assert rc == 0, err
     data = json.loads(out)
     assert isinstance(data, dict)

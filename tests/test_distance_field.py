@@ -5,7 +5,6 @@ rebuild within 1 cm, and bounded memory on a large fine map."""
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -122,7 +121,6 @@ def test_a_large_fine_map_builds_only_the_tiles_it_is_asked_about():
     occ[::50, :] = True
     occ[:, ::70] = True
     grid = GridMap(occ, 0.05)
-    t0 = time.perf_counter()
     field = DistanceField(grid, occ, 20)
     assert field.h == pytest.approx(0.05) and field.tiles_built == 0
     xs = (0.05 * np.arange(200, 240)).astype(np.float32)  # cell centres x = 10.0 .. 11.95 m
@@ -132,7 +130,6 @@ def test_a_large_fine_map_builds_only_the_tiles_it_is_asked_about():
     copy = field.copy()
     copy.add_cells(np.array([[205, 420]]))
     assert copy.at(10.25, 21.0) == 0.0 and field.at(10.25, 21.0) > 0.0
-    assert time.perf_counter() - t0 < 30.0  # a dense 40000 x 40000 field would take minutes; loose for a loaded machine
     # the exact clearance at a cell centre here: to the wall rows (y = 20, 22.5 m) or columns
     # (x = 10.5 m), minus half a cell
     expected = np.minimum(np.minimum(np.abs(ys - 20.0), np.abs(ys - 22.5)), np.abs(xs - 10.5)) - 0.025

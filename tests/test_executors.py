@@ -17,6 +17,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from tests.limits import HANG_GUARD_S
+
 from soadwa_cli import api
 from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.config import load_config
@@ -141,7 +143,7 @@ def test_stopping_a_pool_whose_worker_died_in_the_middle_of_a_result_does_not_ha
         stop_executor(pool, now=True)
         print("stopped")
         """)
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=HANG_GUARD_S)
     assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
 
 
@@ -169,7 +171,7 @@ def test_a_pool_holding_cancelled_work_drops_it_before_its_workers_are_killed():
         stop_executor(pool, now=True)
         print(held[0])  # at our kill (the broken pool then kills its workers again)
         """)
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=HANG_GUARD_S)
     assert done.returncode == 0 and done.stdout.strip() == "0", (done.stdout, done.stderr)
     assert "Traceback" not in done.stderr, done.stderr
 
@@ -245,7 +247,7 @@ def test_cli_dask_local_cluster_of_processes(small_config, run_cli, tmp_path):
     that the time goes to the cluster, not to the trials)."""
     pytest.importorskip("distributed")
     rc, out, err = run_cli("run", small_config, "--executor", "dask", "--workers", "2", "--trials", "2", "--out",
-                           tmp_path / "cli_dask", "--json", timeout=240)
+                           tmp_path / "cli_dask", "--json")
     assert rc == 0, err
     summary = json.loads(out)
     assert summary["executor"]["kind"] == "dask" and summary["executor"]["cluster"] == "LocalCluster"

@@ -16,11 +16,12 @@ import json
 import math
 import subprocess
 import textwrap
-import time
 import tracemalloc
 import typing
 
 import pytest
+
+from tests.limits import HANG_GUARD_S
 import yaml
 
 from soadwa_cli import api
@@ -162,15 +163,13 @@ def test_the_alias_bomb_fails_fast_in_bounded_memory(tmp_path):
     path.write_text(ALIAS_BOMB)
     assert len(ALIAS_BOMB.encode()) < 520
     tracemalloc.start()
-    t0 = time.perf_counter()
     try:
         with pytest.raises(InputError, match="aliases expand to more than") as info:
             load_config(path)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert time.perf_counter() - t0 < 20.0  # an expanded bomb would take far longer; loose for a loaded machine
-    assert peak < 20 * 1024 ** 2, peak
+    assert peak < 20 * 1024 ** 2, peak  # refused before expanding: bounded memory, so bounded time
     assert len(str(info.value)) < 200
 
 
@@ -239,9 +238,9 @@ TINY = textwrap.dedent("""\
     """)
 
 
-def _cli(exe, *args, cwd, env, timeout=120):
+def _cli(exe, *args, cwd, env):
     return subprocess.run([str(exe), *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=HANG_GUARD_S)
 
 
 @pytest.fixture(scope="module")

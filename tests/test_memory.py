@@ -19,13 +19,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.limits import HANG_GUARD_S
+
 from soadwa_cli import memory
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads VmHWM from /proc")
 
 ROOT = Path(__file__).resolve().parents[1]
 CAP_BYTES = 3 * 1024 ** 3  # RLIMIT_AS of each measured process
-TIMEOUT_S = 120
 
 # Runs the CLI in a fresh interpreter capped at CAP_BYTES; prints the exit status and the peak
 # resident size (KiB) as JSON on the last line of stderr. The peak is VmHWM, this program's own
@@ -74,7 +75,7 @@ def office_map(side: int, seed: int = 0) -> np.ndarray:
 
 def _run(args: list[str]) -> tuple[int, int]:
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    proc = subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True, text=True, timeout=TIMEOUT_S,
+    proc = subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True, text=True, timeout=HANG_GUARD_S,
                           env=env, cwd=ROOT)
     code, peak_kib = json.loads(proc.stderr.strip().splitlines()[-1])
     return code, peak_kib * 1024

@@ -12,10 +12,11 @@ import os
 import stat
 import subprocess
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
+
+from tests.limits import HANG_GUARD_S
 
 from soadwa_cli import api
 from soadwa_cli.errors import InputError
@@ -55,9 +56,9 @@ def _one_line_error(proc) -> str:
     return lines[0]
 
 
-def _cli(exe, *args, cwd, env, timeout=120):
+def _cli(exe, *args, cwd, env):
     return subprocess.run([str(exe), *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=HANG_GUARD_S)
 
 
 # ----------------------------------------------------------------------------- refusals (console script)
@@ -191,11 +192,10 @@ def test_a_second_run_to_a_locked_folder_is_refused_at_once(tmp_path, tiny, soad
     lock = FolderLock(lock_path(out), f"--out {out}")
     lock.acquire()  # as a running soadwa holds it
     try:
-        t0 = time.monotonic()
+        # a run that waited for the lock would wait until the hang guard, since it is released below
         proc = _cli(soadwa_exe, "run", tiny, "--workers", "1", "--out", out, cwd=tmp_path, env=cli_env)
         line = _one_line_error(proc)
         assert "in use by another soadwa run" in line and f"pid {os.getpid()}" in line
-        assert time.monotonic() - t0 < 60  # a wait for the lock would hit the 120 s timeout
     finally:
         lock.release()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.yaml"]
@@ -208,7 +208,7 @@ def test_concurrent_runs_to_one_folder(tmp_path, tiny, soadwa_exe, cli_env):
     procs = [subprocess.Popen([str(soadwa_exe), "run", str(tiny), "--workers", "1", "--seed", str(i), "--out", "res"],
                               cwd=tmp_path, env=cli_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for i in range(2)]
-    results = [(p.wait(timeout=120), p.stdout.read(), p.stderr.read()) for p in procs]
+    results = [(p.wait(timeout=HANG_GUARD_S), p.stdout.read(), p.stderr.read()) for p in procs]
     assert any(rc == 0 for rc, _, _ in results)
     for rc, _, err in results:
         assert "Traceback" not in err

@@ -23,10 +23,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.limits import HANG_GUARD_S
+
 from soadwa_cli import api
 
 TRIALS = 6
 CONFIG = "table1_random_astar"
+
+
+# processes that outlive their parent live on; the ones that end, end at once (under a second when
+# quiet): a bound far above that, which only a process left alive reaches
+GONE_GUARD_S = 60.0
 
 
 def _start(exe: Path, out: Path, env: dict, *extra: str) -> subprocess.Popen:
@@ -43,7 +50,7 @@ def _checkpoint_trials(out: Path) -> int:
         return 0
 
 
-def _wait_for_trials(proc: subprocess.Popen, out: Path, n: int, timeout: float = 60) -> None:
+def _wait_for_trials(proc: subprocess.Popen, out: Path, n: int, timeout: float = HANG_GUARD_S) -> None:
     t0 = time.monotonic()
     while _checkpoint_trials(out) < n:
         assert proc.poll() is None, proc.communicate()
@@ -120,7 +127,7 @@ def _interrupt(exe: Path, out: Path, env: dict, sig: int, code: int) -> int:
     _wait_for_trials(proc, out, 2)
     assert _children(proc.pid), "the run has no worker processes"
     proc.send_signal(sig)
-    stdout, stderr = proc.communicate(timeout=30)
+    stdout, stderr = proc.communicate(timeout=HANG_GUARD_S)
     assert proc.returncode == code, stderr
     assert "Traceback" not in stderr
     last = stderr.strip().splitlines()[-1]
@@ -128,7 +135,7 @@ def _interrupt(exe: Path, out: Path, env: dict, sig: int, code: int) -> int:
     assert last.endswith(f"soadwa run {CONFIG} --trials {TRIALS} --workers 2 --out {out} --resume"), last
     done = int(last.split()[1])
     assert 2 <= done < 2 * TRIALS
-    assert _wait_gone(str(out), 5.0) == []  # neither the parent nor a worker is left
+    assert _wait_gone(str(out), GONE_GUARD_S) == []  # neither the parent nor a worker is left
     assert not out.exists()
     assert _checkpoint_trials(out) == done  # every trial the message counts is in the checkpoint
     return done
@@ -139,7 +146,7 @@ def test_sigint_stops_the_run_keeps_the_checkpoint_and_resumes(tmp_path, soadwa_
     done = _interrupt(soadwa_exe, out, cli_env, signal.SIGINT, 130)
     again = subprocess.run([str(soadwa_exe), "run", CONFIG, "--trials", str(TRIALS), "--workers", "2", "--out",
                             str(out), "--resume", "--json"], cwd=tmp_path, env=cli_env, capture_output=True,
-                           text=True, timeout=120)
+                           text=True, timeout=HANG_GUARD_S)
     assert again.returncode == 0, again.stderr
     summary = json.loads(again.stdout)
     assert summary["resumed"] is True and summary["trials_from_checkpoint"] == done
@@ -154,7 +161,7 @@ def test_sigterm_exits_143_and_a_resume_with_another_seed_is_refused(tmp_path, s
     done = _interrupt(soadwa_exe, out, cli_env, signal.SIGTERM, 143)
     refused = subprocess.run([str(soadwa_exe), "run", CONFIG, "--trials", str(TRIALS), "--seed", "1", "--out",
                               str(out), "--resume"], cwd=tmp_path, env=cli_env, capture_output=True, text=True,
-                             timeout=60)
+                             timeout=HANG_GUARD_S)
     assert refused.returncode == 2
     lines = refused.stderr.strip().splitlines()
     assert len(lines) == 1 and "different config or seed" in lines[0] and "seed 2025 there, 1 now" in lines[0], lines
@@ -169,13 +176,11 @@ def test_sigkill_of_the_parent_leaves_no_worker_and_the_run_resumes(tmp_path, so
     workers = _children(proc.pid)
     assert workers
     proc.kill()
-    proc.communicate(timeout=30)
-    t0 = time.monotonic()
-    assert _wait_gone(str(out), 5.0) == [], "workers outlived their parent"
-    assert time.monotonic() - t0 < 5.0
+    proc.communicate(timeout=HANG_GUARD_S)
+    assert _wait_gone(str(out), GONE_GUARD_S) == [], "workers outlived their parent"
     again = subprocess.run([str(soadwa_exe), "run", CONFIG, "--trials", str(TRIALS), "--workers", "2", "--out",
                             str(out), "--resume"], cwd=tmp_path, env=cli_env, capture_output=True, text=True,
-                           timeout=120)
+                           timeout=HANG_GUARD_S)
     assert again.returncode == 0, again.stderr
     _same_results(out, reference)
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]

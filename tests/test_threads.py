@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 
 from soadwa_cli.experiments.runner import make_executor, stop_executor
+from tests.limits import HANG_GUARD_S
 
 
 def _blas_threads() -> tuple[int, list[int]]:
@@ -19,7 +20,7 @@ def _blas_threads() -> tuple[int, list[int]]:
 def test_worker_processes_run_one_blas_thread():
     pool = make_executor(2)
     try:
-        results = [f.result(timeout=60) for f in [pool.submit(_blas_threads) for _ in range(4)]]
+        results = [f.result(timeout=HANG_GUARD_S) for f in [pool.submit(_blas_threads) for _ in range(4)]]
     finally:
         stop_executor(pool)
     pids = {pid for pid, _ in results}
