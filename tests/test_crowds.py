@@ -6,7 +6,8 @@
   a wall) to 1e-9, and one whole step against a hand computation; its kernels (sim/crowds_kernel.py)
   against the numpy reference bit for bit: the nearest obstacle point (random grids, resolutions,
   origins, ties) and the whole step from random crowd states (1..20 walkers, walls near, the robot
-  seen or not, with and without the random force);
+  seen or not, with and without the random force); a patrolling walker turns back at the first
+  step within the waypoint radius of its end (its farthest point by hand, reference and compiled);
 * ORCA: one step by hand (no constraint binds: the preferred velocity), two agents head-on never
   overlap;
 * with ``sees_robot: true`` a pedestrian walking at a stopped robot goes round it, with false it
@@ -384,6 +385,48 @@ def test_the_random_force_is_seeded():
 
     np.testing.assert_array_equal(track(1), track(1))
     assert np.abs(track(1) - track(2)).max() > 1e-3
+
+
+COMPILED = [False, pytest.param(True, marks=pytest.mark.skipif(not accel.numba_available(),
+                                                              reason="numba missing or SOADWA_REFERENCE set"))]
+
+
+@pytest.mark.parametrize("compiled", COMPILED)
+def test_a_social_force_walker_turns_back_where_its_end_is_reached(monkeypatch, compiled):
+    """A social force walker patrolling (2, 6) <-> (8, 6) at 1 m/s (no noise, the robot far away)
+    turns back at the first step that ends within ``waypoint_radius_m`` of an end: from then on it
+    heads for the other end, relaxing from its speed s (about v0) to -v0 with tau (s' = s + dt
+    (-v0 - s) / tau), so its farthest point is that step's position plus the distance of that
+    relaxation while s > 0 (0.0904 m from v0), at both ends and on every lap: it never gets
+    nearer than 0.3 - 0.0904 m to an end. A walker that kept its old target one step longer would
+    go 0.1 m farther. In the numpy reference and in the compiled step."""
+    monkeypatch.setattr(accel, "loop_compiled", lambda: compiled)
+    p = SocialForceParams(noise_std=0.0)
+    ped = Pedestrian((2.0, 6.0), (8.0, 6.0), 1.0, mode="patrol")
+    model = make_crowd_model(_open_world([ped], "social_force", p, size=13), DT)
+    assert model.compiled == compiled
+    track = [model.advance(k, (50.0, 50.0), (0.0, 0.0), 0.3) for k in range(1, 201)]  # 20 s
+    pos, vel = np.array([t[0][0] for t in track]), np.array([t[1][0] for t in track])
+    np.testing.assert_array_equal(pos[:, 1], 6.0)
+    x, vx = pos[:, 0], vel[:, 0]
+
+    def overshoot(speed):  # the way on after the switch at `speed`, by hand
+        way = 0.0
+        while True:
+            speed = speed + DT * (-ped.speed - speed) / p.tau_s
+            if speed <= 0:
+                return way
+            way += DT * speed
+
+    assert overshoot(1.0) == pytest.approx(0.0904)
+    # the laps: out to 8 (steps up to 100), back to 2 (to 160), out again
+    for lo, hi, end in ((0, 100, 8.0), (100, 160, 2.0), (160, 200, 8.0)):
+        side = 1.0 if end > 5 else -1.0
+        k = lo + int(np.argmax(np.abs(x[lo:hi] - end) < p.waypoint_radius_m))  # the first step within the radius
+        farthest = side * max(side * x[lo:hi])
+        assert abs(farthest - end) > p.waypoint_radius_m - overshoot(1.0) - 1e-6, (lo, end)
+        assert farthest == pytest.approx(x[k] + side * overshoot(side * vx[k]), abs=1e-9), (lo, end)
+    assert x[-1] < x.max()  # at 20 s it had turned back a second time
 
 
 # ----------------------------------------------------------------------------- ORCA
