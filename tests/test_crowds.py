@@ -8,6 +8,8 @@
   origins, ties) and the whole step from random crowd states (1..20 walkers, walls near, the robot
   seen or not, with and without the random force); a patrolling walker turns back at the first
   step within the waypoint radius of its end (its farthest point by hand, reference and compiled);
+  the robot's repulsion is scaled by robot_factor and the walkers' by ped_factor (unlike values, by
+  hand, reference and compiled);
 * ORCA: one step by hand (no constraint binds: the preferred velocity), two agents head-on never
   overlap;
 * with ``sees_robot: true`` a pedestrian walking at a stopped robot goes round it, with false it
@@ -337,12 +339,12 @@ def _b(r, speed_b, e_b, step=1.0):
     return 0.5 * math.sqrt((math.hypot(*r) + math.hypot(*q)) ** 2 - s * s)
 
 
-def _ped_force(r, speed_b, e_b, e_a, d=1e-3):
+def _ped_force(r, speed_b, e_b, e_a, d=1e-3, factor=1.5):
     v = lambda rr: 2.1 * math.exp(-_b(rr, speed_b, e_b) / 0.3)  # noqa: E731
     f = (-(v((r[0] + d, r[1])) - v(r)) / d, -(v((r[0], r[1] + d)) - v(r)) / d)
     in_sight = -(e_a[0] * f[0] + e_a[1] * f[1]) > math.hypot(*f) * math.cos(math.radians(100))
     w = 1.0 if in_sight else 0.5
-    return 1.5 * w * f[0], 1.5 * w * f[1]
+    return factor * w * f[0], factor * w * f[1]
 
 
 def _wall_force(dist, d=1e-3):
@@ -427,6 +429,44 @@ def test_a_social_force_walker_turns_back_where_its_end_is_reached(monkeypatch, 
         assert abs(farthest - end) > p.waypoint_radius_m - overshoot(1.0) - 1e-6, (lo, end)
         assert farthest == pytest.approx(x[k] + side * overshoot(side * vx[k]), abs=1e-9), (lo, end)
     assert x[-1] < x.max()  # at 20 s it had turned back a second time
+
+
+@pytest.mark.parametrize("compiled", COMPILED)
+def test_the_robot_repulsion_is_scaled_by_robot_factor_and_the_walkers_by_ped_factor(monkeypatch, compiled):
+    """With ``robot_factor`` (4) unlike ``ped_factor`` (0.5): two walkers (A at (3, 6) walking +x
+    at 0.8 m/s, B at (4, 7) walking +y at 0.5 m/s, both at their preferred velocity: no desired
+    force) and a standing robot (4, 5.2) of radius 0.3 that they see, no walls, no noise. The
+    repulsion on each walker is ped_factor x the other walker's plus robot_factor x the robot's
+    (its separation from the robot disc's edge), each written out by hand; in the numpy reference
+    (``forces``) and in the compiled step (its total force)."""
+    monkeypatch.setattr(accel, "loop_compiled", lambda: compiled)
+    p = SocialForceParams(noise_std=0.0, ped_factor=0.5, robot_factor=4.0)
+    a = Pedestrian((2.0, 6.0), (11.0, 6.0), 0.8, offset_s=1.25)  # at t = 0: (3, 6), walking
+    b = Pedestrian((4.0, 6.5), (4.0, 11.0), 0.5, offset_s=1.0)  # at t = 0: (4, 7), walking
+    model = make_crowd_model(_open_world([a, b], "social_force", p, size=13), DT)
+    assert model.compiled == compiled
+    robot, radius = np.array([4.0, 5.2]), 0.3
+
+    def edge(r):  # the separation from the robot disc's edge
+        d = math.hypot(*r)
+        return r[0] * (d - radius) / d, r[1] * (d - radius) / d
+
+    def on(r_other, speed_other, e_other, r_robot, e_self):
+        f_ped = _ped_force(r_other, speed_other, e_other, e_self, factor=p.ped_factor)
+        f_rob = _ped_force(edge(r_robot), 0.0, (0.0, 0.0), e_self, factor=p.robot_factor)
+        assert math.hypot(*f_rob) > 1e-3 and math.hypot(*f_ped) > 1e-3  # both terms count here
+        return f_ped[0] + f_rob[0], f_ped[1] + f_rob[1]
+
+    want = [on((-1.0, -1.0), 0.5, (0.0, 1.0), (-1.0, 0.8), (1.0, 0.0)),  # on A
+            on((1.0, 1.0), 0.8, (1.0, 0.0), (0.0, 1.8), (0.0, 1.0))]  # on B
+    if compiled:
+        got = model._step_compiled(0.0, robot, np.zeros(2), radius)  # desired and walls: 0
+    else:
+        forces = model.forces(0.0, robot, np.zeros(2), radius)
+        np.testing.assert_array_equal(forces["desired"], 0.0)
+        np.testing.assert_array_equal(forces["obstacles"], 0.0)
+        got = forces["pedestrians"]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
 # ----------------------------------------------------------------------------- ORCA
