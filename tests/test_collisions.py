@@ -182,3 +182,31 @@ def test_a_pedestrian_that_ended_its_walk_says_since_when_it_stopped():
     # contact at t = (12 - 5 - 0.3 - 0.3) / 1 m/s = 6.4 s: 4.4 s after the walk ended at t = 2 s
     assert f["pedestrian_walking_for_s"] == pytest.approx(ep.times[-1] - 2.0, abs=1e-9)
     assert "since it stopped" in f["failure_detail"]
+
+
+def test_a_pedestrian_that_had_just_turned_round_says_so_and_since_when():
+    """A patrolling pedestrian (10, 2) <-> (14, 2) at 1 m/s walks ahead of the robot, which follows
+    it at 1 m/s 1.7 m behind; it turns round at (14, 2) at t = 4 s and meets the robot 0.55 s later,
+    within the step that ends at 4.6 s. Its way is L = 4 m long: it turns round every L / speed,
+    at one end and then the other, so the time since the last turn is (s mod L) / speed (0.6 s),
+    not (s mod 2L) / speed (4.6 s). The failure columns say ``turned round`` 0.6 s before, and the
+    report's sentence that it had just turned round (the dynamic term's constant-velocity
+    prediction had it walking the other way), not that the moving robot ran into it."""
+    from soadwa_cli.analysis.reproduce import failure_mechanism
+
+    grid = GridMap(np.zeros((5, 20), bool))
+    world = World(grid, np.zeros_like(grid.occupancy), (Pedestrian((10.0, 2.0), (14.0, 2.0), 1.0, mode="patrol"),))
+    goal = np.array([18.0, 2.0])
+    ep = run_episode(world, RobotState(8.3, 2.0, 0.0), goal, GoalGuidance(np.array([8.3, 2.0]), goal),
+                     Straight(1.0, DWAConfig()), SimulationConfig(max_time_s=20.0, stuck_time_s=100.0))
+    f = ep.failure
+    assert ep.outcome is Outcome.COLLISION and f["collision_with"] == "pedestrian 0"
+    # contact when 8.3 + t + 0.6 = 14 - (t - 4): t = 4.55 s, within the step that ends at 4.6 s
+    assert ep.times[-1] == pytest.approx(4.6, abs=1e-9)
+    assert f["pedestrian_began"] == "turned round"
+    assert f["pedestrian_walking_for_s"] == pytest.approx(0.6, abs=1e-9)  # (4.6 mod 4) / 1 m/s
+    assert f["pedestrian_bearing_deg"] == 0.0 and f["robot_moving_at_contact"] is True  # ahead, moving
+    assert "0.6 s since it turned round" in f["failure_detail"]
+    m = failure_mechanism({**f, "outcome": ep.outcome.value})
+    assert m.startswith("the pedestrian had just turned round (under 1 s before contact)"), m
+    assert "walking the other way" in m and "ran into" not in m
