@@ -172,3 +172,17 @@ def test_a_robot_that_drove_up_and_then_rested_is_not_kept_moving():
     assert failure_mechanism(row).startswith("stuck: moved without progress, then came to rest")
     row = {**stuck(3, 0.34), "final_speed_mps": 0.3}
     assert failure_mechanism(row).startswith("stuck: kept moving without progress")
+
+
+def test_a_standing_reactive_pedestrian_is_standing():
+    """A reactive model's pedestrian has no walk plan (``pedestrian_began`` is ``reactive``), but
+    one at speed 0 at contact stood: a moving robot drove into a standing pedestrian, a stopped
+    one crept into it (speed 0 is enough, whatever ``pedestrian_began`` says); at any speed above
+    0 the bearing decides as for a walker."""
+    m = failure_mechanism(ped(True, 85.0, began="reactive", walked=None, speed=0.0))
+    assert m == "the moving robot drove into a standing pedestrian on its left, braking too late"
+    m = failure_mechanism(ped(False, 10.0, began="reactive", walked=None, speed=0.0))
+    assert m == "the (nearly) stopped robot crept into a standing pedestrian ahead"
+    assert failure_mechanism(ped(True, 85.0, began="reactive", walked=None, speed=0.05)) == \
+        "the pedestrian walked into the moving robot's left side, braking too late"
+
