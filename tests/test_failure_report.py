@@ -186,3 +186,15 @@ def test_a_standing_reactive_pedestrian_is_standing():
     assert failure_mechanism(ped(True, 85.0, began="reactive", walked=None, speed=0.05)) == \
         "the pedestrian walked into the moving robot's left side, braking too late"
 
+
+def test_a_braking_term_with_moving_candidates_is_not_nothing_admissible():
+    """"nothing was admissible" needs both a braking dominant term and no candidate count (None:
+    nothing was admissible at the last decision). With 12 moving candidates admissible at the
+    last decision the robot, though it braked on most of the last decisions, stood with moving
+    velocities admissible (or kept moving, by its mean speed)."""
+    m = failure_mechanism(stuck(12, MOVING_SPEED / 2, term="braking"))
+    assert m.startswith("stuck: stood (nearly) still with moving velocities admissible"), m
+    m = failure_mechanism(stuck(12, MOVING_SPEED + 0.2, term="braking"))
+    assert m.startswith("stuck: kept moving without progress (a local minimum)"), m
+    assert failure_mechanism(stuck(None, 0.0, term="braking")).startswith("stuck: nothing was admissible")
+
