@@ -198,3 +198,16 @@ def test_a_braking_term_with_moving_candidates_is_not_nothing_admissible():
     assert m.startswith("stuck: kept moving without progress (a local minimum)"), m
     assert failure_mechanism(stuck(None, 0.0, term="braking")).startswith("stuck: nothing was admissible")
 
+
+@pytest.mark.parametrize("goal, near", [((1.5, 2.5), "within 1 m"),  # 0.71 m from (1, 2)
+                                        ((2.0, 2.0), "within 1 m"),  # 1 m
+                                        ((2.01, 2.0), "farther than 1 m"),  # 1.01 m
+                                        ((2.5, 2.0), "farther than 1 m"),  # 1.5 m
+                                        ((1.0, 3.9), "farther than 1 m")],  # 1.9 m
+                         ids=["0.71m", "1m", "1.01m", "1.5m", "1.9m"])
+def test_within_1_m_of_the_local_goal_is_1_m(goal, near):
+    """The stuck sentence says the local goal was "within 1 m" of where the robot stopped (at
+    (1, 2)) up to 1 m (inclusive) and "farther than 1 m" beyond it: 1.01, 1.5 and 1.9 m are
+    farther."""
+    m = failure_mechanism(stuck(0, 0.0, goal=goal))
+    assert m.endswith(f"its local goal free, {near}"), m
