@@ -9,7 +9,8 @@
 * Va: admissible pairs satisfy v <= sqrt(2 dist a_v) and |omega| <= sqrt(2 dist a_w), dist being
   the free arc length along the candidate's arc, past the horizon up to d_cap (followed
   independently along the exact arc); next to a wall the yaw part drops tight arcs that Vd allows;
-  with a horizon shorter than the stopping time, the speed part keeps the robot able to stop;
+  with a horizon shorter than the stopping time, the speed part keeps the robot able to stop; a
+  clear rollout that fails both parts counts once, as a speed exclusion;
 * the curvature limit keeps every moving candidate on an arc no tighter than r_min and turns in
   place only when no moving candidate is admissible;
 * the standstill recovery (``curvature_gives_way``): the limit alone leaves the robot standing in
@@ -455,6 +456,52 @@ def test_va_short_horizon_still_requires_stopping_distance():
     too_fast = cands.v > math.sqrt(2 * gap * ROBOT.max_accel)
     assert too_fast.all()
     assert not admissible[too_fast, straight].any()
+
+
+SHORT_HORIZON = DWAConfig(horizon_s=0.1)  # one 0.1 s step: 0.1 m at full speed, under the 0.5 m stopping distance
+VA_BOTH_FAIL_GOAL, VA_BOTH_FAIL_SEGMENT_START = np.array([6.0, 11.0]), np.array([1.0, 6.0])
+
+
+@lru_cache(maxsize=None)
+def wall_face_at_6_5() -> tuple[GridMap, DistanceField]:
+    """A 12 x 12 map of 1 m cells whose columns 7.. are a wall: its face is x = 6.5."""
+    occ = np.zeros((12, 12), bool)
+    occ[:, 7:] = True
+    grid = GridMap(occ)
+    return grid, DistanceField(grid, occ)
+
+
+def fast_turn_at_a_wall() -> RobotState:
+    """On wall_face_at_6_5, the planning disc 0.2 m before the wall, driving straight at it at 1 m/s
+    and turning left at 2 rad/s. The default robot's window is then v in [0.9, 1] m/s, omega in
+    [1.6, 2] rad/s (7 x 21 samples): with SHORT_HORIZON every rollout is at most 0.1 m long, clear of
+    the wall, and every arc (radius v / omega of 0.45 .. 0.625 m) reaches it after R asin(0.2 / R)
+    <= 0.21 m of arc."""
+    return RobotState(6.5 - REACH - 0.2, 6.0, 0.0, 1.0, 2.0)
+
+
+@pytest.mark.parametrize("va", ["both", "speed", "yaw_rate"])
+def test_va_a_clear_rollout_failing_both_parts_counts_once_as_a_speed_exclusion(va):
+    """Va's exclusion counts where every clear rollout fails both of its parts (fast_turn_at_a_wall
+    with a 0.1 s horizon): the 147 rollouts are all clear over the horizon, and each free arc, at
+    most about 0.26 m (0.21 m of arc to the wall, plus the distance field's error of under 5 cm), is
+    below both 0.9^2 / (2 a_v) = 0.405 m and 1.6^2 / (2 a_w) = 0.32 m, so every pair fails
+    v <= sqrt(2 dist a_v) and |omega| <= sqrt(2 dist a_w) alike (either part alone admits nothing).
+    Each rollout counts once, as a speed exclusion: (va_excluded_speed, va_excluded_yaw) = (147, 0)
+    whichever parts apply (the yaw count is of rollouts that pass the speed part); nothing is
+    admissible and the robot brakes."""
+    _, field = wall_face_at_6_5()
+    state = fast_turn_at_a_wall()
+    cfg = DWAConfig(horizon_s=SHORT_HORIZON.horizon_s, va=va)
+    planner = DWAPlanner(ROBOT, cfg, ALL_TERMS, compiled=False)
+    cands, admissible = planner.candidates(state, no_peds(field), VA_BOTH_FAIL_GOAL, VA_BOTH_FAIL_SEGMENT_START)
+    assert (len(cands.v), len(cands.omega)) == (7, 21)
+    assert (cands.v.min(), cands.omega.min()) == pytest.approx((0.9, 1.6))
+    assert np.isinf(independent_contact(field, state, cands.v, cands.omega, cfg)).all()  # all 147 clear
+    assert not admissible.any()
+    d = planner.plan_reference(state, no_peds(field), VA_BOTH_FAIL_GOAL, VA_BOTH_FAIL_SEGMENT_START)
+    assert (d.va_excluded_speed, d.va_excluded_yaw) == (7 * 21, 0)
+    assert d.braking and d.admissible == 0
 
 
 def test_curvature_limit_keeps_arcs_no_tighter_than_r_min():

@@ -8,9 +8,13 @@ every step, and floats within the contract's bound.
   limit). At every control step the planner computes the reference decision (which the
   episode follows) and the compiled one on the very same inputs, for the episode's own settings
   and, every few steps, for variants (minmax normalisation, each `va` mode, the curvature limit
-  with minmax, prefer_motion off, a 5 x 80 window over 3 s);
+  with minmax, prefer_motion off, a 5 x 80 window over 3 s, and a 0.2 s horizon on a robot that
+  turns fast, shorter than its stopping distance: there Va's speed part excludes clear rollouts,
+  many of which fail its yaw-rate part too, and each counts once, as a speed exclusion);
 * random states on scenario1 near walls and pedestrians, and constructed braking steps (a wall
   close ahead, a pedestrian walking at the robot, braking under the curvature limit);
+* Va's counts on a constructed step (test_dwa.py's): every clear rollout fails both parts of Va,
+  and each counts once, as a speed exclusion, as in the reference;
 * whole trials run compiled and with ``SOADWA_REFERENCE=1``: the same outcomes, steps, counts and
   trajectories;
 * a tiled field (tiles of 64 and 128 sub-cells) gives the dense field's decisions; steps whose
@@ -56,6 +60,9 @@ VARIANTS = {
     "curvature_minmax": dict(min_turning_radius_m=0.8, normalization="minmax", va="none"),
     "no_prefer_motion": dict(prefer_motion=False),
     "window_5x80": dict(v_samples=5, omega_samples=80, horizon_s=3.0),
+    # 0.2 s, 0.2 m at full speed, under the stopping distance v^2 / (2 a_v) of 0.5 m, on a robot
+    # whose yaw window spans +-4 rad/s: free arcs past the horizon short enough to fail both parts of Va
+    "short_horizon_agile": dict(horizon_s=0.2, robot=dict(max_yaw_rate=4.0, max_yaw_accel=40.0)),
 }
 VARIANT_EVERY = 8  # variants on every 8th step of a replay (the episode's own settings on all)
 
@@ -89,13 +96,15 @@ def scenario1() -> tuple[GridMap, DistanceField]:
 
 class Replay:
     """Replaces DWAPlanner.plan: the reference decision drives the episode, and the compiled step
-    (of the planner and of its variants) is checked on the same inputs."""
+    (of the planner and of its variants: DWAConfig changes, and RobotConfig ones under "robot") is
+    checked on the same inputs."""
 
     def __init__(self):
         self.steps = self.variant_steps = self.braking = self.with_pedestrians = 0
         self.fallbacks = 0
         self.mismatches: list = []
         self.variants: dict = {}
+        self.speed_excluded = dict.fromkeys(["own", *VARIANTS], 0)  # steps where Va's speed part excluded some
 
     def plan(self, planner, state, obstacles, goal, seg):
         if not hasattr(planner, "_kcfg"):
@@ -106,8 +115,10 @@ class Replay:
             for name, change in VARIANTS.items():
                 key = (id(planner), name)
                 if key not in self.variants:
+                    change = dict(change)
+                    robot = replace(planner.robot, **change.pop("robot", {}))
                     self.variants[key] = compiled_planner(replace(planner.config, **change), tuple(planner.weights),
-                                                          planner.robot)
+                                                          robot)
                 vref, vgot = both(self.variants[key], state, obstacles, goal, seg)
                 self._record(name, vref, vgot, 0)
         self.steps += 1
@@ -118,6 +129,7 @@ class Replay:
         self.braking += ref.braking
         self.with_pedestrians += peds > 0
         self.fallbacks += got is None
+        self.speed_excluded[name] += ref.va_excluded_speed > 0
         if got != ref:
             self.mismatches.append((name, ref, got))
 
@@ -136,11 +148,13 @@ def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch
     with capsys.disabled():
         print(f"\nDWA kernel replay: {replay.steps} steps with the episodes' settings and {replay.variant_steps} "
               f"variant steps, {replay.braking} braking, {replay.with_pedestrians} with pedestrians in view; "
-              f"{len(replay.mismatches)} differ")
+              f"{len(replay.mismatches)} differ; Va's speed part excluded clear rollouts at "
+              f"{replay.speed_excluded['short_horizon_agile']} short_horizon_agile steps")
     assert replay.mismatches == []
     contract_tally["DWA decisions"] += replay.steps + replay.variant_steps
     assert replay.fallbacks == 0  # a dense field: every step compiled
     assert replay.steps > 1000 and replay.with_pedestrians > 50 and replay.braking > 5
+    assert replay.speed_excluded["short_horizon_agile"] > 20  # Va's speed part excludes clear rollouts there
 
 
 # ----------------------------------------------------------------------------- random and braking states
@@ -229,6 +243,26 @@ def test_braking_among_equal_times_to_contact_is_the_reference_rule(posts, expec
     ref, got = both(planner, state, obstacles, goal, seg)
     assert got is not None and got == ref
     assert got.braking and got.admissible == 0 and got.omega == pytest.approx(expected)
+
+
+# ----------------------------------------------------------------------------- Va
+
+@pytest.mark.parametrize("va", ["both", "speed", "yaw_rate"])
+def test_a_clear_rollout_failing_both_parts_of_va_counts_once_as_a_speed_exclusion(va):
+    """The kernel's Va counts on test_dwa.py's fast_turn_at_a_wall (a 0.1 s horizon, the wall 0.2 m
+    ahead): all 147 rollouts are clear over the horizon and their free arcs fail both parts of Va;
+    the compiled step counts each once, as a speed exclusion, (va_excluded_speed, va_excluded_yaw) =
+    (147, 0) whichever parts apply, admits none and brakes: the reference's decision."""
+    from test_dwa import (SHORT_HORIZON, VA_BOTH_FAIL_GOAL, VA_BOTH_FAIL_SEGMENT_START, fast_turn_at_a_wall,
+                          wall_face_at_6_5)
+
+    _, field = wall_face_at_6_5()
+    planner = compiled_planner(replace(SHORT_HORIZON, va=va))
+    no_peds = Obstacles(field, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    ref, got = both(planner, fast_turn_at_a_wall(), no_peds, VA_BOTH_FAIL_GOAL, VA_BOTH_FAIL_SEGMENT_START)
+    assert got is not None and got == ref
+    assert (got.va_excluded_speed, got.va_excluded_yaw) == (7 * 21, 0)
+    assert got.braking and got.admissible == 0
 
 
 # ----------------------------------------------------------------------------- whole trials
