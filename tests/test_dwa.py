@@ -10,7 +10,8 @@
   the free arc length along the candidate's arc, past the horizon up to d_cap (followed
   independently along the exact arc); next to a wall the yaw part drops tight arcs that Vd allows;
   with a horizon shorter than the stopping time, the speed part keeps the robot able to stop; a
-  clear rollout that fails both parts counts once, as a speed exclusion;
+  clear rollout that fails both parts counts once, as a speed exclusion; d_cap is the larger of
+  the two stopping terms (BARN's Jackal, whose terms differ);
 * the curvature limit keeps every moving candidate on an arc no tighter than r_min and turns in
   place only when no moving candidate is admissible;
 * the standstill recovery (``curvature_gives_way``): the limit alone leaves the robot standing in
@@ -502,6 +503,37 @@ def test_va_a_clear_rollout_failing_both_parts_counts_once_as_a_speed_exclusion(
     d = planner.plan_reference(state, no_peds(field), VA_BOTH_FAIL_GOAL, VA_BOTH_FAIL_SEGMENT_START)
     assert (d.va_excluded_speed, d.va_excluded_yaw) == (7 * 21, 0)
     assert d.braking and d.admissible == 0
+
+
+# BARN's Jackal (configs/barn_test.yaml): v_max^2 / (2 a_v) = 0.5^2 / 20 = 0.0125 m and
+# omega_max^2 / (2 a_w) = 1.57^2 / 40 = 0.0616 m differ (the default robot makes both 0.5 m)
+JACKAL = RobotConfig(radius_m=0.268, min_speed=0.0, max_speed=0.5, max_yaw_rate=1.57, max_accel=10.0,
+                     max_yaw_accel=20.0)
+JACKAL_CAP = 1.57 ** 2 / (2 * 20.0)
+
+
+def test_va_cap_is_the_larger_of_the_two_stopping_terms():
+    """d_cap = max(v_max^2 / (2 a_v), omega_max^2 / (2 a_w)), the free arc past which neither part of Va
+    can bind: 0.0616 m for the Jackal (not its 0.0125 m speed term). In open space every clear
+    rollout's free arc is d_cap (from rest the slowest moving rollout, 1/12 m/s over 2 s, is longer),
+    so the yaw part admits |omega| up to sqrt(2 d_cap a_w) = omega_max: from rest, every moving pair
+    of the window (6 speeds up to 0.5 m/s, 21 yaw rates in [-1.57, 1.57]) with |omega| < 1.5 is
+    admissible, at least 6 x 19 = 114 pairs, |omega| up to 1.41 or more. With the smaller term as
+    the cap only |omega| <= sqrt(2 0.0125 20) = 0.707 would be (6 x 9 pairs)."""
+    _, field = open_field()
+    planner = DWAPlanner(JACKAL, CFG, ALL_TERMS, compiled=False)
+    assert planner.va_cap == pytest.approx(JACKAL_CAP, rel=1e-12)
+    assert JACKAL_CAP == pytest.approx(0.0616225) and 0.5 ** 2 / (2 * 10.0) == pytest.approx(0.0125)
+    state = RobotState(10.0, 10.0, 0.0, 0.0, 0.0)
+    cands, admissible = planner.candidates(state, no_peds(field), np.array([5.0, 11.0]), np.array([10.0, 10.0]))
+    assert cands.v[0] == 0.0 and len(cands.v) == 7 and len(cands.omega) == 21
+    inner = np.abs(cands.omega) < 1.5
+    assert inner.sum() == 19 and admissible[1:, inner].all()  # every moving pair with |omega| < 1.5
+    ww = np.broadcast_to(np.abs(cands.omega)[None, :], admissible.shape)
+    assert ww[admissible].max() > 1.41
+    d = planner.plan_reference(state, no_peds(field), np.array([5.0, 11.0]), np.array([10.0, 10.0]))
+    assert 6 * 19 <= d.admissible <= 6 * 21 and d.va_excluded_speed == 0
+    assert not d.braking and d.omega > 1.41  # the goal behind it, on the left: it turns as fast as the window allows
 
 
 def test_curvature_limit_keeps_arcs_no_tighter_than_r_min():

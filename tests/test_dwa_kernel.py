@@ -14,7 +14,8 @@ every step, and floats within the contract's bound.
 * random states on scenario1 near walls and pedestrians, and constructed braking steps (a wall
   close ahead, a pedestrian walking at the robot, braking under the curvature limit);
 * Va's counts on a constructed step (test_dwa.py's): every clear rollout fails both parts of Va,
-  and each counts once, as a speed exclusion, as in the reference;
+  and each counts once, as a speed exclusion, as in the reference; a robot whose two terms of
+  d_cap differ (BARN's Jackal): the cap is the larger, so Va admits the whole yaw window in open space;
 * whole trials run compiled and with ``SOADWA_REFERENCE=1``: the same outcomes, steps, counts and
   trajectories;
 * a tiled field (tiles of 64 and 128 sub-cells) gives the dense field's decisions; steps whose
@@ -263,6 +264,28 @@ def test_a_clear_rollout_failing_both_parts_of_va_counts_once_as_a_speed_exclusi
     assert got is not None and got == ref
     assert (got.va_excluded_speed, got.va_excluded_yaw) == (7 * 21, 0)
     assert got.braking and got.admissible == 0
+
+
+def test_va_cap_of_a_robot_whose_two_stopping_terms_differ():
+    """The compiled step with BARN's Jackal (test_dwa.py's JACKAL), whose d_cap = max(0.5^2 / 20,
+    1.57^2 / 40) = 0.0616 m (the default robot makes both terms 0.5 m): from rest in open space
+    every clear free arc is d_cap, so Va admits |omega| up to omega_max = 1.57 rad/s, at least
+    6 x 19 moving pairs (with 0.0125 m as the cap only |omega| <= 0.707, 6 x 9 pairs), and towards a
+    goal behind it on the left the robot turns at more than 1.41 rad/s; the reference's decision,
+    there and at a few moving states in open space."""
+    from test_dwa import JACKAL, open_field
+
+    _, field = open_field()
+    planner = compiled_planner(DWAConfig(), robot=JACKAL)
+    no_peds = Obstacles(field, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    seg = np.array([10.0, 10.0])
+    ref, got = both(planner, RobotState(10.0, 10.0, 0.0, 0.0, 0.0), no_peds, np.array([5.0, 11.0]), seg)
+    assert got is not None and got == ref
+    assert 6 * 19 <= got.admissible <= 6 * 21 and got.va_excluded_speed == 0
+    assert not got.braking and got.omega > 1.41
+    for v0, w0, goal in ((0.5, 0.0, (15.0, 10.0)), (0.3, 0.5, (12.0, 14.0)), (0.2, -1.2, (6.0, 8.0))):
+        ref, got = both(planner, RobotState(10.0, 10.0, 0.0, v0, w0), no_peds, np.array(goal), seg)
+        assert got is not None and got == ref and got.admissible >= 6 * 19, (v0, w0)
 
 
 # ----------------------------------------------------------------------------- whole trials
