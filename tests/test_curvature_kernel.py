@@ -268,3 +268,23 @@ def test_long_spans_keep_the_numpy_system(monkeypatch):
         monkeypatch.undo()
     assert np.allclose(out["compiled"], out["reference"], rtol=0, atol=1e-9)
     assert not np.array_equal(out["compiled"], P0)
+
+
+def test_max_vertex_curvature_by_hand():
+    """The kernel's discrete curvature is the turn over the MEAN of the two legs at a vertex, on
+    test_metrics.py's hand-computed bends (legs of 1, 3, 0.5 and 2 m turning by 10, 12 and -8
+    degrees): each three-point piece gives its vertex's kappa, pi/36, 4 pi/105 and 8 pi/225 per m,
+    and the whole polyline the largest, 4 pi/105 (the turn over the legs' sum would halve them all)."""
+    from test_metrics import BENDS_CURVATURES, BENDS_HEADINGS_DEG, BENDS_LENGTHS_M, polyline
+
+    from soadwa_cli.metrics import MetricThresholds
+
+    K = _kernel()
+    th = MetricThresholds()
+    corner = float(np.radians(th.corner_angle_deg))
+    pts = polyline(BENDS_HEADINGS_DEG, BENDS_LENGTHS_M)
+    for v, kappa in enumerate(BENDS_CURVATURES):
+        got = K.max_vertex_curvature(np.ascontiguousarray(pts[v:v + 3]), th.min_segment_m, corner, cs._CLOSE_TO_PI)
+        assert got == pytest.approx(kappa, rel=1e-12), v
+    got = K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI)
+    assert got == pytest.approx(4 * np.pi / 105, rel=1e-12)

@@ -211,6 +211,37 @@ def test_vectorised_turning_points_equal_the_loop():
     assert n_multi > 100  # the random paths do exercise several runs per path
 
 
+# --------------------------------------------------------------------------- discrete curvature by hand
+
+# Three bends below the 15 degree corner angle, between legs of unequal length: the heading of
+# each leg (degrees) and its length (m).
+BENDS_HEADINGS_DEG = (0.0, 10.0, 22.0, 14.0)
+BENDS_LENGTHS_M = (1.0, 3.0, 0.5, 2.0)
+# turn / mean of the two legs at each interior vertex: 10 deg over (1 + 3) / 2, 12 deg over
+# (3 + 0.5) / 2, -8 deg over (0.5 + 2) / 2
+BENDS_TURNS = (np.pi / 18, np.pi / 15, -2 * np.pi / 45)
+BENDS_CURVATURES = ((np.pi / 18) / 2.0, (np.pi / 15) / 1.75, (2 * np.pi / 45) / 1.25)
+
+
+def polyline(headings_deg, lengths) -> np.ndarray:
+    """The points of a polyline from (0, 0) whose legs have these headings and lengths."""
+    h = np.radians(np.asarray(headings_deg, float))
+    steps = np.asarray(lengths, float)[:, None] * np.column_stack([np.cos(h), np.sin(h)])
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+def test_vertex_turns_curvature_is_the_turn_over_the_mean_of_the_two_legs():
+    """Discrete curvature at a vertex = |turn| / ((l1 + l2) / 2), the legs l1, l2 either side of it:
+    on legs of 1, 3, 0.5 and 2 m turning by 10, 12 and -8 degrees, kappa = pi/36, 4 pi/105 and
+    8 pi/225 per m (not the turn over the legs' sum, nor over either leg), and the signed turns."""
+    from soadwa_cli.metrics import vertex_turns
+
+    turn, curvature = vertex_turns(polyline(BENDS_HEADINGS_DEG, BENDS_LENGTHS_M), T)
+    assert turn == pytest.approx(BENDS_TURNS, rel=1e-12)
+    assert curvature == pytest.approx(BENDS_CURVATURES, rel=1e-12)
+    assert BENDS_CURVATURES == pytest.approx((np.pi / 36, 4 * np.pi / 105, 8 * np.pi / 225), rel=1e-15)
+
+
 # ----------------------------------------------------------------------------- episode metrics
 
 from soadwa_cli.metrics import (  # noqa: E402
