@@ -16,8 +16,11 @@ geodesic distances, the same DWA decision at every step), only faster.
 ``SOADWA_REFERENCE=1`` in the environment forces every reference path (for debugging, or to time
 the references): nothing is compiled then, and numba is not even imported.
 
-The kernels are compiled once per installation and cached on disk (``cache=True``); later
-processes load the machine code (about 0.5 s per process).
+The kernels are compiled once per installation and cached on disk (``cache=True``) where numba
+puts them: under ``NUMBA_CACHE_DIR`` if set, else in ``__pycache__`` beside the source if numba can
+write there, else (a read-only install) in numba's user-wide folder (``~/.cache/numba`` on Linux);
+later processes load the machine code (about 0.5 s per process). :func:`compile_pending` asks numba
+where that is.
 """
 
 from __future__ import annotations
@@ -67,25 +70,81 @@ KERNEL_MODULES: tuple[str, ...] = (
 COMPILE_ESTIMATE_S = 35
 
 
-def _module_cached(name: str) -> bool:
-    """Does numba's cache hold machine code of module `name` for this Python (its index files)?"""
-    import glob
-    import sys
-
+def _kernel_source(name: str) -> str:
+    """The source file of kernel module `name`, found without importing it."""
     # ours from the package's own folder: find_spec would import the parent packages (the
     # planners, scipy), a second of a light command's start
     parts = name.split(".")
     if parts[0] == __name__.split(".")[0]:
-        source = os.path.join(os.path.dirname(os.path.abspath(__file__)), *parts[1:]) + ".py"
-    else:
-        source = importlib.util.find_spec(name).origin
+        return os.path.join(os.path.dirname(os.path.abspath(__file__)), *parts[1:]) + ".py"
+    return importlib.util.find_spec(name).origin
+
+
+_PROBE = "_soadwa_cache_probe"
+
+
+def _cached_by_numba(source: str) -> bool | None:
+    """Does numba's cache hold an index of `source`'s kernels that numba would load (written by this
+    numba version for this content of `source`), in the folder numba's locators pick for a function
+    of `source` (the first that can write there, in numba's order: ``NUMBA_CACHE_DIR``,
+    ``__pycache__`` beside the source, the user-wide folder; or ``NUMBA_CACHE_LOCATOR_CLASSES``)?
+    None if numba's internals are not as expected (then :func:`_cached_by_hand` answers)."""
+    import glob
+
+    try:
+        from numba.core import caching, config
+
+        config.reload_config()  # this process's environment, as a process started now reads it
+        namespace: dict = {}
+        # a function whose code says it is from `source`: numba's locators look at nothing else
+        exec(compile(f"def {_PROBE}():\n    pass\n", source, "exec"), namespace)
+        try:
+            impl = caching.CompileResultCacheImpl(namespace[_PROBE])
+        except RuntimeError:  # no locator can cache `source`: every process compiles
+            return False
+        locator = impl.locator
+        folder, stamp = locator.get_cache_path(), locator.get_source_stamp()
+        stem = os.path.splitext(os.path.basename(source))[0]
+        head = f"{stem}.{_PROBE}-{locator.get_disambiguator()}"
+        if not impl.filename_base.startswith(head):
+            return None
+        tag = impl.filename_base[len(head):]  # ".py311": the Python version and ABI flags
+        for index in glob.glob(os.path.join(glob.escape(folder), f"{glob.escape(stem)}.*{tag}.nbi")):
+            try:
+                if caching.IndexDataCacheFile(folder, os.path.basename(index)[:-len(".nbi")], stamp)._load_index():
+                    return True
+            except Exception:  # unreadable: numba could not load it either
+                continue
+        return False
+    except Exception:
+        return None
+
+
+def _cached_by_hand(source: str) -> bool:
+    """Is an index of `source`'s kernels in any folder numba 0.68's locators use (``NUMBA_CACHE_DIR``,
+    ``__pycache__`` beside the source, the user-wide folder on Linux), each named as numba names it
+    (``<folder>_<sha1 of the source's absolute folder>`` outside the source's own)?"""
+    import glob
+    import hashlib
+    import sys
+
+    home = os.path.dirname(os.path.abspath(source))
+    sub = f"{os.path.basename(home)}_{hashlib.sha1(home.encode()).hexdigest()}"
+    folders = [os.path.join(home, "__pycache__"),
+               os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "numba", sub)]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.insert(0, os.path.join(os.environ["NUMBA_CACHE_DIR"], sub))
     stem = os.path.splitext(os.path.basename(source))[0]
-    tag = f"py{sys.version_info.major}{sys.version_info.minor}"
-    folders = [os.path.join(os.path.dirname(source), "__pycache__")]
-    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
-    if cache_dir:  # numba mirrors the source's absolute folder under it
-        folders.insert(0, os.path.join(cache_dir, os.path.dirname(os.path.abspath(source)).lstrip(os.sep)))
-    return any(glob.glob(os.path.join(glob.escape(f), f"{stem}.*.{tag}.nbi")) for f in folders)
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}{getattr(sys, 'abiflags', '')}"
+    return any(glob.glob(os.path.join(glob.escape(f), f"{glob.escape(stem)}.*.{tag}.nbi")) for f in folders)
+
+
+def _module_cached(name: str) -> bool:
+    """Does numba's cache hold machine code of module `name` for this Python, where numba would
+    look for it (:func:`_cached_by_numba`, else :func:`_cached_by_hand`)?"""
+    source = _kernel_source(name)
+    cached = _cached_by_numba(source)
+    return _cached_by_hand(source) if cached is None else cached
 
 
 def compile_pending() -> bool:

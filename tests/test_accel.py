@@ -49,6 +49,29 @@ def test_first_compile_says_so_once_then_loads_the_cache(tmp_path, monkeypatch):
     assert accel.warm_up(lines.append, workers=1) is False and len(lines) == 1 and calls == [42]
 
 
+def test_an_index_numba_would_not_load_is_not_a_cache(tmp_path, monkeypatch):
+    """An index written for an older source (the file edited since) is stale: numba compiles again,
+    so the module counts as not cached. Without numba's internals the check falls back to finding
+    an index in numba's folders, as named by numba 0.68, which cannot tell a stale one."""
+    from numba.core import caching, config
+
+    (tmp_path / "stale_kernel.py").write_text("from numba import njit\n\n\n@njit(cache=True)\n"
+                                              "def thrice(x):\n    return 3 * x\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    config.reload_config()
+    import stale_kernel
+
+    assert stale_kernel.thrice(2) == 6 and accel._module_cached("stale_kernel")
+    source = accel._kernel_source("stale_kernel")
+    with open(source, "a") as f:
+        f.write("# edited\n")
+    assert accel._cached_by_numba(source) is False and not accel._module_cached("stale_kernel")
+    assert accel._cached_by_hand(source)  # the stale index is still there
+    monkeypatch.delattr(caching, "CompileResultCacheImpl")
+    assert accel._cached_by_numba(source) is None and accel._module_cached("stale_kernel")
+
+
 def test_every_kernel_module_is_listed():
     """accel.KERNEL_MODULES names every *_kernel module of the package (a new one must be warmed up)."""
     from pathlib import Path
