@@ -201,6 +201,38 @@ def test_outcomes_map_to_barn_success_collision_and_timeout():
     assert barn.judge("no_path", None, None) == (100.0, False, False, True)
 
 
+def _episode(poses: np.ndarray, times: np.ndarray, max_time_s: float, tolerance_m: float):
+    """(outcome, poses, times) an episode keeps of a drive (sim/episode.py): up to the first pose
+    within tolerance_m of the goal if that comes by max_time_s after the start ('reached'), else up
+    to max_time_s ('timeout')."""
+    d = np.hypot(poses[:, 0] - barn.GOAL[0], poses[:, 1] - barn.GOAL[1])
+    at = np.nonzero(d <= tolerance_m)[0]
+    if len(at) and times[at[0]] <= max_time_s + 1e-9:
+        return "reached", poses[:at[0] + 1], times[:at[0] + 1]
+    kept = times <= max_time_s + 1e-9
+    return "timeout", poses[kept], times[kept]
+
+
+@pytest.mark.parametrize("name", ["barn_test", "barn_all"])
+def test_the_episode_limit_leaves_barn_its_100_s_on_barns_clock(name):
+    """BARN's limit is 100 s on its clock, which starts once the robot is 0.1 m from the start;
+    an episode's (simulation.max_time_s) counts from the episode's start, so the bundled configs
+    give 110 s: BARN's 100 s after up to 10 s before its clock starts. A robot that waits 5 s and
+    then creeps at 1/11 m/s (the clock starts at 6.1 s) is within 1 m of the goal at 104.0 s, 97.9 s
+    on BARN's clock: the episode ends there, reached, and BARN's judgement is a success with
+    T = 97.9 s, above 8 OT of world 0 (L = 13.59 m), so its score is 1/8 with either clip. With
+    max_time_s 100 the episode would have stopped it at 100 s: a timeout, score 0."""
+    cfg = load_config(name, validate_maps=False)
+    outcome, poses, times = _episode(*_drive(5.0, 110.0, speed=1 / 11), cfg.simulation.max_time_s,
+                                     cfg.simulation.goal_tolerance_m)
+    row = barn.trial_columns(0, 0, barn_path_length(0), outcome, poses, times)
+    assert (row["barn_score"], row["barn_score_4ot"]) == (pytest.approx(0.125), pytest.approx(0.125))
+    assert row["barn_success"] and not row["barn_timeout"] and row["barn_time_s"] == pytest.approx(97.9)
+    assert outcome == "reached" and times[-1] == pytest.approx(104.0)
+    assert barn.barn_clock(poses, times) == pytest.approx(6.1)
+    assert cfg.simulation.max_time_s == barn.TIME_LIMIT_S + 10.0 == 110.0
+
+
 # ----------------------------------------------------------------------------- configuration
 
 def test_barn_configs_expand_to_one_scenario_per_world():
