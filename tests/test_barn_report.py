@@ -221,6 +221,34 @@ def test_reference_choice_and_significance_rule():
         barn.barn_pairs(trials, alpha=1.5)
 
 
+def test_score_significance_is_wilcoxons_not_the_paired_t_tests(tmp_path):
+    """20 worlds, one run each: soa_dwa fails world 0 (score 0 against dwa's 1/6) and is slightly
+    faster in the other 19 (T 28.05-28.95 s against 30 s, L = 10 m: +0.006 to +0.012). The mean
+    difference is about 0 (paired t: p = 0.999), but 19 of 20 signed ranks are positive (Wilcoxon:
+    W = 20, p = 0.0007): barn_pairs.csv calls all four score rows (both clips, per trial and per
+    world) significant, by the Holm-adjusted Wilcoxon p, and the success row not (McNemar: 0 / 1)."""
+    rows = [trial("dwa", w, 0, True, 30.0) for w in range(20)]
+    rows += [trial("soa_dwa", 0, 0, False, 100.0)] + [trial("soa_dwa", w, 0, True, 29.0 - 0.05 * w)
+                                                      for w in range(1, 20)]
+    trials = pd.DataFrame(rows)
+    barn.write_barn_outputs(trials, tmp_path, figure=False)
+    pairs = pd.read_csv(tmp_path / "barn_pairs.csv")
+    scores = pairs[pairs["metric"] != "barn_success"]
+    assert sorted(zip(scores["metric"], scores["unit"])) == [
+        ("barn_score", "trial"), ("barn_score", "world"), ("barn_score_4ot", "trial"), ("barn_score_4ot", "world")]
+    ref = trials[trials.algorithm == "soa_dwa"].sort_values("barn_world")
+    other = trials[trials.algorithm == "dwa"].sort_values("barn_world")
+    for metric in ("barn_score", "barn_score_4ot"):
+        p_w = sps.wilcoxon(ref[metric].to_numpy(), other[metric].to_numpy()).pvalue
+        p_t = sps.ttest_rel(ref[metric].to_numpy(), other[metric].to_numpy()).pvalue
+        assert p_w < 0.001 and p_t > 0.99
+        chosen = scores[scores["metric"] == metric]
+        assert chosen["p_wilcoxon"].to_numpy() == pytest.approx([p_w, p_w])
+        assert chosen["p_paired"].to_numpy() == pytest.approx([p_t, p_t])
+    assert scores["significant"].tolist() == [True] * 4
+    assert not pairs.loc[pairs["metric"] == "barn_success", "significant"].item()
+
+
 # ----------------------------------------------------------------------------- published numbers, markdown
 
 
