@@ -15,6 +15,7 @@ from scipy import stats as sps
 from soadwa_cli import api
 from soadwa_cli.analysis.compare import (RUNS_COLUMNS, runs_pairwise_table, runs_success_table, success_table)
 from soadwa_cli.analysis.stats import cohens_dz, hedges_g, holm_adjust
+from soadwa_cli.errors import InputError
 
 
 def frame(algorithms: dict[str, tuple], trials: int = 12, seed_offset: int = 0, scenario: str = "s",
@@ -240,6 +241,27 @@ def test_stats_of_runs_with_nothing_in_common_is_refused(two_runs, run_cli, tmp_
     trials.to_csv(other / "trials.csv", index=False)
     rc, out, err = run_cli("stats", f["four"], other)
     assert rc == 0, err
+
+
+def test_three_runs_are_compared_when_one_other_shares_a_cell_with_the_reference(tmp_path):
+    """`soadwa stats A B C` where B shares the cell (s, soa) with the reference A and C shares none:
+    compared, B against A (C has no pairwise row), whichever of B and C comes second; refused as
+    nothing to compare only when no other run shares a cell with A."""
+    runs = {"A": frame({"soa": (40, 0.9), "dwa": (45, 0.6)}, rng_seed=1), "B": frame({"soa": (41, 0.8)}, rng_seed=2),
+            "C": frame({"fusion": (44, 0.7)}, rng_seed=3, scenario="t"),
+            "D": frame({"soa": (42, 0.8)}, rng_seed=4, scenario="t")}
+    for label, trials in runs.items():
+        (tmp_path / label).mkdir()
+        trials.to_csv(tmp_path / label / "trials.csv", index=False)
+    for order in (["A", "B", "C"], ["A", "C", "B"]):
+        result = api.compare_runs([tmp_path / label for label in order])
+        assert result["runs"] == order and result["reference"] == "A"
+        pairwise = result["pairwise"]
+        assert set(zip(pairwise["scenario"], pairwise["algorithm"], pairwise["run"])) == {("s", "soa", "B")}
+        fisher = result["success"][result["success"]["test"] == "fisher"]
+        assert fisher[["algorithm", "reference", "other"]].values.tolist() == [["soa", "A", "B"]]
+    with pytest.raises(InputError, match="nothing to compare"):
+        api.compare_runs([tmp_path / "A", tmp_path / "C", tmp_path / "D"])
 
 
 def test_chi_square_on_two_groups_has_no_continuity_correction():
