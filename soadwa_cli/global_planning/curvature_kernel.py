@@ -393,7 +393,8 @@ def _exact_kappa(curve, a, b, c, corner, close_pi):
 @njit(cache=True)
 def max_vertex_curvature(curve, min_segment, corner, close_pi):
     """The largest discrete curvature of ``metrics.vertex_turns(curve, thresholds)`` (0 with fewer
-    than 3 vertices), the same float: the points closer than `min_segment` to the last one kept
+    than 3 vertices), within the kernels' contract (the arc tangents are the C library's, numpy's
+    may be SIMD code, 1 ulp apart): the points closer than `min_segment` to the last one kept
     dropped (the last point always ends the path); at each interior vertex the heading change
     wrapped to (-pi, pi] as angle(exp(i dh)) = atan2(sin dh, cos dh) (|turn + pi| <= `close_pi`
     counts as pi), over the mean of the two segment lengths; inf where |turn| > `corner` (rad).

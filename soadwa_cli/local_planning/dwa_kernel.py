@@ -2,17 +2,20 @@
 
 Import this module only through :class:`soadwa_cli.local_planning.dwa.DWAPlanner` (it imports
 numba). :func:`window_samples` and :func:`dwa_step` give the same
-:class:`~soadwa_cli.local_planning.dwa.Decision` as the numpy reference at every step, bit for
-bit: each part repeats the reference's float operations in the same order and precision (numpy 2
-promotion: a Python float next to a float32 array is float32, a numpy float64 scalar or array is
-float64, a comparison with a Python float is made in float32). Part by part:
+:class:`~soadwa_cli.local_planning.dwa.Decision` as the numpy reference at every step (the
+kernels' contract, :mod:`soadwa_cli.accel`): each part repeats the reference's float operations in
+the same order and precision (numpy 2 promotion: a Python float next to a float32 array is
+float32, a numpy float64 scalar or array is float64, a comparison with a Python float is made in
+float32), so its arithmetic is the reference's to the bit on every CPU. Part by part:
 
 * :func:`window_samples`: ``dwa.window`` (Vs ∩ Vd, Python's min / max) and ``dwa._samples`` (the
   nearest sample to 0 replaced by 0), and the float32 headings theta + k dt omega_j of
   :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from numpy in the
   caller: numpy's SIMD float32 cos / sin differ from libm's by an ulp on a sixth of the values.
-  The float64 sin, cos, atan2 and hypot used here are libm's in both (checked by the tests; a
-  numpy built with SIMD float64 versions of them would need the same treatment);
+  The float64 sin, cos, atan2 and hypot used here are the C library's; numpy's may be its own
+  SIMD versions (atan2 with AVX-512: 1 ulp off on about 7 % of the values), so the heading and
+  path-heading critics agree within the contract's bound, and a decision could differ only where
+  two candidates' scores tie within it (none in the tests' replays, under either feature set);
 * rollouts (``dwa_step``, :func:`_gaps`): ``x_k = float32(x) + L_i * C_kj`` in float32, L_i =
   float32(v_i dt), C the sequential float32 cumulative sums of the cosines (sines for y);
 * static clearance, :meth:`DistanceField.__call__` / :meth:`DistanceField.at`: their float32 /
