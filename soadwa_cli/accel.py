@@ -1,8 +1,13 @@
 """The compiled kernels (numba, a core dependency) and when to use them.
 
 Every kernel has a numpy / pure-Python reference next to it, which is what the tests compare it
-with: a kernel gives the same answers (the same A* path and expansion count, bit-identical
-geodesic distances, the same DWA decision at every step), only faster.
+with, by one contract on every CPU numpy may dispatch to (user guide, "Compiled kernels and their
+references"): discrete results are equal (the same A* path and expansion count, the same DWA
+decision at every step, the same statuses and outcomes); floats made of IEEE arithmetic alone are
+the same bits (the geodesic distances, the clearances); floats that pass through sin, cos, atan2,
+exp, ... agree within a relative 1e-12 or an absolute 1e-9, since numba calls the C library's
+functions and numpy may call its own SIMD versions (1 ulp apart on a few percent of the values
+with AVX-512).
 
 * Every kernel runs at every map size: the closed loop (the DWA step, the move checks, sensing),
   A*, pruning, both smoothers and the grid Dijkstra. Trials time their planners, and a timing
@@ -10,7 +15,7 @@ geodesic distances, the same DWA decision at every step), only faster.
   the closed loop was compiled, A* and the Dijkstra switched to their kernels from 100 000 cells and
   pruning and the B-spline from 20 000, because numba's cold start of about 0.5 s a process
   outweighed what they saved on small maps; every process now loads all kernels before it times
-  anything, :func:`load_kernels`.) :data:`COMPILED_MIN_CELLS` and :data:`PLANNING_MIN_CELLS` stay,
+  anything, :func:`soadwa_cli.warmup.load_kernels`.) :data:`COMPILED_MIN_CELLS` and :data:`PLANNING_MIN_CELLS` stay,
   at 0, for callers that ask ``use_compiled(cells, minimum)``.
 
 ``SOADWA_REFERENCE=1`` in the environment forces every reference path (for debugging, or to time
@@ -152,50 +157,3 @@ def compile_pending() -> bool:
     if not numba_available():
         return False
     return not all(_module_cached(m) for m in KERNEL_MODULES)
-
-
-def _warm_group(group: str) -> None:
-    from soadwa_cli import warmup
-
-    warmup.run(group)
-
-
-def warm_up(notify=None, workers: int = 2) -> bool:
-    """Compile every kernel now if some are not cached yet, saying so first through `notify` (one
-    line), in up to `workers` processes at once (see :mod:`soadwa_cli.warmup`); later processes load
-    the cache. Returns whether it compiled. Does nothing under ``SOADWA_REFERENCE=1``."""
-    if not compile_pending():
-        return False
-    if notify is not None:
-        notify(f"compiling soadwa's kernels: once per installation, about {COMPILE_ESTIMATE_S} s on 2 cores")
-    from soadwa_cli.warmup import GROUPS
-
-    if workers > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        # fresh interpreters: a fork would copy whatever the caller holds, threads included
-        with ProcessPoolExecutor(max_workers=min(workers, len(GROUPS)),
-                                 mp_context=multiprocessing.get_context("spawn")) as pool:
-            list(pool.map(_warm_group, GROUPS))
-    else:
-        for group in GROUPS:
-            _warm_group(group)
-    return True
-
-
-def load_kernels(groups: tuple[str, ...] | None = None) -> None:
-    """Load the machine code of every kernel (or of `groups`, of :data:`soadwa_cli.warmup.GROUPS`)
-    into this process now, compiling any that is not cached, by running :mod:`soadwa_cli.warmup`'s
-    small problems, unless that was done already. Called before a process's first trial (every
-    group) and single plan (:data:`soadwa_cli.warmup.PLANNING_GROUPS`), so that no measured planning
-    time includes loading (about 0.1-0.5 s for a kernel's first call in a process, which a
-    per-scenario cached plan would otherwise carry into every trial of its worker). Does nothing
-    under ``SOADWA_REFERENCE=1``."""
-    if not numba_available():
-        return
-    from soadwa_cli import warmup
-
-    for group in warmup.GROUPS if groups is None else groups:
-        if not warmup.loaded(group):
-            warmup.run(group)

@@ -167,8 +167,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
                      pruning=spec.global_method != "astar")
     check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
     thresholds = cfg.metrics if thresholds is None else thresholds
-    from soadwa_cli.accel import load_kernels
-    from soadwa_cli.warmup import PLANNING_GROUPS
+    from soadwa_cli.warmup import PLANNING_GROUPS, load_kernels
 
     load_kernels(PLANNING_GROUPS)  # so that planning_time_s does not include loading them
     plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,

@@ -101,9 +101,9 @@ def _warm_kernels() -> str:
 def _warm_planning(pruning: str, smoothing: str) -> None:
     """Load every kernel before timing (the plain A* is timed warm too); `pruning` and `smoothing`
     name the profile timed, whose kernels are among them."""
-    from soadwa_cli import accel
+    from soadwa_cli import warmup
 
-    accel.load_kernels()
+    warmup.load_kernels()
 
 
 # ----------------------------------------------------------------------------- cases (subprocess side)

@@ -79,9 +79,9 @@ def _note(message: str) -> None:
 
 def _compiled() -> None:
     """Compile the kernels first if this installation has not yet (one line says so, once)."""
-    from soadwa_cli import accel
+    from soadwa_cli import warmup
 
-    accel.warm_up(_note)
+    warmup.warm_up(_note)
 
 
 def _print_json(obj) -> None:

@@ -5,7 +5,7 @@ paths that will actually run on a map of that size and resolution (see :mod:`soa
 
 * the interpreter with numpy and scipy (:data:`INTERPRETER_BYTES`), pandas for a closed-loop
   trial (the trial runner), numba, and the machine code of every kernel (a process loads them all
-  before it plans or runs a trial: :func:`soadwa_cli.accel.load_kernels`);
+  before it plans or runs a trial: :func:`soadwa_cli.warmup.load_kernels`);
 * the grid copies: the map as read, its occupancy, the inflated occupancy the planners use, the
   true and known maps of a world, the reachability labels (:data:`GRID_BYTES_PER_CELL`);
 * A*: the compiled kernel (flat int32 / uint8 arrays), or under ``SOADWA_REFERENCE=1`` the
@@ -44,7 +44,7 @@ INTERPRETER_BYTES = 85 * MB  # python, numpy, scipy and soadwa imported
 PANDAS_BYTES = 40 * MB  # imported by the trial runner (closed-loop episodes, runs)
 NUMBA_BYTES = 60 * MB  # numba and llvmlite, imported by the first kernel
 KERNEL_CODE_BYTES = 80 * MB  # every kernel's machine code, all loaded before a process plans or runs a
-# trial (accel.load_kernels): 70 MB measured with the warm-up problems' own arrays
+# trial (warmup.load_kernels): 70 MB measured with the warm-up problems' own arrays
 GRID_BYTES_PER_CELL = 18  # the map as read, the occupancy and its inflated copy (plan)
 WORLD_BYTES_PER_CELL = 8  # a trial's true and known maps, the view, the reachability labels
 ASTAR_KERNEL_BYTES_PER_CELL = 12  # g (int32 or float64 with diagonals), turns (int32), flags (uint8)
@@ -92,7 +92,7 @@ def estimate_parts(width: int, height: int, closed_loop: bool = False, field_sub
     compiled_planning = use_compiled(cells, PLANNING_MIN_CELLS)
     parts = {"interpreter": INTERPRETER_BYTES + (PANDAS_BYTES if closed_loop else 0),
              "grids": cells * GRID_BYTES_PER_CELL}
-    code = KERNEL_CODE_BYTES if loop_compiled() else 0  # all of them or none (accel.load_kernels)
+    code = KERNEL_CODE_BYTES if loop_compiled() else 0  # all of them or none (warmup.load_kernels)
     astar = cells * (ASTAR_KERNEL_BYTES_PER_CELL if compiled_astar else ASTAR_PYTHON_BYTES_PER_CELL)
     prune = 0
     if pruning and not compiled_planning:

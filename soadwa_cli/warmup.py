@@ -1,7 +1,10 @@
 """Compile (or load from the on-disk cache) every kernel by running each on a small problem.
 
-:func:`soadwa_cli.accel.warm_up` runs the groups below, one process each, the first time an
-installation needs its kernels, so that the trials of a run do not each compile them. The problems
+:func:`warm_up` runs the groups below, one process each, the first time an installation needs its
+kernels (:func:`soadwa_cli.accel.compile_pending`), so that the trials of a run do not each compile
+them; :func:`load_kernels` loads them into a process before it times anything. The CLI, the runner
+and the test session call these; :mod:`soadwa_cli.accel` below the planners only names the kernel
+modules. The problems
 go through the same Python wrappers as real runs, so the kernels are compiled for exactly the
 argument types real runs pass:
 
@@ -19,6 +22,8 @@ argument types real runs pass:
 from __future__ import annotations
 
 import numpy as np
+
+from soadwa_cli import accel
 
 # the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s): two processes
 # take them in this order, which balances them
@@ -123,3 +128,44 @@ def run(group: str) -> None:
     """Run one group's problems (see the module docstring)."""
     {"closed_loop": _closed_loop, "pruning": _pruning, "astar": _astar, "curvature": _curvature,
      "crowds": _crowds}[group]()
+
+
+def _warm_group(group: str) -> None:
+    run(group)
+
+
+def warm_up(notify=None, workers: int = 2) -> bool:
+    """Compile every kernel now if some are not cached yet, saying so first through `notify` (one
+    line), in up to `workers` processes at once (the groups above); later processes load
+    the cache. Returns whether it compiled. Does nothing under ``SOADWA_REFERENCE=1``."""
+    if not accel.compile_pending():
+        return False
+    if notify is not None:
+        notify(f"compiling soadwa's kernels: once per installation, about {accel.COMPILE_ESTIMATE_S} s on 2 cores")
+    if workers > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # fresh interpreters: a fork would copy whatever the caller holds, threads included
+        with ProcessPoolExecutor(max_workers=min(workers, len(GROUPS)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            list(pool.map(_warm_group, GROUPS))
+    else:
+        for group in GROUPS:
+            _warm_group(group)
+    return True
+
+
+def load_kernels(groups: tuple[str, ...] | None = None) -> None:
+    """Load the machine code of every kernel (or of `groups`, of :data:`GROUPS`) into this process
+    now, compiling any that is not cached, by running the groups' small problems, unless that was
+    done already. Called before a process's first trial (every group) and single plan
+    (:data:`PLANNING_GROUPS`), so that no measured planning
+    time includes loading (about 0.1-0.5 s for a kernel's first call in a process, which a
+    per-scenario cached plan would otherwise carry into every trial of its worker). Does nothing
+    under ``SOADWA_REFERENCE=1``."""
+    if not accel.numba_available():
+        return
+    for group in GROUPS if groups is None else groups:
+        if not loaded(group):
+            run(group)

@@ -53,9 +53,9 @@ def pytest_sessionstart(session):
     """Compile every kernel once, before the test processes start (xdist's controller runs this
     before it starts them; the processes then load the cache instead of each compiling it)."""
     if getattr(session.config, "workerinput", None) is None:
-        from soadwa_cli import accel
+        from soadwa_cli import warmup
 
-        accel.warm_up(lambda line: print(line, file=sys.stderr))
+        warmup.warm_up(lambda line: print(line, file=sys.stderr))
 
 
 _SHARED_CANDIDATES = (

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import textwrap
 
-from soadwa_cli import accel
+from soadwa_cli import accel, warmup
 
 
 def test_reference_switch(monkeypatch):
@@ -14,7 +14,7 @@ def test_reference_switch(monkeypatch):
     for value in ("1", "yes", "true"):
         monkeypatch.setenv(accel.REFERENCE_ENV, value)
         assert accel.reference_forced() and not accel.loop_compiled() and not accel.use_compiled(10 ** 9)
-        assert not accel.compile_pending() and accel.warm_up(lambda line: None) is False
+        assert not accel.compile_pending() and warmup.warm_up(lambda line: None) is False
     for value in ("", "0", "no"):
         monkeypatch.setenv(accel.REFERENCE_ENV, value)
         assert not accel.reference_forced()
@@ -34,7 +34,6 @@ def test_first_compile_says_so_once_then_loads_the_cache(tmp_path, monkeypatch):
     monkeypatch.delenv(accel.REFERENCE_ENV, raising=False)
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setattr(accel, "KERNEL_MODULES", ("tiny_kernel",))
-    from soadwa_cli import warmup
 
     calls = []
     monkeypatch.setattr(warmup, "GROUPS", ("tiny",))
@@ -42,11 +41,11 @@ def test_first_compile_says_so_once_then_loads_the_cache(tmp_path, monkeypatch):
         "tiny_kernel", __import__("tiny_kernel")).twice(21)))
     assert accel.compile_pending()
     lines = []
-    assert accel.warm_up(lines.append, workers=1) is True
+    assert warmup.warm_up(lines.append, workers=1) is True
     assert calls == [42] and len(lines) == 1 and "compiling" in lines[0] and "once" in lines[0]
     assert list((tmp_path / "__pycache__").glob("tiny_kernel.twice-*.nbi"))
     assert not accel.compile_pending()
-    assert accel.warm_up(lines.append, workers=1) is False and len(lines) == 1 and calls == [42]
+    assert warmup.warm_up(lines.append, workers=1) is False and len(lines) == 1 and calls == [42]
 
 
 def test_an_index_numba_would_not_load_is_not_a_cache(tmp_path, monkeypatch):
@@ -86,15 +85,15 @@ def test_kernels_are_loaded_before_a_trial_times_anything(monkeypatch):
     """run_trial loads every kernel group before the first planner runs, so no trial's measured
     planning time includes a kernel's first call in a process (which a cached plan would carry
     into every trial of its worker); once loaded, loading again does nothing."""
-    from soadwa_cli import warmup
+
     from soadwa_cli.experiments import runner
     from soadwa_cli.experiments.config import load_config
     from soadwa_cli.sim import scenario
 
     monkeypatch.setattr(scenario, "CACHE", scenario.ScenarioCache())  # nothing planned yet in this process
     events = []
-    real_load, real_plan = accel.load_kernels, scenario.plan_global
-    monkeypatch.setattr(accel, "load_kernels", lambda: (events.append("load"), real_load()))
+    real_load, real_plan = warmup.load_kernels, scenario.plan_global
+    monkeypatch.setattr(warmup, "load_kernels", lambda: (events.append("load"), real_load()))
     monkeypatch.setattr(scenario, "plan_global", lambda *a, **k: (events.append("plan"), real_plan(*a, **k))[1])
     runner.run_trial(load_config("table3_ablation_astar"), runner.TrialKey(0, 0))
     assert events and events[0] == "load" and "plan" in events
@@ -108,7 +107,6 @@ def test_a_kernel_module_another_thread_is_importing_is_not_loaded(monkeypatch):
     module in sys.modules before its kernels exist (a Dask worker raised AttributeError there)."""
     import types
 
-    from soadwa_cli import warmup
 
     module, _ = warmup.PROBES["closed_loop"]
     monkeypatch.setitem(sys.modules, module, types.ModuleType(module))  # as while it is imported

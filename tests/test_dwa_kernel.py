@@ -34,7 +34,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from soadwa_cli import accel
+from soadwa_cli import accel, warmup
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.resources import resolve_path
 from soadwa_cli.experiments.runner import TrialKey, run_trial
@@ -136,7 +136,7 @@ class Replay:
 
 
 def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch, capsys, contract_tally):
-    accel.load_kernels()  # before the patch: the warm-up's own episodes are not the replay's steps
+    warmup.load_kernels()  # before the patch: the warm-up's own episodes are not the replay's steps
     replay = Replay()
     monkeypatch.setattr(DWAPlanner, "plan", lambda self, *args: replay.plan(self, *args))
     cfg = load_config("table5_soa_dwa")

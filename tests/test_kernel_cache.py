@@ -41,9 +41,9 @@ def run(group):
 warmup.run = run
 lines = []
 pending = accel.compile_pending()
-compiled = accel.warm_up(lines.append, workers=1)
+compiled = warmup.warm_up(lines.append, workers=1)
 pending_after = accel.compile_pending()
-again = accel.warm_up(lines.append, workers=1)
+again = warmup.warm_up(lines.append, workers=1)
 by_hand = accel._cached_by_hand(accel._kernel_source({MODULE!r}))
 run("command")
 from soadwa_cli.sim import geodesic_kernel

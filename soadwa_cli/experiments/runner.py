@@ -88,9 +88,9 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     its unknown cells, fields, geodesic distances and global plans) for the next trials; a plan
     taken from there reports the CPU time measured when it was planned (``GlobalPlan.time_s``).
     """
-    from soadwa_cli.accel import load_kernels
+    from soadwa_cli.warmup import load_kernels
 
-    load_kernels()  # before anything is timed (once per process; see accel.load_kernels)
+    load_kernels()  # before anything is timed (once per process; see warmup.load_kernels)
     sc = cfg.scenarios[key.scenario_index]
     # the scenario's place as the config writes it (one left out by unavailable_models: skip keeps
     # its place), so a scenario's trials do not depend on which optional packages are installed
