@@ -1,4 +1,4 @@
-"""The BARN benchmark: world layout, protocol constants, world lists, BARN's clock and its score.
+"""The BARN benchmark: protocol constants, world lists, BARN's clock and its score.
 
 Source: the MIT-licensed ``Daffan/the-barn-challenge`` repository (its commit is in
 ``maps/barn/SOURCE``): ``run.py`` (protocol and score), ``jackal_helper/worlds/BARN/world_N.world``
@@ -6,16 +6,9 @@ Source: the MIT-licensed ``Daffan/the-barn-challenge`` repository (its commit is
 (the Jackal's footprint and the DWA baseline's limits). The worlds come from the generator of
 Perille, Truong, Xiao and Stone, "Benchmarking Metric Ground Navigation" (IEEE SSRR 2020).
 
-Layout (Gazebo metres; one lattice of 0.15 m cells, cylinder centres on the cell centres):
-
-* the field: 30 x 30 cells of unit cylinders (radius 0.075 m), centres x = -4.425 + 0.15 i
-  (i = 0..29), y = 0.075 + 0.15 (34 + j) (j = 0..29), i.e. y 5.175 .. 9.525;
-* the start area below it (lattice rows 0..33): side walls on field columns 0 and 29 and a back
-  wall on row 0 (y = 0.075), so the robot can only leave through the field;
-* open space past the field up to beyond the goal, and :data:`MARGIN_COLS` free columns each side.
-
-The bundled grid of world N (:func:`soadwa_cli.grids.formats.barn.barn_grid`) has its cell (0, 0)
-centred at :data:`ORIGIN`, so map-frame metres are Gazebo metres.
+The layout of the worlds (the field, the start area, the margins, the map's origin) is
+:mod:`soadwa_cli.grids.barn_layout`, beside the reader of the bundled worlds; its names are
+imported here too.
 
 Protocol (``run.py``): the robot starts at :data:`START` facing +y (yaw 1.57) and must come within
 :data:`GOAL_RADIUS_M` of :data:`GOAL` (the start + (0, 10)). BARN's clock starts the first time the
@@ -35,19 +28,9 @@ import math
 
 import numpy as np
 
-RESOLUTION = 0.15  # m per cell: the cylinder spacing
-CYLINDER_RADIUS = 0.075
-N_WORLDS = 300
-FIELD_COLS = FIELD_ROWS = 30
-FIELD_ROW0 = 34  # lattice row of field row 0 (rows 0..33: the start area)
-START_AREA_ROWS = FIELD_ROW0  # lattice rows 0..33
-FIELD_X0 = -4.425  # Gazebo x of field column 0
-LATTICE_Y0 = 0.075  # Gazebo y of lattice row 0 (the back wall)
-MARGIN_COLS = 10  # free columns beside the field and the start area (1.5 m of open space)
-TOP_ROW = 96  # last lattice row: y = 14.475 m, 1.475 m past the goal
-MAP_WIDTH = FIELD_COLS + 2 * MARGIN_COLS
-MAP_HEIGHT = TOP_ROW + 1
-ORIGIN = (FIELD_X0 - MARGIN_COLS * RESOLUTION, LATTICE_Y0)  # centre of map cell (0, 0), Gazebo metres
+from soadwa_cli.grids.barn_layout import (  # noqa: F401 (the layout, read here as barn.NAME too)
+    CYLINDER_RADIUS, FIELD_COLS, FIELD_ROW0, FIELD_ROWS, FIELD_X0, LATTICE_Y0, MAP_HEIGHT, MAP_WIDTH, MARGIN_COLS,
+    N_WORLDS, ORIGIN, RESOLUTION, START_AREA_ROWS, TOP_ROW, field_cell_to_map, start_area_walls)
 
 START = (-2.25, 3.0)  # run.py INIT_POSITION for worlds 0..299
 START_YAW_DEG = 90.0  # run.py's 1.57 rad, rounded as intended: facing the field (+y)
@@ -74,22 +57,6 @@ WORLD_SETS = {"test": tuple(range(0, N_WORLDS, 6)), "all": tuple(range(N_WORLDS)
 
 COLUMNS = ["barn_world", "barn_run", "barn_path_length_m", "barn_time_s", "barn_success", "barn_collision",
            "barn_timeout", "barn_score", "barn_score_4ot"]
-
-
-def field_cell_to_map(i, j):
-    """Map cell (x, y) of field cell (i, j) (column, row; also the A* path files' (x, y))."""
-    return np.asarray(i) + MARGIN_COLS, np.asarray(j) + FIELD_ROW0
-
-
-def start_area_walls() -> np.ndarray:
-    """bool [y, x] of the map: the start area's side walls and back wall (the world writer's
-    containment walls: field columns 0 and 29 on lattice rows 0..33, and row 0 across)."""
-    walls = np.zeros((MAP_HEIGHT, MAP_WIDTH), dtype=bool)
-    left, right = MARGIN_COLS, MARGIN_COLS + FIELD_COLS - 1
-    walls[0:START_AREA_ROWS, left] = True
-    walls[0:START_AREA_ROWS, right] = True
-    walls[0, left:right + 1] = True
-    return walls
 
 
 def point_cell(point: tuple[float, float]) -> tuple[int, int]:

@@ -1,23 +1,11 @@
-"""Locate the bundled `configs/` and `maps/` folders.
-
-In a wheel they are package data (`soadwa_cli/configs`, `soadwa_cli/maps`); in a source
-checkout or an editable install they sit beside the package at the repository root.
-"""
+"""Resolve a user's config or map name: a path, else a bundled file of that name (the bundled
+folders: :mod:`soadwa_cli.bundled`; the BARN worlds: :mod:`soadwa_cli.grids.formats.barn`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the soadwa_cli package
-
-
-def bundled_dir(name: str) -> Path:
-    """Path of the bundled folder `name` ("configs" or "maps")."""
-    for candidate in (_PACKAGE_DIR / name, _PACKAGE_DIR.parent / name):
-        if candidate.is_dir():
-            return candidate
-    raise FileNotFoundError(f"bundled folder {name!r} not found next to {_PACKAGE_DIR}")
-
+from soadwa_cli.bundled import bundled_dir
 
 def resolve_path(value: str | Path, kind: str, suffixes: tuple[str, ...]) -> Path:
     """Resolve a user path, falling back to a bundled file of that name.

@@ -1,6 +1,7 @@
 """The bundled BARN worlds: ``barn_0`` .. ``barn_299``, read from one archive.
 
-The 300 worlds of the BARN benchmark (:mod:`soadwa_cli.benchmarks.barn`) are bundled as
+The 300 worlds of the BARN benchmark (:mod:`soadwa_cli.benchmarks.barn`; their layout:
+:mod:`soadwa_cli.grids.barn_layout`) are bundled as
 ``maps/barn/barn_worlds.npz`` (written by ``tools/barn_worlds.py``; MIT notice and source
 commit beside it). A bundled map name ``barn_N`` (also ``barn/barn_N``) resolves to the virtual
 path ``maps/barn/barn_N.barn``: no such file exists, :func:`load_barn` builds the grid from the
@@ -17,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from soadwa_cli.benchmarks import barn
+from soadwa_cli.bundled import bundled_dir
 from soadwa_cli.errors import InputError
+from soadwa_cli.grids import barn_layout as barn
 from soadwa_cli.grids.grid import GridMap
 
 BARN_SUFFIX = ".barn"
@@ -27,8 +29,6 @@ NAME = re.compile(r"^(?:barn/)?barn_(\d+)(?:\.barn)?$")
 
 
 def barn_folder() -> Path:
-    from soadwa_cli.experiments.resources import bundled_dir
-
     return bundled_dir("maps") / "barn"
 
 
