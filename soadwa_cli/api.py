@@ -485,7 +485,7 @@ def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> di
 def bundled_listing() -> dict[str, list[dict]]:
     """The bundled configs (name, description) and maps (name, size)."""
     from soadwa_cli.experiments.resources import bundled_dir
-    from soadwa_cli.experiments.yaml_loader import read_yaml_file
+    from soadwa_cli.yaml_loader import read_yaml_file
     from soadwa_cli.grids.formats import load_map
 
     configs = []

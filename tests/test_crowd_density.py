@@ -14,7 +14,7 @@ import pytest
 
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import keep_scenarios, load_config, skipped_note
-from soadwa_cli.experiments.yaml_loader import read_yaml_file
+from soadwa_cli.yaml_loader import read_yaml_file
 from soadwa_cli.sim import crowds
 
 ROOT = Path(__file__).resolve().parents[1]

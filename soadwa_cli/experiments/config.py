@@ -14,7 +14,7 @@ from typing import Any, Literal, Sequence
 
 from soadwa_cli.experiments import schema
 from soadwa_cli.errors import InputError, short
-from soadwa_cli.experiments.yaml_loader import read_yaml_file
+from soadwa_cli.yaml_loader import read_yaml_file
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.robot import RobotConfig
 from soadwa_cli.sim.episode import SimulationConfig
@@ -398,7 +398,7 @@ class ExperimentConfig:
 # ----------------------------------------------------------------------------- loading
 
 def read_yaml(path: Path) -> dict:
-    """A config file's top-level mapping (see :mod:`soadwa_cli.experiments.yaml_loader`)."""
+    """A config file's top-level mapping (see :mod:`soadwa_cli.yaml_loader`)."""
     data = read_yaml_file(path)
     if not isinstance(data, dict):
         raise InputError("the config must be a YAML mapping at the top level", source=str(path))

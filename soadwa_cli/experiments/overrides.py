@@ -19,7 +19,7 @@ _PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 def parse_set(text: str) -> tuple[list, Any]:
     """``"a.b[2].c=VALUE"`` -> (["a", "b", 2, "c"], parsed VALUE)."""
-    from soadwa_cli.experiments.yaml_loader import load_yaml_text
+    from soadwa_cli.yaml_loader import load_yaml_text
 
     if "=" not in text:
         raise InputError(f"--set: expected KEY=VALUE, got {short(text)}")

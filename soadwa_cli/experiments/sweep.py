@@ -79,7 +79,7 @@ def split_top_level(text: str) -> list[str]:
 
 def parse_grid(text: str) -> GridAxis:
     """``"KEY=V1,V2"`` -> a GridAxis (InputError naming ``--grid`` on bad input)."""
-    from soadwa_cli.experiments.yaml_loader import load_yaml_text
+    from soadwa_cli.yaml_loader import load_yaml_text
 
     if "=" not in text:
         raise InputError(f"--grid: expected KEY=V1,V2,..., got {short(text)}")

@@ -91,7 +91,7 @@ def _number(data: dict, key: str, source: str) -> float:
 
 def read_ros_yaml(path: str | Path) -> RosMapMeta:
     """Read and check a ROS map YAML (see the module docstring); the image is not read."""
-    from soadwa_cli.experiments.yaml_loader import load_yaml_text
+    from soadwa_cli.yaml_loader import load_yaml_text
 
     path = Path(path)
     source = str(path)
