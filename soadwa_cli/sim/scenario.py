@@ -37,7 +37,7 @@ from typing import Any, Callable, Hashable
 import numpy as np
 
 from soadwa_cli.errors import InputError
-from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, map_file_path
+from soadwa_cli.experiments.spec import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, map_file_path
 from soadwa_cli.global_planning import GlobalPlan, plan_global
 from soadwa_cli.grids.formats import load_map
 from soadwa_cli.grids.formats.barn import is_barn_path
