@@ -201,7 +201,7 @@ def test_stats_one_run_adds_success_tests_and_stays_replaceable(two_runs, run_cl
     result = json.loads(out)
     assert result["success_file"].endswith("stats_success.csv")
     assert {r["test"] for r in result["success"]} == {"chi2", "fisher"}
-    from soadwa_cli.outputs import folder_state
+    from soadwa_cli.outputs.contents import folder_state
 
     assert folder_state(f["four"]).foreign == []  # a later run may still replace the folder
 
@@ -216,7 +216,7 @@ def test_stats_of_a_sweep_compares_its_points(tmp_path, run_cli):
     assert result["mode"] == "sweep" and result["runs"] == [p["name"] for p in sweep.points]
     assert {r["design"] for r in result["pairwise"]} == {"paired"}  # shared seeds
     assert (sweep.out_dir / "stats_points.csv").is_file() and (sweep.out_dir / "stats_points_success.csv").is_file()
-    from soadwa_cli.outputs import folder_state
+    from soadwa_cli.outputs.contents import folder_state
 
     assert folder_state(sweep.out_dir).foreign == []
     rc, out, err = run_cli("stats", sweep.out_dir, sweep.out_dir / sweep.points[0]["name"])

@@ -20,7 +20,10 @@ from tests.limits import HANG_GUARD_S
 
 from soadwa_cli import api
 from soadwa_cli.errors import InputError
-from soadwa_cli.outputs import FolderLock, ResultsFolder, lock_path, owned_files, staging_path
+from soadwa_cli.outputs.contents import owned_files
+from soadwa_cli.outputs.names import lock_path, staging_path
+from soadwa_cli.outputs.owners import FolderLock
+from soadwa_cli.outputs.results_folder import ResultsFolder
 from cli_in_process import main_in_process as _main
 
 # one fixed 30 x 30 map, A* only: about 0.1 s a trial
