@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from soadwa_cli import api
+from soadwa_cli.api.inputs import map_path
 from soadwa_cli.benchmarks import barn
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.config import load_config
@@ -129,7 +130,7 @@ def test_path_length_as_run_py_computes_it():
 
 
 def test_bundled_names_resolve_everywhere(tmp_path):
-    path = api._map_path("barn_12")
+    path = map_path("barn_12")
     assert map_format(path) == "barn" and load_map(path).occupancy.tolist() == barn_grid(12).occupancy.tolist()
     assert api.bundled_file("barn/barn_12") == path
     code, out, err = main_in_process(["maps", "info", "barn_12"])
