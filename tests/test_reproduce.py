@@ -143,7 +143,7 @@ def test_cli_reproduce_quick_rejects_bad_trials(run_cli):
 
 
 def test_reproduction_has_a_manifest_and_its_json_summary(reproduction):
-    from soadwa_cli.cli import reproduction_json
+    from soadwa_cli.cli.runs import reproduction_json
     from soadwa_cli.outputs.contents import owned_files
 
     manifest = json.loads((reproduction.out_dir / "manifest.json").read_text())
