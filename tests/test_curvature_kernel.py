@@ -17,9 +17,14 @@ import pytest
 
 from soadwa_cli import accel
 from soadwa_cli.experiments.config import load_config, load_scenario_map
+from soadwa_cli.global_planning import curvature_check as cc
+from soadwa_cli.global_planning import curvature_params as params
+from soadwa_cli.global_planning import curvature_problem as cp
 from soadwa_cli.global_planning import curvature_smoothing as cs
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.global_planning.bench import _corners, block_grid
+from soadwa_cli.global_planning.bspline import SmoothingStatus
+from soadwa_cli.global_planning.curvature_start import fillet_start
 from soadwa_cli.global_planning.pruning import prune_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
@@ -54,7 +59,7 @@ def _random_problem(grid: GridMap, n_control: int, seed: int, radius: float):
     t = np.linspace(0.05, 0.95, n_control)
     P = np.column_stack([xmin + t * (xmax - xmin), ymin + t * (ymax - ymin)])
     P += rng.normal(0.0, 0.04 * (xmax - xmin), P.shape)
-    problem = cs._Problem(grid, n_control, radius, R_MIN, 1.0)
+    problem = cp._Problem(grid, n_control, radius, R_MIN, 1.0)
     m = 100
     problem.add_samples(rng.integers(0, (n_control - 3) * m, 5 * n_control), m)
     return problem, P
@@ -73,7 +78,7 @@ def _rel(a, b):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_state_and_system_equal_the_reference(seed):
-    weights_list = [np.array([cs.W_CLEAR, cs.W_KAPPA]), np.array([cs.W_CLEAR, cs.W_KAPPA]) * 100]
+    weights_list = [np.array([params.W_CLEAR, params.W_KAPPA]), np.array([params.W_CLEAR, params.W_KAPPA]) * 100]
     for grid, radius in _grids():
         problem, P = _random_problem(grid, 40, seed, radius)
         assert problem.longest_span > 6  # added samples: spans with more than q samples
@@ -128,12 +133,12 @@ def _counted_smooth(monkeypatch, grid, keys, radius):
     calls = {"state": 0, "system": 0}
 
     def counter(name, key):
-        original = getattr(cs._Problem, name)
+        original = getattr(cp._Problem, name)
 
         def wrapped(self, *args):
             calls[key] += 1
             return original(self, *args)
-        monkeypatch.setattr(cs._Problem, name, wrapped)
+        monkeypatch.setattr(cp._Problem, name, wrapped)
 
     for name, key in (("state", "state"), ("state_compiled", "state"), ("system", "system"),
                       ("normal_equations_compiled", "system")):
@@ -148,9 +153,9 @@ def test_smoother_takes_the_reference_path(monkeypatch, contract_tally):
     for grid, keys, radius in _plans():
         ker, ker_calls = _counted_smooth(monkeypatch, grid, keys, radius)
         monkeypatch.setenv(accel.REFERENCE_ENV, "1")
-        assert cs._kernel_module() is None
+        assert cp._kernel_module() is None
         ref, ref_calls = _counted_smooth(monkeypatch, grid, keys, radius)
-        assert cs._kernel_module() is not None
+        assert cp._kernel_module() is not None
         assert ker.status is ref.status and ker.reason == ref.reason
         assert ker_calls == ref_calls and ref_calls["system"] >= 5
         assert ker.control_points.shape == ref.control_points.shape
@@ -160,7 +165,7 @@ def test_smoother_takes_the_reference_path(monkeypatch, contract_tally):
         assert ker.clearance == pytest.approx(ref.clearance, abs=1e-9)
         statuses.add(ker.status)
         contract_tally["curvature smoothings"] += 1
-    assert cs.SmoothingStatus.SMOOTHED in statuses
+    assert SmoothingStatus.SMOOTHED in statuses
 
 
 def test_reference_runs_with_one_blas_thread(monkeypatch):
@@ -194,8 +199,8 @@ def test_check_kernels_give_the_reference_floats():
         P = cs.smooth_curvature(grid, keys, radius, R_MIN).control_points
         for Q in (P, P + rng.normal(0, 0.05, P.shape), P + rng.normal(0, 0.3, P.shape)):
             Q[0], Q[-1] = P[0], P[-1]
-            reach = radius + cs.CHECK_REACH_CELLS * grid.resolution
-            curve, clear = cs.curve_and_clearance_compiled(K, grid, Q, radius, 0.01, reach)
+            reach = radius + params.CHECK_REACH_CELLS * grid.resolution
+            curve, clear = cc.curve_and_clearance_compiled(K, grid, Q, radius, 0.01, reach)
             ref_curve = evaluate(Q, 0.01)
             # arithmetic only: the same floats on every CPU
             assert np.array_equal(curve, ref_curve)
@@ -203,10 +208,10 @@ def test_check_kernels_give_the_reference_floats():
             th = MetricThresholds(min_turning_radius_m=R_MIN)
             _, kappa = vertex_turns(ref_curve, th)
             kmax = K.max_vertex_curvature(curve, th.min_segment_m, float(np.radians(th.corner_angle_deg)),
-                                          cs._CLOSE_TO_PI)
+                                          cc._CLOSE_TO_PI)
             # through atan2 (numpy's may be SIMD code): within the contract's bound
             assert_floats_agree(kmax, kappa.max() if len(kappa) else 0.0, "largest vertex curvature")
-            ref, ker = cs.check(grid, Q, radius, R_MIN, 0.01), cs.check(grid, Q, radius, R_MIN, 0.01, K)
+            ref, ker = cc.check(grid, Q, radius, R_MIN, 0.01), cc.check(grid, Q, radius, R_MIN, 0.01, K)
             assert (ref.ok, ref.reason) == (ker.ok, ker.reason)
             assert_floats_agree(ker.clearance, ref.clearance, "the check's clearance")
             assert np.array_equal(ref.tight_samples, ker.tight_samples)
@@ -240,7 +245,7 @@ def test_max_vertex_curvature_on_short_steps_and_corners():
             _, kappa = vertex_turns(pts, th)
             ref = float(kappa.max()) if len(kappa) else 0.0
             # inf at a corner on both sides: a turn within an ulp of the corner angle would flip it (none here)
-            assert_floats_agree(K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI), ref,
+            assert_floats_agree(K.max_vertex_curvature(pts, th.min_segment_m, corner, cc._CLOSE_TO_PI), ref,
                                 f"case {t}, corner {angle} deg")
             finite += np.isfinite(ref) and ref > 0
     assert finite >= 200
@@ -250,19 +255,19 @@ def test_long_spans_keep_the_numpy_system(monkeypatch):
     """A span with more samples than the kernel's sums follow (MAX_SPAN_SAMPLES) is assembled by the
     reference's system; the iteration still gives the reference's control points."""
     grid, keys, radius = _plans()[2]
-    P0 = cs.fillet_start(keys, 2 * R_MIN, R_MIN / cs.KAPPA_MARGIN * cs.FILLET_FACTOR)
-    weights = np.array([cs.W_CLEAR, cs.W_KAPPA])
+    P0 = fillet_start(keys, 2 * R_MIN, R_MIN / params.KAPPA_MARGIN * params.FILLET_FACTOR)
+    weights = np.array([params.W_CLEAR, params.W_KAPPA])
     out = {}
     for mode in ("compiled", "reference"):
         if mode == "reference":
             monkeypatch.setenv(accel.REFERENCE_ENV, "1")
-        problem = cs._Problem(grid, len(P0), radius, R_MIN, 2 * R_MIN)
+        problem = cp._Problem(grid, len(P0), radius, R_MIN, 2 * R_MIN)
         m = 200  # a spline step of 5 mm: up to 206 samples a span
         problem.add_samples(np.arange(0, 3 * m), m)
         assert problem.longest_span > _kernel().MAX_SPAN_SAMPLES
         assert (problem.kernel is None) == (mode == "reference")
         used = []
-        monkeypatch.setattr(cs._Problem, "normal_equations_compiled", lambda *a: used.append(1) or None)
+        monkeypatch.setattr(cp._Problem, "normal_equations_compiled", lambda *a: used.append(1) or None)
         out[mode] = problem.solve(P0.copy(), weights)
         assert not used
         monkeypatch.undo()
@@ -284,7 +289,7 @@ def test_max_vertex_curvature_by_hand():
     corner = float(np.radians(th.corner_angle_deg))
     pts = polyline(BENDS_HEADINGS_DEG, BENDS_LENGTHS_M)
     for v, kappa in enumerate(BENDS_CURVATURES):
-        got = K.max_vertex_curvature(np.ascontiguousarray(pts[v:v + 3]), th.min_segment_m, corner, cs._CLOSE_TO_PI)
+        got = K.max_vertex_curvature(np.ascontiguousarray(pts[v:v + 3]), th.min_segment_m, corner, cc._CLOSE_TO_PI)
         assert got == pytest.approx(kappa, rel=1e-12), v
-    got = K.max_vertex_curvature(pts, th.min_segment_m, corner, cs._CLOSE_TO_PI)
+    got = K.max_vertex_curvature(pts, th.min_segment_m, corner, cc._CLOSE_TO_PI)
     assert got == pytest.approx(4 * np.pi / 105, rel=1e-12)

@@ -7,7 +7,8 @@ import numpy as np
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.global_planning.bspline import SmoothingStatus, evaluate, smooth_path
-from soadwa_cli.global_planning.curvature_smoothing import nearest_obstacle, smooth_curvature
+from soadwa_cli.global_planning.curvature_obstacles import nearest_obstacle
+from soadwa_cli.global_planning.curvature_smoothing import smooth_curvature
 from soadwa_cli.global_planning.pruning import prune_path
 from soadwa_cli.grids.geometry import point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap

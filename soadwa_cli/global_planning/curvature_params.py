@@ -1,0 +1,33 @@
+"""The curvature smoother's parameters (:mod:`curvature_smoothing`): the samples, weights and
+margins of its objective and penalties (:mod:`curvature_problem`), its rounds and
+Levenberg-Marquardt steps, its start (:mod:`curvature_start`) and its check
+(:mod:`curvature_check`).
+
+The parameters were chosen on 40 random maps that are not Table 1's (seed stream [777, i]):
+the fewest optimiser evaluations at 100 % success and the shortest mean length found. A later
+speed-up (the damping factors MU_DOWN and MU_UP, one window for the whole curve, the step limit
+without a clearance-based widening) was timed on the 60 Table 1 maps of seed 2025 and the fixed
+maps, for CPU time only; it changed the curves of soadwa's rows slightly (mean length on those
+maps 48.12 m, was 48.07 m) and none of the article's.
+"""
+
+from __future__ import annotations
+
+OPT_SAMPLES = 6  # q: samples per knot span in the optimisation
+W_BEND = 0.01  # m: weight of the bending energy against the length
+W_SPEED = 0.05  # weight x spacing of the speed energy sum |C'|^2 / q, which keeps the parameterisation even
+W_CLEAR = 1.0e3  # 1/m: clearance penalty
+W_KAPPA = 1.0e2  # m: curvature penalty
+CLEAR_MARGIN_M = 0.02  # the optimiser keeps this much more than the robot radius
+KAPPA_MARGIN = 0.92  # and curvature below this fraction of 1 / r_min
+ROUNDS = 5  # exact checks (each failed one adds constraints and raises the penalties)
+MAX_ITER = 40  # Levenberg-Marquardt steps per round
+TOL = 1e-5  # relative decrease of the cost at which a round stops
+MAX_STEP_M = 0.1  # no control point moves farther than this in one step
+WINDOW_CP = 4096  # control points optimised together
+WINDOW_OVERLAP = 16  # shared by consecutive windows
+SPACING_PER_RADIUS = 2.0  # control point spacing of the start, in minimum turning radii
+FILLET_FACTOR = 1.1  # the start's corner arcs: this much wider than the optimiser's curvature bound
+MU_DOWN = 2.0  # Levenberg-Marquardt damping: divided by this after an accepted step
+MU_UP = 8.0  # and multiplied by this after a rejected one
+CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + this many cells
