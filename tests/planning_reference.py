@@ -64,7 +64,7 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return pts.copy()
-    from soadwa_cli.global_planning.pruning import straight_runs
+    from soadwa_cli.global_planning.path_runs import straight_runs
 
     run_start, run_end = straight_runs(pts)  # nodes of one straight run are joined
     if method == "two_pass":

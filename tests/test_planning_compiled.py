@@ -10,7 +10,7 @@ import pytest
 
 from soadwa_cli import accel
 from soadwa_cli.errors import InputError
-from soadwa_cli.global_planning import bspline, pruning
+from soadwa_cli.global_planning import bspline, path_runs, pruning, visibility
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.grids import geometry
 from soadwa_cli.grids.grid import GridMap
@@ -82,7 +82,7 @@ def _cases(count: int, seed: int):
 
 def _compiled_keys(grid, pts, r, method):
     """The kernels' key points, with the run merge that prune_path applies to them."""
-    return pts[pruning.merge_runs(pruning.compiled_keep(grid, pts, r, method), pruning.straight_runs(pts)[0])]
+    return pts[path_runs.merge_runs(pruning.compiled_keep(grid, pts, r, method), path_runs.straight_runs(pts)[0])]
 
 
 def test_compiled_pruning_equals_the_reference(contract_tally):
@@ -136,7 +136,7 @@ def test_compiled_turning_reconnect_equals_the_reference():
     for grid, pts, r in _staircases(120, 5):
         fast = pruning.prune_path(grid, pts, r, "turning_reconnect")
         assert np.array_equal(fast, pruning.prune_path_python(grid, pts, r, "turning_reconnect")), (len(pts), r)
-        turns_seen = max(turns_seen, len(pruning.turning_points(pts)))
+        turns_seen = max(turns_seen, len(path_runs.turning_points(pts)))
     assert turns_seen > 40
     grid = GridMap(np.zeros((10, 10), bool))
     for pts in (np.array([[2.0, 3.0]]), np.array([[2.0, 3.0], [5.0, 3.0]]), np.zeros((0, 2))):
@@ -196,7 +196,7 @@ def test_compiled_pruning_along_a_wall_equals_the_reference():
     for goal in ((110, 50), (20, 50), (110, 12)):
         res = astar(grid, (9, 9), goal, 4, blocked=grid.inflated(0.3), prefer_straight=True)
         pts = grid.cells_to_world(np.array(res.cells))
-        vis = pruning.VisibilityGraph(grid, pts, 0.35)
+        vis = visibility.VisibilityGraph(grid, pts, 0.35)
         assert np.array_equal(pruning.compiled_keep(grid, pts, 0.35, "two_pass"),
                               pruning.backward_pass(vis, pruning.forward_pass(vis)))
         assert np.array_equal(pruning.compiled_keep(grid, pts, 0.35, "shortest"), pruning.shortest_subsequence(vis, pts))

@@ -10,7 +10,9 @@ from soadwa_cli.global_planning.astar import astar
 import pytest
 
 from soadwa_cli.errors import InputError
-from soadwa_cli.global_planning.pruning import BINS, direction_bin, prune_path, shadow_depths, turning_points
+from soadwa_cli.global_planning.path_runs import turning_points
+from soadwa_cli.global_planning.pruning import prune_path
+from soadwa_cli.global_planning.visibility import BINS, direction_bin, shadow_depths
 from soadwa_cli.grids.geometry import segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -145,7 +147,8 @@ def test_turning_reconnect_equals_the_brute_force_and_keeps_the_radius():
     is not the path's own straight run between consecutive corners) keeps the radius, for both
     readings; neither is longer than the path; two_pass's pass 2 changes nothing. prune_path runs
     the kernels (unless SOADWA_REFERENCE=1); turning_reconnect's numpy reference is checked too."""
-    from soadwa_cli.global_planning.pruning import VisibilityGraph, backward_pass, forward_pass, prune_path_python
+    from soadwa_cli.global_planning.pruning import backward_pass, forward_pass, prune_path_python
+    from soadwa_cli.global_planning.visibility import VisibilityGraph
 
     changed = most_turns = 0
     for grid, pts, r in _random_paths(60, 3):

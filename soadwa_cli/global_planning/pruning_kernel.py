@@ -198,7 +198,7 @@ def _bounds_allow(occ, width, height, res, ox, oy, pts, tables, a, j, reach, t_m
 def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end):
     """The two passes (:func:`soadwa_cli.global_planning.pruning.forward_pass` and
     ``backward_pass`` over the exact line of sight, nodes of one straight run joined:
-    ``pruning.straight_runs``): the indices of the key points."""
+    ``path_runs.straight_runs``): the indices of the key points."""
     n = pts.shape[0]
     cos_k, sin_k, t_max, w = _los_setup(pts, r, n_dir)
     tables = np.zeros((n, n_dir))
