@@ -368,7 +368,7 @@ def test_the_kernels_float_functions_are_numpys_within_the_contract():
     on every CPU."""
     from numba import njit
 
-    from soadwa_cli.local_planning import dwa_kernel as K
+    from soadwa_cli.local_planning import critics_kernel as K
 
     @njit
     def funcs(a, b):

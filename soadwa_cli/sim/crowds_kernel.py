@@ -15,7 +15,7 @@ the same floats.
   machine (numpy may use its own SIMD exp, which can differ from libm's, that numba would call,
   in the last bit; numpy's exp is elementwise, the same function of each element whatever the
   array). The second finishes: the potentials' forward differences, the field-of-view weights,
-  the sums over b by numpy's pairwise summation (``dwa_kernel._pairwise_sum`` after numpy's
+  the sums over b by numpy's pairwise summation (``critics_kernel._pairwise_sum`` after numpy's
   identity 0, as ``.sum(axis=1)`` on a contiguous row), the forces added in the dict's order from
   0, the seeded random force (drawn by the caller with ``rng.normal``), the speed cap (numpy's
   ``linalg.norm`` of two components is sqrt(x*x + y*y)) and the explicit update.
@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from soadwa_cli.local_planning.dwa_kernel import _pairwise_sum
+from soadwa_cli.local_planning.critics_kernel import _pairwise_sum
 
 # the float parameters of a step, in this order (crowds.SocialForceCrowd._kernel_params)
 (TAU, PED_FACTOR, PED_V0, SIGMA, ELLIPSE_STEP, DELTA, COS_FOV, FOV_FACTOR, ROBOT_FACTOR, OBSTACLE_FACTOR,
