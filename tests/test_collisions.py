@@ -12,8 +12,9 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner, Obstacles
 from soadwa_cli.local_planning.guidance import GoalGuidance
 from soadwa_cli.robot import RobotConfig, RobotState
-from soadwa_cli.sim.episode import (FAILURE_COLUMNS, Outcome, SimulationConfig, StepInputs, _pedestrian_gap,
-                                   dominant_term, run_episode)
+from soadwa_cli.sim.episode import _pedestrian_gap, run_episode
+from soadwa_cli.sim.episode_record import Outcome, SimulationConfig
+from soadwa_cli.sim.failure import FAILURE_COLUMNS, StepInputs, dominant_term
 from soadwa_cli.sim.world import Pedestrian, World
 
 

@@ -720,7 +720,8 @@ def test_a_reactive_collision_is_explained_from_the_recorded_track():
     from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner
     from soadwa_cli.local_planning.guidance import GoalGuidance
     from soadwa_cli.robot import RobotConfig, RobotState
-    from soadwa_cli.sim.episode import SimulationConfig, run_episode
+    from soadwa_cli.sim.episode import run_episode
+    from soadwa_cli.sim.episode_record import SimulationConfig
 
     class Standing(DWAPlanner):
         def plan(self, state, obstacles, local_goal, segment_start):

@@ -22,7 +22,8 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.robot import RobotConfig, RobotState
-from soadwa_cli.sim.episode import SimulationConfig, WorldFields, _pedestrian_gap, run_episode
+from soadwa_cli.sim.episode import WorldFields, _pedestrian_gap, run_episode
+from soadwa_cli.sim.episode_record import SimulationConfig
 from soadwa_cli.sim.world import CellIndex, Pedestrian, Sensor, World, WorldView
 from tests.contract import assert_floats_agree
 from tests.limits import capped_address_space

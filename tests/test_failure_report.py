@@ -12,7 +12,7 @@ import pytest
 from soadwa_cli.analysis.reproduce import (EXPERIMENTS, FAILURE_EXPLANATIONS, Explanation, bearing_side,
                                            failure_evidence, failure_mechanism, failure_signature,
                                            why_trials_fail)
-from soadwa_cli.sim.episode import MOVING_SPEED
+from soadwa_cli.sim.failure import MOVING_SPEED
 
 
 def ped(moving: bool, bearing: float, began: str = "set off", walked: float = 5.0, braking: bool = True,

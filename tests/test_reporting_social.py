@@ -69,7 +69,8 @@ def _staged_collisions():
     from soadwa_cli.grids.grid import GridMap
     from soadwa_cli.local_planning.guidance import GoalGuidance
     from soadwa_cli.robot import RobotState
-    from soadwa_cli.sim.episode import SimulationConfig, run_episode
+    from soadwa_cli.sim.episode import run_episode
+    from soadwa_cli.sim.episode_record import SimulationConfig
     from soadwa_cli.sim.world import Pedestrian, World
 
     grid = GridMap(np.zeros((21, 21), bool))

@@ -14,7 +14,7 @@ import pytest
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_experiment, run_trial
 from soadwa_cli.sim import scenario
-from soadwa_cli.sim.episode import geodesic_to_goal
+from soadwa_cli.sim.geodesic import geodesic_to_goal
 from soadwa_cli.sim.scenario import ScenarioCache
 from tests.limits import capped_address_space
 

@@ -17,7 +17,8 @@ from soadwa_cli.local_planning.dwa import Decision, DWAConfig, DWAPlanner
 from soadwa_cli.local_planning.guidance import GoalGuidance
 from soadwa_cli.metrics import measure_path
 from soadwa_cli.robot import RobotConfig, RobotState
-from soadwa_cli.sim.episode import Outcome, SimulationConfig, run_episode
+from soadwa_cli.sim.episode import run_episode
+from soadwa_cli.sim.episode_record import Outcome, SimulationConfig
 from soadwa_cli.sim.world import Pedestrian, World
 
 CLASSIC = ("heading", "velocity", "clearance")
@@ -269,7 +270,7 @@ def test_compiled_geodesic_is_bit_identical_to_scipy():
     """The grid Dijkstra kernel and scipy's Dijkstra on the sparse graph give the same floats."""
     pytest.importorskip("numba")
     from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
-    from soadwa_cli.sim.episode import geodesic_to_goal_scipy
+    from soadwa_cli.sim.geodesic import geodesic_to_goal_scipy
 
     rng = np.random.default_rng(5)
     for case in range(40):
@@ -285,16 +286,16 @@ def test_compiled_geodesic_is_bit_identical_to_scipy():
 
 def test_geodesic_uses_the_kernel_on_large_maps(monkeypatch):
     from soadwa_cli import accel
-    from soadwa_cli.sim import episode
+    from soadwa_cli.sim import geodesic
 
     pytest.importorskip("numba")
     rng = np.random.default_rng(6)
     occ = rng.random((320, 320)) < 0.2
     occ[0, 0] = False
     grid = GridMap(occ, 0.05)
-    fast = episode.geodesic_to_goal(grid, (0, 0))
+    fast = geodesic.geodesic_to_goal(grid, (0, 0))
     monkeypatch.setattr(accel, "numba_available", lambda: False)
-    np.testing.assert_array_equal(fast, episode.geodesic_to_goal(grid, (0, 0)))
+    np.testing.assert_array_equal(fast, geodesic.geodesic_to_goal(grid, (0, 0)))
 
 
 def test_the_exact_collision_check_reach_changes_no_value():

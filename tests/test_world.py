@@ -20,7 +20,8 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner
 from soadwa_cli.local_planning.guidance import WaypointGuidance
-from soadwa_cli.sim.episode import Outcome, run_episode
+from soadwa_cli.sim.episode import run_episode
+from soadwa_cli.sim.episode_record import Outcome
 from soadwa_cli.sim.world import Crowd, CrowdTimeline, Pedestrian, Sensor, World, WorldView
 
 

@@ -1,5 +1,5 @@
 """numba kernel of the geodesic distance to the goal (the reference: scipy's Dijkstra on the graph of
-:func:`soadwa_cli.sim.episode.geodesic_to_goal_scipy`).
+:func:`soadwa_cli.sim.geodesic.geodesic_to_goal_scipy`).
 
 Dijkstra's result does not depend on the order of equal keys: each distance is the minimum, over the
 neighbours settled before it, of ``dist[u] + w`` in float64, so the distances are bit-identical; the
