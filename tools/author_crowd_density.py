@@ -53,7 +53,7 @@ KEEP_TRAJECTORIES = 1  # one trajectory figure per scenario (40 scenarios)
 def _read_library(path: Path = LIBRARY) -> dict:
     """The scenario library, read by soadwa's own loader (anchors resolved)."""
     sys.path.insert(0, str(ROOT))
-    from soadwa_cli.experiments.yaml_loader import read_yaml_file
+    from soadwa_cli.yaml_loader import read_yaml_file
 
     return read_yaml_file(path)
 

@@ -37,13 +37,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def per_step(blocks: int = 5, steps: int = 1000) -> tuple[float, float]:
     """Seconds per step (reference, compiled), fastest block of each."""
-    from soadwa_cli import accel
+    from soadwa_cli import warmup
     from soadwa_cli.experiments.config import load_config
     from soadwa_cli.experiments.runner import trial_seed_sequence
     from soadwa_cli.sim.crowds import SocialForceCrowd
     from soadwa_cli.sim.scenario import build_episode_setup, global_plan, scenario_map
 
-    accel.load_kernels()
+    warmup.load_kernels()
     cfg = load_config(_bundled("crowd_density"))
     index = [s.name for s in cfg.scenarios].index("s2_sf_seen_16")
     sc = cfg.scenarios[index]
@@ -92,7 +92,7 @@ def _timed_run(tree: Path, config: Path, out: Path) -> float:
     env = dict(os.environ, PYTHONPATH=str(tree))
     env.pop("SOADWA_REFERENCE", None)
     # cwd = the tree: `python -m` puts the working folder first on sys.path
-    probe = "from soadwa_cli import accel; import soadwa_cli; accel.warm_up(workers=2); print(soadwa_cli.__file__)"
+    probe = "from soadwa_cli import warmup; import soadwa_cli; warmup.warm_up(workers=2); print(soadwa_cli.__file__)"
     where = subprocess.run([sys.executable, "-c", probe], env=env, cwd=tree, check=True, capture_output=True,
                            text=True).stdout.strip()  # compile / load the kernels untimed
     assert Path(where).resolve().is_relative_to(tree.resolve()), where
