@@ -16,7 +16,7 @@ import pytest
 from scipy import stats as sps
 
 from soadwa_cli.analysis import barn
-from soadwa_cli.analysis.stats import holm_adjust
+from soadwa_cli.analysis.stat_tests import holm_adjust
 from soadwa_cli.errors import InputError
 
 

@@ -14,7 +14,7 @@ from scipy import stats as sps
 
 from soadwa_cli import api
 from soadwa_cli.analysis.compare import (RUNS_COLUMNS, runs_pairwise_table, runs_success_table, success_table)
-from soadwa_cli.analysis.stats import cohens_dz, hedges_g, holm_adjust
+from soadwa_cli.analysis.stat_tests import cohens_dz, hedges_g, holm_adjust
 from soadwa_cli.errors import InputError
 
 
@@ -279,7 +279,7 @@ def test_chi_square_on_two_groups_has_no_continuity_correction():
 
 def test_success_tests_give_each_rate_its_wilson_interval():
     from soadwa_cli.analysis.compare import _success_rows
-    from soadwa_cli.analysis.stats import wilson_interval
+    from soadwa_cli.analysis.stat_tests import wilson_interval
 
     rows = _success_rows({"scenario": "s"}, [("a", 20, 17), ("b", 20, 10)], "a")
     fisher = [r for r in rows if r["test"] == "fisher"][0]

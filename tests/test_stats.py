@@ -1,5 +1,5 @@
-"""Tests for soadwa_cli.analysis.stats: values against direct scipy calls and hand formulas,
-Holm adjustment, failed-trial handling, degenerate cases and file output."""
+"""Tests for soadwa_cli.analysis.stats, stat_tests and stats_terminal: values against direct scipy
+calls and hand formulas, Holm adjustment, failed-trial handling, degenerate cases and file output."""
 
 from __future__ import annotations
 
@@ -17,18 +17,18 @@ from rich.table import Table
 from scipy import stats as sps
 
 from soadwa_cli.errors import InputError
+from soadwa_cli.analysis.stat_tests import holm_adjust
 from soadwa_cli.analysis.stats import (
     ANOVA_COLUMNS,
     DEFAULT_METRICS,
     PAIRWISE_COLUMNS,
     anova_table,
     compute_stats,
-    holm_adjust,
     pairwise_table,
     select_metrics,
-    stats_rich_table,
     write_stats,
 )
+from soadwa_cli.analysis.stats_terminal import stats_rich_table
 
 ALGS = ("improved_astar", "dwa", "soa_dwa")
 GROUPS = (("static", "map1"), ("dynamic", "map2"))
@@ -454,7 +454,7 @@ def test_anova_alpha_and_metric_subset(trials):
 def test_wilson_interval_against_newcombe():
     """Newcombe (1998), Table I, example 81/263: Wilson score interval 0.2553 to 0.3662; the ends
     at 0 and n successes are exactly 0 and 1, and n = 0 gives NaN."""
-    from soadwa_cli.analysis.stats import wilson_interval
+    from soadwa_cli.analysis.stat_tests import wilson_interval
 
     low, high = wilson_interval(81, 263)
     assert round(low, 4) == 0.2553 and round(high, 4) == 0.3662

@@ -28,7 +28,7 @@ per scenario.
   worlds: success, collision and timeout rates, the scores; its time is the mean over the worlds
   with at least one success of the mean time of their successful runs.
 * ours: rates over all trials (pooled) with Wilson 95 % score intervals
-  (:func:`soadwa_cli.analysis.stats.wilson_interval`; they treat trials as independent, so they
+  (:func:`soadwa_cli.analysis.stat_tests.wilson_interval`; they treat trials as independent, so they
   are too narrow when worlds differ much); scores as mean +- std (ddof = 1) over trials, and the
   std over worlds of the per-world means (the spread BARN's aggregation averages over), and a
   95 % Student-t interval of BARN's score over worlds (``score_barn_low``, ``score_barn_high``:
@@ -43,7 +43,7 @@ are matched on (scenario, world, run, seed); every matched pair enters, failures
 
 * scores (``barn_score``, ``barn_score_4ot``): the paired t-test and the Wilcoxon signed-rank test
   (zero differences dropped) with d_z = mean(d) / sd(d), d = reference - other
-  (:func:`soadwa_cli.analysis.stats.paired_tests`);
+  (:func:`soadwa_cli.analysis.stat_tests.paired_tests`);
 * success (``barn_success``): McNemar's exact test on the discordant pairs: b = reference succeeds
   and the other fails, c = the reverse; under H0 b ~ Binomial(b + c, 1/2), two-sided
   p = min(1, 2 P[X <= min(b, c)]) (McNemar 1947; the exact form, as in Fagerland et al. 2013).
@@ -56,7 +56,7 @@ per world): these respect the benchmark's design (worlds are what is sampled), t
 when worlds differ much.
 
 Holm's step-down adjustment runs per test (paired t, Wilcoxon, McNemar) over every row of the
-returned table (:func:`soadwa_cli.analysis.stats.holm_adjust`). ``significant`` is fixed in
+returned table (:func:`soadwa_cli.analysis.stat_tests.holm_adjust`). ``significant`` is fixed in
 advance: the Holm-adjusted Wilcoxon p for the scores (the scores are bounded and heaped at 0, so
 the rank test is the primary one), the Holm-adjusted McNemar p for success, each below alpha.
 
@@ -79,7 +79,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from soadwa_cli.analysis.stats import REFERENCE_PREFERENCE, holm_adjust, paired_tests, wilson_interval
+from soadwa_cli.analysis.stat_tests import holm_adjust, paired_tests, wilson_interval
+from soadwa_cli.analysis.stats import REFERENCE_PREFERENCE
 from soadwa_cli.errors import InputError
 
 __all__ = [

@@ -39,9 +39,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
+from soadwa_cli.analysis.stat_tests import holm_adjust, paired_tests, unpaired_tests, wilson_interval
 from soadwa_cli.analysis.stats import (_check_alpha, _check_columns, _default_reference, _join, _mean,
-                                       _parse_success, _resolve_metrics, _std, holm_adjust, paired_tests,
-                                       unpaired_tests, wilson_interval)
+                                       _parse_success, _resolve_metrics, _std)
 from soadwa_cli.errors import InputError, short
 
 SUCCESS_STAT_COLUMNS = ["test", "reference", "other", "k", "n_ref", "successes_ref", "n_other", "successes_other",

@@ -6,7 +6,7 @@ soadwa's path metrics (:data:`SUMMARY_METRICS`) and the episode metrics (social 
 closed-loop algorithms, the outcome rates (:data:`RATE_METRICS`) over all trials, each with its
 event ``count`` and Wilson 95 % interval (``ci_low``, ``ci_high``). Every row carries the success
 rate with its Wilson 95 % interval (``success_ci_low``, ``success_ci_high``;
-:func:`~soadwa_cli.analysis.stats.wilson_interval`). summary.md shows the article's layout (only
+:func:`~soadwa_cli.analysis.stat_tests.wilson_interval`). summary.md shows the article's layout (only
 :data:`SUMMARY_METRICS`, success as "23/30 (59-88 %)") and one table of the outcome rates.
 
 All files of a run are written into a hidden staging folder next to the target and the folder is
@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli import __version__
-from soadwa_cli.analysis.stats import wilson_interval
+from soadwa_cli.analysis.stat_tests import wilson_interval
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_text
 from soadwa_cli.metrics import EPISODE_METRIC_NAMES
 from soadwa_cli.outputs import MANIFEST, ResultsFolder, walk_files

@@ -540,7 +540,7 @@ def crowd_density_table(trials: pd.DataFrame, design: pd.DataFrame) -> pd.DataFr
     trials (:func:`~soadwa_cli.analysis.reporting.outcome_counts`); rows in the design's order of
     maps and variants, densities ascending, algorithms in the trials' order."""
     from soadwa_cli.analysis.reporting import as_bool
-    from soadwa_cli.analysis.stats import wilson_interval
+    from soadwa_cli.analysis.stat_tests import wilson_interval
 
     t = trials[trials["scenario"].astype(str).isin(set(design["scenario"]))].copy()
     t["scenario"] = t["scenario"].astype(str)

@@ -32,7 +32,7 @@ difference is taken as *reference minus other*:
   ``s_p = sqrt(((n1 - 1) s1^2 + (n2 - 1) s2^2) / (n1 + n2 - 2))`` (``s`` with ddof=1) and
   ``J = 1 - 3 / (4 (n1 + n2) - 9)``.
 * d_z (paired effect size): ``d_z = mean(d) / sd(d)`` with ddof=1.
-* Holm step-down adjustment (:func:`holm_adjust`) per test, the family being all rows of
+* Holm step-down adjustment (:func:`~soadwa_cli.analysis.stat_tests.holm_adjust`) per test, the family being all rows of
   the returned table: sort the m finite p-values ascending, ``p_(i) * (m - i + 1)``, running
   maximum, capped at 1. NaN p-values are not in the family and stay NaN.
 * ``significant`` is ``p_welch_holm < alpha``.
@@ -45,7 +45,6 @@ suppressed.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -53,6 +52,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
+from soadwa_cli.analysis.stat_tests import _constant, _quiet, holm_adjust, paired_tests, unpaired_tests
+from soadwa_cli.analysis.stats_terminal import stats_rich_table  # noqa: F401 (re-exported for soadwa_cli.cli)
 from soadwa_cli.errors import InputError
 from soadwa_cli.fileio import atomic_write_csv
 from soadwa_cli.metrics import EPISODE_METRIC_NAMES
@@ -65,9 +66,6 @@ __all__ = [
     "PAIRWISE_COLUMNS",
     "REFERENCE_PREFERENCE",
     "select_metrics",
-    "holm_adjust",
-    "hedges_g",
-    "cohens_dz",
     "anova_table",
     "pairwise_table",
     "restrict_pairwise",
@@ -75,7 +73,6 @@ __all__ = [
     "read_and_compute",
     "write_stats_tables",
     "write_stats",
-    "stats_rich_table",
 ]
 
 DEFAULT_METRICS: tuple[str, ...] = (
@@ -265,90 +262,6 @@ def _check_alpha(alpha: float) -> float:
 # --------------------------------------------------------------------------- helpers
 
 
-def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion (Wilson 1927; Newcombe 1998, method 3).
-
-    With p = successes / n and z the two-sided normal quantile of `confidence`:
-    centre = (p + z^2 / 2n) / (1 + z^2 / n), half-width = z sqrt(p (1 - p) / n + z^2 / 4n^2) / (1 + z^2 / n).
-    (NaN, NaN) when n = 0.
-    """
-    n = int(n)
-    k = int(successes)
-    if n <= 0:
-        return _NAN, _NAN
-    if not 0 <= k <= n:
-        raise ValueError(f"successes must lie in 0..{n}, got {k}")
-    z = float(sps.norm.ppf(0.5 + confidence / 2))
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    # the exact ends at k = 0 and k = n (rounding could leave them a hair off 0 or 1)
-    low = 0.0 if k == 0 else max(0.0, centre - half)
-    high = 1.0 if k == n else min(1.0, centre + half)
-    return float(low), float(high)
-
-
-def holm_adjust(pvalues: Iterable[float]) -> np.ndarray:
-    """Holm step-down adjusted p-values, same order as the input.
-
-    NaN entries are left out of the family (m = number of finite p-values) and stay NaN.
-    The result is monotone in the order of the raw p-values and capped at 1.
-    """
-    p = np.asarray(list(pvalues) if not isinstance(pvalues, np.ndarray) else pvalues, dtype=float)
-    out = np.full(p.shape, np.nan)
-    finite = np.flatnonzero(np.isfinite(p))
-    m = finite.size
-    if m == 0:
-        return out
-    if np.any((p[finite] < 0) | (p[finite] > 1)):
-        raise ValueError("p-values must lie in [0, 1]")
-    order = finite[np.argsort(p[finite], kind="mergesort")]
-    scaled = (m - np.arange(m)) * p[order]
-    out[order] = np.minimum(np.maximum.accumulate(scaled), 1.0)
-    return out
-
-
-def hedges_g(ref: Sequence[float], other: Sequence[float]) -> float:
-    """Hedges' g of ``ref - other`` (pooled SD with ddof=1, small-sample factor J). NaN if undefined."""
-    a = np.asarray(ref, dtype=float)
-    b = np.asarray(other, dtype=float)
-    n1, n2 = a.size, b.size
-    if n1 < 2 or n2 < 2:
-        return _NAN
-    pooled = np.sqrt(((n1 - 1) * a.var(ddof=1) + (n2 - 1) * b.var(ddof=1)) / (n1 + n2 - 2))
-    if not np.isfinite(pooled) or pooled == 0:
-        return _NAN
-    j = 1.0 - 3.0 / (4.0 * (n1 + n2) - 9.0)
-    return float(j * (a.mean() - b.mean()) / pooled)
-
-
-def cohens_dz(diff: Sequence[float]) -> float:
-    """Paired effect size d_z = mean(d) / sd(d, ddof=1). NaN if n < 2 or sd is 0."""
-    d = np.asarray(diff, dtype=float)
-    if d.size < 2:
-        return _NAN
-    sd = d.std(ddof=1)
-    if not np.isfinite(sd) or sd == 0:
-        return _NAN
-    return float(d.mean() / sd)
-
-
-def _quiet(fn, *args, **kwargs) -> tuple[float, float]:
-    """Call a scipy test with warnings silenced; (statistic, p) as floats, NaN if not finite."""
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        res = fn(*args, **kwargs)
-    stat, p = float(res[0]), float(res[1])
-    if not (np.isfinite(stat) and np.isfinite(p)):
-        return _NAN, _NAN
-    return stat, p
-
-
-def _constant(x: np.ndarray) -> bool:
-    return x.size > 0 and bool(np.all(x == x[0]))
-
-
 def _mean(x: np.ndarray) -> float:
     return float(x.mean()) if x.size else _NAN
 
@@ -457,43 +370,6 @@ def anova_table(
 
 
 # --------------------------------------------------------------------------- pairwise
-
-
-def unpaired_tests(a: np.ndarray, b: np.ndarray, notes: list[str], groups: str = "groups") -> tuple:
-    """Welch's t, Mann-Whitney U (two-sided) and Hedges' g of two samples of at least 2 each:
-    (t, p_t, U, p_U, g), NaN where a test cannot run; the reason joins `notes`."""
-    t = p_t = u = p_u = g = _NAN
-    if _constant(a) and _constant(b):
-        if a[0] == b[0]:
-            notes.append("identical samples")
-        else:
-            notes.append(f"zero variance in both {groups}")
-            u, p_u = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
-    else:
-        t, p_t = _quiet(sps.ttest_ind, a, b, equal_var=False)
-        u, p_u = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
-        g = hedges_g(a, b)
-    return t, p_t, u, p_u, g
-
-
-def paired_tests(x: np.ndarray, y: np.ndarray, notes: list[str]) -> tuple:
-    """The paired t, Wilcoxon signed-rank and d_z of at least 2 pairs (x[i], y[i]):
-    (t, p_t, W, p_W, d_z), NaN where a test cannot run; the reason joins `notes`."""
-    t = p_t = w = p_w = dz = _NAN
-    d = x - y
-    if np.all(d == 0):
-        notes.append("paired differences all zero")
-    elif _constant(d):
-        notes.append("zero variance of paired differences")
-        w, p_w = _quiet(sps.wilcoxon, x, y)
-    else:
-        t, p_t = _quiet(sps.ttest_rel, x, y)
-        w, p_w = _quiet(sps.wilcoxon, x, y)
-        dz = cohens_dz(d)
-    n_zero = int(np.sum(d == 0))
-    if 0 < n_zero < d.size:
-        notes.append(f"{n_zero} zero paired difference(s) dropped by Wilcoxon")
-    return t, p_t, w, p_w, dz
 
 
 def _pair_row(ref: _Side, other: _Side) -> dict:
@@ -684,81 +560,3 @@ def write_stats(
     """
     _, anova, pairwise = read_and_compute(results, reference, alpha, metrics=metrics)
     return write_stats_tables(results, anova, pairwise)
-
-
-# --------------------------------------------------------------------------- terminal
-
-
-def _fmt_p(p: float) -> str:
-    if p is None or not np.isfinite(p):
-        return "–"
-    return f"{p:.1e}" if p < 1e-3 else f"{p:.3f}"
-
-
-def _fmt_g(g: float) -> str:
-    return "–" if g is None or not np.isfinite(g) else f"{g:+.2f}"
-
-
-def stats_rich_table(anova: pd.DataFrame, pairwise: pd.DataFrame, *, title: str | None = None):
-    """A compact :class:`rich.table.Table`: group, metric, ANOVA p and, per other algorithm,
-    the Holm-adjusted Welch p with Hedges' g in brackets (bold when significant).
-
-    Returns the table; printing is left to the caller.
-    """
-    from rich.table import Table
-    from rich.text import Text
-
-    refs = list(pd.unique(pairwise["reference"])) if len(pairwise) else []
-    others = list(pd.unique(pairwise["algorithm"])) if len(pairwise) else []
-    if title is None:
-        title = "Statistics: ANOVA p; Welch p (Holm) and Hedges' g"
-        if len(refs) == 1:
-            title += f" vs {refs[0]}"
-    table = Table(title=title, title_justify="left")
-    table.add_column("group")
-    table.add_column("metric")
-    table.add_column("ANOVA p", justify="right")
-    show_ref = len(refs) > 1
-    if show_ref:
-        table.add_column("reference")
-    for alg in others:
-        table.add_column(f"{alg} p (g)", justify="right")
-
-    keys: list[tuple] = []
-    for frame in (anova, pairwise):
-        for rec in frame[["scenario", "map", "metric"]].itertuples(index=False, name=None):
-            if rec not in keys:
-                keys.append(rec)
-    anova_p = {
-        (r.scenario, r.map, r.metric): r.anova_p
-        for r in anova[["scenario", "map", "metric", "anova_p"]].itertuples(index=False)
-    }
-    pair_rows = {
-        (r.scenario, r.map, r.metric, r.algorithm): r
-        for r in pairwise.itertuples(index=False)
-    }
-    for scenario, map_name, metric in keys:
-        cells: list = [
-            Text(f"{scenario}/{map_name}"),
-            Text(str(metric)),
-            Text(_fmt_p(anova_p.get((scenario, map_name, metric), _NAN))),
-        ]
-        if show_ref:
-            ref = next(
-                (r.reference for k, r in pair_rows.items() if k[:3] == (scenario, map_name, metric)),
-                "",
-            )
-            cells.append(Text(str(ref)))
-        for alg in others:
-            r = pair_rows.get((scenario, map_name, metric, alg))
-            if r is None:
-                cells.append(Text(""))
-                continue
-            cells.append(
-                Text(
-                    f"{_fmt_p(r.p_welch_holm)} ({_fmt_g(r.hedges_g)})",
-                    style="bold" if bool(r.significant) else "",
-                )
-            )
-        table.add_row(*cells)
-    return table

@@ -1,0 +1,148 @@
+"""The tests and effect sizes behind the statistics tables, one sample (or pair of samples) at a time.
+
+Wilson's interval of a proportion, Holm's step-down adjustment, Hedges' g and d_z, and the
+unpaired (Welch, Mann-Whitney) and paired (paired t, Wilcoxon signed-rank) tests with the notes
+that say why a test could not run. :mod:`soadwa_cli.analysis.stats` builds its tables from these
+(the formulas are in its docstring), as do :mod:`~soadwa_cli.analysis.compare` and BARN's paired
+tests; scipy's warnings for degenerate input are suppressed and give NaN.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Iterable, Sequence
+
+import numpy as np
+from scipy import stats as sps
+
+__all__ = [
+    "wilson_interval",
+    "holm_adjust",
+    "hedges_g",
+    "cohens_dz",
+    "unpaired_tests",
+    "paired_tests",
+]
+
+_NAN = float("nan")
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (Wilson 1927; Newcombe 1998, method 3).
+
+    With p = successes / n and z the two-sided normal quantile of `confidence`:
+    centre = (p + z^2 / 2n) / (1 + z^2 / n), half-width = z sqrt(p (1 - p) / n + z^2 / 4n^2) / (1 + z^2 / n).
+    (NaN, NaN) when n = 0.
+    """
+    n = int(n)
+    k = int(successes)
+    if n <= 0:
+        return _NAN, _NAN
+    if not 0 <= k <= n:
+        raise ValueError(f"successes must lie in 0..{n}, got {k}")
+    z = float(sps.norm.ppf(0.5 + confidence / 2))
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    # the exact ends at k = 0 and k = n (rounding could leave them a hair off 0 or 1)
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return float(low), float(high)
+
+
+def holm_adjust(pvalues: Iterable[float]) -> np.ndarray:
+    """Holm step-down adjusted p-values, same order as the input.
+
+    NaN entries are left out of the family (m = number of finite p-values) and stay NaN.
+    The result is monotone in the order of the raw p-values and capped at 1.
+    """
+    p = np.asarray(list(pvalues) if not isinstance(pvalues, np.ndarray) else pvalues, dtype=float)
+    out = np.full(p.shape, np.nan)
+    finite = np.flatnonzero(np.isfinite(p))
+    m = finite.size
+    if m == 0:
+        return out
+    if np.any((p[finite] < 0) | (p[finite] > 1)):
+        raise ValueError("p-values must lie in [0, 1]")
+    order = finite[np.argsort(p[finite], kind="mergesort")]
+    scaled = (m - np.arange(m)) * p[order]
+    out[order] = np.minimum(np.maximum.accumulate(scaled), 1.0)
+    return out
+
+
+def hedges_g(ref: Sequence[float], other: Sequence[float]) -> float:
+    """Hedges' g of ``ref - other`` (pooled SD with ddof=1, small-sample factor J). NaN if undefined."""
+    a = np.asarray(ref, dtype=float)
+    b = np.asarray(other, dtype=float)
+    n1, n2 = a.size, b.size
+    if n1 < 2 or n2 < 2:
+        return _NAN
+    pooled = np.sqrt(((n1 - 1) * a.var(ddof=1) + (n2 - 1) * b.var(ddof=1)) / (n1 + n2 - 2))
+    if not np.isfinite(pooled) or pooled == 0:
+        return _NAN
+    j = 1.0 - 3.0 / (4.0 * (n1 + n2) - 9.0)
+    return float(j * (a.mean() - b.mean()) / pooled)
+
+
+def cohens_dz(diff: Sequence[float]) -> float:
+    """Paired effect size d_z = mean(d) / sd(d, ddof=1). NaN if n < 2 or sd is 0."""
+    d = np.asarray(diff, dtype=float)
+    if d.size < 2:
+        return _NAN
+    sd = d.std(ddof=1)
+    if not np.isfinite(sd) or sd == 0:
+        return _NAN
+    return float(d.mean() / sd)
+
+
+def _quiet(fn, *args, **kwargs) -> tuple[float, float]:
+    """Call a scipy test with warnings silenced; (statistic, p) as floats, NaN if not finite."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        res = fn(*args, **kwargs)
+    stat, p = float(res[0]), float(res[1])
+    if not (np.isfinite(stat) and np.isfinite(p)):
+        return _NAN, _NAN
+    return stat, p
+
+
+def _constant(x: np.ndarray) -> bool:
+    return x.size > 0 and bool(np.all(x == x[0]))
+
+
+def unpaired_tests(a: np.ndarray, b: np.ndarray, notes: list[str], groups: str = "groups") -> tuple:
+    """Welch's t, Mann-Whitney U (two-sided) and Hedges' g of two samples of at least 2 each:
+    (t, p_t, U, p_U, g), NaN where a test cannot run; the reason joins `notes`."""
+    t = p_t = u = p_u = g = _NAN
+    if _constant(a) and _constant(b):
+        if a[0] == b[0]:
+            notes.append("identical samples")
+        else:
+            notes.append(f"zero variance in both {groups}")
+            u, p_u = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
+    else:
+        t, p_t = _quiet(sps.ttest_ind, a, b, equal_var=False)
+        u, p_u = _quiet(sps.mannwhitneyu, a, b, alternative="two-sided")
+        g = hedges_g(a, b)
+    return t, p_t, u, p_u, g
+
+
+def paired_tests(x: np.ndarray, y: np.ndarray, notes: list[str]) -> tuple:
+    """The paired t, Wilcoxon signed-rank and d_z of at least 2 pairs (x[i], y[i]):
+    (t, p_t, W, p_W, d_z), NaN where a test cannot run; the reason joins `notes`."""
+    t = p_t = w = p_w = dz = _NAN
+    d = x - y
+    if np.all(d == 0):
+        notes.append("paired differences all zero")
+    elif _constant(d):
+        notes.append("zero variance of paired differences")
+        w, p_w = _quiet(sps.wilcoxon, x, y)
+    else:
+        t, p_t = _quiet(sps.ttest_rel, x, y)
+        w, p_w = _quiet(sps.wilcoxon, x, y)
+        dz = cohens_dz(d)
+    n_zero = int(np.sum(d == 0))
+    if 0 < n_zero < d.size:
+        notes.append(f"{n_zero} zero paired difference(s) dropped by Wilcoxon")
+    return t, p_t, w, p_w, dz
