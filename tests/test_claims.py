@@ -12,7 +12,7 @@ import pytest
 from soadwa_cli.analysis import paper
 from soadwa_cli.analysis.claims import (claim_scope, compare_tables, evaluate_claim, evaluate_claims,
                                         method_view)
-from soadwa_cli.analysis.reporting import summarise
+from soadwa_cli.analysis.summary import summarise
 from soadwa_cli.analysis.stats import compute_stats
 
 KINDS = {"s1_static_known": "static_known", "s2_static_known": "static_known",

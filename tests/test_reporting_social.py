@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from soadwa_cli.analysis.reporting import RATE_METRICS, format_rate, summarise, summary_markdown
+from soadwa_cli.analysis.summary import RATE_METRICS, format_rate, summarise, summary_markdown
 
 sys.path.insert(0, str(Path(__file__).parent))
 

@@ -35,8 +35,8 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli.analysis import paper
-from soadwa_cli.analysis.reporting import format_rate, summarise
 from soadwa_cli.analysis.stats import anova_table, compute_stats, restrict_pairwise
+from soadwa_cli.analysis.summary import format_rate, summarise
 
 PLUS_SUFFIX = "_plus"
 METHODS = ("article", "soadwa")

@@ -34,8 +34,8 @@ from soadwa_cli import __version__
 from soadwa_cli.experiments.runner import make_executor, stop_executor
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
 from soadwa_cli.sim.episode import MOVING_SPEED
-from soadwa_cli.analysis.reporting import (EPISODE_OUTCOMES, format_mean_std, format_rate, git_commit, outcome_counts,
-                                           package_sha256, package_versions)
+from soadwa_cli.analysis.reporting import git_commit, package_sha256, package_versions
+from soadwa_cli.analysis.summary import EPISODE_OUTCOMES, format_mean_std, format_rate, outcome_counts
 from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 
 EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
@@ -459,7 +459,7 @@ def collision_section(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
     """The report's "Collisions": over every closed-loop trial of the reproduction, how many ended
     in a collision, with what (a pedestrian, a static obstacle) and how many with the robot at
     fault (moving at contact); then per experiment, scenario and algorithm that had any. Every
-    number is counted from the trials (:func:`~soadwa_cli.analysis.reporting.outcome_counts`)."""
+    number is counted from the trials (:func:`~soadwa_cli.analysis.summary.outcome_counts`)."""
     rows, total = [], dict.fromkeys(("trials", "collision_rate", "pedestrian_collision_rate",
                                      "static_collision_rate", "robot_at_fault_collision_rate"), 0)
     for label, name in EXPERIMENTS:
@@ -537,9 +537,9 @@ def crowd_density_table(trials: pd.DataFrame, design: pd.DataFrame) -> pd.DataFr
     """One row per map, variant, density and algorithm: trials n, successes, collisions (with a
     pedestrian, with the robot at fault: moving at contact), their Wilson 95 % intervals, and each
     :data:`CROWD_METRICS` entry's mean, std and n over the successful trials. Counted from the
-    trials (:func:`~soadwa_cli.analysis.reporting.outcome_counts`); rows in the design's order of
+    trials (:func:`~soadwa_cli.analysis.summary.outcome_counts`); rows in the design's order of
     maps and variants, densities ascending, algorithms in the trials' order."""
-    from soadwa_cli.analysis.reporting import as_bool
+    from soadwa_cli.analysis.summary import as_bool
     from soadwa_cli.analysis.stat_tests import wilson_interval
 
     t = trials[trials["scenario"].astype(str).isin(set(design["scenario"]))].copy()

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli import __version__
-from soadwa_cli.analysis.reporting import SUMMARY_METRICS, format_rate, summarise
+from soadwa_cli.analysis.summary import SUMMARY_METRICS, format_rate, summarise
 from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.sweep import GridAxis, SweepPoint, axis_labels, load_points, parse_grids
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_text
