@@ -151,7 +151,8 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
     from cli_in_process import main_in_process
 
     from soadwa_cli.analysis.plots import plot_results
-    from soadwa_cli.analysis.reproduce import crowd_density_table, crowd_design, crowd_section
+    from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design
+    from soadwa_cli.analysis.reproduce import crowd_section
 
     data_text = (ROOT / "configs" / "crowd_density.yaml").read_text()
     head, body = data_text.split("scenarios:\n", 1)
@@ -205,7 +206,7 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
 
 
 def test_no_density_figure_for_other_runs():
-    from soadwa_cli.analysis.reproduce import crowd_design, is_density_design
+    from soadwa_cli.analysis.crowd_tables import crowd_design, is_density_design
 
     list_form = [{"name": "a", "map": {"file": "scenario1"}, "pedestrians": [{}], "crowd": None}]
     assert crowd_design(list_form).empty and not is_density_design(crowd_design(list_form))

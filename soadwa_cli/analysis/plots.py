@@ -582,8 +582,8 @@ def _manifest_scenarios(results_dir: Path) -> list:
 
 def crowd_density_figures(results_dir: Path, table, out: Path) -> list[Path]:
     """``crowd_density_<map>.png`` per map of a crowd design (read from the run's manifest, see
-    :func:`soadwa_cli.analysis.reproduce.crowd_design`); none for any other run."""
-    from soadwa_cli.analysis.reproduce import crowd_density_table, crowd_design, is_density_design
+    :func:`soadwa_cli.analysis.crowd_tables.crowd_design`); none for any other run."""
+    from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design, is_density_design
 
     design = crowd_design(_manifest_scenarios(results_dir))
     if not is_density_design(design):
@@ -600,7 +600,7 @@ def crowd_density_figure(path: str | Path, rates, title: str) -> Path:
     """Success rate (top row) and collision rate (bottom row, all collisions; robot-at-fault ones
     as open markers) against the number of pedestrians, one column per model and visibility, one
     line per algorithm, Wilson 95 % intervals as error bars. `rates` are one map's rows of
-    :func:`soadwa_cli.analysis.reproduce.crowd_density_table`. The x axis is log2 (2, 4, 8, 16);
+    :func:`soadwa_cli.analysis.crowd_tables.crowd_density_table`. The x axis is log2 (2, 4, 8, 16);
     algorithms are spread a little sideways so that their bars do not hide each other."""
     plt = _pyplot()
     variants = list(dict.fromkeys(rates["variant"]))

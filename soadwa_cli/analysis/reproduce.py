@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli.analysis.claims import TIMING_TIE_PCT, compare_tables, evaluate_claims, method_views
+from soadwa_cli.analysis.crowd_tables import CROWD_METRICS, MODEL_LABELS, crowd_density_table, crowd_design
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli import __version__
 from soadwa_cli.experiments.runner import make_executor, stop_executor
@@ -495,88 +496,6 @@ def collision_section(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- crowds against density
-
-MODEL_LABELS = {"linear": "linear", "social_force": "social force", "orca": "ORCA"}
-# the social metrics of the crowd section (mean +- std over successful trials); the others are in
-# summary.csv. close_time_s is intimate_time_s + personal_time_s: the time within 1.2 m, edge to edge.
-CROWD_METRICS = (("min_pedestrian_distance_m", "min gap to a pedestrian (m)"),
-                 ("close_time_s", "time within 1.2 m (s)"), ("min_time_to_collision_s", "min time to collision (s)"))
-
-
-def crowd_variant(model: str, sees_robot: bool) -> str:
-    """The label of a model and visibility: "linear" (it never reacts to the robot), else e.g.
-    "social force, robot seen"."""
-    label = MODEL_LABELS.get(model, model)
-    return label if model == "linear" else f"{label}, robot {'seen' if sees_robot else 'unseen'}"
-
-
-def crowd_design(scenarios: list[dict]) -> pd.DataFrame:
-    """Per scenario of a config (its ``as_dict`` form, as a manifest holds it): its map, pedestrian
-    model, sees_robot, variant label and density (configured walkers + random ones). Empty unless
-    every scenario has a pedestrian model (the mapping form of ``pedestrians``)."""
-    rows = []
-    for sc in scenarios or []:
-        crowd = sc.get("crowd") if isinstance(sc, dict) else None
-        if not isinstance(crowd, dict) or "model" not in crowd:
-            return pd.DataFrame()
-        random = crowd.get("random") or {}
-        mp = sc.get("map") or {}
-        rows.append({"scenario": str(sc.get("name")), "map": str(mp.get("file") or "random map"),
-                     "model": str(crowd["model"]), "sees_robot": bool(crowd.get("sees_robot", True)),
-                     "variant": crowd_variant(str(crowd["model"]), bool(crowd.get("sees_robot", True))),
-                     "density": len(sc.get("pedestrians") or []) + int(random.get("count") or 0)})
-    return pd.DataFrame(rows)
-
-
-def is_density_design(design: pd.DataFrame) -> bool:
-    """A crowd design worth a density figure: some map and variant at two densities or more."""
-    return len(design) > 0 and bool((design.groupby(["map", "variant"])["density"].nunique() > 1).any())
-
-
-def crowd_density_table(trials: pd.DataFrame, design: pd.DataFrame) -> pd.DataFrame:
-    """One row per map, variant, density and algorithm: trials n, successes, collisions (with a
-    pedestrian, with the robot at fault: moving at contact), their Wilson 95 % intervals, and each
-    :data:`CROWD_METRICS` entry's mean, std and n over the successful trials. Counted from the
-    trials (:func:`~soadwa_cli.analysis.summary.outcome_counts`); rows in the design's order of
-    maps and variants, densities ascending, algorithms in the trials' order."""
-    from soadwa_cli.analysis.summary import as_bool
-    from soadwa_cli.analysis.stat_tests import wilson_interval
-
-    t = trials[trials["scenario"].astype(str).isin(set(design["scenario"]))].copy()
-    t["scenario"] = t["scenario"].astype(str)
-    t = t.merge(design[["scenario", "map", "variant", "density"]].rename(columns={"map": "crowd_map"}),
-                on="scenario", how="left")
-    if {"intimate_time_s", "personal_time_s"} <= set(t.columns):
-        t["close_time_s"] = t["intimate_time_s"].astype(float) + t["personal_time_s"].astype(float)
-    maps = list(dict.fromkeys(design["map"]))
-    variants = list(dict.fromkeys(design["variant"]))
-    algorithms = list(dict.fromkeys(t["algorithm"].astype(str)))
-    rows = []
-    for (mp, variant, density, alg), g in t.groupby(["crowd_map", "variant", "density", "algorithm"], sort=False):
-        n = len(g)
-        ok = g[as_bool(g["success"])]
-        c = outcome_counts(g) if "outcome" in g else {}
-        row = {"map": mp, "variant": variant, "density": int(density), "algorithm": str(alg), "n": n,
-               "successes": len(ok), "collisions": c.get("collision_rate", 0),
-               "pedestrian_collisions": c.get("pedestrian_collision_rate", 0),
-               "robot_at_fault": c.get("robot_at_fault_collision_rate", 0)}
-        for key, count in (("success", len(ok)), ("collision", row["collisions"]), ("fault", row["robot_at_fault"])):
-            row[f"{key}_rate"] = count / n if n else np.nan
-            row[f"{key}_ci_low"], row[f"{key}_ci_high"] = wilson_interval(count, n)
-        for metric, _ in CROWD_METRICS:
-            vals = ok[metric].astype(float).dropna() if metric in ok else pd.Series(dtype=float)
-            row[f"{metric}_mean"] = float(vals.mean()) if len(vals) else np.nan
-            row[f"{metric}_std"] = float(vals.std(ddof=1)) if len(vals) > 1 else np.nan
-            row[f"{metric}_n"] = len(vals)
-        rows.append(row)
-    out = pd.DataFrame(rows)
-    if out.empty:
-        return out
-    out["_m"] = out["map"].map(maps.index)
-    out["_v"] = out["variant"].map(variants.index)
-    out["_a"] = out["algorithm"].map(algorithms.index)
-    return out.sort_values(["_m", "_v", "density", "_a"], kind="stable").drop(columns=["_m", "_v", "_a"]) \
-        .reset_index(drop=True)
 
 
 def _mean_std(row, metric: str) -> str:
