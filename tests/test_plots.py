@@ -13,7 +13,8 @@ import pytest
 from soadwa_cli import api
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.errors import InputError
-from soadwa_cli.analysis.plots import _unique_stems, plot_results, safe_name
+from soadwa_cli.analysis.plot_style import _unique_stems, safe_name
+from soadwa_cli.analysis.plots import plot_results
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 CLOSED_LOOP_SCENARIOS = ("s1_static_unknown", "s1_dynamic_unknown")
@@ -125,7 +126,7 @@ def test_large_point_sets_are_drawn_sparsely(tmp_path: Path):
     included, and says how many of how many in the legend."""
     import numpy as np
 
-    from soadwa_cli.analysis.plots import MARKER_LIMIT, _sparse, trajectory_figure
+    from soadwa_cli.analysis.trajectory_plots import MARKER_LIMIT, _sparse, trajectory_figure
 
     pts = np.column_stack([np.arange(1354.0), np.zeros(1354)])
     drawn, note = _sparse(pts)

@@ -571,7 +571,7 @@ def barn_figure(path: str | Path, trials: pd.DataFrame) -> Path:
     """Per-world mean score (``barn_score``, 2 OT clip) against L, one panel per condition, one
     marker set per algorithm (at most :data:`MAX_POINTS`, evenly thinned by world order) and its
     binned mean line (over all worlds). Written to `path` (PNG)."""
-    from soadwa_cli.analysis.plots import _FONT, _pyplot, _style, save_figure
+    from soadwa_cli.analysis.plot_style import _FONT, _pyplot, _style, save_figure
 
     frame = barn_rows(trials)
     conditions = _conditions(frame)

@@ -73,6 +73,7 @@ __all__ = [
     "read_and_compute",
     "write_stats_tables",
     "write_stats",
+    "stats_rich_table",
 ]
 
 DEFAULT_METRICS: tuple[str, ...] = (

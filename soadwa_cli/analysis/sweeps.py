@@ -105,7 +105,7 @@ def _numeric(values: Sequence[Any]) -> bool:
 def sweep_figures(summary: pd.DataFrame, axes: Sequence[GridAxis], columns: Sequence[str],
                   folder: Path) -> list[Path]:
     """One PNG per swept key and scenario: each metric against the key (see the module docstring)."""
-    from soadwa_cli.analysis.plots import METRIC_LABELS, _pyplot, _unique_stems
+    from soadwa_cli.analysis.plot_style import METRIC_LABELS, _pyplot, _unique_stems
 
     if summary.empty:
         return []

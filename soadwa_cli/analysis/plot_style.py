@@ -1,0 +1,71 @@
+"""What every figure shares: the algorithms' colours and line styles, the metric labels, the
+fonts, a headless pyplot (Agg backend), saving a figure, and file-name stems for scenario names."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from pathlib import Path
+
+ALG_STYLE = {
+    "astar": ("tab:gray", "-"), "astar_pruned": ("tab:olive", "--"), "improved_astar": ("tab:blue", "-"),
+    "dwa": ("tab:orange", "-"), "dwa_baseline": ("tab:brown", "-"), "dwa_path_terms": ("tab:pink", "-"),
+    "dwa_dynamic_term": ("tab:cyan", "-"), "soa_dwa": ("tab:red", "-"),
+    "fusion_keynode": ("tab:purple", "-"), "fusion_bspline": ("tab:green", "-"),
+    "astar_pruned_plus": ("darkolivegreen", ":"), "improved_astar_plus": ("navy", "--"),
+    "soa_dwa_plus": ("darkred", "--"),
+}
+_FALLBACK_COLORS = ("black", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
+METRIC_LABELS = {
+    "path_length_m": "path length (m)", "total_turning_angle_deg": "total turning angle (deg)",
+    "turning_points": "turning points", "nonsmooth_turning_points": "non-smooth turning points",
+    "planning_time_s": "planning time (s)", "travel_time_s": "travel time (s)",
+    "path_points": "path points", "min_clearance_m": "min clearance (m)",
+}
+DPI = 110
+
+
+def save_figure(fig, path) -> Path:
+    """Lay `fig` out and write it to `path` (its folder made first)."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+_FONT = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "xtick.labelsize": 9,
+         "ytick.labelsize": 9, "legend.fontsize": 8.5, "figure.titlesize": 12}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _style(alg: str, index: int = 0) -> tuple[str, str]:
+    return ALG_STYLE.get(alg, (_FALLBACK_COLORS[index % len(_FALLBACK_COLORS)], "-"))
+
+
+def safe_name(text: str) -> str:
+    """A file-name stem for any scenario name: letters, digits, '.', '_' and '-' only."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "-", str(text)).strip(".-")[:80]
+    return stem or "scenario"
+
+
+def _unique_stems(names) -> dict[str, str]:
+    """Scenario name -> file stem; two names that clean up to one stem get a short hash each."""
+    stems: dict[str, str] = {}
+    used: set[str] = set()
+    for name in names:
+        stem = safe_name(name)
+        if stem in used:
+            stem = f"{stem}-{hashlib.sha1(str(name).encode()).hexdigest()[:6]}"
+        used.add(stem)
+        stems[name] = stem
+    return stems
+
