@@ -1,5 +1,6 @@
-"""BARN's outputs (soadwa_cli.analysis.barn): its aggregation and ours, the paired tests, the
-published baselines, the report section, the figure, and the hook in `soadwa run` / `soadwa stats`.
+"""BARN's outputs (soadwa_cli.analysis.barn_tables, barn_report, barn_figure and barn): its aggregation
+and ours, the paired tests, the published baselines, the report section, the figure, and the hook
+in `soadwa run` / `soadwa stats`.
 
 Built on hand-made trials frames with the BARN columns of trials.csv."""
 
@@ -15,7 +16,7 @@ import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from soadwa_cli.analysis import barn
+from soadwa_cli.analysis import barn, barn_figure, barn_report, barn_tables
 from soadwa_cli.analysis.stat_tests import holm_adjust
 from soadwa_cli.errors import InputError
 
@@ -49,7 +50,7 @@ def unbalanced() -> pd.DataFrame:
 
 
 def test_barn_aggregation_is_per_world_then_over_worlds_and_differs_from_ours():
-    s = barn.barn_summary(unbalanced()).iloc[0]
+    s = barn_tables.barn_summary(unbalanced()).iloc[0]
     assert (s.n_worlds, s.n_trials, s.n_success, s.n_timeout) == (2, 4, 1, 3)
     # BARN: mean(0.4, 0) over worlds; ours: mean(0.4, 0, 0, 0) over trials
     assert s.score_barn == pytest.approx(0.2)
@@ -64,7 +65,7 @@ def test_barn_aggregation_is_per_world_then_over_worlds_and_differs_from_ours():
 
 
 def test_wilson_intervals_in_the_summary():
-    s = barn.barn_summary(unbalanced()).iloc[0]
+    s = barn_tables.barn_summary(unbalanced()).iloc[0]
     # Wilson 95 % of 1/4 (z = 1.95996): centre (p + z^2/2n) / (1 + z^2/n), as tabulated: 0.0456 to 0.6994
     assert (s.success_low, s.success_high) == pytest.approx((0.04559, 0.69936), abs=5e-5)
     assert (s.timeout_low, s.timeout_high) == pytest.approx((1 - 0.69936, 1 - 0.04559), abs=5e-5)
@@ -75,7 +76,7 @@ def test_wilson_intervals_in_the_summary():
 def test_barn_time_is_the_mean_over_worlds_of_the_successful_runs():
     rows = [trial("dwa", 0, 0, True, 10.0), trial("dwa", 0, 1, True, 20.0), trial("dwa", 0, 2, False, 100.0),
             trial("dwa", 6, 0, True, 40.0), trial("dwa", 12, 0, False, 100.0)]
-    s = barn.barn_summary(pd.DataFrame(rows)).iloc[0]
+    s = barn_tables.barn_summary(pd.DataFrame(rows)).iloc[0]
     assert s.time_success_barn_s == pytest.approx((15.0 + 40.0) / 2)  # world 12 has no success: left out
     assert s.time_success_mean_s == pytest.approx(70.0 / 3)
     # the unclipped score of the first README version: OT / T for a success (L = 10 m, OT = 5 s)
@@ -84,28 +85,28 @@ def test_barn_time_is_the_mean_over_worlds_of_the_successful_runs():
 
 def test_the_scores_are_read_not_recomputed_and_both_clips_are_kept():
     rows = [trial("dwa", 0, 0, True, 12.0, length=10.0)]  # OT = 5: 2 OT clip 5/12, 4 OT clip 5/20
-    s = barn.barn_summary(pd.DataFrame(rows)).iloc[0]
+    s = barn_tables.barn_summary(pd.DataFrame(rows)).iloc[0]
     assert s.score_barn == pytest.approx(5 / 12) and s.score_4ot_barn == pytest.approx(0.25)
 
 
 def test_a_score_column_that_is_not_its_formula_is_noted():
     rows = [trial("dwa", 0, r, True, 12.0 + 8 * r, length=10.0) for r in range(3)]  # T = 12, 20, 28
-    assert barn.barn_summary(pd.DataFrame(rows)).iloc[0].note == ""
+    assert barn_tables.barn_summary(pd.DataFrame(rows)).iloc[0].note == ""
     wrong = pd.DataFrame(rows)
     ot = 5.0  # clip(T, 2 OT, 4 OT) instead of clip(T, 4 OT, 8 OT): agrees at T = 4 OT = 20 only
     wrong["barn_score_4ot"] = ot / np.clip(wrong["barn_time_s"], 2 * ot, 4 * ot)
-    note = barn.barn_summary(wrong).iloc[0].note
+    note = barn_tables.barn_summary(wrong).iloc[0].note
     assert note == "barn_score_4ot of 2 trial(s) is not 1[success] OT / clip(T, 4 OT, 8 OT) of their L and T"
-    assert note in barn.barn_markdown(barn.barn_summary(wrong), barn.barn_pairs(wrong))
+    assert note in barn_report.barn_markdown(barn_tables.barn_summary(wrong), barn_tables.barn_pairs(wrong))
 
 
 def test_conditions_one_scenario_per_world_or_per_scenario():
     per_world = pd.DataFrame([trial("dwa", w, r, True, 20.0, scenario=f"barn_{w}") for w in (0, 6) for r in (0, 1)])
-    assert list(barn.barn_summary(per_world)["condition"]) == [barn.ALL_CONDITION]
+    assert list(barn_tables.barn_summary(per_world)["condition"]) == [barn_tables.ALL_CONDITION]
     two = pd.DataFrame([trial("dwa", w, 0, True, 20.0, scenario=s) for s in ("static", "crowd") for w in (0, 6)])
-    assert list(barn.barn_summary(two)["condition"]) == ["static", "crowd"]
+    assert list(barn_tables.barn_summary(two)["condition"]) == ["static", "crowd"]
     mixed = pd.concat([per_world, pd.DataFrame([{"scenario": "other", "algorithm": "dwa", "barn_world": np.nan}])])
-    assert barn.barn_summary(mixed)["n_trials"].tolist() == [4]  # rows without a world are not BARN rows
+    assert barn_tables.barn_summary(mixed)["n_trials"].tolist() == [4]  # rows without a world are not BARN rows
 
 
 def test_flags_read_from_csv_text_and_bad_input_is_named(tmp_path):
@@ -114,13 +115,13 @@ def test_flags_read_from_csv_text_and_bad_input_is_named(tmp_path):
     frame.to_csv(path, index=False)
     back = pd.read_csv(path)
     back["barn_success"] = back["barn_success"].map({True: "True", False: "False"})
-    pd.testing.assert_frame_equal(barn.barn_summary(back), barn.barn_summary(frame))
+    pd.testing.assert_frame_equal(barn_tables.barn_summary(back), barn_tables.barn_summary(frame))
     with pytest.raises(InputError, match="barn_score_4ot"):
-        barn.barn_summary(frame.drop(columns=["barn_score_4ot"]))
+        barn_tables.barn_summary(frame.drop(columns=["barn_score_4ot"]))
     bad = frame.astype({"barn_collision": object})
     bad.loc[1, "barn_collision"] = "maybe"
     with pytest.raises(InputError, match="'barn_collision' holds a non-boolean value: 'maybe'"):
-        barn.barn_summary(bad)
+        barn_tables.barn_summary(bad)
 
 
 # ----------------------------------------------------------------------------- paired tests
@@ -128,11 +129,11 @@ def test_flags_read_from_csv_text_and_bad_input_is_named(tmp_path):
 
 def test_mcnemar_exact_by_hand():
     # b = 6, c = 1: 2 P[X <= 1], X ~ Bin(7, 1/2) = 2 (1 + 7) / 128
-    assert barn.mcnemar_exact(6, 1) == pytest.approx(16 / 128)
-    assert barn.mcnemar_exact(1, 6) == pytest.approx(16 / 128)
-    assert barn.mcnemar_exact(0, 5) == pytest.approx(2 / 32)
-    assert barn.mcnemar_exact(3, 3) == 1.0
-    assert np.isnan(barn.mcnemar_exact(0, 0))
+    assert barn_tables.mcnemar_exact(6, 1) == pytest.approx(16 / 128)
+    assert barn_tables.mcnemar_exact(1, 6) == pytest.approx(16 / 128)
+    assert barn_tables.mcnemar_exact(0, 5) == pytest.approx(2 / 32)
+    assert barn_tables.mcnemar_exact(3, 3) == 1.0
+    assert np.isnan(barn_tables.mcnemar_exact(0, 0))
 
 
 def paired_case() -> pd.DataFrame:
@@ -148,7 +149,7 @@ def paired_case() -> pd.DataFrame:
 
 def test_paired_tests_on_a_hand_made_case():
     trials = paired_case()
-    pairs = barn.barn_pairs(trials)
+    pairs = barn_tables.barn_pairs(trials)
     assert list(zip(pairs["metric"], pairs["unit"])) == [
         ("barn_score", "trial"), ("barn_score_4ot", "trial"), ("barn_success", "trial"),
         ("barn_score", "world"), ("barn_score_4ot", "world")]
@@ -181,24 +182,24 @@ def test_paired_tests_on_a_hand_made_case():
 def test_pairs_match_on_world_run_and_seed_not_on_row_order():
     trials = paired_case()
     shuffled = trials.sample(frac=1.0, random_state=3).reset_index(drop=True)
-    pd.testing.assert_frame_equal(barn.barn_pairs(shuffled), barn.barn_pairs(trials))
+    pd.testing.assert_frame_equal(barn_tables.barn_pairs(shuffled), barn_tables.barn_pairs(trials))
     # a trial of the other algorithm without a partner is left out and said so
     extra = pd.concat([trials, pd.DataFrame([trial("dwa", 300, 0, True, 20.0)])], ignore_index=True)
-    row = barn.barn_pairs(extra).iloc[2]
+    row = barn_tables.barn_pairs(extra).iloc[2]
     assert row.n_pairs == 10 and "1 trial(s) without a partner left out" in row.note
-    assert barn.barn_pairs(extra).iloc[3].n_pairs == 5  # the unpaired world is not a world pair
+    assert barn_tables.barn_pairs(extra).iloc[3].n_pairs == 5  # the unpaired world is not a world pair
 
 
 def test_undefined_tests_have_notes_and_no_false_significance():
     same = pd.DataFrame([trial(a, 6 * i, 0, ok, 20.0) for i, ok in enumerate([True, False, True])
                          for a in ("soa_dwa", "dwa")])
-    pairs = barn.barn_pairs(same).set_index(["metric", "unit"])
+    pairs = barn_tables.barn_pairs(same).set_index(["metric", "unit"])
     score = pairs.loc[("barn_score", "trial")]
     assert np.isnan(score.p_paired) and "all zero" in score.note
     assert np.isnan(pairs.loc[("barn_success", "trial"), "p_mcnemar"])
     assert "no discordant pairs" in pairs.loc[("barn_success", "trial"), "note"]
     assert not pairs["significant"].any()
-    one = barn.barn_pairs(same[same.trial == 0])
+    one = barn_tables.barn_pairs(same[same.trial == 0])
     assert "fewer than 2 pairs" in one.iloc[0].note and "fewer than 2 worlds" in one.iloc[3].note
 
 
@@ -209,16 +210,16 @@ def test_reference_choice_and_significance_rule():
         rows.append(trial("dwa", w, 0, w % 8 == 0, 30.0 if w % 8 == 0 else 100.0))
         rows.append(trial("soa_dwa_plus", w, 0, True, 12.0 + 0.01 * (w % 3)))
     trials = pd.DataFrame(rows)
-    pairs = barn.barn_pairs(trials, reference="dwa")
+    pairs = barn_tables.barn_pairs(trials, reference="dwa")
     assert set(pairs["reference"]) == {"dwa"} and list(pd.unique(pairs["algorithm"])) == ["soa_dwa", "soa_dwa_plus"]
     by = pairs.set_index(["algorithm", "metric", "unit"])
     assert by.loc[("soa_dwa", "barn_success", "trial"), "significant"]  # 35 / 0 discordant pairs
     assert by.loc[("soa_dwa", "barn_score", "trial"), "significant"]
     assert by.loc[("soa_dwa", "barn_score", "world"), "significant"]  # one run per world: the same test
     assert (pairs["mean_diff"] < 0).all()  # reference - other, and dwa is worse
-    assert barn.barn_pairs(trials, reference="missing").empty
+    assert barn_tables.barn_pairs(trials, reference="missing").empty
     with pytest.raises(InputError, match="alpha"):
-        barn.barn_pairs(trials, alpha=1.5)
+        barn_tables.barn_pairs(trials, alpha=1.5)
 
 
 def test_score_significance_is_wilcoxons_not_the_paired_t_tests(tmp_path):
@@ -253,8 +254,8 @@ def test_score_significance_is_wilcoxons_not_the_paired_t_tests(tmp_path):
 
 
 def test_published_baselines_are_data_with_source_and_clip_variant():
-    pub = barn.published_baselines()
-    assert set(pub["clip_variant"]) <= set(barn.CLIP_TEXT)
+    pub = barn_tables.published_baselines()
+    assert set(pub["clip_variant"]) <= set(barn_tables.CLIP_TEXT)
     for r in pub.itertuples(index=False):
         assert re.fullmatch(r"[0-9a-f]{40}", r.source_commit) and r.source_commit in r.source_url
         assert f"{r.score:.4f}" in r.source_quote and f"{r.success:.4f}" in r.source_quote
@@ -276,23 +277,23 @@ def _table_cell(markdown: str, row_start: str, column: str) -> str:
 def test_markdown_names_the_clip_variant_of_each_published_number():
     trials = pd.concat([paired_case(), pd.DataFrame([trial("soa_dwa_plus", 6 * (i // 2), i % 2, True, 15.0)
                                                      for i in range(10)])], ignore_index=True)
-    summary, pairs = barn.barn_summary(trials), barn.barn_pairs(trials)
-    text = barn.barn_markdown(summary, pairs)
-    pub = barn.published_baselines()
+    summary, pairs = barn_tables.barn_summary(trials), barn_tables.barn_pairs(trials)
+    text = barn_report.barn_markdown(summary, pairs)
+    pub = barn_tables.published_baselines()
     column = {"2ot": "score, 2 OT clip", "4ot": "score, 4 OT clip", "none": "score, no clip"}
     for r in pub.itertuples(index=False):
         start = f"| Gazebo, [README {r.source_date}]"
         assert _table_cell(text, start, column[r.clip_variant]) == f"{r.score:.4f}"
         for other in set(column) - {r.clip_variant}:
             assert _table_cell(text, start, column[other]) == "–"
-        assert f"score {r.score:.4f} with {barn.CLIP_TEXT[r.clip_variant]}" in text
+        assert f"score {r.score:.4f} with {barn_tables.CLIP_TEXT[r.clip_variant]}" in text
         assert r.source_url in text
     for alg in ("dwa", "soa_dwa", "soa_dwa_plus"):
         row = summary.set_index("algorithm").loc[alg]
         assert _table_cell(text, f"| soadwa (barn_test) | {alg} |", "score, 2 OT clip") == f"{row.score_barn:.4f}"
         assert _table_cell(text, f"| soadwa (barn_test) | {alg} |", "score, 4 OT clip") == f"{row.score_4ot_barn:.4f}"
     for words in ("kinematic unicycle", "disc robot", "our own sensing", "Gazebo", "cross-check",
-                  "not as a claim", "McNemar", barn.FIGURE_NAME):
+                  "not as a claim", "McNemar", barn_figure.FIGURE_NAME):
         assert words in text
     assert "| barn_test | soa_dwa | dwa | success | trial | 10 |" in text and "6 / 1 | 0.125" in text
     assert "| barn_test | soa_dwa | dwa | score, 2 OT clip | world | 5 |" in text
@@ -302,20 +303,20 @@ def test_markdown_names_the_clip_variant_of_each_published_number():
 
 
 def test_the_figure_is_written_and_thinned(tmp_path):
-    path = barn.barn_figure(tmp_path / "f.png", paired_case())
+    path = barn_figure.barn_figure(tmp_path / "f.png", paired_case())
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     frame = pd.DataFrame({"L": np.arange(700.0)})
-    thinned = barn.thin(frame)
+    thinned = barn_figure.thin(frame)
     assert len(thinned) == 300 and thinned["L"].iloc[0] == 0 and thinned["L"].iloc[-1] == 699
-    assert barn.thin(frame.iloc[:50]) is not None and len(barn.thin(frame.iloc[:50])) == 50
+    assert barn_figure.thin(frame.iloc[:50]) is not None and len(barn_figure.thin(frame.iloc[:50])) == 50
 
 
 def test_write_barn_outputs_writes_every_file(tmp_path):
     text = barn.write_barn_outputs(paired_case(), tmp_path, reference="dwa")
-    for name in ("barn_summary.csv", "barn_pairs.csv", "barn.md", barn.FIGURE_NAME):
+    for name in ("barn_summary.csv", "barn_pairs.csv", "barn.md", barn_figure.FIGURE_NAME):
         assert (tmp_path / name).is_file(), name
     assert (tmp_path / "barn.md").read_text() == text
-    assert list(pd.read_csv(tmp_path / "barn_summary.csv").columns) == barn.SUMMARY_COLUMNS
+    assert list(pd.read_csv(tmp_path / "barn_summary.csv").columns) == barn_tables.SUMMARY_COLUMNS
     assert set(pd.read_csv(tmp_path / "barn_pairs.csv")["reference"]) == {"dwa"}
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary file left
 
@@ -358,7 +359,7 @@ def test_a_run_with_barn_columns_writes_the_barn_outputs_and_stats_rewrites_them
     config = tmp_path / "tiny.yaml"
     config.write_text(TINY)
     _, out = api.run_config(config, out=tmp_path / "res", workers=1)
-    names = ("barn_summary.csv", "barn_pairs.csv", "barn.md", barn.FIGURE_NAME)
+    names = ("barn_summary.csv", "barn_pairs.csv", "barn.md", barn_figure.FIGURE_NAME)
     listed = json.loads((out / "manifest.json").read_text())["files"]
     for name in names:
         assert (out / name).is_file() and name in listed, name

@@ -133,7 +133,8 @@ def write_results(run, folder: str | Path, command: str, extra_manifest: dict | 
     atomic_write_csv(folder / "summary.csv", summary)
     report = summary_markdown(summary, f"{run.config.name}: summary", run.config.metrics.as_dict())
     if "barn_world" in run.trials.columns:  # BARN scenarios: its own tables, figure and report section
-        from soadwa_cli.analysis.barn import is_barn, write_barn_outputs
+        from soadwa_cli.analysis.barn import write_barn_outputs
+        from soadwa_cli.analysis.barn_tables import is_barn
 
         if is_barn(run.trials):
             report += "\n" + write_barn_outputs(run.trials, folder, reference=run.config.reference_algorithm)
