@@ -192,7 +192,7 @@ def test_a_pedestrian_that_had_just_turned_round_says_so_and_since_when():
     not (s mod 2L) / speed (4.6 s). The failure columns say ``turned round`` 0.6 s before, and the
     report's sentence that it had just turned round (the dynamic term's constant-velocity
     prediction had it walking the other way), not that the moving robot ran into it."""
-    from soadwa_cli.analysis.reproduce import failure_mechanism
+    from soadwa_cli.analysis.failures import failure_mechanism
 
     grid = GridMap(np.zeros((5, 20), bool))
     world = World(grid, np.zeros_like(grid.occupancy), (Pedestrian((10.0, 2.0), (14.0, 2.0), 1.0, mode="patrol"),))

@@ -152,7 +152,7 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
 
     from soadwa_cli.analysis.plots import plot_results
     from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design
-    from soadwa_cli.analysis.reproduce import crowd_section
+    from soadwa_cli.analysis.crowd_report import crowd_section
 
     data_text = (ROOT / "configs" / "crowd_density.yaml").read_text()
     head, body = data_text.split("scenarios:\n", 1)

@@ -1,4 +1,4 @@
-"""The report's "Why trials fail" (analysis/reproduce.py): each rule of failure_mechanism gives its
+"""The report's "Why trials fail" (analysis/failures.py, analysis/failure_report.py): each rule of failure_mechanism gives its
 sentence from the failure columns alone, every failing group gets a cause (no "not looked into"),
 and a hand-written explanation whose group now fails otherwise is flagged. Trials frames are built
 by hand: fast, no episodes run."""
@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from soadwa_cli.analysis.reproduce import (EXPERIMENTS, FAILURE_EXPLANATIONS, Explanation, bearing_side,
-                                           failure_evidence, failure_mechanism, failure_signature,
-                                           why_trials_fail)
+from soadwa_cli.analysis.failure_report import FAILURE_EXPLANATIONS, Explanation, why_trials_fail
+from soadwa_cli.analysis.failures import bearing_side, failure_evidence, failure_mechanism, failure_signature
+from soadwa_cli.analysis.reproduction import EXPERIMENTS
 from soadwa_cli.sim.episode import MOVING_SPEED
 
 

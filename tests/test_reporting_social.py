@@ -109,7 +109,7 @@ def test_two_staged_collisions_are_counted_with_their_fault(tmp_path):
     assert ("| s1 | soa_dwa | 2/4 (15-85 %) | 1/4 (5-70 %) | 2/4 (15-85 %) | 0/4 (0-49 %) | 0/4 (0-49 %) | "
             "1/4 (5-70 %) |") in md
 
-    from soadwa_cli.analysis.reproduce import collision_section
+    from soadwa_cli.analysis.collisions import collision_section
 
     text = "\n".join(collision_section({"table6_lab": trials}))
     assert ("Of 4 closed-loop trials, 2/4 (15-85 %) ended in a collision: 2 with a pedestrian and 0 with a static "
@@ -120,7 +120,8 @@ def test_two_staged_collisions_are_counted_with_their_fault(tmp_path):
 
 
 def test_report_gives_success_counts_with_their_interval(tmp_path):
-    from soadwa_cli.analysis.reproduce import Reproduction, report_markdown
+    from soadwa_cli.analysis.report import report_markdown
+    from soadwa_cli.analysis.reproduction import Reproduction
 
     comparison = pd.DataFrame([dict(method="article", table=5, our_config="table5_soa_dwa", our_scenario="s1",
                                     our_algorithm="soa_dwa", metric="path_length_m", our_metric="path_length_m",

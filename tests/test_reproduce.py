@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from soadwa_cli.analysis import paper
-from soadwa_cli.analysis.reproduce import EXPERIMENTS, reproduce
+from soadwa_cli.analysis.reproduce import reproduce
+from soadwa_cli.analysis.reproduction import EXPERIMENTS
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -107,7 +108,7 @@ def test_report_names_tables_claims_and_figures(reproduction):
 
 
 def test_the_crowd_experiment_has_its_section_figure_and_quick_subset(reproduction):
-    from soadwa_cli.analysis.reproduce import QUICK_REASON, QUICK_SCENARIOS
+    from soadwa_cli.analysis.reproduction import QUICK_REASON, QUICK_SCENARIOS
 
     folder = reproduction.out_dir / "crowd_density"
     trials = pd.read_csv(folder / "trials.csv")
@@ -176,7 +177,7 @@ def test_report_explains_why_trials_fail(reproduction):
 
 
 def test_why_trials_fail_counts_causes_and_gives_the_evidence():
-    from soadwa_cli.analysis.reproduce import FAILURE_EXPLANATIONS, why_trials_fail
+    from soadwa_cli.analysis.failure_report import FAILURE_EXPLANATIONS, why_trials_fail
 
     rows = [dict(scenario="lab", algorithm="soa_dwa", trial=i, success=True, outcome="reached") for i in range(3)]
     rows += [dict(scenario="lab", algorithm="soa_dwa", trial=3 + i, success=False, outcome="stuck",

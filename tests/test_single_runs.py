@@ -205,12 +205,15 @@ def test_set_on_run_and_ablate_is_applied_and_recorded(tmp_path, run_cli):
 
 
 def test_reproduce_passes_the_sets_to_every_experiment(tmp_path, monkeypatch):
+    from soadwa_cli.analysis import report
     from soadwa_cli.analysis import reproduce as rep_module
 
-    # four quick experiments in place of the article's (the report's parameters read the fourth)
-    monkeypatch.setattr(rep_module, "EXPERIMENTS", [("Table 1", "table1_random_astar"),
-                                                    ("Table 3", "table3_ablation_astar"),
-                                                    ("MovingAI", "movingai_benchmark"), ("Table 6", "table6_lab")])
+    # four quick experiments in place of the article's, run and reported (the report's parameters
+    # read the fourth)
+    four = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
+            ("MovingAI", "movingai_benchmark"), ("Table 6", "table6_lab")]
+    monkeypatch.setattr(rep_module, "EXPERIMENTS", four)
+    monkeypatch.setattr(report, "EXPERIMENTS", four)
     sets = ["robot.radius_m=0.25", "global_planner.safety_margin_m=0.04"]
     rep = rep_module.reproduce(tmp_path / "rep", trials=1, workers=1, figures=False, sets=sets)
     manifest = json.loads((rep.out_dir / "manifest.json").read_text())

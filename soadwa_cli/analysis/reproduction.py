@@ -1,0 +1,37 @@
+"""What a reproduction runs and what it returns: its experiments in the report's order
+(:data:`EXPERIMENTS`), the subset ``--quick`` keeps, and the :class:`Reproduction` record that
+:func:`soadwa_cli.analysis.reproduce.reproduce` returns and the report is written from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_astar"),
+               ("Table 4", "table4_ablation_dwa"), ("Table 5", "table5_soa_dwa"),
+               ("Figure 15", "figure15_comparison"), ("Table 6", "table6_lab"),
+               ("Beyond the article: local minima", "rooms_local_minima"),
+               ("Beyond the article: crowds", "crowd_density")]
+QUICK_TRIALS = 3
+CROWD_EXPERIMENT = "crowd_density"
+# `reproduce --quick` runs these scenarios of an experiment only (the others are recorded as left
+# out; the kept ones keep their seeds, so their trials are the full run's). The crowd experiment's
+# subset, fixed for speed (about 20 s): map s1, the sparsest and the densest crowd, linear and
+# social force with the robot seen: models that need no optional package, so that --quick gives
+# the same trials with or without pyrvo.
+QUICK_SCENARIOS = {CROWD_EXPERIMENT: ("s1_linear_2", "s1_linear_16", "s1_sf_seen_2", "s1_sf_seen_16")}
+QUICK_REASON = "reproduce --quick"
+
+
+@dataclass
+class Reproduction:
+    out_dir: Path
+    folders: dict[str, Path]
+    comparison: pd.DataFrame
+    claims: pd.DataFrame
+    wall_time_s: float
+    sets: tuple[str, ...] = ()  # the --set changes applied to every experiment's config
+    trials: dict[str, pd.DataFrame] | None = None  # each experiment's trials (None: read from its folder)
+    configs: dict[str, dict] | None = None  # each experiment's config as run (as_dict; None: from its manifest)
