@@ -45,7 +45,7 @@ def pytest_terminal_summary(terminalreporter, config):
 
         terminalreporter.write_line(
             "kernel contract: " + ", ".join(f"{n} {kind}" for kind, n in sorted(tally.items()))
-            + f" agreed with their references; numpy's dispatch targets in use: "
+            + " agreed with their references; numpy's dispatch targets in use: "
             + (" ".join(numpy_dispatch_in_use()) or "none (baseline only)"))
 
 

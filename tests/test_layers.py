@@ -202,4 +202,4 @@ def test_a_module_in_no_layer_is_found(tmp_path):
 def test_every_form_of_import_is_read(tmp_path, statement):
     root = _package(tmp_path, {"top.py": "", "sub/__init__.py": "", "sub/low.py": "", "sub/other.py": statement + "\n"})
     assert layer_findings(root, [["sub.low"], ["top", "sub"]]) == [
-        f"pkg/sub/other.py:1 imports sub.low, a layer above (['sub.low'] over ['top', 'sub'])"]
+        "pkg/sub/other.py:1 imports sub.low, a layer above (['sub.low'] over ['top', 'sub'])"]

@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli import __version__
-from soadwa_cli.analysis.reporting import SUMMARY_METRICS, format_rate, summarise
+from soadwa_cli.analysis.summary import SUMMARY_METRICS, format_rate, summarise
 from soadwa_cli.errors import InputError, Interrupted
 from soadwa_cli.experiments.sweep import GridAxis, SweepPoint, axis_labels, load_points, parse_grids
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_json, atomic_write_text
@@ -105,7 +105,7 @@ def _numeric(values: Sequence[Any]) -> bool:
 def sweep_figures(summary: pd.DataFrame, axes: Sequence[GridAxis], columns: Sequence[str],
                   folder: Path) -> list[Path]:
     """One PNG per swept key and scenario: each metric against the key (see the module docstring)."""
-    from soadwa_cli.analysis.plots import METRIC_LABELS, _pyplot, _unique_stems
+    from soadwa_cli.analysis.plot_style import METRIC_LABELS, _pyplot, _unique_stems
 
     if summary.empty:
         return []

@@ -100,7 +100,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
         out["metrics"]["path_clearance_m"] = clearance
         out["metrics"]["min_gap_m"] = clearance - cfg.robot.radius_m
     if plot is not None:
-        from soadwa_cli.analysis.plots import plan_figure
+        from soadwa_cli.analysis.trajectory_plots import plan_figure
 
         out["plot"] = str(plan_figure(plot, grid, plan, algorithm, sc.start, sc.goal, out["metrics"],
                                       robot_radius=cfg.robot.radius_m))
@@ -244,7 +244,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         "settings": {"robot_radius_m": cfg.robot.radius_m, "profile": cfg.profile, "sets": list(cfg.sets)},
     }
     if plot is not None:
-        from soadwa_cli.analysis.plots import episode_figure
+        from soadwa_cli.analysis.trajectory_plots import episode_figure
 
         out["plot"] = str(episode_figure(plot, result.artifacts, row, algorithm,
                                          f"{algorithm} on {out['scenario']}, trial {trial}",

@@ -65,7 +65,8 @@ def barn_files(results: str | Path, reference: str | None = None, alpha: float =
     another run). Called after :func:`stats_files`, which checked the table and the reference."""
     import pandas as pd
 
-    from soadwa_cli.analysis.barn import FIGURE_NAME, is_barn, write_barn_outputs
+    from soadwa_cli.analysis.barn import FIGURE_NAME, write_barn_outputs
+    from soadwa_cli.analysis.barn_tables import is_barn
 
     folder = Path(results)
     table = folder if folder.suffix == ".csv" else folder / "trials.csv"

@@ -27,7 +27,7 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
     import pandas as pd
 
     from soadwa_cli.analysis.compare import compare_rich_tables, records
-    from soadwa_cli.analysis.stats import stats_rich_table
+    from soadwa_cli.analysis.stats_terminal import stats_rich_table
     from soadwa_cli.analysis.sweeps import read_sweep
 
     if len(results) == 1 and not (results[0].is_dir() and read_sweep(results[0]) is not None):

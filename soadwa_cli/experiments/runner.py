@@ -34,7 +34,8 @@ from soadwa_cli.global_planning import GlobalPlan, smooth_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import EPISODE_METRIC_NAMES, METRIC_NAMES, episode_metrics, measure_path
-from soadwa_cli.sim.episode import FAILURE_COLUMNS, Outcome, run_episode
+from soadwa_cli.sim.episode import Outcome, run_episode
+from soadwa_cli.sim.failure import FAILURE_COLUMNS
 from soadwa_cli.sim.scenario import EpisodeSetup, build_episode_setup, global_plan, scenario_map  # noqa: F401
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)

@@ -43,8 +43,7 @@ from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
 from soadwa_cli.sim.crowds import make_crowd_model
 from soadwa_cli.sim.episode_record import Episode, Outcome, SimulationConfig
-# FAILURE_COLUMNS and MOVING_SPEED: importable from here too (the runner's and the analysis's import)
-from soadwa_cli.sim.failure import DIAGNOSED_STEPS, FAILURE_COLUMNS, MOVING_SPEED, StepInputs, explain_failure  # noqa: F401
+from soadwa_cli.sim.failure import DIAGNOSED_STEPS, StepInputs, explain_failure
 from soadwa_cli.sim.geodesic import geodesic_to_goal
 from soadwa_cli.sim.world import CellIndex, Sensor, World, WorldView
 
