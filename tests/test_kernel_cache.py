@@ -20,9 +20,10 @@ from pathlib import Path
 
 import pytest
 
+from tests.limits import HANG_GUARD_S
+
 ROOT = Path(__file__).resolve().parents[1]
 MODULE = "soadwa_cli.sim.geodesic_kernel"  # grid_dijkstra (and astar_kernel's _grow): about 5 s to compile
-HANG_S = 600  # a guard against a hung interpreter, not a speed check
 
 # One command: the compile check, a warm-up, the check again, a second warm-up, then the kernel's
 # own call, with accel watching MODULE alone and warm-up's one group calling its kernel.
@@ -83,7 +84,7 @@ WRITE_PROBE = "import sys, tempfile; tempfile.TemporaryFile(dir=sys.argv[1]).clo
 
 def _writable(prefix: list[str], folder: Path) -> bool:
     return subprocess.run([*prefix, sys.executable, "-c", WRITE_PROBE, str(folder)], capture_output=True,
-                          timeout=HANG_S).returncode == 0
+                          timeout=HANG_GUARD_S).returncode == 0
 
 
 def read_only(folder: Path) -> list[str]:
@@ -102,7 +103,7 @@ def read_only(folder: Path) -> list[str]:
         prefix = [*namespace, "sh", "-c", remount, "sh", str(folder)]
         if shutil.which("unshare") and not _writable(prefix, folder):
             try:
-                subprocess.run([*prefix, "true"], check=True, capture_output=True, timeout=HANG_S)
+                subprocess.run([*prefix, "true"], check=True, capture_output=True, timeout=HANG_GUARD_S)
             except subprocess.CalledProcessError:
                 continue
             return prefix
@@ -116,7 +117,7 @@ def writable_again(folder: Path) -> None:
 
 def command(prefix: list[str], env: dict, cwd: Path) -> dict:
     proc = subprocess.run([*prefix, sys.executable, "-c", COMMAND], capture_output=True, text=True, env=env,
-                          cwd=cwd, timeout=HANG_S)
+                          cwd=cwd, timeout=HANG_GUARD_S)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -192,7 +193,7 @@ def test_a_later_soadwa_run_compiles_no_kernel_and_says_nothing(tmp_path):
     env["PYTHONPATH"] = str(ROOT)
     args = ["run", "table3_ablation_astar", "--trials", "1", "--workers", "1", "--out", str(tmp_path / "r")]
     proc = subprocess.run([sys.executable, "-c", LATER_COMMAND, *args], capture_output=True, text=True, env=env,
-                          cwd=tmp_path, timeout=HANG_S)
+                          cwd=tmp_path, timeout=HANG_GUARD_S)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["code"] in (0, None), out["stderr"]

@@ -242,7 +242,7 @@ def _check_modes(res: Path, umask: int) -> None:
 
 def test_files_and_folders_honour_the_umask(tmp_path, tiny, soadwa_exe, cli_env):
     proc = subprocess.run([str(soadwa_exe), "run", str(tiny), "--workers", "1", "--out", "res"], cwd=tmp_path,
-                          env=cli_env, capture_output=True, text=True, timeout=120,
+                          env=cli_env, capture_output=True, text=True, timeout=HANG_GUARD_S,
                           preexec_fn=lambda: os.umask(0o027))
     assert proc.returncode == 0, proc.stderr
     _check_modes(tmp_path / "res", 0o027)
