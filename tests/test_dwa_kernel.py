@@ -236,7 +236,9 @@ def test_braking_among_equal_times_to_contact_is_the_reference_rule(posts, expec
     """The kernel's brake among equal times to contact: the staged mirror-symmetric brakes of
     test_dwa.py (test_braking_among_equal_times_to_contact_takes_the_clearest_then_the_lowest_yaw_rate):
     the same decision as the reference, i.e. the latest contact, then the largest clearance, then,
-    between mirrored yaw rates that tie exactly, the lower one."""
+    between mirrored yaw rates that tie exactly, the lower one. The tie is exact in both because the
+    C library's atan2 and numpy's SIMD one are both odd (atan2(-y, x) = -atan2(y, x)); an ulp
+    between them elsewhere could break a tie either way (the kernels' contract, tests/contract.py)."""
     from test_dwa import braking_tie
 
     state, obstacles, goal, seg = braking_tie(posts)
@@ -300,6 +302,9 @@ def test_whole_trials_compiled_are_the_reference_trials(monkeypatch, contract_ta
     cfg = replace(cfg, algorithms=["dwa", "soa_dwa_plus"], trials=2,
                   scenarios=[s for s in cfg.scenarios if s.name in names])
     keys = [TrialKey(0, 1), TrialKey(1, 0)]
+    # one global plan per scenario and process (sim.scenario's cache), as `soadwa run` plans it: the
+    # curvature smoother's reference and kernel agree to 1e-13 m, and the closed loop is compared on
+    # the same plan
     monkeypatch.setenv(accel.REFERENCE_ENV, "1")
     reference = [run_trial(cfg, key, keep_artifacts=True) for key in keys]
     monkeypatch.delenv(accel.REFERENCE_ENV)
