@@ -14,6 +14,7 @@ import pytest
 
 from limits import HANG_GUARD_S
 
+
 def pytest_configure(config):
     config.addinivalue_line("markers", "kernel_contract: a compiled kernel against its numpy reference, by the "
                                        "contract of tests/contract.py (.ci/run runs these under every CPU feature set)")
@@ -22,7 +23,7 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def contract_tally(pytestconfig) -> Counter:
-    """What the kernel-contract tests compared, by kind ("DWA decisions", "episodes", ...): summed
+    """What the kernel-contract tests compared, by kind ("DWA decisions", "trials", ...): summed
     over the test processes and printed at the end of the run, with the CPU features numpy used."""
     return pytestconfig.contract_tally
 
