@@ -167,3 +167,54 @@ def test_scenario_key_frame_map(ros_map, tmp_path):
     rc, _, err = main_in_process(["run", str(folder / "off.yaml"), "--workers", "1", "--out", str(tmp_path / "x")])
     assert rc == 2 and len(err.strip().splitlines()) == 1 and "off the map" in err, err
     assert not (tmp_path / "x").exists()
+
+
+# ----------------------------------------------------------------------------- bad ends: one answer
+
+@pytest.mark.parametrize("frame, start, said", [
+    ("map", "-2.95,2.05", "(-2.95, 2.05) m (cell (0, 0))"),  # cell (0, 0): its centre 0.05 m from the edge
+    ("cells", "0,0", "cell (0, 0)"),
+])
+def test_a_start_the_robot_does_not_fit_gets_one_answer_from_plan_and_simulate(ros_map, frame, start, said):
+    """A start on the map's edge, where a robot of 0.1 m does not fit: plan and simulate refuse it
+    alike (exit 2), naming --start in the frame it was given, the clearance there and what to change."""
+    goal = "%g,%g" % GOAL_M if frame == "map" else "%d,%d" % GOAL_CELL
+    lines = []
+    for command in ("plan", "simulate"):
+        rc, out, err = main_in_process([command, "--map", str(ros_map), "--frame", frame, "--start", start,
+                                        "--goal", goal, "--robot-radius", "0.1"])
+        assert rc == 2 and out == "", (command, out, err)
+        lines.append(err.strip().splitlines())
+    assert lines[0] == lines[1] == [
+        f"error: {ros_map}: --start: a robot of radius 0.1 m does not fit at {said}: the nearest obstacle or the "
+        "map's edge is 0.050 m from its centre; move the start or give a smaller --robot-radius"]
+
+
+@pytest.mark.parametrize("frame, goal, said", [("map", "-1.13,2.33", "(-1.13, 2.33) m (cell (18, 3))"),
+                                               ("cells", "18,3", "cell (18, 3)")])
+def test_a_goal_inside_a_wall_gets_one_answer_from_plan_and_simulate(ros_map, frame, goal, said):
+    start = "%g,%g" % START_M if frame == "map" else "%d,%d" % START_CELL
+    lines = []
+    for command in ("plan", "simulate"):
+        rc, out, err = main_in_process([command, "--map", str(ros_map), "--frame", frame, "--start", start,
+                                        "--goal", goal, "--robot-radius", "0.1"])
+        assert rc == 2 and out == "", (command, out, err)
+        lines.append(err.strip().splitlines())
+    assert lines[0] == lines[1] == [f"error: {ros_map}: --goal: {said} is inside an obstacle; give a free goal"]
+
+
+def test_a_goal_no_way_reaches_is_no_path_for_plan_and_refused_by_simulate_in_the_users_frame(tmp_path):
+    """A wall across the whole map: plan's result is no_path (exit 1); simulate refuses the goal
+    before driving (exit 2), naming both ends in metres."""
+    occ = np.zeros((20, 40), bool)
+    occ[:, 18:20] = True
+    save_map(GridMap(occ, RES, (-2.95, 2.05)), tmp_path / "split.yaml")
+    ends = ["--frame", "map", "--start", "%g,%g" % START_M, "--goal", "%g,%g" % GOAL_M, "--robot-radius", "0.1"]
+    rc, data, _ = _plan(["--map", str(tmp_path / "split.yaml"), "--frame", "map", "--start", "%g,%g" % START_M,
+                         "--goal", "%g,%g" % GOAL_M])
+    assert rc == 1 and data["status"] == "no_path"
+    rc, out, err = main_in_process(["simulate", "--map", str(tmp_path / "split.yaml"), *ends])
+    assert rc == 2 and err.strip().splitlines() == [
+        f"error: {tmp_path / 'split.yaml'}: --goal: (0.56, 2.58) m (cell (35, 5)) cannot be reached from the start "
+        "(-2.47, 2.53) m (cell (5, 5)) by a robot of radius 0.1 m: no way through is wide enough; give a smaller "
+        "--robot-radius or another goal"]

@@ -86,7 +86,8 @@ def test_corridor_exit_codes_through_the_cli(tmp_path, run_cli):
     assert rc == 0 and "reached" in out, out + err
     rc, out, err = run_cli("simulate", "--map", narrow, *cells, "--config", robot)
     assert rc == 2 and err.strip().splitlines() == [
-        f"error: {narrow}: map: goal cell (35, 10) is unreachable from start cell (5, 10) for a robot of radius 0.2 m"]
+        f"error: {narrow}: --goal: cell (35, 10) cannot be reached from the start cell (5, 10) by a robot of radius "
+        "0.2 m: no way through is wide enough; give a smaller --robot-radius or another goal"]
 
 
 # ----------------------------------------------------------------------------- --config on plan and simulate

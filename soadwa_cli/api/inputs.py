@@ -65,3 +65,42 @@ def map_path(map_file: str | Path) -> Path:
     if not (path.is_file() or is_barn_path(path)):
         raise InputError("is a folder, not a map file" if path.is_dir() else "map file not found", source=str(path))
     return path
+
+
+def check_single_endpoints(grid, start_cell, goal_cell, given, frame: str, radius: float, source: str,
+                           require_reachable: bool) -> None:
+    """The start and goal of ``plan`` / ``simulate --map`` as the user gave them (`given`: cells, or
+    metres with ``frame="map"``): each inside a free cell where a robot of `radius` fits (its
+    centre at least `radius` from every occupied square and the map's edge, as the planners
+    inflate the map), and, with `require_reachable`, joined for that robot. An InputError names
+    ``--start`` or ``--goal``, the point in the user's frame, and what to change."""
+    import numpy as np
+
+    from soadwa_cli.grids.geometry import point_clearance
+    from soadwa_cli.grids.grid import reachable
+
+    def said(label: str, cell) -> str:
+        point = given[0] if label == "start" else given[1]
+        return (f"({point[0]:g}, {point[1]:g}) m (cell {tuple(int(v) for v in cell)})" if frame == "map"
+                else f"cell {tuple(int(v) for v in cell)}")
+
+    for label, cell in (("start", start_cell), ("goal", goal_cell)):
+        if not grid.in_bounds(cell):
+            raise InputError(f"--{label}: {said(label, cell)} is outside the {grid.width} x {grid.height} map",
+                             source=source)
+        if not grid.is_free(cell):
+            raise InputError(f"--{label}: {said(label, cell)} is inside an obstacle; give a free {label}",
+                             source=source)
+        centre = np.array([grid.cell_to_world(cell)])
+        clear = float(point_clearance(grid, centre, reach=max(2 * radius, grid.resolution))[0])
+        if grid.inflated(radius)[cell[1], cell[0]]:
+            raise InputError(f"--{label}: a robot of radius {radius:g} m does not fit at {said(label, cell)}: the "
+                             f"nearest obstacle or the map's edge is {clear:.3f} m from its centre; move the "
+                             f"{label} or give a smaller --robot-radius", source=source)
+    if tuple(start_cell) == tuple(goal_cell):
+        raise InputError(f"--start and --goal fall in the same cell {tuple(start_cell)}; there is nothing to plan",
+                         source=source)
+    if require_reachable and not reachable(grid, start_cell, goal_cell, radius):
+        raise InputError(f"--goal: {said('goal', goal_cell)} cannot be reached from the start "
+                         f"{said('start', start_cell)} by a robot of radius {radius:g} m: no way through is wide "
+                         "enough; give a smaller --robot-radius or another goal", source=source)

@@ -7,7 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
-from soadwa_cli.api.inputs import check_number, map_path
+from soadwa_cli.api.inputs import check_number, check_single_endpoints, map_path
 from soadwa_cli.errors import InputError, short
 
 # The rest of the library is imported by the functions that need it, so that the light commands
@@ -46,11 +46,12 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     `sets` (``KEY=VALUE``), then the named arguments (see :mod:`soadwa_cli.experiments.single`).
     With `plot`, the map, the path, its key points and control points are drawn into that PNG.
     A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
-    start or goal outside the map, inside an obstacle, or equal, are errors (InputError).
+    start or goal outside the map, inside an obstacle, where the robot does not fit, or equal, are
+    errors (InputError, as in :func:`simulate_once`; see :func:`~soadwa_cli.api.inputs.check_single_endpoints`).
     """
     import numpy as np
 
-    from soadwa_cli.experiments.config import algorithm_settings, check_endpoints
+    from soadwa_cli.experiments.config import algorithm_settings
     from soadwa_cli.experiments.registry import get_algorithm
     from soadwa_cli.experiments.single import single_run_config
     from soadwa_cli.global_planning import plan_global
@@ -71,7 +72,10 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
     check_map_memory(grid.width, grid.height, where="--map", source=str(path), resolution=grid.resolution,
                      pruning=spec.global_method != "astar")
-    check_endpoints(grid, sc.start, sc.goal, cfg.robot.radius_m, str(path), "plan", require_reachable=False)
+    # a start or goal the robot does not fit is refused as simulate refuses it (a goal it cannot reach is
+    # the plan's result, no_path)
+    check_single_endpoints(grid, sc.start, sc.goal, (start, goal), frame, cfg.robot.radius_m, str(path),
+                           require_reachable=False)
     thresholds = cfg.metrics if thresholds is None else thresholds
     from soadwa_cli.warmup import PLANNING_GROUPS, load_kernels
 
@@ -198,8 +202,11 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
                                 resolution=resolution, unknown_as=unknown_as, threshold=threshold,
                                 robot_radius=robot_radius, frame=frame)
         cfg = replace(cfg, trials=trial + 1)
-        _load_single_map(path, cfg.scenarios[0])  # the map's own errors first, naming the map file alone
-        validate_scenario(replace(cfg, source=str(path)), cfg.scenarios[0], "map")
+        sc = cfg.scenarios[0]
+        grid = _load_single_map(path, sc)  # the map's own errors first, naming the map file alone
+        check_single_endpoints(grid, sc.start, sc.goal, (start, goal), frame, cfg.robot.radius_m, str(path),
+                               require_reachable=True)
+        validate_scenario(replace(cfg, source=str(path)), sc, "map")
         index = 0
     else:
         if loaded is None:
