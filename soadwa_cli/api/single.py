@@ -89,7 +89,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
            "path": plan.path.round(6).tolist(), "path_cells": np.asarray(cells_of).round(6).tolist(),
            "key_points": plan.key_points.round(6).tolist(),
            "metrics": None, "expanded": plan.expanded, "planning_time_s": plan.time_s,
-           "metric_thresholds": thresholds.as_dict(),
+           "metric_thresholds": thresholds.as_dict(), "warnings": [],
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
                         "smoothing": gp.smoothing, "profile": cfg.profile, "resolution_m": grid.resolution,
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
@@ -103,12 +103,28 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
         clearance = polyline_clearance(grid, plan.path, reach=3.0)
         out["metrics"]["path_clearance_m"] = clearance
         out["metrics"]["min_gap_m"] = clearance - cfg.robot.radius_m
+        out["warnings"] = _gap_warnings(grid, plan.path, cfg.robot.radius_m)
     if plot is not None:
         from soadwa_cli.analysis.trajectory_plots import plan_figure
 
         out["plot"] = str(plan_figure(plot, grid, plan, algorithm, sc.start, sc.goal, out["metrics"],
                                       robot_radius=cfg.robot.radius_m))
     return out
+
+
+def _gap_warnings(grid, path, radius: float) -> list[str]:
+    """The warning of a path that passes a gap with less than GAP_MARGIN_M to spare (else none):
+    the gap's place, its width and the robot radius that passes it comfortably."""
+    from soadwa_cli.global_planning.gaps import GAP_MARGIN_M, narrowest_gap
+
+    gap = narrowest_gap(grid, path)
+    if gap is None or gap.clearance_m - radius >= GAP_MARGIN_M:
+        return []
+    x, y = gap.point
+    return [f"warning: the path passes a gap about {gap.width_m:.2f} m wide at ({x:.2f}, {y:.2f}) m with "
+            f"{1000 * (gap.clearance_m - radius):.0f} mm to spare for a robot of radius {radius:g} m; a robot of "
+            f"radius up to {gap.radius_passing():.2f} m passes its middle with {1000 * GAP_MARGIN_M:.0f} mm to "
+            "spare (--robot-radius), or plan another way"]
 
 
 def _load_single_map(path: Path, sc):

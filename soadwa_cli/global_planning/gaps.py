@@ -1,0 +1,66 @@
+"""The narrowest place a global path passes, for the warning of ``soadwa plan``.
+
+The path's clearance at each point is the exact distance to the nearest occupied square or the
+map's edge (:func:`soadwa_cli.grids.geometry.point_clearance`). At the point where it is least,
+the gap's width is measured across the path: along the normal to the path there, each way, up to
+the last step before the first occupied square or the map's edge, in steps of a twentieth of a
+cell (so the width is at most a tenth of a cell short, never more: the advice errs small). A
+robot of radius r passes the gap with ``clearance - r`` to spare on this path, and a robot of
+radius ``width / 2 - margin`` would keep `margin` to both sides in its middle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from soadwa_cli.grids.geometry import point_clearance
+from soadwa_cli.grids.grid import GridMap
+
+GAP_MARGIN_M = 0.05  # a gap passed with less to spare than this is warned about
+
+
+@dataclass(frozen=True)
+class NarrowGap:
+    """Where a path keeps least clearance, and how wide the way is there."""
+
+    point: tuple[float, float]  # metres, in the map's frame
+    clearance_m: float  # from the path to the nearest occupied square or the map's edge
+    width_m: float  # across the path, wall to wall: at most a tenth of a cell short, never more
+
+    def radius_passing(self, margin: float = GAP_MARGIN_M) -> float:
+        """The largest robot radius that passes the gap's middle with `margin` to both sides."""
+        return max(self.width_m / 2 - margin, 0.0)
+
+
+def _free_run(grid: GridMap, p: np.ndarray, direction: np.ndarray, reach: float) -> float:
+    """How far from `p` along `direction` (a unit vector) the way is free, to the last step (of a
+    twentieth of a cell) before the first occupied square or the map's edge, up to `reach`: at most
+    a step short of the true distance, never beyond it."""
+    step = grid.resolution / 20
+    s = np.arange(0.0, reach + step, step)
+    q = p[None, :] + s[:, None] * direction[None, :]
+    cells = np.floor((q - np.asarray(grid.origin)) / grid.resolution + 0.5).astype(np.int64)
+    inside = (cells[:, 0] >= 0) & (cells[:, 0] < grid.width) & (cells[:, 1] >= 0) & (cells[:, 1] < grid.height)
+    hit = ~inside
+    hit[inside] = grid.occupancy[cells[inside, 1], cells[inside, 0]]
+    first = np.flatnonzero(hit)
+    return float(s[first[0] - 1]) if len(first) and first[0] else (0.0 if len(first) else reach)
+
+
+def narrowest_gap(grid: GridMap, path: np.ndarray, reach: float = 3.0) -> NarrowGap | None:
+    """The place of least clearance along `path` ((N, 2) metres, N >= 2), None for a shorter path."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    if len(path) < 2:
+        return None
+    clear = point_clearance(grid, path, reach=reach)
+    i = int(np.argmin(clear))
+    a, b = path[max(i - 1, 0)], path[min(i + 1, len(path) - 1)]
+    tangent = b - a
+    length = float(np.hypot(*tangent))
+    if length == 0.0:
+        return NarrowGap((float(path[i, 0]), float(path[i, 1])), float(clear[i]), 2 * float(clear[i]))
+    normal = np.array([-tangent[1], tangent[0]]) / length
+    width = _free_run(grid, path[i], normal, 2 * reach) + _free_run(grid, path[i], -normal, 2 * reach)
+    return NarrowGap((float(path[i, 0]), float(path[i, 1])), float(clear[i]), width)
