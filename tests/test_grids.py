@@ -236,3 +236,20 @@ def test_movingai_bad_header(tmp_path: Path):
     path.write_text("hello\n")
     with pytest.raises(InputError, match="broken.map"):
         load_movingai(path)
+
+
+def test_fits_is_the_inflated_maps_rule_cell_by_cell():
+    """GridMap.fits (one cell's window) against GridMap.inflated (the whole map) on random grids,
+    resolutions and radii, border cells included."""
+    rng = np.random.default_rng(0)
+    cells = 0
+    for _ in range(200):
+        w, h = (int(v) for v in rng.integers(1, 25, 2))
+        res = float(rng.choice([1.0, 0.5, 0.1, 0.05]))
+        grid = GridMap(rng.random((h, w)) < rng.uniform(0, 0.4), res)
+        radius = float(rng.choice([0.0, 0.05, 0.15, 0.2, 0.25, 0.3, 0.5, 1.0])) * (1 if res >= 0.5 else 5 * res)
+        blocked = grid.inflated(radius)
+        fits = np.array([[grid.fits((x, y), radius) for x in range(w)] for y in range(h)])
+        assert np.array_equal(fits, ~blocked), (w, h, res, radius)
+        cells += w * h
+    assert cells > 10_000

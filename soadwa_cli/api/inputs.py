@@ -91,9 +91,9 @@ def check_single_endpoints(grid, start_cell, goal_cell, given, frame: str, radiu
         if not grid.is_free(cell):
             raise InputError(f"--{label}: {said(label, cell)} is inside an obstacle; give a free {label}",
                              source=source)
-        centre = np.array([grid.cell_to_world(cell)])
-        clear = float(point_clearance(grid, centre, reach=max(2 * radius, grid.resolution))[0])
-        if grid.inflated(radius)[cell[1], cell[0]]:
+        if not grid.fits(cell, radius):
+            centre = np.array([grid.cell_to_world(cell)])
+            clear = float(point_clearance(grid, centre, reach=max(2 * radius, grid.resolution))[0])
             raise InputError(f"--{label}: a robot of radius {radius:g} m does not fit at {said(label, cell)}: the "
                              f"nearest obstacle or the map's edge is {clear:.3f} m from its centre; move the "
                              f"{label} or give a smaller --robot-radius", source=source)

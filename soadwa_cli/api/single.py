@@ -103,7 +103,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
         clearance = polyline_clearance(grid, plan.path, reach=3.0)
         out["metrics"]["path_clearance_m"] = clearance
         out["metrics"]["min_gap_m"] = clearance - cfg.robot.radius_m
-        out["warnings"] = _gap_warnings(grid, plan.path, cfg.robot.radius_m)
+        out["warnings"] = _gap_warnings(grid, plan.path, cfg.robot.radius_m, clearance)
     if plot is not None:
         from soadwa_cli.analysis.trajectory_plots import plan_figure
 
@@ -112,19 +112,23 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     return out
 
 
-def _gap_warnings(grid, path, radius: float) -> list[str]:
-    """The warning of a path that passes a gap with less than GAP_MARGIN_M to spare (else none):
-    the gap's place, its width and the robot radius that passes it comfortably."""
+def _gap_warnings(grid, path, radius: float, clearance: float) -> list[str]:
+    """The warning of a path through a gap that leaves the robot less than GAP_MARGIN_M to both
+    sides even in its middle (else none): the gap's place, its width, and the robot radius that
+    passes it comfortably. `clearance`: the path's (exact, from the metrics); nothing is looked for
+    when the whole path keeps the margin."""
     from soadwa_cli.global_planning.gaps import GAP_MARGIN_M, narrowest_gap
 
-    gap = narrowest_gap(grid, path)
-    if gap is None or gap.clearance_m - radius >= GAP_MARGIN_M:
+    if clearance - radius >= GAP_MARGIN_M:
+        return []
+    gap = narrowest_gap(grid, path, radius)
+    if gap is None:
         return []
     x, y = gap.point
-    return [f"warning: the path passes a gap about {gap.width_m:.2f} m wide at ({x:.2f}, {y:.2f}) m with "
-            f"{1000 * (gap.clearance_m - radius):.0f} mm to spare for a robot of radius {radius:g} m; a robot of "
-            f"radius up to {gap.radius_passing():.2f} m passes its middle with {1000 * GAP_MARGIN_M:.0f} mm to "
-            "spare (--robot-radius), or plan another way"]
+    return [f"warning: the path passes a gap about {gap.width_m:.2f} m wide at ({x:.2f}, {y:.2f}) m, where a robot "
+            f"of radius {radius:g} m keeps {1000 * (gap.clearance_m - radius):.0f} mm to spare; a robot of radius up "
+            f"to {gap.radius_passing():.2f} m passes its middle with {1000 * GAP_MARGIN_M:.0f} mm to both sides "
+            "(--robot-radius), or plan another way"]
 
 
 def _load_single_map(path: Path, sc):

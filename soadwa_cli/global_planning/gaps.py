@@ -1,12 +1,13 @@
 """The narrowest place a global path passes, for the warning of ``soadwa plan``.
 
-The path's clearance at each point is the exact distance to the nearest occupied square or the
-map's edge (:func:`soadwa_cli.grids.geometry.point_clearance`). At the point where it is least,
-the gap's width is measured across the path: along the normal to the path there, each way, up to
-the last step before the first occupied square or the map's edge, in steps of a twentieth of a
-cell (so the width is at most a tenth of a cell short, never more: the advice errs small). A
-robot of radius r passes the gap with ``clearance - r`` to spare on this path, and a robot of
-radius ``width / 2 - margin`` would keep `margin` to both sides in its middle.
+A gap is a place where the way is narrow across the path: its width is measured along the normal
+to the path, each way, up to the last step before the first occupied square or the map's edge,
+in steps of a twentieth of a cell (so the width is at most a tenth of a cell short, never more:
+the advice errs small). A path that merely keeps near one wall of a wide space passes no gap.
+A gap counts when a robot of radius r would keep less than the margin to both sides even in its
+middle (width < 2 (r + margin)); a robot of radius ``width / 2 - margin`` would keep the margin.
+The path's clearance there is the exact distance to the nearest occupied square or the map's edge
+(:func:`soadwa_cli.grids.geometry.point_clearance`).
 """
 
 from __future__ import annotations
@@ -49,18 +50,31 @@ def _free_run(grid: GridMap, p: np.ndarray, direction: np.ndarray, reach: float)
     return float(s[first[0] - 1]) if len(first) and first[0] else (0.0 if len(first) else reach)
 
 
-def narrowest_gap(grid: GridMap, path: np.ndarray, reach: float = 3.0) -> NarrowGap | None:
-    """The place of least clearance along `path` ((N, 2) metres, N >= 2), None for a shorter path."""
+def narrowest_gap(grid: GridMap, path: np.ndarray, radius: float, margin: float = GAP_MARGIN_M,
+                  samples: int = 400) -> NarrowGap | None:
+    """The narrowest gap `path` ((N, 2) metres) passes that a robot of `radius` would pass with
+    less than `margin` to spare on both sides even in its middle (width < 2 (radius + margin)),
+    else None. Only points nearer than radius + margin to an obstacle can lie in such a gap; at
+    most `samples` of them, evenly spread, are measured across."""
     path = np.asarray(path, dtype=float).reshape(-1, 2)
     if len(path) < 2:
         return None
-    clear = point_clearance(grid, path, reach=reach)
-    i = int(np.argmin(clear))
-    a, b = path[max(i - 1, 0)], path[min(i + 1, len(path) - 1)]
-    tangent = b - a
-    length = float(np.hypot(*tangent))
-    if length == 0.0:
-        return NarrowGap((float(path[i, 0]), float(path[i, 1])), float(clear[i]), 2 * float(clear[i]))
-    normal = np.array([-tangent[1], tangent[0]]) / length
-    width = _free_run(grid, path[i], normal, 2 * reach) + _free_run(grid, path[i], -normal, 2 * reach)
-    return NarrowGap((float(path[i, 0]), float(path[i, 1])), float(clear[i]), width)
+    limit = radius + margin
+    clear = point_clearance(grid, path, reach=limit + grid.resolution)
+    near = np.flatnonzero(clear < limit)
+    if not len(near):
+        return None
+    near = near[np.unique(np.linspace(0, len(near) - 1, min(samples, len(near))).round().astype(np.int64))]
+    best = None
+    for i in near:
+        a, b = path[max(i - 1, 0)], path[min(i + 1, len(path) - 1)]
+        tangent = b - a
+        length = float(np.hypot(*tangent))
+        if length == 0.0:
+            continue
+        normal = np.array([-tangent[1], tangent[0]]) / length
+        reach = 2 * limit + grid.resolution  # enough to tell a gap narrower than 2 limit
+        width = _free_run(grid, path[i], normal, reach) + _free_run(grid, path[i], -normal, reach)
+        if width < 2 * limit and (best is None or width < best.width_m):
+            best = NarrowGap((float(path[i, 0]), float(path[i, 1])), float(clear[i]), width)
+    return best

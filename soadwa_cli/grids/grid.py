@@ -111,16 +111,33 @@ class GridMap:
         occ = self.occupancy
         if radius < self.resolution / 2:
             return occ.copy()
-        reach = int(np.ceil(radius / self.resolution + 0.5))
-        offs = np.arange(-reach, reach + 1)
-        dx, dy = np.meshgrid(offs, offs)
-        gap = np.hypot(np.maximum(np.abs(dx) - 0.5, 0), np.maximum(np.abs(dy) - 0.5, 0)) * self.resolution
-        structure = gap < radius
+        reach, structure = self._inflation(radius)
         from scipy import ndimage  # here, not at module level: `maps info` and `configs` need no scipy
 
         padded = np.pad(occ, reach, constant_values=True)  # the border is a wall
         grown = ndimage.binary_dilation(padded, structure=structure)
         return grown[reach:-reach, reach:-reach]
+
+    def fits(self, cell: Cell, radius: float) -> bool:
+        """Is `cell` free of :meth:`inflated` (`radius`)? The same rule, on the cell's window alone."""
+        x, y = cell
+        if radius < self.resolution / 2:
+            return not self.occupancy[y, x]
+        reach, structure = self._inflation(radius)
+        window = np.ones((2 * reach + 1, 2 * reach + 1), dtype=bool)  # off the map: the border, a wall
+        y0, y1 = max(y - reach, 0), min(y + reach + 1, self.height)
+        x0, x1 = max(x - reach, 0), min(x + reach + 1, self.width)
+        window[y0 - y + reach:y1 - y + reach, x0 - x + reach:x1 - x + reach] = self.occupancy[y0:y1, x0:x1]
+        return not (window & structure).any()
+
+    def _inflation(self, radius: float) -> tuple[int, np.ndarray]:
+        """(reach, structure) of :meth:`inflated`: the offsets (dx, dy) whose square lies within
+        `radius` of a cell's centre."""
+        reach = int(np.ceil(radius / self.resolution + 0.5))
+        offs = np.arange(-reach, reach + 1)
+        dx, dy = np.meshgrid(offs, offs)
+        gap = np.hypot(np.maximum(np.abs(dx) - 0.5, 0), np.maximum(np.abs(dy) - 0.5, 0)) * self.resolution
+        return reach, gap < radius
 
 
 def reachable(grid: GridMap, start: Cell, goal: Cell, clearance: float = 0.0) -> bool:
