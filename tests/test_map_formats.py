@@ -324,6 +324,47 @@ def test_convert_refuses_to_overwrite_and_writes_nothing_on_bad_input(tmp_path):
     assert not list(tmp_path.glob(".*part"))
 
 
+# ----------------------------------------------------------------------------- an image without a resolution
+
+def test_image_without_resolution_is_refused_beside_its_ros_yaml(tmp_path, run_cli):
+    ros_map(tmp_path, PGM)  # m.yaml and m.pgm
+    line = ("error: m.pgm: m.yaml lies beside it (a ROS map: its resolution and origin); give m.yaml, "
+            "or --resolution M to read the image alone")
+    for args in (["maps", "info", "m.pgm"], ["maps", "info", "m.pgm", "--json"],
+                 ["maps", "convert", "m.pgm", "c.txt"]):
+        rc, out, err = run_cli(*args)
+        assert (rc, out, err.strip().splitlines()) == (2, "", [line]), args
+    assert not (tmp_path / "c.txt").exists()
+    with pytest.raises(InputError, match=r"m\.yaml lies beside it .*give --map .*m\.yaml, or --resolution M"):
+        load_map(tmp_path / "m.pgm")
+    (tmp_path / "m.yaml").rename(tmp_path / "m.yml")  # .yml too
+    with pytest.raises(InputError, match=r"m\.yml lies beside it"):
+        load_map(tmp_path / "m.pgm")
+    # the YAML, or the image with a resolution, are read
+    assert load_map(tmp_path / "m.yml").resolution == 0.5
+    assert load_map(tmp_path / "m.pgm", resolution=0.05).resolution == 0.05
+    rc, out, err = run_cli("maps", "info", "m.pgm", "--resolution", "0.05", "--json")
+    assert rc == 0 and err == "" and json.loads(out)["notes"] == []
+
+
+def test_image_alone_is_read_at_1_m_a_cell_with_one_note(tmp_path, run_cli):
+    (tmp_path / "room.png").write_bytes(png_bytes(np.full((2, 3), 255), "L"))
+    note = "note: room.png: no resolution given; 1 m per cell assumed (give --resolution M)"
+    rc, out, err = run_cli("maps", "info", "room.png", "--json")
+    assert rc == 0 and err.strip().splitlines() == [note]
+    info = json.loads(out)
+    assert info["notes"] == [note] and info["resolution_m"] == 1.0
+    rc, out, err = run_cli("maps", "info", "room.png")
+    assert rc == 0 and err.strip().splitlines() == [note] and "3 x 2 cells of 1 m" in out
+    rc, out, err = run_cli("maps", "convert", "room.png", "room.txt")
+    assert rc == 0 and err.count("note:") == 1 and note in err
+    rc, out, err = run_cli("maps", "info", "room.png", "--resolution", "0.05", "--json")
+    assert rc == 0 and err == "" and json.loads(out)["notes"] == []
+    # the formats without a resolution of their own keep their 1 m default without a note
+    rc, out, err = run_cli("maps", "info", "room.txt", "--json")
+    assert rc == 0 and err == "" and json.loads(out)["notes"] == [] and json.loads(out)["resolution_m"] == 1.0
+
+
 def test_maps_cli_convert_and_info(tmp_path, run_cli):
     src = ros_map(tmp_path, PGM)
     rc, out, err = run_cli("maps", "info", src, "--json")

@@ -41,6 +41,8 @@ def maps_info(path: str = typer.Argument(..., help="A map file in any readable f
               as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")):
     """Show a map's size, resolution, origin, bounds and its occupied, free and unknown cells."""
     info = load_api().map_info(path, resolution=resolution, unknown_as=unknown_as, threshold=threshold)
+    for line in info["notes"]:
+        note(line)
     if as_json:
         print_json(info)
         return

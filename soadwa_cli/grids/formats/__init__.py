@@ -11,6 +11,11 @@
 | ``.png``, ``.pgm``, ... | plain image with a brightness threshold | :mod:`.image` |
 | ``barn_N`` (bundled) | a BARN world from ``maps/barn/barn_worlds.npz`` | :mod:`.barn` |
 
+A plain image has no resolution: given none, :func:`load_map` refuses it when a ROS map YAML of
+its stem lies beside it (that YAML holds the resolution and origin), and otherwise reads it at
+1 m per cell, which :func:`assumed_resolution_note` says in one note for the caller to show. The
+other formats without one (text, npy, MovingAI) are read at 1 m per cell without a note.
+
 :func:`save_map` writes ``.txt``, ``.npy``, ``.map`` or a ROS map (``.yaml`` + ``.pgm``).
 """
 
@@ -31,7 +36,14 @@ MAP_SUFFIXES = (".txt", ".npy", ".map") + ROS_SUFFIXES + IMAGE_SUFFIXES
 WRITE_SUFFIXES = (".txt", ".npy", ".map") + ROS_SUFFIXES
 
 __all__ = ["MAP_SUFFIXES", "WRITE_SUFFIXES", "UNKNOWN_AS", "load_map", "save_map", "map_format", "written_files",
-           "parse_text_map", "format_text_map", "load_movingai", "movingai_cell"]
+           "parse_text_map", "format_text_map", "load_movingai", "movingai_cell", "assumed_resolution_note",
+           "OPTION_NAMES", "ARGUMENT_NAMES", "CONFIG_NAMES"]
+
+# How messages about an image's resolution name the map file and the resolution: (the YAML to
+# give instead, the resolution to give); "{yaml}" is the YAML's path, "{name}" its file name.
+OPTION_NAMES = ("--map {yaml}", "--resolution M")  # plan, simulate --map
+ARGUMENT_NAMES = ("{yaml}", "--resolution M")  # maps info, maps convert
+CONFIG_NAMES = ("map.file: {name}", "map.resolution: M")  # a config's scenario
 
 
 def map_format(path: str | Path) -> str:
@@ -50,14 +62,50 @@ def map_format(path: str | Path) -> str:
     return "text"
 
 
+def ros_yaml_beside(path: str | Path) -> Path | None:
+    """The ROS map YAML of `path`'s stem in its folder (``.yaml``, else ``.yml``), if there is one."""
+    path = Path(path)
+    for suffix in ROS_SUFFIXES:
+        sibling = path.with_suffix(suffix)
+        if sibling.is_file():
+            return sibling
+    return None
+
+
+def check_image_resolution(path: str | Path, resolution: float | None, names: tuple[str, str] = OPTION_NAMES) -> None:
+    """Refuse a plain image given without a resolution when a ROS map YAML lies beside it
+    (InputError naming the YAML and, by `names`, how to give it or a resolution)."""
+    path = Path(path)
+    if resolution is not None or map_format(path) != "image":
+        return
+    yaml = ros_yaml_beside(path)
+    if yaml is not None:
+        give_yaml, give_resolution = (n.format(yaml=yaml, name=yaml.name) for n in names)
+        raise InputError(f"{yaml.name} lies beside it (a ROS map: its resolution and origin); give {give_yaml}, "
+                         f"or {give_resolution} to read the image alone", source=str(path))
+
+
+def assumed_resolution_note(path: str | Path, resolution: float | None, names: tuple[str, str] = OPTION_NAMES,
+                            shown: str | None = None) -> str | None:
+    """The note of a plain image read without a resolution (1 m per cell assumed), else None;
+    `shown` is how the note names the file (default: `path`)."""
+    if resolution is not None or is_barn_path(path) or map_format(path) != "image":
+        return None
+    return (f"note: {path if shown is None else shown}: no resolution given; 1 m per cell assumed "
+            f"(give {names[1]})")
+
+
 def load_map(path: str | Path, resolution: float | None = None, origin: tuple[float, float] = (0.0, 0.0),
-             unknown_as: str = "occupied", threshold: float | None = None) -> GridMap:
+             unknown_as: str = "occupied", threshold: float | None = None,
+             names: tuple[str, str] = OPTION_NAMES) -> GridMap:
     """Load a map file by its suffix (see the module docstring).
 
     `resolution` is metres per cell (default 1; a ROS map brings its own, and a different one
-    given here is refused); `origin` is the centre of cell (0, 0) for the formats without one.
-    `unknown_as` ("occupied" or "free") is how a ROS map's unknown cells are planned;
-    `threshold` is the brightness below which an image pixel is occupied (images only).
+    given here is refused; a plain image without one is refused when a ROS map YAML lies beside
+    it, see :func:`check_image_resolution`, whose message names the options by `names`);
+    `origin` is the centre of cell (0, 0) for the formats without one. `unknown_as` ("occupied"
+    or "free") is how a ROS map's unknown cells are planned; `threshold` is the brightness below
+    which an image pixel is occupied (images only).
     """
     path = Path(path)
     if is_barn_path(path):  # a bundled BARN world: built from its archive
@@ -74,6 +122,7 @@ def load_map(path: str | Path, resolution: float | None = None, origin: tuple[fl
         raise InputError("a threshold applies to image maps (.png, .pgm, ...) only", source=str(path))
     if kind == "ros":
         return load_ros_map(path, unknown_as=unknown_as, resolution=resolution)
+    check_image_resolution(path, resolution, names)
     resolution = 1.0 if resolution is None else resolution
     if kind == "npy":
         return load_npy(path, resolution, origin)

@@ -14,16 +14,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from soadwa_cli.errors import InputError
-from soadwa_cli.grids.formats import (WRITE_SUFFIXES, load_map, map_format, save_map, written_files)
+from soadwa_cli.grids.formats import (ARGUMENT_NAMES, WRITE_SUFFIXES, assumed_resolution_note, load_map, map_format,
+                                     save_map, written_files)
 from soadwa_cli.grids.grid import GridMap
 
 
 def map_info(path: str | Path, resolution: float | None = None, unknown_as: str = "occupied",
              threshold: float | None = None) -> dict:
-    """Size, resolution, origin, bounds and the shares of occupied, free and unknown cells."""
+    """Size, resolution, origin, bounds and the shares of occupied, free and unknown cells, and
+    ``notes`` (an image read at the assumed 1 m per cell)."""
     path = Path(path)
-    grid = load_map(path, resolution=resolution, unknown_as=unknown_as, threshold=threshold)
-    return grid_info(grid, path)
+    grid = load_map(path, resolution=resolution, unknown_as=unknown_as, threshold=threshold, names=ARGUMENT_NAMES)
+    note = assumed_resolution_note(path, resolution, ARGUMENT_NAMES)
+    return {**grid_info(grid, path), "notes": [note] if note else []}
 
 
 def grid_info(grid: GridMap, path: Path | None = None) -> dict:
@@ -59,8 +62,9 @@ def convert_map(src: str | Path, dst: str | Path, force: bool = False, resolutio
             raise InputError("already exists; use --force to replace it", source=str(target))
     if not dst.parent.is_dir():
         raise InputError(f"the folder {dst.parent} does not exist", source=str(dst))
-    grid = load_map(src, resolution=resolution, unknown_as=unknown_as, threshold=threshold)
-    notes = []
+    grid = load_map(src, resolution=resolution, unknown_as=unknown_as, threshold=threshold, names=ARGUMENT_NAMES)
+    note = assumed_resolution_note(src, resolution, ARGUMENT_NAMES)
+    notes = [note] if note else []
     if suffix not in (".yaml", ".yml"):
         kept = "no resolution or origin"
         if grid.resolution != 1.0 or grid.origin != (0.0, 0.0):

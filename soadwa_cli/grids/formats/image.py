@@ -1,7 +1,8 @@
 """Image maps (PNG, PGM and the other formats Pillow reads), and the pixel reader behind ROS maps.
 
 A plain image map has no metadata: the resolution is the caller's (``--resolution``,
-``map.resolution``; default 1 m a cell) and cell (0, 0) is the bottom-left pixel, centred at the
+``map.resolution``; without one, 1 m a cell with a note, and refused when a ROS map YAML of the
+same stem lies beside it: see :func:`~soadwa_cli.grids.formats.load_map`) and cell (0, 0) is the bottom-left pixel, centred at the
 origin. A pixel is occupied when its brightness is below ``threshold`` (default 0.5): the mean of
 its red, green and blue values from 0 (black) to 1 (white), with any transparency composited on
 white (a transparent pixel is free). Image row 0 is the top of the map (the highest y).
