@@ -198,3 +198,94 @@ def test_simulate_exit_status_of_each_outcome(open_map, outcome):
     rc_text, out_text, _ = main_in_process(args)
     assert rc_text == rc
     assert out_text.splitlines()[0].startswith(f"soa_dwa on open, trial 0: {outcome}")
+
+
+# ----------------------------------------------------------------------------- an image map without a resolution
+
+def image_map(folder, name: str = "room.png"):
+    """A free 40 x 40 image (no ROS YAML beside it unless the test writes one)."""
+    import numpy as np
+    from PIL import Image
+
+    Image.fromarray(np.full((40, 40), 255, np.uint8), "L").save(folder / name)
+    return folder / name
+
+
+ROS_YAML = "image: room.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+ENDS = ("--start", "10,20", "--goal", "30,20")
+IMAGE_NOTE = "note: room.png: no resolution given; 1 m per cell assumed (give --resolution M)"
+
+
+def test_plan_and_simulate_refuse_an_image_beside_its_ros_yaml(tmp_path, run_cli):
+    image_map(tmp_path, "room.pgm")
+    (tmp_path / "room.yaml").write_text(ROS_YAML)
+    line = ("error: room.pgm: room.yaml lies beside it (a ROS map: its resolution and origin); give --map room.yaml, "
+            "or --resolution M to read the image alone")
+    for args in (["plan", "--map", "room.pgm", *ENDS, "--json"], ["simulate", "--map", "room.pgm", *ENDS, "--json"],
+                 ["plan", "--map", "room.pgm", *ENDS, "--plot", "p.png"]):
+        rc, out, err = run_cli(*args)
+        assert (rc, out, err.strip().splitlines()[-1:]) == (2, "", [line]), args
+        assert not [e for e in err.strip().splitlines() if e.startswith(("error", "note", "wrote"))][:-1], err
+    assert not (tmp_path / "p.png").exists()
+    rc, out, err = run_cli("plan", "--map", "room.yaml", *ENDS, "--json")  # the ROS map: 0.05 m cells
+    assert rc == 0 and json.loads(out)["metrics"]["path_length_m"] == pytest.approx(20 * 0.05)
+    assert json.loads(out)["notes"] == [] and "note:" not in err
+
+
+def test_plan_and_simulate_note_the_assumed_resolution_of_an_image(tmp_path, run_cli):
+    image_map(tmp_path)
+    rc, out, err = run_cli("plan", "--map", "room.png", *ENDS, "--json")
+    assert rc == 0, err
+    data = json.loads(out)
+    assert data["notes"] == [IMAGE_NOTE] and err.count("note:") == 1 and IMAGE_NOTE in err.splitlines()
+    assert data["metrics"]["path_length_m"] == pytest.approx(20.0) and data["settings"]["resolution_m"] == 1.0
+    rc, out, err = run_cli("plan", "--map", "room.png", *ENDS)
+    assert rc == 0 and err.count(IMAGE_NOTE) == 1 and "path_length_m: 20.000" in out
+    rc, out, err = run_cli("plan", "--map", "room.png", *ENDS, "--resolution", "0.05", "--json")
+    assert rc == 0 and json.loads(out)["notes"] == [] and "note:" not in err
+    assert json.loads(out)["metrics"]["path_length_m"] == pytest.approx(20 * 0.05)
+    rc, out, err = run_cli("simulate", "--map", "room.png", "--start", "10,20", "--goal", "17,20", "--json")
+    assert rc == 0, err
+    assert json.loads(out)["notes"] == [IMAGE_NOTE] and err.count("note:") == 1
+    rc, out, err = run_cli("simulate", "--map", "room.png", *ENDS, "--resolution", "0.05",
+                           "--json")
+    assert rc == 0 and json.loads(out)["notes"] == [] and "note:" not in err
+    rc, out, err = run_cli("plan", "--map", "scenario1", "--start", "0,0", "--goal", "29,29", "--json")
+    assert rc == 0 and json.loads(out)["notes"] == [] and err == ""  # a text map: 1 m without a note
+
+
+def image_config(folder, extra: str = "") -> None:
+    (folder / "c.yaml").write_text("name: img\ntrials: 1\nalgorithms: [astar]\nscenarios:\n"
+                                   "  - name: room\n    kind: static_known\n    start: [10, 20]\n    goal: [30, 20]\n"
+                                   f"    map: {{file: room.png{extra}}}\n")
+
+
+def test_a_run_on_an_image_map_notes_the_assumed_resolution_in_its_manifest(tmp_path, run_cli):
+    image_map(tmp_path)
+    image_config(tmp_path)
+    note = "note: room.png: no resolution given; 1 m per cell assumed (give map.resolution: M)"
+    rc, out, err = run_cli("run", "c.yaml", "--workers", "1", "--out", "res")
+    assert rc == 0, err
+    assert err.count("note:") == 1 and note in err.splitlines()
+    manifest = json.loads((tmp_path / "res" / "manifest.json").read_text())
+    assert manifest["notes"] == [note]
+    rc, out, err = run_cli("simulate", "c.yaml", "--algorithm", "dwa", "--json")
+    assert json.loads(out)["notes"] == [note] and err.count("note:") == 1
+    image_config(tmp_path, ", resolution: 0.05")
+    rc, out, err = run_cli("run", "c.yaml", "--workers", "1", "--out", "res2")
+    assert rc == 0 and "note:" not in err
+    assert json.loads((tmp_path / "res2" / "manifest.json").read_text())["notes"] == []
+
+
+def test_a_config_refuses_an_image_beside_its_ros_yaml(tmp_path, run_cli):
+    image_map(tmp_path)
+    (tmp_path / "room.yaml").write_text(ROS_YAML.replace("room.pgm", "room.png"))
+    image_config(tmp_path)
+    for args in (["run", "c.yaml", "--workers", "1", "--out", "res"], ["simulate", "c.yaml", "--algorithm", "dwa"]):
+        rc, out, err = run_cli(*args)
+        lines = err.strip().splitlines()
+        assert rc == 2 and out == "" and len(lines) == 1, (args, err)
+        assert lines[0].startswith(f"error: {tmp_path / 'room.png'}: room.yaml lies beside it (a ROS map: its "
+                                   "resolution and origin); give map.file: room.yaml, or map.resolution: M to read "
+                                   "the image alone (scenario 'room', key 'map.file' of "), lines
+    assert not (tmp_path / "res").exists()

@@ -105,7 +105,7 @@ def manifest(run, command: str, extra: dict | None = None, argv: list[str] | Non
         "seeding": "trial i of scenario s: numpy SeedSequence(base_seed).spawn(n_scenarios)[s].spawn(trials)[i]; "
                    "'seed' is its first 32-bit state word",
         "base_seed": cfg.base_seed, "trials": cfg.trials, "trial_seeds": seeds,
-        "metric_thresholds": cfg.metrics.as_dict(),
+        "metric_thresholds": cfg.metrics.as_dict(), "notes": list(cfg.notes),
         "workers": run.workers, "wall_time_s": round(run.wall_time_s, 3),
         "git_commit": git_commit(), "package_sha256": package_sha256(), "versions": package_versions(),
         **(extra or {}),

@@ -41,7 +41,9 @@ from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
 def experiment_config(name: str, sets: tuple[str, ...] = (), trials: int | None = None, quick: bool = False):
     """The config an experiment of the reproduction runs: the bundled one with `sets` and
     `trials`; with `quick`, only its :data:`QUICK_SCENARIOS` (those the config still has)."""
-    from soadwa_cli.experiments.config import keep_scenarios, validate_scenario
+    from dataclasses import replace
+
+    from soadwa_cli.experiments.config import keep_scenarios, map_notes, validate_scenario
 
     if not (quick and name in QUICK_SCENARIOS):
         return load_config(name, overrides=sets).with_overrides(trials=trials)
@@ -52,7 +54,7 @@ def experiment_config(name: str, sets: tuple[str, ...] = (), trials: int | None 
         cfg = keep_scenarios(cfg, keep, QUICK_REASON)
     for i, sc in enumerate(cfg.scenarios):  # only the scenarios that run are validated (as load_config would)
         validate_scenario(cfg, sc, f"scenarios[{cfg.written_index(i)}]")
-    return cfg
+    return replace(cfg, notes=map_notes(cfg))
 
 
 def experiment_statistics(folder: Path, reference: str | None, alpha: float) -> dict:
@@ -98,6 +100,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     for _, _, cfg in configs:
         if skipped_note(cfg):  # unavailable_models: skip left scenarios out (orca without pyrvo)
             say(skipped_note(cfg))
+        for line in cfg.notes:  # an image map read at the assumed 1 m per cell
+            say(line)
     total = sum(total_trials(cfg) for _, _, cfg in configs)
     prints = {name: fingerprint(cfg, cfg.keep_trajectories) for _, name, cfg in configs}
     own_print = json.dumps({"experiments": prints, "alpha": alpha, "figures": figures}, sort_keys=True)

@@ -54,6 +54,8 @@ def run_config(config: str | Path | ExperimentConfig, trials: int | None = None,
 
     if skipped_note(cfg):  # unavailable_models: skip left scenarios out
         say(skipped_note(cfg))
+    for line in cfg.notes:  # an image map read at the assumed 1 m per cell
+        say(line)
     # imported once the config is known to be good: a bad one is refused without loading the
     # statistics and reporting stack (about a second)
     from soadwa_cli.analysis.runs import run_into

@@ -45,6 +45,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     The settings come from the defaults, then the sections of `config` (a config file), then the
     `sets` (``KEY=VALUE``), then the named arguments (see :mod:`soadwa_cli.experiments.single`).
     With `plot`, the map, the path, its key points and control points are drawn into that PNG.
+    ``notes`` lists what the user should know (an image map read at the assumed 1 m per cell).
     A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
     start or goal outside the map, inside an obstacle, or equal, are errors (InputError).
     """
@@ -68,6 +69,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
                             smoothing=smoothing, profile=profile, frame=frame)
     sc = cfg.scenarios[0]
     grid = _load_single_map(path, sc)
+    notes = _single_map_notes(path, sc)
     gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
     check_map_memory(grid.width, grid.height, where="--map", source=str(path), resolution=grid.resolution,
                      pruning=spec.global_method != "astar")
@@ -89,7 +91,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
                         "smoothing": gp.smoothing, "profile": cfg.profile, "resolution_m": grid.resolution,
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
-                        "sets": list(sets)}}
+                        "sets": list(sets)}, "notes": notes}
     if plan.found:
         from soadwa_cli.grids.geometry import polyline_clearance
 
@@ -115,6 +117,14 @@ def _load_single_map(path: Path, sc):
         return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as, threshold=sc.map.threshold)
     except MemoryError:
         raise InputError("not enough memory to read the map", source=str(path)) from None
+
+
+def _single_map_notes(path: Path, sc) -> list[str]:
+    """The notes of a single run's map (an image read at the assumed 1 m per cell)."""
+    from soadwa_cli.grids.formats import assumed_resolution_note
+
+    note = assumed_resolution_note(path, sc.map.resolution)
+    return [note] if note else []
 
 
 def _single_options(algorithm: str, command: str, resolution, robot_radius, connectivity, pruning, smoothing,
@@ -161,9 +171,9 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     `plot`, the episode is drawn into that PNG. With ``frame="map"`` (only with `map_file`),
     `start` and `goal` are metres in the map's frame, as in :func:`plan_once`; ``start_cell``,
     ``start_m``, ``goal_cell`` and ``goal_m`` give both frames. ``status`` is the outcome (reached, collision,
-    stuck, timeout), as ``status`` is the plan's in :func:`plan_once`.
+    stuck, timeout), as ``status`` is the plan's in :func:`plan_once`; ``notes`` as in :func:`plan_once`.
     """
-    from soadwa_cli.experiments.config import ExperimentConfig, load_config, validate_scenario
+    from soadwa_cli.experiments.config import ExperimentConfig, load_config, map_notes, validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
     loaded = None
@@ -199,6 +209,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
                                 robot_radius=robot_radius, frame=frame)
         cfg = replace(cfg, trials=trial + 1)
         _load_single_map(path, cfg.scenarios[0])  # the map's own errors first, naming the map file alone
+        notes = _single_map_notes(path, cfg.scenarios[0])
         validate_scenario(replace(cfg, source=str(path)), cfg.scenarios[0], "map")
         index = 0
     else:
@@ -214,6 +225,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
         index = names.index(scenario) if scenario else 0
+        notes = list(map_notes(cfg, [cfg.scenarios[index]]))
         # only this algorithm runs; the world of a trial does not depend on which algorithms run
         cfg = replace(cfg, algorithms=[algorithm],
                       scenarios=[replace(s, algorithms=None) for s in cfg.scenarios])
@@ -242,6 +254,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         "waypoints": [] if "waypoints" not in art else art["waypoints"].round(4).tolist(),
         "metric_thresholds": cfg.metrics.as_dict(),
         "settings": {"robot_radius_m": cfg.robot.radius_m, "profile": cfg.profile, "sets": list(cfg.sets)},
+        "notes": notes,
     }
     if plot is not None:
         from soadwa_cli.analysis.trajectory_plots import episode_figure

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from soadwa_cli.cli.console import make_console, print_json
+from soadwa_cli.cli.console import make_console, note, print_json
 from soadwa_cli.cli.library import ensure_compiled, load_api
 from soadwa_cli.cli.options import (CONFIG_SETTINGS_HELP, FRAME_HELP, MAP_HELP, PLOT_HELP, RESOLUTION_HELP,
                                     SET_SINGLE_HELP, THRESHOLD_HELP, UNKNOWN_AS_HELP)
@@ -43,6 +43,8 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
                            algorithm, connectivity, robot_radius, resolution, config=config, sets=tuple(sets),
                            pruning=pruning, smoothing=smoothing, profile=profile, unknown_as=unknown_as,
                            threshold=threshold, plot=plot, frame=frame)
+    for line in result["notes"]:
+        note(line)
     if as_json:
         print_json(result)
     else:
@@ -89,6 +91,8 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
                                api.parse_endpoint(goal, "--goal", frame) if goal else None, resolution,
                                sets=tuple(sets), robot_radius=robot_radius, unknown_as=unknown_as,
                                threshold=threshold, plot=plot, frame=frame)
+    for line in result["notes"]:
+        note(line)
     if "plot" in result:
         make_console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if as_json:

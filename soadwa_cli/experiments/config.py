@@ -206,7 +206,7 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
     data = expand_barn(data, str(path))
     data = apply_profile(data, str(path))
     data = map_frame_endpoints(data, path)
-    internal = ("source", "base_dir", "sets", "algorithm_specs", "skipped_scenarios")
+    internal = ("source", "base_dir", "sets", "algorithm_specs", "skipped_scenarios", "notes")
     for key in internal:
         if key in data:
             raise InputError(f"unknown key '{key}'", source=str(path))
@@ -242,7 +242,24 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
     if validate_maps:
         for i, sc in enumerate(cfg.scenarios):
             validate_scenario(cfg, sc, f"scenarios[{cfg.written_index(i)}]")
+        cfg = replace(cfg, notes=map_notes(cfg))
     return cfg
+
+
+def map_notes(cfg: ExperimentConfig, scenarios: Sequence[ScenarioConfig] | None = None) -> tuple[str, ...]:
+    """The notes of the maps of `scenarios` (default: all of `cfg`'s), each once: the image maps
+    read at the assumed 1 m per cell."""
+    from soadwa_cli.grids.formats import CONFIG_NAMES, assumed_resolution_note, map_format
+
+    notes: list[str] = []
+    for sc in cfg.scenarios if scenarios is None else scenarios:
+        if sc.map.file is None or sc.map.resolution is not None or map_format(sc.map.file) != "image":
+            continue
+        note = assumed_resolution_note(map_file_path(cfg, sc.map), sc.map.resolution, CONFIG_NAMES,
+                                       shown=sc.map.file)
+        if note and note not in notes:
+            notes.append(note)
+    return tuple(notes)
 
 
 def apply_profile(data: dict, source: str) -> dict:

@@ -36,7 +36,7 @@ def settings_mapping(config: str | Path | None) -> tuple[dict, Path]:
         return {}, Path(SETS_SOURCE)
     path = resolve_config_path(config)
     data = read_yaml(path)
-    allowed = {f.name for f in dataclasses.fields(ExperimentConfig) if f.init} - {"source", "base_dir", "sets"}
+    allowed = {f.name for f in dataclasses.fields(ExperimentConfig) if f.init} - {"source", "base_dir", "sets", "notes"}
     unknown = [k for k in data if k not in allowed]
     if unknown:
         raise InputError(f"unknown key {short(str(unknown[0]))} (allowed: {', '.join(sorted(allowed))})",

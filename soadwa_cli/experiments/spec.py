@@ -229,6 +229,9 @@ class ExperimentConfig:
     # left out (recorded in skipped_scenarios, see expand_pedestrian_models and written_index)
     unavailable_models: Literal["refuse", "skip"] = "refuse"
     skipped_scenarios: tuple[Any, ...] = ()
+    # one-line notes for the user, set by validation (an image map read at the assumed 1 m per
+    # cell); in the manifest, not in as_dict (what a run's trials depend on)
+    notes: tuple[str, ...] = field(default=(), compare=False)
 
     def written_index(self, i: int) -> int:
         """The place of scenario `i` among the scenarios as the config writes them (before any was
@@ -265,6 +268,7 @@ class ExperimentConfig:
     def as_dict(self) -> dict:
         d = schema.to_dict(replace(self, algorithm_specs=()))
         d.pop("base_dir", None)
+        d.pop("notes", None)
         d["algorithm_specs"] = [spec.as_dict() for spec in self.algorithm_specs]
         return d
 

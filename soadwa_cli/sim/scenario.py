@@ -39,7 +39,7 @@ import numpy as np
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments.spec import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, map_file_path
 from soadwa_cli.global_planning import GlobalPlan, plan_global
-from soadwa_cli.grids.formats import load_map
+from soadwa_cli.grids.formats import CONFIG_NAMES, load_map
 from soadwa_cli.grids.formats.barn import is_barn_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
@@ -139,7 +139,7 @@ def read_scenario_map(cfg: ExperimentConfig, sc: ScenarioConfig) -> GridMap:
                          source=cfg.source)
     try:
         return load_map(path, resolution=sc.map.resolution, unknown_as=sc.map.unknown_as,
-                        threshold=sc.map.threshold)
+                        threshold=sc.map.threshold, names=CONFIG_NAMES)
     except InputError as exc:  # name the config key that points at the bad file, too
         raise InputError(f"{exc} (scenario '{sc.name}', key 'map.file' of {cfg.source})") from None
     except MemoryError:
