@@ -45,6 +45,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     The settings come from the defaults, then the sections of `config` (a config file), then the
     `sets` (``KEY=VALUE``), then the named arguments (see :mod:`soadwa_cli.experiments.single`).
     With `plot`, the map, the path, its key points and control points are drawn into that PNG.
+    ``notes`` lists what the user should know (an image map read at the assumed 1 m per cell).
     A goal the planner cannot reach is a result (``status`` other than "found"), not an error;
     start or goal outside the map, inside an obstacle, where the robot does not fit, or equal, are
     errors (InputError, as in :func:`simulate_once`; see :func:`~soadwa_cli.api.inputs.check_single_endpoints`).
@@ -69,6 +70,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
                             smoothing=smoothing, profile=profile, frame=frame)
     sc = cfg.scenarios[0]
     grid = _load_single_map(path, sc)
+    notes = _single_map_notes(path, sc)
     gp, _ = algorithm_settings(cfg, get_algorithm(algorithm))
     check_map_memory(grid.width, grid.height, where="--map", source=str(path), resolution=grid.resolution,
                      pruning=spec.global_method != "astar")
@@ -93,7 +95,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
                         "smoothing": gp.smoothing, "profile": cfg.profile, "resolution_m": grid.resolution,
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
-                        "sets": list(sets)}}
+                        "sets": list(sets)}, "notes": notes}
     if plan.found:
         from soadwa_cli.grids.geometry import polyline_clearance
 
@@ -141,6 +143,14 @@ def _load_single_map(path: Path, sc):
         raise InputError("not enough memory to read the map", source=str(path)) from None
 
 
+def _single_map_notes(path: Path, sc) -> list[str]:
+    """The notes of a single run's map (an image read at the assumed 1 m per cell)."""
+    from soadwa_cli.grids.formats import assumed_resolution_note
+
+    note = assumed_resolution_note(path, sc.map.resolution)
+    return [note] if note else []
+
+
 def _single_options(algorithm: str, command: str, resolution, robot_radius, connectivity, pruning, smoothing,
                     profile, unknown_as, threshold, plot, cfg: ExperimentConfig | None = None):
     """Check the named options of plan / simulate; returns the algorithm's entry (one of `cfg`'s
@@ -185,9 +195,9 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     `plot`, the episode is drawn into that PNG. With ``frame="map"`` (only with `map_file`),
     `start` and `goal` are metres in the map's frame, as in :func:`plan_once`; ``start_cell``,
     ``start_m``, ``goal_cell`` and ``goal_m`` give both frames. ``status`` is the outcome (reached, collision,
-    stuck, timeout), as ``status`` is the plan's in :func:`plan_once`.
+    stuck, timeout), as ``status`` is the plan's in :func:`plan_once`; ``notes`` as in :func:`plan_once`.
     """
-    from soadwa_cli.experiments.config import ExperimentConfig, load_config, validate_scenario
+    from soadwa_cli.experiments.config import ExperimentConfig, load_config, map_notes, validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
     loaded = None
@@ -224,6 +234,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         cfg = replace(cfg, trials=trial + 1)
         sc = cfg.scenarios[0]
         grid = _load_single_map(path, sc)  # the map's own errors first, naming the map file alone
+        notes = _single_map_notes(path, sc)
         check_single_endpoints(grid, sc.start, sc.goal, (start, goal), frame, cfg.robot.radius_m, str(path),
                                require_reachable=True)
         validate_scenario(replace(cfg, source=str(path)), sc, "map")
@@ -241,6 +252,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         if scenario is not None and scenario not in names:
             raise InputError(f"--scenario: {scenario!r} is not in the config (scenarios: {', '.join(names)})")
         index = names.index(scenario) if scenario else 0
+        notes = list(map_notes(cfg, [cfg.scenarios[index]]))
         # only this algorithm runs; the world of a trial does not depend on which algorithms run
         cfg = replace(cfg, algorithms=[algorithm],
                       scenarios=[replace(s, algorithms=None) for s in cfg.scenarios])
@@ -269,6 +281,7 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
         "waypoints": [] if "waypoints" not in art else art["waypoints"].round(4).tolist(),
         "metric_thresholds": cfg.metrics.as_dict(),
         "settings": {"robot_radius_m": cfg.robot.radius_m, "profile": cfg.profile, "sets": list(cfg.sets)},
+        "notes": notes,
     }
     if plot is not None:
         from soadwa_cli.analysis.trajectory_plots import episode_figure

@@ -43,7 +43,7 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
                            algorithm, connectivity, robot_radius, resolution, config=config, sets=tuple(sets),
                            pruning=pruning, smoothing=smoothing, profile=profile, unknown_as=unknown_as,
                            threshold=threshold, plot=plot, frame=frame)
-    for line in result["warnings"]:
+    for line in result["notes"] + result["warnings"]:
         note(line)
     if as_json:
         print_json(result)
@@ -91,6 +91,8 @@ def simulate(config: Optional[str] = typer.Argument(None, help="A config file or
                                api.parse_endpoint(goal, "--goal", frame) if goal else None, resolution,
                                sets=tuple(sets), robot_radius=robot_radius, unknown_as=unknown_as,
                                threshold=threshold, plot=plot, frame=frame)
+    for line in result["notes"]:
+        note(line)
     if "plot" in result:
         make_console(True).print(f"wrote {result['plot']}", markup=False, highlight=False, soft_wrap=True)
     if as_json:
