@@ -171,6 +171,19 @@ def test_scenario_key_frame_map(ros_map, tmp_path):
 
 # ----------------------------------------------------------------------------- bad ends: one answer
 
+def _refusals(ros_map, frame: str, start: str, goal: str) -> list[str]:
+    """The one error line of plan and of simulate --map for these ends (exit 2, nothing on stdout),
+    checked to be the same."""
+    lines = []
+    for command in ("plan", "simulate"):
+        rc, out, err = main_in_process([command, "--map", str(ros_map), "--frame", frame, "--start", start,
+                                        "--goal", goal, "--robot-radius", "0.1"])
+        assert rc == 2 and out == "", (command, out, err)
+        lines.append(err.strip().splitlines())
+    assert lines[0] == lines[1]
+    return lines[0]
+
+
 @pytest.mark.parametrize("frame, start, said", [
     ("map", "-2.95,2.05", "(-2.95, 2.05) m (cell (0, 0))"),  # cell (0, 0): its centre 0.05 m from the edge
     ("cells", "0,0", "cell (0, 0)"),
@@ -179,13 +192,7 @@ def test_a_start_the_robot_does_not_fit_gets_one_answer_from_plan_and_simulate(r
     """A start on the map's edge, where a robot of 0.1 m does not fit: plan and simulate refuse it
     alike (exit 2), naming --start in the frame it was given, the clearance there and what to change."""
     goal = "%g,%g" % GOAL_M if frame == "map" else "%d,%d" % GOAL_CELL
-    lines = []
-    for command in ("plan", "simulate"):
-        rc, out, err = main_in_process([command, "--map", str(ros_map), "--frame", frame, "--start", start,
-                                        "--goal", goal, "--robot-radius", "0.1"])
-        assert rc == 2 and out == "", (command, out, err)
-        lines.append(err.strip().splitlines())
-    assert lines[0] == lines[1] == [
+    assert _refusals(ros_map, frame, start, goal) == [
         f"error: {ros_map}: --start: a robot of radius 0.1 m does not fit at {said}: the nearest obstacle or the "
         "map's edge is 0.050 m from its centre; move the start or give a smaller --robot-radius"]
 
@@ -194,13 +201,7 @@ def test_a_start_the_robot_does_not_fit_gets_one_answer_from_plan_and_simulate(r
                                                ("cells", "18,3", "cell (18, 3)")])
 def test_a_goal_inside_a_wall_gets_one_answer_from_plan_and_simulate(ros_map, frame, goal, said):
     start = "%g,%g" % START_M if frame == "map" else "%d,%d" % START_CELL
-    lines = []
-    for command in ("plan", "simulate"):
-        rc, out, err = main_in_process([command, "--map", str(ros_map), "--frame", frame, "--start", start,
-                                        "--goal", goal, "--robot-radius", "0.1"])
-        assert rc == 2 and out == "", (command, out, err)
-        lines.append(err.strip().splitlines())
-    assert lines[0] == lines[1] == [f"error: {ros_map}: --goal: {said} is inside an obstacle; give a free goal"]
+    assert _refusals(ros_map, frame, start, goal) == [f"error: {ros_map}: --goal: {said} is inside an obstacle; give a free goal"]
 
 
 def test_a_goal_no_way_reaches_is_no_path_for_plan_and_refused_by_simulate_in_the_users_frame(tmp_path):
