@@ -76,6 +76,7 @@ def check_single_endpoints(grid, start_cell, goal_cell, given, frame: str, radiu
     ``--start`` or ``--goal``, the point in the user's frame, and what to change."""
     import numpy as np
 
+    from soadwa_cli.experiments.config import check_distinct
     from soadwa_cli.grids.geometry import point_clearance
     from soadwa_cli.grids.grid import reachable
 
@@ -97,9 +98,7 @@ def check_single_endpoints(grid, start_cell, goal_cell, given, frame: str, radiu
             raise InputError(f"--{label}: a robot of radius {radius:g} m does not fit at {said(label, cell)}: the "
                              f"nearest obstacle or the map's edge is {clear:.3f} m from its centre; move the "
                              f"{label} or give a smaller --robot-radius", source=source)
-    if tuple(start_cell) == tuple(goal_cell):
-        raise InputError(f"--start and --goal fall in the same cell {tuple(start_cell)}; there is nothing to plan",
-                         source=source)
+    check_distinct(start_cell, goal_cell, source, "--start and --goal")
     if require_reachable and not reachable(grid, start_cell, goal_cell, radius):
         raise InputError(f"--goal: {said('goal', goal_cell)} cannot be reached from the start "
                          f"{said('start', start_cell)} by a robot of radius {radius:g} m: no way through is wide "

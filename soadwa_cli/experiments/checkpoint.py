@@ -30,6 +30,7 @@ import numpy as np
 
 from soadwa_cli import __version__
 from soadwa_cli.errors import InputError
+from soadwa_cli.fileio import fsync_dir
 
 FILE = "checkpoint.jsonl"
 TRIALS = "trials"
@@ -143,7 +144,7 @@ class Checkpoint:
         else:
             cp._append({"type": "header", "format": FORMAT, "fingerprint": fingerprint, "total": total,
                         "describe": describe or {}, "version": __version__})
-            _fsync_dir(folder)
+            fsync_dir(folder)
         session = {"type": "session", "pid": os.getpid(), "started_utc": _now(),
                    "finished_before": len(cp.finished)}
         cp._append(session)
@@ -236,19 +237,6 @@ def load_trial_artifacts(path: Path) -> dict:
             alg, name = key.rsplit("/", 1)
             out.setdefault(alg, {})[name] = data[key]
     return out
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def _now() -> str:

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Callable
 
 from soadwa_cli.errors import InputError
+from soadwa_cli.fileio import fsync_dir
 from soadwa_cli.outputs.contents import check_target, folder_state, listing, owned_files, stage_work, walk_files
 from soadwa_cli.outputs.names import INTERNAL, lock_path, old_prefix, staging_path
 from soadwa_cli.outputs.owners import FolderLock, owner_alive, read_owner, write_owner
@@ -34,19 +35,6 @@ class signals_deferred:
 
         if self._old is not None:
             signal.pthread_sigmask(signal.SIG_SETMASK, self._old)
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 class ResultsFolder:
@@ -200,7 +188,7 @@ class ResultsFolder:
                 os.rename(self.stage, self.target)
                 left = carry_over(old, self.target, state.foreign)
             self.committed = True
-            _fsync_dir(self.target.parent)
+            fsync_dir(self.target.parent)
         shutil.rmtree(self.target / INTERNAL, ignore_errors=True)  # the checkpoint, kept until now
         if old is not None:
             left = remove_owned(old, owned_files(old) - set(left))
