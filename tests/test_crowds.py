@@ -22,6 +22,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 from dataclasses import replace
@@ -123,11 +124,13 @@ def test_linear_respawn_marks_the_jump_and_the_sweep_starts_there():
 # ----------------------------------------------------------------------------- social force
 
 @pytest.fixture(scope="module")
-def pysf():
-    pytest.importorskip("pysocialforce")
+def pysf(tmp_path_factory):
     logging.disable(logging.DEBUG)  # pysocialforce logs at import
-    from pysocialforce import forces, potentials, scene
-    from pysocialforce.utils import stateutils
+    # its import opens a log file, file.log, in the working folder: a temporary one, not the checkout
+    with contextlib.chdir(tmp_path_factory.mktemp("pysocialforce")):
+        pytest.importorskip("pysocialforce")
+        from pysocialforce import forces, potentials, scene
+        from pysocialforce.utils import stateutils
     return potentials, scene, stateutils, forces
 
 
