@@ -268,6 +268,8 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     out = {
         "algorithm": algorithm, "scenario": cfg.scenarios[index].name, "trial": trial, "seed": row["seed"],
         "status": row["outcome"], "outcome": row["outcome"], "success": bool(row["success"]), "failure_reason": row.get("failure_reason", ""),
+        "replans": int(row.get("replans") or 0), "recoveries": int(row.get("recoveries") or 0),
+        "recovery_freed": row.get("recovery_freed") or "",
         "frame": frame, "start": [row["start_x"], row["start_y"]], "goal": [row["goal_x"], row["goal_y"]],
         **endpoints_json(world["origin"], float(world["resolution"][0]), (row["start_x"], row["start_y"]),
                          (row["goal_x"], row["goal_y"])),

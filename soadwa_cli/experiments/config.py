@@ -17,6 +17,7 @@ from soadwa_cli.experiments import schema
 from soadwa_cli.errors import InputError, short
 from soadwa_cli.yaml_loader import read_yaml_file
 from soadwa_cli.local_planning.dwa import DWAConfig
+from soadwa_cli.sim.navigation import NavigationConfig
 from soadwa_cli.grids.grid import GridMap, reachable
 from soadwa_cli.experiments.profiles import PROFILE_NAMES, PROFILE_SECTIONS, profile_defaults
 from soadwa_cli.experiments.resources import resolve_path
@@ -296,6 +297,16 @@ def algorithm_settings(cfg: "ExperimentConfig", spec, where: str | None = None
         out.append(schema.build(cls, base, f"{where or 'algorithms.' + spec.name}.{section}",
                                 cfg.source or "<config>"))
     return out[0], out[1]
+
+
+def navigation_settings(cfg: "ExperimentConfig", spec, where: str | None = None) -> NavigationConfig:
+    """The ``navigation`` settings algorithm `spec` runs with in `cfg`, layered as by :func:`algorithm_settings`."""
+    base = schema.to_dict(cfg.navigation)
+    if spec.profile is not None:
+        base.update(profile_defaults(spec.profile, "navigation"))
+    base.update(dict(getattr(spec, "navigation", {}) or {}))
+    return schema.build(NavigationConfig, base, f"{where or 'algorithms.' + spec.name}.navigation",
+                        cfg.source or "<config>")
 
 
 SCENARIO_LIBRARY = "scenarios.yaml"

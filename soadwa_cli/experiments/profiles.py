@@ -15,7 +15,10 @@
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
   max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold), which
   gives way at a step where it leaves no moving candidate (``curvature_gives_way``, the standstill
-  recovery; see :mod:`soadwa_cli.local_planning.dwa`).
+  recovery; see :mod:`soadwa_cli.local_planning.dwa`). Like a navigation stack (nav2), it also
+  replans on the map as sensed and tries nav2's recoveries, in nav2's order (spin, wait, back up),
+  when progress stalls (``navigation``, :mod:`soadwa_cli.sim.navigation`); the article profile
+  plans once and never recovers.
 
 A profile only fills in keys that a config (or an algorithm's own overrides) leaves out, so any
 single key can still be set by hand.
@@ -29,14 +32,16 @@ PROFILES = MappingProxyType({
     "article": MappingProxyType({
         "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline"}),
         "dwa": MappingProxyType({"min_turning_radius_m": None, "curvature_gives_way": False}),
+        "navigation": MappingProxyType({"replan": False, "recoveries": ()}),
     }),
     "soadwa": MappingProxyType({
         "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature"}),
         "dwa": MappingProxyType({"min_turning_radius_m": 0.5, "curvature_gives_way": True}),
+        "navigation": MappingProxyType({"replan": True, "recoveries": ("spin", "wait", "back_up")}),
     }),
 })
 PROFILE_NAMES = tuple(PROFILES)
-PROFILE_SECTIONS = ("global_planner", "dwa")
+PROFILE_SECTIONS = ("global_planner", "dwa", "navigation")
 
 
 def profile_defaults(profile: str, section: str) -> dict:

@@ -56,6 +56,7 @@ class AlgorithmSpec:
     local_planner_plugin: str | None = None
     local_planner_options: Mapping[str, Any] = field(default_factory=dict, compare=False)
     base: str | None = field(default=None, compare=False)  # the algorithm a config's variant started from
+    navigation: Mapping[str, Any] = field(default_factory=dict, compare=False)  # overrides of `navigation`
 
     def __post_init__(self) -> None:
         bad = [t for t in self.terms if t not in TERM_NAMES]
@@ -82,7 +83,7 @@ class AlgorithmSpec:
                              "else its path) or none (a global-only algorithm)")
         if self.guidance is None and not has_global:
             raise ValueError("an algorithm needs a global_method, a guidance, or both")
-        for name in ("global_planner", "dwa", "global_planner_options", "local_planner_options"):
+        for name in ("global_planner", "dwa", "navigation", "global_planner_options", "local_planner_options"):
             value = getattr(self, name)
             if not isinstance(value, Mapping):
                 raise ValueError(f"'{name}' must be a mapping")
@@ -147,6 +148,7 @@ class _Entry:
     profile: Literal["article", "soadwa"] | None = None
     global_planner: Any = None
     dwa: Any = None
+    navigation: Any = None
     global_planner_plugin: str | None = None
     global_planner_options: Any = None
     local_planner_plugin: str | None = None
@@ -156,7 +158,7 @@ class _Entry:
 def spec_from_mapping(name: str, data: Any, key: str, source: str, base: str | None = None) -> AlgorithmSpec:
     """Validate one registry entry (a mapping) into an AlgorithmSpec."""
     entry = schema.build(_Entry, data, key, source)
-    for label in ("global_planner", "dwa", "global_planner_options", "local_planner_options"):
+    for label in ("global_planner", "dwa", "navigation", "global_planner_options", "local_planner_options"):
         value = getattr(entry, label)
         if value is not None and not isinstance(value, dict):
             raise InputError(f"key '{key}.{label}': expected a mapping", source=source)
@@ -168,7 +170,8 @@ def spec_from_mapping(name: str, data: Any, key: str, source: str, base: str | N
         return AlgorithmSpec(name, entry.description, entry.global_method, entry.guidance, tuple(entry.terms),
                              entry.profile, entry.global_planner or {}, entry.dwa or {},
                              entry.global_planner_plugin, entry.global_planner_options or {},
-                             entry.local_planner_plugin, entry.local_planner_options or {}, base)
+                             entry.local_planner_plugin, entry.local_planner_options or {}, base,
+                             entry.navigation or {})
     except ValueError as exc:
         raise InputError(f"key '{key}': {exc}", source=source) from None
 
@@ -304,7 +307,7 @@ def inline_spec(item: dict, where: str, defined: Mapping[str, AlgorithmSpec], so
         fields["global_planner_options"] = {}
     if "local_planner_plugin" in given and "local_planner_options" not in given:
         fields["local_planner_options"] = {}
-    for section in ("global_planner", "dwa"):
+    for section in ("global_planner", "dwa", "navigation"):
         if section in given and isinstance(given[section], dict) and isinstance(fields.get(section), dict):
             merged = {**fields[section], **given.pop(section)}
             if section == "dwa" and isinstance(fields[section].get("weights"), dict) and isinstance(
@@ -323,5 +326,5 @@ def inline_spec(item: dict, where: str, defined: Mapping[str, AlgorithmSpec], so
         old = dwa.get("weights") if isinstance(dwa.get("weights"), dict) else {}
         dwa["weights"] = {**old, **weights}
         fields["dwa"] = dwa
-    fields = {k: v for k, v in fields.items() if not (v is None and k in ("global_planner", "dwa"))}
+    fields = {k: v for k, v in fields.items() if not (v is None and k in ("global_planner", "dwa", "navigation"))}
     return spec_from_mapping(name, fields, where, source, base=base_name)

@@ -29,14 +29,16 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.experiments.config import ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings
+from soadwa_cli.experiments.config import (ExperimentConfig, GlobalPlannerConfig, ScenarioConfig, algorithm_settings,
+                                           navigation_settings)
 from soadwa_cli.global_planning import GlobalPlan, smooth_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import EPISODE_METRIC_NAMES, METRIC_NAMES, episode_metrics, measure_path
 from soadwa_cli.sim.episode import Outcome, run_episode
 from soadwa_cli.sim.failure import FAILURE_COLUMNS
-from soadwa_cli.sim.scenario import EpisodeSetup, build_episode_setup, global_plan, scenario_map  # noqa: F401
+from soadwa_cli.sim.scenario import (EpisodeSetup, build_episode_setup, global_plan, replanner_for,  # noqa: F401
+                                    scenario_map)
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
 from soadwa_cli.benchmarks.barn import barn_columns
@@ -49,7 +51,8 @@ TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
                  "total_turning_angle_deg", "path_length_m", "planning_time_s", "global_planning_time_s",
                  "local_planning_time_s", "travel_time_s", "min_clearance_m", *EPISODE_METRIC_NAMES, "steps",
-                 "astar_expanded", "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "failure_reason",
+                 "astar_expanded", "dwa_candidates_scored", "va_excluded_speed", "va_excluded_yaw", "replans", "recoveries",
+                 "recovery_freed", "failure_reason",
                  *FAILURE_COLUMNS]
 # Planning times are CPU seconds of the planner calls (time.thread_time): they do not grow with the
 # machine's load the way wall time does, but still vary a little from run to run. Everything else
@@ -123,7 +126,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
         gp, dwa = algorithm_settings(cfg, spec)
         if spec.closed_loop:
             row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa,
-                                             trial=key.trial)
+                                             trial=key.trial, gp=gp)
         else:
             row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
         row.update(barn_columns(sc, key.trial, row["outcome"], artifact))  # BARN scenarios only
@@ -180,7 +183,10 @@ def resample_by_arc_length(curve: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: EpisodeSetup,
-                     plan_for, dwa, trial: int | None = None) -> tuple[dict, dict]:
+                     plan_for, dwa, trial: int | None = None, gp: GlobalPlannerConfig | None = None
+                     ) -> tuple[dict, dict]:
+    """One closed-loop row. With the algorithm's ``navigation`` on, the episode replans (algorithms
+    guided by a built-in planner's key points: the soa_dwa family) and recovers (any algorithm)."""
     world = setup.world
     global_time = 0.0
     expanded = 0
@@ -195,7 +201,8 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
                    **dict.fromkeys(FAILURE_COLUMNS, None), "collision_with": "", "dominant_term": "",
                    "failure_detail": f"no global path ({plan.status})",
                    "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s,
-                   "local_planning_time_s": 0.0, "astar_expanded": plan.expanded,
+                   "local_planning_time_s": 0.0, "astar_expanded": plan.expanded, "replans": 0, "recoveries": 0,
+                   "recovery_freed": "",
                    **dict.fromkeys(METRIC_NAMES, np.nan), **dict.fromkeys(EPISODE_METRIC_NAMES, np.nan)}
             return row, {}
         t0 = time.thread_time()  # the plan is cached by now: this times only the waypoint extraction
@@ -206,7 +213,14 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         global_path = plan.path
     planner = make_local_planner(cfg, spec, dwa, world.known, setup.goal, global_path,
                                  f"scenario {sc.name!r}, trial {trial}")
-    ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields)
+    nav = navigation_settings(cfg, spec)
+    replanner = None
+    if nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, str):
+        replanner = replanner_for(cfg, sc, world.known, spec.global_key, gp or cfg.global_planner)
+    ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields,
+                     nav, replanner)
+    if ep.navigation is not None:
+        global_time += ep.navigation.replan_time_s
     reached = ep.outcome is Outcome.REACHED
     row = {"success": reached, "outcome": ep.outcome.value, "failure_reason": ep.reason,
            "planning_time_s": global_time + ep.local_time_s, "global_planning_time_s": global_time,
@@ -214,7 +228,8 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
            "min_clearance_m": ep.min_clearance_m, "steps": ep.steps,
            "astar_expanded": expanded if spec.guidance != "goal" else 0,
            "dwa_candidates_scored": ep.candidates_scored, "va_excluded_speed": ep.va_excluded_speed,
-           "va_excluded_yaw": ep.va_excluded_yaw, **ep.failure}
+           "va_excluded_yaw": ep.va_excluded_yaw, "replans": ep.replans, "recoveries": ep.recoveries,
+           "recovery_freed": ep.recovery_freed, **ep.failure}
     row.update(measure_path(ep.poses[:, :2], len(ep.poses), cfg.metrics).as_dict())
     row.update(episode_metrics(ep.poses, ep.velocities, ep.times, ep.clearance, planner.robot.radius_m,
                                ep.crowd_positions, ep.crowd_velocities, world.crowd.radius, setup.goal, reached,

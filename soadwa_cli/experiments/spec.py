@@ -17,6 +17,7 @@ from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.metrics import MetricThresholds
 from soadwa_cli.robot import RobotConfig
 from soadwa_cli.sim.episode import SimulationConfig
+from soadwa_cli.sim.navigation import NavigationConfig
 
 ScenarioKind = Literal["static_known", "static_unknown", "dynamic_unknown"]
 
@@ -216,6 +217,7 @@ class ExperimentConfig:
     global_planner: GlobalPlannerConfig = GlobalPlannerConfig()
     dwa: DWAConfig = DWAConfig()
     simulation: SimulationConfig = SimulationConfig()
+    navigation: NavigationConfig = NavigationConfig()  # replanning and recoveries (sim/navigation.py)
     guidance: GuidanceConfig = GuidanceConfig()
     metrics: MetricThresholds = MetricThresholds()
     keep_trajectories: int = field(default=3, metadata={"min": 0})  # trials per scenario kept for figures

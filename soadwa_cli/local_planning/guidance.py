@@ -34,6 +34,14 @@ class WaypointGuidance:
         self.switch_radius = switch_radius
         self.index = 1  # current local goal; points[index - 1] is the previous one
 
+    def replace(self, waypoints: np.ndarray) -> None:
+        """Follow `waypoints` from now on (a replanned path, from the robot's position), from its first segment."""
+        pts = np.asarray(waypoints, float).reshape(-1, 2)
+        if len(pts) < 2:
+            raise ValueError("need at least a start and a goal waypoint")
+        self.points = pts
+        self.index = 1
+
     def update(self, position: np.ndarray, clearance=None, radius: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """(segment start, local goal); `clearance(x, y)` is the planner's static clearance look-up."""
         p = np.asarray(position, float)

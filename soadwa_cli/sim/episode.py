@@ -44,7 +44,9 @@ from soadwa_cli.robot import RobotState, step
 from soadwa_cli.sim.crowds import make_crowd_model
 from soadwa_cli.sim.episode_record import Episode, Outcome, SimulationConfig
 from soadwa_cli.sim.failure import DIAGNOSED_STEPS, StepInputs, explain_failure
+from soadwa_cli.sim.failure_reason import failure_sentence
 from soadwa_cli.sim.geodesic import geodesic_to_goal
+from soadwa_cli.sim.navigation import NavigationConfig, Navigator, Replanner
 from soadwa_cli.sim.world import CellIndex, Sensor, World, WorldView
 
 
@@ -74,25 +76,32 @@ class WorldFields:
 
 def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
                 sim: SimulationConfig, geodesic: np.ndarray | None = None,
-                fields: WorldFields | None = None) -> Episode:
+                fields: WorldFields | None = None, navigation: NavigationConfig | None = None,
+                replanner: Replanner | None = None) -> Episode:
     """Drive from `start` to `goal` under `planner` and `guidance`; a pure function of its inputs.
 
     With the loop kernels (:func:`soadwa_cli.accel.loop_compiled`) and a true-obstacle field held
     in one table (every map whose coarse field has at most ``DENSE_MAX_SUBCELLS`` sub-cells), the
     loop runs :func:`_run_episode_compiled`: the same episode, with everything but the DWA step
     in the kernels of :mod:`soadwa_cli.sim.episode_kernel`.
+
+    With `navigation` enabled (:class:`~soadwa_cli.sim.navigation.NavigationConfig`), the episode
+    replans through `replanner` and tries recoveries when progress stalls (see
+    :mod:`soadwa_cli.sim.navigation`); without it, the article's loop: one plan, no recovery.
     """
     fields = fields if fields is not None else WorldFields.build(world, sim)
     goal = np.asarray(goal, float)
     if geodesic is None:
         geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
+    nav = navigation if navigation is not None and navigation.enabled else None
     if accel.loop_compiled() and _dense_table(fields.truth) is not None:
-        return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields)
-    return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields)
+        return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
+    return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
 
 
 def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
-                           sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields) -> Episode:
+                           sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields,
+                           navigation: NavigationConfig | None = None, replanner: Replanner | None = None) -> Episode:
     """The loop of :func:`run_episode` in numpy (the reference of the compiled loop)."""
     robot = planner.robot
     dt = planner.config.dt
@@ -106,8 +115,14 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
     local_time = 0.0
     t0 = time.thread_time()
     static_field = fields.known.copy()  # what the planner knows; lowered as the sensor reveals cells
-    static_field.add_cells(sensor.sense(world, view, start.x, start.y))
+    first = sensor.sense(world, view, start.x, start.y)
+    static_field.add_cells(first)
     local_time += time.thread_time() - t0
+    nav = None if navigation is None else Navigator(navigation, robot, dt, guidance, world.known, view.revealed,
+                                                    replanner, goal)
+    if nav is not None:
+        nav.sensed(first)
+    stall_time = sim.stuck_time_s if nav is None else nav.stall_time_s
 
     state = start
     t = 0.0
@@ -118,6 +133,7 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
     best_progress, best_time = np.inf, 0.0
     outcome, reason = Outcome.TIMEOUT, f"no arrival within {sim.max_time_s:g} s"
     max_steps = int(np.ceil(sim.max_time_s / dt))
+    command = None
 
     # Pedestrian states at the current time, computed once a step: the sensor reads them at t,
     # and the collision check of the step that ends at t reads them too.
@@ -140,30 +156,50 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
         revealed = sensor.sense(world, view, state.x, state.y)
         if len(revealed):
             static_field.add_cells(revealed)
-        pos, vel, rad = sensor.in_range(peds_now, peds_vel, ped_radius, state.x, state.y) if crowd else (
-            peds_now, peds_now, ped_radius)
-        seg_start, local_goal = guidance.update(p0, static_field, radius)
-        obstacles = Obstacles(static_field, pos, vel, rad)
-        decision = planner.plan(state, obstacles, local_goal, seg_start)
-        local_time += time.thread_time() - t_plan
-        recent.append(StepInputs(state, obstacles, local_goal, seg_start, decision, len(revealed) > 0))
-        brakes.append(bool(decision.braking))
-        braking += decision.braking
-        scored += decision.admissible
-        excluded_speed += decision.va_excluded_speed
-        excluded_yaw += decision.va_excluded_yaw
+        if nav is not None:
+            local_time += time.thread_time() - t_plan
+            nav.sensed(revealed)
+            word = nav.step(t, state, static_field.at)
+            command = word.command
+            if word.reset_stall:
+                best_time = t
+            changed = nav.take_geodesic()
+            if changed is not None:  # progress is judged on the map as sensed from now on
+                geodesic = changed
+                cx = math.floor((state.x - origin_x) / res + 0.5)
+                cy = math.floor((state.y - origin_y) / res + 0.5)
+                best_progress, best_time = geodesic[min(max(cy, 0), last_row), min(max(cx, 0), last_col)], t
+            t_plan = time.thread_time()
+        if command is None:
+            pos, vel, rad = sensor.in_range(peds_now, peds_vel, ped_radius, state.x, state.y) if crowd else (
+                peds_now, peds_now, ped_radius)
+            seg_start, local_goal = guidance.update(p0, static_field, radius)
+            obstacles = Obstacles(static_field, pos, vel, rad)
+            decision = planner.plan(state, obstacles, local_goal, seg_start)
+            local_time += time.thread_time() - t_plan
+            recent.append(StepInputs(state, obstacles, local_goal, seg_start, decision, len(revealed) > 0))
+            brakes.append(bool(decision.braking))
+            braking += decision.braking
+            scored += decision.admissible
+            excluded_speed += decision.va_excluded_speed
+            excluded_yaw += decision.va_excluded_yaw
+            v_cmd, w_cmd = decision.v, decision.omega
+        else:  # a recovery behaviour drives this step
+            local_time += time.thread_time() - t_plan
+            brakes.append(False)
+            v_cmd, w_cmd = command
 
-        new = step(state, decision.v, decision.omega, dt)
-        vels.append([decision.v, decision.omega])
+        new = step(state, v_cmd, w_cmd, dt)
+        vels.append([v_cmd, w_cmd])
         t_new = k * dt  # not a running sum: no drift over thousands of steps
         # --- check the move against the true world
         p1 = np.array([new.x, new.y])
         static_gap = truth_field.at(new.x, new.y) - radius
-        if static_gap < field_err + decision.v * dt:  # near something: exact test of the swept segment
+        if static_gap < field_err + abs(v_cmd) * dt:  # near something: exact test of the swept segment
             # The look-up is within 1.21 h of the exact clearance at p1, so the segment's exact
-            # clearance is below radius + field_err + v dt + 1.21 h: squares farther than `reach`
+            # clearance is below radius + field_err + |v| dt + 1.21 h: squares farther than `reach`
             # cannot be the nearest, and leaving them out changes no value.
-            reach = radius + field_err + 2 * truth_field.h + decision.v * dt
+            reach = radius + field_err + 2 * truth_field.h + abs(v_cmd) * dt
             static_gap = short_segment_clearance(truth, p0, p1, reach) - radius
         gap = static_gap
         hit = "static obstacle" if static_gap < 0 else None
@@ -195,16 +231,23 @@ def _run_episode_reference(world: World, start: RobotState, goal: np.ndarray, gu
         progress = geodesic[min(max(cy, 0), last_row), min(max(cx, 0), last_col)]
         if progress < best_progress - sim.stuck_progress_m:
             best_progress, best_time = progress, t
-        elif t - best_time > sim.stuck_time_s:
-            outcome, reason = Outcome.STUCK, f"no progress for {sim.stuck_time_s:g} s near ({state.x:.2f}, {state.y:.2f})"
+            if nav is not None:
+                nav.on_progress()
+        elif t - best_time > stall_time:
+            if nav is not None and nav.on_stall(t, state):
+                best_time = t
+                continue
+            outcome, reason = Outcome.STUCK, f"no progress for {stall_time:g} s near ({state.x:.2f}, {state.y:.2f})"
             break
     vels.append([state.v, state.omega])
     poses, vels = np.array(poses), np.array(vels)
     track = _track(track_pos, track_vel, len(poses), crowd)
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
                               static_field, track, model.reactive)
+    record = None if nav is None else nav.record
+    reason = failure_sentence(outcome, reason, world, view.revealed, guidance, radius, poses[-1], goal, record)
     return Episode(outcome, reason, poses, vels, np.array(times), np.array(clear),
-                   local_time, braking, scored, excluded_speed, excluded_yaw, failure, *track)
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure, *track, navigation=record)
 
 
 def _dense_table(field: DistanceField) -> np.ndarray | None:
@@ -222,7 +265,8 @@ def _start_gap(truth_field: DistanceField, peds_now: np.ndarray, ped_radius: np.
 
 
 def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
-                          sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields) -> Episode:
+                          sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields,
+                          navigation: NavigationConfig | None = None, replanner: Replanner | None = None) -> Episode:
     """:func:`_run_episode_reference` with the sensing, the waypoint guidance and everything after
     the DWA decision in kernels (:mod:`soadwa_cli.sim.episode_kernel`); ``planner.plan`` is still
     called from here once a step. The same trajectory, counters, outcome and reason (tested);
@@ -253,13 +297,19 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     local_time = 0.0
     t0 = time.thread_time()
     static_field = fields.known.copy()  # what the planner knows; lowered as the sensor reveals cells
+    first = np.empty((0, 2), dtype=np.int64)
     if unseen:
-        cells = ek.reveal(start.x, start.y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all, width,
-                          height, ox, oy, res, range_m, revealed)
+        first = cells = ek.reveal(start.x, start.y, cells_xs, cells_ys, starts, blocks_x, CellIndex.BLOCK, test_all,
+                                  width, height, ox, oy, res, range_m, revealed)
         if len(cells):
             unseen -= len(cells)
             static_field.add_cells(cells)
     local_time += time.thread_time() - t0
+    nav = None if navigation is None else Navigator(navigation, planner.robot, dt, guidance, known, revealed,
+                                                    replanner, goal)
+    if nav is not None:
+        nav.sensed(first)
+    stall_time = sim.stuck_time_s if nav is None else nav.stall_time_s
 
     model = make_crowd_model(world, dt)
     peds_now, peds_vel = model.states_at_start()
@@ -279,7 +329,7 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
          ek.GOAL_X, ek.GOAL_Y, ek.GOAL_TOL, ek.G_OX, ek.G_OY, ek.G_RES, ek.STUCK_PROGRESS, ek.STUCK_TIME]] = (
         dt, radius, 2 * truth_field.h, truth_field.h, truth_field.x0, truth_field.y0, truth_field.inv_h,
         truth.resolution, truth.origin[0], truth.origin[1], goal[0], goal[1], sim.goal_tolerance_m,
-        ox, oy, res, sim.stuck_progress_m, sim.stuck_time_s)
+        ox, oy, res, sim.stuck_progress_m, stall_time)
     st = np.array([start.x, start.y, start.theta, np.inf, 0.0])
     truth_table = _dense_table(truth_field)
     truth_occ = np.ascontiguousarray(truth.occupancy).ravel()
@@ -313,23 +363,47 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
             if len(cells):
                 unseen -= len(cells)
                 static_field.add_cells(cells)
-        if crowd:
-            pos, vel, rad = ek.in_range(peds_now, peds_vel, ped_radius, x, y, range_m)
-        if compiled_guidance:
-            i = guidance.index = ek.waypoint_index(points, guidance.index, x, y, switch_radius, True, field_flat,
-                                                   rows, cols, x0_32, y0_32, inv_h32, radius)
-            seg_start, local_goal = guidance.points[i - 1], guidance.points[i]
-        else:
-            seg_start, local_goal = guidance.update(np.array([x, y]), static_field, radius)
-        obstacles = Obstacles(static_field, pos, vel, rad)
-        decision = planner.plan(state, obstacles, local_goal, seg_start)
-        local_time += time.thread_time() - t_plan
-        recent.append(StepInputs(state, obstacles, local_goal, seg_start, decision, any_revealed))
-        brakes.append(bool(decision.braking))
-        braking += decision.braking
-        scored += decision.admissible
-        excluded_speed += decision.va_excluded_speed
-        excluded_yaw += decision.va_excluded_yaw
+        command = None
+        if nav is not None:
+            local_time += time.thread_time() - t_plan
+            if any_revealed:
+                nav.sensed(cells)
+            word = nav.step(float(times[k - 1]), state, static_field.at)
+            command = word.command
+            if word.reset_stall:
+                st[ek.ST_BEST_TIME] = times[k - 1]
+            changed = nav.take_geodesic()
+            if changed is not None:  # progress is judged on the map as sensed from now on
+                geodesic = np.ascontiguousarray(changed, dtype=float)
+                cx = min(max(math.floor((x - ox) / res + 0.5), 0), geodesic.shape[1] - 1)
+                cy = min(max(math.floor((y - oy) / res + 0.5), 0), geodesic.shape[0] - 1)
+                st[ek.ST_BEST_PROGRESS], st[ek.ST_BEST_TIME] = geodesic[cy, cx], times[k - 1]
+            if word.replanned and compiled_guidance:
+                points = np.ascontiguousarray(guidance.points, dtype=float)
+            t_plan = time.thread_time()
+        if command is None:
+            if crowd:
+                pos, vel, rad = ek.in_range(peds_now, peds_vel, ped_radius, x, y, range_m)
+            if compiled_guidance:
+                i = guidance.index = ek.waypoint_index(points, guidance.index, x, y, switch_radius, True,
+                                                       field_flat, rows, cols, x0_32, y0_32, inv_h32, radius)
+                seg_start, local_goal = guidance.points[i - 1], guidance.points[i]
+            else:
+                seg_start, local_goal = guidance.update(np.array([x, y]), static_field, radius)
+            obstacles = Obstacles(static_field, pos, vel, rad)
+            decision = planner.plan(state, obstacles, local_goal, seg_start)
+            local_time += time.thread_time() - t_plan
+            recent.append(StepInputs(state, obstacles, local_goal, seg_start, decision, any_revealed))
+            brakes.append(bool(decision.braking))
+            braking += decision.braking
+            scored += decision.admissible
+            excluded_speed += decision.va_excluded_speed
+            excluded_yaw += decision.va_excluded_yaw
+            v_cmd, w_cmd = float(decision.v), float(decision.omega)
+        else:  # a recovery behaviour drives this step
+            local_time += time.thread_time() - t_plan
+            brakes.append(False)
+            v_cmd, w_cmd = float(command[0]), float(command[1])
         if crowd:
             peds_next, peds_vel = model.advance(k, *_robot_motion(state), radius)  # at t_new = k dt
             track_pos.append(peds_next)
@@ -341,14 +415,21 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
             size = min(2 * size, max_steps + 1)
             poses, vels, times, clear = (np.concatenate([a, np.empty((size - len(a),) + a.shape[1:])])
                                          for a in (poses, vels, times, clear))
-        status, hit = ek.advance(k, float(decision.v), float(decision.omega), par, st, truth_table, truth_occ,
+        best_before = st[ek.ST_BEST_PROGRESS]
+        status, hit = ek.advance(k, v_cmd, w_cmd, par, st, truth_table, truth_occ,
                                  t_width, t_height, bounds, sweep_from, peds_next, ped_reach, ped_gaps, geodesic,
                                  poses, vels, times, clear)
         peds_now = peds_next
-        state = RobotState(float(st[0]), float(st[1]), float(st[2]), decision.v, decision.omega)
+        state = RobotState(float(st[0]), float(st[1]), float(st[2]), v_cmd if command is not None else decision.v,
+                           w_cmd if command is not None else decision.omega)
+        if nav is not None and st[ek.ST_BEST_PROGRESS] != best_before:
+            nav.on_progress()
         if status == ek.CONTINUE:
             continue
         t = float(times[k])
+        if status == ek.STUCK and nav is not None and nav.on_stall(t, state):
+            st[ek.ST_BEST_TIME] = t
+            continue
         if status == ek.COLLISION:
             what = "static obstacle" if hit == ek.STATIC_HIT else f"pedestrian {hit}"
             hit_index = -1 if hit == ek.STATIC_HIT else int(hit)
@@ -356,7 +437,7 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
         elif status == ek.REACHED:
             outcome, reason = Outcome.REACHED, ""
         else:
-            outcome, reason = Outcome.STUCK, f"no progress for {sim.stuck_time_s:g} s near ({state.x:.2f}, {state.y:.2f})"
+            outcome, reason = Outcome.STUCK, f"no progress for {stall_time:g} s near ({state.x:.2f}, {state.y:.2f})"
         break
     vels[k] = state.v, state.omega
     n = k + 1
@@ -364,8 +445,10 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     track = _track(track_pos, track_vel, n, crowd)
     failure = explain_failure(world, planner, sim, outcome, hit_index, poses, vels, list(recent), brakes,
                               static_field, track, model.reactive)
+    record = None if nav is None else nav.record
+    reason = failure_sentence(outcome, reason, world, revealed, guidance, radius, poses[-1], goal, record)
     return Episode(outcome, reason, poses, vels, times[:n].copy(), clear[:n].copy(),
-                   local_time, braking, scored, excluded_speed, excluded_yaw, failure, *track)
+                   local_time, braking, scored, excluded_speed, excluded_yaw, failure, *track, navigation=record)
 
 
 def _robot_motion(state: RobotState) -> tuple[tuple[float, float], tuple[float, float]]:

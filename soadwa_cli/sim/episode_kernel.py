@@ -197,8 +197,8 @@ def advance(k, v, omega, par, st, truth_table, occ, width, height, bounds, peds_
     ix = min(max(int((nx - par[TX0]) * par[TINV_H]), 0), truth_table.shape[1] - 1)
     iy = min(max(int((ny - par[TY0]) * par[TINV_H]), 0), truth_table.shape[0] - 1)
     static_gap = np.float64(truth_table[iy, ix]) - radius
-    if static_gap < par[FIELD_ERR] + v * dt:  # near something: the exact test (see run_episode)
-        reach = radius + par[FIELD_ERR] + 2 * par[TRUTH_H] + v * dt
+    if static_gap < par[FIELD_ERR] + abs(v) * dt:  # near something: the exact test (see run_episode)
+        reach = radius + par[FIELD_ERR] + 2 * par[TRUTH_H] + abs(v) * dt
         static_gap = _segment_clearance(occ, width, height, par[T_RES], par[T_OX], par[T_OY], bounds, x, y, nx, ny,
                                         reach, -1.0) - radius
     gap = static_gap

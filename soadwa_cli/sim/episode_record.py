@@ -48,6 +48,19 @@ class Episode:
     # the pedestrians' true positions and velocities (N, P, 2) at each pose's time (P = 0: none)
     crowd_positions: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 2)))
     crowd_velocities: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 2)))
+    navigation: object = None  # the NavigationRecord (sim.navigation) when the episode replanned / recovered
+
+    @property
+    def replans(self) -> int:
+        return 0 if self.navigation is None else self.navigation.replans
+
+    @property
+    def recoveries(self) -> int:
+        return 0 if self.navigation is None else len(self.navigation.recoveries)
+
+    @property
+    def recovery_freed(self) -> str:
+        return "" if self.navigation is None else self.navigation.recovery_freed
 
     @property
     def steps(self) -> int:

@@ -45,7 +45,7 @@ from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.robot import RobotState
 from soadwa_cli.sim.episode import WorldFields, geodesic_to_goal
-from soadwa_cli.grids.geometry import polyline_clearance
+from soadwa_cli.grids.geometry import point_clearance, polyline_clearance
 from soadwa_cli.sim.world import CrowdSpec, Pedestrian, World
 
 
@@ -196,6 +196,46 @@ def global_plan(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method
         return plan()
     return CACHE.get(("plan", key, tuple(sc.start), tuple(sc.goal), method, gp, cfg.robot.radius_m,
                       cfg.metrics.min_turning_radius_m), plan)
+
+
+def fit_cell_near(grid: GridMap, point: tuple[float, float], radius: float) -> tuple[int, int]:
+    """The cell a replan starts from: the cell under `point`, or when the robot does not fit there
+    (its centre closer than `radius` to an occupied square, as ``GridMap.inflated``; a robot may
+    stand that close after a near miss), the fit cell nearest to `point` within radius + 2 cells;
+    the cell under `point` when there is none (the planner then reports ``start_blocked``)."""
+    cx, cy = grid.world_to_cell(point)
+    k = int(np.ceil(radius / grid.resolution)) + 2
+    xs, ys = np.meshgrid(np.arange(cx - k, cx + k + 1), np.arange(cy - k, cy + k + 1))
+    inside = (xs >= 0) & (xs < grid.width) & (ys >= 0) & (ys < grid.height)
+    cells = np.column_stack([xs[inside], ys[inside]])
+    if not len(cells):
+        return cx, cy
+    centres = grid.cells_to_world(cells)
+    fits = (point_clearance(grid, centres, radius + grid.resolution) >= radius) & ~grid.occupancy[
+        cells[:, 1], cells[:, 0]]
+    if grid.in_bounds((cx, cy)) and fits[np.flatnonzero((cells[:, 0] == cx) & (cells[:, 1] == cy))].all():
+        return cx, cy
+    if not fits.any():
+        return cx, cy
+    d = np.hypot(*(centres - np.asarray(point, float)).T)
+    d[~fits] = np.inf
+    best = int(np.argmin(d))
+    return int(cells[best, 0]), int(cells[best, 1])
+
+
+def replanner_for(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method: str, gp: GlobalPlannerConfig):
+    """The replanner of an episode (:class:`~soadwa_cli.sim.navigation.Navigator`): plans `method`
+    with settings `gp`, as the trial's first plan, from the robot's cell (:func:`fit_cell_near`) to
+    the scenario's goal on `grid` with the occupancy as sensed. Never cached: the sensed map is
+    the episode's own."""
+    def replan(occupancy: np.ndarray, position: tuple[float, float]) -> GlobalPlan:
+        sensed = grid.with_occupancy(occupancy)
+        start = fit_cell_near(sensed, position, cfg.robot.radius_m)
+        return plan_global(sensed, start, sc.goal, method, gp.connectivity, cfg.robot.radius_m, gp.safety_margin_m,
+                           gp.spline_step, prefer_straight=gp.tie_break == "straight", pruning=gp.pruning,
+                           smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)
+
+    return replan
 
 
 # ----------------------------------------------------------------------------- the episode's world
