@@ -13,7 +13,7 @@ from typing import Callable
 from soadwa_cli.analysis.reporting import write_results
 from soadwa_cli.errors import Interrupted
 from soadwa_cli.experiments.checkpoint import Checkpoint, fingerprint
-from soadwa_cli.experiments.config import ExperimentConfig, check_run_memory
+from soadwa_cli.experiments.config import ExperimentConfig, check_run_memory, load_scenario_map
 from soadwa_cli.experiments.runner import ExperimentRun, default_workers, run_experiment
 from soadwa_cli.outputs import ResultsFolder
 
@@ -35,12 +35,17 @@ def total_trials(cfg: ExperimentConfig) -> int:
 
 
 def check_problem_sets(cfg: ExperimentConfig) -> None:
-    """Refuse more trials (say, from --trials) than a scenario's problem set has problems."""
+    """Refuse more trials (say, from --trials) than a scenario's problem set has problems, and a
+    mission scenario any of whose trials (with the run's trials and seed) finds no mission."""
+    from soadwa_cli.experiments.missions import check_missions
     from soadwa_cli.experiments.problem_sets import check_trial_count
 
     for i, sc in enumerate(cfg.scenarios):
         if sc.scen is not None:
             check_trial_count(cfg, sc, f"scenarios[{i}]")
+        if sc.missions is not None:
+            check_missions(cfg, sc, load_scenario_map(cfg, sc), cfg.written_index(i),
+                           where=f"scenarios[{cfg.written_index(i)}]")
 
 
 def run_into(rf: ResultsFolder, cfg: ExperimentConfig, command: str, *, executor: Executor | None = None,

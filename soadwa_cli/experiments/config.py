@@ -20,6 +20,7 @@ from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.grids.grid import GridMap, reachable
 from soadwa_cli.experiments.profiles import PROFILE_NAMES, PROFILE_SECTIONS, profile_defaults
 from soadwa_cli.experiments.resources import resolve_path
+from soadwa_cli.experiments.missions import expand_maps
 from soadwa_cli.experiments.spec import (  # noqa: F401 (the config's types, imported from here too)
     END_CHOICES, BarnSpec, CrowdConfig, ExperimentConfig, GlobalPlannerConfig, GuidanceConfig, MapSpec,
     PedestrianConfig, PerturbationConfig, RandomMapSpec, RandomWalkersConfig, ScenarioConfig, ScenarioKind, ScenSpec,
@@ -203,7 +204,7 @@ def config_from_mapping(data: dict, path: Path, validate_maps: bool = True,
     data = _expand_scenario_names(data, path)
     if overrides:
         data = apply_sets(data, overrides)
-    data = expand_barn(data, str(path))
+    data = expand_maps(expand_barn(data, str(path)), str(path))  # one scenario per BARN world, per map of `maps`
     data = apply_profile(data, str(path))
     data = map_frame_endpoints(data, path)
     internal = ("source", "base_dir", "sets", "algorithm_specs", "skipped_scenarios", "notes")
@@ -530,8 +531,9 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
                                  source=cfg.source)
     if sc.map.random is not None and (sc.unknown_obstacles or sc.has_pedestrians):
         raise InputError(f"{where}: unknown obstacles and pedestrians need a fixed map file", source=cfg.source)
-    if sc.map.random is not None and sc.scen is not None:
-        raise InputError(f"{where}.scen: a problem set needs a fixed map file", source=cfg.source)
+    if sc.map.random is not None and (sc.scen is not None or sc.missions is not None):
+        what = "scen: a problem set needs" if sc.scen is not None else "missions: drawn missions need"
+        raise InputError(f"{where}.{what} a fixed map file", source=cfg.source)
     if sc.barn is not None and (sc.scen is not None or sc.map.file != f"barn_{sc.barn.world}"):
         raise InputError(f"{where}.barn: BARN world {sc.barn.world} runs on map barn_{sc.barn.world} without a problem "
                          "set (write barn: {worlds: [...]} and let soadwa set the map)", source=cfg.source)
@@ -549,6 +551,12 @@ def validate_scenario(cfg: ExperimentConfig, sc: ScenarioConfig, where: str) -> 
         return
     grid = load_scenario_map(cfg, sc)
     check_scenario_memory(cfg, sc, grid.width, grid.height, where, resolution=grid.resolution)
+    if sc.missions is not None:  # each trial's start and goal are drawn from its seed (experiments/missions.py)
+        from soadwa_cli.experiments.missions import check_missions
+
+        unknown_mask(grid, sc, cfg.source, where)  # checks the rectangles
+        check_missions(cfg, sc, grid, cfg.written_index(cfg.scenarios.index(sc)), where=where)
+        return _check_pedestrians(grid, sc, cfg.source, where)
     if sc.scen is not None:  # the start and goal of each trial come from the problem set
         from soadwa_cli.experiments.problem_sets import validate_problem_set
 

@@ -179,9 +179,16 @@ def validate_problem_set(cfg, sc, grid: GridMap, truth: GridMap, where: str) -> 
                              f"radius {cfg.robot.radius_m} m", source=cfg.source)
 
 
-def trial_problem(cfg, sc, grid: GridMap, trial: int):
+def trial_problem(cfg, sc, grid: GridMap, trial: int, seq: np.random.SeedSequence | None = None):
     """(`sc` with trial `trial`'s start and goal, the row fields of its problem); `sc` itself and
-    no fields when the scenario has no problem set."""
+    no fields when the scenario has neither a problem set nor missions. Missions are drawn from
+    the trial's seed sequence `seq` (:mod:`soadwa_cli.experiments.missions`)."""
+    if sc.missions is not None:
+        from soadwa_cli.experiments.missions import trial_mission
+
+        if seq is None:
+            raise ValueError("a mission scenario's trial needs its seed sequence")
+        return trial_mission(cfg, sc, grid, trial, seq)
     if sc.scen is None:
         return sc, {}
     problems = problem_set(cfg, sc)

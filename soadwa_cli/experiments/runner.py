@@ -99,7 +99,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
                               cfg.written_index(key.scenario_index), cfg.trials, key.trial)
     rng = np.random.default_rng(seq)
     grid = scenario_map(cfg, sc, rng)
-    sc, problem = trial_problem(cfg, sc, grid, key.trial)  # a problem set's start and goal (or sc as it is)
+    sc, problem = trial_problem(cfg, sc, grid, key.trial, seq)  # a problem set's or mission's ends (or sc as it is)
     names = cfg.scenario_algorithms(sc)
     specs = [cfg.algorithm(n) for n in names]
     plans: dict[tuple[str, GlobalPlannerConfig], GlobalPlan] = {}

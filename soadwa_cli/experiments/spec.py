@@ -152,6 +152,18 @@ class ScenSpec:
 
 
 @dataclass(frozen=True)
+class MissionSpec:
+    """Seeded far-apart missions on a file map: trial i's start and goal are drawn from its own
+    seed by the rule of :mod:`soadwa_cli.experiments.missions` (fixed in advance, written there):
+    two cells where the robot fits (their centres at least the robot's radius plus `margin_m` from
+    every occupied cell and the map's edge), in one 4-connected region of such cells, at least
+    `min_distance_m` apart in a straight line."""
+
+    min_distance_m: float = field(default=10.0, metadata={"min": 0.0, "max": 1e5})
+    margin_m: float = field(default=0.1, metadata={"min": 0.0, "max": 10.0})
+
+
+@dataclass(frozen=True)
 class BarnSpec:
     """One BARN world of a scenario (see :mod:`soadwa_cli.benchmarks.barn` and docs/guide.md, "BARN").
 
@@ -184,6 +196,7 @@ class ScenarioConfig:
     perturbation: PerturbationConfig = PerturbationConfig()
     scen: ScenSpec | None = None  # start/goal pairs from a MovingAI .scen file (experiments/problem_sets.py)
     barn: BarnSpec | None = None  # a BARN world: start, goal, noise and the barn_* columns (benchmarks/barn.py)
+    missions: MissionSpec | None = None  # start and goal drawn per trial (experiments/missions.py)
 
     @property
     def crowd_config(self) -> CrowdConfig:
