@@ -78,7 +78,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from soadwa_cli.analysis.stat_tests import holm_adjust, paired_tests, wilson_interval
+from soadwa_cli.analysis.stat_tests import holm_adjust, mcnemar_exact, paired_tests, wilson_interval
 from soadwa_cli.analysis.stats import REFERENCE_PREFERENCE
 from soadwa_cli.errors import InputError
 
@@ -281,17 +281,6 @@ def barn_summary(trials: pd.DataFrame) -> pd.DataFrame:
 
 
 # --------------------------------------------------------------------------- paired tests
-
-
-def mcnemar_exact(b: int, c: int) -> float:
-    """Two-sided exact McNemar p of b and c discordant pairs: min(1, 2 P[X <= min(b, c)]),
-    X ~ Binomial(b + c, 1/2). NaN when b + c = 0 (no discordant pair: the test is undefined)."""
-    b, c = int(b), int(c)
-    if b < 0 or c < 0:
-        raise ValueError("discordant counts must be non-negative")
-    if b + c == 0:
-        return _NAN
-    return float(min(1.0, 2.0 * sps.binom.cdf(min(b, c), b + c, 0.5)))
 
 
 def _key(frame: pd.DataFrame) -> list[str]:

@@ -124,7 +124,8 @@ def write_results(run, folder: str | Path, command: str, extra_manifest: dict | 
     """Write trials.csv, summary.csv, summary.md, trajectories.npz and manifest.json (last, with
     the list of files) into the existing folder `folder` (a staging folder); for BARN scenarios
     also barn_summary.csv, barn_pairs.csv, barn.md and the figure (:mod:`soadwa_cli.analysis.barn`),
-    with barn.md's section appended to summary.md."""
+    with barn.md's section appended to summary.md; for drawn missions missions_summary.csv and
+    missions_pairs.csv (:mod:`soadwa_cli.analysis.mission_tables`), with their section in summary.md."""
     from soadwa_cli.analysis.trajectories import save_artifacts
 
     folder = Path(folder)
@@ -138,6 +139,10 @@ def write_results(run, folder: str | Path, command: str, extra_manifest: dict | 
 
         if is_barn(run.trials):
             report += "\n" + write_barn_outputs(run.trials, folder, reference=run.config.reference_algorithm)
+    from soadwa_cli.analysis.mission_tables import has_missions, write_mission_outputs
+
+    if has_missions(run.trials):  # drawn missions: their paired tables and a section of summary.md
+        report += "\n" + write_mission_outputs(run.trials, folder, reference=run.config.reference_algorithm)
     atomic_write_text(folder / "summary.md", report)
     if run.artifacts:
         save_artifacts(folder / "trajectories.npz", run.artifacts)

@@ -1,8 +1,8 @@
 """The tests and effect sizes behind the statistics tables, one sample (or pair of samples) at a time.
 
-Wilson's interval of a proportion, Holm's step-down adjustment, Hedges' g and d_z, and the
-unpaired (Welch, Mann-Whitney) and paired (paired t, Wilcoxon signed-rank) tests with the notes
-that say why a test could not run. :mod:`soadwa_cli.analysis.stats` builds its tables from these
+Wilson's interval of a proportion, McNemar's exact test of paired proportions, Holm's step-down
+adjustment, Hedges' g and d_z, and the unpaired (Welch, Mann-Whitney) and paired (paired t,
+Wilcoxon signed-rank) tests with the notes that say why a test could not run. :mod:`soadwa_cli.analysis.stats` builds its tables from these
 (the formulas are in its docstring), as do :mod:`~soadwa_cli.analysis.compare` and BARN's paired
 tests; scipy's warnings for degenerate input are suppressed and give NaN.
 """
@@ -22,6 +22,7 @@ __all__ = [
     "cohens_dz",
     "unpaired_tests",
     "paired_tests",
+    "mcnemar_exact",
 ]
 
 _NAN = float("nan")
@@ -146,3 +147,15 @@ def paired_tests(x: np.ndarray, y: np.ndarray, notes: list[str]) -> tuple:
     if 0 < n_zero < d.size:
         notes.append(f"{n_zero} zero paired difference(s) dropped by Wilcoxon")
     return t, p_t, w, p_w, dz
+
+
+def mcnemar_exact(b: int, c: int) -> float:
+    """Two-sided exact McNemar p of b and c discordant pairs: min(1, 2 P[X <= min(b, c)]),
+    X ~ Binomial(b + c, 1/2) (McNemar 1947; the exact form, as in Fagerland et al. 2013). NaN
+    when b + c = 0 (no discordant pair: the test is undefined)."""
+    b, c = int(b), int(c)
+    if b < 0 or c < 0:
+        raise ValueError("discordant counts must be non-negative")
+    if b + c == 0:
+        return _NAN
+    return float(min(1.0, 2.0 * sps.binom.cdf(min(b, c), b + c, 0.5)))

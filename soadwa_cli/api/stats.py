@@ -82,6 +82,23 @@ def barn_files(results: str | Path, reference: str | None = None, alpha: float =
     return [table.parent / name for name in ("barn_summary.csv", "barn_pairs.csv", "barn.md", FIGURE_NAME)]
 
 
+def mission_files(results: str | Path, reference: str | None = None, alpha: float = 0.05) -> list[Path]:
+    """For a run with drawn missions (trials.csv has ``mission_distance_m``): (re)write
+    missions_summary.csv and missions_pairs.csv next to trials.csv with this reference and alpha;
+    their paths (none for another run). Called after :func:`stats_files`, which checked the table."""
+    import pandas as pd
+
+    from soadwa_cli.analysis.mission_tables import has_missions, write_mission_outputs
+
+    folder = Path(results)
+    table = folder if folder.suffix == ".csv" else folder / "trials.csv"
+    trials = pd.read_csv(table)
+    if not has_missions(trials):
+        return []
+    write_mission_outputs(trials, table.parent, reference=reference or configured_reference(results), alpha=alpha)
+    return [table.parent / name for name in ("missions_summary.csv", "missions_pairs.csv")]
+
+
 def compare_runs(results: list[str | Path], reference: str | None = None, alpha: float = 0.05,
                  out: str | Path | None = None) -> dict:
     """Compare the same algorithms across two or more results folders, or across the points of one

@@ -36,19 +36,22 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
         anova_path, pairwise_path, ref = load_api().stats_files(results[0], reference, alpha)
         success_path = anova_path.parent / "stats_success.csv"
         barn = load_api().barn_files(results[0], reference, alpha)  # [] unless a BARN run
+        missions = load_api().mission_files(results[0], reference, alpha)  # [] unless drawn missions
         anova, pairwise, success = (pd.read_csv(p) for p in (anova_path, pairwise_path, success_path))
         if as_json:
             print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
                         "success_file": str(success_path), "reference": ref, "alpha": alpha,
                         "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
                         "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records"),
-                        "success": records(success), "barn_files": [str(p) for p in barn]})
+                        "success": records(success), "barn_files": [str(p) for p in barn],
+                        "mission_files": [str(p) for p in missions]})
         else:
             make_console(False).print(stats_rich_table(anova, pairwise))
         make_console(True).print(f"wrote {anova_path}, {pairwise_path} and {success_path}", markup=False,
                                  highlight=False)
-        if barn:
-            make_console(True).print("wrote " + ", ".join(str(p) for p in barn), markup=False, highlight=False)
+        if barn or missions:
+            make_console(True).print("wrote " + ", ".join(str(p) for p in barn + missions), markup=False,
+                                     highlight=False)
         return
     if out is not None and len(results) == 1:
         raise InputError("--out: a sweep's comparison is written into the sweep folder")

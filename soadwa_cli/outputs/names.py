@@ -12,7 +12,8 @@ OWNER = "owner.json"
 #: files that soadwa adds to a finished results folder later (soadwa stats, soadwa plot)
 LATER_FILES = ("stats_anova.csv", "stats_pairwise.csv", "stats_success.csv", "stats_points.csv",
                "stats_points_success.csv",
-               "barn_summary.csv", "barn_pairs.csv", "barn.md", "barn_score_vs_difficulty.png")  # BARN runs
+               "barn_summary.csv", "barn_pairs.csv", "barn.md", "barn_score_vs_difficulty.png",  # BARN runs
+               "missions_summary.csv", "missions_pairs.csv")  # runs with drawn missions
 LATER_DIRS = ("figures",)
 
 
