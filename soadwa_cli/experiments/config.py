@@ -16,10 +16,9 @@ from typing import Literal, Sequence
 from soadwa_cli.experiments import schema
 from soadwa_cli.errors import InputError, short
 from soadwa_cli.yaml_loader import read_yaml_file
-from soadwa_cli.local_planning.dwa import DWAConfig
-from soadwa_cli.sim.navigation import NavigationConfig
+from soadwa_cli.local_planning.dwa import DWAConfig  # noqa: F401 (imported from here too)
 from soadwa_cli.grids.grid import GridMap, reachable
-from soadwa_cli.experiments.profiles import PROFILE_NAMES, PROFILE_SECTIONS, profile_defaults
+from soadwa_cli.experiments.settings import algorithm_settings, apply_profile, navigation_settings  # noqa: F401
 from soadwa_cli.experiments.resources import resolve_path
 from soadwa_cli.experiments.missions import expand_maps
 from soadwa_cli.experiments.spec import (  # noqa: F401 (the config's types, imported from here too)
@@ -262,52 +261,6 @@ def map_notes(cfg: ExperimentConfig, scenarios: Sequence[ScenarioConfig] | None 
         if note and note not in notes:
             notes.append(note)
     return tuple(notes)
-
-
-def apply_profile(data: dict, source: str) -> dict:
-    """Fill in the keys that the config's profile (default: article) sets and the config leaves out."""
-    profile = data.get("profile", "article")
-    if profile not in PROFILE_NAMES:
-        raise InputError(f"key 'profile': expected one of {', '.join(PROFILE_NAMES)}, got {profile!r}", source=source)
-    out = dict(data)
-    for section in PROFILE_SECTIONS:
-        given = data.get(section)
-        if given is not None and not isinstance(given, dict):
-            continue  # the schema reports the wrong type
-        out[section] = {**profile_defaults(profile, section), **(given or {})}
-    return out
-
-
-def algorithm_settings(cfg: "ExperimentConfig", spec, where: str | None = None
-                       ) -> tuple[GlobalPlannerConfig, DWAConfig]:
-    """The global-planner and DWA settings that algorithm `spec` runs with in `cfg`.
-
-    From the least to the most specific: the config's sections (its profile filled in), the
-    algorithm's own profile, the algorithm's own overrides. Validated like the config itself;
-    errors name the key ``<where>.<section>.<key>`` (default ``where``: ``algorithms.<name>``).
-    """
-    out = []
-    for section, cls in (("global_planner", GlobalPlannerConfig), ("dwa", DWAConfig)):
-        base = schema.to_dict(getattr(cfg, section))
-        if spec.profile is not None:
-            base.update(profile_defaults(spec.profile, section))
-        overrides = dict(getattr(spec, section))
-        if "weights" in overrides and isinstance(overrides["weights"], dict):
-            overrides["weights"] = {**base.get("weights", {}), **overrides["weights"]}
-        base.update(overrides)
-        out.append(schema.build(cls, base, f"{where or 'algorithms.' + spec.name}.{section}",
-                                cfg.source or "<config>"))
-    return out[0], out[1]
-
-
-def navigation_settings(cfg: "ExperimentConfig", spec, where: str | None = None) -> NavigationConfig:
-    """The ``navigation`` settings algorithm `spec` runs with in `cfg`, layered as by :func:`algorithm_settings`."""
-    base = schema.to_dict(cfg.navigation)
-    if spec.profile is not None:
-        base.update(profile_defaults(spec.profile, "navigation"))
-    base.update(dict(getattr(spec, "navigation", {}) or {}))
-    return schema.build(NavigationConfig, base, f"{where or 'algorithms.' + spec.name}.navigation",
-                        cfg.source or "<config>")
 
 
 SCENARIO_LIBRARY = "scenarios.yaml"

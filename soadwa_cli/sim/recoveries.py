@@ -30,8 +30,9 @@ _STOPPED = 1e-9
 
 
 def _approach(value: float, target: float, limit: float) -> float:
-    """`value` moved towards `target` by at most `limit`."""
-    return target if abs(target - value) <= limit else value + math.copysign(limit, target - value)
+    """`value` moved towards `target` by at most `limit` (reaching it when within a rounding error of
+    `limit`, so that a behaviour comes to rest exactly)."""
+    return target if abs(target - value) <= limit * (1 + 1e-9) else value + math.copysign(limit, target - value)
 
 
 class Recovery:

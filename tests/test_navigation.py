@@ -1,0 +1,160 @@
+"""Tests of replanning and recoveries (sim/navigation.py, sim/recoveries.py) and of the failure
+sentences (sim/failure_reason.py), on small staged maps: an unknown wall that closes the short
+way (a replan takes the long one), the same wall as a pocket the robot drives into (a recovery
+and its replan get it out), and the causes a stuck episode names."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from soadwa_cli import accel
+from soadwa_cli.experiments.config import config_from_mapping, navigation_settings
+from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_trial
+from soadwa_cli.robot import RobotConfig, RobotState
+from soadwa_cli.sim.navigation import NavigationConfig
+from soadwa_cli.sim.recoveries import BackUp, Spin, Wait
+
+NO_NAV = {"name": "plus_none", "base": "soa_dwa_plus", "navigation": {"replan": False, "recoveries": []}}
+RECOVER_ONLY = {"name": "plus_recover", "base": "soa_dwa_plus", "navigation": {"replan": False}}
+
+
+def two_ways(path: Path) -> Path:
+    """30 x 14 cells of 0.5 m: a wall across the middle with a short opening (x 13-15) in front of
+    the start and a far one (x 25-27); the scenarios close the short one with an unknown wall."""
+    w, h = 30, 14
+    g = [["."] * w for _ in range(h)]
+    for x in range(w):
+        g[0][x] = g[h - 1][x] = g[7][x] = "#"
+    for y in range(h):
+        g[y][0] = g[y][w - 1] = "#"
+    for x in (13, 14, 15, 25, 26, 27):
+        g[7][x] = "."
+    path.write_text("\n".join("".join(r) for r in g[::-1]) + "\n")
+    return path
+
+
+def staged(tmp_path: Path, algorithms: list, **extra):
+    two_ways(tmp_path / "two_ways.txt")
+    data = {"name": "staged", "trials": 1, "algorithms": algorithms,
+            "scenarios": [{"name": "closed", "kind": "static_unknown", "map": {"file": "two_ways.txt", "resolution": 0.5},
+                           "start": [14, 2], "goal": [14, 11], "unknown_obstacles": [[13, 7, 15, 7]]}], **extra}
+    return config_from_mapping(data, tmp_path / "staged.yaml")
+
+
+def rows_by_algorithm(cfg) -> dict[str, dict]:
+    return {r["algorithm"]: r for r in run_trial(cfg, TrialKey(0, 0)).rows}
+
+
+@pytest.fixture(scope="module")
+def closed_way(tmp_path_factory):
+    cfg = staged(tmp_path_factory.mktemp("nav"), ["soa_dwa", "soa_dwa_plus", NO_NAV, RECOVER_ONLY])
+    return rows_by_algorithm(cfg)
+
+
+def test_a_replan_takes_the_long_way_when_an_unknown_wall_blocks_the_path(closed_way):
+    plus = closed_way["soa_dwa_plus"]
+    assert plus["outcome"] == "reached"
+    assert plus["replans"] >= 1 and plus["recoveries"] == 0 and plus["recovery_freed"] == ""
+    once = closed_way["soa_dwa"]  # the article's method plans once
+    assert once["outcome"] == "stuck" and once["replans"] == 0 and once["recoveries"] == 0
+    assert "the planned path is blocked by a sensed obstacle" in once["failure_reason"]
+    assert "soa_dwa_plus replans" in once["failure_reason"]
+
+
+def test_the_pocket_is_stuck_without_recoveries_and_left_with_them(closed_way):
+    # without replanning the robot drives into the pocket the unknown wall closes
+    assert closed_way["plus_none"]["outcome"] == "stuck"
+    assert closed_way["plus_none"]["recoveries"] == 0
+    freed = closed_way["plus_recover"]
+    assert freed["outcome"] == "reached"
+    assert freed["recoveries"] >= 1 and freed["replans"] >= 1  # a recovery ends with a replan
+    assert freed["recovery_freed"] in ("spin", "wait", "back_up")
+
+
+def test_the_counts_reach_trials_csv(tmp_path, run_cli):
+    staged(tmp_path, ["soa_dwa"])  # writes the map
+    (tmp_path / "c.yaml").write_text(
+        "name: staged\ntrials: 1\nalgorithms:\n  - soa_dwa\n  - {name: plus_recover, base: soa_dwa_plus, "
+        "navigation: {replan: false}}\nscenarios:\n  - {name: closed, kind: static_unknown, map: {file: two_ways.txt, "
+        "resolution: 0.5}, start: [14, 2], goal: [14, 11], unknown_obstacles: [[13, 7, 15, 7]]}\n")
+    code, _, err = run_cli("run", "c.yaml", "--out", str(tmp_path / "out"), "--workers", "1")
+    assert code == 0, err
+    t = pd.read_csv(tmp_path / "out" / "trials.csv").set_index("algorithm")
+    assert {"replans", "recoveries", "recovery_freed"} <= set(t.columns)
+    assert t.loc["soa_dwa", "recoveries"] == 0 and t.loc["soa_dwa", "replans"] == 0
+    assert t.loc["plus_recover", "recoveries"] >= 1 and t.loc["plus_recover", "outcome"] == "reached"
+    assert t.loc["plus_recover", "recovery_freed"] in ("spin", "wait", "back_up")
+
+
+@pytest.mark.kernel_contract
+def test_the_compiled_and_reference_loops_replan_and_recover_alike(tmp_path, monkeypatch):
+    cfg = staged(tmp_path, ["soa_dwa_plus", RECOVER_ONLY])
+    compiled = run_trial(cfg, TrialKey(0, 0)).rows
+    monkeypatch.setattr(accel, "loop_compiled", lambda: False)
+    reference = run_trial(cfg, TrialKey(0, 0)).rows
+    for a, b in zip(compiled, reference):
+        for key in a:
+            if key in TIMING_COLUMNS:
+                continue
+            if isinstance(a[key], float) and isinstance(b[key], float) and not (math.isnan(a[key]) and math.isnan(b[key])):
+                assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-9), key
+            elif not (isinstance(a[key], float) and math.isnan(a[key])):
+                assert a[key] == b[key], key
+
+
+def test_the_article_profile_plans_once_and_the_soadwa_profile_recovers(tmp_path):
+    cfg = staged(tmp_path, ["soa_dwa", "soa_dwa_plus"])
+    assert navigation_settings(cfg, cfg.algorithm("soa_dwa")) == NavigationConfig()
+    assert not NavigationConfig().enabled
+    plus = navigation_settings(cfg, cfg.algorithm("soa_dwa_plus"))
+    assert plus.replan and plus.recoveries == ("spin", "wait", "back_up")  # nav2's order
+
+
+# ----------------------------------------------------------------------------- the behaviours
+
+def drive(behaviour, state: RobotState, dt: float = 0.1, clearance=lambda x, y: 10.0, limit: int = 500):
+    """Run a behaviour to its end; the states it drove through."""
+    states = [state]
+    for _ in range(limit):
+        cmd = behaviour.command(state, clearance)
+        if cmd is None:
+            return states
+        v, w = cmd
+        state = RobotState(state.x + v * dt * math.cos(state.theta), state.y + v * dt * math.sin(state.theta),
+                           state.theta + w * dt, v, w)
+        states.append(state)
+    raise AssertionError("the behaviour never ended")
+
+
+def within_limits(states, robot: RobotConfig, dt: float = 0.1) -> bool:
+    return all(abs(b.v - a.v) <= robot.max_accel * dt * (1 + 1e-9) and abs(b.omega - a.omega)
+               <= robot.max_yaw_accel * dt * (1 + 1e-9) for a, b in zip(states, states[1:]))
+
+
+def test_spin_turns_by_its_angle_within_the_limits_and_stops():
+    robot = RobotConfig()
+    states = drive(Spin(robot, 0.1, 1.57, -1.0), RobotState(0, 0, 0, 0, 0))
+    assert states[-1].v == 0 and states[-1].omega == 0
+    assert states[-1].theta == pytest.approx(-1.57, abs=0.25)  # braking to rest within a step's turn
+    assert within_limits(states, robot) and all(abs(s.x) < 1e-12 for s in states)
+
+
+def test_back_up_reverses_its_distance_and_stops_before_a_wall_behind():
+    robot = RobotConfig()
+    states = drive(BackUp(robot, 0.1, 0.30, 0.15), RobotState(0, 0, 0, 0, 0))
+    assert states[-1].x == pytest.approx(-0.30, abs=0.03) and states[-1].v == 0
+    assert within_limits(states, robot)
+    wall = BackUp(robot, 0.1, 0.30, 0.15)  # a wall 0.45 m behind: clearance below radius + 2 cm at 0.13 m back
+    states = drive(wall, RobotState(0, 0, 0, 0, 0), clearance=lambda x, y: 0.45 + x)
+    assert wall.aborted and states[-1].x > -0.30 and min(0.45 + s.x for s in states) >= robot.radius_m
+
+
+def test_wait_stops_and_stands_for_its_time():
+    robot = RobotConfig()
+    states = drive(Wait(robot, 0.1, 2.0), RobotState(0, 0, 0, 0.5, 0.0))
+    assert states[-1].v == 0 and within_limits(states, robot)
+    assert (len(states) - 1) * 0.1 == pytest.approx(2.0 + 0.1, abs=0.11)
