@@ -8,14 +8,20 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from soadwa_cli import accel
 from soadwa_cli.experiments.config import config_from_mapping, navigation_settings
 from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_trial
+from soadwa_cli.grids.formats import load_map
+from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotConfig, RobotState
-from soadwa_cli.sim.navigation import NavigationConfig
+from soadwa_cli.sim.episode_record import Outcome
+from soadwa_cli.sim.failure_reason import failure_sentence
+from soadwa_cli.sim.navigation import NavigationConfig, NavigationRecord
+from soadwa_cli.sim.world import World
 from soadwa_cli.sim.recoveries import BackUp, Spin, Wait
 
 NO_NAV = {"name": "plus_none", "base": "soa_dwa_plus", "navigation": {"replan": False, "recoveries": []}}
@@ -158,3 +164,86 @@ def test_wait_stops_and_stands_for_its_time():
     states = drive(Wait(robot, 0.1, 2.0), RobotState(0, 0, 0, 0.5, 0.0))
     assert states[-1].v == 0 and within_limits(states, robot)
     assert (len(states) - 1) * 0.1 == pytest.approx(2.0 + 0.1, abs=0.11)
+
+
+# ----------------------------------------------------------------------------- the failure sentences
+
+def run_rows(tmp_path: Path, data: dict) -> dict[str, dict]:
+    return rows_by_algorithm(config_from_mapping({"name": "c", "trials": 1, **data}, tmp_path / "c.yaml"))
+
+
+def test_stuck_in_a_narrow_gap_names_the_gap_and_the_radius_that_passes(tmp_path):
+    occ = np.zeros((80, 80), bool)  # 4 m x 4 m of 5 cm cells, a wall across with a 0.65 m gap
+    occ[40, :] = True
+    occ[40, 34:47] = False
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    np.save(tmp_path / "gap.npy", occ)
+    row = run_rows(tmp_path, {"algorithms": ["soa_dwa"], "scenarios": [
+        {"name": "gap", "map": {"file": "gap.npy", "resolution": 0.05}, "start": [40, 15], "goal": [40, 65]}]})["soa_dwa"]
+    assert row["outcome"] == "stuck"
+    reason = row["failure_reason"]
+    assert "stuck in a 0.65 m gap at (2.00, 1.98) that a 0.30 m robot passes with 24 mm to spare" in reason, reason
+    assert "try --robot-radius 0.27 or less" in reason
+
+
+def u_trap(path: Path) -> Path:
+    """A U of walls opening towards the start, the goal behind its bottom: the local minimum of a
+    DWA that heads for the goal."""
+    w, h = 24, 16
+    g = [["."] * w for _ in range(h)]
+    for x in range(w):
+        g[0][x] = g[h - 1][x] = "#"
+    for y in range(h):
+        g[y][0] = g[y][w - 1] = "#"
+    for x in range(8, 16):
+        g[10][x] = "#"
+    for y in range(6, 11):
+        g[y][8] = g[y][15] = "#"
+    path.write_text("\n".join("".join(r) for r in g[::-1]) + "\n")
+    return path
+
+
+def test_a_local_minimum_names_the_recoveries_tried_or_the_algorithm_that_has_them(tmp_path):
+    u_trap(tmp_path / "u.txt")
+    rows = run_rows(tmp_path, {"algorithms": ["dwa", {"name": "dwa_rec", "base": "dwa", "navigation": {
+        "recoveries": ["spin", "wait"], "max_recoveries": 2}}], "scenarios": [
+        {"name": "u", "map": {"file": "u.txt", "resolution": 0.5}, "start": [12, 2], "goal": [12, 13],
+         "start_heading_deg": 90, "perturbation": {"heading_deg": 0}}]})
+    assert rows["dwa"]["outcome"] == "stuck"
+    assert "a local minimum at (" in rows["dwa"]["failure_reason"]
+    assert "this algorithm neither replans nor recovers; soa_dwa_plus does" in rows["dwa"]["failure_reason"]
+    rec = rows["dwa_rec"]
+    assert rec["outcome"] == "stuck" and rec["recoveries"] == 2 and rec["replans"] == 0  # dwa has no path to replan
+    assert "after 2 recoveries (spin, wait); none of them freed the robot" in rec["failure_reason"]
+
+
+def sentence(tmp_path: Path, revealed_cells, record=None, goal_cell=(14, 11)) -> str:
+    """The failure sentence of a robot stuck at (7, 3) m below the closed short way of two_ways."""
+    grid = load_map(two_ways(tmp_path / "two_ways.txt"), resolution=0.5)
+    unknown = np.zeros_like(grid.occupancy)
+    for x, y in revealed_cells:
+        unknown[y, x] = True
+    world = World(grid, unknown)
+    goal = np.array(grid.cell_to_world(goal_cell))
+    guidance = WaypointGuidance(np.array([[7.0, 1.0], [7.0, 3.5], goal]), 1.0)
+    return failure_sentence(Outcome.STUCK, "no progress for 10 s near (7.00, 3.00)", world, unknown.copy(), guidance,
+                            0.3, np.array([7.0, 3.0]), goal, record)
+
+
+def test_a_goal_region_blocked_by_a_sensed_obstacle_is_named(tmp_path):
+    reason = sentence(tmp_path, [(15, 11)], NavigationRecord(failed_replans=1, last_failed_status="goal_blocked"))
+    assert reason.startswith("no progress for 10 s near (7.00, 3.00): goal region blocked by a sensed obstacle: "
+                             "the goal (7.00, 5.50) keeps 0.25 m from it, less than the robot's 0.3 m radius")
+
+
+def test_no_way_on_the_sensed_map_is_named(tmp_path):
+    closed = [(x, 7) for x in (13, 14, 15, 25, 26, 27)]
+    reason = sentence(tmp_path, closed, NavigationRecord(failed_replans=2, last_failed_status="no_path",
+                                                         recoveries=["spin"]))
+    assert "no way to the goal on the map as sensed (replanning: no_path) after 1 recovery (spin)" in reason
+
+
+def test_a_path_blocked_by_a_sensed_obstacle_is_named_for_an_algorithm_that_plans_once(tmp_path):
+    reason = sentence(tmp_path, [(13, 7), (14, 7), (15, 7)])
+    assert "the planned path is blocked by a sensed obstacle near (7.00, 3.00)" in reason
+    assert "this algorithm plans once; soa_dwa_plus replans on the map as sensed" in reason
