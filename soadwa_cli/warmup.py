@@ -33,7 +33,7 @@ PLANNING_GROUPS = ("astar", "pruning", "curvature")  # what a single global plan
 PROBES = {"closed_loop": ("soadwa_cli.local_planning.dwa_kernel", "dwa_step"),
           "pruning": ("soadwa_cli.global_planning.pruning_kernel", "prune_two_pass"),
           "astar": ("soadwa_cli.global_planning.astar_kernel", "astar_grid"),
-          "curvature": ("soadwa_cli.global_planning.curvature_kernel", "state"),
+          "curvature": ("soadwa_cli.global_planning.curvature_lm_kernel", "solve_window"),
           "crowds": ("soadwa_cli.sim.crowds_kernel", "social_force_finish")}
 
 

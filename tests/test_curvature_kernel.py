@@ -129,23 +129,19 @@ def _plans():
 
 
 def _counted_smooth(monkeypatch, grid, keys, radius):
-    """smooth_curvature and the number of state and system evaluations it made."""
-    calls = {"state": 0, "system": 0}
+    """smooth_curvature and the number of state and system evaluations it made (in Python or in
+    the search's kernel, curvature_lm_kernel.solve_window, which reports its own)."""
+    problems = []
+    original = cp._Problem.__init__
 
-    def counter(name, key):
-        original = getattr(cp._Problem, name)
-
-        def wrapped(self, *args):
-            calls[key] += 1
-            return original(self, *args)
-        monkeypatch.setattr(cp._Problem, name, wrapped)
-
-    for name, key in (("state", "state"), ("state_compiled", "state"), ("system", "system"),
-                      ("normal_equations_compiled", "system")):
-        counter(name, key)
+    def init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        problems.append(self)
+    monkeypatch.setattr(cp._Problem, "__init__", init)
     out = cs.smooth_curvature(grid, keys, radius, R_MIN)
     monkeypatch.undo()
-    return out, calls
+    assert len(problems) == 1
+    return out, dict(problems[0].evaluations)
 
 
 def test_smoother_takes_the_reference_path(monkeypatch, contract_tally):
@@ -293,3 +289,65 @@ def test_max_vertex_curvature_by_hand():
         assert got == pytest.approx(kappa, rel=1e-12), v
     got = K.max_vertex_curvature(pts, th.min_segment_m, corner, cc._CLOSE_TO_PI)
     assert got == pytest.approx(4 * np.pi / 105, rel=1e-12)
+
+
+def test_band_cholesky_solves_like_lapack():
+    """The search kernel's banded Cholesky solve against LAPACK's dpbsv (the reference's): the same
+    solution within 1e-12 of its size, and the same refusal of a matrix that is not positive
+    definite (info, the order of the first leading minor that is not positive)."""
+    from scipy.linalg.lapack import dpbsv
+
+    from soadwa_cli.global_planning.curvature_lm_kernel import band_cholesky_solve
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 8, 9, 40, 301):
+        J = rng.normal(size=(3 * n, n)) * (np.abs(np.subtract.outer(np.arange(3 * n) / 3, np.arange(n))) <= 3.5)
+        A = J.T @ J + 1e-3 * np.eye(n)
+        band = np.zeros((8, n))
+        for d in range(min(8, n)):
+            band[d, :n - d] = np.diagonal(A, -d)
+        rhs = rng.normal(size=n)
+        _, ref, info = dpbsv(band, rhs, lower=1)
+        assert info == 0
+        out = np.empty(n)
+        assert band_cholesky_solve(band.copy(), rhs, out) == 0
+        assert np.max(np.abs(out - ref)) <= 1e-12 * max(1.0, np.abs(ref).max())
+        if n >= 9:
+            bad = band.copy()
+            bad[0, 5] = -1.0
+            info = dpbsv(bad, rhs, lower=1)[2]
+            assert band_cholesky_solve(bad.copy(), rhs, np.empty(n)) == info > 0
+
+
+def _search(problem, P, weights):
+    """The search on the whole polygon and on a window of it, and the evaluations it made."""
+    whole = problem.solve(P.copy(), weights)
+    a, b = len(P) // 3, 2 * len(P) // 3
+    part = problem._window(a, b)._solve(P.copy(), weights * 10, a, b)
+    assert np.array_equal(part[:a], P[:a]) and np.array_equal(part[b:], P[b:])
+    return whole, part, dict(problem.evaluations)
+
+
+def test_search_kernel_takes_the_reference_steps(monkeypatch):
+    """curvature_lm_kernel.solve_window against _Problem._solve in numpy, from the smoother's starts
+    on the plans' key points, on the whole polygon and on a window of it (with tenfold penalties):
+    the same numbers of state and system evaluations and the same control points to 1e-9. (From
+    random polygons across obstacles the search is chaotic: ulps of the state grow there, as they
+    do between the reference and the kernels of the state and the system alone.)"""
+    weights = np.array([params.W_CLEAR, params.W_KAPPA])
+    cases = []
+    for grid, keys, radius in _plans():
+        P0 = fillet_start(keys, 2 * R_MIN, R_MIN / params.KAPPA_MARGIN * params.FILLET_FACTOR)
+        cases.append((lambda g=grid, r=radius, n=len(P0): cp._Problem(g, n, r, R_MIN, 2 * R_MIN), P0))
+    for make, P0 in cases:
+        out = {}
+        for mode in ("compiled", "reference"):
+            if mode == "reference":
+                monkeypatch.setenv(accel.REFERENCE_ENV, "1")
+            problem = make()
+            assert (problem.kernel is None) == (mode == "reference")
+            out[mode] = _search(problem, P0, weights)
+            monkeypatch.undo()
+        (w_ker, p_ker, n_ker), (w_ref, p_ref, n_ref) = out["compiled"], out["reference"]
+        assert n_ker == n_ref and n_ref["system"] >= 10
+        assert np.allclose(w_ker, w_ref, rtol=0, atol=1e-9) and np.allclose(p_ker, p_ref, rtol=0, atol=1e-9)

@@ -136,6 +136,18 @@ def state(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa
     short = np.empty(N)
     gap = np.empty(N)
     normal = np.empty((N, 2))
+    cost = state_into(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
+                      flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
+                      C, d1, d2, v, v2, c, over, kgap, short, gap, normal)
+    return cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal
+
+
+@njit(cache=True)
+def state_into(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
+               flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
+               C, d1, d2, v, v2, c, over, kgap, short, gap, normal):
+    """:func:`state` into the given arrays (N rows each); returns the cost."""
+    N = len(span)
     s_v = 0.0
     s_v2 = 0.0
     s_bend = 0.0
@@ -189,8 +201,7 @@ def state(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa
         s_bend += bb[i] * (xpp * xpp + ypp * ypp)
         s_over += ov * ov
         s_short += sh * sh
-    cost = s_v + w_speed * s_v2 + s_bend + w_kappa * s_over + w_clear * s_short
-    return cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal
+    return s_v + w_speed * s_v2 + s_bend + w_kappa * s_over + w_clear * s_short
 
 
 MAX_SPAN_SAMPLES = 129  # normal_equations sums at most this many samples of a span (see _span_sums)
@@ -246,6 +257,16 @@ def normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, 
     size = 2 * span[N - 1] + 8 - base
     g = np.zeros(size)
     band = np.zeros((8, size))
+    normal_into(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal, g, band)
+    return g[lo - base:hi - base].copy(), band[:, lo - base:hi - base].copy()
+
+
+@njit(cache=True)
+def normal_into(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, kgap, gap, normal, g, band):
+    """:func:`normal_equations` added into the zeroed gradient g (size,) and band (8, size) of all
+    the variables from 2 span[0] on (size = 2 (span[-1] - span[0]) + 8)."""
+    N = len(span)
+    base = 2 * span[0]
     longest = 0
     i0 = 0
     while i0 < N:
@@ -328,7 +349,6 @@ def normal_equations(span, B, D1, D2, e, bb, w_speed, sk, sc, d1, d2, v, v2, c, 
             for m in range(k + 1):
                 band[k - m, at + m] += A[k, m]
         i0 = i1
-    return g[lo - base:hi - base].copy(), band[:, lo - base:hi - base].copy()
 
 
 @njit(cache=True)

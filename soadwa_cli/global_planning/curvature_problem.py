@@ -91,6 +91,7 @@ class _Problem:
         self.left, self.right = span_types(self.spans)
         self.obstacles = ObstacleFinder(grid, self.clear_t)
         self.kernel = _kernel_module()
+        self.evaluations = {"state": 0, "system": 0}  # of the search, in Python or in its kernel (the tests compare them)
         span = np.repeat(np.arange(self.spans), self.q)
         w = np.tile(np.arange(self.q) / self.q, self.spans)
         self._set_samples(span, w, np.ones(len(span), dtype=bool))
@@ -144,6 +145,7 @@ class _Problem:
         """Everything the cost and the Gauss-Newton system at P need: the true objective (length +
         speed + bending energy + penalties) and the per-sample derivatives."""
         w_clear, w_kappa = weights
+        self.evaluations["state"] += 1
         C, d1, d2 = (self.BD @ P[self.idx]).transpose(1, 0, 2)  # (N, 3, 4) @ (N, 4, 2)
         xp, yp, xpp, ypp = d1[:, 0], d1[:, 1], d2[:, 0], d2[:, 1]
         v2 = np.maximum(xp * xp + yp * yp, 1e-18)
@@ -164,6 +166,7 @@ class _Problem:
         """:meth:`state` in one kernel call (:func:`curvature_kernel.state`; the cost's sums in
         sequential order instead of BLAS's)."""
         w_clear, w_kappa = weights
+        self.evaluations["state"] += 1
         cost, *arrays = self.kernel.state(P, self.span, self.B, self.D1, self.D2, self.e, self.bb, self.w_speed,
                                           self.kappa_t, self.clear_t, float(w_clear), float(w_kappa),
                                           *self.obstacles.kernel_args())
@@ -172,6 +175,7 @@ class _Problem:
     def normal_equations_compiled(self, S: "_State", lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
         """``assemble(*system(S), lo, hi)`` in one kernel call (:func:`curvature_kernel.normal_equations`)."""
         w_clear, w_kappa = S.weights
+        self.evaluations["system"] += 1
         return self.kernel.normal_equations(self.span, self.B, self.D1, self.D2, self.e, self.bb, self.w_speed,
                                             float(np.sqrt(w_kappa)), float(np.sqrt(w_clear)), S.d1, S.d2, S.v,
                                             S.v2, S.c, S.kgap, S.gap, S.normal, lo, hi)
@@ -183,6 +187,7 @@ class _Problem:
 
         The length and bending rows of a sample give (a D1 D1^T + b D2 D2^T) on its x and its y
         variables alike, from the per-sample products D1 D1^T, D2 D2^T kept with the samples."""
+        self.evaluations["system"] += 1
         e = self.e
         a = e / (2 * S.v) + self.w_speed * e  # squared row weight of C'
         xp, yp, xpp, ypp = S.d1[:, 0], S.d1[:, 1], S.d2[:, 0], S.d2[:, 1]
@@ -287,6 +292,8 @@ class _Problem:
         # the kernel sums a span's rows as numpy does up to MAX_SPAN_SAMPLES samples (plans with a
         # spline step of 0.01 m have at most 106)
         compiled_system = self.kernel is not None and self.longest_span <= self.kernel.MAX_SPAN_SAMPLES
+        if compiled_system:
+            return self._solve_compiled(P, weights, a, b)
         S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
         mu = 1e-4
         for _ in range(MAX_ITER):
@@ -324,6 +331,20 @@ class _Problem:
             if not accepted or rel < TOL:
                 break
         return S.P
+
+    def _solve_compiled(self, P: np.ndarray, weights: np.ndarray, a: int, b: int) -> np.ndarray:
+        """:meth:`_solve` in one kernel call (:func:`curvature_lm_kernel.solve_window`): the same
+        steps and decisions, its Cholesky solve in LAPACK's reference order."""
+        from soadwa_cli.global_planning.curvature_lm_kernel import solve_window
+
+        w_clear, w_kappa = weights
+        out, n_state, n_system = solve_window(
+            np.ascontiguousarray(P, dtype=float), a, b, self.span, self.B, self.D1, self.D2, self.e, self.bb,
+            self.w_speed, self.kappa_t, self.clear_t, float(w_clear), float(w_kappa), *self.obstacles.kernel_args(),
+            MAX_ITER, MAX_STEP_M, TOL, MU_DOWN, MU_UP)
+        self.evaluations["state"] += n_state
+        self.evaluations["system"] += n_system
+        return out
 
 _SAMPLE_ARRAYS = ("span", "w", "energy", "B", "D1", "D2", "BD", "idx", "e", "bb", "Q1", "Q2b")
 
