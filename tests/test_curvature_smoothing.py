@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.global_planning.bspline import SmoothingStatus, evaluate, smooth_path
+from soadwa_cli.global_planning.curvature_costs import polyline_cost_limit
 from soadwa_cli.global_planning.curvature_obstacles import nearest_obstacle
 from soadwa_cli.global_planning.curvature_smoothing import smooth_curvature
 from soadwa_cli.global_planning.pruning import prune_path
@@ -115,3 +117,62 @@ def test_nearest_obstacle_matches_exact_clearance():
         free = (dist > 1e-3) & (dist < 0.7)
         ahead = point_clearance(grid, pts[free] + 1e-4 * normal[free], 0.8)
         assert (ahead > dist[free]).all()
+
+
+def _wall_corner() -> tuple[GridMap, np.ndarray]:
+    """A wall from the bottom edge to be passed over its top: key points (2, 2), (5, 11), (9, 11),
+    (13, 2), whose curve cuts inside both top corners (cells (5, 9) and (9, 9), which the key
+    polyline does not pass)."""
+    occ = np.zeros((16, 16), bool)
+    occ[0:11, 6:9] = True
+    grid = GridMap(occ)
+    return grid, _keys(grid, (2, 2), (13, 2), "shortest")
+
+
+def _curve_costs(grid: GridMap, costs: np.ndarray, curve: np.ndarray) -> np.ndarray:
+    cells = np.floor(curve + 0.5).astype(int)
+    return costs[cells[:, 1], cells[:, 0]]
+
+
+def test_costs_none_or_flat_change_nothing():
+    """costs=None is today's smoother; a cost grid the curve cannot exceed (all zero, or high cost
+    only where neither the key polyline nor the curve goes) gives the same floats."""
+    grid, keys = _wall_corner()
+    plain = smooth_curvature(grid, keys, RADIUS, R_MIN)
+    assert plain.status is SmoothingStatus.SMOOTHED
+    far = np.zeros((16, 16), np.uint8)
+    far[12:16, 12:16] = 250  # the top right corner: no key segment, no curve sample
+    for costs in (None, np.zeros((16, 16), np.uint8), far):
+        out = smooth_curvature(grid, keys, RADIUS, R_MIN, costs=costs)
+        assert out.status is plain.status and out.reason == plain.reason
+        assert np.array_equal(out.control_points, plain.control_points) and np.array_equal(out.curve, plain.curve)
+        assert out.clearance == plain.clearance
+
+
+def test_curve_does_not_cut_into_higher_cost():
+    """A band of high cost inside the corners the curve cuts (staged: the cells the curve passes
+    and the key polyline does not, by the wall's top): the curve may not pass a cell costing more
+    than the polyline's highest (here 40, on the cells it passes to the left of the wall); the
+    smoother reports the rule as its reason rather than return such a curve."""
+    grid, keys = _wall_corner()
+    plain = smooth_curvature(grid, keys, RADIUS, R_MIN)
+    costs = np.zeros((16, 16), np.uint8)
+    costs[:, 0:5] = 40
+    costs[9, 5] = costs[9, 9] = 200  # inside the corners, by the wall
+    assert (_curve_costs(grid, costs, plain.curve) == 200).any()  # today's curve cuts in
+    assert polyline_cost_limit(grid, costs, keys) == 40
+    out = smooth_curvature(grid, keys, RADIUS, R_MIN, costs=costs)
+    if out.status is SmoothingStatus.SMOOTHED:
+        assert _curve_costs(grid, costs, out.curve).max() <= 40
+    else:
+        assert out.status is SmoothingStatus.CURVATURE_UNMET and out.reason == "cost 200 on the curve > 40, the highest on the key points"
+    # the same band at the polyline's own level is allowed
+    costs[9, 5] = costs[9, 9] = 40
+    assert smooth_curvature(grid, keys, RADIUS, R_MIN, costs=costs).status is SmoothingStatus.SMOOTHED
+
+
+def test_costs_must_be_the_grids_uint8():
+    grid, keys = _wall_corner()
+    for bad in (np.zeros((16, 15), np.uint8), np.zeros((16, 16), np.int64)):
+        with pytest.raises(ValueError, match="uint8"):
+            smooth_curvature(grid, keys, RADIUS, R_MIN, costs=bad)
