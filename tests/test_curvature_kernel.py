@@ -310,13 +310,13 @@ def test_band_cholesky_solves_like_lapack():
         _, ref, info = dpbsv(band, rhs, lower=1)
         assert info == 0
         out = np.empty(n)
-        assert band_cholesky_solve(band.copy(), rhs, out) == 0
+        assert band_cholesky_solve(band.T.copy(), rhs, out) == 0
         assert np.max(np.abs(out - ref)) <= 1e-12 * max(1.0, np.abs(ref).max())
         if n >= 9:
             bad = band.copy()
             bad[0, 5] = -1.0
             info = dpbsv(bad, rhs, lower=1)[2]
-            assert band_cholesky_solve(bad.copy(), rhs, np.empty(n)) == info > 0
+            assert band_cholesky_solve(bad.T.copy(), rhs, np.empty(n)) == info > 0
 
 
 def _search(problem, P, weights):

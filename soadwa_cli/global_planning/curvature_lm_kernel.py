@@ -30,41 +30,42 @@ from soadwa_cli.global_planning.curvature_kernel import normal_into, state_into
 
 
 @njit(cache=True)
-def band_cholesky_solve(band, rhs, out):
-    """Solve A x = rhs for the symmetric positive definite A given by its lower band (band[d, j] =
-    A[j + d, j], d < 8), as LAPACK's dpbsv: A = L L^T column by column (dpbtf2: l_jj = sqrt(a_jj),
-    the column below scaled by 1 / l_jj, the trailing band less its outer product), then L y = rhs
-    forwards and L^T x = y backwards (dtbsv). `band` is overwritten by L, `out` by x. Returns 0,
-    or j + 1 when the leading minor of order j + 1 is not positive (like LAPACK's info)."""
-    kd = band.shape[0] - 1
-    n = band.shape[1]
+def band_cholesky_solve(bt, rhs, out):
+    """Solve A x = rhs for the symmetric positive definite A given by its lower band, column by
+    column (bt[j, d] = A[j + d, j], d < 8: LAPACK's band layout transposed, each column's band
+    contiguous), as LAPACK's dpbsv: A = L L^T column by column (dpbtf2: l_jj = sqrt(a_jj), the
+    column below scaled by 1 / l_jj, the trailing band less its outer product), then L y = rhs
+    forwards and L^T x = y backwards (dtbsv). `bt` is overwritten by L, `out` by x. Returns 0, or
+    j + 1 when the leading minor of order j + 1 is not positive (like LAPACK's info)."""
+    kd = bt.shape[1] - 1
+    n = bt.shape[0]
     for j in range(n):
-        ajj = band[0, j]
+        ajj = bt[j, 0]
         if not ajj > 0.0:
             return j + 1
         ajj = math.sqrt(ajj)
-        band[0, j] = ajj
+        bt[j, 0] = ajj
         kn = min(kd, n - 1 - j)
         r = 1.0 / ajj
         for i in range(1, kn + 1):
-            band[i, j] *= r
-        for cc in range(kn):  # dsyr, lower: column cc of the trailing block
-            t = -band[1 + cc, j]
+            bt[j, i] *= r
+        for cc in range(kn):  # dsyr, lower: column j + 1 + cc of the trailing block
+            t = -bt[j, 1 + cc]
             for rr in range(cc, kn):
-                band[rr - cc, j + 1 + cc] += band[1 + rr, j] * t
+                bt[j + 1 + cc, rr - cc] += bt[j, 1 + rr] * t
     for j in range(n):
         out[j] = rhs[j]
     for j in range(n):  # L y = rhs (dtbsv, lower, no transpose)
         if out[j] != 0.0:
-            out[j] = out[j] / band[0, j]
+            out[j] = out[j] / bt[j, 0]
             t = out[j]
             for i in range(1, min(kd, n - 1 - j) + 1):
-                out[j + i] -= t * band[i, j]
+                out[j + i] -= t * bt[j, i]
     for j in range(n - 1, -1, -1):  # L^T x = y (dtbsv, lower, transpose)
         t = out[j]
         for i in range(min(kd, n - 1 - j), 0, -1):
-            t -= band[i, j] * out[j + i]
-        out[j] = t / band[0, j]
+            t -= bt[j, i] * out[j + i]
+        out[j] = t / bt[j, 0]
     return 0
 
 
@@ -103,7 +104,8 @@ def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_
     n = 2 * (b - a)
     diag = np.empty(n)
     scale = np.empty(n)
-    band = np.empty((8, n))
+    band = np.empty((n, 8))
+    sub = np.empty((n, 8))  # the undamped band, column by column
     rhs = np.empty(n)
     step = np.empty(n)
     trial = np.empty_like(P)
@@ -119,13 +121,13 @@ def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_
             diag[j] = full[0, lo + j]
             scale[j] = max(diag[j], 1e-9)
             rhs[j] = -g[lo + j]
+            for d in range(8):
+                sub[j, d] = full[d, lo + j]
         accepted = False
         for _ in range(12):
-            for d in range(8):
-                for j in range(n):
-                    band[d, j] = full[d, lo + j]
+            band[:, :] = sub
             for j in range(n):
-                band[0, j] = diag[j] + mu * scale[j]
+                band[j, 0] = diag[j] + mu * scale[j]
             if band_cholesky_solve(band, rhs, step) != 0:
                 mu *= 10
                 continue
