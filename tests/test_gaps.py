@@ -67,6 +67,6 @@ def test_plan_warns_of_a_gap_passed_with_less_than_5_cm_to_spare(gap_map, run_cl
         assert line.startswith("warning: the path passes a gap about 0.30 m wide at (1.5")
         spare = data["metrics"]["min_gap_m"]
         assert 0 <= spare < GAP_MARGIN_M and f"a robot of radius 0.12 m keeps {1000 * spare:.0f} mm to spare" in line
-        assert "a robot of radius up to 0.10 m passes its middle with 50 mm to both sides" in line
+        assert "a robot of radius up to 0.09 m passes its middle with more than 50 mm to both sides" in line
     rc, out, err = run_cli(*args)  # the plain output: the same warning, once
     assert rc == 0 and err.strip().splitlines() == data["warnings"]

@@ -129,7 +129,7 @@ def _gap_warnings(grid, path, radius: float, clearance: float) -> list[str]:
     x, y = gap.point
     return [f"warning: the path passes a gap about {gap.width_m:.2f} m wide at ({x:.2f}, {y:.2f}) m, where a robot "
             f"of radius {radius:g} m keeps {1000 * (gap.clearance_m - radius):.0f} mm to spare; a robot of radius up "
-            f"to {gap.radius_passing():.2f} m passes its middle with {1000 * GAP_MARGIN_M:.0f} mm to both sides "
+            f"to {gap.radius_advice():.2f} m passes its middle with more than {1000 * GAP_MARGIN_M:.0f} mm to both sides "
             "(--robot-radius), or plan another way"]
 
 

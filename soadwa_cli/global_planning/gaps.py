@@ -12,6 +12,7 @@ The path's clearance there is the exact distance to the nearest occupied square 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,12 @@ class NarrowGap:
     def radius_passing(self, margin: float = GAP_MARGIN_M) -> float:
         """The largest robot radius that passes the gap's middle with `margin` to both sides."""
         return max(self.width_m / 2 - margin, 0.0)
+
+    def radius_advice(self, margin: float = GAP_MARGIN_M) -> float:
+        """The radius to advise: :meth:`radius_passing` rounded down to the centimetre below it, so
+        that the advised robot keeps more than `margin` (a local planner that keeps exactly `margin`
+        may still refuse a robot of exactly :meth:`radius_passing`)."""
+        return max(math.floor(self.radius_passing(margin) * 100 - 1e-6) / 100, 0.0)
 
 
 def _free_run(grid: GridMap, p: np.ndarray, direction: np.ndarray, reach: float) -> float:

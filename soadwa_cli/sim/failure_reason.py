@@ -105,7 +105,7 @@ def failure_sentence(outcome: Outcome, reason: str, world, revealed: np.ndarray,
             spare = gap.width_m / 2 - radius
             cause = (f"stuck in a {gap.width_m:.2f} m gap at ({gap.point[0]:.2f}, {gap.point[1]:.2f}) that a "
                      f"{radius:.2f} m robot passes with {1000 * spare:.0f} mm to spare{tried}; try --robot-radius "
-                     f"{gap.radius_passing():.2f} or less (it passes with {1000 * GAP_MARGIN_M:.0f} mm to both sides) "
+                     f"{gap.radius_advice():.2f} or less (it passes with more than {1000 * GAP_MARGIN_M:.0f} mm to both sides) "
                      "or a wider route")
     if cause is None and outcome is Outcome.STUCK:
         if record is None:
