@@ -103,7 +103,7 @@ def test_simulate_on_a_map_reaches(run_cli):
 def test_simulate_plain_text_output(run_cli):
     rc, out, err = run_cli("simulate", "--map", "scenario1", "--start", "0,0", "--goal", "29,29")
     assert rc == 0, err
-    assert out.splitlines()[0].startswith("soa_dwa on scenario1, trial 0: reached")
+    assert out.splitlines()[0].startswith("soa_dwa_plus on scenario1, trial 0: reached")  # --map's default
     assert "travel_time_s" in out and "min_clearance_m" in out
 
 
@@ -166,7 +166,9 @@ OUTCOME_CASES = {
     "reached": [],
     "timeout": ["--set", "simulation.max_time_s=1"],
     # less than 5 m in any 1 s is no progress
-    "stuck": ["--set", "simulation.stuck_time_s=1", "--set", "simulation.stuck_progress_m=5"],
+    # (the default soa_dwa_plus judges a stall by navigation.stall_time_s, and has no recovery left here)
+    "stuck": ["--set", "simulation.stuck_time_s=1", "--set", "simulation.stuck_progress_m=5",
+              "--set", "navigation.stall_time_s=1", "--set", "navigation.max_recoveries=0"],
     # a pedestrian running at the robot along its row, faster than it can turn away
     "collision": ["--set", PEDESTRIAN, "--set", "scenarios[0].kind=dynamic_unknown"],
 }
@@ -197,7 +199,7 @@ def test_simulate_exit_status_of_each_outcome(open_map, outcome):
     assert rc == (0 if outcome == "reached" else 1), err
     rc_text, out_text, _ = main_in_process(args)
     assert rc_text == rc
-    assert out_text.splitlines()[0].startswith(f"soa_dwa on open, trial 0: {outcome}")
+    assert out_text.splitlines()[0].startswith(f"soa_dwa_plus on open, trial 0: {outcome}")  # --map's default
 
 
 # ----------------------------------------------------------------------------- an image map without a resolution

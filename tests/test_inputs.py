@@ -98,6 +98,9 @@ def test_nan_and_inf_are_refused_in_every_float_key(tmp_path, key, is_tuple):
             data = _set(data, key.rsplit(".", 1)[0] + ".worlds", [0])
             for name in ("map", "start", "goal"):
                 data["scenarios"][0].pop(name, None)
+        if ".missions." in key:  # a missions scenario draws its own start and goal
+            for name in ("start", "goal"):
+                data["scenarios"][0].pop(name, None)
         path.write_text(yaml.safe_dump(data))
         with pytest.raises(InputError) as info:
             load_config(path)

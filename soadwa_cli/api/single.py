@@ -179,7 +179,13 @@ def _single_options(algorithm: str, command: str, resolution, robot_radius, conn
     return spec
 
 
-def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm: str = "soa_dwa",
+CONFIG_ALGORITHM = "soa_dwa"  # simulate CONFIG: the article's method, in the article's scenarios
+# simulate --map: the algorithm that did best on nav2's own maps (docs/guide.md, "Navigation on
+# real maps"): SOA-DWA+ with replanning and recoveries
+MAP_ALGORITHM = "soa_dwa_plus"
+
+
+def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm: str | None = None,
                   trial: int = 0, scenario: str | None = None, map_file: str | None = None,
                   start: tuple[int, int] | None = None, goal: tuple[int, int] | None = None,
                   resolution: float | None = None, *, sets: Sequence[str] = (), robot_radius: float | None = None,
@@ -196,10 +202,13 @@ def simulate_once(config: str | Path | ExperimentConfig | None = None, algorithm
     `start` and `goal` are metres in the map's frame, as in :func:`plan_once`; ``start_cell``,
     ``start_m``, ``goal_cell`` and ``goal_m`` give both frames. ``status`` is the outcome (reached, collision,
     stuck, timeout), as ``status`` is the plan's in :func:`plan_once`; ``notes`` as in :func:`plan_once`.
+    `algorithm` defaults to :data:`MAP_ALGORITHM` with `map_file`, else :data:`CONFIG_ALGORITHM`.
     """
     from soadwa_cli.experiments.config import ExperimentConfig, load_config, map_notes, validate_scenario
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
+    if algorithm is None:
+        algorithm = CONFIG_ALGORITHM if map_file is None else MAP_ALGORITHM
     loaded = None
     if map_file is None:
         if frame != "cells":

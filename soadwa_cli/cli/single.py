@@ -60,7 +60,10 @@ def plan(map: str = typer.Option(..., "--map", help=MAP_HELP),
 
 
 def simulate(config: Optional[str] = typer.Argument(None, help="A config file or bundled config name."),
-             algorithm: str = typer.Option("soa_dwa", help="A closed-loop algorithm (dwa, soa_dwa, ...)."),
+             algorithm: Optional[str] = typer.Option(
+                 None, help="A closed-loop algorithm (dwa, soa_dwa, ...). Default with --map: soa_dwa_plus, the one "
+                            "that did best on nav2's own maps (it replans and recovers, as nav2 does); with CONFIG: "
+                            "soa_dwa, the article's method."),
              trial: int = typer.Option(0, help="Trial index: its seed stream gives the perturbations."),
              scenario: Optional[str] = typer.Option(None, help="Scenario of the config (default: the first)."),
              map: Optional[str] = typer.Option(None, "--map", help="Instead of CONFIG: " + MAP_HELP),
