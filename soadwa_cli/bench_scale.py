@@ -92,8 +92,9 @@ def _warm_kernels() -> str:
     from soadwa_cli.global_planning.astar_kernel import astar_grid
     from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
 
-    astar_grid(np.zeros(4, bool), np.full(4, 2 ** 31 - 1, np.int32), 2, 2, 0, 3, False, False)
-    astar_grid(np.zeros(4, bool), np.full(4, np.inf), 2, 2, 0, 3, True, False)
+    none, scales = np.zeros(0, np.uint8), np.zeros(0)
+    astar_grid(np.zeros(4, bool), np.full(16, 2 ** 31 - 1, np.int32), 2, 2, 0, 3, False, False, none, scales)
+    astar_grid(np.zeros(4, bool), np.full(16, np.inf), 2, 2, 0, 3, True, False, none, scales)
     grid_dijkstra(np.ones(4, bool), 2, 2, 0)
     return "numba"
 

@@ -255,3 +255,42 @@ def test_large_grid_plans():
     check_path(grid.occupancy, res, (0, 0), (299, 299), 8)
     res4 = astar(grid, (0, 0), (299, 299), connectivity=4)
     assert res4.found and res4.cost >= res.cost
+
+
+def _two_openings() -> GridMap:
+    """A 1.5 m thick wall across a 6 m x 5 m room (0.05 m cells) with a narrow opening (0.55 m)
+    on the straight line from start to goal and a wide one (1.6 m) 1.4 m to the side."""
+    occ = np.zeros((100, 120), bool)
+    occ[:, 45:75] = True
+    occ[45:56, 45:75] = False
+    occ[62:94, 45:75] = False
+    return GridMap(occ, resolution=0.05)
+
+
+@pytest.mark.parametrize("connectivity", [4, 8])
+def test_cost_aware_plan_takes_the_wide_opening(connectivity):
+    from soadwa_cli.global_planning import plan_global
+
+    grid = _two_openings()
+    plain = plan_global(grid, (10, 50), (110, 50), "astar", connectivity, 0.22)
+    aware = plan_global(grid, (10, 50), (110, 50), "astar", connectivity, 0.22, cost_weight=2.0)
+    assert plain.found and aware.found
+    assert max(y for _, y in plain.cells) <= 55  # the shorter, narrow opening
+    assert min(y for x, y in aware.cells if 45 <= x < 75) >= 62  # the wide one
+    assert aware.astar_cost_m > plain.astar_cost_m  # a length, longer
+    assert aware.astar_cost_m == pytest.approx(
+        sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(aware.cells, aware.cells[1:])) * 0.05)
+    same = plan_global(grid, (10, 50), (110, 50), "astar", connectivity, 0.22, cost_weight=0.0,
+                       inflation_radius=1.0, cost_scaling_factor=9.0)
+    assert same.cells == plain.cells and same.expanded == plain.expanded  # weight 0: the plain search
+
+
+def test_lethal_and_inscribed_cells_are_blocked_by_the_inflated_grid():
+    """plan_global blocks grid.inflated(r); every cell of inflation cost 253 or 254 is blocked there."""
+    from soadwa_cli.grids.inflation import INSCRIBED, inflation_costs
+
+    rng = np.random.default_rng(4)
+    for r in (0.0, 0.02, 0.025, 0.05, 0.1, 0.22, 0.3):
+        grid = GridMap(rng.random((60, 70)) < 0.1, resolution=0.05)
+        costs = inflation_costs(grid, r, 0.7, 3.0)
+        assert not (costs[~grid.inflated(r)] >= INSCRIBED).any()

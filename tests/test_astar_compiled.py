@@ -136,3 +136,34 @@ def test_large_map_compiled_equals_reference():
     fast = astar(grid, (0, 0), (319, 319))
     _same(astar_python(grid, (0, 0), (319, 319)), fast)
     assert fast.found
+
+
+@pytest.mark.parametrize("connectivity", [4, 8])
+@pytest.mark.parametrize("prefer_straight", [False, True])
+def test_compiled_equals_reference_with_costs(connectivity, prefer_straight, contract_tally):
+    """Cost-weighted A* (nav2's inflation cost on random maps, several weights): the same path,
+    the same float cost (the same products and sums) and the same expansions."""
+    from soadwa_cli.grids.inflation import inflation_costs
+
+    rng = np.random.default_rng(2000 + connectivity + 10 * prefer_straight)
+    for i in range(40):
+        w, h = [(30, 30), (57, 23), (16, 3), (80, 80)][i % 4]
+        grid, start, goal = _grid_case(rng, w, h, float(rng.choice([0.05, 0.1, 0.2, 0.3])))
+        grid = GridMap(grid.occupancy, resolution=0.05)
+        costs = inflation_costs(grid, 0.1, 0.5, float(rng.choice([1.0, 3.0, 10.0])))
+        weight = float(rng.choice([0.5, 2.0, 7.0]))
+        ref = astar_python(grid, start, goal, connectivity, prefer_straight=prefer_straight, costs=costs,
+                           cost_weight=weight)
+        fast = astar_compiled(grid, start, goal, connectivity, prefer_straight=prefer_straight, costs=costs,
+                              cost_weight=weight)
+        _same(ref, fast)
+        contract_tally["A* searches"] += 1
+
+
+def test_costs_with_weight_zero_are_the_plain_search():
+    rng = np.random.default_rng(5)
+    grid, start, goal = _grid_case(rng, 40, 40, 0.2)
+    costs = rng.integers(0, 253, (40, 40)).astype(np.uint8)
+    for fn in (astar_python, astar_compiled):
+        for connectivity in (4, 8):
+            _same(fn(grid, start, goal, connectivity, costs=costs, cost_weight=0.0), fn(grid, start, goal, connectivity))

@@ -84,7 +84,9 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     load_kernels(PLANNING_GROUPS)  # so that planning_time_s does not include loading them
     plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
                        gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
-                       pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)
+                       pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m,
+                       cost_weight=gp.cost_weight, inflation_radius=gp.inflation_radius_m,
+                       cost_scaling_factor=gp.cost_scaling_factor)
     cells_of = (plan.path - np.asarray(grid.origin)) / grid.resolution if len(plan.path) else plan.path
     out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "frame": frame, "start": list(sc.start),
            "goal": list(sc.goal), **endpoints_json(grid.origin, grid.resolution, sc.start, sc.goal),
@@ -93,7 +95,8 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
            "metrics": None, "expanded": plan.expanded, "planning_time_s": plan.time_s,
            "metric_thresholds": thresholds.as_dict(), "warnings": [],
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
-                        "smoothing": gp.smoothing, "profile": cfg.profile, "resolution_m": grid.resolution,
+                        "smoothing": gp.smoothing, "cost_weight": gp.cost_weight, "profile": cfg.profile,
+                        "resolution_m": grid.resolution,
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
                         "sets": list(sets)}, "notes": notes}
     if plan.found:

@@ -15,7 +15,12 @@
   B-spline and the curvature-limited window (|omega| <= v / r_min, r_min = 0.5 m, which is
   max_speed / max_yaw_rate of the default robot and the metrics' non-smooth threshold), which
   gives way at a step where it leaves no moving candidate (``curvature_gives_way``, the standstill
-  recovery; see :mod:`soadwa_cli.local_planning.dwa`).
+  recovery; see :mod:`soadwa_cli.local_planning.dwa`). Its A* is clearance-aware: ``cost_weight``
+  2.0, so a step into a cell of nav2 inflation cost c costs (1 + 2 c / 252) times its length
+  (inflation radius 0.7 m, cost scaling factor 3.0, the defaults: nav2_bringup's global costmap).
+  2.0 is nav2 Smac 2D's ``cost_travel_multiplier`` default, which its README calls a reasonable
+  tradeoff between the path's length and its distance from obstacles (nav2_smac_planner README);
+  pruning and the B-spline then never cut back into higher cost than the A* path crossed there.
 
 A profile only fills in keys that a config (or an algorithm's own overrides) leaves out, so any
 single key can still be set by hand.
@@ -27,11 +32,11 @@ from types import MappingProxyType
 
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline"}),
+        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline", "cost_weight": 0.0}),
         "dwa": MappingProxyType({"min_turning_radius_m": None, "curvature_gives_way": False}),
     }),
     "soadwa": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature"}),
+        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature", "cost_weight": 2.0}),
         "dwa": MappingProxyType({"min_turning_radius_m": 0.5, "curvature_gives_way": True}),
     }),
 })

@@ -58,6 +58,12 @@ class GlobalPlannerConfig:
     smoothing: Literal["bspline", "curvature"] = "bspline"  # see global_planning/improved_astar.py
     safety_margin_m: float = field(default=0.05, metadata={"min": 0.0})
     spline_step: float = field(default=0.01, metadata={"min": 1e-4, "max": 0.5})
+    # clearance-aware planning (global_planning/improved_astar.py): A* steps cost
+    # base * (1 + cost_weight * c / 252), c nav2's inflation cost of the cell entered
+    # (grids/inflation.py, inscribed radius = robot.radius_m); 0: plain length, the article's A*
+    cost_weight: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
+    inflation_radius_m: float = field(default=0.7, metadata={"min": 0.0, "max": 10.0})  # nav2_bringup's global costmap
+    cost_scaling_factor: float = field(default=3.0, metadata={"min": 0.01, "max": 100.0})  # k of exp(-k x); > 0
 
 
 END_CHOICES = ("turn_back", "respawn", "stop")

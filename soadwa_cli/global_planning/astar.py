@@ -3,7 +3,17 @@
     f(n) = g(n) + h(n),   h(n) = || n - goal ||_2   (Euclidean, admissible on both connectivities)
 
 4-connected moves cost 1 cell; 8-connected diagonal moves cost sqrt(2) and are allowed only when
-both orthogonal neighbours are free (no cutting of an obstacle corner). Ties in f are broken by
+both orthogonal neighbours are free (no cutting of an obstacle corner).
+
+With a cost grid (uint8 ``costs[y, x]``, nav2's inflation cost: :mod:`soadwa_cli.grids.inflation`)
+and ``cost_weight`` w > 0, a move into a cell of cost c costs
+
+    base * (1 + w * c / 252)        (nav2 Smac 2D, ``Node2D::getTraversalCost``: 1 + cost_travel_multiplier * cost / 252, times sqrt 2 on a diagonal)
+
+computed as ``base * s[c]`` with ``s[c] = 1.0 + (w * c) / 252.0`` (:func:`step_scales`, the one
+table both implementations use, so their costs are the same floats). Every step then costs at
+least its length, so the Euclidean heuristic stays admissible and consistent. Without costs (or
+w = 0) nothing is multiplied: the search is the plain one. Ties in f are broken by
 smaller h, then by the smaller flat cell index, so the same map always gives the same path.
 The open list is a binary heap with lazy deletion; g-values, parents and the closed set live in
 flat Python lists indexed by ``y * width + x``. The heuristic is ``sqrt(dx*dx + dy*dy)`` of the
@@ -55,16 +65,28 @@ class AStarResult:
 _SQRT2 = math.sqrt(2.0)
 
 
+def step_scales(cost_weight: float) -> np.ndarray:
+    """s[c] = 1 + w c / 252 for c = 0..255 (float64; nav2 Smac 2D's traversal cost factor), computed as
+    ``1.0 + (w * c) / 252.0``."""
+    w = float(cost_weight)
+    return np.array([1.0 + (w * c) / 252.0 for c in range(256)])
+
+
+def _weighted(costs, cost_weight: float) -> bool:
+    return costs is not None and cost_weight > 0
+
+
 def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
-          blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
+          blocked: np.ndarray | None = None, prefer_straight: bool = False,
+          costs: np.ndarray | None = None, cost_weight: float = 0.0) -> AStarResult:
     """Shortest grid path from `start` to `goal` (see :func:`astar_python`).
 
     The compiled kernel runs unless ``SOADWA_REFERENCE=1``; it gives the same result as the
     reference, only faster.
     """
     if use_compiled(grid.width * grid.height) and max(grid.width, grid.height) < 32768:
-        return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight)
-    return astar_python(grid, start, goal, connectivity, blocked, prefer_straight)
+        return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight, costs, cost_weight)
+    return astar_python(grid, start, goal, connectivity, blocked, prefer_straight, costs, cost_weight)
 
 
 def _checked_start(grid: GridMap, start: Cell, goal: Cell, connectivity: int, blocked, t0: float):
@@ -87,7 +109,8 @@ def _result(status: PlanStatus, t0: float, cells=(), cost=math.inf, expanded=0) 
 
 
 def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
-                   blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
+                   blocked: np.ndarray | None = None, prefer_straight: bool = False,
+                   costs: np.ndarray | None = None, cost_weight: float = 0.0) -> AStarResult:
     """:func:`astar_python` in a numba kernel (raises ImportError without numba)."""
     t0 = time.thread_time()
     occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
@@ -96,13 +119,22 @@ def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4
     width, height = grid.width, grid.height
     if max(width, height) >= 32768 or width * height >= 2 ** 31:
         raise ValueError("the compiled A* takes maps below 32768 cells a side and 2^31 cells")
-    n = width * height
-    g = np.full(n, np.inf) if connectivity == 8 else np.full(n, 2 ** 31 - 1, np.int32)
+    n = (width + 2) * (height + 2)  # the kernel frames the grid with blocked cells
+    weighted = _weighted(costs, cost_weight)
+    g = np.full(n, np.inf) if connectivity == 8 or weighted else np.full(n, 2 ** 31 - 1, np.int32)
+    if weighted:
+        cost_arr = np.ascontiguousarray(costs, dtype=np.uint8).ravel()
+        if cost_arr.shape[0] != width * height:
+            raise ValueError("costs must have the shape of the occupancy")
+        scales = step_scales(cost_weight)
+    else:
+        cost_arr, scales = np.zeros(0, np.uint8), np.zeros(0)
     from soadwa_cli.global_planning.astar_kernel import astar_grid
 
     found, cost, flat, expanded = astar_grid(
         np.ascontiguousarray(occ_arr, dtype=np.bool_).ravel(), g, width, height,
-        start[1] * width + start[0], goal[1] * width + goal[0], connectivity == 8, bool(prefer_straight))
+        start[1] * width + start[0], goal[1] * width + goal[0], connectivity == 8, bool(prefer_straight),
+        cost_arr, scales)
     if not found:
         return _result(PlanStatus.NO_PATH, t0, expanded=int(expanded))
     ys, xs = np.divmod(flat, width)
@@ -110,7 +142,8 @@ def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4
 
 
 def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
-                 blocked: np.ndarray | None = None, prefer_straight: bool = False) -> AStarResult:
+                 blocked: np.ndarray | None = None, prefer_straight: bool = False,
+                 costs: np.ndarray | None = None, cost_weight: float = 0.0) -> AStarResult:
     """Shortest grid path from `start` to `goal`: the pure-Python reference.
 
     `blocked` overrides the occupancy (for example the grid inflated by the robot radius).
@@ -118,6 +151,8 @@ def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     a cell reached again at the same cost but with fewer turns takes the new parent. This prefers
     the straighter of equally short paths (greedily, cell by cell: it is not a full minimum-turn
     search over headings). The cost is optimal either way.
+
+    `costs` (uint8 [y, x]) with `cost_weight` > 0 weighs the steps (module docstring).
     """
     t0 = time.thread_time()
     occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
@@ -129,6 +164,12 @@ def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
         return _result(status, t0, cells, cost, expanded)
 
     occ = occ_arr.ravel().tolist()
+    weighted = _weighted(costs, cost_weight)
+    if weighted:
+        cost_list = np.asarray(costs, dtype=np.uint8).ravel().tolist()
+        if len(cost_list) != width * height:
+            raise ValueError("costs must have the shape of the occupancy")
+        scale = step_scales(cost_weight).tolist()
     n = width * height
     s = start[1] * width + start[0]
     t = goal[1] * width + goal[0]
@@ -164,7 +205,7 @@ def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
             nb = ny * width + nx
             if occ[nb] or closed[nb] or (dx and dy and (occ[cy * width + nx] or occ[ny * width + cx])):
                 continue  # blocked, done, or a diagonal that would cut an obstacle corner
-            ng = gc + step_cost
+            ng = gc + step_cost * scale[cost_list[nb]] if weighted else gc + step_cost
             nt = turns[cur] + (pc != -1 and pc != cur - (nb - cur))
             if ng < g[nb]:
                 g[nb] = ng

@@ -3,8 +3,9 @@
 :func:`astar_grid` makes the same moves in the same order, with the same float operations
 (``h = sqrt(dx*dx + dy*dy)`` of exact integers), and an open list that pops the same sequence of keys
 (f, then h, then the flat index) as the reference's heap (a bucket queue, see below), so every
-expansion, parent and turn count matches. A cell costs 5 bytes (4-connected) or 9 (8-connected)
-instead of the reference's lists. Imported only when the kernel is used (it imports numba).
+expansion, parent and turn count matches; with a cost grid a step costs ``base * step_scale[c]``,
+the reference's product of the same floats. A cell costs 5 bytes (4-connected, no costs) or 9
+(otherwise; 10 with costs) instead of the reference's lists. Imported only when the kernel is used (it imports numba).
 """
 
 from __future__ import annotations
@@ -18,16 +19,18 @@ from numba import njit
 # The open list of the A* kernel. The reference pops the smallest (f, h, flat index) from a binary
 # heap; the kernel pops the same key sequence from a bucket queue, which is faster:
 #
-# * the tie key (h, index) is packed as ``t = (dx*dx + dy*dy) << 32 | index``: h = sqrt(dx^2 + dy^2)
-#   is strictly increasing in the integer dx^2 + dy^2 (distinct integers below 2^31 have distinct
-#   square roots in float64), so (f, t) orders exactly like (f, h, index);
+# * the tie key (h, index) is packed as ``t = (dx*dx + dy*dy) << 30 | y << 15 | x``: h = sqrt(dx^2 +
+#   dy^2) is strictly increasing in the integer dx^2 + dy^2 (distinct integers below 2^31 have
+#   distinct square roots in float64), and (y, x) orders like the flat index y * width + x (x <
+#   32768), so (f, t) orders exactly like (f, h, index); the cell comes out of t without a division;
 # * entries go to bucket ``int((f - f_start) * BUCKETS_PER_CELL)``, kept in a ring of slots (a push
 #   never lands more than 2 sqrt(2) cells of f beyond the key being expanded, the step cost plus
 #   the change of h, so the ring never wraps onto a live bucket); a slot holds SLOT entries and
 #   spills the rest into a linked overflow pool;
 # * the current bucket is a small array sorted in descending (f, t) order and popped from its
 #   end; a push into the current bucket or an earlier one (f rounding can put a key a hair below
-#   the one just expanded) is inserted into it in order. So the current array always holds every
+#   the one just expanded) is inserted into it in order. With costs, a step costs at most
+#   base * max(step_scale), so the ring spans sqrt(2) (max scale + 2) cells of f. So the current array always holds every
 #   key of buckets <= the current one, and every other key is larger: each pop is the global min.
 BUCKETS_PER_CELL = 256.0
 SLOT = 8
@@ -74,31 +77,52 @@ def _sort_descending(cf, ct, m):
 
 
 @njit(cache=True)
-def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
+def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, costs, step_scale):
     """A* on a flat occupancy (bool, y * width + x); returns (found, cost, path flat indices, expanded).
 
-    `g` is the cost array to fill, all "infinite" on entry: int32 (filled with 2^31 - 1) for the
-    4-connected grid, whose costs are whole numbers, float64 (inf) for the 8-connected one. A cell
-    keeps one byte besides: blocked, closed, and the move that reached it (the path is walked back
-    along the moves). Needs width, height < 32768 (the packed tie key) and width * height < 2^31.
+    `g` is the cost array to fill, one entry per cell of the grid framed by one blocked cell on
+    each side ((width + 2) * (height + 2), flat ``(y + 1) * (width + 2) + x + 1``), all "infinite"
+    on entry: int32 (filled with 2^31 - 1) for the 4-connected grid without costs, whose costs are
+    whole numbers, float64 (inf) otherwise. The frame spares the bounds checks of the moves.
+
+    `costs` (uint8, y * width + x, or empty) weighs the moves: entering a cell of cost c costs
+    ``base * step_scale[c]`` (base 1 or sqrt 2; the reference's formula, see
+    :func:`soadwa_cli.global_planning.astar.step_scales`). With `costs` empty a move costs its base.
+
+    A cell keeps one byte besides: blocked, closed, and the move that reached it (the path is
+    walked back along the moves). Needs width, height < 32768 (the packed tie key).
     """
-    n = width * height
-    turns = np.zeros(n if prefer_straight else 1, np.int32)  # only the tie-break reads turns
+    wp = width + 2
+    npad = wp * (height + 2)
+    weighted = costs.shape[0] > 0
+    turns = np.zeros(npad if prefer_straight else 1, np.int32)  # only the tie-break reads turns
     # per cell: bit 7 blocked, bit 6 closed, bits 0-3 the move that reached it (15: none)
-    info = np.empty(n, np.uint8)
-    for i in range(n):
-        info[i] = 0x8F if occ[i] else 0x0F
+    info = np.full(npad, 0x8F, np.uint8)
+    cpad = np.zeros(npad if weighted else 1, np.uint8)
+    for y in range(height):
+        row = y * width
+        prow = (y + 1) * wp + 1
+        for x in range(width):
+            info[prow + x] = 0x8F if occ[row + x] else 0x0F
+        if weighted:
+            for x in range(width):
+                cpad[prow + x] = costs[row + x]
     gx = goal % width
     gy = goal // width
     sqrt2 = math.sqrt(2.0)
     mdx = np.array([1, -1, 0, 0, 1, -1, 1, -1])
     mdy = np.array([0, 0, 1, -1, 1, 1, -1, -1])
     mcost = np.array([1.0, 1.0, 1.0, 1.0, sqrt2, sqrt2, sqrt2, sqrt2])
-    moff = mdy * width + mdx
+    moff = mdy * wp + mdx
     n_moves = 8 if diagonal else 4
     inv = BUCKETS_PER_CELL
+    # a push lands at most (step + base) beyond the key expanded: base * (largest scale + 1)
+    top = 1.0
+    if weighted:
+        for c in range(step_scale.shape[0]):
+            top = max(top, step_scale[c])
     ring = 1
-    while ring < 3.0 * sqrt2 * inv + 4.0:
+    while ring < sqrt2 * (top + 2.0) * inv + 4.0:
         ring *= 2
     mask = ring - 1
     bf = np.empty((ring, SLOT))
@@ -116,12 +140,14 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
 
     sx = start % width
     sy = start // width
-    g[start] = 0.0
+    pstart = (sy + 1) * wp + sx + 1
+    pgoal = (gy + 1) * wp + gx + 1
+    g[pstart] = 0.0
     d2 = (sx - gx) * (sx - gx) + (sy - gy) * (sy - gy)
     f0 = math.sqrt(float(d2))
     bucket = 0
     cf[0] = f0
-    ct[0] = (d2 << 32) | start
+    ct[0] = (d2 << 30) | (sy << 15) | sx
     csize = 1
     expanded = 0
     while True:
@@ -164,33 +190,33 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
             _sort_descending(cf, ct, m)
             csize = m
         csize -= 1
-        cur = ct[csize] & 0xFFFFFFFF
+        tc_key = ct[csize]
+        cx = tc_key & 0x7FFF
+        cy = (tc_key >> 15) & 0x7FFF
+        cur = (cy + 1) * wp + cx + 1
         ic = info[cur]
         if ic & 0x40:
             continue
         info[cur] = ic | 0x40
         expanded += 1
-        if cur == goal:
+        if cur == pgoal:
             break
-        cy = cur // width
-        cx = cur - cy * width
-        gc = g[cur] + 0.0
+        gc = g[cur]
         pm = ic & 0x0F
         poff = moff[pm] if pm != 15 else 0
         tc = turns[cur] if prefer_straight else 0
         for mv in range(n_moves):
-            dx = mdx[mv]
-            dy = mdy[mv]
-            nx = cx + dx
-            ny = cy + dy
-            if nx < 0 or nx >= width or ny < 0 or ny >= height:
-                continue
-            nb = ny * width + nx
+            nb = cur + moff[mv]
             if info[nb] & 0xC0:
-                continue  # blocked or closed
-            if dx != 0 and dy != 0 and ((info[cy * width + nx] & 0x80) or (info[ny * width + cx] & 0x80)):
+                continue  # blocked (the frame included) or closed
+            if mv >= 4 and ((info[cur + mdx[mv]] & 0x80) or (info[cur + mdy[mv] * wp] & 0x80)):
                 continue  # a diagonal that would cut an obstacle corner
-            ng = gc + mcost[mv]
+            if weighted:
+                ng = gc + mcost[mv] * step_scale[cpad[nb]]
+            elif diagonal:
+                ng = gc + mcost[mv]
+            else:
+                ng = gc + 1
             nt = tc
             if prefer_straight and pm != 15 and poff != moff[mv]:
                 nt += 1
@@ -199,11 +225,13 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
                 info[nb] = mv  # open, reached by move mv
                 if prefer_straight:
                     turns[nb] = nt
+                nx = cx + mdx[mv]
+                ny = cy + mdy[mv]
                 ex = nx - gx
                 ey = ny - gy
                 e2 = ex * ex + ey * ey
                 f = ng + math.sqrt(float(e2))
-                t = (e2 << 32) | nb
+                t = (e2 << 30) | (ny << 15) | nx
                 bk = int((f - f0) * inv)
                 if bk <= bucket:  # into the current bucket, in order
                     if csize == cf.shape[0]:
@@ -237,17 +265,18 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight):
             elif prefer_straight and nt < turns[nb] and abs(ng - g[nb]) < 1e-9:
                 info[nb] = mv  # same cost, fewer turns
                 turns[nb] = nt
-    if not info[goal] & 0x40:
+    if not info[pgoal] & 0x40:
         return False, np.inf, np.empty(0, np.int64), expanded
     length = 1
-    cur = goal
+    cur = pgoal
     while info[cur] & 0x0F != 15:
         cur -= moff[info[cur] & 0x0F]
         length += 1
     path = np.empty(length, np.int64)
-    cur = goal
+    cur = pgoal
     for k in range(length - 1, -1, -1):
-        path[k] = cur
+        py = cur // wp
+        path[k] = (py - 1) * width + (cur - py * wp - 1)
         if k:
             cur -= moff[info[cur] & 0x0F]
-    return True, g[goal] + 0.0, path, expanded
+    return True, g[pgoal] + 0.0, path, expanded

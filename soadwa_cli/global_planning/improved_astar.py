@@ -15,6 +15,13 @@ not grow when the machine is busy with other work; ``expanded`` is A*'s determin
 
 A robot of radius r >= half a cell plans on the grid inflated by r, so the A* path itself keeps
 the clearance; pruning and smoothing check exact clearance against the occupied squares.
+
+Clearance-aware planning (``cost_weight`` w > 0, off by default: the article's planner): the cells
+get nav2's inflation cost (:func:`soadwa_cli.grids.inflation.inflation_costs`, inscribed radius =
+the robot's radius, ``inflation_radius``, ``cost_scaling_factor``), and an A* step into a cell of
+cost c costs base * (1 + w c / 252) (nav2 Smac 2D's traversal cost; :mod:`astar`). The cells the
+robot cannot occupy stay blocked by the inflated grid (every cell of cost 253 or 254 is among them:
+its centre is within r of an occupied cell's centre, hence closer than r to that cell's square).
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from soadwa_cli.global_planning.astar import PlanStatus, astar
 from soadwa_cli.global_planning.bspline import SmoothingStatus, smooth_path
 from soadwa_cli.global_planning.pruning import prune_path
 from soadwa_cli.grids.grid import Cell, GridMap
+from soadwa_cli.grids.inflation import inflation_costs
 
 GLOBAL_METHODS = ("astar", "astar_pruned", "improved_astar")
 SMOOTHING_METHODS = ("bspline", "curvature")
@@ -44,7 +52,7 @@ class GlobalPlan:
     control_points: np.ndarray  # (N, 2) B-spline control points (empty unless smoothed)
     expanded: int
     time_s: float
-    astar_cost_m: float
+    astar_cost_m: float  # the A* path's length in metres (its cost without the inflation weight)
 
     @property
     def found(self) -> bool:
@@ -55,23 +63,28 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
                 connectivity: int = 4, robot_radius: float = 0.3, safety_margin: float = 0.05,
                 spline_step: float = 0.01, prefer_straight: bool = True,
                 pruning: str = "turning_reconnect", smoothing: str = "bspline",
-                min_turning_radius: float = 0.5) -> GlobalPlan:
+                min_turning_radius: float = 0.5, cost_weight: float = 0.0, inflation_radius: float = 0.7,
+                cost_scaling_factor: float = 3.0) -> GlobalPlan:
     """Plan with `method`; pruning and smoothing keep ``robot_radius + safety_margin`` clear.
 
     The margin leaves room between the pruned polyline and the obstacles for the B-spline,
-    which runs inside the corners of its control polygon.
+    which runs inside the corners of its control polygon. With `cost_weight` > 0 the plan is
+    clearance-aware (module docstring).
     """
     if method not in GLOBAL_METHODS:
         raise ValueError(f"unknown global method {method!r}; choose from {GLOBAL_METHODS}")
     t0 = time.thread_time()
     blocked = grid.inflated(robot_radius)
-    result = astar(grid, start, goal, connectivity, blocked=blocked, prefer_straight=prefer_straight)
+    costs = (inflation_costs(grid, robot_radius, inflation_radius, cost_scaling_factor) if cost_weight > 0
+             else None)
+    result = astar(grid, start, goal, connectivity, blocked=blocked, prefer_straight=prefer_straight,
+                   costs=costs, cost_weight=cost_weight)
     empty = np.empty((0, 2))
     if not result.found:
         return GlobalPlan(method, result.status.value, empty, 0, (), empty, empty, result.expanded,
                           time.thread_time() - t0, float("inf"))
     cells_xy = grid.cells_to_world(np.array(result.cells))
-    cost_m = result.cost * grid.resolution
+    cost_m = result.cost * grid.resolution if costs is None else _length(result.cells) * grid.resolution
     if method == "astar":
         return GlobalPlan(method, PlanStatus.FOUND.value, cells_xy, len(cells_xy), result.cells, cells_xy, empty,
                           result.expanded, time.thread_time() - t0, cost_m)
@@ -91,3 +104,9 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
     status = PlanStatus.FOUND.value if smooth.status is SmoothingStatus.SMOOTHED else smooth.status.value
     return GlobalPlan(method, status, smooth.curve, len(keys), result.cells, keys,
                       smooth.control_points, result.expanded, time.thread_time() - t0, cost_m)
+
+
+def _length(cells) -> float:
+    """Length in cells of a cell path (steps of 1 or sqrt 2)."""
+    steps = np.abs(np.diff(np.asarray(cells, dtype=float).reshape(-1, 2), axis=0))
+    return float(np.hypot(steps[:, 0], steps[:, 1]).sum())

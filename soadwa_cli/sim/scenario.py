@@ -189,7 +189,8 @@ def global_plan(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method
         return plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
                            gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
                            pruning=gp.pruning, smoothing=gp.smoothing,
-                           min_turning_radius=cfg.metrics.min_turning_radius_m)
+                           min_turning_radius=cfg.metrics.min_turning_radius_m, cost_weight=gp.cost_weight,
+                           inflation_radius=gp.inflation_radius_m, cost_scaling_factor=gp.cost_scaling_factor)
 
     key = _fixed_key(cfg, sc, grid)
     if key is None:
