@@ -80,6 +80,11 @@ def _cases(count: int, seed: int):
         yield (seed, tries), grid, pts, radius, rng
 
 
+def _no_costs(t):
+    """The kernels' cost arguments without a cost grid (no cost condition)."""
+    return np.zeros(0, np.uint8), np.zeros(len(t), np.int64), np.arange(len(t))
+
+
 def _compiled_keys(grid, pts, r, method):
     """The kernels' key points, with the run merge that prune_path applies to them."""
     return pts[path_runs.merge_runs(pruning.compiled_keep(grid, pts, r, method), path_runs.straight_runs(pts)[0])]
@@ -144,7 +149,7 @@ def test_compiled_turning_reconnect_equals_the_reference():
         assert np.array_equal(pruning.compiled_keep(grid, pts, 0.35, "turning_reconnect"), np.arange(len(pts)))
     from soadwa_cli.global_planning import pruning_kernel as pk  # the kernel itself on one and two points
     for t in (np.array([[2.0, 3.0]]), np.array([[2.0, 3.0], [5.0, 3.0]])):
-        assert pk.prune_turning_reconnect(*_raw(grid), t, 0.35, 256).tolist() == list(range(len(t)))
+        assert pk.prune_turning_reconnect(*_raw(grid), t, 0.35, 256, *_no_costs(t)).tolist() == list(range(len(t)))
     open_map = GridMap(np.zeros((200, 200), bool))
     cells = [(5, 5)]
     while cells[-1][0] < 190:
@@ -170,7 +175,7 @@ def test_compiled_turning_reconnect_equals_the_reference():
     corner = GridMap(occ)
     for t in (np.array([[0.0, 3.0], [0.0, 0.0], [3.0, 0.0]]), np.array([[3.0, 0.0], [3.0, 3.0], [0.0, 3.0]])):
         assert pruning.backward_reconnect(corner, t, 0.0) == [0, 2]
-        assert pk.prune_turning_reconnect(*_raw(corner), t, 0.0, 256).tolist() == [0, 2]
+        assert pk.prune_turning_reconnect(*_raw(corner), t, 0.0, 256, *_no_costs(t)).tolist() == [0, 2]
 
 
 def test_compiled_pruning_beyond_the_thin_rays_reach():
@@ -259,3 +264,36 @@ def test_large_map_kernels_equal_the_references():
         fast, slow = bspline.smooth_path(grid, keys, 0.3), bspline.smooth_path_python(grid, keys, 0.3)
         assert np.array_equal(fast.control_points, slow.control_points) and np.array_equal(fast.curve, slow.curve)
         assert fast.insertions == slow.insertions > 0
+
+
+def test_compiled_pruning_with_costs_equals_the_reference(contract_tally):
+    """With a cost grid (nav2's inflation cost) the kernels ask the same cost condition of the same
+    pairs as the references (the same key points), on random maps."""
+    from soadwa_cli.grids.inflation import inflation_costs
+
+    for tag, grid, pts, radius, rng in _cases(60, 57):
+        costs = inflation_costs(grid, radius, 3.0 * grid.resolution + radius, float(rng.choice([1.0, 3.0])))
+        r = radius + 0.05 * grid.resolution
+        for method in ("two_pass", "shortest"):
+            fast = pts[path_runs.merge_runs(pruning.compiled_keep(grid, pts, r, method, costs),
+                                            path_runs.straight_runs(pts)[0])]
+            assert np.array_equal(fast, pruning.prune_path_python(grid, pts, r, method, costs)), (tag, method)
+        assert np.array_equal(pts[pruning.compiled_keep(grid, pts, r, "turning_reconnect", costs)],
+                              pruning.prune_path_python(grid, pts, r, "turning_reconnect", costs)), tag
+        contract_tally["prunings"] += 3
+
+
+def test_segment_cost_kernel_equals_the_reference():
+    from soadwa_cli.global_planning import cost_sight, cost_sight_kernel
+
+    rng = np.random.default_rng(8)
+    grid = GridMap(rng.random((30, 40)) < 0.1, resolution=0.1, origin=(0.3, -0.2))
+    costs = rng.integers(0, 255, (30, 40)).astype(np.uint8)
+    flat = costs.ravel()
+    for _ in range(500):
+        p, q = rng.uniform(-0.5, 4.5, 2), rng.uniform(-0.5, 3.5, 2)
+        if rng.random() < 0.3:  # cell centres, axis-parallel and diagonal: the traversal's ties
+            p = grid.cells_to_world(rng.integers(0, 30, (1, 2)))[0]
+            q = p + rng.integers(-5, 6) * grid.resolution * np.array([1.0, rng.choice([0.0, 1.0, -1.0])])
+        want = cost_sight.segment_max_cost(costs, grid, *p, *q)
+        assert cost_sight_kernel.segment_max_cost(flat, 40, 30, 0.1, 0.3, -0.2, *p, *q) == want

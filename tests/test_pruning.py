@@ -222,3 +222,28 @@ def test_no_dense_key_points_along_a_wall_on_a_fine_grid():
         assert len(keys) <= len(turning_points(pts)) < 10, method
         assert np.array_equal(keys, ref.prune_path(grid, pts, 0.35, method) if method != "turning_reconnect"
                               else _brute_turning_reconnect(grid, pts, 0.35)), method
+
+
+def test_cost_aware_pruning_does_not_cut_through_a_higher_cost_band():
+    """An inverted U round a band of cost 200 on an open map: plain line of sight joins the U's
+    feet straight through the band; with the cost grid no kept segment enters the band (the A*
+    path's own cells cost 0), in the reference and in the kernels, for the three methods."""
+    from soadwa_cli.global_planning import path_runs, pruning
+    from soadwa_cli.global_planning.cost_sight import segment_max_cost
+
+    grid = GridMap(np.zeros((40, 50), bool), resolution=0.1)
+    costs = np.zeros((40, 50), np.uint8)
+    costs[12:22, 10:40] = 200
+    cells = [(5, y) for y in range(15, 30)] + [(x, 30) for x in range(6, 45)] + [(45, y) for y in range(30, 14, -1)]
+    pts = grid.cells_to_world(np.array(cells))
+    for method in ("shortest", "two_pass", "turning_reconnect"):
+        plain = pruning.prune_path_python(grid, pts, 0.15, method)
+        assert len(plain) == 2  # the feet see each other across the band
+        aware = pruning.prune_path_python(grid, pts, 0.15, method, costs)
+        keep = pruning.compiled_keep(grid, pts, 0.15, method, costs)
+        fast = pts[keep] if method == "turning_reconnect" else pts[path_runs.merge_runs(keep, path_runs.straight_runs(pts)[0])]
+        assert np.array_equal(aware, fast), method
+        assert len(aware) > 2
+        for a, b in zip(aware, aware[1:]):
+            assert segment_max_cost(costs, grid, *a, *b) == 0, method
+        assert np.array_equal(pruning.prune_path_python(grid, pts, 0.15, method, np.zeros_like(costs)), plain)

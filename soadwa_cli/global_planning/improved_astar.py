@@ -22,6 +22,8 @@ the robot's radius, ``inflation_radius``, ``cost_scaling_factor``), and an A* st
 cost c costs base * (1 + w c / 252) (nav2 Smac 2D's traversal cost; :mod:`astar`). The cells the
 robot cannot occupy stay blocked by the inflated grid (every cell of cost 253 or 254 is among them:
 its centre is within r of an occupied cell's centre, hence closer than r to that cell's square).
+Pruning then never cuts back into higher cost than the A* path crossed (:mod:`cost_sight`); the
+smoothers are given the key points only (the cost grid is not passed to them yet).
 """
 
 from __future__ import annotations
@@ -89,7 +91,7 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
         return GlobalPlan(method, PlanStatus.FOUND.value, cells_xy, len(cells_xy), result.cells, cells_xy, empty,
                           result.expanded, time.thread_time() - t0, cost_m)
     clearance = robot_radius + safety_margin
-    keys = prune_path(grid, cells_xy, clearance, pruning)
+    keys = prune_path(grid, cells_xy, clearance, pruning, costs)  # costs None: the plain line of sight
     if method == "astar_pruned":
         return GlobalPlan(method, PlanStatus.FOUND.value, keys, len(keys), result.cells, keys, empty,
                           result.expanded, time.thread_time() - t0, cost_m)

@@ -47,6 +47,12 @@ where the path must turn; then walk back from the goal and reconnect turning poi
 Both only ever replace a sub-path by a straight segment between two of its points, so by the
 triangle inequality pruning never lengthens the path.
 
+With a cost grid (``costs``, clearance-aware planning), every method also asks the cost condition
+of :mod:`cost_sight` of a pair it would join by a test (not of the nodes of one straight run,
+joined as the path itself): the segment passes no cell of higher cost than the highest cost of
+the A* path's cells between the two nodes. Line of sight then means "sees, and does not cut into
+higher cost". Without costs, the pruning is what it was.
+
 Which pairs see each other, for ``two_pass`` and ``shortest``, comes from the visibility graph
 (:class:`~soadwa_cli.global_planning.visibility.VisibilityGraph`: shadow sectors prove pairs
 blocked, clearance discs prove them visible, the rest get the exact test); the straight runs from
@@ -58,6 +64,7 @@ from __future__ import annotations
 import numpy as np
 
 from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
+from soadwa_cli.global_planning.cost_sight import path_costs, shortcut_allowed
 from soadwa_cli.global_planning.path_runs import merge_runs, straight_runs, turning_points
 from soadwa_cli.global_planning.visibility import VisibilityGraph, _occupied
 from soadwa_cli.grids.geometry import _ranks, segments_clearance
@@ -68,7 +75,8 @@ COMPILED_PRUNING = ("shortest", "two_pass", "turning_reconnect")  # methods with
 RAY_DIRECTIONS = 256  # thin rays per node of the compiled line of sight (pruning_kernel.prune_two_pass, ...)
 
 
-def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
+def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest",
+               costs: np.ndarray | None = None) -> np.ndarray:
     """Key points (K, 2) of the polyline `points` (N, 2), in world metres.
 
     ``"two_pass"``: the forward and backward passes above. ``"turning_reconnect"``: turning
@@ -77,7 +85,8 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
     the two passes remove, and no further reconnection can shorten it.
 
     The kernels of :func:`compiled_keep` answer (unless ``SOADWA_REFERENCE=1``) (the same key
-    points, tested); otherwise :func:`prune_path_python`.
+    points, tested); otherwise :func:`prune_path_python`. `costs` (uint8 [y, x], or None): the
+    cost condition of the module docstring.
     """
     if method not in PRUNING_METHODS:
         raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
@@ -85,24 +94,30 @@ def prune_path(grid: GridMap, points: np.ndarray, radius: float, method: str = "
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         if len(pts) <= 2:
             return pts.copy()
-        keep = compiled_keep(grid, pts, radius, method)
+        keep = compiled_keep(grid, pts, radius, method, costs)
         if method == "turning_reconnect":  # key points are turning points: nothing to merge
             return pts[keep]
         return pts[merge_runs(keep, straight_runs(pts)[0])]
-    return prune_path_python(grid, points, radius, method)
+    return prune_path_python(grid, points, radius, method, costs)
 
 
-def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest") -> np.ndarray:
+def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: str = "shortest",
+                      costs: np.ndarray | None = None) -> np.ndarray:
     """:func:`prune_path` by the visibility graph (:class:`VisibilityGraph`): the pure numpy reference."""
     if method not in PRUNING_METHODS:
         raise ValueError(f"unknown pruning method {method!r}; choose from {PRUNING_METHODS}")
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) <= 2:
         return pts.copy()
+    along = None if costs is None else path_costs(costs, grid, pts)
     if method == "turning_reconnect":
         turns = turning_points(pts)
-        return pts[turns[backward_reconnect(grid, pts[turns], radius)]]
+        return pts[turns[backward_reconnect(grid, pts[turns], radius, costs, along, turns)]]
     vis = VisibilityGraph(grid, pts, radius)
+    if costs is not None:  # the cost condition on every pair it sees
+        i, j = vis.pairs
+        ok = [shortcut_allowed(costs, grid, pts, along, int(a), int(b)) for a, b in zip(i, j)]
+        vis.pairs = vis.pairs[:, np.array(ok, dtype=bool).reshape(-1)]
     if method == "two_pass":
         keep = backward_pass(vis, forward_pass(vis))
     else:
@@ -110,7 +125,8 @@ def prune_path_python(grid: GridMap, points: np.ndarray, radius: float, method: 
     return pts[merge_runs(keep, vis.run_start)]
 
 
-def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str) -> np.ndarray:
+def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str,
+                  costs: np.ndarray | None = None) -> np.ndarray:
     """Indices of the key points, from the numba kernels (:func:`soadwa_cli.global_planning.pruning_kernel.prune_two_pass`,
     ``prune_shortest``, ``prune_turning_reconnect``): the same key points as the reference below,
     by lazy exact tests (raises ImportError without numba). For ``two_pass`` and ``shortest``
@@ -124,13 +140,18 @@ def compiled_keep(grid: GridMap, points: np.ndarray, radius: float, method: str)
 
     raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
            float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float))
+    if costs is None:
+        flat, along = np.zeros(0, np.uint8), np.zeros(len(pts), np.int64)
+    else:
+        flat, along = np.ascontiguousarray(costs, dtype=np.uint8).ravel(), path_costs(costs, grid, pts)
     if method == "turning_reconnect":
         turns = turning_points(pts)
-        return turns[k.prune_turning_reconnect(*raw, np.ascontiguousarray(pts[turns]), float(radius), RAY_DIRECTIONS)]
+        return turns[k.prune_turning_reconnect(*raw, np.ascontiguousarray(pts[turns]), float(radius), RAY_DIRECTIONS,
+                                               flat, along, turns.astype(np.int64))]
 
     run_start, run_end = straight_runs(pts)
     fn = k.prune_two_pass if method == "two_pass" else k.prune_shortest
-    return fn(*raw, pts, float(radius), RAY_DIRECTIONS, run_start, run_end)
+    return fn(*raw, pts, float(radius), RAY_DIRECTIONS, run_start, run_end, flat, along)
 
 
 def shortest_subsequence(vis: "VisibilityGraph", pts: np.ndarray) -> list[int]:
@@ -177,12 +198,15 @@ def backward_pass(vis: "VisibilityGraph", keep: list[int]) -> list[int]:
     return out[::-1]
 
 
-def backward_reconnect(grid: GridMap, turns: np.ndarray, radius: float) -> list[int]:
+def backward_reconnect(grid: GridMap, turns: np.ndarray, radius: float, costs: np.ndarray | None = None,
+                       along: np.ndarray | None = None, index: np.ndarray | None = None) -> list[int]:
     """Pass 2 of ``turning_reconnect`` over the turning points `turns` (T, 2): from the goal
     back, connect each one to the earliest one it sees by the exact test (the previous one is
     joined by the path). Candidates are tested lazily from the start on, in blocks that double
     (16, 32, ...), so the work follows the pairs tested, never all T^2 of them: a staircase of
-    2000 corners on an open 1000 x 1000 map needs one test per key point."""
+    2000 corners on an open 1000 x 1000 map needs one test per key point. With `costs`, a pair
+    seen must also pass the cost condition (`along`: the path's cell costs; `index`: the path
+    index of each turning point)."""
     out = [len(turns) - 1]
     while out[-1] > 0:
         j = out[-1]
@@ -190,6 +214,9 @@ def backward_reconnect(grid: GridMap, turns: np.ndarray, radius: float) -> list[
         while lo < j - 1:
             hi = min(j - 1, lo + size)
             seen = _sees(grid, turns[j], turns[lo:hi], radius)
+            if costs is not None:
+                for s in np.nonzero(seen)[0]:
+                    seen[s] = shortcut_allowed(costs, grid, turns, along, lo + int(s), j, index)
             if seen.any():
                 i = lo + int(np.argmax(seen))  # the first seen is the farthest back
                 break

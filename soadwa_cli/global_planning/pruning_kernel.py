@@ -1,5 +1,10 @@
 """numba kernels of path pruning's line of sight (the references: the two-pass, shortest and
 turning-reconnect pruning of :mod:`soadwa_cli.global_planning.pruning`), which keep the same key points.
+
+Each kernel takes a cost grid (``costs``, flat uint8, or empty: none) and the costs of the path's
+cells (``along``): a pair that passes the line of sight must also pass the cost condition of
+:mod:`soadwa_cli.global_planning.cost_sight` (``cost_sight_kernel.shortcut_allowed``); with no
+cost grid the condition always holds and the kernels are what they were.
 """
 
 from __future__ import annotations
@@ -8,6 +13,7 @@ import math
 
 import numpy as np
 from numba import njit
+from soadwa_cli.global_planning.cost_sight_kernel import shortcut_allowed
 from soadwa_cli.grids.geometry_kernel import segment_clearance
 
 
@@ -195,11 +201,12 @@ def _bounds_allow(occ, width, height, res, ox, oy, pts, tables, a, j, reach, t_m
 
 
 @njit(cache=True)
-def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end):
+def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end, costs, along):
     """The two passes (:func:`soadwa_cli.global_planning.pruning.forward_pass` and
     ``backward_pass`` over the exact line of sight, nodes of one straight run joined:
     ``path_runs.straight_runs``): the indices of the key points."""
     n = pts.shape[0]
+    index = np.arange(n)
     cos_k, sin_k, t_max, w = _los_setup(pts, r, n_dir)
     tables = np.zeros((n, n_dir))
     done = np.zeros(n, np.bool_)
@@ -227,7 +234,8 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
         for s in range(c - 1, -1, -1):  # the farthest along the path first
             if cs[s] <= far:
                 break
-            if _visible(occ, width, height, res, ox, oy, bounds, pts, a, cs[s], r):
+            if (_visible(occ, width, height, res, ox, oy, bounds, pts, a, cs[s], r)
+                    and shortcut_allowed(costs, width, height, res, ox, oy, pts, along, index, a, cs[s])):
                 far = cs[s]
                 break
         keep.append(far)
@@ -253,7 +261,8 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
                 break
             if not _bounds_allow(occ, width, height, res, ox, oy, pts, tables, b, a, reach, t_max, w, n_dir):
                 continue
-            if _visible(occ, width, height, res, ox, oy, bounds, pts, a, b, r):
+            if (_visible(occ, width, height, res, ox, oy, bounds, pts, a, b, r)
+                    and shortcut_allowed(costs, width, height, res, ox, oy, pts, along, index, a, b)):
                 i = s
                 break
         out.append(kp[i])
@@ -265,7 +274,7 @@ def prune_two_pass(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
 
 
 @njit(cache=True)
-def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end):
+def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_start, run_end, costs, along):
     """The shortest subsequence of the path nodes whose consecutive nodes see each other
     (:func:`soadwa_cli.global_planning.pruning.shortest_subsequence`): the same dynamic programme,
     L(j) = min over visible i of L(i) + |p_i p_j|, ties to the earliest i, with the candidates of
@@ -282,6 +291,7 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
     near = np.empty(n, np.int64)
     cand = np.empty(n, np.int64)
     ccost = np.empty(n)
+    index = np.arange(n)
     length = np.full(n, np.inf)
     length[0] = 0.0
     parent = np.zeros(n, np.int64)
@@ -324,7 +334,8 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
                 if ccost[s] < ccost[k] or (ccost[s] == ccost[k] and cand[s] < cand[k]):
                     k = s
             i = cand[k]
-            if _visible(occ, width, height, res, ox, oy, bounds, pts, i, j, r):
+            if (_visible(occ, width, height, res, ox, oy, bounds, pts, i, j, r)
+                    and shortcut_allowed(costs, width, height, res, ox, oy, pts, along, index, i, j)):
                 best, best_cost = i, ccost[k]
                 break
             c -= 1
@@ -363,10 +374,11 @@ def _sees_sampled(occ, width, height, res, ox, oy, bounds, px, py, qx, qy, r):
 
 
 @njit(cache=True)
-def prune_turning_reconnect(occ, width, height, res, ox, oy, bounds, turns, r, n_dir):
+def prune_turning_reconnect(occ, width, height, res, ox, oy, bounds, turns, r, n_dir, costs, along, index):
     """Pass 2 of ``turning_reconnect`` (:func:`soadwa_cli.global_planning.pruning.backward_reconnect`)
-    over the turning points `turns` (T, 2): from the goal back, connect each one to the earliest
-    one it sees (the previous one always counts); the indices into `turns` of the kept ones.
+    over the turning points `turns` (T, 2), the path points `index`: from the goal back, connect
+    each one to the earliest one it sees (the previous one always counts); the indices into `turns`
+    of the kept ones.
 
     The candidates i = 0, 1, ... of the current point j are scanned in the reference's order, and
     the first one seen is kept, so the answer is the reference's. Before a pair gets the sampled
@@ -408,8 +420,9 @@ def prune_turning_reconnect(occ, width, height, res, ox, oy, bounds, turns, r, n
                     continue
                 if not _far_ray_allows(occ, width, height, res, ox, oy, here, 0, dx, dy, dist, t_max):
                     continue
-            if _sees_sampled(occ, width, height, res, ox, oy, bounds, turns[j, 0], turns[j, 1],
-                             turns[s, 0], turns[s, 1], r):
+            if (_sees_sampled(occ, width, height, res, ox, oy, bounds, turns[j, 0], turns[j, 1],
+                              turns[s, 0], turns[s, 1], r)
+                    and shortcut_allowed(costs, width, height, res, ox, oy, turns, along, index, s, j)):
                 i = s
                 break
         out[m] = i
