@@ -40,7 +40,9 @@ TIMEOUT_S = {"astar_1000": 300, "improved": 450, "plan": 300, "episode": 900}
 MEMORY_LIMIT_GB = 8  # address-space limit of each case's process: a runaway case fails, not the machine
 # an improved A* plan slower than this is reported as timed out (SOADWA_BENCH_PLAN_LIMIT_S overrides)
 GLOBAL_PLAN_LIMIT_S = float(os.environ.get("SOADWA_BENCH_PLAN_LIMIT_S", 120))
-ASTAR_RATIO_MAX = 10.0
+ASTAR_RATIO_MAX = 5.0
+ASTAR_COST_RATIO_MAX = 6.0  # A* through the inflation cost (weight 2, the soadwa profile) vs plain pyastar2d
+COST_ROBOT_RADIUS_M = 0.25  # the episodes' robot (1 m cells: inscribed 0.25 m, inflation 0.7 m)
 IMPROVED_RATIO_MAX = 3.0
 MEMORY_MAX_MB = 1024.0
 DWA_STEP_MAX_MS = 0.5
@@ -110,16 +112,22 @@ def _warm_planning(pruning: str, smoothing: str) -> None:
 # ----------------------------------------------------------------------------- cases (subprocess side)
 
 def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
-    """Plain 4-connected A* at 1000 x 1000 against pyastar2d (default heuristic) on the same maps."""
+    """Plain 4-connected A* at 1000 x 1000 against pyastar2d (default heuristic) on the same maps;
+    and A* through nav2's inflation cost (the soadwa profile's weight 2.0, inflation radius 0.7 m,
+    scaling 3.0, inscribed radius COST_ROBOT_RADIUS_M) on the same maps, against the same timings
+    of pyastar2d (the cost grid is computed before the timing)."""
     from soadwa_cli import accel
+    from soadwa_cli.experiments.spec import GlobalPlannerConfig
     from soadwa_cli.global_planning.astar import astar, astar_python
+    from soadwa_cli.grids.inflation import inflation_costs
 
     backend = _warm_kernels() if accel.use_compiled(1000 * 1000) else "python"
     try:
         import pyastar2d
     except ImportError:
         pyastar2d = None
-    ours, theirs, python_s, checks = [], [], None, []
+    gp = GlobalPlannerConfig()
+    ours, weighted, theirs, python_s, checks = [], [], [], None, []
     for seed in range(maps):
         grid = _random_grid(1000, seed)
         t = math.inf
@@ -127,6 +135,12 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
             tc, res = _cpu(lambda: astar(grid, (0, 0), (999, 999), 4))
             t = min(t, tc)
         ours.append(t)
+        costs = inflation_costs(grid, COST_ROBOT_RADIUS_M, gp.inflation_radius_m, gp.cost_scaling_factor)
+        t = math.inf
+        for _ in range(3):
+            tc, _res = _cpu(lambda: astar(grid, (0, 0), (999, 999), 4, costs=costs, cost_weight=2.0))
+            t = min(t, tc)
+        weighted.append(t)
         if pyastar2d is not None:
             weights = np.where(grid.occupancy, np.inf, 1.0).astype(np.float32)  # [y, x]: corners alike
             best = math.inf
@@ -145,9 +159,12 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
         out["pyastar2d_ms"] = [round(t * 1e3, 2) for t in theirs]
         out["pyastar2d_median_ms"] = round(float(np.median(theirs)) * 1e3, 2)
         out["ratio"] = round(float(np.median(np.array(ours) / np.array(theirs))), 2)
+        out["cost_ratio"] = round(float(np.median(np.array(weighted) / np.array(theirs))), 2)
     else:
         out["pyastar2d_median_ms"] = None
-        out["ratio"] = None
+        out["ratio"] = out["cost_ratio"] = None
+    out["cost_ms"] = [round(t * 1e3, 2) for t in weighted]
+    out["cost_median_ms"] = round(float(np.median(weighted)) * 1e3, 2)
     return out
 
 
@@ -426,6 +443,13 @@ def targets(r: dict) -> list[dict]:
                                              if a.get("reference_python_ms") else ""),
                          "limit": f"<= {ASTAR_RATIO_MAX:g}x",
                          "verdict": _verdict(None if ratio is None else ratio <= ASTAR_RATIO_MAX)})
+            if "cost_median_ms" in a:
+                cr = a.get("cost_ratio")
+                rows.append({"target": "A* with the inflation cost (weight 2) 1000 x 1000 vs pyastar2d",
+                             "measured": f"{a['cost_median_ms']:.1f} ms ({a['backend']})"
+                                         + (f", {cr:.2f}x" if cr is not None else ""),
+                             "reference": ref, "limit": f"<= {ASTAR_COST_RATIO_MAX:g}x",
+                             "verdict": _verdict(None if cr is None else cr <= ASTAR_COST_RATIO_MAX)})
     for n in (300, 1000):
         for profile, (pruning, smoothing) in PROFILES.items():
             key = f"improved_{n}_{profile}"
