@@ -55,7 +55,7 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     from soadwa_cli.experiments.config import algorithm_settings
     from soadwa_cli.experiments.registry import get_algorithm
     from soadwa_cli.experiments.single import single_run_config
-    from soadwa_cli.global_planning import plan_global
+    from soadwa_cli.sim.scenario import plan_with
     from soadwa_cli.memory import check_map_memory
     from soadwa_cli.metrics import measure_path
 
@@ -82,9 +82,8 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
     from soadwa_cli.warmup import PLANNING_GROUPS, load_kernels
 
     load_kernels(PLANNING_GROUPS)  # so that planning_time_s does not include loading them
-    plan = plan_global(grid, sc.start, sc.goal, spec.global_method, gp.connectivity, cfg.robot.radius_m,
-                       gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
-                       pruning=gp.pruning, smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)
+    plan = plan_with(grid, sc.start, sc.goal, spec.global_method, gp, cfg.robot.radius_m,
+                     cfg.metrics.min_turning_radius_m)
     cells_of = (plan.path - np.asarray(grid.origin)) / grid.resolution if len(plan.path) else plan.path
     out = {"status": plan.status, "algorithm": algorithm, "map": str(path), "frame": frame, "start": list(sc.start),
            "goal": list(sc.goal), **endpoints_json(grid.origin, grid.resolution, sc.start, sc.goal),
@@ -93,7 +92,8 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
            "metrics": None, "expanded": plan.expanded, "planning_time_s": plan.time_s,
            "metric_thresholds": thresholds.as_dict(), "warnings": [],
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
-                        "smoothing": gp.smoothing, "profile": cfg.profile, "resolution_m": grid.resolution,
+                        "smoothing": gp.smoothing, "cost_weight": gp.cost_weight, "profile": cfg.profile,
+                        "resolution_m": grid.resolution,
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
                         "sets": list(sets)}, "notes": notes}
     if plan.found:

@@ -181,15 +181,22 @@ def _fixed_key(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap) -> tupl
     return key if CACHE.peek(("map", key)) is grid else None
 
 
+def plan_with(grid: GridMap, start, goal, method: str, gp: GlobalPlannerConfig, robot_radius: float,
+              min_turning_radius: float) -> GlobalPlan:
+    """:func:`~soadwa_cli.global_planning.plan_global` of `method` with every setting of `gp` (the
+    one place a config's global_planner section becomes the planner's arguments)."""
+    return plan_global(grid, start, goal, method, gp.connectivity, robot_radius, gp.safety_margin_m, gp.spline_step,
+                       prefer_straight=gp.tie_break == "straight", pruning=gp.pruning, smoothing=gp.smoothing,
+                       min_turning_radius=min_turning_radius, cost_weight=gp.cost_weight,
+                       inflation_radius=gp.inflation_radius_m, cost_scaling_factor=gp.cost_scaling_factor)
+
+
 def global_plan(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method: str,
                 gp: GlobalPlannerConfig) -> GlobalPlan:
     """The global plan of `method` with settings `gp` from the trial's start to its goal; cached on
     fixed maps, with the CPU time measured when it was planned (see the module docstring)."""
     def plan() -> GlobalPlan:
-        return plan_global(grid, sc.start, sc.goal, method, gp.connectivity, cfg.robot.radius_m,
-                           gp.safety_margin_m, gp.spline_step, prefer_straight=gp.tie_break == "straight",
-                           pruning=gp.pruning, smoothing=gp.smoothing,
-                           min_turning_radius=cfg.metrics.min_turning_radius_m)
+        return plan_with(grid, sc.start, sc.goal, method, gp, cfg.robot.radius_m, cfg.metrics.min_turning_radius_m)
 
     key = _fixed_key(cfg, sc, grid)
     if key is None:
@@ -231,9 +238,7 @@ def replanner_for(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, meth
     def replan(occupancy: np.ndarray, position: tuple[float, float]) -> GlobalPlan:
         sensed = grid.with_occupancy(occupancy)
         start = fit_cell_near(sensed, position, cfg.robot.radius_m)
-        return plan_global(sensed, start, sc.goal, method, gp.connectivity, cfg.robot.radius_m, gp.safety_margin_m,
-                           gp.spline_step, prefer_straight=gp.tie_break == "straight", pruning=gp.pruning,
-                           smoothing=gp.smoothing, min_turning_radius=cfg.metrics.min_turning_radius_m)
+        return plan_with(sensed, start, sc.goal, method, gp, cfg.robot.radius_m, cfg.metrics.min_turning_radius_m)
 
     return replan
 
