@@ -8,7 +8,8 @@ import pytest
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.global_planning.bspline import SmoothingStatus, evaluate, smooth_path
-from soadwa_cli.global_planning.curvature_costs import polyline_cost_limit
+from soadwa_cli.global_planning.curvature_check import Verdict
+from soadwa_cli.global_planning.curvature_costs import apply_costs, polyline_cost_limit
 from soadwa_cli.global_planning.curvature_obstacles import nearest_obstacle
 from soadwa_cli.global_planning.curvature_smoothing import smooth_curvature
 from soadwa_cli.global_planning.pruning import prune_path
@@ -150,25 +151,32 @@ def test_costs_none_or_flat_change_nothing():
 
 
 def test_curve_does_not_cut_into_higher_cost():
-    """A band of high cost inside the corners the curve cuts (staged: the cells the curve passes
-    and the key polyline does not, by the wall's top): the curve may not pass a cell costing more
-    than the polyline's highest (here 40, on the cells it passes to the left of the wall); the
-    smoother reports the rule as its reason rather than return such a curve."""
+    """The limit is the highest cost of the cells the key polyline passes and their eight
+    neighbours (here 40 to the wall's left; 200 one cell inside a corner raises it to 200); a curve
+    sample above the limit fails the check with the rule as its reason, and the smoother never
+    returns a curve that breaks it: with 200 on every cell farther than a cell from the polyline,
+    the curve stays below."""
     grid, keys = _wall_corner()
-    plain = smooth_curvature(grid, keys, RADIUS, R_MIN)
     costs = np.zeros((16, 16), np.uint8)
     costs[:, 0:5] = 40
-    costs[9, 5] = costs[9, 9] = 200  # inside the corners, by the wall
-    assert (_curve_costs(grid, costs, plain.curve) == 200).any()  # today's curve cuts in
     assert polyline_cost_limit(grid, costs, keys) == 40
-    out = smooth_curvature(grid, keys, RADIUS, R_MIN, costs=costs)
-    if out.status is SmoothingStatus.SMOOTHED:
-        assert _curve_costs(grid, costs, out.curve).max() <= 40
-    else:
-        assert out.status is SmoothingStatus.CURVATURE_UNMET and out.reason == "cost 200 on the curve > 40, the highest on the key points"
-    # the same band at the polyline's own level is allowed
-    costs[9, 5] = costs[9, 9] = 40
-    assert smooth_curvature(grid, keys, RADIUS, R_MIN, costs=costs).status is SmoothingStatus.SMOOTHED
+    costs[9, 5] = 200  # inside the corner, next to a cell the polyline passes
+    assert polyline_cost_limit(grid, costs, keys) == 200
+    plain = smooth_curvature(grid, keys, RADIUS, R_MIN)
+    costs[:] = 40
+    costs[9, 5] = costs[9, 9] = 200  # (cells of the curve)
+    verdict = Verdict(True, "", plain.curve, plain.clearance, np.empty(0, np.int64))
+    failed = apply_costs(verdict, grid, costs, 40)
+    assert not failed.ok and failed.reason == "cost 200 on the curve > 40, the highest on the key points"
+    assert len(failed.tight_samples) and (_curve_costs(grid, costs, plain.curve[failed.tight_samples]) == 200).all()
+    far = np.full((16, 16), 200, np.uint8)  # 200 beyond a cell of the polyline, 40 within
+    cells = np.floor(np.vstack([keys[i] + (keys[i + 1] - keys[i]) * t for i in range(len(keys) - 1)
+                                for t in np.linspace(0, 1, 400)[:, None]]) + 0.5).astype(int)
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            far[np.clip(cells[:, 1] + dy, 0, 15), np.clip(cells[:, 0] + dx, 0, 15)] = 40
+    out = smooth_curvature(grid, keys, RADIUS, R_MIN, costs=far)
+    assert out.status is SmoothingStatus.SMOOTHED and _curve_costs(grid, far, out.curve).max() <= 40
 
 
 def test_costs_must_be_the_grids_uint8():

@@ -2,8 +2,11 @@
 global planner plans through a cost grid (uint8 [y, x], e.g. nav2's inflation costs), the smoothed
 curve may not cut back into higher cost than the path it smooths.
 
-The limit is the highest cost of the cells the key-point polyline passes, over the whole polyline
-(:func:`polyline_cost_limit`); the curve fails the rule at every sample whose cell costs more than
+The limit is the highest cost of the cells the key-point polyline passes and of their eight
+neighbours, over the whole polyline (:func:`polyline_cost_limit`): a smooth curve has to round the
+polyline's corners, and within a cell of the plan it stays where the plan went. (Without the
+neighbours the rule was unmeetable at coarse cells: a curve rounding a corner one cell inside
+could not avoid a cell one step nearer a wall, and every such plan ended ``curvature_unmet``.) the curve fails the rule at every sample whose cell costs more than
 that (:func:`cost_violations`). :func:`apply_costs` turns a failure into a failed check
 (:class:`~soadwa_cli.global_planning.curvature_check.Verdict`), which the smoother treats as it
 treats a clearance failure: the samples join the constraints, the penalties grow, the search goes
@@ -37,18 +40,35 @@ def _cell_costs(grid: GridMap, costs: np.ndarray, points: np.ndarray) -> np.ndar
     return out
 
 
+def _with_neighbours(grid: GridMap, costs: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The highest cost in the 3 x 3 cells around each point's cell (cells on the map only; -1 when
+    none is)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    cx = np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution + 0.5).astype(np.int64)
+    cy = np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution + 0.5).astype(np.int64)
+    cells = np.unique(np.column_stack([cx, cy]), axis=0)
+    out = np.full(len(cells), -1, dtype=np.int64)
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            x, y = cells[:, 0] + dx, cells[:, 1] + dy
+            inside = (x >= 0) & (x < grid.width) & (y >= 0) & (y < grid.height)
+            np.maximum.at(out, np.flatnonzero(inside), costs[y[inside], x[inside]].astype(np.int64))
+    return out
+
+
 def polyline_cost_limit(grid: GridMap, costs: np.ndarray, keys: np.ndarray) -> int:
-    """The highest cost of the cells the key polyline passes: max over its points every 1 / 64
-    cell along each segment, ends included (-1 for a polyline entirely off the map)."""
+    """The highest cost of the cells the key polyline passes and of their eight neighbours: its
+    points every 1 / 64 cell along each segment, ends included (-1 for a polyline entirely off the
+    map)."""
     K = np.asarray(keys, dtype=float).reshape(-1, 2)
     if len(K) < 2:
-        return int(_cell_costs(grid, costs, K).max(initial=-1))
+        return int(_with_neighbours(grid, costs, K).max(initial=-1))
     seg = np.diff(K, axis=0)
     n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / grid.resolution * POLYLINE_STEPS_PER_CELL)).astype(np.int64)
     which = np.repeat(np.arange(len(seg)), n)
     t = (np.arange(len(which)) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
     pts = np.vstack([K[which] + t[:, None] * seg[which], K[-1:]])
-    return int(_cell_costs(grid, costs, pts).max())
+    return int(_with_neighbours(grid, costs, pts).max())
 
 
 def cost_violations(grid: GridMap, costs: np.ndarray, curve: np.ndarray, limit: int) -> np.ndarray:
