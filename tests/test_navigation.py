@@ -151,12 +151,13 @@ def test_spin_turns_by_its_angle_within_the_limits_and_stops():
 
 def test_back_up_reverses_its_distance_and_stops_before_a_wall_behind():
     robot = RobotConfig()
-    states = drive(BackUp(robot, 0.1, 0.30, 0.15), RobotState(0, 0, 0, 0, 0))
+    states = drive(BackUp(robot, 0.1, 0.30, 0.15, lambda seg: 10.0), RobotState(0, 0, 0, 0, 0))
     assert states[-1].x == pytest.approx(-0.30, abs=0.03) and states[-1].v == 0
     assert within_limits(states, robot)
-    wall = BackUp(robot, 0.1, 0.30, 0.15)  # a wall 0.45 m behind: clearance below radius + 2 cm at 0.13 m back
-    states = drive(wall, RobotState(0, 0, 0, 0, 0), clearance=lambda x, y: 0.45 + x)
-    assert wall.aborted and states[-1].x > -0.30 and min(0.45 + s.x for s in states) >= robot.radius_m
+    # a wall 0.45 m behind (x = -0.45): the segment behind the robot comes within radius + 2 cm of it
+    wall = BackUp(robot, 0.1, 0.30, 0.15, lambda seg: 0.45 + float(np.min(seg[:, 0])))
+    states = drive(wall, RobotState(0, 0, 0, 0, 0))
+    assert wall.aborted and states[-1].x > -0.30 and min(0.45 + s.x for s in states) >= robot.radius_m + 0.02
 
 
 def test_wait_stops_and_stands_for_its_time():

@@ -180,10 +180,18 @@ class Navigator:
             self.awaiting = "replan"
             return True
         name = config.recoveries[(self.attempts - 1) % len(config.recoveries)]
-        self.active = make_recovery(name, config, self.robot, self.dt, self._goal_side(state))
+        self.active = make_recovery(name, config, self.robot, self.dt, self._goal_side(state), self._segment_clearance())
         self.record.recoveries.append(name)
         self.awaiting = name
         return True
+
+    def _segment_clearance(self):
+        """The exact clearance of a segment on the map as sensed now (for a behaviour that moves)."""
+        from soadwa_cli.grids.geometry import polyline_clearance
+
+        sensed = self.known.with_occupancy(self.known.occupancy | self.revealed)
+        reach = self.robot.radius_m + 1.0
+        return lambda points: polyline_clearance(sensed, points, reach)
 
     def _goal_side(self, state: RobotState) -> float:
         """+1 when the local goal lies to the left of the heading, else -1 (where a spin turns)."""

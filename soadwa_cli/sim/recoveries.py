@@ -11,9 +11,11 @@ any other (a behaviour can collide).
   (omega^2 / (2 max_yaw_accel) before it);
 * ``back_up``: reverse `back_up_m` at `back_up_speed` (nav2's BT: backup_dist 0.30, backup_speed
   0.15), the only motion backwards soadwa ever commands. Like nav2's BackUp, which simulates the
-  motion ahead and fails before a collision, it stops early when the pose one look-ahead
-  (2 s of the motion, nav2's simulate_ahead_time, at most the distance left) behind the robot
-  keeps less than `BACK_UP_MARGIN_M` on the known map;
+  motion ahead and fails before a collision, it stops early when the segment from the robot to
+  one look-ahead behind it (2 s of the motion, nav2's simulate_ahead_time, at most the distance
+  left, plus the braking distance) keeps less than the robot's radius + `BACK_UP_MARGIN_M` from
+  the map as sensed when the behaviour began (the exact distance to the occupied squares, not the
+  planner's look-up table, whose error at 5 cm cells is of the order of the margin);
 * ``wait``: stop, then stand for `wait_s` (nav2's BT: wait_duration 5 s), for a way to clear.
 """
 
@@ -21,10 +23,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from soadwa_cli.robot import RobotConfig, RobotState
 
 RECOVERY_NAMES = ("spin", "back_up", "wait")
-BACK_UP_MARGIN_M = 0.02  # the known clearance a backing robot keeps (beyond its radius)
+BACK_UP_MARGIN_M = 0.02  # the sensed clearance a backing robot keeps (beyond its radius)
 LOOK_AHEAD_S = 2.0  # nav2 behaviour server's simulate_ahead_time
 _STOPPED = 1e-9
 
@@ -80,10 +84,12 @@ class Spin(Recovery):
 class BackUp(Recovery):
     name = "back_up"
 
-    def __init__(self, robot: RobotConfig, dt: float, distance: float, speed: float):
+    def __init__(self, robot: RobotConfig, dt: float, distance: float, speed: float, segment_clearance):
+        """`segment_clearance(points (2, 2))`: the exact clearance of a segment on the sensed map."""
         super().__init__(robot, dt)
         self.distance = distance
         self.speed = speed
+        self.segment_clearance = segment_clearance
         self.travelled = 0.0
         self.stopping = False
         self.aborted = False
@@ -93,12 +99,12 @@ class BackUp(Recovery):
         self.travelled += abs(state.v) * self.dt if self.elapsed_s > self.dt else 0.0
         left = self.distance - self.travelled
         if not self.stopping:
-            ahead = min(self.speed * LOOK_AHEAD_S, max(left, 0.0))
-            bx = state.x - ahead * math.cos(state.theta)
-            by = state.y - ahead * math.sin(state.theta)
+            braking = self.speed ** 2 / (2 * self.robot.max_accel) + self.speed * self.dt
+            ahead = min(self.speed * LOOK_AHEAD_S, max(left, 0.0)) + braking
+            behind = [[state.x, state.y], [state.x - ahead * math.cos(state.theta), state.y - ahead * math.sin(state.theta)]]
             if left <= 0.0:
                 self.stopping = True
-            elif clearance(bx, by) < self.robot.radius_m + BACK_UP_MARGIN_M:
+            elif self.segment_clearance(np.array(behind)) < self.robot.radius_m + BACK_UP_MARGIN_M:
                 self.stopping = self.aborted = True
         if self.stopping:
             return self._brake(state)
@@ -121,12 +127,14 @@ class Wait(Recovery):
         return (0.0, 0.0) if self.elapsed_s <= self.duration + 1e-9 else None
 
 
-def make_recovery(name: str, config, robot: RobotConfig, dt: float, direction: float) -> Recovery:
-    """The behaviour `name` with the settings of `config` (a NavigationConfig)."""
+def make_recovery(name: str, config, robot: RobotConfig, dt: float, direction: float,
+                  segment_clearance) -> Recovery:
+    """The behaviour `name` with the settings of `config` (a NavigationConfig); `segment_clearance`
+    as :class:`BackUp` takes it."""
     if name == "spin":
         return Spin(robot, dt, config.spin_rad, direction)
     if name == "back_up":
-        return BackUp(robot, dt, config.back_up_m, config.back_up_speed)
+        return BackUp(robot, dt, config.back_up_m, config.back_up_speed, segment_clearance)
     if name == "wait":
         return Wait(robot, dt, config.wait_s)
     raise ValueError(f"unknown recovery {name!r} (known: {', '.join(RECOVERY_NAMES)})")
