@@ -5,6 +5,7 @@ and its replan get it out), and the causes a stuck episode names."""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import pytest
 from soadwa_cli import accel
 from soadwa_cli.experiments.config import config_from_mapping, navigation_settings
 from soadwa_cli.experiments.runner import TIMING_COLUMNS, TrialKey, run_trial
+from soadwa_cli.global_planning.gaps import closed_by_margin
 from soadwa_cli.grids.formats import load_map
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotConfig, RobotState
@@ -173,14 +175,28 @@ def run_rows(tmp_path: Path, data: dict) -> dict[str, dict]:
     return rows_by_algorithm(config_from_mapping({"name": "c", "trials": 1, **data}, tmp_path / "c.yaml"))
 
 
-def test_stuck_in_a_narrow_gap_names_the_gap_and_the_radius_that_passes(tmp_path):
-    occ = np.zeros((80, 80), bool)  # 4 m x 4 m of 5 cm cells, a wall across with a 0.65 m gap
+def gap_map(path: Path, cells: int = 13) -> Path:
+    """4 m x 4 m of 5 cm cells, a wall across with a gap of `cells` cells (13: 0.65 m)."""
+    occ = np.zeros((80, 80), bool)
     occ[40, :] = True
-    occ[40, 34:47] = False
+    occ[40, 34:34 + cells] = False
     occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    np.save(tmp_path / "gap.npy", occ)
-    row = run_rows(tmp_path, {"algorithms": ["soa_dwa"], "scenarios": [
-        {"name": "gap", "map": {"file": "gap.npy", "resolution": 0.05}, "start": [40, 15], "goal": [40, 65]}]})["soa_dwa"]
+    np.save(path, occ)
+    return path
+
+
+def test_stuck_in_a_narrow_gap_names_the_gap_and_the_radius_that_passes(tmp_path):
+    gap_map(tmp_path / "gap.npy")
+    rows = run_rows(tmp_path, {"algorithms": ["soa_dwa", "soa_dwa_plus"], "scenarios": [
+        {"name": "gap", "map": {"file": "gap.npy", "resolution": 0.05}, "start": [40, 15], "goal": [40, 65]}]})
+    # soadwa's plan keeps the DWA's margin: it closes the gap before any driving, and says why
+    plus = rows["soa_dwa_plus"]
+    assert plus["outcome"] == "no_path" and "steps" not in plus  # no episode
+    assert plus["failure_reason"] == (
+        "global planner: no_path: every way to the goal passes a gap narrower than 0.70 m, which a 0.3 m robot passes "
+        "with less than the local planner's 0.05 m to both sides; a smaller --robot-radius, or "
+        "global_planner.plan_margin_m: 0 to try it anyway")
+    row = rows["soa_dwa"]  # the article's A* plans through it, and the DWA sticks there
     assert row["outcome"] == "stuck"
     reason = row["failure_reason"]
     assert "stuck in a 0.65 m gap at (2.00, 1.98) that a 0.30 m robot passes with 24 mm to spare" in reason, reason
@@ -248,3 +264,17 @@ def test_a_path_blocked_by_a_sensed_obstacle_is_named_for_an_algorithm_that_plan
     reason = sentence(tmp_path, [(13, 7), (14, 7), (15, 7)])
     assert "the planned path is blocked by a sensed obstacle near (7.00, 3.00)" in reason
     assert "this algorithm plans once; soa_dwa_plus replans on the map as sensed" in reason
+
+
+def test_plan_says_before_any_driving_that_the_gap_is_too_narrow(tmp_path, run_cli):
+    path = gap_map(tmp_path / "gap.npy")
+    args = ("plan", "--map", str(path), "--resolution", "0.05", "--start", "40,15", "--goal", "40,65", "--json")
+    code, out, err = run_cli(*args, "--profile", "soadwa")
+    data = json.loads(out)
+    assert code == 1 and data["status"] == "no_path"
+    assert data["warnings"] == [f"warning: no_path: {closed_by_margin(0.3, 0.05)}"] and err.strip() == data["warnings"][0]
+    code, out, _ = run_cli(*args)  # the article's A* finds the way, and warns of the gap
+    assert code == 0 and json.loads(out)["warnings"][0].startswith("warning: the path passes a gap about 0.65 m wide")
+    wide = gap_map(tmp_path / "wide.npy", 15)  # 0.75 m: the soadwa plan passes it
+    code, out, _ = run_cli("plan", "--map", str(wide), *args[3:], "--profile", "soadwa")
+    assert code == 0 and json.loads(out)["status"] == "found"

@@ -106,6 +106,12 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
         out["metrics"]["path_clearance_m"] = clearance
         out["metrics"]["min_gap_m"] = clearance - cfg.robot.radius_m
         out["warnings"] = _gap_warnings(grid, plan.path, cfg.robot.radius_m, clearance)
+    elif plan.status == "no_path" and gp.plan_margin_m > 0:
+        from soadwa_cli.global_planning.gaps import closed_by_margin
+        from soadwa_cli.grids.grid import reachable
+
+        if reachable(grid, sc.start, sc.goal, cfg.robot.radius_m):
+            out["warnings"] = [f"warning: no_path: {closed_by_margin(cfg.robot.radius_m, gp.plan_margin_m)}"]
     if plot is not None:
         from soadwa_cli.analysis.trajectory_plots import plan_figure
 

@@ -20,7 +20,10 @@
   (inflation radius 0.7 m, cost scaling factor 3.0, the defaults: nav2_bringup's global costmap).
   2.0 is nav2 Smac 2D's ``cost_travel_multiplier`` default, which its README calls a reasonable
   tradeoff between the path's length and its distance from obstacles (nav2_smac_planner README);
-  pruning and the smoothers then never cut back into higher cost than the A* path crossed there.
+  pruning then never cuts back into higher cost than the A* path crossed there. Its A* keeps the
+  DWA's safety margin too (``plan_margin_m`` 0.05 = ``dwa.safety_margin_m``): a way narrower than
+  2 (r + 0.05), which the local planner cannot pass, is closed to the plan, so such a goal is
+  ``no_path`` before any driving rather than a robot stuck in the gap.
   Like a navigation stack (nav2), it also replans on the map as sensed and tries nav2's
   recoveries, in nav2's order (spin, wait, back up), when progress stalls (``navigation``,
   :mod:`soadwa_cli.sim.navigation`); the article profile plans once and never recovers.
@@ -35,12 +38,14 @@ from types import MappingProxyType
 
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline", "cost_weight": 0.0}),
+        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline", "cost_weight": 0.0,
+                                           "plan_margin_m": 0.0}),
         "dwa": MappingProxyType({"min_turning_radius_m": None, "curvature_gives_way": False}),
         "navigation": MappingProxyType({"replan": False, "recoveries": ()}),
     }),
     "soadwa": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature", "cost_weight": 2.0}),
+        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature", "cost_weight": 2.0,
+                                           "plan_margin_m": 0.05}),
         "dwa": MappingProxyType({"min_turning_radius_m": 0.5, "curvature_gives_way": True}),
         "navigation": MappingProxyType({"replan": True, "recoveries": ("spin", "wait", "back_up")}),
     }),

@@ -197,7 +197,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         method = spec.global_key
         plan = plan_for(method)
         if not plan.found:
-            row = {"success": False, "outcome": plan.status, "failure_reason": f"global planner: {plan.status}",
+            row = {"success": False, "outcome": plan.status, "failure_reason": _no_plan_reason(cfg, sc, world, plan, gp),
                    **dict.fromkeys(FAILURE_COLUMNS, None), "collision_with": "", "dominant_term": "",
                    "failure_detail": f"no global path ({plan.status})",
                    "planning_time_s": plan.time_s, "global_planning_time_s": plan.time_s,
@@ -241,6 +241,23 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
     if world.pedestrians:
         artifact["pedestrians"] = ep.crowd_positions[::5]  # the recorded walks (any model), at every 5th pose
     return row, artifact
+
+
+def _no_plan_reason(cfg: ExperimentConfig, sc: ScenarioConfig, world, plan, gp: GlobalPlannerConfig | None) -> str:
+    """``global planner: <status>``, and when the plan's margin closed the only ways (a way exists
+    for the robot's radius alone), which gap width it needs and what to change."""
+    reason = f"global planner: {plan.status}"
+    margin = 0.0 if gp is None else gp.plan_margin_m
+    if plan.status != "no_path" or margin <= 0:
+        return reason
+    from soadwa_cli.grids.grid import reachable
+
+    r = cfg.robot.radius_m
+    if not reachable(world.known, sc.start, sc.goal, r):
+        return reason
+    from soadwa_cli.global_planning.gaps import closed_by_margin
+
+    return f"{reason}: {closed_by_margin(r, margin)}"
 
 
 PARENT_POLL_S = 0.5

@@ -65,6 +65,10 @@ class GlobalPlannerConfig:
     cost_weight: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
     inflation_radius_m: float = field(default=0.7, metadata={"min": 0.0, "max": 10.0})  # nav2_bringup's global costmap
     cost_scaling_factor: float = field(default=3.0, metadata={"min": 0.01, "max": 100.0})  # k of exp(-k x); > 0
+    # extra clearance A* keeps beyond the robot radius (global_planning/improved_astar.py, planning_grid):
+    # a way narrower than 2 (radius + plan_margin_m) is closed; the soadwa profile: 0.05, the DWA's
+    # safety margin (the local planner cannot pass a narrower way); 0: the article's A*
+    plan_margin_m: float = field(default=0.0, metadata={"min": 0.0, "max": 10.0})
 
 
 END_CHOICES = ("turn_back", "respawn", "stop")

@@ -85,3 +85,11 @@ def narrowest_gap(grid: GridMap, path: np.ndarray, radius: float, margin: float 
         if width < 2 * limit and (best is None or width < best.width_m):
             best = NarrowGap((float(path[i, 0]), float(path[i, 1])), float(clear[i]), width)
     return best
+
+
+def closed_by_margin(radius: float, margin: float) -> str:
+    """Why a plan that keeps `margin` beyond the robot's `radius` found no way when one exists for
+    the radius alone, and what to change (the plan's note and the episode's failure_reason)."""
+    return (f"every way to the goal passes a gap narrower than {2 * (radius + margin):.2f} m, which a {radius:g} m "
+            f"robot passes with less than the local planner's {margin:g} m to both sides; a smaller --robot-radius, "
+            "or global_planner.plan_margin_m: 0 to try it anyway")

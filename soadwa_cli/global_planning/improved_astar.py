@@ -66,17 +66,18 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
                 spline_step: float = 0.01, prefer_straight: bool = True,
                 pruning: str = "turning_reconnect", smoothing: str = "bspline",
                 min_turning_radius: float = 0.5, cost_weight: float = 0.0, inflation_radius: float = 0.7,
-                cost_scaling_factor: float = 3.0) -> GlobalPlan:
+                cost_scaling_factor: float = 3.0, plan_margin: float = 0.0) -> GlobalPlan:
     """Plan with `method`; pruning and smoothing keep ``robot_radius + safety_margin`` clear.
 
     The margin leaves room between the pruned polyline and the obstacles for the B-spline,
     which runs inside the corners of its control polygon. With `cost_weight` > 0 the plan is
-    clearance-aware (module docstring).
+    clearance-aware (module docstring). With `plan_margin` > 0 the A* grid is inflated by
+    ``robot_radius + plan_margin`` (:func:`planning_grid`): no way narrower than twice that is taken.
     """
     if method not in GLOBAL_METHODS:
         raise ValueError(f"unknown global method {method!r}; choose from {GLOBAL_METHODS}")
     t0 = time.thread_time()
-    blocked = grid.inflated(robot_radius)
+    blocked = planning_grid(grid, start, goal, robot_radius, plan_margin)
     costs = (inflation_costs(grid, robot_radius, inflation_radius, cost_scaling_factor) if cost_weight > 0
              else None)
     result = astar(grid, start, goal, connectivity, blocked=blocked, prefer_straight=prefer_straight,
@@ -109,6 +110,27 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
     status = PlanStatus.FOUND.value if smooth.status is SmoothingStatus.SMOOTHED else smooth.status.value
     return GlobalPlan(method, status, smooth.curve, len(keys), result.cells, keys,
                       smooth.control_points, result.expanded, time.thread_time() - t0, cost_m)
+
+
+def planning_grid(grid: GridMap, start: Cell, goal: Cell, robot_radius: float, margin: float) -> np.ndarray:
+    """The cells A* may not enter: the map inflated by `robot_radius` + `margin` (a way narrower than
+    2 (r + margin) is closed: the local planner, which keeps its own safety margin, could not pass
+    it), except near the start and the goal, within r + margin + a cell of them, where only the
+    robot radius counts (a robot may start or end closer to a wall than the margin)."""
+    blocked = grid.inflated(robot_radius)
+    if margin <= 0:
+        return blocked
+    wide = grid.inflated(robot_radius + margin)
+    k = int(np.ceil((robot_radius + margin) / grid.resolution)) + 1
+    for cx, cy in (start, goal):
+        x0, x1, y0, y1 = max(cx - k, 0), min(cx + k + 1, grid.width), max(cy - k, 0), min(cy + k + 1, grid.height)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        ys, xs = np.mgrid[y0:y1, x0:x1]
+        near = np.hypot(xs - cx, ys - cy) <= k
+        window = wide[y0:y1, x0:x1]
+        window[near] = blocked[y0:y1, x0:x1][near]
+    return wide
 
 
 def _length(cells) -> float:
