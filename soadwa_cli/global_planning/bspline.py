@@ -39,6 +39,13 @@ what it asked for if that fits, and two ends that both ask for more than (L - g)
 every insertion (a foot point splits a leg; the hugs next to it are clipped on the shorter leg).
 Consecutive control points along every leg are therefore in order.
 
+Costs (keyword ``costs``, the planner's cost grid: :mod:`cost_rule`): the curve may not pass a cell
+costing more than L, the highest cost of the cells the key polyline passes and of their eight
+neighbours. A sample whose cell costs more than L is a violation there, fixed like a collision (a
+foot point on a long leg, else the nearest corner hugged or hugged tighter); collisions come first,
+then the first sample of the highest cost above L. A curve that still breaks the rule when the loop
+ends is FAILED with the cost in the reason. The end point is a key point, whose cell costs at most L.
+
 Cusp (what the property tests rule out): a sampled curve has a cusp where its heading, unwrapped
 along the curve, changes by more than CUSP_ANGLE_DEG = 150 degrees within CUSP_ARC_M = 0.1 m of
 arc length (:func:`find_cusps`). A curve that the robot can follow turns 150 degrees over at least
@@ -54,6 +61,7 @@ from enum import Enum
 import numpy as np
 
 from soadwa_cli.accel import PLANNING_MIN_CELLS, use_compiled
+from soadwa_cli.global_planning.cost_rule import cell_costs, check_costs, cost_reason, polyline_cost_limit
 from soadwa_cli.grids.geometry import point_clearance, segments_clearance
 from soadwa_cli.grids.grid import GridMap
 
@@ -270,7 +278,8 @@ def corner_polygon(key_points: np.ndarray, hug: dict[int, float]) -> np.ndarray:
 
 
 def smooth_path(grid: GridMap, key_points: np.ndarray, radius: float, step: float = 0.01,
-                insert_fraction: float = 0.5, shrink: float = 0.7, max_insertions: int | None = None) -> SmoothingResult:
+                insert_fraction: float = 0.5, shrink: float = 0.7, max_insertions: int | None = None, *,
+                costs: np.ndarray | None = None) -> SmoothingResult:
     """Smooth `key_points` into a collision-free clamped cubic B-spline.
 
     A corner that the curve cuts into an obstacle gets two extra control points on its legs at
@@ -278,35 +287,44 @@ def smooth_path(grid: GridMap, key_points: np.ndarray, radius: float, step: floa
     `shrink`. A collision far from every corner (the middle of a leg, next to an S-bend) instead
     gets a control point on the leg at the foot of the perpendicular from the collision. The curve
     hugs a corner only as tightly as the obstacles force it to, which keeps its curvature as low as
-    the clearance allows. `max_insertions` defaults to max(60, 6 x key points).
+    the clearance allows. `max_insertions` defaults to max(60, 6 x key points). `costs` (uint8
+    [y, x], the grid's shape; None: no cost rule) adds the cost rule (module docstring): a sample in
+    a cell costing more than :func:`~soadwa_cli.global_planning.cost_rule.polyline_cost_limit` of
+    the key points is fixed like a collision.
 
     The loop runs in a kernel (unless ``SOADWA_REFERENCE=1``) (:func:`smooth_path_compiled`: the same result float for float, tested); otherwise
     in numpy (:func:`smooth_path_python`).
     """
+    costs = check_costs(costs, grid)
     if use_compiled(grid.width * grid.height, PLANNING_MIN_CELLS):
         keys = ensure_min_points(np.asarray(key_points, dtype=float))
         budget = max(MIN_INSERTIONS, INSERTIONS_PER_KEY * len(keys)) if max_insertions is None else max_insertions
-        return smooth_path_compiled(grid, keys, radius, step, insert_fraction, shrink, budget)
-    return smooth_path_python(grid, key_points, radius, step, insert_fraction, shrink, max_insertions)
+        return smooth_path_compiled(grid, keys, radius, step, insert_fraction, shrink, budget, costs)
+    return smooth_path_python(grid, key_points, radius, step, insert_fraction, shrink, max_insertions, costs)
 
 
 def smooth_path_python(grid: GridMap, key_points: np.ndarray, radius: float, step: float = 0.01,
                        insert_fraction: float = 0.5, shrink: float = 0.7,
-                       max_insertions: int | None = None) -> SmoothingResult:
+                       max_insertions: int | None = None, costs: np.ndarray | None = None) -> SmoothingResult:
     """:func:`smooth_path` in numpy (an :class:`IncrementalCurve`): the reference of the kernel."""
     keys = ensure_min_points(np.asarray(key_points, dtype=float))
     budget = max(MIN_INSERTIONS, INSERTIONS_PER_KEY * len(keys)) if max_insertions is None else max_insertions
     hug = np.full(len(keys), np.nan)
-    state = IncrementalCurve(grid, radius, samples_per_span(step))
+    costs = check_costs(costs, grid)
+    limit = 0 if costs is None else polyline_cost_limit(grid, costs, keys)
+    state = IncrementalCurve(grid, radius, samples_per_span(step), costs)
     insertions = 0
     while True:
         P, used_in, used_out = hug_polygon(keys, hug)
         span, k, lowest = state.update(P)
+        c_span, c_k, worst = state.worst_cost()
         if lowest >= radius:
-            return SmoothingResult(SmoothingStatus.SMOOTHED, P, state.curve(), insertions, lowest)
+            if worst <= limit:
+                return SmoothingResult(SmoothingStatus.SMOOTHED, P, state.curve(), insertions, lowest)
+            span, k = c_span, c_k  # clear of obstacles: fix the highest cost instead
         if insertions >= budget or len(keys) < 3:
             return SmoothingResult(SmoothingStatus.FAILED, P, state.curve(), insertions, lowest,
-                                   "insertion budget spent" if len(keys) >= 3 else "too few key points")
+                                   failure_reason(1 if len(keys) >= 3 else 2, worst, limit))
         hit = state.sample(span, k)
         leg, foot, along = nearest_leg(keys, hit)
         if min(along, 1.0 - along) * np.hypot(*(keys[leg + 1] - keys[leg])) > CORNER_REACH_M:
@@ -322,7 +340,7 @@ def smooth_path_python(grid: GridMap, key_points: np.ndarray, radius: float, ste
         open_corners = by_distance[np.isnan(used[by_distance]) | (used[by_distance] > MIN_HUG_M)]
         if not len(open_corners):
             return SmoothingResult(SmoothingStatus.FAILED, P, state.curve(), insertions, lowest,
-                                   "every corner fully hugged")
+                                   failure_reason(3, worst, limit))
         corner = int(open_corners[0])
         if np.isnan(used[corner]):
             legs = np.hypot(*(keys[[corner - 1, corner + 1]] - keys[corner]).T)
@@ -333,6 +351,12 @@ def smooth_path_python(grid: GridMap, key_points: np.ndarray, radius: float, ste
 
 
 _REASONS = ("", "insertion budget spent", "too few key points", "every corner fully hugged")
+
+
+def failure_reason(code: int, worst: int, limit: int) -> str:
+    """The reason of failure `code` (1 budget spent, 2 too few key points, 3 every corner fully
+    hugged), followed by the cost rule's when the curve's highest cell cost `worst` exceeds `limit`."""
+    return _REASONS[code] if worst <= limit else f"{_REASONS[code]}; {cost_reason(worst, limit)}"
 
 
 def span_basis_table(m: int) -> np.ndarray:
@@ -347,22 +371,25 @@ def span_basis_table(m: int) -> np.ndarray:
 
 
 def smooth_path_compiled(grid: GridMap, keys: np.ndarray, radius: float, step: float, insert_fraction: float,
-                         shrink: float, budget: int) -> SmoothingResult:
+                         shrink: float, budget: int, costs: np.ndarray | None = None) -> SmoothingResult:
     """:func:`smooth_path` in the numba kernel :func:`soadwa_cli.global_planning.bspline_kernel.smooth_bspline`: the same
-    control points, curve, insertions and clearance (`keys` already has at least 4 points; raises
-    ImportError without numba)."""
+    control points, curve, insertions, clearance and reason (`keys` already has at least 4 points;
+    `costs`: the cost rule's grid or None; raises ImportError without numba)."""
     m = samples_per_span(step)
     bases = span_basis_table(m)
     from soadwa_cli.global_planning.bspline_kernel import smooth_bspline
 
-    status, P, insertions, lowest, reason = smooth_bspline(
+    costs = check_costs(costs, grid)
+    limit = 0 if costs is None else polyline_cost_limit(grid, costs, keys)
+    flat = np.zeros(0, np.uint8) if costs is None else np.ascontiguousarray(costs).ravel()
+    status, P, insertions, lowest, reason, worst = smooth_bspline(
         np.ascontiguousarray(keys, dtype=float), np.ascontiguousarray(grid.occupancy).ravel(), grid.width,
         grid.height, float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
         np.array(grid.bounds, dtype=float), float(radius), bases, float(insert_fraction), float(shrink), int(budget),
-        HUG_GAP, MIN_HUG_M, CORNER_REACH_M)
+        HUG_GAP, MIN_HUG_M, CORNER_REACH_M, flat, int(limit))
     curve = evaluate(P, step)
     return SmoothingResult(SmoothingStatus.SMOOTHED if status == 0 else SmoothingStatus.FAILED, P, curve,
-                           int(insertions), float(lowest), _REASONS[reason])
+                           int(insertions), float(lowest), failure_reason(reason, int(worst), limit) if reason else "")
 
 
 def nearest_leg(keys: np.ndarray, point: np.ndarray) -> tuple[int, np.ndarray, float]:
@@ -416,11 +443,14 @@ class IncrementalCurve:
     same index (a common prefix) or at the same distance from the end (a common suffix) keep their
     samples and point clearances. The segment clearances of a span also depend on the first sample
     of the next span, so the last span of the prefix is measured again. The result equals
-    ``evaluate`` and ``curve_clearance`` of the whole polygon float for float.
+    ``evaluate`` and ``curve_clearance`` of the whole polygon float for float. With `costs` (the
+    cost rule's grid) each span also keeps its samples' cell costs (:func:`cost_rule.cell_costs`).
     """
 
-    def __init__(self, grid: GridMap, radius: float, m: int):
-        self.grid, self.radius, self.m = grid, radius, m
+    def __init__(self, grid: GridMap, radius: float, m: int, costs: np.ndarray | None = None):
+        self.grid, self.radius, self.m, self.costs = grid, radius, m, costs
+        self.scost: list[np.ndarray] = []  # per span: the cell costs of its samples (m,), with costs
+        self.span_cost = np.zeros(0, np.int64)
         self.reach = radius + grid.resolution
         self.P: np.ndarray | None = None
         self.bases: dict = _BASES
@@ -459,6 +489,11 @@ class IncrementalCurve:
             self.samples[pre:n_old - suf] = list(fresh)
             self.pclear[pre:n_old - suf] = list(pc)
             self.sclear[pre:n_old - suf] = [None] * len(new)
+            if self.costs is not None:
+                cc = cell_costs(self.grid, self.costs, fresh).reshape(-1, m)
+                self.scost[pre:n_old - suf] = list(cc)
+                self.span_cost = np.concatenate([self.span_cost[:pre], cc.max(axis=1),
+                                                 self.span_cost[len(self.span_cost) - suf:]])
         # segments to re-measure: the new spans and the span before them, whose last segment ends
         # on the first new sample
         redo = list(range(max(pre - 1, 0), n_spans - suf)) if len(new) else []
@@ -484,6 +519,14 @@ class IncrementalCurve:
         span = int(np.argmin(self.span_min))
         k = int(np.argmin(self.sclear[span]))
         return span, k, float(self.sclear[span][k])
+
+    def worst_cost(self) -> tuple[int, int, int]:
+        """(span, sample) of the first highest sample cell cost, and that cost ((0, 0, -1) without costs)."""
+        if self.costs is None:
+            return 0, 0, -1
+        span = int(np.argmax(self.span_cost))
+        k = int(np.argmax(self.scost[span]))
+        return span, k, int(self.scost[span][k])
 
     def sample(self, span: int, k: int) -> np.ndarray:
         return self.samples[span][k]

@@ -20,7 +20,8 @@ from soadwa_cli.grids.geometry_kernel import _border_distance, _box_distance, se
 # ``segment_clearance_from_ends``, ``nearest_leg`` and the choice of the corner. Spans whose control
 # points and type did not change keep their values, as in ``IncrementalCurve``; a span keeps only its
 # first and last sample and the smallest clearance of its segments, not all its samples (the curve is
-# evaluated once at the end, by ``bspline.evaluate``).
+# evaluated once at the end, by ``bspline.evaluate``). With a cost grid a span also keeps the highest
+# cell cost of its samples and the first sample with it (``IncrementalCurve.worst_cost``).
 
 @njit(cache=True)
 def _hug_polygon(K, nk, hug, hug_gap, P, used_in, used_out):
@@ -119,6 +120,17 @@ def _points_clearance_runs(occ, width, height, res, ox, oy, bounds, pts, count, 
 
 
 @njit(cache=True, inline="always")
+def _point_cost(costs, width, height, res, ox, oy, x, y):
+    """``cost_rule.cell_costs`` of one point: costs[cy * width + cx] of its cell
+    (cx = floor((x - ox) / res + 1/2), likewise cy), -1 off the map."""
+    cx = int(math.floor((x - ox) / res + 0.5))
+    cy = int(math.floor((y - oy) / res + 0.5))
+    if cx < 0 or cx >= width or cy < 0 or cy >= height:
+        return -1
+    return np.int64(costs[cy * width + cx])
+
+
+@njit(cache=True, inline="always")
 def _seg_from_ends(occ, width, height, res, ox, oy, bounds, ax, ay, bx, by, ca, cb, radius):
     """``bspline.segment_clearance_from_ends`` of one segment."""
     seg_len = math.hypot(bx - ax, by - ay)
@@ -130,11 +142,13 @@ def _seg_from_ends(occ, width, height, res, ox, oy, bounds, ax, ay, bx, by, ca, 
 
 @njit(cache=True)
 def smooth_bspline(keys_in, occ, width, height, res, ox, oy, bounds, radius, bases, insert_fraction, shrink,
-                   budget, hug_gap, min_hug, corner_reach):
+                   budget, hug_gap, min_hug, corner_reach, costs, limit):
     """``bspline.smooth_path`` (see the section comment). Returns (status, P, insertions, lowest,
-    reason): status 0 smoothed, 1 failed; reason 0 none, 1 budget spent, 2 too few key points,
-    3 every corner fully hugged. `bases` is (64, m, 4): the basis table of each span kind
-    (left * 8 + right, ``bspline.span_types``)."""
+    reason, worst): status 0 smoothed, 1 failed; reason 0 none, 1 budget spent, 2 too few key points,
+    3 every corner fully hugged; worst the highest cell cost of a sample (-1 without costs). `bases`
+    is (64, m, 4): the basis table of each span kind (left * 8 + right, ``bspline.span_types``).
+    `costs` (uint8, y * width + x; empty: no cost rule) with `limit`: a sample in a cell costing more
+    than `limit` is fixed like a collision once the curve is clear of obstacles."""
     m = bases.shape[1]
     reach = radius + res
     nk = keys_in.shape[0]
@@ -156,6 +170,9 @@ def smooth_bspline(keys_in, occ, width, height, res, ox, oy, bounds, radius, bas
     first_pc = np.empty(cap_s)
     last_pt = np.empty((cap_s, 2))
     last_pc = np.empty(cap_s)
+    with_costs = costs.shape[0] > 0
+    cmax = np.full(cap_s, -1, np.int64)  # highest cell cost of the span's samples
+    ck = np.zeros(cap_s, np.int64)  # its first sample
     kwin = min(int(math.ceil(reach / res + 0.5 + 1e-9)), max(width, height))
     buf = np.empty(((2 * kwin + 1) ** 2, 2), np.int64)
     spts = np.empty((m, 2))
@@ -203,6 +220,8 @@ def smooth_bspline(keys_in, occ, width, height, res, ox, oy, bounds, radius, bas
                 last_pt[b, 0] = last_pt[a, 0]
                 last_pt[b, 1] = last_pt[a, 1]
                 last_pc[b] = last_pc[a]
+                cmax[b] = cmax[a]
+                ck[b] = ck[a]
         else:
             ep = np.empty((1, 2))
             ep[0, 0] = P[n_p - 1, 0]
@@ -230,6 +249,16 @@ def smooth_bspline(keys_in, occ, width, height, res, ox, oy, bounds, radius, bas
                         bk = k
                 fmin[j] = best
                 fk[j] = bk
+                if with_costs:
+                    top = np.int64(-2)
+                    tk = 0
+                    for k in range(m):
+                        c = _point_cost(costs, width, height, res, ox, oy, spts[k, 0], spts[k, 1])
+                        if c > top:
+                            top = c
+                            tk = k
+                    cmax[j] = top
+                    ck[j] = tk
                 first_pt[j, 0] = spts[0, 0]
                 first_pt[j, 1] = spts[0, 1]
                 first_pc[j] = spc[0]
@@ -257,11 +286,21 @@ def smooth_bspline(keys_in, occ, width, height, res, ox, oy, bounds, radius, bas
                 lowest = v
                 span = j
         k_hit = fk[span] if fmin[span] <= last[span] else m - 1
+        worst = np.int64(-1)
+        c_span = 0
+        if with_costs:
+            for j in range(n_spans):
+                if cmax[j] > worst:
+                    worst = cmax[j]
+                    c_span = j
         # -- smooth_path's decision
         if lowest >= radius:
-            return 0, P[:n_p].copy(), insertions, lowest, 0
+            if worst <= limit:
+                return 0, P[:n_p].copy(), insertions, lowest, 0, worst
+            span = c_span  # clear of obstacles: fix the highest cost instead
+            k_hit = ck[c_span]
         if insertions >= budget or nk < 3:
-            return 1, P[:n_p].copy(), insertions, lowest, 1 if nk >= 3 else 2
+            return 1, P[:n_p].copy(), insertions, lowest, 1 if nk >= 3 else 2, worst
         hx, hy = _sample(P, span, k_hit, bases[_span_kind(span, n_spans)])
         # nearest_leg
         leg = 0
@@ -303,7 +342,7 @@ def smooth_bspline(keys_in, occ, width, height, res, ox, oy, bounds, radius, bas
                 best = d
                 corner = i
         if corner < 0:
-            return 1, P[:n_p].copy(), insertions, lowest, 3
+            return 1, P[:n_p].copy(), insertions, lowest, 3, worst
         u = used_in[corner]
         if np.isnan(u) or (not np.isnan(used_out[corner]) and used_out[corner] > u):
             u = used_out[corner]
