@@ -1,7 +1,8 @@
 """The article's B-spline smoother with the planner's cost grid (``smooth_path(..., costs=...)``,
 :mod:`soadwa_cli.global_planning.cost_rule`): no cost grid (or one the curve cannot exceed) changes
 nothing; on a staged grid the plain curve cuts into a cell above the limit and the cost-aware one
-does not, or says why; the kernel makes the reference's decisions with costs too."""
+does not, or says why; the kernel makes the reference's decisions with costs too; plan_global
+passes its cost grid to the smoother."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from soadwa_cli.errors import InputError
-from soadwa_cli.global_planning import bspline
+from soadwa_cli.global_planning import bspline, plan_global
 from soadwa_cli.global_planning.astar import astar
 from soadwa_cli.global_planning.cost_rule import cell_costs, polyline_cost_limit
 from soadwa_cli.global_planning.pruning import prune_path_python
@@ -162,3 +163,17 @@ def test_kernel_equals_the_reference_with_costs(contract_tally):
         contract_tally["B-splines with costs"] += 1
     assert fixed >= 5 and named >= 2  # both ways out of a cost violation are compared
 
+
+def test_plan_global_passes_its_cost_grid():
+    """improved_astar with cost_weight > 0 and smoothing "bspline" smooths with the inflation cost:
+    the curve is smooth_path's with costs, and no sample's cell costs more than the limit."""
+    occ = np.zeros((40, 40), bool)
+    occ[10:30, 18:22] = True
+    grid = GridMap(occ, resolution=0.1)
+    plan = plan_global(grid, (5, 20), (35, 20), cost_weight=2.0, smoothing="bspline")
+    assert plan.found
+    costs = inflation_costs(grid, 0.3, 0.7, 3.0)
+    want = bspline.smooth_path(grid, plan.key_points, 0.3, costs=costs)
+    assert np.array_equal(plan.path, want.curve) and np.array_equal(plan.control_points, want.control_points)
+    limit = polyline_cost_limit(grid, costs, bspline.ensure_min_points(plan.key_points))
+    assert cell_costs(grid, costs, plan.path).max() <= limit

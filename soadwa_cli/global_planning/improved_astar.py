@@ -22,8 +22,10 @@ the robot's radius, ``inflation_radius``, ``cost_scaling_factor``), and an A* st
 cost c costs base * (1 + w c / 252) (nav2 Smac 2D's traversal cost; :mod:`astar`). The cells the
 robot cannot occupy stay blocked by the inflated grid (every cell of cost 253 or 254 is among them:
 its centre is within r of an occupied cell's centre, hence closer than r to that cell's square).
-Pruning then never cuts back into higher cost than the A* path crossed (:mod:`cost_sight`); the
-smoothers are given the key points only (the cost grid is not passed to them yet).
+Pruning then never cuts back into higher cost than the A* path crossed (:mod:`cost_sight`), and
+neither smoother lets its curve pass a cell costing more than the highest cost within a cell of the
+key polyline (:mod:`cost_rule`; the B-spline hugs corners for it, the curvature smoother penalises
+it). Without a cost grid both smoothers are what they were.
 """
 
 from __future__ import annotations
@@ -96,7 +98,7 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
         return GlobalPlan(method, PlanStatus.FOUND.value, keys, len(keys), result.cells, keys, empty,
                           result.expanded, time.thread_time() - t0, cost_m)
     if smoothing == "bspline":
-        smooth = smooth_path(grid, keys, robot_radius, step=spline_step)
+        smooth = smooth_path(grid, keys, robot_radius, step=spline_step, costs=costs)
     elif smoothing == "curvature":
         from soadwa_cli.global_planning.curvature_smoothing import smooth_curvature
 
