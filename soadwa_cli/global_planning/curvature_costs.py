@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from soadwa_cli.global_planning.cost_rule import (  # noqa: F401 (the former home of the rule's pieces)
+from soadwa_cli.global_planning.cost_rule import (  # re-exported: their former home
     POLYLINE_STEPS_PER_CELL,
     cell_costs,
     check_costs,
@@ -23,6 +23,9 @@ from soadwa_cli.global_planning.cost_rule import (  # noqa: F401 (the former hom
 )
 from soadwa_cli.global_planning.curvature_check import Verdict
 from soadwa_cli.grids.grid import GridMap
+
+__all__ = ["POLYLINE_STEPS_PER_CELL", "apply_costs", "cell_costs", "check_costs", "cost_reason", "cost_violations",
+           "polyline_cost_limit"]
 
 
 def apply_costs(verdict: Verdict, grid: GridMap, costs: np.ndarray, limit: int) -> Verdict:
