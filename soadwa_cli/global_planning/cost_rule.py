@@ -40,7 +40,8 @@ def cell_costs(grid: GridMap, costs: np.ndarray, points: np.ndarray) -> np.ndarr
 
 def _with_neighbours(grid: GridMap, costs: np.ndarray, points: np.ndarray) -> np.ndarray:
     """The highest cost in the 3 x 3 cells around each point's cell (cells on the map only; -1 when
-    none is)."""
+    none is). A neighbour the robot cannot occupy (nav2's 253 inscribed and 254 lethal) does not
+    count: next to a wall it would raise the limit to 254 and the rule would bind nothing."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     cx = np.floor((pts[:, 0] - grid.origin[0]) / grid.resolution + 0.5).astype(np.int64)
     cy = np.floor((pts[:, 1] - grid.origin[1]) / grid.resolution + 0.5).astype(np.int64)
@@ -50,7 +51,10 @@ def _with_neighbours(grid: GridMap, costs: np.ndarray, points: np.ndarray) -> np
         for dy in (-1, 0, 1):
             x, y = cells[:, 0] + dx, cells[:, 1] + dy
             inside = (x >= 0) & (x < grid.width) & (y >= 0) & (y < grid.height)
-            np.maximum.at(out, np.flatnonzero(inside), costs[y[inside], x[inside]].astype(np.int64))
+            vals = costs[y[inside], x[inside]].astype(np.int64)
+            if dx or dy:
+                vals[vals >= 253] = -1
+            np.maximum.at(out, np.flatnonzero(inside), vals)
     return out
 
 
