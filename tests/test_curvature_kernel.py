@@ -215,6 +215,30 @@ def test_check_kernels_give_the_reference_floats():
     assert checked[True] >= 3 and checked[False] >= 3
 
 
+def test_clearance_below_a_limit_is_the_reference_below_it():
+    """``curve_clearance_below(..., theta)``: the reference's segment clearances (the same floats)
+    wherever they are below theta, a value >= theta wherever they are not; on smoothed and
+    disturbed curves, on 1 m and 0.05 m cells, with limits near the radius, at the reach and
+    above it (where it proves nothing)."""
+    from soadwa_cli.global_planning.bspline import curve_clearance, evaluate
+
+    K = _kernel()
+    rng = np.random.default_rng(9)
+    seen_below = 0
+    for grid, keys, radius in _plans()[1:]:
+        P = cs.smooth_curvature(grid, keys, radius, R_MIN).control_points
+        reach = radius + params.CHECK_REACH_CELLS * grid.resolution
+        for Q in (P, P + rng.normal(0, 0.05, P.shape), P + rng.normal(0, 0.3, P.shape)):
+            Q[0], Q[-1] = P[0], P[-1]
+            ref = curve_clearance(grid, evaluate(Q, 0.01), radius, reach=reach)
+            for theta in (radius, radius + params.CLEAR_MARGIN_M / 2, reach, reach + 1.0):
+                _, got = cc.curve_and_clearance_compiled(K, grid, Q, radius, 0.01, reach, below=theta)
+                assert np.array_equal(np.minimum(got, theta), np.minimum(ref, theta))
+                assert np.all(got[ref >= theta] >= theta)
+                seen_below += int((ref < theta).sum() > 0)
+    assert seen_below >= 6
+
+
 def test_max_vertex_curvature_on_short_steps_and_corners():
     """Points closer than the metric's minimum segment (dropped), corners (inf), straight and
     circular stretches, turns near +-pi: the metric's value every time."""

@@ -14,7 +14,10 @@ radius + CLEAR_MARGIN_M / 2 (with the sample after each), which the optimiser co
 
 With the kernels (:mod:`curvature_kernel`), the curve, its clearance and its largest discrete
 curvature come from :func:`curve_and_clearance_compiled` and ``curvature_kernel.max_vertex_curvature``:
-the same floats.
+the same floats. The segment clearances are computed exactly only below radius + CLEAR_MARGIN_M / 2
+(``curvature_kernel.curve_clearance_below``: a Lipschitz bound from the last exact sample proves
+the others above it), which is all the verdict reads: the smallest clearance (when it is below
+that limit; otherwise all of them are computed exactly) and the samples below the limit.
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
     curvature come from the kernels (:func:`curve_and_clearance_compiled`,
     :func:`curvature_kernel.max_vertex_curvature`: the same floats)."""
     reach = radius + CHECK_REACH_CELLS * grid.resolution
+    tight_limit = radius + CLEAR_MARGIN_M / 2
     thresholds = MetricThresholds(min_turning_radius_m=min_turning_radius)
     if kernel is None:
         curve = evaluate(P, step)
@@ -65,7 +69,10 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
         _, kappa = vertex_turns(curve, thresholds)
         kmax = float(kappa.max()) if len(kappa) else 0.0
     else:
-        curve, seg_clear = curve_and_clearance_compiled(kernel, grid, P, radius, step, reach)
+        # exact below the tight limit (all that the verdict reads, unless nothing is below it)
+        curve, seg_clear = curve_and_clearance_compiled(kernel, grid, P, radius, step, reach, below=tight_limit)
+        if not seg_clear.min() < tight_limit:
+            curve, seg_clear = curve_and_clearance_compiled(kernel, grid, P, radius, step, reach)
         kmax = float(kernel.max_vertex_curvature(curve, float(thresholds.min_segment_m),
                                                  float(np.radians(thresholds.corner_angle_deg)), _CLOSE_TO_PI))
     clearance = float(seg_clear.min())
@@ -74,7 +81,7 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
     # samples (indices into the curve) that the optimiser should constrain next time: near or
     # beyond either limit, by the analytic curvature at the samples and the exact clearance
     near_k = np.nonzero(analytic_curvature(P, samples_per_span(step)) > KAPPA_MARGIN / min_turning_radius)[0]
-    near_c = np.nonzero(seg_clear < radius + CLEAR_MARGIN_M / 2)[0]
+    near_c = np.nonzero(seg_clear < tight_limit)[0]
     tight = np.unique(np.concatenate([near_k, near_c, near_c + 1]))
     tight = tight[tight < len(curve) - 1]
     if clearance < radius:
@@ -84,17 +91,22 @@ def check(grid: GridMap, P: np.ndarray, radius: float, min_turning_radius: float
 
 
 def curve_and_clearance_compiled(kernel, grid: GridMap, P: np.ndarray, radius: float, step: float,
-                                 reach: float) -> tuple[np.ndarray, np.ndarray]:
+                                 reach: float, below: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``evaluate(P, step)`` and its ``curve_clearance(..., reach=reach)`` in kernels
-    (:func:`curvature_kernel.curve`, :func:`curvature_kernel.curve_clearance`): the same floats."""
+    (:func:`curvature_kernel.curve`, :func:`curvature_kernel.curve_clearance`): the same floats.
+    With `below`, the clearances of :func:`curvature_kernel.curve_clearance_below` instead: the same
+    floats where they are below `below`, a lower bound >= `below` elsewhere (far fewer exact
+    look-ups where the curve is clear)."""
     m = samples_per_span(step)
     bases = span_basis_table(m)
     P = np.ascontiguousarray(P, dtype=float)
     curve = kernel.curve(P, bases, m)
-    clear = kernel.curve_clearance(np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height,
-                                   float(grid.resolution), float(grid.origin[0]), float(grid.origin[1]),
-                                   np.array(grid.bounds, dtype=float), curve, float(reach), float(radius))
-    return curve, clear
+    raw = (np.ascontiguousarray(grid.occupancy).ravel(), grid.width, grid.height, float(grid.resolution),
+           float(grid.origin[0]), float(grid.origin[1]), np.array(grid.bounds, dtype=float), curve, float(reach),
+           float(radius))
+    if below is None:
+        return curve, kernel.curve_clearance(*raw)
+    return curve, kernel.curve_clearance_below(*raw, float(below))
 
 
 def analytic_curvature(P: np.ndarray, m: int) -> np.ndarray:

@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from soadwa_cli.global_planning.bspline_kernel import _points_clearance_runs, _seg_from_ends
+from soadwa_cli.grids.geometry_kernel import _border_distance, _box_distance
 
 
 @njit(cache=True)
@@ -384,6 +385,93 @@ def curve_clearance(occ, width, height, res, ox, oy, bounds, curve, reach, radiu
     for i in range(n - 1):
         clear[i] = _seg_from_ends(occ, width, height, res, ox, oy, bounds, curve[i, 0], curve[i, 1],
                                   curve[i + 1, 0], curve[i + 1, 1], ends[i], ends[i + 1], radius)
+    return clear
+
+
+@njit(cache=True, inline="always")
+def _point_clear(occ, width, height, res, ox, oy, bounds, x, y, reach, k, buf, run):
+    """The capped point clearance of ``kernels._points_clearance_runs`` for one point (the same
+    float); `run` (3 ints: the cell of the window in `buf` and its number of occupied cells) is
+    kept between calls, so consecutive points in one cell share the window's look-up."""
+    cx0 = int(math.floor((x - ox) / res + 0.5))
+    cy0 = int(math.floor((y - oy) / res + 0.5))
+    if cx0 != run[0] or cy0 != run[1]:
+        run[0] = cx0
+        run[1] = cy0
+        n_occ = 0
+        for gy in range(max(cy0 - k, 0), min(cy0 + k, height - 1) + 1):
+            for gx in range(max(cx0 - k, 0), min(cx0 + k, width - 1) + 1):
+                if occ[gy * width + gx]:
+                    buf[n_occ, 0] = gx
+                    buf[n_occ, 1] = gy
+                    n_occ += 1
+        run[2] = n_occ
+    d = min(_border_distance(x, y, bounds[0], bounds[1], bounds[2], bounds[3]), reach)
+    half = res / 2
+    for s in range(run[2]):
+        e = _box_distance(x, y, buf[s, 0] * res + ox, buf[s, 1] * res + oy, half)
+        if e < d:
+            d = e
+    return d
+
+
+_BOUND_SLACK = 1e-9  # m: covers the rounding of a clearance and of a distance (coordinates up to 10^6 m) in a Lipschitz bound
+
+
+@njit(cache=True)
+def curve_clearance_below(occ, width, height, res, ox, oy, bounds, curve, reach, radius, theta):
+    """:func:`curve_clearance` where it is below `theta` (the same floats), a lower bound of it
+    that is >= `theta` elsewhere: min(out, theta) == min(curve_clearance(...), theta) exactly.
+
+    The capped point clearance p is 1-Lipschitz (the distance to a set is, and so is its minimum
+    with `reach`), so a sample i at distance s from a sample a whose p_a is known has
+    p_i >= p_a - s. Walking along the curve, a sample within p_a - theta of the last exactly
+    computed one (the anchor a) gets the bound theta; any other is computed exactly and becomes
+    the anchor. A segment whose end values l_a, l_b (exact or bounds) are both >= `theta` with
+    |ab| <= l_a + l_b - 2 `radius` has the clearance min(p_a, p_b) >= min(l_a, l_b) >= `theta`
+    (``segment_clearance_from_ends``: its lower bound (p_a + p_b - |ab|) / 2 is >= `radius`), which
+    it reports; any other segment gets its ends computed exactly and the reference's value
+    (``kernels._seg_from_ends``). The tests compare squared lengths with a slack for
+    rounding (no square roots): 1e-9 m."""
+    n = curve.shape[0]
+    k = min(int(math.ceil(reach / res + 0.5 + 1e-9)), max(width, height))
+    buf = np.empty(((2 * k + 1) ** 2, 2), np.int64)
+    run = np.array([-(1 << 40), -(1 << 40), 0], np.int64)
+    exact = np.zeros(n, np.bool_)
+    p = np.empty(n)  # the exact clearance, or theta, a lower bound of it (exact[i] False)
+    ax = 0.0
+    ay = 0.0
+    room2 = -1.0  # (p_a - theta - slack)^2 of the anchor, -1 when it proves nothing
+    for i in range(n):
+        dx = curve[i, 0] - ax
+        dy = curve[i, 1] - ay
+        if dx * dx + dy * dy <= room2:
+            p[i] = theta
+            continue
+        ax = curve[i, 0]
+        ay = curve[i, 1]
+        p[i] = _point_clear(occ, width, height, res, ox, oy, bounds, ax, ay, reach, k, buf, run)
+        exact[i] = True
+        room = p[i] - theta - _BOUND_SLACK
+        room2 = room * room if room > 0 else -1.0
+    clear = np.empty(n - 1)
+    for i in range(n - 1):
+        la = p[i]
+        lb = p[i + 1]
+        room = la + lb - 2 * radius - _BOUND_SLACK
+        if la >= theta and lb >= theta and room > 0:
+            dx = curve[i + 1, 0] - curve[i, 0]
+            dy = curve[i + 1, 1] - curve[i, 1]
+            if dx * dx + dy * dy <= room * room:
+                clear[i] = min(la, lb)
+                continue
+        for j in (i, i + 1):
+            if not exact[j]:
+                p[j] = _point_clear(occ, width, height, res, ox, oy, bounds, curve[j, 0], curve[j, 1], reach, k,
+                                    buf, run)
+                exact[j] = True
+        clear[i] = _seg_from_ends(occ, width, height, res, ox, oy, bounds, curve[i, 0], curve[i, 1],
+                                  curve[i + 1, 0], curve[i + 1, 1], p[i], p[i + 1], radius)
     return clear
 
 
