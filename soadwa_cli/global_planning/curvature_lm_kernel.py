@@ -72,7 +72,7 @@ def band_cholesky_solve(bt, rhs, out):
 @njit(cache=True)
 def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
                  flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
-                 max_iter, max_step, tol, mu_down, mu_up):
+                 max_iter, max_step, tol, mu_down, mu_up, stop_steps, stop_tol, over_ok, short_ok):
     """``_Problem._solve(P0, weights, a, b)``: Levenberg-Marquardt over control points a..b-1 from
     P0 (the others fixed). Returns (P, state evaluations, system evaluations).
 
@@ -80,7 +80,9 @@ def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_
     (A + mu diag(max(A_jj, 1e-9))) s = -g (a failed factorisation: mu x 10), s scaled to move no
     control point more than `max_step`, accepted if the cost falls (mu / mu_down, at least 1e-9),
     else mu x mu_up. Stops after `max_iter` steps, when no try is accepted, or when the relative
-    decrease of the cost is below `tol`."""
+    decrease of the cost is below `tol`, or when the cost fell by less than a relative `stop_tol`
+    over the last `stop_steps` steps while no sample's kappa - kappa_t exceeds `over_ok` and no
+    sample's clear_t - d exceeds `short_ok` (``_Problem._settled``)."""
     N = len(span)
     sk = math.sqrt(w_kappa)
     sc = math.sqrt(w_clear)
@@ -111,6 +113,9 @@ def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_
     trial = np.empty_like(P)
     mu = 1e-4
     rel = 0.0
+    costs = np.empty(max_iter + 1)  # the cost after each accepted step (costs[0]: at P0)
+    costs[0] = cost
+    n_costs = 1
     for _ in range(max_iter):
         g[:] = 0.0
         full[:, :] = 0.0
@@ -164,4 +169,15 @@ def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_
             mu *= mu_up
         if not accepted or rel < tol:
             break
+        costs[n_costs] = cost
+        n_costs += 1
+        if n_costs > stop_steps:
+            if (costs[n_costs - 1 - stop_steps] - cost) / max(abs(cost), 1e-300) < stop_tol:
+                worst_over = 0.0
+                worst_short = 0.0
+                for i in range(N):
+                    worst_over = max(worst_over, sc_a[3, i])
+                    worst_short = max(worst_short, sc_a[5, i])
+                if worst_over <= over_ok and worst_short <= short_ok:
+                    break
     return P, n_state, n_system

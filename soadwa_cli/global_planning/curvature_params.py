@@ -8,7 +8,12 @@ the fewest optimiser evaluations at 100 % success and the shortest mean length f
 speed-up (the damping factors MU_DOWN and MU_UP, one window for the whole curve, the step limit
 without a clearance-based widening) was timed on the 60 Table 1 maps of seed 2025 and the fixed
 maps, for CPU time only; it changed the curves of soadwa's rows slightly (mean length on those
-maps 48.12 m, was 48.07 m) and none of the article's.
+maps 48.12 m, was 48.07 m) and none of the article's. The stop rule STOP_* (a round ends when
+the cost creeps while the samples keep most of the margins) was chosen for the 300 x 300 bench's
+CPU time against tools/soadwa_curve_quality.py's criterion, fixed before: every plan found stays
+found and passes the check, curve length +0.5 % at most in the median and +2 % on any plan. It
+measured +0.02 % in the median and +1.4 % at most over 92 plans (23 random 300 x 300 maps, the
+soadwa rows of table1, table3, table5, table6), the 300 x 300 maps +0.17 % at most.
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ KAPPA_MARGIN = 0.92  # and curvature below this fraction of 1 / r_min
 ROUNDS = 5  # exact checks (each failed one adds constraints and raises the penalties)
 MAX_ITER = 40  # Levenberg-Marquardt steps per round
 TOL = 1e-5  # relative decrease of the cost at which a round stops
+STOP_STEPS = 3  # a round also stops when the cost fell by less than STOP_TOL over the last STOP_STEPS steps
+STOP_TOL = 1e-3  # (relative) while every optimisation sample keeps STOP_SLACK of the margins:
+STOP_SLACK = 0.75  # kappa - kappa_t <= STOP_SLACK (1 / r_min - kappa_t) and clear_t - d <= STOP_SLACK CLEAR_MARGIN_M
 MAX_STEP_M = 0.1  # no control point moves farther than this in one step
 WINDOW_CP = 4096  # control points optimised together
 WINDOW_OVERLAP = 16  # shared by consecutive windows

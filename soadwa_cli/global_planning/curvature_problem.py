@@ -30,6 +30,12 @@ move of its span's control points (partition of unity), so each step is scaled t
 control point farther than MAX_STEP_M, less than the clearance penalty's zone: no step can carry
 the curve across an obstacle without paying on the way.
 
+Stop. A round ends after MAX_ITER steps, when no damped step lowers the cost, when one step lowers
+it by less than a relative TOL, or (:meth:`_Problem._settled`) when the last STOP_STEPS steps
+together lowered it by less than a relative STOP_TOL while every optimisation sample already keeps
+STOP_SLACK of both margins (kappa - kappa_t <= STOP_SLACK (1 / r_min - kappa_t), clear_t - d <=
+STOP_SLACK CLEAR_MARGIN_M): the curve is feasible with room to spare and only creeping shorter.
+
 With numba, each step's state (:meth:`_Problem.state_compiled`) and normal equations
 (:meth:`_Problem.normal_equations_compiled`) run in the kernels of :mod:`curvature_kernel`
 (:func:`_kernel_module`); :meth:`_Problem.state`, :meth:`_Problem.system` and
@@ -56,6 +62,9 @@ from soadwa_cli.global_planning.curvature_params import (
     MU_DOWN,
     MU_UP,
     OPT_SAMPLES,
+    STOP_SLACK,
+    STOP_STEPS,
+    STOP_TOL,
     TOL,
     W_BEND,
     W_SPEED,
@@ -87,6 +96,9 @@ class _Problem:
         self.q = OPT_SAMPLES
         self.kappa_t = KAPPA_MARGIN / min_turning_radius
         self.clear_t = radius + CLEAR_MARGIN_M
+        # the stop rule's bounds on the penalties' violations (kappa - kappa_t, clear_t - d)
+        self.over_ok = STOP_SLACK * (1.0 / min_turning_radius - self.kappa_t)
+        self.short_ok = STOP_SLACK * CLEAR_MARGIN_M
         self.w_speed = W_SPEED / spacing
         self.left, self.right = span_types(self.spans)
         self.obstacles = ObstacleFinder(grid, self.clear_t)
@@ -296,6 +308,7 @@ class _Problem:
             return self._solve_compiled(P, weights, a, b)
         S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
         mu = 1e-4
+        costs = [S.cost]
         for _ in range(MAX_ITER):
             if not compiled_system:
                 g, band = self.assemble(*self.system(S), 2 * a, 2 * b)
@@ -330,7 +343,22 @@ class _Problem:
                 mu *= MU_UP
             if not accepted or rel < TOL:
                 break
+            costs.append(S.cost)
+            if self._settled(costs, S.over, S.short):
+                break
         return S.P
+
+    def _settled(self, costs: list[float], over: np.ndarray, short: np.ndarray) -> bool:
+        """The stop rule besides TOL: the cost fell by less than a relative STOP_TOL over the last
+        STOP_STEPS steps, (c_{k-STOP_STEPS} - c_k) / |c_k| < STOP_TOL, and every optimisation sample
+        keeps STOP_SLACK of both margins: max(kappa - kappa_t) <= STOP_SLACK (1 / r_min - kappa_t)
+        and max(clear_t - d) <= STOP_SLACK CLEAR_MARGIN_M (the check, with 100 samples a span, may
+        still find a sample between them too tight: then the next round goes on)."""
+        if len(costs) <= STOP_STEPS:
+            return False
+        if not (costs[-1 - STOP_STEPS] - costs[-1]) / max(abs(costs[-1]), 1e-300) < STOP_TOL:
+            return False
+        return bool(over.max(initial=0.0) <= self.over_ok and short.max(initial=0.0) <= self.short_ok)
 
     def _solve_compiled(self, P: np.ndarray, weights: np.ndarray, a: int, b: int) -> np.ndarray:
         """:meth:`_solve` in one kernel call (:func:`curvature_lm_kernel.solve_window`): the same
@@ -341,7 +369,7 @@ class _Problem:
         out, n_state, n_system = solve_window(
             np.ascontiguousarray(P, dtype=float), a, b, self.span, self.B, self.D1, self.D2, self.e, self.bb,
             self.w_speed, self.kappa_t, self.clear_t, float(w_clear), float(w_kappa), *self.obstacles.kernel_args(),
-            MAX_ITER, MAX_STEP_M, TOL, MU_DOWN, MU_UP)
+            MAX_ITER, MAX_STEP_M, TOL, MU_DOWN, MU_UP, STOP_STEPS, STOP_TOL, self.over_ok, self.short_ok)
         self.evaluations["state"] += n_state
         self.evaluations["system"] += n_system
         return out
