@@ -125,13 +125,22 @@ class _Problem:
         order = np.lexsort((w, span))
         self.span, self.w, self.energy = span[order], w[order], energy[order]
         self.B, self.D1, self.D2 = self._basis(self.span, self.w)
-        self.idx = self.span[:, None] + np.arange(4)[None, :]
-        self.BD = np.stack([self.B, self.D1, self.D2], axis=1)
         self.e = self.energy / self.q
         self.bb = W_BEND * self.e  # squared row weight of C''
+        for name in _REFERENCE_ARRAYS:  # made again from the samples when the reference needs them
+            self.__dict__.pop(name, None)
+        self._index_spans()
+
+    def _reference_arrays(self) -> None:
+        """The per-sample arrays only the numpy reference (:meth:`state`, :meth:`system`) reads,
+        made on first use: the index rows idx, the stacked basis BD, and the products D1 D1^T and
+        bb D2 D2^T (Q1, Q2b), each a function of its sample's rows alone."""
+        if "Q2b" in self.__dict__:
+            return
+        self.idx = self.span[:, None] + np.arange(4)[None, :]
+        self.BD = np.stack([self.B, self.D1, self.D2], axis=1)
         self.Q1 = (self.D1[:, :, None] * self.D1[:, None, :]).reshape(-1, 16)
         self.Q2b = self.bb[:, None] * (self.D2[:, :, None] * self.D2[:, None, :]).reshape(-1, 16)
-        self._index_spans()
 
     def _index_spans(self) -> None:
         self.starts = np.nonzero(np.r_[True, self.span[1:] != self.span[:-1]])[0]
@@ -158,6 +167,7 @@ class _Problem:
         speed + bending energy + penalties) and the per-sample derivatives."""
         w_clear, w_kappa = weights
         self.evaluations["state"] += 1
+        self._reference_arrays()
         C, d1, d2 = (self.BD @ P[self.idx]).transpose(1, 0, 2)  # (N, 3, 4) @ (N, 4, 2)
         xp, yp, xpp, ypp = d1[:, 0], d1[:, 1], d2[:, 0], d2[:, 1]
         v2 = np.maximum(xp * xp + yp * yp, 1e-18)
@@ -200,6 +210,7 @@ class _Problem:
         The length and bending rows of a sample give (a D1 D1^T + b D2 D2^T) on its x and its y
         variables alike, from the per-sample products D1 D1^T, D2 D2^T kept with the samples."""
         self.evaluations["system"] += 1
+        self._reference_arrays()
         e = self.e
         a = e / (2 * S.v) + self.w_speed * e  # squared row weight of C'
         xp, yp, xpp, ypp = S.d1[:, 0], S.d1[:, 1], S.d2[:, 0], S.d2[:, 1]
@@ -292,8 +303,9 @@ class _Problem:
         lo = int(np.searchsorted(self.span, max(a - DEGREE, 0), side="left"))
         hi = int(np.searchsorted(self.span, min(b - 1, self.spans - 1), side="right"))
         view = copy.copy(self)
-        for name in _SAMPLE_ARRAYS:
-            setattr(view, name, getattr(self, name)[lo:hi])
+        for name in _SAMPLE_ARRAYS + _REFERENCE_ARRAYS:
+            if name in self.__dict__:
+                setattr(view, name, getattr(self, name)[lo:hi])
         view._index_spans()
         return view
 
@@ -374,7 +386,8 @@ class _Problem:
         self.evaluations["system"] += n_system
         return out
 
-_SAMPLE_ARRAYS = ("span", "w", "energy", "B", "D1", "D2", "BD", "idx", "e", "bb", "Q1", "Q2b")
+_SAMPLE_ARRAYS = ("span", "w", "energy", "B", "D1", "D2", "e", "bb")
+_REFERENCE_ARRAYS = ("BD", "idx", "Q1", "Q2b")  # made on first use (_Problem._reference_arrays)
 
 
 @dataclass(frozen=True)
