@@ -95,8 +95,8 @@ def _warm_kernels() -> str:
     from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
 
     none, scales = np.zeros(0, np.uint8), np.zeros(0)
-    astar_grid(np.zeros(4, bool), np.full(16, 2 ** 31 - 1, np.int32), 2, 2, 0, 3, False, False, none, scales)
-    astar_grid(np.zeros(4, bool), np.full(16, np.inf), 2, 2, 0, 3, True, False, none, scales)
+    astar_grid(np.zeros(4, bool), np.full(16, 2 ** 31 - 1, np.int32), 2, 2, 0, 3, False, False, none, scales, 0)
+    astar_grid(np.zeros(4, bool), np.full(16, np.inf), 2, 2, 0, 3, True, False, none, scales, 0)
     grid_dijkstra(np.ones(4, bool), 2, 2, 0)
     return "numba"
 

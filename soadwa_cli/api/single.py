@@ -92,7 +92,8 @@ def plan_once(map_file: str, start: tuple[float, float], goal: tuple[float, floa
            "metrics": None, "expanded": plan.expanded, "planning_time_s": plan.time_s,
            "metric_thresholds": thresholds.as_dict(), "warnings": [],
            "settings": {"robot_radius_m": cfg.robot.radius_m, "connectivity": gp.connectivity, "pruning": gp.pruning,
-                        "smoothing": gp.smoothing, "cost_weight": gp.cost_weight, "profile": cfg.profile,
+                        "smoothing": gp.smoothing, "cost_weight": gp.cost_weight, "heuristic": gp.heuristic,
+                        "profile": cfg.profile,
                         "resolution_m": grid.resolution,
                         "origin": list(grid.origin), "config": None if config is None else str(cfg.source),
                         "sets": list(sets)}, "notes": notes}

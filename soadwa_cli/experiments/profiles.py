@@ -24,6 +24,13 @@
   Like a navigation stack (nav2), it also replans on the map as sensed and tries nav2's
   recoveries, in nav2's order (spin, wait, back up), when progress stalls (``navigation``,
   :mod:`soadwa_cli.sim.navigation`); the article profile plans once and never recovers.
+  Its A* uses the tight heuristic of its connectivity: ``manhattan`` (|dx| + |dy|) for 4-connected
+  moves, the default, and ``octile`` where the connectivity is set to 8 (:func:`profile_defaults`).
+  Each is the exact distance on an open grid, so A* finds a path of the same optimal cost as with
+  the article's Euclidean heuristic (which underestimates a 4-connected path by up to a factor
+  sqrt 2) but expands far fewer cells: 53k instead of 773k on a 1000 x 1000 random map with 20 %
+  obstacles (``soadwa bench --scale``). Among equally short paths the two may pick different ones.
+  The article profile keeps ``euclidean`` (SPEC 3.1).
 
 A profile only fills in keys that a config (or an algorithm's own overrides) leaves out, so any
 single key can still be set by hand.
@@ -35,12 +42,14 @@ from types import MappingProxyType
 
 PROFILES = MappingProxyType({
     "article": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline", "cost_weight": 0.0}),
+        "global_planner": MappingProxyType({"pruning": "turning_reconnect", "smoothing": "bspline", "cost_weight": 0.0,
+                                         "heuristic": "euclidean"}),
         "dwa": MappingProxyType({"min_turning_radius_m": None, "curvature_gives_way": False}),
         "navigation": MappingProxyType({"replan": False, "recoveries": ()}),
     }),
     "soadwa": MappingProxyType({
-        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature", "cost_weight": 2.0}),
+        "global_planner": MappingProxyType({"pruning": "shortest", "smoothing": "curvature", "cost_weight": 2.0,
+                                         "heuristic": "manhattan"}),
         "dwa": MappingProxyType({"min_turning_radius_m": 0.5, "curvature_gives_way": True}),
         "navigation": MappingProxyType({"replan": True, "recoveries": ("spin", "wait", "back_up")}),
     }),
@@ -49,6 +58,14 @@ PROFILE_NAMES = tuple(PROFILES)
 PROFILE_SECTIONS = ("global_planner", "dwa", "navigation")
 
 
-def profile_defaults(profile: str, section: str) -> dict:
-    """The keys that `profile` sets in config `section` (an empty dict for other sections)."""
-    return dict(PROFILES[profile].get(section, {}))
+# a profile's heuristic "manhattan" is the tight heuristic of the connectivity: octile for 8
+TIGHT_HEURISTIC = MappingProxyType({4: "manhattan", 8: "octile"})
+
+
+def profile_defaults(profile: str, section: str, connectivity=4) -> dict:
+    """The keys that `profile` sets in config `section` (an empty dict for other sections), for a
+    global planner of `connectivity` (the profile's tight heuristic follows it: TIGHT_HEURISTIC)."""
+    out = dict(PROFILES[profile].get(section, {}))
+    if out.get("heuristic") == TIGHT_HEURISTIC[4] and connectivity in (4, 8):
+        out["heuristic"] = TIGHT_HEURISTIC[connectivity]
+    return out

@@ -23,7 +23,8 @@ def apply_profile(data: dict, source: str) -> dict:
         given = data.get(section)
         if given is not None and not isinstance(given, dict):
             continue  # the schema reports the wrong type
-        out[section] = {**profile_defaults(profile, section), **(given or {})}
+        connectivity = (given or {}).get("connectivity", 4)
+        out[section] = {**profile_defaults(profile, section, connectivity), **(given or {})}
     return out
 
 
@@ -38,9 +39,9 @@ def algorithm_settings(cfg: "ExperimentConfig", spec, where: str | None = None
     out = []
     for section, cls in (("global_planner", GlobalPlannerConfig), ("dwa", DWAConfig)):
         base = schema.to_dict(getattr(cfg, section))
-        if spec.profile is not None:
-            base.update(profile_defaults(spec.profile, section))
         overrides = dict(getattr(spec, section))
+        if spec.profile is not None:
+            base.update(profile_defaults(spec.profile, section, overrides.get("connectivity", base.get("connectivity"))))
         if "weights" in overrides and isinstance(overrides["weights"], dict):
             overrides["weights"] = {**base.get("weights", {}), **overrides["weights"]}
         base.update(overrides)

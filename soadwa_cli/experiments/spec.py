@@ -12,6 +12,7 @@ from typing import Any, Literal
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments import schema
 from soadwa_cli.experiments.resources import resolve_path
+from soadwa_cli.global_planning.astar import heuristic_mismatch
 from soadwa_cli.grids.formats import MAP_SUFFIXES
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.metrics import MetricThresholds
@@ -65,6 +66,14 @@ class GlobalPlannerConfig:
     cost_weight: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
     inflation_radius_m: float = field(default=0.7, metadata={"min": 0.0, "max": 10.0})  # nav2_bringup's global costmap
     cost_scaling_factor: float = field(default=3.0, metadata={"min": 0.01, "max": 100.0})  # k of exp(-k x); > 0
+    # A*'s h (global_planning/astar.py): euclidean (the article's, either connectivity), manhattan
+    # (4-connected only) or octile (8-connected only); the tight ones expand fewer cells, same cost
+    heuristic: Literal["euclidean", "manhattan", "octile"] = "euclidean"
+
+    def __post_init__(self) -> None:
+        why = heuristic_mismatch(self.heuristic, self.connectivity)
+        if why is not None:  # the schema prefixes the section: "key 'global_planner': ..."
+            raise ValueError(f"'heuristic': {why}")
 
 
 END_CHOICES = ("turn_back", "respawn", "stop")

@@ -1,6 +1,17 @@
 """Grid A* (the article's "traditional A*", SPEC 3.1).
 
-    f(n) = g(n) + h(n),   h(n) = || n - goal ||_2   (Euclidean, admissible on both connectivities)
+    f(n) = g(n) + h(n),   h(n) = || n - goal ||   with (dx, dy) = n - goal and one of the heuristics:
+
+    euclidean  sqrt(dx^2 + dy^2)                          the article's; admissible on both connectivities
+    manhattan  |dx| + |dy|                                4-connected moves only (the exact distance on an open grid)
+    octile     max(|dx|, |dy|) + (sqrt 2 - 1) min(|dx|, |dy|)   8-connected moves only (likewise)
+
+Each is the length of the shortest move sequence on an empty grid for its connectivity
+(euclidean: a lower bound of both), so it is admissible and consistent there; the tight ones
+(manhattan, octile) expand far fewer cells and find a path of the same, optimal cost (ties may
+resolve to another equally short path). A tight heuristic with the other connectivity is refused
+(ValueError): manhattan overestimates a diagonal move (2 for sqrt 2), and octile on 4-connected
+moves is only a weaker bound than manhattan, so it is never what was meant.
 
 4-connected moves cost 1 cell; 8-connected diagonal moves cost sqrt(2) and are allowed only when
 both orthogonal neighbours are free (no cutting of an obstacle corner).
@@ -12,13 +23,14 @@ and ``cost_weight`` w > 0, a move into a cell of cost c costs
 
 computed as ``base * s[c]`` with ``s[c] = 1.0 + (w * c) / 252.0`` (:func:`step_scales`, the one
 table both implementations use, so their costs are the same floats). Every step then costs at
-least its length, so the Euclidean heuristic stays admissible and consistent. Without costs (or
+least its length, so each heuristic stays admissible and consistent. Without costs (or
 w = 0) nothing is multiplied: the search is the plain one. Ties in f are broken by
 smaller h, then by the smaller flat cell index, so the same map always gives the same path.
 The open list is a binary heap with lazy deletion; g-values, parents and the closed set live in
-flat Python lists indexed by ``y * width + x``. The heuristic is ``sqrt(dx*dx + dy*dy)`` of the
-exact integer offsets (correctly rounded: the same value as ``math.hypot``, and the value the
-compiled kernel computes).
+flat Python lists indexed by ``y * width + x``. The heuristic is computed from the exact integer
+offsets: ``sqrt(dx*dx + dy*dy)`` (correctly rounded: the same value as ``math.hypot``),
+``float(|dx| + |dy|)``, or ``float(M) + OCTILE * float(m)`` with ``OCTILE = sqrt(2.0) - 1.0``; the
+compiled kernel computes the same floats.
 
 :func:`astar_python` is that reference. :func:`astar_compiled` runs the same search in a numba
 kernel (:mod:`soadwa_cli.global_planning.astar_kernel`) and returns the same
@@ -63,6 +75,31 @@ class AStarResult:
 
 
 _SQRT2 = math.sqrt(2.0)
+OCTILE = _SQRT2 - 1.0  # the octile heuristic's weight of the shorter offset
+HEURISTICS = ("euclidean", "manhattan", "octile")
+HEURISTIC_CONNECTIVITY = {"manhattan": 4, "octile": 8}  # the tight heuristics and their connectivity
+
+
+def heuristic_mismatch(heuristic: str, connectivity: int) -> str | None:
+    """Why `heuristic` cannot run with `connectivity` (one line), or None when it can."""
+    if heuristic not in HEURISTICS:
+        return f"unknown heuristic {heuristic!r}; choose from {', '.join(HEURISTICS)}"
+    need = HEURISTIC_CONNECTIVITY.get(heuristic)
+    if need is not None and connectivity != need:
+        return (f"heuristic {heuristic!r} is for {need}-connected moves, got connectivity {connectivity} "
+                f"(use {'octile' if need == 4 else 'manhattan'} or euclidean)")
+    return None
+
+
+def heuristic_value(heuristic: str, dx: int, dy: int) -> float:
+    """h of the integer offset (dx, dy) to the goal: sqrt(dx^2 + dy^2), |dx| + |dy|, or
+    max + (sqrt 2 - 1) min of |dx|, |dy| (module docstring; the floats both implementations compute)."""
+    if heuristic == "euclidean":
+        return math.sqrt(dx * dx + dy * dy)
+    ax, ay = abs(dx), abs(dy)
+    if heuristic == "manhattan":
+        return float(ax + ay)
+    return float(max(ax, ay)) + OCTILE * float(min(ax, ay))
 
 
 def step_scales(cost_weight: float) -> np.ndarray:
@@ -78,21 +115,25 @@ def _weighted(costs, cost_weight: float) -> bool:
 
 def astar(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
           blocked: np.ndarray | None = None, prefer_straight: bool = False,
-          costs: np.ndarray | None = None, cost_weight: float = 0.0) -> AStarResult:
+          costs: np.ndarray | None = None, cost_weight: float = 0.0, heuristic: str = "euclidean") -> AStarResult:
     """Shortest grid path from `start` to `goal` (see :func:`astar_python`).
 
     The compiled kernel runs unless ``SOADWA_REFERENCE=1``; it gives the same result as the
     reference, only faster.
     """
     if use_compiled(grid.width * grid.height) and max(grid.width, grid.height) < 32768:
-        return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight, costs, cost_weight)
-    return astar_python(grid, start, goal, connectivity, blocked, prefer_straight, costs, cost_weight)
+        return astar_compiled(grid, start, goal, connectivity, blocked, prefer_straight, costs, cost_weight, heuristic)
+    return astar_python(grid, start, goal, connectivity, blocked, prefer_straight, costs, cost_weight, heuristic)
 
 
-def _checked_start(grid: GridMap, start: Cell, goal: Cell, connectivity: int, blocked, t0: float):
+def _checked_start(grid: GridMap, start: Cell, goal: Cell, connectivity: int, blocked, t0: float,
+                   heuristic: str = "euclidean"):
     """The occupancy to plan on, or the result of a search that cannot start."""
     if connectivity not in (4, 8):
         raise ValueError("connectivity must be 4 or 8")
+    why = heuristic_mismatch(heuristic, connectivity)
+    if why is not None:
+        raise ValueError(why)
     occ_arr = grid.occupancy if blocked is None else np.asarray(blocked, dtype=bool)
     for cell in (start, goal):
         if not grid.in_bounds(cell):
@@ -110,10 +151,11 @@ def _result(status: PlanStatus, t0: float, cells=(), cost=math.inf, expanded=0) 
 
 def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
                    blocked: np.ndarray | None = None, prefer_straight: bool = False,
-                   costs: np.ndarray | None = None, cost_weight: float = 0.0) -> AStarResult:
+                   costs: np.ndarray | None = None, cost_weight: float = 0.0,
+                   heuristic: str = "euclidean") -> AStarResult:
     """:func:`astar_python` in a numba kernel (raises ImportError without numba)."""
     t0 = time.thread_time()
-    occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
+    occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0, heuristic)
     if early is not None:
         return early
     width, height = grid.width, grid.height
@@ -134,7 +176,7 @@ def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4
     found, cost, flat, expanded = astar_grid(
         np.ascontiguousarray(occ_arr, dtype=np.bool_).ravel(), g, width, height,
         start[1] * width + start[0], goal[1] * width + goal[0], connectivity == 8, bool(prefer_straight),
-        cost_arr, scales)
+        cost_arr, scales, HEURISTICS.index(heuristic))
     if not found:
         return _result(PlanStatus.NO_PATH, t0, expanded=int(expanded))
     ys, xs = np.divmod(flat, width)
@@ -143,7 +185,8 @@ def astar_compiled(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4
 
 def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
                  blocked: np.ndarray | None = None, prefer_straight: bool = False,
-                 costs: np.ndarray | None = None, cost_weight: float = 0.0) -> AStarResult:
+                 costs: np.ndarray | None = None, cost_weight: float = 0.0,
+                 heuristic: str = "euclidean") -> AStarResult:
     """Shortest grid path from `start` to `goal`: the pure-Python reference.
 
     `blocked` overrides the occupancy (for example the grid inflated by the robot radius).
@@ -152,10 +195,11 @@ def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     the straighter of equally short paths (greedily, cell by cell: it is not a full minimum-turn
     search over headings). The cost is optimal either way.
 
-    `costs` (uint8 [y, x]) with `cost_weight` > 0 weighs the steps (module docstring).
+    `costs` (uint8 [y, x]) with `cost_weight` > 0 weighs the steps; `heuristic` is euclidean,
+    manhattan (4-connected) or octile (8-connected) (module docstring).
     """
     t0 = time.thread_time()
-    occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0)
+    occ_arr, early = _checked_start(grid, start, goal, connectivity, blocked, t0, heuristic)
     if early is not None:
         return early
     width, height = grid.width, grid.height
@@ -179,13 +223,15 @@ def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
     turns = [0] * n  # turns along the current best path (used by prefer_straight)
     closed = [False] * n
     g[s] = 0.0
-    h0 = math.sqrt((start[0] - gx) ** 2 + (start[1] - gy) ** 2)
+    h0 = heuristic_value(heuristic, start[0] - gx, start[1] - gy)
     heap = [(h0, h0, s)]
     moves = [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0)]
     if connectivity == 8:
         moves += [(1, 1, _SQRT2), (-1, 1, _SQRT2), (1, -1, _SQRT2), (-1, -1, _SQRT2)]
     expanded = 0
     sqrt = math.sqrt
+    kind = HEURISTICS.index(heuristic)
+    octile = OCTILE
     push, pop = heapq.heappush, heapq.heappop
     while heap:
         _, _, cur = pop(heap)
@@ -212,7 +258,16 @@ def astar_python(grid: GridMap, start: Cell, goal: Cell, connectivity: int = 4,
                 parent[nb] = cur
                 turns[nb] = nt
                 ex, ey = nx - gx, ny - gy
-                h = sqrt(ex * ex + ey * ey)
+                if kind == 0:
+                    h = sqrt(ex * ex + ey * ey)
+                else:  # heuristic_value, inline
+                    ax, ay = abs(ex), abs(ey)
+                    if kind == 1:
+                        h = float(ax + ay)
+                    elif ax > ay:
+                        h = float(ax) + octile * float(ay)
+                    else:
+                        h = float(ay) + octile * float(ax)
                 push(heap, (ng + h, h, nb))
             elif prefer_straight and nt < turns[nb] and abs(ng - g[nb]) < 1e-9:
                 parent[nb] = cur  # same cost, fewer turns

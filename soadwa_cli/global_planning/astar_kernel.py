@@ -1,7 +1,7 @@
 """numba kernel of the grid A* inner loop (the reference: :func:`soadwa_cli.global_planning.astar.astar_python`).
 
 :func:`astar_grid` makes the same moves in the same order, with the same float operations
-(``h = sqrt(dx*dx + dy*dy)`` of exact integers), and an open list that pops the same sequence of keys
+(the heuristic of exact integers: ``sqrt(dx*dx + dy*dy)``, ``|dx| + |dy|`` or ``M + OCTILE * m``), and an open list that pops the same sequence of keys
 (f, then h, then the flat index) as the reference's heap (a bucket queue, see below), so every
 expansion, parent and turn count matches; with a cost grid a step costs ``base * step_scale[c]``,
 the reference's product of the same floats. A cell costs 5 bytes (4-connected, no costs) or 9
@@ -19,13 +19,17 @@ from numba import njit
 # The open list of the A* kernel. The reference pops the smallest (f, h, flat index) from a binary
 # heap; the kernel pops the same key sequence from a bucket queue, which is faster:
 #
-# * the tie key (h, index) is packed as ``t = (dx*dx + dy*dy) << 30 | y << 15 | x``: h = sqrt(dx^2 +
-#   dy^2) is strictly increasing in the integer dx^2 + dy^2 (distinct integers below 2^31 have
-#   distinct square roots in float64), and (y, x) orders like the flat index y * width + x (x <
-#   32768), so (f, t) orders exactly like (f, h, index); the cell comes out of t without a division;
+# * the tie key (h, index) is packed as ``t = k << 30 | y << 15 | x`` with an integer k that is
+#   strictly increasing in the float h: euclidean k = dx^2 + dy^2 (h = sqrt(k); distinct integers
+#   below 2^31 have distinct square roots in float64), manhattan k = |dx| + |dy| (= h), octile
+#   k = floor(h * 2^17) (h < 46340 < 2^16, so k < 2^33 and t < 2^63; two octile values of offsets
+#   below 32768 differ by at least 2.55e-5, |p + q (sqrt 2 - 1)| at q = 13860, minus rounding of
+#   1e-11, which is more than 3 steps of 2^-17 = 7.6e-6, so floor keeps them apart and in order;
+#   equal values give equal k). (y, x) orders like the flat index y * width + x (x < 32768), so
+#   (f, t) orders exactly like (f, h, index); the cell comes out of t without a division;
 # * entries go to bucket ``int((f - f_start) * BUCKETS_PER_CELL)``, kept in a ring of slots (a push
 #   never lands more than 2 sqrt(2) cells of f beyond the key being expanded, the step cost plus
-#   the change of h, so the ring never wraps onto a live bucket); a slot holds SLOT entries and
+#   the change of h (at most the step's length: each heuristic is consistent for its connectivity), so the ring never wraps onto a live bucket); a slot holds SLOT entries and
 #   spills the rest into a linked overflow pool;
 # * the current bucket is a small array sorted in descending (f, t) order and popped from its
 #   end; a push into the current bucket or an earlier one (f rounding can put a key a hair below
@@ -34,6 +38,26 @@ from numba import njit
 #   key of buckets <= the current one, and every other key is larger: each pop is the global min.
 BUCKETS_PER_CELL = 256.0
 SLOT = 8
+OCTILE = math.sqrt(2.0) - 1.0  # astar.OCTILE
+OCTILE_KEY_SCALE = 131072.0  # 2^17: the octile tie key floor(h * 2^17)
+
+
+@njit(cache=True, inline="always")
+def _h_and_key(kind, ex, ey):
+    """(h, k) of the integer offset (ex, ey) to the goal: kind 0 euclidean (sqrt(e2), e2 = ex^2 + ey^2),
+    1 manhattan (|ex| + |ey|), 2 octile (M + OCTILE m, floor(h * 2^17)); the packed tie key's k (above)."""
+    if kind == 0:
+        e2 = ex * ex + ey * ey
+        return math.sqrt(float(e2)), e2
+    ax = abs(ex)
+    ay = abs(ey)
+    if kind == 1:
+        return float(ax + ay), ax + ay
+    if ax > ay:
+        h = float(ax) + OCTILE * float(ay)
+    else:
+        h = float(ay) + OCTILE * float(ax)
+    return h, np.int64(h * OCTILE_KEY_SCALE)
 
 
 @njit(cache=True, inline="always")
@@ -77,7 +101,7 @@ def _sort_descending(cf, ct, m):
 
 
 @njit(cache=True)
-def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, costs, step_scale):
+def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, costs, step_scale, heuristic):
     """A* on a flat occupancy (bool, y * width + x); returns (found, cost, path flat indices, expanded).
 
     `g` is the cost array to fill, one entry per cell of the grid framed by one blocked cell on
@@ -88,6 +112,9 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, co
     `costs` (uint8, y * width + x, or empty) weighs the moves: entering a cell of cost c costs
     ``base * step_scale[c]`` (base 1 or sqrt 2; the reference's formula, see
     :func:`soadwa_cli.global_planning.astar.step_scales`). With `costs` empty a move costs its base.
+
+    `heuristic` is the index in ``astar.HEURISTICS``: 0 euclidean, 1 manhattan (4-connected), 2
+    octile (8-connected); the caller checks the pair.
 
     A cell keeps one byte besides: blocked, closed, and the move that reached it (the path is
     walked back along the moves). Needs width, height < 32768 (the packed tie key).
@@ -143,11 +170,10 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, co
     pstart = (sy + 1) * wp + sx + 1
     pgoal = (gy + 1) * wp + gx + 1
     g[pstart] = 0.0
-    d2 = (sx - gx) * (sx - gx) + (sy - gy) * (sy - gy)
-    f0 = math.sqrt(float(d2))
+    f0, k0 = _h_and_key(heuristic, sx - gx, sy - gy)
     bucket = 0
     cf[0] = f0
-    ct[0] = (d2 << 30) | (sy << 15) | sx
+    ct[0] = (k0 << 30) | (sy << 15) | sx
     csize = 1
     expanded = 0
     while True:
@@ -227,11 +253,9 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, co
                     turns[nb] = nt
                 nx = cx + mdx[mv]
                 ny = cy + mdy[mv]
-                ex = nx - gx
-                ey = ny - gy
-                e2 = ex * ex + ey * ey
-                f = ng + math.sqrt(float(e2))
-                t = (e2 << 30) | (ny << 15) | nx
+                h, k = _h_and_key(heuristic, nx - gx, ny - gy)
+                f = ng + h
+                t = (k << 30) | (ny << 15) | nx
                 bk = int((f - f0) * inv)
                 if bk <= bucket:  # into the current bucket, in order
                     if csize == cf.shape[0]:

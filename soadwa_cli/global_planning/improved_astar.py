@@ -66,12 +66,13 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
                 spline_step: float = 0.01, prefer_straight: bool = True,
                 pruning: str = "turning_reconnect", smoothing: str = "bspline",
                 min_turning_radius: float = 0.5, cost_weight: float = 0.0, inflation_radius: float = 0.7,
-                cost_scaling_factor: float = 3.0) -> GlobalPlan:
+                cost_scaling_factor: float = 3.0, heuristic: str = "euclidean") -> GlobalPlan:
     """Plan with `method`; pruning and smoothing keep ``robot_radius + safety_margin`` clear.
 
     The margin leaves room between the pruned polyline and the obstacles for the B-spline,
     which runs inside the corners of its control polygon. With `cost_weight` > 0 the plan is
-    clearance-aware (module docstring).
+    clearance-aware (module docstring). `heuristic` is A*'s: euclidean (the article's), manhattan
+    (4-connected) or octile (8-connected) (:mod:`astar`; the same optimal cost, fewer expansions).
     """
     if method not in GLOBAL_METHODS:
         raise ValueError(f"unknown global method {method!r}; choose from {GLOBAL_METHODS}")
@@ -80,7 +81,7 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
     costs = (inflation_costs(grid, robot_radius, inflation_radius, cost_scaling_factor) if cost_weight > 0
              else None)
     result = astar(grid, start, goal, connectivity, blocked=blocked, prefer_straight=prefer_straight,
-                   costs=costs, cost_weight=cost_weight)
+                   costs=costs, cost_weight=cost_weight, heuristic=heuristic)
     empty = np.empty((0, 2))
     if not result.found:
         return GlobalPlan(method, result.status.value, empty, 0, (), empty, empty, result.expanded,

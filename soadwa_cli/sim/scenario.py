@@ -188,7 +188,8 @@ def plan_with(grid: GridMap, start, goal, method: str, gp: GlobalPlannerConfig, 
     return plan_global(grid, start, goal, method, gp.connectivity, robot_radius, gp.safety_margin_m, gp.spline_step,
                        prefer_straight=gp.tie_break == "straight", pruning=gp.pruning, smoothing=gp.smoothing,
                        min_turning_radius=min_turning_radius, cost_weight=gp.cost_weight,
-                       inflation_radius=gp.inflation_radius_m, cost_scaling_factor=gp.cost_scaling_factor)
+                       inflation_radius=gp.inflation_radius_m, cost_scaling_factor=gp.cost_scaling_factor,
+                       heuristic=gp.heuristic)
 
 
 def global_plan(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method: str,
