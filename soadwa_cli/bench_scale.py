@@ -111,11 +111,19 @@ def _warm_planning(pruning: str, smoothing: str) -> None:
 
 # ----------------------------------------------------------------------------- cases (subprocess side)
 
+# the A* rows of case_astar_1000: key, label, heuristic, weighted (the inflation cost, weight 2)
+ASTAR_ROWS = (("euclidean", "article's A* (euclidean)", "euclidean", False),
+              ("manhattan", "soadwa's A* (manhattan)", "manhattan", False),
+              ("cost", "soadwa's A* with the inflation cost (weight 2)", "manhattan", True))
+
+
 def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
-    """Plain 4-connected A* at 1000 x 1000 against pyastar2d (default heuristic) on the same maps;
-    and A* through nav2's inflation cost (the soadwa profile's weight 2.0, inflation radius 0.7 m,
-    scaling 3.0, inscribed radius COST_ROBOT_RADIUS_M) on the same maps, against the same timings
-    of pyastar2d (the cost grid is computed before the timing)."""
+    """4-connected A* at 1000 x 1000 against pyastar2d (its default heuristic: L1, the Manhattan
+    distance, on a 4-connected grid) on the same maps, one row per ASTAR_ROWS entry: the article's
+    A* (Euclidean heuristic), soadwa's (Manhattan), and soadwa's through nav2's inflation cost (the
+    soadwa profile's weight 2.0, inflation radius 0.7 m, scaling 3.0, inscribed radius
+    COST_ROBOT_RADIUS_M; the cost grid is computed before the timing), each against the same
+    timings of pyastar2d. Each time is the best of three; each row keeps its expansion counts."""
     from soadwa_cli import accel
     from soadwa_cli.experiments.spec import GlobalPlannerConfig
     from soadwa_cli.global_planning.astar import astar, astar_python
@@ -127,20 +135,23 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
     except ImportError:
         pyastar2d = None
     gp = GlobalPlannerConfig()
-    ours, weighted, theirs, python_s, checks = [], [], [], None, []
+    times = {key: [] for key, *_ in ASTAR_ROWS}
+    expanded = {key: [] for key, *_ in ASTAR_ROWS}
+    theirs, python_ms, checks = [], {}, []
     for seed in range(maps):
         grid = _random_grid(1000, seed)
-        t = math.inf
-        for _ in range(3):  # best of three, as for pyastar2d
-            tc, res = _cpu(lambda: astar(grid, (0, 0), (999, 999), 4))
-            t = min(t, tc)
-        ours.append(t)
         costs = inflation_costs(grid, COST_ROBOT_RADIUS_M, gp.inflation_radius_m, gp.cost_scaling_factor)
-        t = math.inf
-        for _ in range(3):
-            tc, _res = _cpu(lambda: astar(grid, (0, 0), (999, 999), 4, costs=costs, cost_weight=2.0))
-            t = min(t, tc)
-        weighted.append(t)
+        results = {}
+        for key, _label, heuristic, weighted in ASTAR_ROWS:
+            kw = dict(costs=costs, cost_weight=2.0) if weighted else {}
+            t = math.inf
+            for _ in range(3):  # best of three, as for pyastar2d
+                tc, res = _cpu(lambda: astar(grid, (0, 0), (999, 999), 4, heuristic=heuristic, **kw))
+                t = min(t, tc)
+            times[key].append(t)
+            expanded[key].append(res.expanded)
+            results[key] = res
+        checks.append(results["euclidean"].cost == results["manhattan"].cost)  # both optimal
         if pyastar2d is not None:
             weights = np.where(grid.occupancy, np.inf, 1.0).astype(np.float32)  # [y, x]: corners alike
             best = math.inf
@@ -148,23 +159,22 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
                 tp, path = _cpu(lambda: pyastar2d.astar_path(weights, (0, 0), (999, 999)))
                 best = min(best, tp)
             theirs.append(best)
-            checks.append(len(path) == len(res.cells))  # both optimal: the same number of cells
+            checks.append(len(path) == len(results["euclidean"].cells))  # all optimal: the same number of cells
         if reference and seed == 0:
-            python_s, ref = _cpu(lambda: astar_python(grid, (0, 0), (999, 999), 4))
-            checks.append(ref.cells == res.cells and ref.expanded == res.expanded)
-    out = {"backend": backend, "ours_ms": [round(t * 1e3, 2) for t in ours],
-           "median_ms": round(float(np.median(ours)) * 1e3, 2), "same_answers": all(checks),
-           "reference_python_ms": None if python_s is None else round(python_s * 1e3, 1)}
-    if theirs:
-        out["pyastar2d_ms"] = [round(t * 1e3, 2) for t in theirs]
-        out["pyastar2d_median_ms"] = round(float(np.median(theirs)) * 1e3, 2)
-        out["ratio"] = round(float(np.median(np.array(ours) / np.array(theirs))), 2)
-        out["cost_ratio"] = round(float(np.median(np.array(weighted) / np.array(theirs))), 2)
-    else:
-        out["pyastar2d_median_ms"] = None
-        out["ratio"] = out["cost_ratio"] = None
-    out["cost_ms"] = [round(t * 1e3, 2) for t in weighted]
-    out["cost_median_ms"] = round(float(np.median(weighted)) * 1e3, 2)
+            for key, heuristic in (("euclidean", "euclidean"), ("manhattan", "manhattan")):
+                t_ref, ref = _cpu(lambda: astar_python(grid, (0, 0), (999, 999), 4, heuristic=heuristic))
+                python_ms[key] = round(t_ref * 1e3, 1)
+                checks.append(ref.cells == results[key].cells and ref.expanded == results[key].expanded)
+    out = {"backend": backend, "same_answers": all(checks), "maps": maps,
+           "reference_python_ms": python_ms.get("euclidean"), "reference_python_manhattan_ms": python_ms.get("manhattan"),
+           "pyastar2d_ms": [round(t * 1e3, 2) for t in theirs],
+           "pyastar2d_median_ms": round(float(np.median(theirs)) * 1e3, 2) if theirs else None, "rows": {}}
+    for key, label, heuristic, weighted in ASTAR_ROWS:
+        row = {"label": label, "heuristic": heuristic, "cost_weight": 2.0 if weighted else 0.0,
+               "ms": [round(t * 1e3, 2) for t in times[key]], "median_ms": round(float(np.median(times[key])) * 1e3, 2),
+               "expanded": expanded[key], "median_expanded": int(np.median(expanded[key])),
+               "ratio": (round(float(np.median(np.array(times[key]) / np.array(theirs))), 2) if theirs else None)}
+        out["rows"][key] = row
     return out
 
 
@@ -424,32 +434,50 @@ def _verdict(ok) -> str:
     return "n/a" if ok is None else ("pass" if ok else "FAIL")
 
 
+def _astar_rows(a: dict) -> list[dict]:
+    """The rows of case_astar_1000: each A* against the same pyastar2d timings, its expansions
+    beside its time. The article's A* has no limit: its Euclidean heuristic expands about 14 times
+    the cells of the Manhattan heuristic that pyastar2d uses on a 4-connected grid (the row names
+    both counts); soadwa's A* is held to ASTAR_RATIO_MAX, through the cost to ASTAR_COST_RATIO_MAX."""
+    limits = {"euclidean": None, "manhattan": ASTAR_RATIO_MAX, "cost": ASTAR_COST_RATIO_MAX}
+    if "error" in a:
+        return [{"target": "A* 1000 x 1000 vs pyastar2d", "measured": a["error"], "reference": "",
+                 "limit": f"<= {ASTAR_RATIO_MAX:g}x", "verdict": "FAIL"}]
+    ref = (f"pyastar2d {a['pyastar2d_median_ms']:.1f} ms (L1 heuristic)" if a.get("pyastar2d_median_ms") is not None
+           else "pyastar2d not installed")
+    rows = a["rows"]
+    out = []
+    for key, limit in limits.items():
+        row = rows[key]
+        ratio = row["ratio"]
+        python = {"euclidean": a.get("reference_python_ms"), "manhattan": a.get("reference_python_manhattan_ms")}.get(key)
+        reference = ref + (f"; pure-Python reference {python:.0f} ms" if python else "")
+        if limit is None:
+            m = rows["manhattan"]["median_expanded"]
+            limit_text = (f"none ({ASTAR_RATIO_MAX:g}x is out of its reach): the Euclidean heuristic expands "
+                          f"{row['median_expanded']:,} cells, {row['median_expanded'] / max(m, 1):.0f}x the "
+                          f"{m:,} of the Manhattan one (pyastar2d's)")
+            verdict = "n/a"
+        else:
+            limit_text = f"<= {limit:g}x"
+            verdict = _verdict(None if ratio is None else ratio <= limit)
+        out.append({"target": f"{row['label']} 1000 x 1000 vs pyastar2d",
+                    "measured": f"{row['median_ms']:.1f} ms ({a['backend']})" + (f", {ratio:.2f}x" if ratio is not None
+                                                                               else "")
+                                + f", {row['median_expanded']:,} cells expanded",
+                    "reference": reference, "limit": limit_text, "verdict": verdict})
+    if not a.get("same_answers", True):
+        out.append({"target": "A* 1000 x 1000: the same path costs (all heuristics, pyastar2d, the references)",
+                    "measured": "differ", "reference": "", "limit": "equal", "verdict": "FAIL"})
+    return out
+
+
 def targets(r: dict) -> list[dict]:
     """One row per target: name, measured, reference, limit, verdict."""
     rows = []
     a = r.get("astar_1000")
     if a is not None:
-        if "error" in a:
-            rows.append({"target": "plain A* 1000 x 1000 vs pyastar2d", "measured": a["error"], "reference": "",
-                         "limit": f"<= {ASTAR_RATIO_MAX:g}x", "verdict": "FAIL"})
-        else:
-            ref = (f"pyastar2d {a['pyastar2d_median_ms']:.1f} ms" if a.get("pyastar2d_median_ms") is not None
-                   else "pyastar2d not installed")
-            ratio = a.get("ratio")
-            rows.append({"target": "plain A* 1000 x 1000 vs pyastar2d",
-                         "measured": f"{a['median_ms']:.1f} ms ({a['backend']})"
-                                     + (f", {ratio:.2f}x" if ratio is not None else ""),
-                         "reference": ref + (f"; pure-Python reference {a['reference_python_ms']:.0f} ms"
-                                             if a.get("reference_python_ms") else ""),
-                         "limit": f"<= {ASTAR_RATIO_MAX:g}x",
-                         "verdict": _verdict(None if ratio is None else ratio <= ASTAR_RATIO_MAX)})
-            if "cost_median_ms" in a:
-                cr = a.get("cost_ratio")
-                rows.append({"target": "A* with the inflation cost (weight 2) 1000 x 1000 vs pyastar2d",
-                             "measured": f"{a['cost_median_ms']:.1f} ms ({a['backend']})"
-                                         + (f", {cr:.2f}x" if cr is not None else ""),
-                             "reference": ref, "limit": f"<= {ASTAR_COST_RATIO_MAX:g}x",
-                             "verdict": _verdict(None if cr is None else cr <= ASTAR_COST_RATIO_MAX)})
+        rows.extend(_astar_rows(a))
     for n in (300, 1000):
         for profile, (pruning, smoothing) in PROFILES.items():
             key = f"improved_{n}_{profile}"

@@ -291,3 +291,24 @@ def test_a_config_refuses_an_image_beside_its_ros_yaml(tmp_path, run_cli):
                                    "resolution and origin); give map.file: room.yaml, or map.resolution: M to read "
                                    "the image alone (scenario 'room', key 'map.file' of "), lines
     assert not (tmp_path / "res").exists()
+
+
+def test_bench_scale_astar_rows():
+    """The A* rows of `bench --scale` from a stand-in case result: each with its expansions; the
+    article's (euclidean) without a limit, naming both expansion counts; soadwa's held to 5x and 6x."""
+    from soadwa_cli import bench_scale
+
+    def row(label, ms, expanded, ratio):
+        return {"label": label, "median_ms": ms, "median_expanded": expanded, "ratio": ratio}
+
+    case = {"backend": "numba", "same_answers": True, "pyastar2d_median_ms": 8.0, "reference_python_ms": 1700.0,
+            "reference_python_manhattan_ms": 230.0,
+            "rows": {"euclidean": row("article's A* (euclidean)", 56.0, 772501, 7.0),
+                     "manhattan": row("soadwa's A* (manhattan)", 6.0, 61420, 0.75),
+                     "cost": row("soadwa's A* with the inflation cost (weight 2)", 56.0, 651387, 7.0)}}
+    rows = bench_scale.targets({"astar_1000": case})
+    assert [r["verdict"] for r in rows] == ["n/a", "pass", "FAIL"]
+    assert "772,501" in rows[0]["limit"] and "61,420" in rows[0]["limit"] and "772,501 cells" in rows[0]["measured"]
+    assert rows[1]["limit"] == "<= 5x" and rows[2]["limit"] == "<= 6x"
+    assert "651,387 cells expanded" in rows[2]["measured"]
+    assert bench_scale.targets({"astar_1000": {"error": "timed out"}})[0]["verdict"] == "FAIL"
