@@ -12,6 +12,7 @@ from typing import Any, Literal
 from soadwa_cli.errors import InputError
 from soadwa_cli.experiments import schema
 from soadwa_cli.experiments.resources import resolve_path
+from soadwa_cli.global_planning.astar import heuristic_mismatch
 from soadwa_cli.grids.formats import MAP_SUFFIXES
 from soadwa_cli.local_planning.dwa import DWAConfig
 from soadwa_cli.metrics import MetricThresholds
@@ -69,6 +70,14 @@ class GlobalPlannerConfig:
     # a way narrower than 2 (radius + plan_margin_m) is closed; the soadwa profile: 0.05, the DWA's
     # safety margin (the local planner cannot pass a narrower way); 0: the article's A*
     plan_margin_m: float = field(default=0.0, metadata={"min": 0.0, "max": 10.0})
+    # A*'s h (global_planning/astar.py): euclidean (the article's, either connectivity), manhattan
+    # (4-connected only) or octile (8-connected only); the tight ones expand fewer cells, same cost
+    heuristic: Literal["euclidean", "manhattan", "octile"] = "euclidean"
+
+    def __post_init__(self) -> None:
+        why = heuristic_mismatch(self.heuristic, self.connectivity)
+        if why is not None:  # the schema prefixes the section: "key 'global_planner': ..."
+            raise ValueError(f"'heuristic': {why}")
 
 
 END_CHOICES = ("turn_back", "respawn", "stop")
