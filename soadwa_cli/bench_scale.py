@@ -123,7 +123,10 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
     A* (Euclidean heuristic), soadwa's (Manhattan), and soadwa's through nav2's inflation cost (the
     soadwa profile's weight 2.0, inflation radius 0.7 m, scaling 3.0, inscribed radius
     COST_ROBOT_RADIUS_M; the cost grid is computed before the timing), each against the same
-    timings of pyastar2d. Each time is the best of three; each row keeps its expansion counts."""
+    timings of pyastar2d; the cost row also against pyastar2d through the same cost (its weights
+    array = soadwa's step scale 1 + 2 c / 252 per cell, blocked cells infinite: the same weighted
+    problem, the like-for-like reference). Each time is the best of three; each row keeps its
+    expansion counts."""
     from soadwa_cli import accel
     from soadwa_cli.experiments.spec import GlobalPlannerConfig
     from soadwa_cli.global_planning.astar import astar, astar_python
@@ -137,7 +140,7 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
     gp = GlobalPlannerConfig()
     times = {key: [] for key, *_ in ASTAR_ROWS}
     expanded = {key: [] for key, *_ in ASTAR_ROWS}
-    theirs, python_ms, checks = [], {}, []
+    theirs, theirs_weighted, python_ms, checks = [], [], {}, []
     for seed in range(maps):
         grid = _random_grid(1000, seed)
         costs = inflation_costs(grid, COST_ROBOT_RADIUS_M, gp.inflation_radius_m, gp.cost_scaling_factor)
@@ -160,6 +163,13 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
                 best = min(best, tp)
             theirs.append(best)
             checks.append(len(path) == len(results["euclidean"].cells))  # all optimal: the same number of cells
+            scale = (1.0 + (2.0 * costs.astype(np.float64)) / 252.0).astype(np.float32)  # astar.step_scales
+            weighted = np.where(grid.occupancy, np.inf, scale).astype(np.float32)
+            best = math.inf
+            for _ in range(3):
+                tp, _path = _cpu(lambda: pyastar2d.astar_path(weighted, (0, 0), (999, 999)))
+                best = min(best, tp)
+            theirs_weighted.append(best)
         if reference and seed == 0:
             for key, heuristic in (("euclidean", "euclidean"), ("manhattan", "manhattan")):
                 t_ref, ref = _cpu(lambda: astar_python(grid, (0, 0), (999, 999), 4, heuristic=heuristic))
@@ -168,12 +178,18 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
     out = {"backend": backend, "same_answers": all(checks), "maps": maps,
            "reference_python_ms": python_ms.get("euclidean"), "reference_python_manhattan_ms": python_ms.get("manhattan"),
            "pyastar2d_ms": [round(t * 1e3, 2) for t in theirs],
-           "pyastar2d_median_ms": round(float(np.median(theirs)) * 1e3, 2) if theirs else None, "rows": {}}
+           "pyastar2d_median_ms": round(float(np.median(theirs)) * 1e3, 2) if theirs else None,
+           "pyastar2d_weighted_ms": [round(t * 1e3, 2) for t in theirs_weighted],
+           "pyastar2d_weighted_median_ms": (round(float(np.median(theirs_weighted)) * 1e3, 2) if theirs_weighted
+                                            else None), "rows": {}}
     for key, label, heuristic, weighted in ASTAR_ROWS:
         row = {"label": label, "heuristic": heuristic, "cost_weight": 2.0 if weighted else 0.0,
                "ms": [round(t * 1e3, 2) for t in times[key]], "median_ms": round(float(np.median(times[key])) * 1e3, 2),
                "expanded": expanded[key], "median_expanded": int(np.median(expanded[key])),
                "ratio": (round(float(np.median(np.array(times[key]) / np.array(theirs))), 2) if theirs else None)}
+        if weighted and theirs_weighted:  # the same weighted problem: the row's like-for-like ratio
+            row["ratio_vs_plain"] = row["ratio"]
+            row["ratio"] = round(float(np.median(np.array(times[key]) / np.array(theirs_weighted))), 2)
         out["rows"][key] = row
     return out
 
@@ -452,6 +468,9 @@ def _astar_rows(a: dict) -> list[dict]:
         ratio = row["ratio"]
         python = {"euclidean": a.get("reference_python_ms"), "manhattan": a.get("reference_python_manhattan_ms")}.get(key)
         reference = ref + (f"; pure-Python reference {python:.0f} ms" if python else "")
+        if key == "cost" and a.get("pyastar2d_weighted_median_ms") is not None:
+            reference = (f"pyastar2d through the same cost {a['pyastar2d_weighted_median_ms']:.1f} ms (its weights: "
+                         f"1 + 2 c / 252); {row.get('ratio_vs_plain', 0):.1f}x plain pyastar2d")
         if limit is None:
             m = rows["manhattan"]["median_expanded"]
             limit_text = (f"none ({ASTAR_RATIO_MAX:g}x is out of its reach): the Euclidean heuristic expands "
