@@ -194,8 +194,21 @@ def case_astar_1000(maps: int = 3, reference: bool = True) -> dict:
     return out
 
 
+def _profile_planning(profile: str) -> dict:
+    """plan_global's keyword arguments for every global_planner setting of `profile` (the pruning,
+    the smoothing, and soadwa's cost weight, plan margin and heuristic): the profile as it runs."""
+    from soadwa_cli.experiments.profiles import profile_defaults
+    from soadwa_cli.experiments.spec import GlobalPlannerConfig
+
+    gp = GlobalPlannerConfig(**profile_defaults(profile, "global_planner"))
+    return {"pruning": gp.pruning, "smoothing": gp.smoothing, "cost_weight": gp.cost_weight,
+            "inflation_radius": gp.inflation_radius_m, "cost_scaling_factor": gp.cost_scaling_factor,
+            "plan_margin": gp.plan_margin_m, "heuristic": gp.heuristic}
+
+
 def case_improved(n: int, profile: str, maps: int = 3) -> dict:
-    """Improved A* (one profile) against our plain A* on the same maps, n x n."""
+    """Improved A* with every global_planner setting of one profile against the article's plain A*
+    (Euclidean heuristic, no cost) on the same maps, n x n."""
     from soadwa_cli import accel
     from soadwa_cli.global_planning import plan_global
     from soadwa_cli.global_planning.astar import astar
@@ -203,9 +216,9 @@ def case_improved(n: int, profile: str, maps: int = 3) -> dict:
     from soadwa_cli.grids.grid import GridMap
 
     pruning, smoothing = PROFILES[profile]
+    settings = _profile_planning(profile)
     try:  # is this profile there at all? (a tiny map answers at once)
-        plan_global(GridMap(np.zeros((6, 6), bool)), (0, 0), (5, 5), "improved_astar", pruning=pruning,
-                    smoothing=smoothing)
+        plan_global(GridMap(np.zeros((6, 6), bool)), (0, 0), (5, 5), "improved_astar", **settings)
     except NotImplementedError as exc:
         return {"available": False, "note": f"not available: {exc}"}
     backend = _warm_kernels() if accel.use_compiled(n * n) else "python"
@@ -216,7 +229,7 @@ def case_improved(n: int, profile: str, maps: int = 3) -> dict:
         t_plain, _ = _cpu(lambda: astar(grid, (0, 0), (n - 1, n - 1), 4))
         try:
             plan = _with_limit(GLOBAL_PLAN_LIMIT_S, lambda: plan_global(
-                grid, (0, 0), (n - 1, n - 1), "improved_astar", pruning=pruning, smoothing=smoothing))
+                grid, (0, 0), (n - 1, n - 1), "improved_astar", **settings))
         except NotImplementedError as exc:
             return {"available": False, "note": f"not available: {exc}"}
         except _Alarm:
