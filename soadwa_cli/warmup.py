@@ -13,7 +13,8 @@ argument types real runs pass:
 * ``pruning``: the article's B-spline after the three prunings on a 145 x 145 map (over
   ``accel.PLANNING_MIN_CELLS``, where their kernels run);
 * ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
-  and the grid Dijkstra of the geodesic field;
+  the grid Dijkstra of the geodesic field, and nav2's inflation cost of that map (its table and the
+  exact squared distance transform, grids/inflation_kernel.py), which soadwa's cost-aware A* plans on;
 * ``curvature``: soadwa's curvature smoother, whose kernels run at every map size;
 * ``crowds``: the social force pedestrians' step (sim/crowds_kernel.py) on a 12 x 12 map with a
   wall, seeing the robot and not, and the nearest-obstacle kernel on its own.
@@ -59,12 +60,16 @@ def _open_map(n: int, wall: tuple[slice, slice]):
 
 def _astar() -> None:
     from soadwa_cli.global_planning import plan_global
+    from soadwa_cli.grids import inflation_kernel
+    from soadwa_cli.grids.inflation import inflation_costs
     from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
 
     grid = _open_map(330, (slice(100, 230), slice(150, 160)))  # over accel.COMPILED_MIN_CELLS
     for connectivity in (4, 8):
         plan_global(grid, (5, 5), (320, 320), "astar", connectivity)
     grid_dijkstra(np.ascontiguousarray(~grid.occupancy).ravel(), grid.width, grid.height, 0)
+    inflation_costs(grid, 0.22, 3.0, 3.0)  # the table's kernel (3 cells of 1 m)
+    inflation_kernel.squared_edt(np.ascontiguousarray(grid.occupancy), 3)  # a table larger than the map's calls
 
 
 def _pruning() -> None:

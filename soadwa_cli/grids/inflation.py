@@ -47,19 +47,56 @@ def inflation_costs(grid: GridMap, inscribed_radius_m: float, inflation_radius_m
                     cost_scaling_factor: float) -> np.ndarray:
     """The nav2 inflation cost of every cell (uint8, shape [y, x] like ``grid.occupancy``): the
     formula of ``InflationLayer::computeCost`` in the module docstring, d the exact Euclidean
-    distance between cell centres (``scipy.ndimage.distance_transform_edt``) to the nearest
-    occupied cell. A map without obstacles costs 0 everywhere."""
+    distance between cell centres to the nearest occupied cell. A map without obstacles costs 0
+    everywhere.
+
+    Compiled (:mod:`soadwa_cli.grids.inflation_kernel`, unless ``SOADWA_REFERENCE=1``): the exact
+    squared distance d^2 in integers (Felzenszwalb & Huttenlocher's two-pass transform, capped at
+    reach + 1 cells), and the cost of each d^2 <= reach^2 read from a table of
+    :func:`cost_table` (nav2 caches its costs by cell distance alike, ``cached_costs_``). Every
+    value is that of :func:`inflation_costs_reference`: the table applies the same arithmetic to
+    d = sqrt(d^2), the very float scipy's transform gives (the square root of the same integer,
+    correctly rounded). Where the table would be larger than the map (an inflation reach of more
+    than sqrt(cells) cells) the same arithmetic runs on every cell's d instead."""
+    _check(inscribed_radius_m, inflation_radius_m, cost_scaling_factor)
+    from soadwa_cli.accel import use_compiled
+
+    occ = grid.occupancy
+    if not use_compiled(occ.size):
+        return inflation_costs_reference(grid, inscribed_radius_m, inflation_radius_m, cost_scaling_factor)
+    if not occ.any():  # before the reach, as the reference
+        return np.zeros(occ.shape, np.uint8)
+    from soadwa_cli.grids import inflation_kernel
+
+    reach = inflation_radius_cells(grid, inflation_radius_m)
+    occ = np.ascontiguousarray(occ, dtype=np.bool_)
+    if reach * reach + 1 <= max(occ.size, 1 << 12):
+        table = cost_table(grid.resolution, reach, inscribed_radius_m, cost_scaling_factor)
+        return inflation_kernel.inflation_lookup(occ, reach, table)
+    d2 = inflation_kernel.squared_edt(occ, reach + 1)
+    return _costs_of_distance(np.sqrt(d2.astype(np.float64)), grid.resolution, reach,
+                              inscribed_radius_m, cost_scaling_factor)
+
+
+def cost_table(resolution: float, reach: int, inscribed_radius_m: float, cost_scaling_factor: float) -> np.ndarray:
+    """The cost of a cell at squared distance d^2 = 0, 1, ..., reach^2 cells from the nearest
+    obstacle (uint8, reach^2 + 1 entries): :func:`_costs_of_distance` of d = sqrt(d^2), each d^2
+    as a float64 (exact) and its square root correctly rounded, as numpy computes it."""
+    d = np.sqrt(np.arange(reach * reach + 1, dtype=np.float64))
+    return _costs_of_distance(d, resolution, reach, inscribed_radius_m, cost_scaling_factor)
+
+
+def _check(inscribed_radius_m: float, inflation_radius_m: float, cost_scaling_factor: float) -> None:
     if not inscribed_radius_m >= 0 or not inflation_radius_m >= 0 or not cost_scaling_factor > 0:
         raise ValueError("radii must be >= 0 and the cost scaling factor > 0")
-    occ = grid.occupancy
-    costs = np.zeros(occ.shape, np.uint8)
-    if not occ.any():
-        return costs
-    from scipy import ndimage  # here, not at module level: `maps info` and `configs` need no scipy
 
-    d = ndimage.distance_transform_edt(~occ)  # cells: 0 on the obstacles
-    res = grid.resolution
-    reach = inflation_radius_cells(grid, inflation_radius_m)
+
+def _costs_of_distance(d: np.ndarray, res: float, reach: int, inscribed_radius_m: float,
+                       cost_scaling_factor: float) -> np.ndarray:
+    """nav2's cost (module docstring) of cells at distances `d` (float64 cells, any shape): 254 at
+    d = 0, 253 where d * res <= r_inscribed, trunc(min(252 exp(-k (d * res - r_inscribed)), 252))
+    for d <= reach, 0 beyond (uint8)."""
+    costs = np.zeros(d.shape, np.uint8)
     dist_m = d * res
     decay = d <= reach
     with np.errstate(over="ignore", under="ignore"):
@@ -69,3 +106,19 @@ def inflation_costs(grid: GridMap, inscribed_radius_m: float, inflation_radius_m
     costs[decay & (dist_m <= inscribed_radius_m)] = INSCRIBED  # nav2 reaches no cell beyond the radius
     costs[d == 0] = LETHAL
     return costs
+
+
+def inflation_costs_reference(grid: GridMap, inscribed_radius_m: float, inflation_radius_m: float,
+                              cost_scaling_factor: float) -> np.ndarray:
+    """:func:`inflation_costs` in numpy and scipy (the reference of its kernel): d from
+    ``scipy.ndimage.distance_transform_edt`` (exact, in cells between cell centres), then the
+    formula on every cell."""
+    _check(inscribed_radius_m, inflation_radius_m, cost_scaling_factor)
+    occ = grid.occupancy
+    if not occ.any():
+        return np.zeros(occ.shape, np.uint8)
+    from scipy import ndimage  # here, not at module level: `maps info` and `configs` need no scipy
+
+    d = ndimage.distance_transform_edt(~occ)  # cells: 0 on the obstacles
+    return _costs_of_distance(d, grid.resolution, inflation_radius_cells(grid, inflation_radius_m),
+                              inscribed_radius_m, cost_scaling_factor)
