@@ -10,17 +10,20 @@ Transforms of Sampled Functions", Theory of Computing 8 (2012) 415-428), in two 
 2. along every row, D(i, x) = min_q ( g(i, q)^2 + (x - q)^2 ), the lower envelope of the parabolas
    rooted at (q, g(i, q)^2) (their algorithm ``DT(f)``, section 2.1), sampled at the integers.
 
-All of it is int64 arithmetic, so D is exact: the intersection of the parabolas of q > v,
+All of it is int64 arithmetic, so D is exact: the intersection of the parabolas of roots q > v,
 
     s = ((f(q) + q^2) - (f(v) + v^2)) / (2 (q - v)),
 
-is kept as floor(s) (an integer x lies in q's part of the envelope iff x >= s, i.e. x > floor(s),
-or x = s where both parabolas agree), and a parabola leaves the envelope when floor(s) is at or
-before the start of its part, as in the paper's ``s <= z[k]``.
+is kept as the fraction (numerator, denominator > 0), and the paper's comparisons are made by
+cross-multiplying: a root leaves the envelope when s <= z[k], the start of its part (a / b <= c / d
+as a d <= c b), and x lies past the part of root k when z[k + 1] < x (c < x d). No division, no
+rounding; the products stay below 2^63 for maps up to about 10^5 cells a side (|numerator| <=
+cap^2 + width^2, denominator <= 2 width).
 
 The cap: with g capped at C, D(i, x) = the exact squared distance wherever that is below C^2 and
 is at least C^2 wherever the exact one is (a capped root is never below the true one, and a value
-below C^2 comes from an uncapped root). The costs need the exact value only up to the inflation
+below C^2 comes from an uncapped root); so the roots at C are left out of the envelope, which on
+an open floor leaves few. The costs need the exact value only up to the inflation
 reach, so :func:`inflation_lookup` runs with C = reach + 1; :func:`squared_edt` with any C
 (C > height + width: the exact transform everywhere, C^2 where the map has no obstacle at all).
 """
