@@ -84,6 +84,128 @@ def _ray_table(occ, width, height, res, ox, oy, x, y, cos_k, sin_k, cap_m, out):
         out[k] = _ray_free(occ, width, height, U, V, cos_k[k], sin_k[k], cap) * res
 
 
+# Template rays. From the centre of a cell, U - floor(U) = V - floor(V) = 1/2, the traversal of a
+# ray is the same sequence of cell offsets with the same entry parameters t for every cell: one
+# grid traversal per direction from (1/2, 1/2), the same operations as :func:`_ray_free`, recorded
+# once (:func:`_ray_template`) answers the ray of every node at a cell centre with one array read
+# per cell entered (:func:`_template_table`): the same floats as _ray_free there. A node within
+# _CENTRE_TOL cells of a cell centre (x0.05 m maps: (x - ox) / res is not an exact integer) gets the
+# template of that centre: its rays are shifted by at most 1.5e-9 cells, far inside the margin
+# r - m = 0.01 r of the thin-ray condition (required: r >= _TEMPLATE_MIN_R * res), so a pair
+# with clearance >= r still passes it. Other nodes get _ray_free.
+
+_CENTRE_TOL = 1e-9
+_TEMPLATE_MIN_R = 1e-5
+
+
+@njit(cache=True)
+def _ray_template(cos_k, sin_k, tcap, width):
+    """The traversal from (1/2, 1/2) of the ray of each direction k up to parameter `tcap` (cells):
+    the cells entered, as offsets (offx, offy) and flat offsets offy * width + offx, their entry
+    parameters tv (the t at which _ray_free would stop there) and their number cnt[k]; and the
+    largest |offset| (ext)."""
+    n_dir = cos_k.shape[0]
+    size = int(math.ceil(2.0 * tcap)) + 4  # a ray enters at most |dx| t + |dy| t + 2 cells
+    off = np.zeros((n_dir, size), np.int64)
+    offx = np.zeros((n_dir, size), np.int64)
+    offy = np.zeros((n_dir, size), np.int64)
+    tv = np.zeros((n_dir, size))
+    cnt = np.zeros(n_dir, np.int64)
+    ext = 0
+    for k in range(n_dir):
+        dx = cos_k[k]
+        dy = sin_k[k]
+        cx = 0
+        cy = 0
+        if dx > 0:
+            sx, tmx, tdx = 1, (cx + 1 - 0.5) / dx, 1.0 / dx
+        elif dx < 0:
+            sx, tmx, tdx = -1, (cx - 0.5) / dx, -1.0 / dx
+        else:
+            sx, tmx, tdx = 0, np.inf, np.inf
+        if dy > 0:
+            sy, tmy, tdy = 1, (cy + 1 - 0.5) / dy, 1.0 / dy
+        elif dy < 0:
+            sy, tmy, tdy = -1, (cy - 0.5) / dy, -1.0 / dy
+        else:
+            sy, tmy, tdy = 0, np.inf, np.inf
+        m = 0
+        while m < size:
+            if tmx < tmy:
+                t = tmx
+                cx += sx
+                tmx += tdx
+            else:
+                t = tmy
+                cy += sy
+                tmy += tdy
+            if t >= tcap:
+                break
+            off[k, m] = cy * width + cx
+            offx[k, m] = cx
+            offy[k, m] = cy
+            tv[k, m] = t
+            m += 1
+            ext = max(ext, max(abs(cx), abs(cy)))
+        cnt[k] = m
+    return off, offx, offy, tv, cnt, ext
+
+
+@njit(cache=True)
+def _template_table(occ, width, height, cx, cy, off, offx, offy, tv, cnt, ext, tcap, res, out):
+    """:func:`_ray_table` for a node at the centre of cell (cx, cy), from the template: out[k] =
+    the entry parameter of the first occupied or off-map cell of ray k (tcap if none) times res."""
+    if cx < 0 or cx >= width or cy < 0 or cy >= height or occ[cy * width + cx]:
+        for k in range(out.shape[0]):
+            out[k] = 0.0
+        return
+    base = cy * width + cx
+    inside = cx - ext >= 0 and cx + ext < width and cy - ext >= 0 and cy + ext < height
+    for k in range(out.shape[0]):
+        v = tcap
+        if inside:  # no cell of the template leaves the map
+            for s in range(cnt[k]):
+                if occ[base + off[k, s]]:
+                    v = tv[k, s]
+                    break
+        else:
+            for s in range(cnt[k]):
+                x = cx + offx[k, s]
+                y = cy + offy[k, s]
+                if x < 0 or x >= width or y < 0 or y >= height or occ[y * width + x]:
+                    v = tv[k, s]
+                    break
+        out[k] = v * res
+
+
+@njit(cache=True)
+def _all_tables(occ, width, height, res, ox, oy, pts, r, cos_k, sin_k, t_max, tables, lmax):
+    """The thin-ray table of every node (tables[i, k], in metres, capped at t_max) and its largest
+    entry lmax[i]: from the template for the nodes at a cell centre (when there are enough nodes
+    to pay for the template's traversals), by :func:`_ray_table` for the others."""
+    n = pts.shape[0]
+    n_dir = cos_k.shape[0]
+    tcap = t_max / res
+    use = r >= _TEMPLATE_MIN_R * res and 2.0 * tcap + 4 <= 4.0 * n and n_dir * (2.0 * tcap + 4) <= 4e6
+    if use:
+        off, offx, offy, tv, cnt, ext = _ray_template(cos_k, sin_k, tcap, width)
+    for i in range(n):
+        U = (pts[i, 0] - ox) / res + 0.5
+        V = (pts[i, 1] - oy) / res + 0.5
+        cx = math.floor(U)
+        cy = math.floor(V)
+        if use and abs(U - cx - 0.5) <= _CENTRE_TOL and abs(V - cy - 0.5) <= _CENTRE_TOL:
+            _template_table(occ, width, height, int(cx), int(cy), off, offx, offy, tv, cnt, ext, tcap, res,
+                            tables[i])
+        else:
+            _ray_table(occ, width, height, res, ox, oy, pts[i, 0], pts[i, 1], cos_k, sin_k, t_max, tables[i])
+        m = 0.0
+        for k in range(n_dir):
+            if tables[i, k] > m:
+                m = tables[i, k]
+        lmax[i] = m
+
+
 @njit(cache=True)
 def _los_setup(pts, r, n_dir):
     """Constants of the thin-ray condition: (directions cos, sin; T_max; the direction width)."""
@@ -284,7 +406,6 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
     n = pts.shape[0]
     cos_k, sin_k, t_max, w = _los_setup(pts, r, n_dir)
     tables = np.zeros((n, n_dir))
-    done = np.zeros(n, np.bool_)
     lmax = np.zeros(n)
     size = max(4.0 * res, 2.0)
     x0, y0, nx, ny, start, members = _buckets(pts, size)
@@ -295,8 +416,7 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
     length = np.full(n, np.inf)
     length[0] = 0.0
     parent = np.zeros(n, np.int64)
-    for j in range(n):
-        _ensure_table(j, tables, done, lmax, occ, width, height, res, ox, oy, pts, cos_k, sin_k, t_max)
+    _all_tables(occ, width, height, res, ox, oy, pts, r, cos_k, sin_k, t_max, tables, lmax)
     for j in range(1, n):
         best = j - 1
         best_cost = length[j - 1] + math.hypot(pts[j - 1, 0] - pts[j, 0], pts[j - 1, 1] - pts[j, 1])
