@@ -433,10 +433,10 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
                 continue
             dx = pts[i, 0] - pts[j, 0]
             dy = pts[i, 1] - pts[j, 1]
-            cost = length[i] + math.hypot(dx, dy)
+            dist = math.hypot(dx, dy)
+            cost = length[i] + dist
             if cost > best_cost or (cost == best_cost and i > best):
                 continue
-            dist = math.hypot(dx, dy)
             if min(dist, t_max) * (1 - _SLACK) > min(reach, _reach(lmax, i, t_max, res)):
                 continue
             if not _ray_allows(tables, j, dx, dy, dist, t_max, w, n_dir, res):
