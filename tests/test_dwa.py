@@ -712,16 +712,22 @@ def test_table6_trial_stuck_without_the_recovery_reaches_the_goal_with_it(tmp_pa
     from soadwa_cli.experiments.runner import TrialKey, run_trial
 
     path = tmp_path / "t6.yaml"
+    # soa_dwa_plus as it was before its clearance-aware plans, replanning and recoveries, with and
+    # without the standstill recovery of the curvature-limited window
+    before = ("global_planner: {cost_weight: 0.0, plan_margin_m: 0.0, heuristic: euclidean}, "
+              "navigation: {replan: false, recoveries: []}")
     path.write_text("name: t6\ntrials: 1\nbase_seed: 2025\nscenarios: [lab]\nreference_algorithm: soa_dwa_plus\n"
-                    "algorithms:\n  - soa_dwa_plus\n  - {name: no_recovery, base: soa_dwa_plus, "
-                    "dwa: {curvature_gives_way: false}}\n")
+                    f"algorithms:\n  - {{name: gives_way, base: soa_dwa_plus, {before}}}\n"
+                    f"  - {{name: no_recovery, base: soa_dwa_plus, dwa: {{curvature_gives_way: false}}, {before}}}\n"
+                    "  - soa_dwa_plus\n")
     cfg = load_config(path)  # Table 6's seed and scenario: its trial 0
     rows = {r["algorithm"]: r for r in run_trial(cfg, TrialKey(0, 0)).rows}
     stuck = rows["no_recovery"]
     assert stuck["outcome"] == "stuck"
     assert math.hypot(stuck["failure_x"] - 30.1, stuck["failure_y"] - 17.85) < 0.3
     assert stuck["moving_candidates"] in (0, None)  # nothing forward left: the standstill, not a slow drive
-    assert rows["soa_dwa_plus"]["outcome"] == "reached"
+    assert rows["gives_way"]["outcome"] == "reached"
+    assert rows["soa_dwa_plus"]["outcome"] == "reached"  # and today's soa_dwa_plus
 
 
 def ring_around(x: float = 2.0, y: float = 2.0, radius: float = 1.0):

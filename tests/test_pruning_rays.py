@@ -77,6 +77,9 @@ def test_template_tables_are_the_traversed_rays():
             assert (k % (pruning.RAY_DIRECTIONS // 4) == pruning.RAY_DIRECTIONS // 8).all(), case
 
 
+# random walks repeat points far off cell centres, where the reference's shadow cones take a
+# negative disc radius (arcsin of < -1 in visibility.shadow_depths): numpy warns, both agree
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_shortest_kernel_equals_the_reference_on_random_maps(contract_tally):
     rng = np.random.default_rng(2024)
     for case in range(300):

@@ -89,7 +89,9 @@ def test_claims_that_hold_by_construction(reproduction):
     improved = t3[t3["algorithm"] == "improved_astar_plus"]
     assert improved["success"].all() and (improved["nonsmooth_turning_points"] == 0).all()
     t5 = pd.read_csv(reproduction.out_dir / "table5_soa_dwa" / "trials.csv")
-    driven = t5[(t5["algorithm"] == "soa_dwa_plus") & t5["success"]]
+    # ... in every drive that follows its first plan (a replan or a spin may turn the robot round:
+    # the curvature limit then gives way, as it does when no moving candidate is left)
+    driven = t5[(t5["algorithm"] == "soa_dwa_plus") & t5["success"] & (t5["replans"] == 0) & (t5["recoveries"] == 0)]
     assert len(driven) and (driven["nonsmooth_turning_points"] == 0).all()
     for _, name in EXPERIMENTS[2:]:
         t = pd.read_csv(reproduction.out_dir / name / "trials.csv")
