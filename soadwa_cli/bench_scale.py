@@ -226,6 +226,9 @@ def case_improved(n: int, profile: str, maps: int = 3) -> dict:
     plain, improved, ratios, statuses = [], [], [], []
     for seed in range(maps):
         grid = _random_grid(n, seed)
+        if seed == 0:  # one untimed run of each: the first call in a process is slower (map 0's ratio was low)
+            astar(grid, (0, 0), (n - 1, n - 1), 4)
+            plan_global(grid, (0, 0), (n - 1, n - 1), "improved_astar", **settings)
         t_plain, _ = _cpu(lambda: astar(grid, (0, 0), (n - 1, n - 1), 4))
         try:
             plan = _with_limit(GLOBAL_PLAN_LIMIT_S, lambda: plan_global(
