@@ -153,7 +153,7 @@ def test_smoother_takes_the_reference_path(monkeypatch, contract_tally):
         ref, ref_calls = _counted_smooth(monkeypatch, grid, keys, radius)
         assert cp._kernel_module() is not None
         assert ker.status is ref.status and ker.reason == ref.reason
-        assert ker_calls == ref_calls and ref_calls["system"] >= 5
+        assert ker_calls == ref_calls and ref_calls["system"] >= 2  # the search steps (fewer from the taut start)
         assert ker.control_points.shape == ref.control_points.shape
         assert np.allclose(ker.control_points, ref.control_points, rtol=0, atol=1e-9)
         assert ker.curve.shape == ref.curve.shape

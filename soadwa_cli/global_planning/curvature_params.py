@@ -14,6 +14,10 @@ CPU time against tools/soadwa_curve_quality.py's criterion, fixed before: every 
 found and passes the check, curve length +0.5 % at most in the median and +2 % on any plan. It
 measured +0.02 % in the median and +1.4 % at most over 92 plans (23 random 300 x 300 maps, the
 soadwa rows of table1, table3, table5, table6), the 300 x 300 maps +0.17 % at most.
+The taut start's band (BAND_*: iterations, tension, margin) was chosen the same way, for the
+number of search evaluations on 13 random 300 x 300 maps (seeds 0-2, 100-109: 563 state
+evaluations without it, 262 with it) against the same criterion: +0.08 % in the median and
++0.75 % at most over the 92 plans.
 """
 
 from __future__ import annotations
@@ -38,4 +42,7 @@ SPACING_PER_RADIUS = 2.0  # control point spacing of the start, in minimum turni
 FILLET_FACTOR = 1.1  # the start's corner arcs: this much wider than the optimiser's curvature bound
 MU_DOWN = 2.0  # Levenberg-Marquardt damping: divided by this after an accepted step
 MU_UP = 8.0  # and multiplied by this after a rejected one
+BAND_ITER = 15  # iterations of the taut start's elastic band (curvature_band)
+BAND_TENSION = 0.5  # its tension step: this fraction of the way to the neighbours' midpoint
+BAND_MARGIN_M = 0.03  # its clearance target: this much more than the search's (radius + CLEAR_MARGIN_M)
 CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + this many cells

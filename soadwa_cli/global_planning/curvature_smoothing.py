@@ -12,7 +12,8 @@ where C' and C'' are linear in the control points (derivatives of the span basis
 The smoother, part by part:
 
 * Start (:mod:`curvature_start`): the key polyline with its corners replaced by circular arcs,
-  fitted by a B-spline with a control point every SPACING_PER_RADIUS x r_min;
+  fitted by a B-spline with a control point every SPACING_PER_RADIUS x r_min, then pulled
+  taut by a few elastic-band iterations that keep clearance (:mod:`curvature_band`);
 * Objective, constraints and method (:mod:`curvature_problem`): the length plus small speed and
   bending energies, the curvature bound and the clearance as quadratic penalties, minimised by
   iteratively reweighted least squares and banded Levenberg-Marquardt steps; the exact obstacle
@@ -41,6 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from soadwa_cli.global_planning.bspline import SmoothingResult, SmoothingStatus, samples_per_span
+from soadwa_cli.global_planning.curvature_band import taut_start
 from soadwa_cli.global_planning.curvature_check import check
 from soadwa_cli.global_planning.curvature_costs import apply_costs, check_costs, polyline_cost_limit
 from soadwa_cli.global_planning.curvature_params import (
@@ -91,6 +93,7 @@ def _smooth_curvature(grid: GridMap, key_points: np.ndarray, radius: float, min_
     limit = None if costs is None else polyline_cost_limit(grid, costs, keys)
     spacing = float(SPACING_PER_RADIUS * min_turning_radius if spacing is None else spacing)
     P = fillet_start(keys, spacing, min_turning_radius / KAPPA_MARGIN * FILLET_FACTOR)
+    P = taut_start(grid, P, radius)
     problem = _Problem(grid, len(P), radius, min_turning_radius, spacing)
     weights = np.array([W_CLEAR, W_KAPPA])
     m = samples_per_span(step)

@@ -1,0 +1,81 @@
+"""numba kernel of the curvature smoother's taut start: :func:`curvature_band.band_reference` in one
+call (the same floats in the same order; the obstacle distance as :func:`curvature_kernel.state`
+computes it).
+
+Import this module only when :func:`soadwa_cli.accel.numba_available` says so (it imports numba).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from soadwa_cli.global_planning.curvature_kernel import _near_corner, _window
+
+
+@njit(cache=True)
+def _distance(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax, x, y):
+    """ObstacleFinder for one point: (distance capped at reach, nx, ny), the border first, as in
+    :func:`curvature_kernel.state_into`."""
+    wd = x - xmin
+    nx, ny = 1.0, 0.0
+    if xmax - x < wd:
+        wd, nx, ny = xmax - x, -1.0, 0.0
+    if y - ymin < wd:
+        wd, nx, ny = y - ymin, 0.0, 1.0
+    if ymax - y < wd:
+        wd, nx, ny = ymax - y, 0.0, -1.0
+    dist = min(max(wd, 0.0), reach)
+    if R < 0.5:
+        return _near_corner(flat, width, pad, lim, gw, gh, res, ox, oy, x, y, dist, nx, ny)
+    return _window(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, x, y, dist, nx, ny)
+
+
+@njit(cache=True)
+def band(P, iterations, tension, phases, flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach,
+         xmin, xmax, ymin, ymax):
+    """:func:`curvature_band.band_reference` on P in place (target = reach; `phases` =
+    :func:`curvature_band.span_phases`): per iteration the tension step from the same P, the knot
+    pushes, then per phase the span pushes (all from the points before that phase, added to P_i
+    first and to P_{i+1} after)."""
+    n = P.shape[0]
+    t = reach
+    mid = np.empty((n, 2))
+    push = np.empty((n, 2))
+    for _ in range(iterations):
+        for i in range(1, n - 1):
+            for k in range(2):
+                mid[i, k] = 0.5 * (P[i - 1, k] + P[i + 1, k])
+        for i in range(1, n - 1):
+            for k in range(2):
+                P[i, k] += tension * (mid[i, k] - P[i, k])
+        for i in range(1, n - 1):
+            cx = (P[i - 1, 0] + 4 * P[i, 0] + P[i + 1, 0]) / 6
+            cy = (P[i - 1, 1] + 4 * P[i, 1] + P[i + 1, 1]) / 6
+            d, nx, ny = _distance(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
+                                  cx, cy)
+            f = 1.5 * max(t - d, 0.0)
+            push[i, 0] = f * nx
+            push[i, 1] = f * ny
+        for i in range(1, n - 1):
+            P[i, 0] += push[i, 0]
+            P[i, 1] += push[i, 1]
+        if n < 4:
+            continue
+        for ph in range(phases.shape[0]):
+            b0, b1, b2, b3, f1, f2 = phases[ph, 1], phases[ph, 2], phases[ph, 3], phases[ph, 4], phases[ph, 5], phases[ph, 6]
+            for i in range(1, n - 2):
+                hx = b0 * P[i - 1, 0] + b1 * P[i, 0] + b2 * P[i + 1, 0] + b3 * P[i + 2, 0]
+                hy = b0 * P[i - 1, 1] + b1 * P[i, 1] + b2 * P[i + 1, 1] + b3 * P[i + 2, 1]
+                d, nx, ny = _distance(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin,
+                                      ymax, hx, hy)
+                f = max(t - d, 0.0)
+                push[i, 0] = f * nx
+                push[i, 1] = f * ny
+            for i in range(1, n - 2):
+                P[i, 0] += f1 * push[i, 0]
+                P[i, 1] += f1 * push[i, 1]
+            for i in range(1, n - 2):
+                P[i + 1, 0] += f2 * push[i, 0]
+                P[i + 1, 1] += f2 * push[i, 1]
+    return P
