@@ -184,3 +184,14 @@ def test_costs_must_be_the_grids_uint8():
     for bad in (np.zeros((16, 15), np.uint8), np.zeros((16, 16), np.int64)):
         with pytest.raises(ValueError, match="uint8"):
             smooth_curvature(grid, keys, RADIUS, R_MIN, costs=bad)
+
+
+@pytest.mark.parametrize("n_control", [4, 5, 6, 7, 8, 11, 480])
+def test_initial_samples_basis_is_the_general_one(n_control):
+    """_Problem's initial samples take their basis rows from per-kind tables (_grid_basis): the
+    same floats as the general _basis on the same samples."""
+    from soadwa_cli.global_planning.curvature_problem import _Problem
+
+    problem = _Problem(GridMap(np.zeros((20, 20), bool)), n_control, 0.3, 0.5, 1.0)
+    for got, ref in zip((problem.B, problem.D1, problem.D2), problem._basis(problem.span, problem.w)):
+        assert np.array_equal(got, ref)

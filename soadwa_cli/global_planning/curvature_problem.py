@@ -106,7 +106,17 @@ class _Problem:
         self.evaluations = {"state": 0, "system": 0}  # of the search, in Python or in its kernel (the tests compare them)
         span = np.repeat(np.arange(self.spans), self.q)
         w = np.tile(np.arange(self.q) / self.q, self.spans)
-        self._set_samples(span, w, np.ones(len(span), dtype=bool))
+        self._set_samples(span, w, np.ones(len(span), dtype=bool), grid=True)
+
+    def _grid_basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_basis` of the initial samples (span j's q rows at w = 0, 1/q, ..., (q-1)/q, spans in
+        order): per kind of span (its (left, right), at most 7 of them) one table of q rows, the same
+        tables :meth:`_basis` reads (span_basis's, for the same w), gathered by span."""
+        kinds, which = np.unique(self.left * 8 + self.right, return_inverse=True)
+        w = np.arange(self.q) / self.q
+        tables = np.stack([np.stack([span_basis(int(k) // 8, int(k) % 8, w, d) for d in range(3)]) for k in kinds])
+        rows = tables[which]  # (spans, 3, q, 4)
+        return tuple(np.ascontiguousarray(rows[:, d].reshape(-1, 4)) for d in range(3))
 
     def _basis(self, span: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         kind = self.left[span] * 8 + self.right[span]
@@ -121,10 +131,12 @@ class _Problem:
             D2[sel] = span_basis(lt, rt, ws, 2)[inv]
         return B, D1, D2
 
-    def _set_samples(self, span: np.ndarray, w: np.ndarray, energy: np.ndarray) -> None:
-        order = np.lexsort((w, span))
+    def _set_samples(self, span: np.ndarray, w: np.ndarray, energy: np.ndarray, grid: bool = False) -> None:
+        """The samples (span, w, energy), sorted by span then w, and their basis rows; `grid`: they
+        are the initial ones, already in that order (:meth:`_grid_basis`)."""
+        order = np.lexsort((w, span)) if not grid else np.arange(len(span))
         self.span, self.w, self.energy = span[order], w[order], energy[order]
-        self.B, self.D1, self.D2 = self._basis(self.span, self.w)
+        self.B, self.D1, self.D2 = self._grid_basis() if grid else self._basis(self.span, self.w)
         self.e = self.energy / self.q
         self.bb = W_BEND * self.e  # squared row weight of C''
         for name in _REFERENCE_ARRAYS:  # made again from the samples when the reference needs them
