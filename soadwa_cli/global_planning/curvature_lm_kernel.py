@@ -72,11 +72,11 @@ def band_cholesky_solve(bt, rhs, out):
 @njit(cache=True)
 def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
                  flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
-                 max_iter, max_step, tol, mu_down, mu_up, stop_steps, stop_tol, over_ok, short_ok):
+                 max_iter, max_step, tol, mu_start, mu_down, mu_up, stop_steps, stop_tol, over_ok, short_ok):
     """``_Problem._solve(P0, weights, a, b)``: Levenberg-Marquardt over control points a..b-1 from
     P0 (the others fixed). Returns (P, state evaluations, system evaluations).
 
-    Each step: the normal equations g, A at the current state; up to 12 tries of
+    The damping mu starts at `mu_start`. Each step: the normal equations g, A at the current state; up to 12 tries of
     (A + mu diag(max(A_jj, 1e-9))) s = -g (a failed factorisation: mu x 10), s scaled to move no
     control point more than `max_step`, accepted if the cost falls (mu / mu_down, at least 1e-9),
     else mu x mu_up. Stops after `max_iter` steps, when no try is accepted, or when the relative
@@ -111,7 +111,7 @@ def solve_window(P0, a, b, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_
     rhs = np.empty(n)
     step = np.empty(n)
     trial = np.empty_like(P)
-    mu = 1e-4
+    mu = mu_start
     rel = 0.0
     costs = np.empty(max_iter + 1)  # the cost after each accepted step (costs[0]: at P0)
     costs[0] = cost

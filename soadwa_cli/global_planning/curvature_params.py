@@ -40,6 +40,8 @@ WINDOW_CP = 4096  # control points optimised together
 WINDOW_OVERLAP = 16  # shared by consecutive windows
 SPACING_PER_RADIUS = 2.0  # control point spacing of the start, in minimum turning radii
 FILLET_FACTOR = 1.1  # the start's corner arcs: this much wider than the optimiser's curvature bound
+MU_START = 0.1  # Levenberg-Marquardt damping at the start of a round (was 1e-4: from the taut start, whose
+# undamped steps are long and rejected, 0.1 saved ~4 state evaluations a plan on the 300 x 300 maps)
 MU_DOWN = 2.0  # Levenberg-Marquardt damping: divided by this after an accepted step
 MU_UP = 8.0  # and multiplied by this after a rejected one
 BAND_ITER = 15  # iterations of the taut start's elastic band (curvature_band)

@@ -30,6 +30,9 @@ move of its span's control points (partition of unity), so each step is scaled t
 control point farther than MAX_STEP_M, less than the clearance penalty's zone: no step can carry
 the curve across an obstacle without paying on the way.
 
+Damping. Each round starts with mu = MU_START (relative to the diagonal: A + mu diag(max(A_jj, 1e-9))),
+divided by MU_DOWN after an accepted step and multiplied by MU_UP after a rejected one.
+
 Stop. A round ends after MAX_ITER steps, when no damped step lowers the cost, when one step lowers
 it by less than a relative TOL, or (:meth:`_Problem._settled`) when the last STOP_STEPS steps
 together lowered it by less than a relative STOP_TOL while every optimisation sample already keeps
@@ -60,6 +63,7 @@ from soadwa_cli.global_planning.curvature_params import (
     MAX_ITER,
     MAX_STEP_M,
     MU_DOWN,
+    MU_START,
     MU_UP,
     OPT_SAMPLES,
     STOP_SLACK,
@@ -331,7 +335,7 @@ class _Problem:
         if compiled_system:
             return self._solve_compiled(P, weights, a, b)
         S = state(np.ascontiguousarray(P, dtype=float).copy(), weights)
-        mu = 1e-4
+        mu = MU_START
         costs = [S.cost]
         for _ in range(MAX_ITER):
             if not compiled_system:
@@ -393,7 +397,7 @@ class _Problem:
         out, n_state, n_system = solve_window(
             np.ascontiguousarray(P, dtype=float), a, b, self.span, self.B, self.D1, self.D2, self.e, self.bb,
             self.w_speed, self.kappa_t, self.clear_t, float(w_clear), float(w_kappa), *self.obstacles.kernel_args(),
-            MAX_ITER, MAX_STEP_M, TOL, MU_DOWN, MU_UP, STOP_STEPS, STOP_TOL, self.over_ok, self.short_ok)
+            MAX_ITER, MAX_STEP_M, TOL, MU_START, MU_DOWN, MU_UP, STOP_STEPS, STOP_TOL, self.over_ok, self.short_ok)
         self.evaluations["state"] += n_state
         self.evaluations["system"] += n_system
         return out
