@@ -19,11 +19,14 @@ from scipy.linalg import solveh_banded
 
 from soadwa_cli.global_planning.bspline import DEGREE, ensure_min_points, span_basis, span_types
 
+FIT_SAMPLES = 4  # samples of the filleted polyline per knot span in the fit
+
 
 def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     """Control points of a clamped uniform B-spline fitted (least squares, ends fixed) to the key
     polyline with each corner replaced by a circular arc of `radius` (less where a leg is too short
-    for the arc's tangent points), sampled evenly by arc length, about `spacing` per knot span."""
+    for the arc's tangent points), sampled evenly by arc length, FIT_SAMPLES samples per knot span
+    of about `spacing` (sample k at u = k / FIT_SAMPLES)."""
     K = np.asarray(keys, dtype=float)
     if len(K) < 3:
         return resample(K, spacing)
@@ -52,7 +55,7 @@ def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     lens[1::2] = arc_len
     total = float(lens.sum())
     n_spans = max(1, int(np.ceil(total / spacing)))
-    n_samples = 8 * n_spans + 1
+    n_samples = FIT_SAMPLES * n_spans + 1
     s = np.linspace(0.0, total, n_samples)
     cum = np.cumsum(lens)
     which = np.minimum(np.searchsorted(cum, s, side="right"), len(lens) - 1)
@@ -66,7 +69,7 @@ def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     ang = np.arctan2(a[k, 1] - centre[k, 1], a[k, 0] - centre[k, 0]) + f[arc] * turn[c][k]
     X[arc] = centre[k] + r[k, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     X[0], X[-1] = K[0], K[-1]
-    return fit_spline(X, s / total * n_spans, n_spans)
+    return fit_spline(X, np.arange(n_samples) / FIT_SAMPLES, n_spans)  # u = s / total * n_spans, exactly
 
 
 def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
@@ -81,7 +84,8 @@ def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
     B = np.empty((len(u), 4))
     for k in np.unique(kind):
         sel = np.flatnonzero(kind == k)
-        B[sel] = span_basis(int(k) // 8, int(k) % 8, w[sel])
+        ws, inv = np.unique(w[sel], return_inverse=True)  # each distinct w once (fillet_start's: eighths)
+        B[sel] = span_basis(int(k) // 8, int(k) % 8, ws)[inv]
     cols = span[:, None] + np.arange(4)[None, :]
     band = np.zeros((4, n))
     for a in range(4):
