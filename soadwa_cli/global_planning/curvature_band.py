@@ -16,7 +16,8 @@ P_0..P_{n-1} (the end points fixed):
 
 * clearance at the knots: the uniform cubic B-spline's point C_i = (P_{i-1} + 4 P_i + P_{i+1}) / 6
   moves by 4/6 of P_i's move, so with the exact obstacle distance d and unit normal n at C_i
-  (:class:`~soadwa_cli.global_planning.curvature_obstacles.ObstacleFinder`, reach t), i = 1..n-2:
+  (:class:`~soadwa_cli.global_planning.curvature_obstacles.ObstacleFinder`, reach t + BAND_SKIP_CELLS
+  cells), i = 1..n-2:
 
       P_i <- P_i + 3/2 max(0, t - d(C_i)) n(C_i);
 
@@ -28,6 +29,10 @@ P_0..P_{n-1} (the end points fixed):
 
   (The samples 1/4 m apart on the 1 m spacing: a curve passing an obstacle corner at t between
   two of them is at most sqrt(t^2 + 1/8^2) from it there.)
+
+The kernel skips a distance where it cannot lead to a push: each sample keeps its last distance
+d' (capped at the reach) and place H'; while d' - |H - H'| >= t the sample is at least t away
+(d is 1-Lipschitz), its push is 0, and the query is not made. The result is the reference's.
 
 The target t = robot radius + CLEAR_MARGIN_M + BAND_MARGIN_M, a little more than the search's
 clearance target, since the curve between the band's samples may come closer. The formulas are
@@ -46,7 +51,13 @@ import numpy as np
 
 from soadwa_cli import accel
 from soadwa_cli.global_planning.curvature_obstacles import ObstacleFinder
-from soadwa_cli.global_planning.curvature_params import BAND_ITER, BAND_MARGIN_M, BAND_TENSION, CLEAR_MARGIN_M
+from soadwa_cli.global_planning.curvature_params import (
+    BAND_ITER,
+    BAND_MARGIN_M,
+    BAND_SKIP_CELLS,
+    BAND_TENSION,
+    CLEAR_MARGIN_M,
+)
 from soadwa_cli.grids.grid import GridMap
 
 
@@ -62,15 +73,16 @@ def taut_start(grid: GridMap, P: np.ndarray, radius: float, iterations: int = BA
     P = np.ascontiguousarray(P, dtype=float).copy()
     if len(P) < 3 or iterations <= 0:
         return P
-    finder = ObstacleFinder(grid, band_target(radius))
+    target = band_target(radius)
+    finder = ObstacleFinder(grid, target + BAND_SKIP_CELLS * grid.resolution)
     if compiled is None:
         compiled = accel.numba_available()
     if compiled:
         from soadwa_cli.global_planning.curvature_band_kernel import band
 
-        band(P, int(iterations), float(tension), span_phases(), *finder.kernel_args())
+        band(P, int(iterations), float(tension), span_phases(), float(target), *finder.kernel_args())
         return P
-    return band_reference(P, finder, iterations, tension)
+    return band_reference(P, finder, target, iterations, tension)
 
 
 def span_phases() -> np.ndarray:
@@ -86,9 +98,9 @@ def span_phases() -> np.ndarray:
     return np.array(rows)
 
 
-def band_reference(P: np.ndarray, finder: ObstacleFinder, iterations: int, tension: float) -> np.ndarray:
-    """The band (module docstring) in numpy, in place on P (returned); the target is the finder's reach."""
-    t = finder.reach
+def band_reference(P: np.ndarray, finder: ObstacleFinder, t: float, iterations: int, tension: float) -> np.ndarray:
+    """The band (module docstring) with target t (at most the finder's reach) in numpy, in place on
+    P (returned)."""
     phases = span_phases()
     for _ in range(iterations):
         mid = 0.5 * (P[:-2] + P[2:])

@@ -47,4 +47,5 @@ MU_UP = 8.0  # and multiplied by this after a rejected one
 BAND_ITER = 15  # iterations of the taut start's elastic band (curvature_band)
 BAND_TENSION = 0.5  # its tension step: this fraction of the way to the neighbours' midpoint
 BAND_MARGIN_M = 0.03  # its clearance target: this much more than the search's (radius + CLEAR_MARGIN_M)
+BAND_SKIP_CELLS = 0.1  # the band's distances reach this much past its target (its kernel's skip; cells)
 CHECK_REACH_CELLS = 0.1  # the check's sample clearances are capped at radius + this many cells
