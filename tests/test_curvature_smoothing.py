@@ -195,3 +195,19 @@ def test_initial_samples_basis_is_the_general_one(n_control):
     problem = _Problem(GridMap(np.zeros((20, 20), bool)), n_control, 0.3, 0.5, 1.0)
     for got, ref in zip((problem.B, problem.D1, problem.D2), problem._basis(problem.span, problem.w)):
         assert np.array_equal(got, ref)
+
+
+@pytest.mark.parametrize("n_spans", [1, 2, 5, 9, 40])
+def test_fit_spline_recovers_a_spline_from_its_samples(n_spans):
+    """fit_spline's banded normal equations: samples of a clamped uniform B-spline at u = k / 4
+    give back its control points."""
+    from soadwa_cli.global_planning.bspline import span_basis, span_types
+    from soadwa_cli.global_planning.curvature_start import fit_spline
+
+    rng = np.random.default_rng(n_spans)
+    P = rng.normal(size=(n_spans + 3, 2)) * 3
+    u = np.arange(4 * n_spans + 1) / 4
+    span = np.minimum(np.floor(u).astype(int), n_spans - 1)
+    left, right = span_types(n_spans)
+    X = np.array([span_basis(int(left[j]), int(right[j]), np.array([t - j]))[0] @ P[j:j + 4] for t, j in zip(u, span)])
+    assert np.allclose(fit_spline(X, u, n_spans), P, atol=1e-6)

@@ -79,18 +79,12 @@ def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
     n = n_spans + DEGREE
     span = np.minimum(np.floor(u).astype(np.int64), n_spans - 1)
     w = u - span
-    left, right = span_types(n_spans)
-    kind = left[span] * 8 + right[span]
-    B = np.empty((len(u), 4))
-    for k in np.unique(kind):
-        sel = np.flatnonzero(kind == k)
-        ws, inv = np.unique(w[sel], return_inverse=True)  # each distinct w once (fillet_start's: eighths)
-        B[sel] = span_basis(int(k) // 8, int(k) % 8, ws)[inv]
+    B = _basis_rows(span, w, n_spans)
     cols = span[:, None] + np.arange(4)[None, :]
-    band = np.zeros((4, n))
-    for a in range(4):
-        for b in range(a + 1):
-            band[a - b] += np.bincount(cols[:, b], weights=B[:, a] * B[:, b], minlength=n)
+    # the lower band, entry (a - b, cols[:, b]) += B[:, a] B[:, b] for a >= b, in one bincount
+    pa, pb = np.tril_indices(4)
+    target = ((pa - pb)[None, :] * n + cols[:, pb]).ravel()
+    band = np.bincount(target, weights=(B[:, pa] * B[:, pb]).ravel(), minlength=4 * n).reshape(4, n)
     rhs = np.stack([np.bincount(cols.ravel(), weights=(B * X[:, d, None]).ravel(), minlength=n) for d in (0, 1)], axis=1)
     # fixed ends: move their columns to the right-hand side, then make their rows the identity
     for f, value in ((0, X[0]), (n - 1, X[-1])):
@@ -109,6 +103,17 @@ def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
     P = solveh_banded(band, rhs, lower=True, check_finite=False)
     P[0], P[-1] = X[0], X[-1]  # exactly the start and the goal
     return P
+
+
+def _basis_rows(span: np.ndarray, w: np.ndarray, n_spans: int) -> np.ndarray:
+    """(len(w), 4) basis rows N_j..N_{j+3}(w) of samples on spans j = `span`: one span_basis table
+    per kind of span (at most 7) over the distinct w (fillet_start's: FIT_SAMPLES + 1 of them),
+    gathered by sample."""
+    left, right = span_types(n_spans)
+    kinds, which = np.unique(left * 8 + right, return_inverse=True)
+    ws, inv = np.unique(w, return_inverse=True)
+    tables = np.stack([span_basis(int(k) // 8, int(k) % 8, ws) for k in kinds])
+    return tables[which[span], inv]
 
 
 def resample(keys: np.ndarray, spacing: float) -> np.ndarray:
