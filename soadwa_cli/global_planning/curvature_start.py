@@ -19,11 +19,14 @@ from scipy.linalg import solveh_banded
 
 from soadwa_cli.global_planning.bspline import DEGREE, ensure_min_points, span_basis, span_types
 
+FIT_SAMPLES = 4  # samples of the filleted polyline per knot span in the fit
+
 
 def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     """Control points of a clamped uniform B-spline fitted (least squares, ends fixed) to the key
     polyline with each corner replaced by a circular arc of `radius` (less where a leg is too short
-    for the arc's tangent points), sampled evenly by arc length, about `spacing` per knot span."""
+    for the arc's tangent points), sampled evenly by arc length, FIT_SAMPLES samples per knot span
+    of about `spacing` (sample k at u = k / FIT_SAMPLES)."""
     K = np.asarray(keys, dtype=float)
     if len(K) < 3:
         return resample(K, spacing)
@@ -52,7 +55,7 @@ def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     lens[1::2] = arc_len
     total = float(lens.sum())
     n_spans = max(1, int(np.ceil(total / spacing)))
-    n_samples = 8 * n_spans + 1
+    n_samples = FIT_SAMPLES * n_spans + 1
     s = np.linspace(0.0, total, n_samples)
     cum = np.cumsum(lens)
     which = np.minimum(np.searchsorted(cum, s, side="right"), len(lens) - 1)
@@ -66,7 +69,7 @@ def fillet_start(keys: np.ndarray, spacing: float, radius: float) -> np.ndarray:
     ang = np.arctan2(a[k, 1] - centre[k, 1], a[k, 0] - centre[k, 0]) + f[arc] * turn[c][k]
     X[arc] = centre[k] + r[k, None] * np.column_stack([np.cos(ang), np.sin(ang)])
     X[0], X[-1] = K[0], K[-1]
-    return fit_spline(X, s / total * n_spans, n_spans)
+    return fit_spline(X, np.arange(n_samples) / FIT_SAMPLES, n_spans)  # u = s / total * n_spans, exactly
 
 
 def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
@@ -76,17 +79,12 @@ def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
     n = n_spans + DEGREE
     span = np.minimum(np.floor(u).astype(np.int64), n_spans - 1)
     w = u - span
-    left, right = span_types(n_spans)
-    kind = left[span] * 8 + right[span]
-    B = np.empty((len(u), 4))
-    for k in np.unique(kind):
-        sel = np.flatnonzero(kind == k)
-        B[sel] = span_basis(int(k) // 8, int(k) % 8, w[sel])
+    B = _basis_rows(span, w, n_spans)
     cols = span[:, None] + np.arange(4)[None, :]
-    band = np.zeros((4, n))
-    for a in range(4):
-        for b in range(a + 1):
-            band[a - b] += np.bincount(cols[:, b], weights=B[:, a] * B[:, b], minlength=n)
+    # the lower band, entry (a - b, cols[:, b]) += B[:, a] B[:, b] for a >= b, in one bincount
+    pa, pb = np.tril_indices(4)
+    target = ((pa - pb)[None, :] * n + cols[:, pb]).ravel()
+    band = np.bincount(target, weights=(B[:, pa] * B[:, pb]).ravel(), minlength=4 * n).reshape(4, n)
     rhs = np.stack([np.bincount(cols.ravel(), weights=(B * X[:, d, None]).ravel(), minlength=n) for d in (0, 1)], axis=1)
     # fixed ends: move their columns to the right-hand side, then make their rows the identity
     for f, value in ((0, X[0]), (n - 1, X[-1])):
@@ -105,6 +103,17 @@ def fit_spline(X: np.ndarray, u: np.ndarray, n_spans: int) -> np.ndarray:
     P = solveh_banded(band, rhs, lower=True, check_finite=False)
     P[0], P[-1] = X[0], X[-1]  # exactly the start and the goal
     return P
+
+
+def _basis_rows(span: np.ndarray, w: np.ndarray, n_spans: int) -> np.ndarray:
+    """(len(w), 4) basis rows N_j..N_{j+3}(w) of samples on spans j = `span`: one span_basis table
+    per kind of span (at most 7) over the distinct w (fillet_start's: FIT_SAMPLES + 1 of them),
+    gathered by sample."""
+    left, right = span_types(n_spans)
+    kinds, which = np.unique(left * 8 + right, return_inverse=True)
+    ws, inv = np.unique(w, return_inverse=True)
+    tables = np.stack([span_basis(int(k) // 8, int(k) % 8, ws) for k in kinds])
+    return tables[which[span], inv]
 
 
 def resample(keys: np.ndarray, spacing: float) -> np.ndarray:
