@@ -385,3 +385,59 @@ def test_a_run_without_barn_columns_writes_no_barn_file(tmp_path):
     _, out = api.run_config(config, out=tmp_path / "res", workers=1)
     assert not any(p.name.startswith("barn") for p in out.iterdir())
     assert api.barn_files(out) == []
+
+
+# ----------------------------------------------------------------------------- coverage, failures, clips
+
+
+def test_barn_md_states_its_worlds_and_runs_against_the_baselines():
+    one_world = pd.DataFrame([trial("dwa", 0, r, True, 12.0) for r in range(5)])
+    text = barn_report.barn_markdown(barn_tables.barn_summary(one_world), barn_tables.barn_pairs(one_world))
+    assert "**Coverage** (all BARN scenarios): 1 world × 5 runs each (5 trials per algorithm)" in text
+    assert "the published Gazebo baseline: 50 worlds × 10 runs" in text
+    assert "**Not comparable in size**: 1 of BARN's worlds against 50" in text
+    assert "| soadwa | dwa | 1 × 5 (5 trials) |" in text
+
+
+def test_barn_md_lists_the_worlds_that_failed_with_their_outcomes():
+    rows = [trial("dwa", 0, r, True, 12.0) for r in range(3)]
+    rows += [trial("dwa", 6, 0, False, 100.0, collision=True), trial("dwa", 6, 1, False, 100.0),
+             trial("dwa", 6, 2, True, 12.0)]
+    failed = barn_tables.barn_failed_worlds(pd.DataFrame(rows))
+    assert failed[["barn_world", "runs", "runs_failed", "outcomes"]].values.tolist() == [
+        [6, 3, 2, "collision 1, timeout 1"]]
+    text = barn_report.barn_markdown(barn_tables.barn_summary(pd.DataFrame(rows)), pd.DataFrame(), failed=failed)
+    assert "| barn_test | dwa | 6 | 2 of 3 | collision 1, timeout 1 | none |" in text
+    linked = barn_report.barn_markdown(barn_tables.barn_summary(pd.DataFrame(rows)), pd.DataFrame(), failed=failed,
+                                       links={"barn_test": "figures/traj_barn_test_trial600.png"})
+    assert "| 2 of 3 | collision 1, timeout 1 | [barn_test](figures/traj_barn_test_trial600.png) |" in linked
+    ok = barn_tables.barn_failed_worlds(pd.DataFrame(rows[:3]))
+    assert "No run failed." in barn_report.barn_markdown(barn_tables.barn_summary(pd.DataFrame(rows[:3])),
+                                                         pd.DataFrame(), failed=ok)
+
+
+def test_the_failed_worlds_link_a_trajectory_figure_when_one_was_drawn(tmp_path):
+    rows = [trial("dwa", 0, 0, True, 12.0), trial("dwa", 0, 1, False, 100.0)]
+    trials = pd.DataFrame(rows)
+    assert "| none |" in barn.write_barn_outputs(trials, tmp_path, figure=False)  # no figures folder yet
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "traj_barn_test_trial0.png").write_bytes(b"")
+    (tmp_path / "figures" / "traj_barn_test_trial1.png").write_bytes(b"")  # the failed run's: preferred
+    text = barn.write_barn_outputs(trials, tmp_path, figure=False)
+    assert "[barn_test](figures/traj_barn_test_trial1.png)" in text
+
+
+def test_the_clip_columns_are_explained_from_the_data():
+    inside = pd.DataFrame([trial("dwa", 0, r, True, 12.0 + r) for r in range(2)])  # OT = 5: T / OT 2.4, 2.6
+    s = barn_tables.barn_summary(inside).iloc[0]
+    assert (s.n_below_2ot, s.n_above_8ot) == (0, 0) and s.score_barn == pytest.approx(s.score_noclip_barn)
+    text = barn_report.barn_markdown(barn_tables.barn_summary(inside), pd.DataFrame())
+    assert ("coincide in every row: no successful run took less than 2 OT or more than 8 OT "
+            "(T / OT of the successful runs from 2.40 to 2.60)") in text
+    fast = pd.DataFrame([trial("dwa", 0, 0, True, 8.0), trial("dwa", 0, 1, True, 45.0)])  # 1.6 OT, 9 OT
+    s = barn_tables.barn_summary(fast).iloc[0]
+    assert (s.n_below_2ot, s.n_above_8ot) == (1, 1) and s.score_barn != pytest.approx(s.score_noclip_barn)
+    text = barn_report.barn_markdown(barn_tables.barn_summary(fast), pd.DataFrame())
+    assert "The clip acted in 2 successful run(s): 1 faster than 2 OT" in text and "coincide" not in text
+    none = pd.DataFrame([trial("dwa", 0, 0, False, 100.0)])
+    assert "no run succeeded" in barn_report.barn_markdown(barn_tables.barn_summary(none), pd.DataFrame())

@@ -13,7 +13,7 @@ import pandas as pd
 
 from soadwa_cli.analysis.barn_figure import FIGURE_NAME, barn_figure
 from soadwa_cli.analysis.barn_report import barn_markdown
-from soadwa_cli.analysis.barn_tables import barn_pairs, barn_summary
+from soadwa_cli.analysis.barn_tables import barn_failed_worlds, barn_pairs, barn_summary
 
 __all__ = ["FIGURE_NAME", "write_barn_outputs"]
 
@@ -32,9 +32,35 @@ def write_barn_outputs(trials: pd.DataFrame, folder: str | Path, reference: str 
     atomic_write_csv(folder / "barn_pairs.csv", pairs)
     if figure:
         _write_figure(folder / FIGURE_NAME, trials)
-    text = barn_markdown(summary, pairs, figure=FIGURE_NAME if figure else None, alpha=alpha)
+    failed = barn_failed_worlds(trials)
+    links = world_figures(folder, trials, failed)
+    text = barn_markdown(summary, pairs, figure=FIGURE_NAME if figure else None, alpha=alpha, failed=failed,
+                         links=links)
     atomic_write_text(folder / "barn.md", text)
     return text
+
+
+def world_figures(folder: Path, trials: pd.DataFrame, failed: pd.DataFrame) -> dict[str, str]:
+    """Per scenario of `failed`, one trajectory figure of its world that ``soadwa plot`` drew into
+    ``folder/figures`` (``traj_<scenario>_trial<k>.png``; a failed run's first, else the world's
+    first), as a path relative to `folder`; scenarios without one are left out."""
+    from soadwa_cli.analysis.plot_style import _unique_stems
+
+    figures = folder / "figures"
+    if failed.empty or not figures.is_dir():
+        return {}
+    stems = _unique_stems(list(dict.fromkeys(trials["scenario"].astype(str))))  # as soadwa plot names them
+    out = {}
+    for scen in dict.fromkeys(failed["scenario"]):
+        t = trials[trials["scenario"].astype(str) == scen]
+        lost = t[~t["barn_success"].astype(str).str.lower().isin(("true", "1", "1.0"))]["trial"]
+        order = list(dict.fromkeys([*lost, *t["trial"]]))
+        for k in order:
+            path = figures / f"traj_{stems[scen]}_trial{int(k)}.png"
+            if path.is_file():
+                out[scen] = path.relative_to(folder).as_posix()
+                break
+    return out
 
 
 def _write_figure(path: Path, trials: pd.DataFrame) -> None:

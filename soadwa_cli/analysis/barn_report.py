@@ -5,13 +5,15 @@ our aggregation; the paired tests; the figure. The numbers are :mod:`soadwa_cli.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 
 from soadwa_cli.analysis.barn_figure import FIGURE_NAME
 from soadwa_cli.analysis.barn_tables import ALL_CONDITION, CLIP_TEXT, published_baselines
 
-__all__ = ["SIMULATOR_DIFFERENCES", "barn_markdown"]
+__all__ = ["SIMULATOR_DIFFERENCES", "barn_markdown", "clip_lines", "coverage_lines", "failed_lines"]
 
 
 def _f(value, digits: int = 4) -> str:
@@ -40,15 +42,86 @@ SIMULATOR_DIFFERENCES = (
 )
 
 
+def _worlds(text) -> int | None:
+    """The number of worlds of a published row ("50 test worlds (0 6 ... 294)" -> 50)."""
+    match = re.match(r"\s*(\d+)", str(text))
+    return int(match.group(1)) if match else None
+
+
+def coverage_lines(summary: pd.DataFrame, published: pd.DataFrame) -> list[str]:
+    """How many worlds and runs our rows cover, per condition, against the published baseline's;
+    a warning when ours are fewer worlds."""
+    theirs = [(w, int(r)) for w, r in zip(map(_worlds, published["worlds"]), published["runs_per_world"])
+              if w is not None]
+    lines = []
+    for condition, g in summary.groupby("condition", sort=False):
+        lo, hi = int(g["runs_per_world_min"].min()), int(g["runs_per_world_max"].max())
+        worlds, trials = int(g["n_worlds"].max()), int(g["n_trials"].max())
+        runs = f"{lo}" if lo == hi else f"{lo} to {hi}"
+        text = (f"**Coverage** ({condition}): {worlds} world{'s' if worlds != 1 else ''} × {runs} "
+                f"run{'s' if hi != 1 else ''} each ({trials} trial{'s' if trials != 1 else ''} per algorithm)")
+        if theirs:
+            most = max(w for w, _ in theirs)
+            text += "; the published Gazebo baseline: " + " and ".join(sorted({f"{w} worlds × {r} runs"
+                                                                               for w, r in theirs}))
+            if worlds < most:
+                text += (f". **Not comparable in size**: {worlds} of BARN's worlds against {most}; a mean over "
+                         f"{'one world' if worlds == 1 else f'{worlds} worlds'} does not estimate the benchmark's "
+                         "mean, so these rows only show the scale of one run")
+        lines.append(text + ".")
+    return lines + [""]
+
+
+def clip_lines(summary: pd.DataFrame) -> list[str]:
+    """Why the "2 OT clip" and "no clip" columns coincide, or where the clip acted (from the
+    summary's n_below_2ot, n_above_8ot, time_ot_min and time_ot_max)."""
+    below, above = int(summary["n_below_2ot"].sum()), int(summary["n_above_8ot"].sum())
+    t_min, t_max = summary["time_ot_min"].min(), summary["time_ot_max"].max()
+    if not np.isfinite(t_min):
+        return ["The \"2 OT clip\" and \"no clip\" scores coincide in every row: no run succeeded, so every "
+                "score is 0."]
+    span = ("T / OT of the successful runs " +
+            (f"{t_min:.2f}" if f"{t_min:.2f}" == f"{t_max:.2f}" else f"from {t_min:.2f} to {t_max:.2f}"))
+    if below == 0 and above == 0:
+        return [f"The \"2 OT clip\" and \"no clip\" scores coincide in every row: no successful run took less "
+                f"than 2 OT or more than 8 OT ({span}), so the clip never acted and OT / clip(T, 2 OT, 8 OT) = "
+                "OT / T."]
+    return [f"The clip acted in {below + above} successful run(s): {below} faster than 2 OT (the \"2 OT clip\" "
+            f"score caps them at 0.5) and {above} slower than 8 OT ({span}); elsewhere the two columns agree."]
+
+
+def failed_lines(failed: pd.DataFrame | None, links: dict[str, str], h: str) -> list[str]:
+    """The table of the worlds in which some run failed, with a link to one figure of the world
+    when `links` (scenario -> figure path) has one."""
+    if failed is None:
+        return []
+    lines = [f"{h}# Worlds that failed", ""]
+    if failed.empty:
+        return lines + ["No run failed.", ""]
+    lines += ["| condition | algorithm | world | runs failed | outcomes | figure |", "|---|---|---|---|---|---|"]
+    for r in failed.itertuples(index=False):
+        link = links.get(r.scenario)
+        fig = f"[{r.scenario}]({link})" if link else "none"
+        lines.append(f"| {r.condition} | {r.algorithm} | {r.barn_world} | {r.runs_failed} of {r.runs} | "
+                     f"{r.outcomes} | {fig} |")
+    return lines + ["", "A figure is linked when `soadwa plot` has drawn one of the world (its trajectories); "
+                    "`soadwa stats` rewrites this file with the links.", ""]
+
+
 def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.DataFrame | None = None,
-                  figure: str | None = FIGURE_NAME, alpha: float = 0.05, level: int = 2) -> str:
-    """The report section: our algorithms beside the published Gazebo DWA baseline(s), every score
-    with its clip variant; the simulator differences; our aggregation; the paired tests; the figure."""
+                  figure: str | None = FIGURE_NAME, alpha: float = 0.05, level: int = 2,
+                  failed: pd.DataFrame | None = None, links: dict[str, str] | None = None) -> str:
+    """The report section: how many worlds and runs it covers against the published baseline; our
+    algorithms beside the published Gazebo DWA baseline(s), every score with its clip variant, and
+    why the clip columns agree or where they differ; the simulator differences; our aggregation;
+    the worlds that failed (`failed`: :func:`~soadwa_cli.analysis.barn_tables.barn_failed_worlds`,
+    `links` a figure per scenario); the paired tests; the figure."""
     published = published_baselines() if published is None else published
     h = "#" * level
     lines = [f"{h} BARN", ""]
     if summary.empty:
         return "\n".join(lines + ["(no BARN trials)", ""])
+    lines += coverage_lines(summary, published)
     lines += [
         "Scores: 1[success] OT / clip(T, lo, 8 OT), OT = L / 2, L the world's A* path length. "
         "**2 OT clip** = clip(T, 2 OT, 8 OT) (the challenge's run.py since 2024-02-04; our `barn_score`), "
@@ -62,7 +135,9 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary.itertuples(index=False):
-        runs = f"{r.n_worlds} worlds, {r.n_trials} trials"
+        per_world = (f"{r.runs_per_world_min}" if r.runs_per_world_min == r.runs_per_world_max
+                     else f"{r.runs_per_world_min}-{r.runs_per_world_max}")
+        runs = f"{r.n_worlds} × {per_world} ({r.n_trials} trials)"
         source = "soadwa" if r.condition == ALL_CONDITION else f"soadwa ({r.condition})"
         lines.append(f"| {source} | {r.algorithm} | {runs} | {_f(r.success_rate_barn, 3)} | "
                      f"{_f(r.collision_rate_barn, 3)} | {_f(r.timeout_rate_barn, 3)} | {_f(r.score_barn)} | "
@@ -78,6 +153,7 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
     for r in published.itertuples(index=False):
         lines.append(f"- Gazebo, README {r.source_date} (commit {r.source_commit[:7]}): score {r.score:.4f} "
                      f"with {CLIP_TEXT[r.clip_variant]} ({r.clip_formula}); time: {r.time_aggregation}.")
+    lines += [""] + clip_lines(summary)
     notes = [f"- {r.algorithm} ({r.condition}): {r.note}" for r in summary.itertuples(index=False) if r.note]
     if notes:
         lines += ["", "Notes on our rows:", ""] + notes
@@ -102,7 +178,8 @@ def barn_markdown(summary: pd.DataFrame, pairs: pd.DataFrame, published: pd.Data
             f"{_f(r.score_4ot_mean)} ± {_f(r.score_4ot_std)} [{_f(r.score_4ot_world_std)}] | "
             f"{_f(r.score_4ot_barn)} [{_f(r.score_4ot_barn_low)}, {_f(r.score_4ot_barn_high)}] | "
             f"{_f(r.time_success_mean_s, 2)} ± {_f(r.time_success_std_s, 2)} |")
-    lines += ["", f"{h}# Paired tests", ""]
+    lines += [""] + failed_lines(failed, links or {}, h)
+    lines += [f"{h}# Paired tests", ""]
     if pairs.empty:
         lines += ["No pairs (one algorithm only, or the reference is missing).", ""]
     else:

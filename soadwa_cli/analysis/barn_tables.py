@@ -84,12 +84,14 @@ from soadwa_cli.errors import InputError
 
 __all__ = [
     "BARN_COLUMNS",
+    "FAILED_COLUMNS",
     "SCORE_COLUMNS",
     "SUMMARY_COLUMNS",
     "PAIRS_COLUMNS",
     "is_barn",
     "barn_rows",
     "barn_summary",
+    "barn_failed_worlds",
     "barn_pairs",
     "mcnemar_exact",
     "published_baselines",
@@ -117,8 +119,10 @@ SUMMARY_COLUMNS: list[str] = [
     "score_4ot_world_std",
     "score_noclip_barn", "score_noclip_mean", "score_noclip_std",
     "time_success_barn_s", "time_success_mean_s", "time_success_std_s",
-    "path_length_mean_m", "note",
+    "path_length_mean_m", "runs_per_world_min", "runs_per_world_max",
+    "n_below_2ot", "n_above_8ot", "time_ot_min", "time_ot_max", "note",
 ]
+FAILED_COLUMNS: list[str] = ["condition", "algorithm", "scenario", "barn_world", "runs", "runs_failed", "outcomes"]
 
 PAIRS_COLUMNS: list[str] = [
     "condition", "reference", "algorithm", "metric", "unit", "n_pairs",
@@ -248,13 +252,20 @@ def _summary_row(g: pd.DataFrame) -> dict:
     row["time_success_mean_s"] = _mean(ok["barn_time_s"])
     row["time_success_std_s"] = _std(ok["barn_time_s"])
     row["path_length_mean_m"] = _mean(per_world["barn_path_length_m"].first())
+    runs = per_world.size()
+    row["runs_per_world_min"], row["runs_per_world_max"] = int(runs.min()), int(runs.max())
+    # where the 2 OT clip acts: successful runs faster than 2 OT or slower than 8 OT (else the
+    # 2 OT clip score is the unclipped OT / T)
+    t_ot = (ok["barn_time_s"] / (ok["barn_path_length_m"] / 2.0)).to_numpy(float)
+    row["n_below_2ot"], row["n_above_8ot"] = int((t_ot < 2.0).sum()), int((t_ot > 8.0).sum())
+    row["time_ot_min"] = float(np.nanmin(t_ot)) if np.isfinite(t_ot).any() else _NAN
+    row["time_ot_max"] = float(np.nanmax(t_ot)) if np.isfinite(t_ot).any() else _NAN
     notes = []
     if row["n_other"]:
         notes.append(f"{row['n_other']} trial(s) neither success, collision nor timeout")
     both = int((succ & (coll | tout)).sum() + (coll & tout).sum())
     if both:
         notes.append(f"{both} trial(s) with more than one of success, collision, timeout")
-    runs = per_world.size()
     if runs.nunique() > 1:
         notes.append(f"unbalanced: {runs.min()} to {runs.max()} runs per world (the aggregations differ)")
     for col, variant in (("barn_score", "2ot"), ("barn_score_4ot", "4ot")):
@@ -278,6 +289,29 @@ def barn_summary(trials: pd.DataFrame) -> pd.DataFrame:
         for algorithm, g in cg.groupby("algorithm", sort=False):
             rows.append({"condition": condition, "algorithm": algorithm, **_summary_row(g)})
     return pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+
+
+def barn_failed_worlds(trials: pd.DataFrame) -> pd.DataFrame:
+    """Per condition, algorithm and world with a failed run (``barn_success`` false): its scenario,
+    runs, failed runs and their outcomes ("collision 3, timeout 1": trials.csv's ``outcome``, else
+    BARN's flags), in the trials' order of algorithms and worlds. Columns: :data:`FAILED_COLUMNS`."""
+    frame = barn_rows(trials)
+    rows = []
+    for condition, cg in _conditions(frame):
+        for (algorithm, world), g in cg.groupby(["algorithm", "barn_world"], sort=False):
+            failed = g[~g["barn_success"]]
+            if failed.empty:
+                continue
+            if "outcome" in failed:
+                outcome = failed["outcome"].astype(str)
+            else:
+                outcome = pd.Series(np.where(failed["barn_collision"], "collision",
+                                             np.where(failed["barn_timeout"], "timeout", "other")), index=failed.index)
+            counts = outcome.value_counts(sort=False)
+            rows.append({"condition": condition, "algorithm": algorithm, "scenario": str(g["scenario"].iloc[0]),
+                         "barn_world": int(world), "runs": len(g), "runs_failed": len(failed),
+                         "outcomes": ", ".join(f"{k} {v}" for k, v in counts.items())})
+    return pd.DataFrame(rows, columns=FAILED_COLUMNS)
 
 
 # --------------------------------------------------------------------------- paired tests
