@@ -240,3 +240,48 @@ def test_an_interrupted_write_leaves_no_results_folder(tmp_path, monkeypatch):
         api.run_config("table3_ablation_astar", trials=1, workers=1, out=other)
     assert (other / "trials.csv").read_text() == "old, complete\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other", "res"]
+
+
+CROWD_COLUMNS_CONFIG = """\
+name: crowd_columns
+trials: 1
+algorithms: [astar, dwa]
+scenarios:
+  - name: empty
+    map: {file: scenario1}
+  - name: listed
+    kind: dynamic_unknown
+    map: {file: scenario1}
+    pedestrians:
+      - {a: [6.0, 1.0], b: [2.0, 5.0], speed: 0.6}
+  - name: linear_seen
+    kind: dynamic_unknown
+    map: {file: scenario1}
+    pedestrians: {model: linear, sees_robot: true, walkers: [{a: [6.0, 1.0], b: [2.0, 5.0], speed: 0.6}]}
+  - name: crowd
+    kind: dynamic_unknown
+    map: {file: scenario1}
+    pedestrians:
+      model: social_force
+      sees_robot: false
+      walkers: [{a: [6.0, 1.0], b: [2.0, 5.0], speed: 0.6}]
+      random: {count: 2}
+"""
+
+
+def test_closed_loop_rows_carry_the_scenarios_crowd(tmp_path):
+    """pedestrian_model, pedestrians (configured + random walkers) and pedestrians_see_robot come
+    from the scenario's config: "none", 0, empty without pedestrians; linear walkers never see the
+    robot; global-planner rows have none of them (dynamic scenarios run closed-loop algorithms only)."""
+    from soadwa_cli.experiments.runner import CROWD_COLUMNS, TrialKey, crowd_fields, run_trial
+
+    (tmp_path / "c.yaml").write_text(CROWD_COLUMNS_CONFIG)
+    cfg = load_config(tmp_path / "c.yaml")
+    assert [tuple(crowd_fields(sc).values()) for sc in cfg.scenarios] == [
+        ("none", 0, ""), ("linear", 1, False), ("linear", 1, False), ("social_force", 3, False)]
+    rows = {r["algorithm"]: r for r in run_trial(cfg, TrialKey(3, 0)).rows}
+    assert {c: rows["dwa"][c] for c in CROWD_COLUMNS} == {"pedestrian_model": "social_force", "pedestrians": 3,
+                                                          "pedestrians_see_robot": False}
+    static = {r["algorithm"]: r for r in run_trial(cfg, TrialKey(0, 0)).rows}
+    assert [static["dwa"][c] for c in CROWD_COLUMNS] == ["none", 0, ""]
+    assert not set(CROWD_COLUMNS) & set(static["astar"])

@@ -47,7 +47,12 @@ from soadwa_cli.experiments.problem_sets import endpoint_fields, trial_problem, 
 from soadwa_cli.experiments.plugins import PluginRef, make_local_planner, plan_with_plugin
 from soadwa_cli.experiments.executors import InProcessExecutor, default_workers, in_flight_limit, iter_results
 
-TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", "success", "outcome",
+# The crowd a closed-loop row met, from its scenario's config (crowd_fields): the model ("none": no
+# pedestrians), the number of walkers (configured + random) and whether they react to the robot
+# (empty without pedestrians; False for linear walkers, which never do).
+CROWD_COLUMNS = ["pedestrian_model", "pedestrians", "pedestrians_see_robot"]
+TRIAL_COLUMNS = ["scenario", "scenario_kind", "map", "algorithm", "trial", "seed", *CROWD_COLUMNS, "success",
+                 "outcome",
                  "path_points", "control_points", "turning_points", "nonsmooth_turning_points",
                  "total_turning_angle_deg", "path_length_m", "planning_time_s", "global_planning_time_s",
                  "local_planning_time_s", "travel_time_s", "min_clearance_m", *EPISODE_METRIC_NAMES, "steps",
@@ -81,6 +86,19 @@ def trial_seed_sequence(base_seed: int, n_scenarios: int, scenario_index: int, t
 def trial_seed(seq: np.random.SeedSequence) -> int:
     """A 32-bit integer that stands for the trial's stream in the tables."""
     return int(seq.generate_state(1, dtype=np.uint32)[0])
+
+
+def crowd_fields(sc: ScenarioConfig) -> dict:
+    """The :data:`CROWD_COLUMNS` of a closed-loop row of scenario `sc`: its pedestrian model, the
+    number of its walkers (the configured ones and ``random.count``) and ``sees_robot`` (False for
+    the linear model, which ignores the robot whatever the config says); without pedestrians
+    "none", 0 and empty."""
+    if not sc.has_pedestrians:
+        return {"pedestrian_model": "none", "pedestrians": 0, "pedestrians_see_robot": ""}
+    crowd = sc.crowd_config
+    count = len(sc.pedestrians) + (crowd.random.count if crowd.random is not None else 0)
+    return {"pedestrian_model": crowd.model, "pedestrians": count,
+            "pedestrians_see_robot": bool(crowd.sees_robot) and crowd.model != "linear"}
 
 
 def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False) -> TrialResult:
@@ -127,6 +145,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
         if spec.closed_loop:
             row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa,
                                              trial=key.trial, gp=gp)
+            row = {**crowd_fields(sc), **row}
         else:
             row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
         row.update(barn_columns(sc, key.trial, row["outcome"], artifact))  # BARN scenarios only
