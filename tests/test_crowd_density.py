@@ -151,7 +151,7 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
     from cli_in_process import main_in_process
 
     from soadwa_cli.analysis.plots import plot_results
-    from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design
+    from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design, trials_design
     from soadwa_cli.analysis.crowd_report import crowd_section
 
     data_text = (ROOT / "configs" / "crowd_density.yaml").read_text()
@@ -174,13 +174,38 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
     assert [r["name"] for r in manifest["config"]["skipped_scenarios"]] == ["s1_orca_seen_2"]
     trials = pd.read_csv(out / "trials.csv")
     assert len(trials) == 4 * 3 and set(trials["scenario"]) == set(wanted[:4])
+    by_scenario = trials.groupby("scenario", sort=False)[["pedestrian_model", "pedestrians",
+                                                          "pedestrians_see_robot"]].first()
+    assert by_scenario.reset_index().values.tolist() == [
+        ["s1_linear_2", "linear", 2, False], ["s1_linear_4", "linear", 4, False],
+        ["s1_sf_seen_2", "social_force", 2, True], ["s1_sf_unseen_4", "social_force", 4, False]]
+
+    # the run wrote the density table, its figure and its section of summary.md itself
+    assert {"crowd_density.csv", "figures/crowd_density_scenario1.png"} <= set(manifest["files"])
+    assert (out / "figures" / "crowd_density_scenario1.png").read_bytes()[:8] == PNG
+    assert not [p for p in (out / "figures").iterdir() if not p.name.startswith("crowd_density")]  # no other figure
+    written = pd.read_csv(out / "crowd_density.csv")
+    assert len(written) == 4 * 3 and set(written["variant"]) == {"linear", "social force, robot seen",
+                                                                 "social force, robot unseen"}
+    summary_md = (out / "summary.md").read_text()
+    assert "## Crowd density" in summary_md and "### Map scenario1" in summary_md
+    assert "![crowd_density_scenario1](figures/crowd_density_scenario1.png)" in summary_md
+    assert "| social force, robot unseen | 4 | soa_dwa_plus | " in summary_md
+    (out / "crowd_density.csv").unlink()
+    code, stdout, stderr = main_in_process(["stats", str(out), "--json"])
+    assert code == 0, stderr
+    assert json.loads(stdout)["crowd_files"] == [str(out / "crowd_density.csv"),
+                                                 str(out / "figures" / "crowd_density_scenario1.png")]
+    pd.testing.assert_frame_equal(pd.read_csv(out / "crowd_density.csv"), written)
 
     figures = plot_results(out, trials=0)  # box plots and the density figure (trajectories: test_reproduce)
     crowd = [f for f in figures if f.name.startswith("crowd_density")]
     assert [f.name for f in crowd] == ["crowd_density_scenario1.png"] and crowd[0].read_bytes()[:8] == PNG
     assert len([f for f in figures if f.name.startswith("box_")]) == 4
 
-    design = crowd_design(manifest["config"]["scenarios"])
+    design = crowd_design(manifest["config"]["scenarios"])  # an older trials.csv's design: from the config
+    assert trials_design(trials)[["scenario", "map", "variant", "density"]].equals(
+        design[["scenario", "map", "variant", "density"]])
     assert design[["scenario", "variant", "density"]].values.tolist() == [
         ["s1_linear_2", "linear", 2], ["s1_linear_4", "linear", 4], ["s1_sf_seen_2", "social force, robot seen", 2],
         ["s1_sf_unseen_4", "social force, robot unseen", 4]]
@@ -205,11 +230,24 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
     assert header.count("|") == 11 and text.split(header + "\n")[1].startswith("|---" * 10 + "|\n")
 
 
-def test_no_density_figure_for_other_runs():
-    from soadwa_cli.analysis.crowd_tables import crowd_design, is_density_design
+def test_no_density_figure_for_other_runs(tmp_path):
+    from soadwa_cli.analysis.crowd_outputs import write_crowd_outputs
+    from soadwa_cli.analysis.crowd_tables import crowd_design, is_density_design, trials_design
 
     list_form = [{"name": "a", "map": {"file": "scenario1"}, "pedestrians": [{}], "crowd": None}]
     assert crowd_design(list_form).empty and not is_density_design(crowd_design(list_form))
     one_each = [{"name": n, "map": {"file": m}, "pedestrians": [{}, {}], "crowd": {"model": "linear", "random": None}}
                 for n, m in (("a", "scenario1"), ("b", "scenario2"))]
     assert not is_density_design(crowd_design(one_each))  # one density per map and model
+    # from trials.csv's columns: one scenario per density of a model and map (the article's
+    # dynamic scenarios) is not the crowd experiment's kind, and nothing is written for it
+    rows = pd.DataFrame([{"scenario": n, "map": m, "algorithm": "dwa", "success": True, "outcome": "reached",
+                          "pedestrian_model": "linear", "pedestrians": k, "pedestrians_see_robot": False}
+                         for n, m, k in (("a", "scenario1", 2), ("b", "scenario2", 4))]
+                        + [{"scenario": "c", "map": "scenario1", "algorithm": "dwa", "success": True,
+                            "outcome": "reached", "pedestrian_model": "none", "pedestrians": 0,
+                            "pedestrians_see_robot": None}])
+    assert list(trials_design(rows)["scenario"]) == ["a", "b"] and not is_density_design(trials_design(rows))
+    assert write_crowd_outputs(rows, tmp_path, {}) == [] and list(tmp_path.iterdir()) == []
+    rows.loc[1, "map"] = "scenario1"  # now one map at densities 2 and 4
+    assert is_density_design(trials_design(rows))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from soadwa_cli.analysis.crowd_tables import CROWD_METRICS, MODEL_LABELS, crowd_density_table, crowd_design
+from soadwa_cli.analysis.crowd_tables import CROWD_METRICS, MODEL_LABELS, crowd_density_table, design_of
 from soadwa_cli.analysis.report_format import _missing
 from soadwa_cli.analysis.reproduction import CROWD_EXPERIMENT, QUICK_REASON
 from soadwa_cli.analysis.summary import format_rate
@@ -31,9 +31,24 @@ def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path]
              "first, topped up with random walkers drawn per trial) under each pedestrian model, with the robot "
              "seen and unseen by the pedestrians, for `dwa`, `soa_dwa` and `soa_dwa_plus` (design: docs/guide.md, "
              "\"Crowd experiment\").", ""]
-    design = crowd_design(config.get("scenarios", []))
+    design = design_of(trials, config.get("scenarios", []))
     if trials is None or design.empty:
         return lines + ["No crowd trials in this reproduction.", ""]
+    lines += crowd_tables_markdown(crowd_density_table(trials, design), design, config, figures, out_dir)
+    lines += [f"Trajectory and box-plot figures of every scenario are in `{CROWD_EXPERIMENT}/figures/`.", ""]
+    return lines
+
+
+def crowd_tables_markdown(table: pd.DataFrame, design: pd.DataFrame, config: dict, figures: list[Path],
+                          out_dir: Path) -> list[str]:
+    """The Markdown of a density `table` (:func:`~soadwa_cli.analysis.crowd_tables.crowd_density_table`
+    of `design`), shared by the reproduction's report and a run's summary.md
+    (:mod:`soadwa_cli.analysis.crowd_outputs`): which models ran and which were left out (with the
+    install line); per map (a ``### Map`` heading), success, collisions and robot-at-fault collisions
+    (k/n, Wilson 95 %) and the social metrics (mean ± std over successful trials) against density,
+    per model and visibility and algorithm; the density figures among `figures` (linked relative to
+    `out_dir`)."""
+    lines = []
     ran = set(design["model"])
     models = [m for m in MODEL_LABELS if m in ran] + sorted(ran - set(MODEL_LABELS))
     lines.append(f"Pedestrian models run: {', '.join(models)}; trials per scenario: {config.get('trials', 'n/a')}.")
@@ -51,7 +66,6 @@ def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path]
               "collisions with a pedestrian (the others were with a static obstacle). The social metrics are mean ± std "
               "over the successful trials (min time to collision over those in which a contact was ever "
               "predicted); `summary.csv` has every metric.", ""]
-    table = crowd_density_table(trials, design)
     heads = " | ".join(label for _, label in CROWD_METRICS)
     for mp, g in table.groupby("map", sort=False):
         lines += [f"### Map {mp}", "",
@@ -69,5 +83,4 @@ def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path]
         lines += ["Success and collision rate against density (Wilson 95 % intervals as error bars):", ""]
         lines += [f"![{f.stem}]({f.relative_to(out_dir).as_posix()})" for f in chosen]
         lines.append("")
-    lines += [f"Trajectory and box-plot figures of every scenario are in `{CROWD_EXPERIMENT}/figures/`.", ""]
     return lines

@@ -1,7 +1,11 @@
 """The crowd experiment's design and its table of outcomes against density.
 
-:func:`crowd_design` reads, per scenario of a crowd config (its ``as_dict`` form, as a manifest
-holds it), the map, pedestrian model, visibility and density; :func:`crowd_density_table` counts,
+:func:`trials_design` reads, per scenario with pedestrians, the map, pedestrian model, visibility
+and density from trials.csv's own columns (``pedestrian_model``, ``pedestrians``,
+``pedestrians_see_robot``; see :data:`soadwa_cli.experiments.runner.CROWD_COLUMNS`);
+:func:`crowd_design` reads them from a crowd config (its ``as_dict`` form, as a manifest holds it),
+for a trials.csv written before those columns; :func:`design_of` takes the first that applies.
+:func:`is_density_design` is the rule for a density table and figure. :func:`crowd_density_table` counts,
 per map, model and visibility, density and algorithm, the successes and collisions with their
 Wilson 95 % intervals and the social metrics over the successful trials. The report's crowd
 section and the density figures are drawn from these.
@@ -46,8 +50,37 @@ def crowd_design(scenarios: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def trials_design(trials: pd.DataFrame) -> pd.DataFrame:
+    """Per scenario with pedestrians (``pedestrian_model`` other than "none" in its closed-loop
+    rows): its map (the trials' ``map``; "random map" when it varies per trial), model, sees_robot,
+    variant label and density (``pedestrians``), in the trials' order. Empty when trials.csv has
+    no such columns (written before them) or no scenario has pedestrians."""
+    from soadwa_cli.analysis.summary import as_bool
+
+    if not {"pedestrian_model", "pedestrians", "pedestrians_see_robot"} <= set(trials.columns):
+        return pd.DataFrame()
+    t = trials[trials["pedestrian_model"].notna() & (trials["pedestrian_model"].astype(str) != "none")]
+    rows = []
+    for scen, g in t.groupby(t["scenario"].astype(str), sort=False):
+        model, sees = str(g["pedestrian_model"].iloc[0]), bool(as_bool(g["pedestrians_see_robot"]).iloc[0])
+        maps = g["map"].astype(str).unique() if "map" in g else []
+        rows.append({"scenario": scen, "map": str(maps[0]) if len(maps) == 1 else "random map", "model": model,
+                     "sees_robot": sees, "variant": crowd_variant(model, sees),
+                     "density": int(pd.to_numeric(g["pedestrians"]).iloc[0])})
+    return pd.DataFrame(rows)
+
+
+def design_of(trials: pd.DataFrame | None, scenarios: list[dict]) -> pd.DataFrame:
+    """The crowd design of a run: from its trials' crowd columns (:func:`trials_design`), else
+    (a trials.csv written before them) from its config's scenarios (:func:`crowd_design`)."""
+    if trials is not None and "pedestrian_model" in trials.columns:
+        return trials_design(trials)
+    return crowd_design(scenarios)
+
+
 def is_density_design(design: pd.DataFrame) -> bool:
-    """A crowd design worth a density figure: some map and variant at two densities or more."""
+    """A crowd design worth a density table and figure (a run of the crowd experiment's kind): some
+    map and variant (model and visibility) at two densities or more."""
     return len(design) > 0 and bool((design.groupby(["map", "variant"])["density"].nunique() > 1).any())
 
 

@@ -245,14 +245,19 @@ def _manifest_scenarios(results_dir: Path) -> list:
 
 
 def crowd_density_figures(results_dir: Path, table, out: Path) -> list[Path]:
-    """``crowd_density_<map>.png`` per map of a crowd design (read from the run's manifest, see
-    :func:`soadwa_cli.analysis.crowd_tables.crowd_design`); none for any other run."""
-    from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design, is_density_design
+    """``crowd_density_<map>.png`` per map of a crowd design (from the trials' crowd columns, or for
+    an older trials.csv the run's manifest: :func:`soadwa_cli.analysis.crowd_tables.design_of`);
+    none for any other run."""
+    from soadwa_cli.analysis.crowd_tables import crowd_density_table, design_of, is_density_design
 
-    design = crowd_design(_manifest_scenarios(results_dir))
+    design = design_of(table, _manifest_scenarios(results_dir))
     if not is_density_design(design):
         return []
-    rates = crowd_density_table(table, design)
+    return density_figures(crowd_density_table(table, design), out)
+
+
+def density_figures(rates, out: Path) -> list[Path]:
+    """``crowd_density_<map>.png`` in `out` per map of a density table (none when it is empty)."""
     if rates.empty:
         return []
     stems = _unique_stems(list(dict.fromkeys(rates["map"])))

@@ -7,7 +7,7 @@ by the job they do:
   :func:`run_sweep` (``soadwa sweep``);
 * :mod:`~soadwa_cli.api.single`: :func:`plan_once` (``soadwa plan``) and :func:`simulate_once`
   (``soadwa simulate``);
-* :mod:`~soadwa_cli.api.stats`: :func:`stats_files`, :func:`barn_files`, :func:`mission_files` and :func:`compare_runs`
+* :mod:`~soadwa_cli.api.stats`: :func:`stats_files`, :func:`barn_files`, :func:`mission_files`, :func:`crowd_files` and :func:`compare_runs`
   (``soadwa stats``);
 * :mod:`~soadwa_cli.api.catalog`: :func:`algorithm_listing` (``soadwa algorithms``) and the
   bundled configs and maps (``soadwa configs``);
@@ -24,11 +24,12 @@ from soadwa_cli.api.inputs import check_number, parse_cell, parse_endpoint, pars
 from soadwa_cli.api.maps import convert_map, map_info
 from soadwa_cli.api.runs import ABLATIONS, default_out_dir, run_config, run_sweep
 from soadwa_cli.api.single import endpoints_json, plan_once, simulate_once
-from soadwa_cli.api.stats import barn_files, compare_runs, configured_reference, mission_files, stats_files
+from soadwa_cli.api.stats import (barn_files, compare_runs, configured_reference, crowd_files, mission_files,
+                               stats_files)
 
 __all__ = [
     "ABLATIONS", "BUNDLED_MAP_SUFFIXES", "algorithm_listing", "barn_files", "bundled_file", "bundled_listing",
-    "bundled_text", "check_number", "compare_runs", "configured_reference", "convert_map", "copy_bundled",
+    "bundled_text", "check_number", "compare_runs", "configured_reference", "convert_map", "copy_bundled", "crowd_files",
     "default_out_dir", "endpoints_json", "map_info", "mission_files", "parse_cell", "parse_endpoint", "parse_point",
     "plan_once",
     "run_config", "run_sweep", "simulate_once", "stats_files",

@@ -1,5 +1,5 @@
 """Statistics of finished runs: the tests of one results folder (``soadwa stats RESULTS``), BARN's
-tables of a BARN run, and the comparison of several runs or of a sweep's points."""
+tables of a BARN run, the density tables of a crowd run, and the comparison of several runs or of a sweep's points."""
 
 from __future__ import annotations
 
@@ -97,6 +97,28 @@ def mission_files(results: str | Path, reference: str | None = None, alpha: floa
         return []
     write_mission_outputs(trials, table.parent, reference=reference or configured_reference(results), alpha=alpha)
     return [table.parent / name for name in ("missions_summary.csv", "missions_pairs.csv")]
+
+
+def crowd_files(results: str | Path) -> list[Path]:
+    """For a run of the crowd experiment's kind (some map and pedestrian model at two densities or
+    more; see :mod:`soadwa_cli.analysis.crowd_outputs`): (re)write crowd_density.csv and
+    figures/crowd_density_<map>.png next to trials.csv; their paths (none for another run).
+    Called after :func:`stats_files`, which checked the table."""
+    import json
+
+    import pandas as pd
+
+    from soadwa_cli.analysis.crowd_outputs import FIGURE_PREFIX, TABLE_NAME, write_crowd_outputs
+
+    folder = Path(results)
+    table = folder if folder.suffix == ".csv" else folder / "trials.csv"
+    try:
+        config = json.loads((table.parent / "manifest.json").read_text()).get("config", {})
+    except (OSError, ValueError, AttributeError):
+        config = {}
+    if not write_crowd_outputs(pd.read_csv(table), table.parent, config if isinstance(config, dict) else {}):
+        return []
+    return [table.parent / TABLE_NAME, *sorted((table.parent / "figures").glob(f"{FIGURE_PREFIX}*.png"))]
 
 
 def compare_runs(results: list[str | Path], reference: str | None = None, alpha: float = 0.05,

@@ -37,6 +37,7 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
         success_path = anova_path.parent / "stats_success.csv"
         barn = load_api().barn_files(results[0], reference, alpha)  # [] unless a BARN run
         missions = load_api().mission_files(results[0], reference, alpha)  # [] unless drawn missions
+        crowd = load_api().crowd_files(results[0])  # [] unless a run of the crowd experiment's kind
         anova, pairwise, success = (pd.read_csv(p) for p in (anova_path, pairwise_path, success_path))
         if as_json:
             print_json({"status": "ok", "anova_file": str(anova_path), "pairwise_file": str(pairwise_path),
@@ -44,13 +45,13 @@ def stats(results: list[Path] = typer.Argument(..., help="A results folder or a 
                         "anova": anova.astype(object).where(anova.notna(), None).to_dict(orient="records"),
                         "pairwise": pairwise.astype(object).where(pairwise.notna(), None).to_dict(orient="records"),
                         "success": records(success), "barn_files": [str(p) for p in barn],
-                        "mission_files": [str(p) for p in missions]})
+                        "mission_files": [str(p) for p in missions], "crowd_files": [str(p) for p in crowd]})
         else:
             make_console(False).print(stats_rich_table(anova, pairwise))
         make_console(True).print(f"wrote {anova_path}, {pairwise_path} and {success_path}", markup=False,
                                  highlight=False)
-        if barn or missions:
-            make_console(True).print("wrote " + ", ".join(str(p) for p in barn + missions), markup=False,
+        if barn or missions or crowd:
+            make_console(True).print("wrote " + ", ".join(str(p) for p in barn + missions + crowd), markup=False,
                                      highlight=False)
         return
     if out is not None and len(results) == 1:

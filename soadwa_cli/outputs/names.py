@@ -13,7 +13,8 @@ OWNER = "owner.json"
 LATER_FILES = ("stats_anova.csv", "stats_pairwise.csv", "stats_success.csv", "stats_points.csv",
                "stats_points_success.csv",
                "barn_summary.csv", "barn_pairs.csv", "barn.md", "barn_score_vs_difficulty.png",  # BARN runs
-               "missions_summary.csv", "missions_pairs.csv")  # runs with drawn missions
+               "missions_summary.csv", "missions_pairs.csv",  # runs with drawn missions
+               "crowd_density.csv")  # runs of the crowd experiment's kind
 LATER_DIRS = ("figures",)
 
 
