@@ -14,9 +14,10 @@ trajectories.npz) of a finished run. :func:`plot_results` is the entry point beh
   (:func:`~soadwa_cli.analysis.trajectory_plots.trajectory_figure`);
 * ``box_<scenario>.png``: per scenario, one box plot per metric (successful trials only, one
   box per algorithm, n in the tick label);
-* ``crowd_density_<map>.png``: for a crowd design (every scenario with a pedestrian model, some map
-  and model at two densities or more, such as the ``crowd_density`` config), per map, success and
-  collision rate against the number of pedestrians (:func:`crowd_density_figure`).
+* ``crowd_density_<map>.png``: for a crowd design (some map and pedestrian model at two densities
+  or more among the scenarios with pedestrians, such as the ``crowd_density`` config), per map,
+  success and collision rate against the number of pedestrians (:func:`crowd_density_figure`;
+  ``soadwa run`` draws these itself, :mod:`soadwa_cli.analysis.crowd_outputs`).
 
 Colours, fonts and saving are shared with every figure (:mod:`soadwa_cli.analysis.plot_style`).
 """
