@@ -14,9 +14,10 @@ trajectories.npz) of a finished run. :func:`plot_results` is the entry point beh
   (:func:`~soadwa_cli.analysis.trajectory_plots.trajectory_figure`);
 * ``box_<scenario>.png``: per scenario, one box plot per metric (successful trials only, one
   box per algorithm, n in the tick label);
-* ``crowd_density_<map>.png``: for a crowd design (every scenario with a pedestrian model, some map
-  and model at two densities or more, such as the ``crowd_density`` config), per map, success and
-  collision rate against the number of pedestrians (:func:`crowd_density_figure`).
+* ``crowd_density_<map>.png``: for a crowd design (some map and pedestrian model at two densities
+  or more among the scenarios with pedestrians, such as the ``crowd_density`` config), per map,
+  success and collision rate against the number of pedestrians (:func:`crowd_density_figure`;
+  ``soadwa run`` draws these itself, :mod:`soadwa_cli.analysis.crowd_outputs`).
 
 Colours, fonts and saving are shared with every figure (:mod:`soadwa_cli.analysis.plot_style`).
 """
@@ -245,14 +246,19 @@ def _manifest_scenarios(results_dir: Path) -> list:
 
 
 def crowd_density_figures(results_dir: Path, table, out: Path) -> list[Path]:
-    """``crowd_density_<map>.png`` per map of a crowd design (read from the run's manifest, see
-    :func:`soadwa_cli.analysis.crowd_tables.crowd_design`); none for any other run."""
-    from soadwa_cli.analysis.crowd_tables import crowd_density_table, crowd_design, is_density_design
+    """``crowd_density_<map>.png`` per map of a crowd design (from the trials' crowd columns, or for
+    an older trials.csv the run's manifest: :func:`soadwa_cli.analysis.crowd_tables.design_of`);
+    none for any other run."""
+    from soadwa_cli.analysis.crowd_tables import crowd_density_table, design_of, is_density_design
 
-    design = crowd_design(_manifest_scenarios(results_dir))
+    design = design_of(table, _manifest_scenarios(results_dir))
     if not is_density_design(design):
         return []
-    rates = crowd_density_table(table, design)
+    return density_figures(crowd_density_table(table, design), out)
+
+
+def density_figures(rates, out: Path) -> list[Path]:
+    """``crowd_density_<map>.png`` in `out` per map of a density table (none when it is empty)."""
     if rates.empty:
         return []
     stems = _unique_stems(list(dict.fromkeys(rates["map"])))
