@@ -109,8 +109,8 @@ def test_minus_100_rule_is_about_the_algorithm_alone():
     out = _evaluate("c14", trials_frame(values, success=failed))
     assert out["direction_holds"] is False
     # the evidence: the mean, and how many successful trials keep any (offsets -1..1: trial 0 has 0)
-    assert "s2_static_unknown: soa_dwa 1 per trial, in 9 of 10 successful trials" in out["evidence"]
-    assert "s1_static_known: soa_dwa 0 per trial, in 0 of 10 successful trials" in out["evidence"]
+    assert "s2_static_unknown: soa_dwa 1 point per trial, in 9 of 10 successful trials" in out["evidence"]
+    assert "s1_static_known: soa_dwa 0 points per trial, in 0 of 10 successful trials" in out["evidence"]
 
 
 def test_claims_resting_on_rare_successes_are_weak():
@@ -121,7 +121,7 @@ def test_claims_resting_on_rare_successes_are_weak():
     assert out["baseline_success_rate"] == pytest.approx(0.4) and out["algorithm_success_rate"] == 1.0
     assert out["weak"] is True and "weak" in out["note"]
     # dwa's mean over its successful trials 6-9 only: 50 + mean(linspace(-1, 1, 10)[6:]) = 50.667
-    assert out["evidence"] == "s2_dynamic_unknown: soa_dwa 45 vs dwa 50.67 (-11.2 %)"
+    assert out["evidence"] == "s2_dynamic_unknown: soa_dwa 45 m vs dwa 50.67 m (-11.2 %)"
 
 
 def test_traditional_baselines_are_astar_and_dwa_where_they_run():
@@ -178,7 +178,7 @@ def test_planning_time_changes_within_the_load_band_are_ties(planning, holds):
     row = evaluate_claims({"table4_ablation_dwa": t}).set_index("claim").loc["c31-planning"]
     assert row["our_change_pct"] == pytest.approx(100 * (planning - 0.3) / 0.3)
     assert row["direction_holds"] == holds
-    assert ("tie: a CPU-time change" in row["note"]) == (holds is None)
+    assert ("tie: every scenario's CPU-time change" in row["note"]) == (holds is None)
     if holds is None:
         assert row["significant"] is None  # a tie's test is not reported either: load moves it too
 
@@ -283,3 +283,30 @@ def test_a_claims_success_rate_is_its_worst_scenarios_and_half_is_not_weak():
     assert out["algorithm_success_rate"] == pytest.approx(0.4) and out["weak"] is True
     half = _evaluate("c17", _c17_frame(45.0, 1.0, {"s1": [0, 1, 2], "s2": [0, 1, 2, 3, 4]}))
     assert half["algorithm_success_rate"] == pytest.approx(0.5) and half["weak"] is False
+
+
+def test_the_tie_rule_is_applied_scenario_by_scenario():
+    """c31-planning over two scenarios: +10 % (a tie) and +30 % (outside the band). The claim is
+    decided on the +30 % scenario alone (does not hold), though the mean change is +20 %."""
+    t = trials_frame({("s1_dynamic_unknown", "dwa_dynamic_term"): {"travel_time_s": 50.0, "planning_time_s": 0.33},
+                      ("s1_dynamic_unknown", "dwa_baseline"): {"travel_time_s": 50.0, "planning_time_s": 0.3},
+                      ("s2_dynamic_unknown", "dwa_dynamic_term"): {"travel_time_s": 50.0, "planning_time_s": 0.39},
+                      ("s2_dynamic_unknown", "dwa_baseline"): {"travel_time_s": 50.0, "planning_time_s": 0.3}},
+                     spread=0.001)
+    row = evaluate_claims({"table4_ablation_dwa": t}).set_index("claim").loc["c31-planning"]
+    assert row["our_change_pct"] == pytest.approx(20.0)
+    assert row["direction_holds"] == False  # noqa: E712
+    assert "decided on the 1 of 2 scenarios outside the ±25 % tie band (mean +30.0 %)" in row["note"]
+    assert "tie: every scenario" not in row["note"]
+
+
+def test_a_near_zero_baseline_gives_an_absolute_difference_not_a_percentage():
+    """Against dwa's 0.2 m (under the 0.5 m floor) the pair's change is +1.8 m, not +900 %."""
+    t = trials_frame({("s2_dynamic_unknown", "soa_dwa"): {"path_length_m": 2.0},
+                      ("s2_dynamic_unknown", "dwa"): {"path_length_m": 0.2}}, spread=0.01)
+    out = _evaluate("c13", t)
+    assert np.isnan(out["our_change_pct"])
+    assert out["our_difference"] == pytest.approx(1.8)
+    assert out["near_zero_baselines"] == "s2_dynamic_unknown: dwa 0.2 m"
+    assert "(+1.8 m; baseline near zero)" in out["evidence"]
+    assert out["direction_holds"] is False  # read on the sign of the absolute difference

@@ -23,8 +23,15 @@ Planning time is CPU time, and CPU time still depends on the machine's load (cac
 cores): in a quiet run and in a run beside a CPU-heavy job, the same claim's change differed by up
 to 13.5 points (c25 with soadwa's method: +20.1 % vs +6.6 %), while every other metric is a
 function of the seeds alone. So a planning-time change smaller than ``TIMING_TIE_PCT`` (25 %) in
-magnitude is a tie: its direction is undecided, and the note says so. The band was fixed from
-those two runs, before the two reproductions that check that verdicts agree. Failed trials never enter a mean; the success rates sit beside every mean.
+magnitude is a tie. The tie is decided per scenario (per pair): a pair whose change lies within
+the band is a tie; a claim all of whose pairs are ties is undecided, and the note says so; otherwise
+its direction and its test are read on the pairs outside the band only (:data:`TIE_RULE`). The band
+was fixed from those two runs, before the two reproductions that check that verdicts agree.
+
+A pair whose baseline is near zero (:mod:`~soadwa_cli.analysis.metric_units`) gives no percentage:
+its absolute difference goes into ``our_difference`` (the mean of m_alg - m_base over all pairs, in
+the metric's unit) and it is named in ``near_zero_baselines``; ``our_change_pct`` is the mean over
+the other pairs, and a claim with no other pair is read on the sign of ``our_difference``. Failed trials never enter a mean; the success rates sit beside every mean.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from soadwa_cli.analysis import paper
+from soadwa_cli.analysis.metric_units import near_zero, signed_with_unit, with_unit
 from soadwa_cli.analysis.stats import anova_table, compute_stats, restrict_pairwise
 from soadwa_cli.analysis.summary import format_rate, summarise
 
@@ -44,6 +52,10 @@ CLAIM_METRICS = ["path_length_m", "turning_points", "nonsmooth_turning_points", 
 WEAK_SUCCESS = 0.5
 TIMING_METRICS = ("planning_time_s",)
 TIMING_TIE_PCT = 25.0  # planning-time changes below this are within the load noise (module docstring)
+#: the tie rule, stated once (the report quotes it)
+TIE_RULE = (f"a planning-time (CPU) change within ±{TIMING_TIE_PCT:.0f} % is a tie, scenario by scenario: a claim "
+            f"whose every scenario is a tie is undecided; otherwise it is decided on the scenarios outside "
+            f"the band only (the same rule for every claim, with either method)")
 # The article's "time for search" (Table 4, claim c31) is read two ways: as the time to reach the
 # goal (our travel time, the main verdict) and as the planners' computation time.
 C31_READINGS = {"c31": "travel_time_s", "c31-planning": "planning_time_s"}
@@ -197,7 +209,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
            "our_baselines": " ".join(baselines), "our_change_pct": np.nan, "direction_holds": None,
            "significant": None, "n_pairs": 0, "algorithm_success_rate": np.nan,
            "baseline_success_rate": np.nan, "algorithm_success": "", "baseline_success": "", "weak": None,
-           "note": "", "evidence": ""}
+           "our_difference": np.nan, "near_zero_baselines": "", "note": "", "evidence": ""}
     if trials is None:
         out["note"] = f"{config} was not run"
         return out
@@ -206,6 +218,7 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
         return out
     lut = summary_lookup(trials) if lut is None else lut
     notes, changes, pvals, alg_rates, base_rates, evidence = [], [], [], [], [], []
+    diffs, near = [], []
     zero_everywhere, alg_scenarios = True, 0
     for scen in scenarios:
         a = (scen, alg, metric)
@@ -221,8 +234,8 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
         zero_everywhere &= ma == 0.0
         if claim.paper_change_pct == -100:
             ok = trials[(trials["scenario"] == scen) & (trials["algorithm"] == alg) & trials["success"]]
-            evidence.append(f"{scen}: {alg} {ma:.3g} per trial, in {int((ok[metric] > 0).sum())} of {len(ok)} "
-                            f"successful trials")
+            evidence.append(f"{scen}: {alg} {with_unit(ma, metric)} per trial, in {int((ok[metric] > 0).sum())} "
+                            f"of {len(ok)} successful trials")
         for base in baselines:
             b = (scen, base, metric)
             if b not in lut.index:
@@ -234,12 +247,21 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
                 notes.append(f"no successful trials for {base} in {scen}")
                 continue
             mb = float(lut.loc[b, "mean"])
-            changes.append(_change(claim.metric, ma, mb))
+            diffs.append(ma - mb)
+            if near_zero(metric, mb):  # no percentage against a baseline near zero
+                changes.append(np.nan)
+                near.append(f"{scen}: {base} {with_unit(mb, metric)}")
+                shown = f"{signed_with_unit(ma - mb, metric)}; baseline near zero"
+            else:
+                changes.append(_change(claim.metric, ma, mb))
+                shown = f"{changes[-1]:+.1f} %"
             if claim.paper_change_pct != -100:
-                evidence.append(f"{scen}: {alg} {ma:.4g} vs {base} {mb:.4g} ({changes[-1]:+.1f} %)")
+                evidence.append(f"{scen}: {alg} {with_unit(ma, metric)} vs {base} {with_unit(mb, metric)} ({shown})")
             pvals.append(_welch_holm(pairwise, scen, metric, alg, base) if pairwise is not None else np.nan)
     finite_changes = [c for c in changes if not np.isnan(c)]
     out["n_pairs"] = len(changes)
+    out["our_difference"] = float(np.mean(diffs)) if diffs else np.nan
+    out["near_zero_baselines"] = "; ".join(near)
     # the worst scenario's rate, and its count with the Wilson 95 % interval ("2/3 (21-94 %)")
     for side, found in (("algorithm", alg_rates), ("baseline", base_rates)):
         worst = min(found) if found else None
@@ -250,17 +272,26 @@ def evaluate_claim(claim, metric: str, trials: pd.DataFrame | None, pairwise: pd
     if finite_changes:
         out["our_change_pct"] = float(np.mean(finite_changes))
     expected = np.sign(claim.paper_change_pct) if not np.isnan(claim.paper_change_pct) else -1.0
-    tie = bool(finite_changes) and metric in TIMING_METRICS and abs(out["our_change_pct"]) < TIMING_TIE_PCT
+    # the tie rule (TIE_RULE), per pair: a planning-time pair within the band is a tie
+    in_band = [metric in TIMING_METRICS and not np.isnan(c) and abs(c) < TIMING_TIE_PCT for c in changes]
+    decided = [c for c, t in zip(changes, in_band) if not np.isnan(c) and not t]
+    tie = bool(finite_changes) and not decided
     if claim.paper_change_pct == -100:
         if alg_scenarios:
             out["direction_holds"] = bool(zero_everywhere)
     elif tie:  # neither its direction nor its test can be told apart from the load's effect
-        notes.append(f"tie: a CPU-time change of {out['our_change_pct']:+.1f} % is within the "
-                     f"±{TIMING_TIE_PCT:.0f} % that load alone moves it")
-    elif finite_changes:
-        out["direction_holds"] = bool(np.sign(out["our_change_pct"]) == expected)
+        notes.append(f"tie: every scenario's CPU-time change ({', '.join(f'{c:+.1f} %' for c in finite_changes)}) "
+                     f"is within the ±{TIMING_TIE_PCT:.0f} % that load alone moves it")
+    elif decided:
+        if any(in_band):
+            notes.append(f"decided on the {len(decided)} of {len(finite_changes)} scenarios outside the "
+                         f"±{TIMING_TIE_PCT:.0f} % tie band (mean {np.mean(decided):+.1f} %); the others are ties")
+        out["direction_holds"] = bool(np.sign(np.mean(decided)) == expected)
+    elif diffs and not np.isnan(out["our_difference"]) and out["our_difference"] != 0:
+        out["direction_holds"] = bool(np.sign(out["our_difference"]) == expected)  # only near-zero baselines
     if pvals and not tie:
-        out["significant"] = bool(all(np.isfinite(p) and p < alpha for p in pvals))
+        kept = [p for p, c, t in zip(pvals, changes, in_band) if not t]
+        out["significant"] = bool(kept and all(np.isfinite(p) and p < alpha for p in kept))
     rates = [r for r in alg_rates + base_rates if not np.isnan(r)]
     if rates:
         out["weak"] = bool(min(rates) < WEAK_SUCCESS)
@@ -368,7 +399,8 @@ def evaluate_claims(trials_by_config: dict[str, pd.DataFrame], alpha: float = 0.
             elif not (set(trials_by_config[config]["algorithm"]) >= {plus["our_algorithm"]}):
                 plus = {k: None for k in plus} | {"note": f"{plus['our_algorithm']} not run"}
             for k in ("our_algorithm", "our_change_pct", "direction_holds", "significant", "n_pairs",
-                      "algorithm_success_rate", "baseline_success_rate", "weak", "note", "evidence"):
+                      "algorithm_success_rate", "baseline_success_rate", "weak", "our_difference",
+                      "near_zero_baselines", "note", "evidence"):
                 row[f"soadwa_{k}"] = plus.get(k)
             rows.append(row)
     return pd.DataFrame(rows)
