@@ -70,3 +70,27 @@ def locate(table, scenario_type: str, scenario: str, algorithm: str, metric: str
     key = int(table) if str(table).isdigit() else table
     return OurCell(TABLE_CONFIGS[key], our_scenario(key, scenario_type, scenario), ALGORITHM_NAMES[algorithm],
                    METRIC_NAMES.get(metric, metric))
+
+
+# The article's references [24] and [25] are not named in the text we have: our algorithms stand in
+# for them (docs/guide.md, "Fusion stand-ins"). Ours -> (the article's reference, what the stand-in does).
+STAND_INS = {"fusion_keynode": ("[24]", "A* turning nodes as DWA goals"),
+             "fusion_bspline": ("[25]", "a DWA following the B-spline of the A* path")}
+# The article's own sections that the report cites (issue 23 gives the pruning's).
+ARTICLE_SECTIONS = {"pruning": "Section 2.3.1, path pruning"}
+
+
+def stand_in_label(algorithm: str) -> str:
+    """`algorithm` as the report names it: a fusion stand-in says what it stands in for."""
+    base = algorithm[: -len("_plus")] if algorithm.endswith("_plus") else algorithm
+    if base not in STAND_INS:
+        return algorithm
+    ref, how = STAND_INS[base]
+    return f"{algorithm} (stand-in for fusion {ref}: {how})"
+
+
+def name_stand_ins(text: str) -> str:
+    """`text` with each "fusion [24]" / "fusion [25]" followed by what stands in for it."""
+    for ref, how in STAND_INS.values():
+        text = text.replace(f"fusion {ref}", f"fusion {ref} (our stand-in: {how})")
+    return text

@@ -1,5 +1,6 @@
-"""``report.md`` of a reproduction, section by section: how it was made, the two methods, the claims
-(:mod:`~soadwa_cli.analysis.claims_report`), each experiment in the order of :data:`EXPERIMENTS`
+"""``report.md`` of a reproduction, section by section: how it was made, the two methods, a glossary
+(:mod:`~soadwa_cli.analysis.glossary`), the claims (:mod:`~soadwa_cli.analysis.claims_report`), where
+and why we differ from the article (:mod:`~soadwa_cli.analysis.differences`), each experiment in the order of :data:`EXPERIMENTS`
 (:mod:`~soadwa_cli.analysis.article_tables`, the crowds :mod:`~soadwa_cli.analysis.crowd_report`),
 the collisions (:mod:`~soadwa_cli.analysis.collisions`), why trials fail
 (:mod:`~soadwa_cli.analysis.failure_report`) and the parameters."""
@@ -15,7 +16,9 @@ from soadwa_cli.analysis.article_tables import table_section
 from soadwa_cli.analysis.claims_report import claims_section
 from soadwa_cli.analysis.collisions import collision_section
 from soadwa_cli.analysis.crowd_report import crowd_section
+from soadwa_cli.analysis.differences import differences_section, planned_turning
 from soadwa_cli.analysis.failure_report import why_trials_fail
+from soadwa_cli.analysis.glossary import glossary_section
 from soadwa_cli.analysis.reporting import git_commit, package_versions
 from soadwa_cli.analysis.reproduction import CROWD_EXPERIMENT, EXPERIMENTS, QUICK_SCENARIOS, Reproduction
 from soadwa_cli.experiments.config import load_config
@@ -52,8 +55,11 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
              "soadwa's improved method beside it (profile `soadwa`: shortest-subsequence pruning, the "
              "curvature-aware B-spline and, for SOA-DWA, the curvature-limited window). Each claim gets two "
              "verdicts: with the article's method (the reproduction) and with soadwa's method (what our "
-             "improvements change). Planning times are CPU seconds of the planner calls.", ""]
+             "improvements change). Planning times are CPU seconds of the planner calls. Words the report "
+             "uses are in the glossary.", ""]
+    lines += glossary_section()
     lines += claims_section(claims)
+    lines += differences_section(cmp_, claims, planned_turning(rep.sources or rep.folders))
     trials_by = rep.trials if rep.trials is not None else {
         name: pd.read_csv(folder / "trials.csv") for name, folder in rep.folders.items()
         if (folder / "trials.csv").is_file()}

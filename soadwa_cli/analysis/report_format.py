@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from soadwa_cli.analysis.metric_units import signed_with_unit
+from soadwa_cli.analysis.paper import METRIC_NAMES
 from soadwa_cli.analysis.summary import format_rate
 
 
@@ -34,3 +36,27 @@ def _success(rate, n_trials) -> str:
 def _counted(text, rate) -> str:
     """A claim's success as its count with the interval, else (older claims tables) its rate."""
     return text if isinstance(text, str) and text else _rate(rate)
+
+
+def claim_change(c, prefix: str = "") -> str:
+    """A claim's change (a row of claims.csv; `prefix` "soadwa_" for soadwa's method): in percent, or,
+    where every baseline is near zero, the absolute difference in the metric's unit, the near-zero
+    baselines named; a percentage over some of the pairs names the near-zero ones left out."""
+    pct = getattr(c, f"{prefix}our_change_pct", None)
+    diff = getattr(c, f"{prefix}our_difference", None)
+    near = getattr(c, f"{prefix}near_zero_baselines", None)
+    metric = getattr(c, "our_metric", None) or METRIC_NAMES.get(c.metric, c.metric)
+    near = _near_text(near) if isinstance(near, str) and near else ""
+    if _missing(pct) and near and not _missing(diff):
+        return f"{signed_with_unit(diff, metric)} (absolute: {near})"
+    text = "n/a" if _missing(pct) else f"{pct:+.1f} %"
+    return f"{text} (left out: {near})" if near and not _missing(pct) else text
+
+
+def _near_text(near: str) -> str:
+    """"s1: dwa 0 points; s2: dwa 0 points" -> "near-zero baseline dwa 0 points in s1, s2"."""
+    by: dict[str, list[str]] = {}
+    for part in near.split("; "):
+        scen, _, what = part.partition(": ")
+        by.setdefault(what, []).append(scen)
+    return "; ".join(f"near-zero baseline {what} in {', '.join(scens)}" for what, scens in by.items())

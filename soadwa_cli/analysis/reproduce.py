@@ -229,7 +229,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             src = stage / name / "summary.md"
             atomic_write_text(stage / f"{name}.md", src.read_text())
         rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets, trials_by,
-                           {name: cfg.as_dict() for _, name, cfg in configs})
+                           {name: cfg.as_dict() for _, name, cfg in configs},
+                           {name: stage / name for name in folders})
         used = n_trials if n_trials is not None else configs[0][2].trials
         atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
         argv = list(sys.argv if argv is None else argv)

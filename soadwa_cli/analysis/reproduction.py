@@ -35,3 +35,5 @@ class Reproduction:
     sets: tuple[str, ...] = ()  # the --set changes applied to every experiment's config
     trials: dict[str, pd.DataFrame] | None = None  # each experiment's trials (None: read from its folder)
     configs: dict[str, dict] | None = None  # each experiment's config as run (as_dict; None: from its manifest)
+    # where each experiment's files are now (the staging folder while the report is written; None: `folders`)
+    sources: dict[str, Path] | None = None
