@@ -116,12 +116,12 @@ def test_every_failing_group_gets_its_mechanism_and_none_is_not_looked_into():
                    _frame([ped(True, -100.0)], "s1_static_unknown", "dwa", 4)])
     text = "\n".join(why_trials_fail({"table5_soa_dwa": t}))
     assert "not looked into" not in text
-    line = next(ln for ln in text.splitlines() if ln.startswith("- s1_static_unknown / some_new_algorithm:"))
-    assert "2 of 5 failed" in line
-    assert ("How: the robot had braked to a stop (no admissible velocity) and the pedestrian walked into it from "
+    line = next(ln for ln in text.splitlines() if "| s1_static_unknown / some_new_algorithm |" in ln)
+    assert "| 2 of 5 failed: " in line
+    assert ("| the robot had braked to a stop (no admissible velocity) and the pedestrian walked into it from "
             "behind (x1); stuck: came to rest with only turns on the spot admissible (a standstill)") in line
     assert "- **some_new_algorithm**" not in text  # no hand-written entry: the mechanisms stand alone
-    assert "How: the pedestrian walked into the moving robot's right side, braking too late (x1)" in text
+    assert "| the pedestrian walked into the moving robot's right side, braking too late (x1) |" in text
 
 
 def test_signature_counts_failures_by_scenario_and_outcome():

@@ -169,7 +169,7 @@ def test_report_explains_why_trials_fail(reproduction):
         t = pd.read_csv(reproduction.out_dir / name / "trials.csv")
         for (scenario, algorithm), failed in t[~t["success"]].groupby(["scenario", "algorithm"]):
             n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())
-            assert f"- {scenario} / {algorithm}: {len(failed)} of {n} failed: " in section, (name, scenario)
+            assert f"| {scenario} / {algorithm} | {len(failed)} of {n} failed: " in section, (name, scenario)
     rooms = text.split("## Beyond the article: local minima")[1].split("\n## ")[0]
     assert "Figure 15 gives percentages only" not in rooms
     failing = text.split("### Claims that do not hold")[1].split("\n## ")[0]
@@ -192,8 +192,8 @@ def test_why_trials_fail_counts_causes_and_gives_the_evidence():
                   pedestrian_bearing_deg=170.0)]
     lines = why_trials_fail({"table6_lab": pd.DataFrame(rows)})
     text = "\n".join(lines)
-    assert ("- lab / soa_dwa: 3 of 6 failed: 2 stuck, dominant term goal-directed, 1 collision with a pedestrian, "
-            "robot stopped.") in text
+    assert ("| Table 6 | lab / soa_dwa | 3 of 6 failed: 2 stuck, dominant term goal-directed, 1 collision with a "
+            "pedestrian, robot stopped | ") in text
     assert "hit pedestrian 1 x1; moving at contact 0 of 1 (speed 0.00 m/s), braking 1" in text
     assert "the pedestrian had turned round 2.5 s before x1, at bearing +170 deg" in text
     assert ("stopped at (30, 18) x2; local goal (42, 18) x2, 11.9 m away; mean speed over the stuck window 0.30 to "

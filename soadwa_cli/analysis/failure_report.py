@@ -142,25 +142,33 @@ FAILURE_EXPLANATIONS: dict[tuple[str, str], Explanation] = {
 }
 
 
+def _cell(text: str) -> str:
+    return str(text).replace("|", "/").replace("\n", " ")
+
+
 def why_trials_fail(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
-    """The report's "Why trials fail": per experiment, scenario and algorithm, the failed trials
-    by cause (counts, from each trial's failure columns), how each failed
-    (:func:`~soadwa_cli.analysis.failures.failure_mechanism`, counted), the evidence
-    (:func:`~soadwa_cli.analysis.failures.failure_evidence`), and per algorithm what we found
-    (:data:`FAILURE_EXPLANATIONS`), flagged when this run's failures
-    (:func:`~soadwa_cli.analysis.failures.failure_signature`) are not those it was written for. Without an entry the
-    mechanisms stand alone: every failing group gets its cause."""
+    """The report's "Why trials fail": one table, a row per failing (experiment, scenario,
+    algorithm) group: its failed trials by cause (counts, from each trial's failure columns), how
+    each failed (:func:`~soadwa_cli.analysis.failures.failure_mechanism`, counted), the evidence
+    (:func:`~soadwa_cli.analysis.failures.failure_evidence`) and a link to the write-up below it:
+    per algorithm what we found by replaying trials (:data:`FAILURE_EXPLANATIONS`), flagged when
+    this run's failures (:func:`~soadwa_cli.analysis.failures.failure_signature`) are not those it
+    was written for. Without an entry the mechanisms stand alone: every failing group gets its cause."""
     lines = ["## Why trials fail", "",
-             "Every failed trial's row in `trials.csv` says what happened (`failure_reason`, `collision_with`, "
-             "`robot_moving_at_contact`, `pedestrian_walking_for_s`, `dominant_term`, `failure_detail`, ...). "
+             "One row per scenario and algorithm with failed trials. *Mechanism* follows from each failed "
+             "trial's columns in `trials.csv` (`failure_reason`, `collision_with`, `robot_moving_at_contact`, "
+             "`pedestrian_walking_for_s`, `dominant_term`, `failure_detail`, ...) by fixed rules "
+             "(`failure_mechanism` in `soadwa_cli/analysis/failures.py`); *evidence* is read off the same columns. "
              "The dominant term of a stuck robot is the DWA term that most favoured the chosen velocity over the "
              "admissible one heading most directly at the local goal, over the last decisions "
-             "(`goal-directed`: they were the same). The mechanism of each trial follows from those columns by "
-             "fixed rules (`failure_mechanism` in `soadwa_cli/analysis/failures.py`; \"How\"). Pedestrians that "
-             "walk their lines (the linear model) never avoid the robot. A local minimum: the robot keeps moving "
-             "without progress, and nothing takes it out, since the DWA has no memory and the global path is "
-             "planned once. What we found by replaying trials follows per algorithm; a text written for other "
-             "failures than this run's says so. Per experiment, scenario and algorithm:", ""]
+             "(`goal-directed`: they were the same). Pedestrians that walk their lines (the linear model) never "
+             "avoid the robot. A local minimum: the robot keeps moving without progress, and nothing takes it "
+             "out, since the DWA has no memory and the global path is planned once. What we found by replaying "
+             "trials is written up below the table, per experiment and algorithm; a text written for other "
+             "failures than this run's says so.", "",
+             "| experiment | group (scenario / algorithm) | trials | mechanism | evidence | write-up |",
+             "|---|---|---|---|---|---|"]
+    writeups: list[str] = []
     for label, name in EXPERIMENTS:
         t = trials_by_config.get(name)
         if t is None or "success" not in t:
@@ -168,15 +176,20 @@ def why_trials_fail(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
         failed_all = t[~t["success"].astype(bool)]
         if not len(failed_all):
             continue
-        lines += [f"### {label}: {name}", ""]
+        anchor = f"failures-{name.replace('_', '-')}"
+        written = {a for a in dict.fromkeys(failed_all["algorithm"]) if (name, a) in FAILURE_EXPLANATIONS}
         for (scenario, algorithm), failed in failed_all.groupby(["scenario", "algorithm"], sort=False):
             n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())
             causes = failed.apply(failure_cause, axis=1).value_counts()
             how = failed.apply(failure_mechanism, axis=1).value_counts()
-            lines.append(f"- {scenario} / {algorithm}: {len(failed)} of {n} failed: "
-                         + ", ".join(f"{v} {k}" for k, v in causes.items())
-                         + ". How: " + "; ".join(f"{m} (x{v})" for m, v in how.items())
-                         + (f". Evidence: {ev}." if (ev := failure_evidence(failed)) else "."))
+            ev = failure_evidence(failed)
+            link = f"[{algorithm}](#{anchor})" if algorithm in written else ""
+            lines.append(f"| {label} | {scenario} / {algorithm} | {len(failed)} of {n} failed: "
+                         + ", ".join(f"{v} {k}" for k, v in causes.items()) + " | "
+                         + _cell("; ".join(f"{m} (x{v})" for m, v in how.items())) + f" | {_cell(ev)} | {link} |")
+        if not written:
+            continue
+        writeups += [f'<a id="{anchor}"></a>', "", f"#### {label}: {name}", ""]
         for algorithm in dict.fromkeys(failed_all["algorithm"]):
             entry = FAILURE_EXPLANATIONS.get((name, algorithm))
             if entry is None:
@@ -185,6 +198,11 @@ def why_trials_fail(trials_by_config: dict[str, pd.DataFrame]) -> list[str]:
             stale = ("" if now == entry.written_for else
                      f" (*written for {entry.written_for}; this run: {now}: it may no longer be true, "
                      "check it against the trials*)")
-            lines.append(f"- **{algorithm}**{stale}: {entry.text}")
-        lines.append("")
+            writeups.append(f"- **{algorithm}**{stale}: {entry.text}")
+        writeups.append("")
+    if len(lines) == 6:  # nothing failed: no table
+        return lines[:4]
+    lines.append("")
+    if writeups:
+        lines += ["### What replaying trials found", ""] + writeups
     return lines
