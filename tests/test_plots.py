@@ -139,3 +139,15 @@ def test_large_point_sets_are_drawn_sparsely(tmp_path: Path):
     out = trajectory_figure(tmp_path / "big.png", occ, {"improved_astar": {
         "path": path, "key_points": pts + [0, 10], "control_points": pts[::2] + [0, 10]}}, "big")
     assert_valid_png(out)
+
+
+def test_every_algorithm_has_its_own_colour_marker_and_guide_line():
+    """soa_dwa and soa_dwa_plus (and each article planner and its *_plus twin) differ in colour, marker and the
+    line of the global path that guides them, so every figure tells them apart."""
+    from soadwa_cli.analysis.plot_style import ALG_MARKER, ALG_STYLE, _guide_style, _marker
+
+    for a in ("soa_dwa", "improved_astar", "astar_pruned"):
+        b = a + "_plus"
+        assert ALG_STYLE[a][0] != ALG_STYLE[b][0] and _marker(a) != _marker(b) and _guide_style(a) != _guide_style(b)
+    closed = ["dwa", "soa_dwa", "soa_dwa_plus", "fusion_keynode", "fusion_bspline"]
+    assert len({ALG_MARKER[a] for a in closed}) == len(closed)

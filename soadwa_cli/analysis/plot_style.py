@@ -1,4 +1,4 @@
-"""What every figure shares: the algorithms' colours and line styles, the metric labels, the
+"""What every figure shares: the algorithms' colours, line styles and markers, the metric labels, the
 fonts, a headless pyplot (Agg backend), saving a figure, and file-name stems for scenario names."""
 
 from __future__ import annotations
@@ -15,6 +15,17 @@ ALG_STYLE = {
     "astar_pruned_plus": ("darkolivegreen", ":"), "improved_astar_plus": ("navy", "--"),
     "soa_dwa_plus": ("darkred", "--"),
 }
+# one marker per algorithm, so that two algorithms of close colours (soa_dwa and soa_dwa_plus) are told
+# apart by marker as well: on driven trajectories, key points, box-plot points and the crowd figure
+ALG_MARKER = {
+    "astar": ".", "astar_pruned": "s", "improved_astar": "o", "dwa": "v", "dwa_baseline": "<",
+    "dwa_path_terms": ">", "dwa_dynamic_term": "h", "soa_dwa": "o", "fusion_keynode": "s",
+    "fusion_bspline": "^", "astar_pruned_plus": "P", "improved_astar_plus": "D", "soa_dwa_plus": "D",
+}
+_FALLBACK_MARKERS = ("p", "*", "X", "d", "8", "H")
+# the line of the global path that guides a closed-loop algorithm: dotted for the article's method,
+# dash-dotted for soadwa's (*_plus)
+GUIDE_STYLE = {"article": ":", "soadwa": "-."}
 _FALLBACK_COLORS = ("black", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
 METRIC_LABELS = {
     "path_length_m": "path length (m)", "total_turning_angle_deg": "total turning angle (deg)",
@@ -49,6 +60,14 @@ def _pyplot():
 
 def _style(alg: str, index: int = 0) -> tuple[str, str]:
     return ALG_STYLE.get(alg, (_FALLBACK_COLORS[index % len(_FALLBACK_COLORS)], "-"))
+
+
+def _marker(alg: str, index: int = 0) -> str:
+    return ALG_MARKER.get(alg, _FALLBACK_MARKERS[index % len(_FALLBACK_MARKERS)])
+
+
+def _guide_style(alg: str) -> str:
+    return GUIDE_STYLE["soadwa" if str(alg).endswith("_plus") else "article"]
 
 
 def safe_name(text: str) -> str:

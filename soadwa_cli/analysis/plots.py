@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from soadwa_cli.analysis.plot_style import METRIC_LABELS, _FONT, _pyplot, _style, _unique_stems, save_figure
+from soadwa_cli.analysis.plot_style import METRIC_LABELS, _FONT, _marker, _pyplot, _style, _unique_stems, save_figure
 from soadwa_cli.analysis.trajectory_plots import trajectory_figure
 # re-exported for soadwa_cli.api (soadwa plan --plot, soadwa simulate --plot)
 from soadwa_cli.errors import InputError
@@ -102,7 +102,7 @@ def box_figure(path: str | Path, scenario_rows, title: str, metrics=BOX_METRICS,
                         patch.set_alpha(0.45)
                     for i in filled:
                         jitter = rng.uniform(-0.12, 0.12, len(data[i]))
-                        ax.plot(pos[i] + jitter, data[i], "o", ms=3.5, color=_style(algs[i], i)[0], mec="black",
+                        ax.plot(pos[i] + jitter, data[i], _marker(algs[i], i), ms=3.5, color=_style(algs[i], i)[0], mec="black",
                                 mew=0.4, alpha=0.85, zorder=3)
                 for i, d in enumerate(data):
                     if not len(d):
@@ -286,9 +286,9 @@ def crowd_density_figure(path: str | Path, rates, title: str) -> Path:
                     for row, key in ((0, "success"), (1, "collision")):
                         y = g[f"{key}_rate"].to_numpy(float)
                         err = np.vstack([y - g[f"{key}_ci_low"].to_numpy(float), g[f"{key}_ci_high"].to_numpy(float) - y])
-                        axes[row, col].errorbar(x, y, yerr=np.clip(err, 0, None), color=color, ls=style, marker="o",
+                        axes[row, col].errorbar(x, y, yerr=np.clip(err, 0, None), color=color, ls=style, marker=_marker(alg, i),
                                                 ms=4, lw=1.5, capsize=3, label=alg if row == 0 else None)
-                    axes[1, col].plot(x, g["fault_rate"].to_numpy(float), color=color, ls="none", marker="o", ms=7,
+                    axes[1, col].plot(x, g["fault_rate"].to_numpy(float), color=color, ls="none", marker=_marker(alg, i), ms=7,
                                       mfc="none", mew=1.0, label=f"{alg}: robot at fault" if col == 0 else None)
                 n_trials = sorted(set(int(v) for v in vg["n"]))
                 axes[0, col].set_title(f"{variant}\n(n = {', '.join(map(str, n_trials))} per point)")

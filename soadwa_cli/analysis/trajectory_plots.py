@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from soadwa_cli.analysis.plot_style import DPI, _FONT, _pyplot, _style
+from soadwa_cli.analysis.plot_style import DPI, _FONT, _guide_style, _marker, _pyplot, _style
 from soadwa_cli.errors import InputError
 
 GLOBAL_LABEL = {"astar": "A*", "astar_pruned": "pruned A*", "improved_astar": "improved A*"}
@@ -190,8 +190,9 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
             guide = _group_point_sets([(a, art["path"]) for a, art in closed.items() if "path" in art])
             for owners, p in guide:
                 method = ALGORITHMS[owners[0]].global_method if owners[0] in ALGORITHMS else None
-                color = _style(method)[0] if method else "black"
-                (line,) = ax.plot(p[:, 0], p[:, 1], ":", color=color, lw=1.8, zorder=3,
+                # one owner: its own colour and its method's line; shared: its global method's colour
+                color = colors[owners[0]] if len(owners) == 1 else (_style(method)[0] if method else "black")
+                (line,) = ax.plot(p[:, 0], p[:, 1], _guide_style(owners[0]), color=color, lw=1.8, zorder=3,
                                   label=_wrap(f"{GLOBAL_LABEL.get(method, 'global')} path (guides {', '.join(owners)})"))
                 handles.append(line)
 
@@ -202,12 +203,15 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
             for owners, pts in _group_point_sets(keys):
                 spec = ALGORITHMS.get(owners[0])
                 kind = "key points" if spec is None or spec.guidance in (None, "key_points") else "waypoints"
-                if owners[0] in closed and spec is not None and spec.global_method:
+                if len(owners) == 1:
+                    color = colors[owners[0]]  # its algorithm's colour and marker
+                elif owners[0] in closed and spec is not None and spec.global_method:
                     color = _style(spec.global_method)[0]  # the colour of the global path they come from
                 else:
-                    color = colors[owners[0]] if len(owners) == 1 else "black"
+                    color = "black"
                 drawn, note = _sparse(pts)
-                (h,) = ax.plot(drawn[:, 0], drawn[:, 1], "o", ms=7, mfc="white", mec=color, mew=1.6, ls="none",
+                marker = _marker(owners[0], list(by_algorithm).index(owners[0])) if len(owners) == 1 else "o"
+                (h,) = ax.plot(drawn[:, 0], drawn[:, 1], marker, ms=7, mfc="white", mec=color, mew=1.6, ls="none",
                                zorder=5, label=_wrap(f"{kind} ({', '.join(owners)}{note})"))
                 handles.append(h)
             ctrl = [(a, art["control_points"]) for a, art in by_algorithm.items() if "control_points" in art]
@@ -261,8 +265,10 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
                 traj = np.asarray(art["trajectory"])
                 row = rows.get(alg, {})
                 lw = max(1.4, 3.4 - 0.7 * i) if len(closed) > 1 else 2.2  # the first drawn widest: overlaps show
-                (line,) = ax.plot(traj[:, 0], traj[:, 1], "-", color=colors[alg], lw=lw, zorder=8,
-                                  label=_row_label(alg, row, True), solid_capstyle="round")
+                (line,) = ax.plot(traj[:, 0], traj[:, 1], _style(alg, i)[1], color=colors[alg], lw=lw, zorder=8,
+                                  marker=_marker(alg, i), ms=6, mfc="white", mec=colors[alg],
+                                  markevery=max(1, len(traj) // 12), label=_row_label(alg, row, True),
+                                  solid_capstyle="round")
                 handles.append(line)
                 if row and not row.get("success"):
                     ax.plot(traj[-1, 0], traj[-1, 1], "X", color=colors[alg], mec="black", ms=11, zorder=9)
