@@ -88,3 +88,42 @@ def test_shortest_kernel_equals_the_reference_on_random_maps(contract_tally):
         fast = pts[path_runs.merge_runs(keep, path_runs.straight_runs(pts)[0])]
         assert np.array_equal(fast, pruning.prune_path_python(grid, pts, r, "shortest", costs)), case
         contract_tally["prunings"] += 1
+
+
+def test_range_max_table_equals_the_scan():
+    """The cost condition's bound from the sparse table (cost_sight_kernel.range_max) is the maximum
+    of the path cells' costs over every range lo..hi, as the scan of shortcut_allowed takes it."""
+    from soadwa_cli.global_planning import cost_sight_kernel as ck
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 7, 64, 100):
+        along = rng.integers(0, 256, n).astype(np.int64)
+        table = ck.range_max_table(along)
+        for lo in range(n):
+            for hi in range(lo, n):
+                assert ck.range_max(table, lo, hi) == along[lo:hi + 1].max()
+
+
+def test_shortest_with_costs_keeps_the_reference_key_points_on_soadwa_like_maps():
+    """The "shortest" kernel (sparse-table bound, nodes no shorter path can come from skipped)
+    against the numpy reference, always with nav2's inflation cost and the soadwa profile's A*
+    (4-connected, cost weight 2): the same key points."""
+    rng = np.random.default_rng(2024)
+    tested = 0
+    while tested < 12:
+        n = int(rng.choice([40, 60]))
+        try:
+            grid = random_map(n, n, int(n * n * rng.uniform(0.08, 0.2)), (0, 0), (n - 1, n - 1), rng)
+        except Exception:  # no such map: draw again
+            continue
+        radius = 0.3
+        costs = inflation_costs(grid, radius, 0.7, 3.0)
+        found = astar(grid, (0, 0), (n - 1, n - 1), 4, blocked=grid.inflated(radius + 0.05),
+                      prefer_straight=True, costs=costs, cost_weight=2.0)
+        if not found.found or len(found.cells) < 3:
+            continue
+        pts = grid.cells_to_world(np.array(found.cells))
+        got = pruning.prune_path(grid, pts, radius + 0.05, "shortest", costs)
+        want = pruning.prune_path_python(grid, pts, radius + 0.05, "shortest", costs)
+        np.testing.assert_array_equal(got, want)
+        tested += 1

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 from numba import njit
-from soadwa_cli.global_planning.cost_sight_kernel import shortcut_allowed
+from soadwa_cli.global_planning.cost_sight_kernel import range_max_table, shortcut_allowed, shortcut_allowed_table
 from soadwa_cli.grids.geometry_kernel import segment_clearance
 
 
@@ -412,11 +412,11 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
     near = np.empty(n, np.int64)
     cand = np.empty(n, np.int64)
     ccost = np.empty(n)
-    index = np.arange(n)
     length = np.full(n, np.inf)
     length[0] = 0.0
     parent = np.zeros(n, np.int64)
     _all_tables(occ, width, height, res, ox, oy, pts, r, cos_k, sin_k, t_max, tables, lmax)
+    bounds_table = range_max_table(along)  # the cost condition's bound of a pair in O(1)
     for j in range(1, n):
         best = j - 1
         best_cost = length[j - 1] + math.hypot(pts[j - 1, 0] - pts[j, 0], pts[j - 1, 1] - pts[j, 1])
@@ -425,11 +425,16 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
             if cost < best_cost or (cost == best_cost and i < best):
                 best, best_cost = i, cost
         reach = _reach(lmax, j, t_max, res)
-        m = _near(pts, j, reach, size, x0, y0, nx, ny, start, members, near)
+        if reach < np.inf:
+            m = _near(pts, j, reach, size, x0, y0, nx, ny, start, members, near)
+        else:  # every node may be seen: those before j - 1, without the bucket grid
+            m = max(j - 1, 0)
+            for s in range(m):
+                near[s] = s
         c = 0
         for s in range(m):
             i = near[s]
-            if i >= j - 1:
+            if i >= j - 1 or length[i] > best_cost:  # length[i] + |p_i p_j| >= length[i]: no better
                 continue
             dx = pts[i, 0] - pts[j, 0]
             dy = pts[i, 1] - pts[j, 1]
@@ -455,7 +460,7 @@ def prune_shortest(occ, width, height, res, ox, oy, bounds, pts, r, n_dir, run_s
                     k = s
             i = cand[k]
             if (_visible(occ, width, height, res, ox, oy, bounds, pts, i, j, r)
-                    and shortcut_allowed(costs, width, height, res, ox, oy, pts, along, index, i, j)):
+                    and shortcut_allowed_table(costs, width, height, res, ox, oy, pts, bounds_table, i, j)):
                 best, best_cost = i, ccost[k]
                 break
             c -= 1
