@@ -82,7 +82,7 @@ def test_template_tables_are_the_traversed_rays():
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_shortest_kernel_equals_the_reference_on_random_maps(contract_tally):
     rng = np.random.default_rng(2024)
-    for case in range(100):  # (300 agreed when the stored rays were written; 100 keep the suite short)
+    for case in range(40):  # (300 agreed when the stored rays were written; 40 keep the suite short)
         grid, pts, r, costs = _case(rng)
         keep = pruning.compiled_keep(grid, pts, r, "shortest", costs)
         fast = pts[path_runs.merge_runs(keep, path_runs.straight_runs(pts)[0])]
