@@ -167,3 +167,57 @@ def test_costs_with_weight_zero_are_the_plain_search():
     for fn in (astar_python, astar_compiled):
         for connectivity in (4, 8):
             _same(fn(grid, start, goal, connectivity, costs=costs, cost_weight=0.0), fn(grid, start, goal, connectivity))
+
+
+@pytest.mark.parametrize("connectivity,heuristic", [(4, "euclidean"), (4, "manhattan"), (8, "euclidean"),
+                                                    (8, "octile")])
+def test_compiled_equals_reference_with_big_buckets(connectivity, heuristic, contract_tally):
+    """Maps of 160 x 160 from corner to corner, with and without the inflation cost (weight 2): f
+    ties fill buckets of the open list with hundreds of keys (the bucket sort's introsort path:
+    on these maps the 4-connected manhattan searches sort ~150 buckets above 32 keys, up to 1226,
+    the 4-connected euclidean ~20 and the octile ~170; the 8-connected euclidean's stay below 30),
+    and still the reference's path, cost and expansions."""
+    from soadwa_cli.grids.inflation import inflation_costs
+
+    rng = np.random.default_rng(4000 + connectivity)
+    for density in (0.0, 0.1, 0.2, 0.3):
+        occ = rng.random((160, 160)) < density
+        occ[0, 0] = occ[-1, -1] = False
+        grid = GridMap(occ)
+        costs = inflation_costs(grid, 0.25, 0.7, 3.0)
+        for kw in ({}, dict(costs=costs, cost_weight=2.0)):
+            for prefer_straight in (False, True):
+                ref = astar_python(grid, (0, 0), (159, 159), connectivity, prefer_straight=prefer_straight,
+                                   heuristic=heuristic, **kw)
+                fast = astar_compiled(grid, (0, 0), (159, 159), connectivity, prefer_straight=prefer_straight,
+                                      heuristic=heuristic, **kw)
+                _same(ref, fast)
+                contract_tally["A* searches"] += 1
+
+
+def test_the_bucket_sort_orders_like_lexsort():
+    """The kernel's in-place bucket sort (insertion sort, introsort, its heapsort fallback) puts
+    (f, t) pairs in descending (f, t) order, duplicates and presorted inputs included, and leaves
+    the pairs past m alone."""
+    from soadwa_cli.global_planning.astar_kernel import _heapsort_descending, _sort_descending
+
+    rng = np.random.default_rng(9)
+    stack = np.empty(3 * 64, np.int64)
+    for trial in range(400):
+        m = int(rng.integers(0, 1500))
+        f = rng.integers(0, int(rng.integers(1, 40)), m) / 7.0
+        t = rng.integers(0, int(rng.integers(1, 2000)), m).astype(np.int64)
+        if trial % 4 == 0:  # presorted, ascending or descending
+            order = np.lexsort((t, f))
+            f, t = f[order], t[order]
+            if trial % 8 == 0:
+                f, t = f[::-1].copy(), t[::-1].copy()
+        want = np.lexsort((t, f))[::-1]
+        for sort in ("intro", "heap"):
+            cf, ct = np.append(f, 9e9), np.append(t, 7)
+            if sort == "intro":
+                _sort_descending(cf, ct, m, stack)
+            elif m:
+                _heapsort_descending(cf, ct, 0, m - 1)
+            assert (cf[:m] == f[want]).all() and (ct[:m] == t[want]).all()
+            assert (cf[m], ct[m]) == (9e9, 7)

@@ -84,20 +84,126 @@ def _insert_descending(cf, ct, n, f, t):
     ct[j + 1] = t
 
 
+@njit(cache=True, inline="always")
+def _swap(cf, ct, i, j):
+    """Swap the pairs i and j."""
+    a = cf[i]
+    cf[i] = cf[j]
+    cf[j] = a
+    b = ct[i]
+    ct[i] = ct[j]
+    ct[j] = b
+
+
 @njit(cache=True)
-def _sort_descending(cf, ct, m):
-    """Sort the first m (f, t) pairs in descending order, in place."""
-    if m <= 32:  # insertion sort: buckets hold a few keys
-        for i in range(1, m):
-            _insert_descending(cf, ct, i, cf[i], ct[i])
+def _insertion_descending(cf, ct, lo, hi):
+    """Sort the pairs lo..hi (inclusive) in descending order, in place (insertion sort)."""
+    for i in range(lo + 1, hi + 1):
+        f = cf[i]
+        t = ct[i]
+        j = i - 1
+        while j >= lo and _lt(cf[j], ct[j], f, t):
+            cf[j + 1] = cf[j]
+            ct[j + 1] = ct[j]
+            j -= 1
+        cf[j + 1] = f
+        ct[j + 1] = t
+
+
+@njit(cache=True)
+def _heapsort_descending(cf, ct, lo, hi):
+    """Sort the pairs lo..hi (inclusive) in descending order, in place: a min-heap whose root goes
+    to the end, one pair at a time (introsort's fallback: O(n log n) whatever the input)."""
+    n = hi - lo + 1
+    for r in range(n // 2 - 1, -1, -1):
+        _sift_min(cf, ct, lo, r, n)
+    for end in range(n - 1, 0, -1):
+        _swap(cf, ct, lo, lo + end)
+        _sift_min(cf, ct, lo, 0, end)
+
+
+@njit(cache=True)
+def _sift_min(cf, ct, lo, root, n):
+    """Sift the pair at heap position `root` down the min-heap of the n pairs from lo."""
+    while True:
+        c = 2 * root + 1
+        if c >= n:
+            return
+        if c + 1 < n and _lt(cf[lo + c + 1], ct[lo + c + 1], cf[lo + c], ct[lo + c]):
+            c += 1
+        if not _lt(cf[lo + c], ct[lo + c], cf[lo + root], ct[lo + root]):
+            return
+        _swap(cf, ct, lo + c, lo + root)
+        root = c
+
+
+@njit(cache=True)
+def _sort_descending(cf, ct, m, stack):
+    """Sort the first m (f, t) pairs in descending order, in place, without allocating: insertion
+    sort up to 32 pairs, else an introsort (quicksort on a median of three, the smaller side
+    first from the explicit `stack` (3 * 64 int64: depth <= log2 m), insertion sort below 16 pairs,
+    heapsort past 2 log2 m levels). Pairs are compared by `_lt`; equal pairs are interchangeable,
+    so the order is the one order of the keys (no stability needed)."""
+    if m <= 32:  # buckets mostly hold a few keys
+        _insertion_descending(cf, ct, 0, m - 1)
         return
-    by_t = np.argsort(ct[:m], kind="mergesort")
-    order = by_t[np.argsort(cf[:m][by_t], kind="mergesort")]  # stable: by f, then t
-    sf = cf[:m][order]
-    st = ct[:m][order]
-    for i in range(m):
-        cf[i] = sf[m - 1 - i]
-        ct[i] = st[m - 1 - i]
+    depth = 0
+    n = m
+    while n > 1:
+        depth += 2
+        n >>= 1
+    sp = 0
+    lo = 0
+    hi = m - 1
+    while True:
+        if hi - lo < 16:
+            _insertion_descending(cf, ct, lo, hi)
+        elif depth == 0:
+            _heapsort_descending(cf, ct, lo, hi)
+        else:
+            depth -= 1
+            mid = (lo + hi) >> 1
+            if _lt(cf[lo], ct[lo], cf[mid], ct[mid]):
+                _swap(cf, ct, lo, mid)
+            if _lt(cf[mid], ct[mid], cf[hi], ct[hi]):
+                _swap(cf, ct, mid, hi)
+                if _lt(cf[lo], ct[lo], cf[mid], ct[mid]):
+                    _swap(cf, ct, lo, mid)
+            # lo >= mid >= hi; the pivot (mid) to hi - 1: lo and hi - 1 stop the scans
+            _swap(cf, ct, mid, hi - 1)
+            pf = cf[hi - 1]
+            pt = ct[hi - 1]
+            i = lo
+            j = hi - 1
+            while True:
+                i += 1
+                while _lt(pf, pt, cf[i], ct[i]):
+                    i += 1
+                j -= 1
+                while _lt(cf[j], ct[j], pf, pt):
+                    j -= 1
+                if i >= j:
+                    break
+                _swap(cf, ct, i, j)
+            _swap(cf, ct, i, hi - 1)  # lo..i-1 >= pivot >= i+1..hi
+            if i - lo < hi - i:  # the larger side waits on the stack
+                stack[sp] = i + 1
+                stack[sp + 1] = hi
+                stack[sp + 2] = depth
+                hi = i - 1
+            else:
+                stack[sp] = lo
+                stack[sp + 1] = i - 1
+                stack[sp + 2] = depth
+                lo = i + 1
+            sp += 3
+            continue
+        if sp == 0:
+            return
+        sp -= 3
+        lo = stack[sp]
+        hi = stack[sp + 1]
+        depth = stack[sp + 2]
 
 
 @njit(cache=True)
@@ -164,6 +270,7 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, co
     cf = np.empty(64)  # the current bucket, descending
     ct = np.empty(64, np.int64)
     queued = 0  # keys in the ring (not in the current bucket)
+    stack = np.empty(3 * 64, np.int64)  # _sort_descending's ranges
 
     sx = start % width
     sy = start // width
@@ -213,7 +320,7 @@ def astar_grid(occ, g, width, height, start, goal, diagonal, prefer_straight, co
             count[slot] = 0
             spill[slot] = -1
             queued -= m
-            _sort_descending(cf, ct, m)
+            _sort_descending(cf, ct, m, stack)
             csize = m
         csize -= 1
         tc_key = ct[csize]
