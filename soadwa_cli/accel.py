@@ -67,7 +67,8 @@ def loop_compiled() -> bool:
 KERNEL_MODULES: tuple[str, ...] = (
     "soadwa_cli.global_planning.astar_kernel", "soadwa_cli.global_planning.pruning_kernel",
     "soadwa_cli.global_planning.bspline_kernel", "soadwa_cli.global_planning.curvature_kernel",
-    "soadwa_cli.global_planning.curvature_lm_kernel", "soadwa_cli.global_planning.cost_sight_kernel",
+    "soadwa_cli.global_planning.curvature_lm_kernel", "soadwa_cli.global_planning.curvature_band_kernel",
+    "soadwa_cli.global_planning.cost_sight_kernel",
     "soadwa_cli.grids.geometry_kernel", "soadwa_cli.grids.inflation_kernel",
     "soadwa_cli.local_planning.critics_kernel", "soadwa_cli.local_planning.dwa_kernel",
     "soadwa_cli.sim.episode_kernel", "soadwa_cli.sim.geodesic_kernel", "soadwa_cli.sim.crowds_kernel",

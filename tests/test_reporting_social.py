@@ -137,7 +137,7 @@ def test_report_gives_success_counts_with_their_interval(tmp_path):
     rep = Reproduction(tmp_path, {"table5_soa_dwa": tmp_path / "table5_soa_dwa"}, comparison,
                        pd.DataFrame([claim]), 1.0, (), {"table5_soa_dwa": trials})
     text = report_markdown(rep, 30, False, {})
-    assert "| s1 | soa_dwa | path_length_m | 50.00 ± 1.00 | 23/30 (59-88 %) | 49 | 2.0 |" in text
+    assert "| s1 | soa_dwa | path_length_m | 50.00 ± 1.00 m | 23/30 (59-88 %) | 49 m | +2.0 % |" in text
     assert "## Collisions" in text and "Of 30 closed-loop trials, 0/30 (0-11 %) ended in a collision. Counted" in text
 
 
