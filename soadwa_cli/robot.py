@@ -43,6 +43,14 @@ def step(state: RobotState, v: float, omega: float, dt: float) -> RobotState:
                       state.theta + omega * dt, v, omega)
 
 
+def heading_cos_sin(heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of float32 headings, computed in float64 and rounded to float32: the same bits
+    on every CPU numpy dispatches to (its float32 SIMD cos / sin differ by an ulp between AVX-512
+    and the baseline; its float64 ones did not, over 240 000 values each)."""
+    h = heading.astype(np.float64)
+    return np.cos(h).astype(np.float32), np.sin(h).astype(np.float32)
+
+
 def rollout_time_major(x: float, y: float, theta: float, v: np.ndarray, omega: np.ndarray, dt: float,
                        steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Trajectories of every (v_i, omega_j) pair over `steps` steps, all at once.
@@ -56,8 +64,7 @@ def rollout_time_major(x: float, y: float, theta: float, v: np.ndarray, omega: n
     f32 = np.float32
     heading = np.multiply.outer(np.arange(steps, dtype=f32) * f32(dt), omega.astype(f32))  # (K, nw), used in step k
     heading += f32(theta)
-    cum_cos = np.cos(heading)
-    cum_sin = np.sin(heading)
+    cum_cos, cum_sin = heading_cos_sin(heading)
     np.cumsum(cum_cos, axis=0, out=cum_cos)
     np.cumsum(cum_sin, axis=0, out=cum_sin)
     step_len = (v * dt).astype(f32)[None, :, None]

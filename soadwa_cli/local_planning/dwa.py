@@ -68,7 +68,7 @@ import numpy as np
 from soadwa_cli.accel import loop_compiled
 from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.critics import TERMS, Candidates, score
-from soadwa_cli.robot import RobotConfig, RobotState, rollout_time_major
+from soadwa_cli.robot import RobotConfig, RobotState, heading_cos_sin, rollout_time_major
 
 CURVATURE_MARGIN = 0.02  # the curvature limit keeps arcs 2 % wider than r_min
 
@@ -371,9 +371,12 @@ class DWAPlanner:
         if block is None:
             return None
         table, row0, col0 = block
-        # numpy's float32 cos / sin of the rollout headings: numba's (libm's) differ by an ulp
+        # the rollout headings' cos / sin as rollout_time_major takes them (float64, rounded to
+        # float32): numpy's float32 SIMD cos / sin differ by an ulp between CPUs (AVX-512 and its
+        # baseline), and that flipped a near-tie decision of an episode (tools/cpu_features.py)
+        cos_h, sin_h = heading_cos_sin(heading)
         status, dv, dw, braking, n_ok, excluded_speed, excluded_yaw = dwa_kernel.dwa_step(
-            v, w, np.cos(heading), np.sin(heading), self.times, x, y, theta, v0, w0,
+            v, w, cos_h, sin_h, self.times, x, y, theta, v0, w0,
             np.ascontiguousarray(local_goal, np.float64), np.ascontiguousarray(segment_start, np.float64),
             table, row0, col0, float(field.x0), float(field.y0), float(field.inv_h), field.shape[0], field.shape[1],
             np.ascontiguousarray(pos), np.ascontiguousarray(vel), np.ascontiguousarray(rad),

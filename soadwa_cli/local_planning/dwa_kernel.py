@@ -10,8 +10,9 @@ float32), so its arithmetic is the reference's to the bit on every CPU. Part by 
 
 * :func:`window_samples`: ``dwa.window`` (Vs ∩ Vd, Python's min / max) and ``dwa._samples`` (the
   nearest sample to 0 replaced by 0), and the float32 headings theta + k dt omega_j of
-  :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from numpy in the
-  caller: numpy's SIMD float32 cos / sin differ from libm's by an ulp on a sixth of the values.
+  :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from the caller
+  (:func:`soadwa_cli.robot.heading_cos_sin`: numpy's float64 cos / sin rounded to float32, the
+  same on every CPU; numpy's float32 SIMD ones differ by an ulp between CPU feature sets).
   The float64 sin, cos, atan2 and hypot used here are the C library's; numpy's may be its own
   SIMD versions (atan2 with AVX-512: 1 ulp off on about 7 % of the values), so the heading and
   path-heading critics agree within the contract's bound, and a decision could differ only where
