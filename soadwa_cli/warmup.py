@@ -69,6 +69,7 @@ def _astar() -> None:
         plan_global(grid, (5, 5), (320, 320), "astar", connectivity)
     grid_dijkstra(np.ascontiguousarray(~grid.occupancy).ravel(), grid.width, grid.height, 0)
     inflation_costs(grid, 0.22, 3.0, 3.0)  # the table's kernel (3 cells of 1 m)
+    inflation_costs(grid, 0.22, 0.7, 3.0)  # the stamping kernel (a reach of 1 cell)
     inflation_kernel.squared_edt(np.ascontiguousarray(grid.occupancy), 3)  # a table larger than the map's calls
 
 

@@ -129,3 +129,15 @@ def test_reference_under_soadwa_reference(monkeypatch):
     monkeypatch.setenv(accel.REFERENCE_ENV, "1")
     monkeypatch.setattr(inflation, "cost_table", lambda *a: (_ for _ in ()).throw(AssertionError("kernel path")))
     assert np.array_equal(inflation_costs(grid, 0.22, 0.7, 3.0), inflation_costs_reference(grid, 0.22, 0.7, 3.0))
+
+
+def test_stamping_equals_the_envelope_for_small_reaches():
+    """The two kernels of inflation_costs give the same costs where both apply (reach 0 to 2: the
+    stamp; beyond, the envelope)."""
+    k = _kernel()
+    rng = np.random.default_rng(15)
+    for _ in range(60):
+        occ = np.ascontiguousarray(_random_occupancy(rng))
+        for reach in (0, 1, 2):
+            table = cost_table(0.05, reach, 0.04, 3.0)
+            assert np.array_equal(k.inflation_stamp(occ, reach, table), k.inflation_lookup(occ, reach, table))

@@ -38,6 +38,9 @@ INSCRIBED = 253  # nav2 INSCRIBED_INFLATED_OBSTACLE
 MAX_NON_OBSTACLE = 252  # nav2 MAX_NON_OBSTACLE: the highest cost of a cell the robot may occupy
 
 
+STAMP_MAX_REACH = 2  # up to this reach (cells) the costs are stamped from the obstacles (inflation_kernel)
+
+
 def inflation_radius_cells(grid: GridMap, inflation_radius_m: float) -> int:
     """nav2's ``cellDistance``: ``max(0, ceil(R / res))`` cells."""
     return int(max(0.0, math.ceil(inflation_radius_m / grid.resolution)))
@@ -72,6 +75,8 @@ def inflation_costs(grid: GridMap, inscribed_radius_m: float, inflation_radius_m
     occ = np.ascontiguousarray(occ, dtype=np.bool_)
     if reach * reach + 1 <= max(occ.size, 1 << 12):
         table = cost_table(grid.resolution, reach, inscribed_radius_m, cost_scaling_factor)
+        if reach <= STAMP_MAX_REACH:  # a disc of at most 25 cells per obstacle: stamping is cheaper
+            return inflation_kernel.inflation_stamp(occ, reach, table)
         return inflation_kernel.inflation_lookup(occ, reach, table)
     d2 = inflation_kernel.squared_edt(occ, reach + 1)
     return _costs_of_distance(np.sqrt(d2.astype(np.float64)), grid.resolution, reach,

@@ -148,3 +148,38 @@ def inflation_lookup(occ, reach, table):
             if d2[j] <= limit:
                 row[j] = table[d2[j]]
     return costs
+
+
+@njit(cache=True)
+def inflation_stamp(occ, reach, table):
+    """:func:`inflation_lookup` by stamping: every occupied cell lowers d^2 to dx^2 + dy^2 on the
+    offsets of its disc (dx^2 + dy^2 <= reach^2), which gives the same exact squared distance to
+    the nearest occupied cell wherever it is within the reach, and then the same table[d^2] (0
+    beyond). O(occupied cells x disc) instead of O(cells): the cheaper for a reach of a cell or two
+    (nav2's 0.7 m at 1 m cells is one). A reach of at most 11 cells (2 reach^2 < 256, in uint8)."""
+    if reach > 11:
+        raise ValueError("inflation_stamp takes a reach of at most 11 cells")
+    h, w = occ.shape
+    limit = np.int64(reach) * np.int64(reach)
+    best = np.full((h, w), np.uint8(limit + 1), np.uint8)  # d^2 <= 2 reach^2 < 256
+    for y in range(h):
+        for x in range(w):
+            if not occ[y, x]:
+                continue
+            for dy in range(-reach, reach + 1):
+                yy = y + dy
+                if yy < 0 or yy >= h:
+                    continue
+                for dx in range(-reach, reach + 1):
+                    xx = x + dx
+                    if xx < 0 or xx >= w:
+                        continue
+                    q = dx * dx + dy * dy
+                    if q < best[yy, xx]:
+                        best[yy, xx] = np.uint8(q)
+    costs = np.zeros((h, w), np.uint8)
+    for y in range(h):
+        for x in range(w):
+            if best[y, x] <= limit:
+                costs[y, x] = table[best[y, x]]
+    return costs
