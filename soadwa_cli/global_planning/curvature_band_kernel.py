@@ -12,22 +12,14 @@ import math
 import numpy as np
 from numba import njit
 
-from soadwa_cli.global_planning.curvature_kernel import _near_corner, _window
+from soadwa_cli.global_planning.curvature_kernel import _near_corner, _window, border_wall
 
 
 @njit(cache=True)
 def _distance(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax, x, y):
     """ObstacleFinder for one point: (distance capped at reach, nx, ny), the border first, as in
     :func:`curvature_kernel.state_into`."""
-    wd = x - xmin
-    nx, ny = 1.0, 0.0
-    if xmax - x < wd:
-        wd, nx, ny = xmax - x, -1.0, 0.0
-    if y - ymin < wd:
-        wd, nx, ny = y - ymin, 0.0, 1.0
-    if ymax - y < wd:
-        wd, nx, ny = ymax - y, 0.0, -1.0
-    dist = min(max(wd, 0.0), reach)
+    dist, nx, ny = border_wall(x, y, xmin, xmax, ymin, ymax, reach)
     if R < 0.5:
         return _near_corner(flat, width, pad, lim, gw, gh, res, ox, oy, x, y, dist, nx, ny)
     return _window(flat, width, pad, lim, gw, gh, res, ox, oy, R, W, x, y, dist, nx, ny)

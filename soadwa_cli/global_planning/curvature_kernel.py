@@ -143,6 +143,21 @@ def state(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa
     return cost, C, d1, d2, v, v2, c, over, kgap, short, gap, normal
 
 
+@njit(cache=True, inline="always")
+def border_wall(x, y, xmin, xmax, ymin, ymax, reach):
+    """The nearest wall of the map's border from (x, y): (distance capped at reach, its inward
+    normal nx, ny); of equal walls the first of left, right, bottom, top (numpy's argmin)."""
+    wd = x - xmin
+    nx, ny = 1.0, 0.0
+    if xmax - x < wd:
+        wd, nx, ny = xmax - x, -1.0, 0.0
+    if y - ymin < wd:
+        wd, nx, ny = y - ymin, 0.0, 1.0
+    if ymax - y < wd:
+        wd, nx, ny = ymax - y, 0.0, -1.0
+    return min(max(wd, 0.0), reach), nx, ny
+
+
 @njit(cache=True)
 def state_into(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_kappa,
                flat, width, pad, lim, gw, gh, res, ox, oy, R, W, reach, xmin, xmax, ymin, ymax,
@@ -178,15 +193,7 @@ def state_into(P, span, B, D1, D2, e, bb, w_speed, kappa_t, clear_t, w_clear, w_
         over[i] = ov
         # the distance: the nearest border wall first (argmin: the first of equal walls)
         x, y = C[i, 0], C[i, 1]
-        wd = x - xmin
-        nx, ny = 1.0, 0.0
-        if xmax - x < wd:
-            wd, nx, ny = xmax - x, -1.0, 0.0
-        if y - ymin < wd:
-            wd, nx, ny = y - ymin, 0.0, 1.0
-        if ymax - y < wd:
-            wd, nx, ny = ymax - y, 0.0, -1.0
-        dist = min(max(wd, 0.0), reach)
+        dist, nx, ny = border_wall(x, y, xmin, xmax, ymin, ymax, reach)
         if near:
             dist, nx, ny = _near_corner(flat, width, pad, lim, gw, gh, res, ox, oy, x, y, dist, nx, ny)
         else:
