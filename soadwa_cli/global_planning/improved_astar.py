@@ -106,8 +106,8 @@ def plan_global(grid: GridMap, start: Cell, goal: Cell, method: str = "improved_
         from soadwa_cli.global_planning.curvature_smoothing import smooth_curvature
 
         # Not through the cost rule (smooth_curvature's costs=): a curve of turning radius >= r_min
-        # must round the key polyline's corners well inside them, and on nav2's 5 cm maps the rule
-        # left 57 of 60 missions curvature_unmet; the key points (what SOA-DWA follows) are cost-aware.
+        # must round the key polyline's corners well inside them, and on nav2's maps the rule
+        # left 39 of 60 missions curvature_unmet; the key points (what SOA-DWA follows) are cost-aware.
         smooth = smooth_curvature(grid, keys, robot_radius, min_turning_radius, step=spline_step)
     else:
         raise ValueError(f"unknown smoothing {smoothing!r}; choose from {SMOOTHING_METHODS}")
