@@ -9,7 +9,9 @@ go through the same Python wrappers as real runs, so the kernels are compiled fo
 argument types real runs pass:
 
 * ``closed_loop``: two short episodes on a 12 x 12 map with an unknown obstacle and a pedestrian
-  (the DWA step with and without the curvature limit, sensing, the move checks);
+  (the DWA step with and without the curvature limit, sensing, the move checks), in the whole-loop
+  kernel (sim/loop_kernel.py), and one with the planner's field in tiles, which takes the per-step
+  loop (its kernels called from Python, as on maps too large for one table);
 * ``pruning``: the article's B-spline after the three prunings on a 145 x 145 map (over
   ``accel.PLANNING_MIN_CELLS``, where their kernels run);
 * ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
@@ -91,11 +93,12 @@ def _curvature() -> None:
 def _closed_loop() -> None:
     from dataclasses import replace
 
+    from soadwa_cli.grids.distance_field import DistanceField
     from soadwa_cli.grids.grid import GridMap
     from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner
     from soadwa_cli.local_planning.guidance import WaypointGuidance
     from soadwa_cli.robot import RobotConfig, RobotState
-    from soadwa_cli.sim.episode import SimulationConfig, run_episode
+    from soadwa_cli.sim.episode import SimulationConfig, WorldFields, run_episode
     from soadwa_cli.sim.world import Pedestrian, World
 
     occ = np.zeros((12, 12), dtype=bool)
@@ -106,10 +109,13 @@ def _closed_loop() -> None:
     sim = SimulationConfig(max_time_s=8.0)
     robot = RobotConfig()
     terms = ("heading", "velocity", "clearance", "path_distance", "path_heading", "dynamic")
-    for dwa in (DWAConfig(), replace(DWAConfig(), min_turning_radius_m=0.5, normalization="minmax")):
+    tiled = WorldFields(DistanceField(world.truth, world.truth.occupancy, 10),
+                        DistanceField(world.known, world.known.occupancy, 20, tile=64))
+    curved = replace(DWAConfig(), min_turning_radius_m=0.5, normalization="minmax")
+    for dwa, fields in ((DWAConfig(), None), (curved, None), (DWAConfig(), tiled)):
         guidance = WaypointGuidance(np.array([[1.0, 1.0], [3.0, 9.0], [10.0, 10.0]]), sim.switch_radius_m)
         run_episode(world, RobotState(1.0, 1.0, 0.0), np.array([10.0, 10.0]), guidance,
-                    DWAPlanner(robot, dwa, terms), sim)
+                    DWAPlanner(robot, dwa, terms), sim, fields=fields)
 
 
 def _crowds() -> None:

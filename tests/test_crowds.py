@@ -668,7 +668,8 @@ needs_numba = pytest.mark.skipif(not accel.numba_available(), reason="numba miss
 @pytest.mark.kernel_contract
 def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
     """random_walkers' clearance check of a drawn walk (pieces of CLEARANCE_PIECE_M): the compiled
-    clearance gives the very float of the numpy reference, on random maps, for walks between cell
+    clearance (scenario._walk_clearance, and _WalkCheck as random_walkers calls it) gives the very
+    float of the numpy reference, on random maps, for walks between cell
     centres (as drawn: axis-parallel and diagonal ones among them), long and short, near the edge."""
     from soadwa_cli.sim import scenario
 
@@ -685,6 +686,8 @@ def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
     monkeypatch.undo()
     got = [scenario._walk_clearance(grid, a, b, r) for (a, b), r in zip(walks, radii)]
     assert got == ref
+    # random_walkers' own check (the map's arrays and the pieces' fractions made once): the same floats
+    assert [scenario._WalkCheck(grid, r).clearance(a, b) for (a, b), r in zip(walks, radii)] == ref
     kept = [g >= r for g, r in zip(got, radii)]
     assert 0 < sum(kept) < len(kept)  # both decisions occur
 

@@ -310,9 +310,9 @@ def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model
     """With a reactive pedestrian model (sim/crowds.py: social force with its random force, ORCA),
     seeing the robot or not, respawning at the ends of their ways, both loops give the same episode:
     the model is advanced identically from the robot's state at each step's start. The social
-    force step runs in its kernels in the compiled loop (sim/crowds_kernel.py), in numpy in the
-    reference one; `crowded`: 10 walkers near the walls (the sums over b of 8 and more)."""
-    from soadwa_cli.sim.crowds import OrcaParams, SocialForceCrowd, SocialForceParams, orca_available
+    force step runs in its kernels in the compiled loop (sim/crowds_kernel.py, called from the
+    whole-loop kernel, sim/loop_kernel.py), in numpy in the reference one; `crowded`: 10 walkers near the walls (the sums over b of 8 and more)."""
+    from soadwa_cli.sim.crowds import OrcaParams, SocialForceParams, orca_available
     from soadwa_cli.sim.world import CrowdSpec
 
     if model == "orca" and not orca_available():
@@ -331,11 +331,11 @@ def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model
     world = World(GridMap(occ), np.zeros_like(occ), peds, spec)
     dwa = DWAPlanner(RobotConfig(), DWAConfig(), ("heading", "velocity", "clearance"))
     start, goal = RobotState(2.0, 6.0, 0.0), np.array([21.0, 6.0])
-    calls = []
-    if model == "social_force":
-        compiled_step = SocialForceCrowd._step_compiled
-        monkeypatch.setattr(SocialForceCrowd, "_step_compiled",
-                            lambda self, *a: calls.append(1) or compiled_step(self, *a))
+    from soadwa_cli.sim import episode_loop
+
+    whole = []  # episodes of the whole-loop kernel (sim/loop_kernel.py), which steps the crowd in its kernels
+    loop_run = episode_loop.run
+    monkeypatch.setattr(episode_loop, "run", lambda *a, **kw: whole.append(1) or loop_run(*a, **kw))
 
     def run():
         return run_episode(world, start, goal, GoalGuidance(np.array([start.x, start.y]), goal), dwa,
@@ -345,7 +345,7 @@ def test_reactive_pedestrians_give_the_same_episodes_compiled(monkeypatch, model
     _compare_episodes(ref, com)
     assert ref.steps > 20
     if model == "social_force":  # the compiled loop stepped the crowd in its kernels, the reference never
-        assert len(calls) == com.steps
+        assert whole == [1]
     # the pedestrians reacted: their track is not the linear walks'
     linear = world.crowd.states_at(ref.times)[0]
     assert np.abs(ref.crowd_positions - linear).max() > 0.05

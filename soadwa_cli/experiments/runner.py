@@ -80,7 +80,12 @@ class TrialResult:
 
 def trial_seed_sequence(base_seed: int, n_scenarios: int, scenario_index: int, trials: int,
                         trial: int) -> np.random.SeedSequence:
-    return np.random.SeedSequence(base_seed).spawn(n_scenarios)[scenario_index].spawn(trials)[trial]
+    """``SeedSequence(base_seed).spawn(n_scenarios)[scenario_index].spawn(trials)[trial]``, made
+    directly: a spawned child is the SeedSequence of the parent's entropy with the spawn key
+    (scenario_index, trial), the same state whatever the counts (numpy's definition of spawn)."""
+    if not (0 <= scenario_index < n_scenarios and 0 <= trial < trials):
+        raise IndexError(f"trial {trial} of scenario {scenario_index}: beyond {trials} trials of {n_scenarios}")
+    return np.random.SeedSequence(base_seed, spawn_key=(scenario_index, trial))
 
 
 def trial_seed(seq: np.random.SeedSequence) -> int:
@@ -101,7 +106,8 @@ def crowd_fields(sc: ScenarioConfig) -> dict:
             "pedestrians_see_robot": bool(crowd.sees_robot) and crowd.model != "linear"}
 
 
-def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False) -> TrialResult:
+def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False,
+              settings: dict | None = None) -> TrialResult:
     """Run every algorithm of the scenario once on trial `key` (a pure function of its arguments).
 
     All random draws happen before any algorithm runs and in a fixed order (map, heading,
@@ -109,6 +115,8 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     :mod:`soadwa_cli.sim.scenario`, which keeps what depends only on the scenario (a fixed map,
     its unknown cells, fields, geodesic distances and global plans) for the next trials; a plan
     taken from there reports the CPU time measured when it was planned (``GlobalPlan.time_s``).
+    `settings`: where the algorithms' settings of `cfg` (a pure function of it) are kept between
+    the trials of one task (:func:`run_trials`); None: made for this trial.
     """
     from soadwa_cli.warmup import load_kernels
 
@@ -140,11 +148,16 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     rows, artifacts = [], {}
     base = {"scenario": sc.name, "scenario_kind": sc.kind, "map": grid.name, "trial": key.trial,
             "seed": trial_seed(seq), **endpoint_fields(sc), **problem}
+    settings = {} if settings is None else settings
     for spec in specs:
-        gp, dwa = algorithm_settings(cfg, spec)
+        if ("algorithm", spec.name) not in settings:
+            settings["algorithm", spec.name] = algorithm_settings(cfg, spec)
+        gp, dwa = settings["algorithm", spec.name]
         if spec.closed_loop:
+            if ("navigation", spec.name) not in settings:
+                settings["navigation", spec.name] = navigation_settings(cfg, spec)
             row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa,
-                                             trial=key.trial, gp=gp)
+                                             trial=key.trial, gp=gp, nav=settings["navigation", spec.name])
             row = {**crowd_fields(sc), **row}
         else:
             row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
@@ -159,6 +172,22 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
                                **({} if grid.unmapped is None else {"unmapped": grid.unmapped.astype(float)}),
                                **(setup.world_artifact() if setup is not None else {})}
     return TrialResult(key, rows, artifacts)
+
+
+TRIALS_PER_TASK = 8  # the most trials one task of a pool runs
+
+
+def run_trials(cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int) -> list[TrialResult]:
+    """:func:`run_trial` of each key in turn, in one task: the config reaches the worker once for
+    them all, and the algorithms' settings are made once (the trials keep their own results)."""
+    settings: dict = {}
+    return [run_trial(cfg, k, k.trial < keep_trials, settings) for k in keys]
+
+
+def trials_per_task(n_trials: int, workers: int) -> int:
+    """Trials a task runs: 1 for small runs; up to :data:`TRIALS_PER_TASK`, keeping at least 8
+    tasks a worker (so that the workers finish within about a task of each other)."""
+    return max(1, min(TRIALS_PER_TASK, n_trials // (8 * max(1, workers))))
 
 
 def _global_row(cfg: ExperimentConfig, plan: GlobalPlan) -> tuple[dict, dict]:
@@ -202,8 +231,8 @@ def resample_by_arc_length(curve: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: EpisodeSetup,
-                     plan_for, dwa, trial: int | None = None, gp: GlobalPlannerConfig | None = None
-                     ) -> tuple[dict, dict]:
+                     plan_for, dwa, trial: int | None = None, gp: GlobalPlannerConfig | None = None,
+                     nav=None) -> tuple[dict, dict]:
     """One closed-loop row. With the algorithm's ``navigation`` on, the episode replans (algorithms
     guided by a built-in planner's key points: the soa_dwa family) and recovers (any algorithm)."""
     world = setup.world
@@ -232,7 +261,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         global_path = plan.path
     planner = make_local_planner(cfg, spec, dwa, world.known, setup.goal, global_path,
                                  f"scenario {sc.name!r}, trial {trial}")
-    nav = navigation_settings(cfg, spec)
+    nav = navigation_settings(cfg, spec) if nav is None else nav
     replanner = None
     if nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, str):
         replanner = replanner_for(cfg, sc, world.known, spec.global_key, gp or cfg.global_planner)
@@ -407,7 +436,8 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
         progress(len(results), len(keys))
     executor = (make_executor(n_workers) if todo else InProcessExecutor()) if own else executor
     try:
-        for res in _completed(executor, cfg, todo, keep_trials, max_in_flight or in_flight_limit(n_workers)):
+        for res in _completed(executor, cfg, todo, keep_trials, max_in_flight or in_flight_limit(n_workers),
+                              n_workers):
             res = TrialResult(res.key, [normalise_row(r) for r in res.rows], res.artifacts)
             if checkpoint is not None:
                 checkpoint.add(res.key.scenario_index, res.key.trial, res.rows, res.artifacts)
@@ -440,13 +470,18 @@ def run_experiment(cfg: ExperimentConfig, executor: Executor | None = None, work
 
 
 def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int,
-               max_in_flight: int = 4):
+               max_in_flight: int = 4, workers: int = 1):
     """Trial results as they finish. In-process executors run one trial at a time, so an
-    interrupt stops the run between trials; other executors get at most `max_in_flight` trials
-    at a time (see :func:`~soadwa_cli.experiments.executors.iter_results`), and what has not
-    started is cancelled when the caller stops listening."""
+    interrupt stops the run between trials; other executors get tasks of consecutive trials
+    (:func:`trials_per_task` of them, :func:`run_trials`), at most `max_in_flight` tasks at a
+    time (see :func:`~soadwa_cli.experiments.executors.iter_results`), and what has not started
+    is cancelled when the caller stops listening."""
+    settings: dict = {}
     if isinstance(executor, InProcessExecutor):
         for k in keys:
-            yield run_trial(cfg, k, k.trial < keep_trials)
+            yield run_trial(cfg, k, k.trial < keep_trials, settings)
         return
-    yield from iter_results(executor, run_trial, ((cfg, k, k.trial < keep_trials) for k in keys), max_in_flight)
+    size = trials_per_task(len(keys), workers)
+    tasks = ((cfg, keys[i:i + size], keep_trials) for i in range(0, len(keys), size))
+    for results in iter_results(executor, run_trials, tasks, max_in_flight):
+        yield from results

@@ -445,9 +445,12 @@ def obstacle_rectangles(occupancy: np.ndarray, x0: int, x1: int, y0: int, y1: in
 
 
 class OrcaCrowd(ReactiveCrowd):
-    """``orca`` via RVO2 (``pyrvo``; see the module docstring)."""
+    """``orca`` via RVO2 (``pyrvo``; see the module docstring). With ``simulate=False`` no RVO2
+    simulator is made: the whole-loop kernel steps the agents itself (sim/orca_kernel.py, the same
+    floats), from this model's state (float32, as RVO2 holds it) and walls."""
 
-    def __init__(self, world: World, dt: float, params: OrcaParams | None = None, sees_robot: bool = True):
+    def __init__(self, world: World, dt: float, params: OrcaParams | None = None, sees_robot: bool = True,
+                 simulate: bool = True):
         super().__init__(world, dt, params or OrcaParams(), sees_robot)
         try:
             import pyrvo
@@ -455,24 +458,40 @@ class OrcaCrowd(ReactiveCrowd):
             raise RuntimeError(ORCA_MISSING) from None
         p = self.params
         self.max_speed = p.max_speed_multiplier * self.v0
+        key = ("orca_walls", p.obstacle_margin_m)
+        if key not in world.derived:  # the same for every episode of the world
+            world.derived[key] = self._walls(world.truth)
+        self.rectangles = world.derived[key]
+        self.world = world
+        self._cell = (world.truth.resolution, *world.truth.origin)
+        self.robot_agent = None
+        if not simulate:
+            self.sim = None
+            self.pos = self.pos.astype(np.float32).astype(float)  # what _sync reads back from RVO2's agents
+            self.vel = self.vel.astype(np.float32).astype(float)
+            return
         sim = pyrvo.RVOSimulator()
         sim.set_time_step(self.dt)
         for i in range(len(self.pos)):
             sim.add_agent(tuple(self.pos[i]), p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s,
                           p.time_horizon_obst_s, float(self.radius[i]) + p.safety_space_m, float(self.max_speed[i]),
                           tuple(self.vel[i]))
-        self.rectangles = self._walls(world.truth)
-        res = world.truth.resolution
-        ox, oy = world.truth.origin
-        for cx0, cy0, cx1, cy1 in self.rectangles:  # counter-clockwise, as RVO2 wants
-            xa, xb = ox + (cx0 - 0.5) * res, ox + (cx1 + 0.5) * res
-            ya, yb = oy + (cy0 - 0.5) * res, oy + (cy1 + 0.5) * res
-            sim.add_obstacle([(xa, ya), (xb, ya), (xb, yb), (xa, yb)])
+        for polygon in self.obstacle_polygons():
+            sim.add_obstacle(polygon)
         if self.rectangles:
             sim.process_obstacles()
         self.sim = sim
-        self.robot_agent = None
         self._sync()
+
+    def obstacle_polygons(self) -> list[list[tuple[float, float]]]:
+        """The walls' rectangles as RVO2 obstacles: their corners counter-clockwise, as RVO2 wants."""
+        res, ox, oy = self._cell
+        out = []
+        for cx0, cy0, cx1, cy1 in self.rectangles:
+            xa, xb = ox + (cx0 - 0.5) * res, ox + (cx1 + 0.5) * res
+            ya, yb = oy + (cy0 - 0.5) * res, oy + (cy1 + 0.5) * res
+            out.append([(xa, ya), (xb, ya), (xb, yb), (xa, yb)])
+        return out
 
     def _walls(self, truth: GridMap) -> list:
         """The rectangles of occupied cells in the walkers' box widened by the margin."""
@@ -531,13 +550,14 @@ class OrcaCrowd(ReactiveCrowd):
 
 # ----------------------------------------------------------------------------- building
 
-def make_crowd_model(world: World, dt: float) -> CrowdModel:
-    """The world's pedestrian model for one episode (a fresh state and generator)."""
+def make_crowd_model(world: World, dt: float, simulate: bool = True) -> CrowdModel:
+    """The world's pedestrian model for one episode (a fresh state and generator); `simulate`
+    False: an ORCA model without its RVO2 simulator (the whole-loop kernel steps it)."""
     spec = world.crowd_spec
     if spec.model == "linear" or not len(world.crowd):
         return LinearCrowd(world, dt)
     if spec.model == "social_force":
         return SocialForceCrowd(world, dt, spec.params, spec.sees_robot)
     if spec.model == "orca":
-        return OrcaCrowd(world, dt, spec.params, spec.sees_robot)
+        return OrcaCrowd(world, dt, spec.params, spec.sees_robot, simulate)
     raise ValueError(f"unknown pedestrian model {spec.model!r} (expected one of {', '.join(MODELS)})")

@@ -34,6 +34,9 @@ from numba import njit
 
 from soadwa_cli.local_planning.critics_kernel import _pairwise_sum
 
+# the walkers' ends (ReactiveCrowd.ends), as next_waypoints takes them
+END_TURN_BACK, END_RESPAWN, END_STOP = range(3)
+ENDS = {"turn_back": END_TURN_BACK, "respawn": END_RESPAWN, "stop": END_STOP}
 # the float parameters of a step, in this order (crowds.SocialForceCrowd._kernel_params)
 (TAU, PED_FACTOR, PED_V0, SIGMA, ELLIPSE_STEP, DELTA, COS_FOV, FOV_FACTOR, ROBOT_FACTOR, OBSTACLE_FACTOR,
  OBSTACLE_U0, OBSTACLE_R, OBSTACLE_RANGE, DT, MAX_SPEED_MULTIPLIER) = range(15)
@@ -230,3 +233,34 @@ def social_force_finish(ex, e, desired, found, pos, vel, v0, sees_robot, noise, 
         new_pos[a, 0] = pos[a, 0] + dt * new_vel[a, 0]
         new_pos[a, 1] = pos[a, 1] + dt * new_vel[a, 1]
     return new_pos, new_vel, force
+
+
+@njit(cache=True)
+def next_waypoints(pos, vel, points, target, direction, done, n_points, ends, respawn_vel, radius, jumped):
+    """``ReactiveCrowd._next_waypoints``: each walker within `radius` of its waypoint takes the
+    next, or at the last one turns back, respawns at its first point (with the velocity
+    `respawn_vel`, its speed along its first segment: ``loop_parts.respawn_velocity``; ``jumped``)
+    or stops; `pos`, `vel` and the walk state are updated in place."""
+    n = pos.shape[0]
+    reached = np.zeros(n, np.bool_)
+    for i in range(n):
+        jumped[i] = False
+        gx = points[i, target[i], 0] - pos[i, 0]
+        gy = points[i, target[i], 1] - pos[i, 1]
+        reached[i] = math.hypot(gx, gy) < radius and not done[i]
+    for i in range(n):
+        if not reached[i]:
+            continue
+        nxt = target[i] + direction[i]
+        if 0 <= nxt < n_points[i]:
+            target[i] = nxt
+        elif ends[i] == END_TURN_BACK:
+            direction[i] = -direction[i]
+            target[i] += direction[i]
+        elif ends[i] == END_RESPAWN:
+            pos[i, 0], pos[i, 1] = points[i, 0, 0], points[i, 0, 1]
+            vel[i, 0], vel[i, 1] = respawn_vel[i, 0], respawn_vel[i, 1]
+            direction[i], target[i] = 1, 1
+            jumped[i] = True
+        else:
+            done[i] = True

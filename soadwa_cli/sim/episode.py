@@ -20,10 +20,13 @@ The episode's settings and record: :mod:`soadwa_cli.sim.episode_record`; the geo
 to the goal: :mod:`soadwa_cli.sim.geodesic`; the failure columns of a failed episode
 (``failure_detail`` and the others): :mod:`soadwa_cli.sim.failure`.
 
-Two implementations of the loop give the same episodes (tested): the numpy reference
-(:func:`_run_episode_reference`) and the compiled loop (:func:`_run_episode_compiled`, kernels in
+Three implementations of the loop give the same episodes (tested): the numpy reference
+(:func:`_run_episode_reference`), the compiled loop (:func:`_run_episode_compiled`, kernels in
 :mod:`soadwa_cli.sim.episode_kernel`: sensing, waypoint guidance and everything after the DWA
-decision in one call a step), used whenever :func:`soadwa_cli.accel.loop_compiled` allows it.
+decision in one call a step), used whenever :func:`soadwa_cli.accel.loop_compiled` allows it,
+and, where it applies (:func:`soadwa_cli.sim.episode_loop.applies`: the built-in DWA, goal or
+waypoint guidance, fields in one table, the bundled pedestrian models), the whole loop in one
+kernel (:mod:`soadwa_cli.sim.episode_loop`, :mod:`soadwa_cli.sim.loop_kernel`).
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.local_planning.guidance import WaypointGuidance
 from soadwa_cli.robot import RobotState, step
+from soadwa_cli.sim import episode_loop
+from soadwa_cli.sim.loop_parts import start_gap
 from soadwa_cli.sim.crowds import make_crowd_model
 from soadwa_cli.sim.episode_record import Episode, Outcome, SimulationConfig
 from soadwa_cli.sim.failure import DIAGNOSED_STEPS, StepInputs, explain_failure
@@ -82,8 +87,9 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
 
     With the loop kernels (:func:`soadwa_cli.accel.loop_compiled`) and a true-obstacle field held
     in one table (every map whose coarse field has at most ``DENSE_MAX_SUBCELLS`` sub-cells), the
-    loop runs :func:`_run_episode_compiled`: the same episode, with everything but the DWA step
-    in the kernels of :mod:`soadwa_cli.sim.episode_kernel`.
+    loop runs in one kernel (:func:`soadwa_cli.sim.episode_loop.run`) where that applies, else
+    :func:`_run_episode_compiled`: the same episode, with everything but the DWA step in the
+    kernels of :mod:`soadwa_cli.sim.episode_kernel`.
 
     With `navigation` enabled (:class:`~soadwa_cli.sim.navigation.NavigationConfig`), the episode
     replans through `replanner` and tries recoveries when progress stalls (see
@@ -95,6 +101,8 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
         geodesic = geodesic_to_goal(world.known, world.known.world_to_cell(goal))
     nav = navigation if navigation is not None and navigation.enabled else None
     if accel.loop_compiled() and _dense_table(fields.truth) is not None:
+        if episode_loop.applies(world, guidance, planner, fields):
+            return episode_loop.run(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
         return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
     return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
 
@@ -255,15 +263,6 @@ def _dense_table(field: DistanceField) -> np.ndarray | None:
     return None if field.tiled else field.table
 
 
-def _start_gap(truth_field: DistanceField, peds_now: np.ndarray, ped_radius: np.ndarray, x: float, y: float,
-               radius: float) -> float:
-    """The clearance at the start pose (as the reference loop computes it)."""
-    gap0 = truth_field.at(x, y) - radius
-    if len(peds_now):
-        gap0 = min(gap0, float((np.hypot(*(peds_now - [x, y]).T) - ped_radius - radius).min()))
-    return gap0
-
-
 def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
                           sim: SimulationConfig, geodesic: np.ndarray, fields: WorldFields,
                           navigation: NavigationConfig | None = None, replanner: Replanner | None = None) -> Episode:
@@ -323,7 +322,7 @@ def _run_episode_compiled(world: World, start: RobotState, goal: np.ndarray, gui
     poses, vels, times, clear = np.empty((size, 3)), np.empty((size, 2)), np.empty(size), np.empty(size)
     poses[0] = start.x, start.y, start.theta
     times[0] = 0.0
-    clear[0] = _start_gap(truth_field, peds_now, ped_radius, start.x, start.y, radius)
+    clear[0] = start_gap(truth_field, peds_now, ped_radius, start.x, start.y, radius)
     par = np.empty(ek.N_PAR)
     par[[ek.DT, ek.RADIUS, ek.FIELD_ERR, ek.TRUTH_H, ek.TX0, ek.TY0, ek.TINV_H, ek.T_RES, ek.T_OX, ek.T_OY,
          ek.GOAL_X, ek.GOAL_Y, ek.GOAL_TOL, ek.G_OX, ek.G_OY, ek.G_RES, ek.STUCK_PROGRESS, ek.STUCK_TIME]] = (

@@ -382,16 +382,19 @@ def random_walkers(truth: GridMap, spec, start_xy: np.ndarray, at_end: str, rng:
     free = np.flatnonzero(~truth.occupancy.ravel())
     if not len(free):
         raise InputError(f"key '{where}': the map has no free cell for random walkers", source=source)
+    walk = _WalkCheck(truth, spec.radius)
+    width, (ox, oy), res = truth.width, truth.origin, truth.resolution
     out = []
     for n in range(spec.count):
         for _ in range(RANDOM_WALKER_DRAWS):
             ia, ib = rng.integers(len(free), size=2)
-            a = np.array(truth.cell_to_world((int(free[ia] % truth.width), int(free[ia] // truth.width))))
-            b = np.array(truth.cell_to_world((int(free[ib] % truth.width), int(free[ib] // truth.width))))
+            fa, fb = int(free[ia]), int(free[ib])
+            a = np.array((ox + (fa % width) * res, oy + (fa // width) * res))  # truth.cell_to_world
+            b = np.array((ox + (fb % width) * res, oy + (fb // width) * res))
             length = float(np.hypot(*(b - a)))
             if np.hypot(*(a - start_xy)) < spec.min_start_distance_m or length < max(spec.min_length_m, 1e-9):
                 continue
-            if _walk_clearance(truth, a, b, spec.radius) < spec.radius:
+            if walk.clearance(a, b) < spec.radius:
                 continue
             speed = float(rng.uniform(spec.speed[0], spec.speed[1]))
             out.append(Pedestrian((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), speed, spec.radius,
@@ -411,6 +414,34 @@ def _walk_clearance(truth: GridMap, a: np.ndarray, b: np.ndarray, radius: float)
     pieces = max(1, int(np.ceil(length / CLEARANCE_PIECE_M)))
     ends = a + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (b - a)
     return polyline_clearance(truth, ends, radius + truth.resolution)
+
+
+class _WalkCheck:
+    """:func:`_walk_clearance` for the many draws of :func:`random_walkers` on one map: the same
+    pieces and the same float, with the map's arrays for the kernel and each piece count's
+    ``np.linspace`` made once."""
+
+    def __init__(self, truth: GridMap, radius: float):
+        from soadwa_cli.accel import numba_available
+
+        self.truth, self.reach = truth, radius + truth.resolution
+        self.compiled = numba_available()
+        self.raw = (np.ascontiguousarray(truth.occupancy).ravel(), truth.width, truth.height, float(truth.resolution),
+                    float(truth.origin[0]), float(truth.origin[1]), np.array(truth.bounds, dtype=float))
+        self.fractions: dict[int, np.ndarray] = {}
+
+    def clearance(self, a: np.ndarray, b: np.ndarray) -> float:
+        length = float(np.hypot(*(b - a)))
+        pieces = max(1, int(np.ceil(length / CLEARANCE_PIECE_M)))
+        if pieces not in self.fractions:
+            self.fractions[pieces] = np.linspace(0.0, 1.0, pieces + 1)[:, None]
+        ends = a + self.fractions[pieces] * (b - a)
+        if not self.compiled:
+            return polyline_clearance(self.truth, ends, self.reach)
+        from soadwa_cli.grids import geometry_kernel
+
+        return float(geometry_kernel.segments_clearance(*self.raw, np.ascontiguousarray(ends[:-1]),
+                                                        np.ascontiguousarray(ends[1:]), float(self.reach)).min())
 
 
 def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:

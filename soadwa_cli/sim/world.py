@@ -266,6 +266,13 @@ class World:
         return self.known.with_occupancy(self.known.occupancy | self.unknown, name=self.known.name)
 
     @cached_property
+    def derived(self) -> dict:
+        """A memo of what the world's models derive from it alone and never change, shared by the
+        episodes of its trial (the ORCA walls and their tree: sim/crowds.py, sim/orca_kernel.py),
+        keyed by what else the value depends on."""
+        return {}
+
+    @cached_property
     def unknown_count(self) -> int:
         return int(np.count_nonzero(self.unknown))
 

@@ -1,0 +1,274 @@
+"""The whole closed loop of an episode in one compiled call (see :mod:`soadwa_cli.sim.episode_loop`).
+
+:func:`run_loop` runs the control steps of :func:`soadwa_cli.sim.episode._run_episode_compiled`
+(whose loop calls a kernel or two and the DWA step from Python at every step) inside numba, from
+the step in ``ist[IK]`` on, until the episode ends or it needs Python for something that is not
+compiled: it then returns an event (``EV_*``) and its caller does that and calls it again, which
+resumes at the phase saved in ``ist[IPHASE]``. A step is, as in the Python loop:
+
+1. (``PH_SENSE``) the unknown cells newly in range (``episode_kernel.reveal``); if any, the event
+   ``EV_CELLS``: the caller lowers the planner's field (``DistanceField.add_cells``);
+2. (``PH_PLAN``) the pedestrians in range (``episode_kernel.in_range``), the local goal
+   (``episode_kernel.waypoint_index``, or the goal), and the DWA step of
+   :meth:`~soadwa_cli.local_planning.dwa.DWAPlanner._plan_compiled`: ``dwa_kernel.window_samples``,
+   the rollout headings' cos / sin (float64, rounded to float32: the C library's, which numpy's
+   float64 ``np.cos`` / ``np.sin`` are, :func:`soadwa_cli.robot.heading_cos_sin`; tested) and
+   ``dwa_kernel.dwa_step`` (status 1, a state outside its table: the event ``EV_REFERENCE``, the
+   caller runs the reference); the decision's counters and the step's inputs are recorded;
+3. (``PH_CROWD``) the pedestrians at k dt: the linear walks from a chunk of states the caller
+   computes (``EV_CROWD`` when the chunk is used up), or the social force step
+   (``crowds_kernel.social_force_exponents``, numpy's own ``np.exp`` of its exponents in object
+   mode, ``crowds_kernel.social_force_finish``, then ``crowds_kernel.next_waypoints``), its random force from
+   a chunk of draws the caller makes (``EV_NOISE``), or ORCA (:mod:`soadwa_cli.sim.orca_kernel`);
+4. (``PH_ADVANCE``) ``episode_kernel.advance``: drive, check, record, decide.
+
+``EV_GROW``: the episode's arrays are full; the caller doubles them. ``EV_DONE``: the episode
+ended (``ist[ISTATUS]``, ``ist[IHIT]``: advance's status and hit; ``CONTINUE`` for a timeout).
+
+Local planning time is the thread's CPU time (``clock_gettime(CLOCK_THREAD_CPUTIME_ID)``, what
+``time.thread_time`` reads; a system call, about 0.5 us, read twice a step) over the same work as
+the Python loop's: sensing, guidance and the DWA step, in ``ist[ILOCAL_NS]`` (the caller adds
+what it does within that span: ``add_cells``, the reference step; the navigator is not timed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, objmode, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from soadwa_cli.local_planning import dwa_kernel
+from soadwa_cli.sim import crowds_kernel
+from soadwa_cli.sim import episode_kernel as ek
+from soadwa_cli.sim import orca_kernel
+
+# ist: the loop's integer state (int64), read and written
+(IK, IPHASE, IUNSEEN, IWIDX, IBRAKING, ISCORED, IEXS, IEXY, ISTATUS, IHIT, INCELLS, ISIZE, ILOCAL_NS, ICHUNK_FIRST,
+ ICHUNK_LEN, INOISE_FIRST, INOISE_LEN, IDBRAKE, IDADM, IDEXS, IDEXY, IMAX_STEPS) = range(22)
+N_IST = 22
+# fst: its float state: the step's decision
+FDV, FDW = range(2)
+N_FST = 2
+# st: advance's robot state (episode_kernel.ST_*) and the velocities the robot drives at
+ST_V, ST_W = 5, 6
+N_ST = 7
+# the phases of a step, and the events
+PH_SENSE, PH_NAV, PH_PLAN, PH_DECIDED, PH_CROWD, PH_ADVANCE, PH_END = range(7)
+EV_DONE, EV_CELLS, EV_REFERENCE, EV_CROWD, EV_NOISE, EV_GROW, EV_NAV, EV_PROGRESS = range(8)
+# nav_f: the navigator's state as the loop needs it (the caller keeps it up to date)
+NAV_ON, NAV_ACTIVE, NAV_PENDING, NAV_LAST_REPLAN, NAV_PERIOD, NAV_AWAITING = range(6)
+# crowd models
+CROWD_NONE, CROWD_LINEAR, CROWD_SOCIAL_FORCE, CROWD_ORCA = range(4)
+# per-step records (rec, int64 (size, N_REC)): waypoint index, revealed, braking, admissible, excluded,
+# a recovery's command drove the step
+R_WIDX, R_REVEALED, R_BRAKING, R_ADMISSIBLE, R_EXS, R_EXY, R_COMMAND = range(7)
+N_REC = 7
+# sense_i (int64): blocks_x, block, test_all, width, height; sense_f: ox, oy, res, range_m
+# dwa_i (int64): n_v, n_w, rows, cols, guidance (0: goal, 1: waypoints), field rows, field cols
+# dwa_f: dt, x0, y0, inv_h (the field's), switch radius, x0_32, y0_32, inv_h32, robot radius
+# crowd_i: model, sees_robot, noisy; crowd_f: dt, waypoint radius
+
+
+@intrinsic
+def _thread_cpu_ns(typingctx):
+    """The calling thread's CPU time in ns: clock_gettime(CLOCK_THREAD_CPUTIME_ID), as
+    ``time.thread_time_ns`` reads it (Linux; the symbol is the C library's)."""
+    sig = types.int64()
+
+    def codegen(context, builder, signature, args):
+        i32, i64 = ir.IntType(32), ir.IntType(64)
+        timespec = ir.LiteralStructType([i64, i64])
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]),
+                                            "clock_gettime")
+        ts = cgutils.alloca_once(builder, timespec)
+        builder.call(fn, [ir.Constant(i32, 3), ts])  # CLOCK_THREAD_CPUTIME_ID
+        zero = ir.Constant(i32, 0)
+        sec = builder.load(builder.gep(ts, [zero, zero]))
+        nsec = builder.load(builder.gep(ts, [zero, ir.Constant(i32, 1)]))
+        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def thread_cpu_ns():
+    """:func:`_thread_cpu_ns` from Python (for the tests)."""
+    return _thread_cpu_ns()
+
+
+@njit(cache=True)
+def heading_cos_sin(heading):
+    """:func:`soadwa_cli.robot.heading_cos_sin`: cos and sin of float32 headings in float64 (the C
+    library's, as numpy's float64 cos / sin), rounded to float32. A heading equal to the one before
+    it, sign of zero included (the first row of the rollouts' headings: every omega at k = 0),
+    takes its values."""
+    rows, cols = heading.shape
+    c = np.empty((rows, cols), np.float32)
+    s = np.empty((rows, cols), np.float32)
+    last = np.float32(np.nan)
+    lc = ls = np.float32(0.0)
+    for i in range(rows):
+        for j in range(cols):
+            h = heading[i, j]
+            if not (h == last and math.copysign(1.0, h) == math.copysign(1.0, last)):
+                last = h
+                lc = np.float32(math.cos(np.float64(h)))
+                ls = np.float32(math.sin(np.float64(h)))
+            c[i, j] = lc
+            s[i, j] = ls
+    return c, s
+
+
+@njit(cache=True)
+def _social_force(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done, sf_start, sf_v0, sf_respawn,
+                  sf_npoints, sf_ends, occ, occ_f, fp, noise, noisy, sees_robot, dt, waypoint_radius, jumped):
+    """SocialForceCrowd.advance(k, ...) in the kernels: the states at k dt into row k of the track."""
+    pos, vel = track_pos[k - 1], track_vel[k - 1]
+    t_prev = (k - 1) * dt
+    x, e, desired, found = crowds_kernel.social_force_exponents(
+        pos, vel, sf_points, sf_target, sf_done, sf_start, sf_v0, t_prev, robot, sees_robot, occ, occ_f[0],
+        occ_f[1], occ_f[2], fp)
+    with objmode(ex="float64[:]"):
+        ex = np.exp(x)  # numpy's own exp, as the reference's
+    new_pos, new_vel, _ = crowds_kernel.social_force_finish(ex, e, desired, found, pos, vel, sf_v0, sees_robot,
+                                                            noise, noisy, fp)
+    track_pos[k] = new_pos
+    track_vel[k] = new_vel
+    crowds_kernel.next_waypoints(track_pos[k], track_vel[k], sf_points, sf_target, sf_dir, sf_done, sf_npoints,
+                                 sf_ends, sf_respawn, waypoint_radius, jumped)
+
+
+@njit(cache=True)
+def run_loop(ist, fst, st, par, nav_f, cells_xs, cells_ys, starts, revealed, cells_buf, sense_i, sense_f,
+             points, g_start, g_goal, field_flat, table, klimits, k_dt, times32, kcfg, kicfg, kterms, kweights,
+             dwa_i, dwa_f, truth_table, truth_occ, t_width, t_height, bounds, geodesic,
+             poses, vels, times, clear, rec, rec_v,
+             crowd_i, crowd_f, ped_radius, ped_reach, ped_gaps, track_pos, track_vel, sweep, jumped,
+             lin_pos, lin_vel, lin_jumped, noise, sf_points, sf_target, sf_dir, sf_done, sf_start, sf_v0,
+             sf_respawn, sf_npoints, sf_ends, occ, occ_f, sf_fp, orca_f, orca_i, orca_agents, orca_obst, orca_topo):
+    """Run steps from ist[IK] at phase ist[IPHASE] until the episode ends or an event needs the
+    caller (module docstring); returns the event. Rows k of poses / vels / times / clear / rec /
+    rec_v (v, omega) and of the track are written as in the Python loop."""
+    model = crowd_i[0]
+    sees_robot = crowd_i[1] != 0
+    noisy = crowd_i[2] != 0
+    P = ped_radius.shape[0]
+    radius = dwa_f[8]
+    range_m = sense_f[3]
+    max_steps = ist[IMAX_STEPS]
+    t0 = np.int64(-1)  # the start of the timed span (sensing to the decision), -1: not timing
+    while True:
+        k = ist[IK]
+        phase = ist[IPHASE]
+        if phase == PH_SENSE:
+            if k >= ist[ISIZE]:
+                return EV_GROW
+            t0 = _thread_cpu_ns()
+            rec[k, R_REVEALED] = 0
+            rec[k, R_COMMAND] = 0
+            ist[IPHASE] = PH_NAV
+            if ist[IUNSEEN] > 0:
+                cells = ek.reveal(st[0], st[1], cells_xs, cells_ys, starts, sense_i[0], sense_i[1], sense_i[2] != 0,
+                                  sense_i[3], sense_i[4], sense_f[0], sense_f[1], sense_f[2], range_m, revealed)
+                m = cells.shape[0]
+                if m > 0:
+                    ist[IUNSEEN] -= m
+                    cells_buf[:m] = cells
+                    ist[INCELLS] = m
+                    rec[k, R_REVEALED] = 1
+                    ist[ILOCAL_NS] += _thread_cpu_ns() - t0
+                    return EV_CELLS
+            phase = PH_NAV
+        if phase == PH_NAV:
+            # Navigator.step does nothing unless a recovery is active or a due replan is pending
+            ist[IPHASE] = phase = PH_PLAN
+            if nav_f[NAV_ON] != 0.0 and (nav_f[NAV_ACTIVE] != 0.0 or (
+                    nav_f[NAV_PENDING] != 0.0 and times[k - 1] - nav_f[NAV_LAST_REPLAN] >= nav_f[NAV_PERIOD] - 1e-9)):
+                if t0 >= 0:  # the navigator is not timed (as in the Python loop)
+                    ist[ILOCAL_NS] += _thread_cpu_ns() - t0
+                return EV_NAV  # the caller sets the phase: PH_PLAN, or PH_CROWD with a recovery's command
+        if phase == PH_PLAN:
+            if t0 < 0:  # resumed after an event
+                t0 = _thread_cpu_ns()
+            x, y, theta, v0, w0 = st[0], st[1], st[2], st[ST_V], st[ST_W]
+            if P > 0:
+                pos, vel, rad = ek.in_range(track_pos[k - 1], track_vel[k - 1], ped_radius, x, y, range_m)
+            else:
+                pos, vel, rad = track_pos[k - 1], track_pos[k - 1], ped_radius
+            if dwa_i[4] == 1:
+                i = ek.waypoint_index(points, ist[IWIDX], x, y, dwa_f[4], True, field_flat, dwa_i[5], dwa_i[6],
+                                      dwa_f[5], dwa_f[6], dwa_f[7], radius)
+                ist[IWIDX] = i
+                start, goal = points[i - 1], points[i]
+            else:
+                start, goal = g_start, g_goal
+            rec[k, R_WIDX] = ist[IWIDX]
+            v, w, heading = dwa_kernel.window_samples(v0, w0, theta, klimits, dwa_f[0], dwa_i[0], dwa_i[1], k_dt)
+            cos_h, sin_h = heading_cos_sin(heading)
+            status, dv, dw, braking, n_ok, exs, exy = dwa_kernel.dwa_step(
+                v, w, cos_h, sin_h, times32, x, y, theta, v0, w0, goal, start, table, 0, 0, dwa_f[1], dwa_f[2],
+                dwa_f[3], dwa_i[2], dwa_i[3], pos, vel, rad, kcfg, kicfg, kterms, kweights)
+            ist[ILOCAL_NS] += _thread_cpu_ns() - t0
+            t0 = -1
+            ist[IPHASE] = PH_DECIDED
+            if status != 0:
+                return EV_REFERENCE  # the caller writes the reference's decision
+            fst[FDV], fst[FDW] = dv, dw
+            ist[IDBRAKE], ist[IDADM], ist[IDEXS], ist[IDEXY] = braking, n_ok, exs, exy
+            phase = PH_DECIDED
+        if phase == PH_DECIDED:
+            ist[IBRAKING] += ist[IDBRAKE]
+            ist[ISCORED] += ist[IDADM]
+            ist[IEXS] += ist[IDEXS]
+            ist[IEXY] += ist[IDEXY]
+            rec[k, R_BRAKING], rec[k, R_ADMISSIBLE] = ist[IDBRAKE], ist[IDADM]
+            rec[k, R_EXS], rec[k, R_EXY] = ist[IDEXS], ist[IDEXY]
+            rec_v[k, 0], rec_v[k, 1] = fst[FDV], fst[FDW]
+            ist[IPHASE] = phase = PH_CROWD
+        if phase == PH_CROWD:
+            if model == CROWD_LINEAR:
+                j = k - ist[ICHUNK_FIRST]
+                if j >= ist[ICHUNK_LEN]:
+                    return EV_CROWD
+                track_pos[k] = lin_pos[j]
+                track_vel[k] = lin_vel[j]
+                jumped[:] = lin_jumped[j]
+            elif model == CROWD_SOCIAL_FORCE or model == CROWD_ORCA:
+                j = k - ist[INOISE_FIRST]
+                if noisy and j >= ist[INOISE_LEN]:
+                    return EV_NOISE
+                speed = st[ST_V]
+                robot = np.array([st[0], st[1], speed * math.cos(st[2]), speed * math.sin(st[2]), radius])
+                if model == CROWD_SOCIAL_FORCE:
+                    _social_force(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done, sf_start,
+                                  sf_v0, sf_respawn, sf_npoints, sf_ends, occ, occ_f, sf_fp, noise[j if noisy else 0],
+                                  noisy, sees_robot, crowd_f[0], crowd_f[1], jumped)
+                else:
+                    orca_kernel.orca_advance(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done,
+                                             sf_start, sf_v0, sf_respawn, sf_npoints, sf_ends,
+                                             noise[j if noisy else 0], noisy, sees_robot, crowd_f[0], crowd_f[1],
+                                             jumped, orca_f, orca_i, orca_agents, orca_obst, orca_topo)
+            ist[IPHASE] = phase = PH_ADVANCE
+        if phase == PH_ADVANCE:
+            # the sweep of every walker starts where it was (where it respawned, if it did)
+            for p in range(P):
+                src = track_pos[k] if jumped[p] else track_pos[k - 1]
+                sweep[p, 0], sweep[p, 1] = src[p, 0], src[p, 1]
+            best_before = st[ek.ST_BEST_PROGRESS]
+            status, hit = ek.advance(k, fst[FDV], fst[FDW], par, st, truth_table, truth_occ, t_width, t_height,
+                                     bounds, sweep, track_pos[k], ped_reach, ped_gaps, geodesic, poses, vels, times,
+                                     clear)
+            st[ST_V], st[ST_W] = fst[FDV], fst[FDW]
+            ist[ISTATUS], ist[IHIT] = status, hit
+            ist[IPHASE] = PH_END
+            if nav_f[NAV_AWAITING] != 0.0 and st[ek.ST_BEST_PROGRESS] != best_before:
+                return EV_PROGRESS  # Navigator.on_progress: a recovery freed the robot
+        # PH_END
+        if ist[ISTATUS] != ek.CONTINUE or k >= max_steps:
+            return EV_DONE
+        ist[IK] = k + 1
+        ist[IPHASE] = PH_SENSE
