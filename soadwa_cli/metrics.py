@@ -146,7 +146,11 @@ def turning_points(points: np.ndarray, thresholds: MetricThresholds) -> list[dic
     Runs are found at once over the bending vertices with a non-zero turn: vertex i continues the
     run of the bending vertex before it when it is not a corner, directly follows it (i - 1), that
     vertex is no corner, and both turn the same way; otherwise it starts a run."""
-    turn, curvature = vertex_turns(points, thresholds)
+    return _turning_points(*vertex_turns(points, thresholds), thresholds)
+
+
+def _turning_points(turn: np.ndarray, curvature: np.ndarray, thresholds: MetricThresholds) -> list[dict]:
+    """:func:`turning_points` from the path's :func:`vertex_turns`."""
     corner = np.isinf(curvature)
     idx = np.flatnonzero((corner | (curvature >= 1.0 / thresholds.straight_radius_m)) & (turn != 0))
     if not len(idx):
@@ -180,13 +184,15 @@ def total_turning_angle_deg(points: np.ndarray, thresholds: MetricThresholds) ->
 
 
 def measure_path(points: np.ndarray, path_points: int, thresholds: MetricThresholds) -> PathMetrics:
-    """All metrics of a path; `path_points` is the planner's own output count (SPEC 7)."""
-    tps = turning_points(points, thresholds)
+    """All metrics of a path; `path_points` is the planner's own output count (SPEC 7). The
+    vertices' turns are computed once for the turning points and the total turning angle."""
+    turn, curvature = vertex_turns(points, thresholds)
+    tps = _turning_points(turn, curvature, thresholds)
     return PathMetrics(
         path_points=int(path_points),
         turning_points=len(tps),
         nonsmooth_turning_points=sum(1 for t in tps if not t["smooth"]),
-        total_turning_angle_deg=total_turning_angle_deg(points, thresholds),
+        total_turning_angle_deg=float(np.degrees(np.abs(turn).sum())),  # total_turning_angle_deg
         path_length_m=path_length(points),
     )
 

@@ -43,6 +43,7 @@ from soadwa_cli.grids.formats import load_map
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.local_planning.dwa import DWAConfig, DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotConfig, RobotState
+from soadwa_cli.sim import episode_loop
 from tests.contract import assert_floats_agree, ulps_apart
 from tests.limits import capped_address_space
 
@@ -139,6 +140,9 @@ def test_replayed_episodes_give_the_reference_decision_at_every_step(monkeypatch
     warmup.load_kernels()  # before the patch: the warm-up's own episodes are not the replay's steps
     replay = Replay()
     monkeypatch.setattr(DWAPlanner, "plan", lambda self, *args: replay.plan(self, *args))
+    # the per-step loop, which asks DWAPlanner.plan at every step (the whole-loop kernel calls the
+    # compiled step itself): the same episodes, the same inputs
+    monkeypatch.setattr(episode_loop, "applies", lambda *args: False)
     cfg = load_config("table5_soa_dwa")
     names = ("s1_static_unknown", "s2_dynamic_unknown")
     cfg = replace(cfg, algorithms=["soa_dwa", "soa_dwa_plus"], trials=1,
@@ -338,6 +342,7 @@ def scenario1_states() -> list:
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(DWAPlanner, "plan", record)
+        mp.setattr(episode_loop, "applies", lambda *args: False)  # the loop that asks DWAPlanner.plan
         run_trial(cfg, TrialKey(0, 0))
     return states
 

@@ -184,10 +184,20 @@ def run_trials(cfg: ExperimentConfig, keys: list[TrialKey], keep_trials: int) ->
     return [run_trial(cfg, k, k.trial < keep_trials, settings) for k in keys]
 
 
-def trials_per_task(n_trials: int, workers: int) -> int:
-    """Trials a task runs: 1 for small runs; up to :data:`TRIALS_PER_TASK`, keeping at least 8
-    tasks a worker (so that the workers finish within about a task of each other)."""
-    return max(1, min(TRIALS_PER_TASK, n_trials // (8 * max(1, workers))))
+def trials_per_task(remaining: int, workers: int) -> int:
+    """Trials the next task runs while `remaining` trials are still to be handed out: up to
+    :data:`TRIALS_PER_TASK`, at most a quarter of a worker's share, at least 1 (so tasks shrink
+    towards the end of a run, and the workers finish within about a trial of each other)."""
+    return max(1, min(TRIALS_PER_TASK, remaining // (4 * max(1, workers))))
+
+
+def _tasks(keys: list[TrialKey], workers: int):
+    """The trials of `keys` in consecutive tasks of :func:`trials_per_task` each."""
+    i = 0
+    while i < len(keys):
+        size = trials_per_task(len(keys) - i, workers)
+        yield keys[i:i + size]
+        i += size
 
 
 def _global_row(cfg: ExperimentConfig, plan: GlobalPlan) -> tuple[dict, dict]:
@@ -481,7 +491,6 @@ def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], 
         for k in keys:
             yield run_trial(cfg, k, k.trial < keep_trials, settings)
         return
-    size = trials_per_task(len(keys), workers)
-    tasks = ((cfg, keys[i:i + size], keep_trials) for i in range(0, len(keys), size))
+    tasks = ((cfg, task, keep_trials) for task in _tasks(keys, workers))
     for results in iter_results(executor, run_trials, tasks, max_in_flight):
         yield from results

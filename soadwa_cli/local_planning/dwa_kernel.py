@@ -238,6 +238,11 @@ def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0,
     admissible = np.zeros((nv, nw), np.bool_)
     excluded_speed = 0
     excluded_yaw = 0
+    # sin / cos of each end heading, made when a sample first needs them (the same values for
+    # every speed; none at all where every sample is skipped)
+    sin_end = np.empty(nw)
+    cos_end = np.empty(nw)
+    have_end = np.zeros(nw, np.bool_)
     for i in range(nv):
         vi = v[i]
         start_arc = vi * horizon
@@ -249,12 +254,15 @@ def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0,
             if short:
                 th0 = end_theta[j]
                 wj = w[j]
-                sin0, cos0 = math.sin(th0), math.cos(th0)
                 xe, ye = np.float64(end_x[i, j]), np.float64(end_y[i, j])
                 room = np.float64(end_static[i, j]) - (reach + allowed) - skip_margin
                 first = 0  # the samples before it cannot touch
                 while first < n and (first + 1) * ds <= room:
                     first += 1
+                if first < n and not have_end[j]:
+                    sin_end[j], cos_end[j] = math.sin(th0), math.cos(th0)
+                    have_end[j] = True
+                sin0, cos0 = sin_end[j], cos_end[j]
                 for m in range(first, n):
                     before = start_arc if m == 0 else start_arc + m * ds  # arc length at sample m - 1
                     if before >= cap:
