@@ -6,7 +6,7 @@ from __future__ import annotations
 import pandas as pd
 
 from soadwa_cli.analysis.reproduction import EXPERIMENTS
-from soadwa_cli.analysis.summary import EPISODE_OUTCOMES, format_rate, outcome_counts
+from soadwa_cli.analysis.summary import EPISODE_OUTCOMES, format_rate, grouped_outcome_counts
 from soadwa_cli.sim.failure import MOVING_SPEED
 
 
@@ -21,9 +21,11 @@ def collision_rows(label: str, name: str, t: pd.DataFrame | None) -> tuple[list[
     if t is None or "outcome" not in t:
         return rows, total
     episodes = t[t["outcome"].astype(str).isin(EPISODE_OUTCOMES)]
+    counted = grouped_outcome_counts(episodes, ["scenario", "algorithm"])
+    sizes = t.groupby(["scenario", "algorithm"], sort=False).size()  # every trial, incl. no global path
     for (scenario, algorithm), g in episodes.groupby(["scenario", "algorithm"], sort=False):
-        n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())  # incl. no global path
-        c = outcome_counts(g)
+        n = int(sizes[(scenario, algorithm)])
+        c = counted[(scenario, algorithm)]
         total["trials"] += n
         for key in total:
             total[key] += c.get(key, 0)

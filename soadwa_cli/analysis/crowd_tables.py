@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.analysis.summary import outcome_counts
+from soadwa_cli.analysis.summary import grouped_outcome_counts
 
 MODEL_LABELS = {"linear": "linear", "social_force": "social force", "orca": "ORCA"}
 # the social metrics of the crowd section (mean +- std over successful trials); the others are in
@@ -88,7 +88,7 @@ def crowd_density_table(trials: pd.DataFrame, design: pd.DataFrame) -> pd.DataFr
     """One row per map, variant, density and algorithm: trials n, successes, collisions (with a
     pedestrian, with the robot at fault: moving at contact), their Wilson 95 % intervals, and each
     :data:`CROWD_METRICS` entry's mean, std and n over the successful trials. Counted from the
-    trials (:func:`~soadwa_cli.analysis.summary.outcome_counts`); rows in the design's order of
+    trials (:func:`~soadwa_cli.analysis.summary.outcome_counts`, by group at once); rows in the design's order of
     maps and variants, densities ascending, algorithms in the trials' order."""
     from soadwa_cli.analysis.summary import as_bool
     from soadwa_cli.analysis.stat_tests import wilson_interval
@@ -103,10 +103,12 @@ def crowd_density_table(trials: pd.DataFrame, design: pd.DataFrame) -> pd.DataFr
     variants = list(dict.fromkeys(design["variant"]))
     algorithms = list(dict.fromkeys(t["algorithm"].astype(str)))
     rows = []
-    for (mp, variant, density, alg), g in t.groupby(["crowd_map", "variant", "density", "algorithm"], sort=False):
+    by = ["crowd_map", "variant", "density", "algorithm"]
+    counted = grouped_outcome_counts(t, by) if "outcome" in t else {}
+    for (mp, variant, density, alg), g in t.groupby(by, sort=False):
         n = len(g)
         ok = g[as_bool(g["success"])]
-        c = outcome_counts(g) if "outcome" in g else {}
+        c = counted.get((mp, variant, density, alg), {})
         row = {"map": mp, "variant": variant, "density": int(density), "algorithm": str(alg), "n": n,
                "successes": len(ok), "collisions": c.get("collision_rate", 0),
                "pedestrian_collisions": c.get("pedestrian_collision_rate", 0),

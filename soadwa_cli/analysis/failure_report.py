@@ -157,8 +157,9 @@ def failure_rows(label: str, name: str, t: pd.DataFrame | None) -> tuple[list[st
         return rows, writeups
     anchor = f"failures-{name.replace('_', '-')}"
     written = {a for a in dict.fromkeys(failed_all["algorithm"]) if (name, a) in FAILURE_EXPLANATIONS}
+    sizes = t.groupby(["scenario", "algorithm"], sort=False).size()
     for (scenario, algorithm), failed in failed_all.groupby(["scenario", "algorithm"], sort=False):
-        n = int(((t["scenario"] == scenario) & (t["algorithm"] == algorithm)).sum())
+        n = int(sizes[(scenario, algorithm)])
         causes = failed.apply(failure_cause, axis=1).value_counts()
         how = failed.apply(failure_mechanism, axis=1).value_counts()
         ev = failure_evidence(failed)

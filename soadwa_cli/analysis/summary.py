@@ -47,8 +47,8 @@ def as_bool(values: pd.Series) -> pd.Series:
                                                                                           False))
 
 
-def outcome_counts(trials: pd.DataFrame) -> dict[str, int]:
-    """How many of `trials` had each outcome of :data:`RATE_METRICS` (one scenario x algorithm)."""
+def outcome_flags(trials: pd.DataFrame) -> pd.DataFrame:
+    """Per trial, whether it had each outcome of :data:`RATE_METRICS` (bool columns, its index)."""
     outcome = trials["outcome"].astype(str)
     collision = outcome == "collision"
     # (an all-empty column reads back from CSV as float NaN)
@@ -56,10 +56,22 @@ def outcome_counts(trials: pd.DataFrame) -> dict[str, int]:
            if "collision_with" in trials else pd.Series("", index=trials.index))
     moving = as_bool(trials["robot_moving_at_contact"]) if "robot_moving_at_contact" in trials else False
     pedestrian = collision & hit.str.startswith("pedestrian")
-    return {"collision_rate": int(collision.sum()), "robot_at_fault_collision_rate": int((collision & moving).sum()),
-            "pedestrian_collision_rate": int(pedestrian.sum()),
-            "static_collision_rate": int((collision & ~pedestrian).sum()),
-            "timeout_rate": int((outcome == "timeout").sum()), "stuck_rate": int((outcome == "stuck").sum())}
+    return pd.DataFrame({"collision_rate": collision, "robot_at_fault_collision_rate": collision & moving,
+                         "pedestrian_collision_rate": pedestrian, "static_collision_rate": collision & ~pedestrian,
+                         "timeout_rate": outcome == "timeout", "stuck_rate": outcome == "stuck"}, index=trials.index)
+
+
+def outcome_counts(trials: pd.DataFrame) -> dict[str, int]:
+    """How many of `trials` had each outcome of :data:`RATE_METRICS` (one scenario x algorithm)."""
+    return {key: int(flags.sum()) for key, flags in outcome_flags(trials).items()}
+
+
+def grouped_outcome_counts(trials: pd.DataFrame, by: list[str]) -> dict[tuple, dict[str, int]]:
+    """:func:`outcome_counts` of each group of ``trials.groupby(by, sort=False)`` (by its key), all
+    counted at once: the same counts as group by group."""
+    flags = outcome_flags(trials)
+    sums = flags.groupby([trials[column] for column in by], sort=False).sum()
+    return {key: dict(zip(flags.columns, (int(v) for v in row))) for key, row in zip(sums.index, sums.to_numpy())}
 
 
 def format_rate(count: int, n: int) -> str:
@@ -93,6 +105,7 @@ def summarise(trials: pd.DataFrame, metrics: Iterable[str] = CSV_METRICS, rates:
     order = {name: i for i, name in enumerate(dict.fromkeys(t["algorithm"]))}
     scen_order = {name: i for i, name in enumerate(dict.fromkeys(t["scenario"]))}
     rows = []
+    counted = grouped_outcome_counts(t, GROUP) if rates and "outcome" in t else {}
     for key, g in t.groupby(GROUP, sort=False):
         ok = g[as_bool(g["success"])]
         lo, hi = wilson_interval(len(ok), len(g))
@@ -105,7 +118,7 @@ def summarise(trials: pd.DataFrame, metrics: Iterable[str] = CSV_METRICS, rates:
             rows.append({**common, "metric": m, "n": len(vals), "mean": mean, "std": std,
                          "mean_std": format_mean_std(mean, std, m)})
         if rates and g["outcome"].astype(str).isin(EPISODE_OUTCOMES).any():
-            for m, count in outcome_counts(g).items():
+            for m, count in counted[key].items():
                 r_lo, r_hi = wilson_interval(count, len(g))
                 rows.append({**common, "metric": m, "n": len(g), "mean": count / len(g), "std": np.nan,
                              "mean_std": format_rate(count, len(g)), "count": count, "ci_low": r_lo, "ci_high": r_hi})
