@@ -54,7 +54,10 @@ those at (k-1) dt, explicitly (only states at (k-1) dt are read; the robot's sta
   radius (``safety_space_m``; the collision test uses the true radii). RVO2 computes in float32. A seeded
   perturbation N(0, noise_std^2) of each walking agent's preferred velocity (0.01 m/s) breaks the
   symmetric deadlocks of ORCA (a walker heading straight at a standing agent stops dead in front of
-  it), as RVO2's own examples perturb theirs.
+  it), as RVO2's own examples perturb theirs. :class:`OrcaCrowd` on pyrvo is the reference; the
+  whole-loop kernel (sim/episode_loop.py) steps the same agents in :mod:`~soadwa_cli.sim.orca_kernel`
+  (RVO2 2.0.3 in numba, float32 operation for operation: the same floats, tested), from an
+  ``OrcaCrowd(simulate=False)``; pyrvo stays required for the model either way.
 
 Waypoints and ends (reactive models): each walker heads for its current waypoint; within
 ``waypoint_radius_m`` of it the next becomes current. At the last one it turns back (walks the
