@@ -167,7 +167,7 @@ def _room():
 @pytest.mark.parametrize("case", ["linear", "social_force", "orca", "long", "navigation"])
 def test_the_whole_loop_gives_the_same_episodes(monkeypatch, case):
     """linear: respawning, patrolling and late walkers among revealed cells, waypoint guidance, over
-    more steps than one chunk of walks (512), to a collision; social_force: walkers seeing the
+    more steps than four chunks of walks (512), to a collision; social_force: walkers seeing the
     robot, their random force drawn over more than one chunk, to a timeout; orca: the same walkers
     by ORCA (sim/orca_kernel.py, against pyrvo in the other loops); long: 5000 steps,
     beyond the first allocation (4096); navigation: the soadwa profile's replans and recoveries."""

@@ -146,11 +146,19 @@ class _Loop:
         if code == lk.CROWD_LINEAR:
             lp.linear_chunk(model, 0, dt, self.crowd, ist, lk)
         self._nav_state()
+        self._args = None
 
     def _call(self) -> int:
+        """The kernel from where it stopped; its arguments made anew only after an event that
+        replaced one of them (a chunk, a replan, grown arrays)."""
+        if self._args is None:
+            self._args = self._arguments()
+        return self.lk.run_loop(*self._args)
+
+    def _arguments(self) -> tuple:
         ro, c, a, p = lp.read_only, self.crowd, self.arr, self.planner
         field = self.static_field
-        return self.lk.run_loop(
+        return (
             self.ist, self.fst, self.st, ro(self.par), self.nav_f, ro(self.cells_xs), ro(self.cells_ys),
             ro(self.starts), self.revealed, self.cells_buf, ro(self.sense_i), ro(self.sense_f), ro(self.points),
             ro(self.g_start), ro(self.g_goal), ro(field.flat), ro(field.table), ro(p._klimits), ro(p._k_dt),
@@ -206,6 +214,7 @@ class _Loop:
                     self._nav_state()
             elif event == lk.EV_NAV:
                 self._navigate(k)
+                self._args = None  # a replan replaces the waypoints and the geodesic distances
             elif event == lk.EV_PROGRESS:
                 self.nav.on_progress()
                 self._nav_state()
@@ -213,13 +222,16 @@ class _Loop:
                 self._reference_step(k)
             elif event == lk.EV_CROWD:
                 lp.linear_chunk(self.model, k - k % lp.CHUNK, self.dt, self.crowd, ist, lk)
+                self._args = None
             elif event == lk.EV_NOISE:
                 lp.noise_chunk(self.model, int(ist[lk.INOISE_FIRST] + ist[lk.INOISE_LEN]), self.crowd, ist, lk)
+                self._args = None
             elif event == lk.EV_GROW:
                 self.size = size = min(2 * self.size, self.max_steps + 1)
                 for name, a in arr.items():
                     arr[name] = np.concatenate([a, np.zeros((size - len(a),) + a.shape[1:], a.dtype)])
                 ist[lk.ISIZE] = size
+                self._args = None
             else:  # pragma: no cover - the kernel returns nothing else
                 raise RuntimeError(f"loop kernel event {event}")
         self.local_time += ist[lk.ILOCAL_NS] * 1e-9

@@ -11,7 +11,7 @@ from soadwa_cli.robot import RobotState
 from soadwa_cli.sim.crowds import LinearCrowd, OrcaCrowd, SocialForceCrowd
 from soadwa_cli.sim.failure import DIAGNOSED_STEPS, StepInputs
 
-CHUNK = 512  # steps of linear walks, or of random draws, prepared at a time
+CHUNK = 128  # steps of linear walks, or of random draws, prepared at a time (as CrowdTimeline's)
 
 
 def start_gap(truth_field, peds_now: np.ndarray, ped_radius: np.ndarray, x: float, y: float, radius: float) -> float:
