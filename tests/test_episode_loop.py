@@ -44,16 +44,18 @@ def _memory_cap():
         yield
 
 
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 10_000), scale=st.sampled_from([1.0, 10.0, 1e3]))
-def test_the_heading_cos_sin_kernel_is_numpys(seed, scale):
-    """cos / sin of float32 headings in float64, rounded to float32: the C library's in the kernel,
-    numpy's in robot.heading_cos_sin, the same bits (numpy computes float64 cos / sin with the C
-    library's on every SIMD target: tests/contract.py's numpy_dispatch_in_use)."""
-    heading = (np.random.default_rng(seed).normal(0.0, scale, (20, 21))).astype(np.float32)
-    heading[0] = heading[0, 0]  # a row of one heading (the rollouts' first), then zeros of both signs
-    heading[1, :6] = np.array([0.0, -0.0, -0.0, 0.0, 0.0, -0.0], np.float32)
-    ref_c, ref_s = heading_cos_sin(heading)
+@pytest.mark.parametrize("scale", [0.3, 3.0, 30.0, 300.0, 3e3, 3e5])
+def test_the_heading_cos_sin_kernel_is_numpys(scale):
+    """cos / sin of float32 headings in float64, rounded to float32: a vectorised polynomial checked
+    against the float32 rounding intervals, else the C library, in the kernel; numpy's (the C
+    library's on every SIMD target: tests/contract.py's numpy_dispatch_in_use) in
+    robot.heading_cos_sin: the same bits, 2 million values a scale, with zeros of both signs,
+    infinities, NaN, subnormals and the fallback's bound 1e5 among them."""
+    heading = (np.random.default_rng(int(scale * 10)).normal(0.0, scale, (2000, 1000))).astype(np.float32)
+    heading[0, :9] = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 1e-40, -1e-38, 1e5, -99999.99], np.float32)
+    heading[1] = heading[1, 0]  # a row of one heading (the rollouts' first)
+    with np.errstate(invalid="ignore"):
+        ref_c, ref_s = heading_cos_sin(heading)
     c, s = lk.heading_cos_sin(heading)
     assert c.dtype == s.dtype == np.float32
     np.testing.assert_array_equal(c.view(np.int32), ref_c.view(np.int32))

@@ -11,8 +11,8 @@ resumes at the phase saved in ``ist[IPHASE]``. A step is, as in the Python loop:
 2. (``PH_PLAN``) the pedestrians in range (``episode_kernel.in_range``), the local goal
    (``episode_kernel.waypoint_index``, or the goal), and the DWA step of
    :meth:`~soadwa_cli.local_planning.dwa.DWAPlanner._plan_compiled`: ``dwa_kernel.window_samples``,
-   the rollout headings' cos / sin (float64, rounded to float32: the C library's, which numpy's
-   float64 ``np.cos`` / ``np.sin`` are, :func:`soadwa_cli.robot.heading_cos_sin`; tested) and
+   the rollout headings' cos / sin (:func:`heading_cos_sin`: float64, rounded to float32, the bits
+   of the C library's, which numpy's float64 ``np.cos`` / ``np.sin`` are; tested) and
    ``dwa_kernel.dwa_step`` (status 1, a state outside its table: the event ``EV_REFERENCE``, the
    caller runs the reference); the decision's counters and the step's inputs are recorded;
 3. (``PH_CROWD``) the pedestrians at k dt: the linear walks from a chunk of states the caller
@@ -100,27 +100,90 @@ def thread_cpu_ns():
     return _thread_cpu_ns()
 
 
+@intrinsic
+def _float32_of_bits(typingctx, bits):
+    """The float32 whose bits are the int32 `bits`."""
+    sig = types.float32(types.int32)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.FloatType())
+
+    return sig, codegen
+
+
+# sin / cos of |y| <= pi/4 (fdlibm's __kernel_sin / __kernel_cos: |poly - f| < 2^-58 relative), after
+# Cody-Waite's reduction y = (x - n PIO2_1) - n PIO2_1T (PIO2_1: pi/2's first 33 bits)
+INVPIO2, PIO2_1, PIO2_1T = 6.36619772367581382433e-01, 1.57079632673412561417e+00, 6.07710050650619224932e-11
+S1, S2, S3, S4, S5, S6 = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+                          2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+C1, C2, C3, C4, C5, C6 = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+                          -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+COS_SIN_REL = 2.0 ** -46  # the bound on |approximation - true value|: 64 ulp of the value ...
+COS_SIN_RED = 1e-24  # ... plus this much per unit of |n| (the reduction's error, about 2e-26 |n|)
+COS_SIN_MAX = 1e5  # beyond: the C library (the reduction above is exact for |x| < 2^20)
+
+
 @njit(cache=True)
 def heading_cos_sin(heading):
-    """:func:`soadwa_cli.robot.heading_cos_sin`: cos and sin of float32 headings in float64 (the C
-    library's, as numpy's float64 cos / sin), rounded to float32. A heading equal to the one before
-    it, sign of zero included (the first row of the rollouts' headings: every omega at k = 0),
-    takes its values."""
+    """:func:`soadwa_cli.robot.heading_cos_sin`: float32(cos x), float32(sin x) of x = float64(h)
+    for float32 headings h, the same bits as float32 of the C library's float64 cos / sin (which
+    numpy's float64 ``np.cos`` / ``np.sin`` are).
+
+    Each value v is first approximated by a polynomial (v': fdlibm's kernels after Cody-Waite's
+    reduction, a loop the compiler vectorises) within e = 2^-46 |v'| + 1e-24 |n| of the true value
+    (n the quadrant count; the kernels' error is below 2^-58, the reduction's below 2e-26 |n|, the
+    arithmetic's a few ulp). The C library's value is within 1 ulp of the true value, so within
+    e + 1 ulp of v'. Where every double within that distance of v' lies in the rounding interval of
+    float32(v') (its distance to both float32 midpoints around it exceeds e), float32(v') is the
+    float32 of the C library's value too; elsewhere (about one value in 10^6, and zeros, non-finite
+    values and |x| >= 1e5) the C library's cos / sin are called. Tested against numpy's on 10^8
+    headings."""
     rows, cols = heading.shape
-    c = np.empty((rows, cols), np.float32)
-    s = np.empty((rows, cols), np.float32)
-    last = np.float32(np.nan)
-    lc = ls = np.float32(0.0)
-    for i in range(rows):
-        for j in range(cols):
-            h = heading[i, j]
-            if not (h == last and math.copysign(1.0, h) == math.copysign(1.0, last)):
-                last = h
-                lc = np.float32(math.cos(np.float64(h)))
-                ls = np.float32(math.sin(np.float64(h)))
-            c[i, j] = lc
-            s[i, j] = ls
-    return c, s
+    n_all = rows * cols
+    flat = heading.ravel()
+    c = np.empty(n_all, np.float32)
+    s = np.empty(n_all, np.float32)
+    vc = np.empty(n_all)
+    vs = np.empty(n_all)
+    ve = np.empty(n_all)
+    for i in range(n_all):
+        x = np.float64(flat[i])
+        fn = math.floor(x * INVPIO2 + 0.5)
+        y = (x - fn * PIO2_1) - fn * PIO2_1T
+        z = y * y
+        sp = y + y * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
+        cp = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))))
+        q = np.int64(fn) & 3
+        swap = (q & 1) == 1
+        cv = sp if swap else cp
+        sv = cp if swap else sp
+        cv = -cv if (q == 1 or q == 2) else cv
+        sv = -sv if q >= 2 else sv
+        vc[i], vs[i], ve[i] = cv, sv, abs(fn) * COS_SIN_RED
+        c[i], s[i] = np.float32(cv), np.float32(sv)
+    cb = c.view(np.int32)
+    sb = s.view(np.int32)
+    unsafe = 0
+    for i in range(n_all):
+        bad = not abs(np.float64(flat[i])) < COS_SIN_MAX
+        for which in range(2):
+            v = abs(vc[i]) if which == 0 else abs(vs[i])
+            bits = (cb[i] if which == 0 else sb[i]) & 0x7FFFFFFF  # |float32(v')|
+            f = np.float64(_float32_of_bits(bits))
+            up = np.float64(_float32_of_bits(bits + 1))  # its float32 neighbours (bits of a finite, nonzero value)
+            down = np.float64(_float32_of_bits(bits - 1))
+            err = v * COS_SIN_REL + ve[i]
+            d = v - f
+            bad = bad or not (v > 1e-30 and bits < 0x7F800000 and d + err < 0.5 * (up - f)
+                              and err - d < 0.5 * (f - down))
+        unsafe += bad
+        ve[i] = -1.0 if bad else 0.0
+    if unsafe:
+        for i in range(n_all):
+            if ve[i] < 0:
+                x = np.float64(flat[i])
+                c[i], s[i] = np.float32(math.cos(x)), np.float32(math.sin(x))
+    return c.reshape(rows, cols), s.reshape(rows, cols)
 
 
 @njit(cache=True)
