@@ -69,7 +69,7 @@ KERNEL_MODULES: tuple[str, ...] = (
     "soadwa_cli.global_planning.bspline_kernel", "soadwa_cli.global_planning.curvature_kernel",
     "soadwa_cli.global_planning.curvature_lm_kernel", "soadwa_cli.global_planning.curvature_band_kernel",
     "soadwa_cli.global_planning.cost_sight_kernel",
-    "soadwa_cli.grids.geometry_kernel", "soadwa_cli.grids.inflation_kernel",
+    "soadwa_cli.grids.geometry_kernel", "soadwa_cli.grids.inflation_kernel", "soadwa_cli.grids.distance_field_kernel",
     "soadwa_cli.local_planning.critics_kernel", "soadwa_cli.local_planning.dwa_kernel",
     "soadwa_cli.sim.episode_kernel", "soadwa_cli.sim.geodesic_kernel", "soadwa_cli.sim.crowds_kernel",
     "soadwa_cli.sim.orca_tree_kernel", "soadwa_cli.sim.orca_kernel", "soadwa_cli.sim.loop_kernel",

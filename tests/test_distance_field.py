@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from soadwa_cli import accel
 from soadwa_cli.grids.distance_field import DistanceField, field_subdivision
 from soadwa_cli.grids.grid import GridMap
 
@@ -161,3 +162,31 @@ def test_batched_lowering_equals_the_cell_by_cell_lowering():
         for wx, wy in cells * res + np.asarray(grid.origin):
             _lower(by_cell.table, 0, 0, by_cell, wx, wy)
         np.testing.assert_array_equal(batched.table, by_cell.table, err_msg=f"case {case}")
+
+
+@pytest.mark.kernel_contract
+@pytest.mark.skipif(not accel.numba_available(), reason="numba missing or SOADWA_REFERENCE set")
+@pytest.mark.parametrize("tile", [None, 16])
+def test_the_lowering_kernel_is_the_numpy_loop(monkeypatch, tile):
+    """add_cells' loop over the runs in grids/distance_field_kernel.py against its numpy loop: the
+    same float32 tables, bit for bit, dense and in tiles, for blocks, rows and scattered cells."""
+    rng = np.random.default_rng(5)
+    for case in range(30):
+        res = float(rng.choice([1.0, 0.25, 0.05]))
+        sub, cap = int(rng.choice([1, 4, 20])), float(rng.choice([0.4, 1.0, 5.0]))
+        h, w = (int(v) for v in rng.integers(5, 40, 2))
+        occ = rng.random((h, w)) < 0.1
+        grid = GridMap(occ, res, (float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2))))
+        field = DistanceField(grid, occ, sub, cap, tile=tile)
+        kernel, reference = field.copy(), field.copy()
+        x0, y0 = int(rng.integers(0, w)), int(rng.integers(0, h))
+        xs, ys = np.meshgrid(np.arange(x0, min(x0 + 6, w)), np.arange(y0, min(y0 + 4, h)))
+        cells = np.vstack([np.column_stack([xs.ravel(), ys.ravel()]),
+                           np.column_stack([rng.integers(0, w, 12), rng.integers(0, h, 12)])])
+        kernel.add_cells(cells)
+        got = kernel.dense()  # a tiled field lowers its tiles as they are built
+        monkeypatch.setattr(accel, "numba_available", lambda: False)
+        reference.add_cells(cells)
+        want = reference.dense()
+        monkeypatch.undo()
+        np.testing.assert_array_equal(got, want, err_msg=f"case {case}")

@@ -277,6 +277,8 @@ def _lower_many(table: np.ndarray, r0: int, c0: int, field: DistanceField, centr
     ``hypot(dy, max(min |px - wx| - half, 0))``, the nearest centre found by a sorted search. A
     run is split where two cells' windows do not touch, so that the union of the windows is what
     gets written (elsewhere in the union every cell is beyond the cap, and lowers nothing).
+    The loop over the runs runs in :mod:`soadwa_cli.grids.distance_field_kernel` (the same floats)
+    unless ``SOADWA_REFERENCE=1``.
     """
     if not len(centres):
         return
@@ -287,6 +289,16 @@ def _lower_many(table: np.ndarray, r0: int, c0: int, field: DistanceField, centr
     cs = centres[order]
     ix0 = ((cs[:, 0] - field.x0) / field.h).astype(np.intp)
     breaks = np.nonzero((np.diff(cs[:, 1]) != 0) | (np.diff(ix0) > width_limit))[0] + 1
+    from soadwa_cli.accel import numba_available
+
+    if numba_available() and table.dtype == np.float32:  # the loop below in a kernel: the same floats
+        from soadwa_cli.grids.distance_field_kernel import lower_runs
+
+        starts = np.concatenate([[0], breaks, [len(cs)]]).astype(np.int64)
+        lower_runs(table, int(r0), int(c0), int(field.shape[0]), int(field.shape[1]), float(field.x0),
+                   float(field.y0), float(field.h), float(half), int(reach), np.ascontiguousarray(cs[:, 0]),
+                   np.ascontiguousarray(cs[:, 1]), starts)
+        return
     for run in np.split(np.arange(len(cs)), breaks):
         wxs, wy = cs[run, 0], cs[run[0], 1]
         (a0, a1), (b0, _) = field._window(wxs[0], wy)
