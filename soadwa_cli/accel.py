@@ -75,8 +75,10 @@ KERNEL_MODULES: tuple[str, ...] = (
     "soadwa_cli.sim.orca_tree_kernel", "soadwa_cli.sim.orca_kernel", "soadwa_cli.sim.loop_kernel",
 )
 # all kernels from an empty cache, 2 cores (docs/guide.md, "Speed"): 29 s wall; measured again in one session
-# with the social force kernels (sim/crowds_kernel.py) added: 37.1 s, against 33.7 s without them
-COMPILE_ESTIMATE_S = 35
+# with the social force kernels (sim/crowds_kernel.py) added: 37.1 s, against 33.7 s without them; with the
+# whole-loop kernel (sim/loop_kernel.py, which compiles the DWA step, sensing, both crowd steps and ORCA into
+# one function) and ORCA's: 52.9 s, against 37.1 s, one session under a load of about 3
+COMPILE_ESTIMATE_S = 55
 
 
 def _kernel_source(name: str) -> str:

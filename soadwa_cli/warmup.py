@@ -28,8 +28,9 @@ import numpy as np
 
 from soadwa_cli import accel
 
-# the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s): two processes
-# take them in this order, which balances them
+# the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s before the
+# whole-loop kernel, which took closed_loop to about 50 s: it alone now sets the first compile's wall
+# time, the other groups fit beside it in the second process): two processes take them in this order
 GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds")
 PLANNING_GROUPS = ("astar", "pruning", "curvature")  # what a single global plan calls (soadwa plan)
 # a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
