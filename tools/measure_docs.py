@@ -432,7 +432,15 @@ def group_timings(rec: Recorder, args) -> dict:
             rec.notes.append("pytest failed: " + ", ".join(line for line in done.stdout.splitlines()
                                                           if line.startswith("FAILED"))[:2000])
     rec.notes.append("fresh venvs from git archive HEAD, empty pip cache, the package's numba cache new")
+    values.update(timing_loads(rec.load_before, list(os.getloadavg())))
     return rec.record(values)
+
+
+def timing_loads(load_before: list[float], load_after: list[float]) -> dict:
+    """The load the README states beside its timings: the 1-minute load average before and after
+    the run, lowest and highest (the timings group runs for about ten minutes)."""
+    ends = (load_before[0], load_after[0])
+    return {"load_min": round(min(ends), 1), "load_max": round(max(ends), 1)}
 
 
 GROUPS = {"data": group_data, "plans": group_plans, "reproduction": group_reproduction,
