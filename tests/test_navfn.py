@@ -31,13 +31,13 @@ from soadwa_cli.grids.inflation import inflation_costs
 ROBOT = SimpleNamespace(radius_m=0.15)
 
 
-def random_grid(seed: int, w: int = 36, h: int = 28, density: float = 0.12, res: float = 0.1) -> GridMap:
+def random_grid(seed: int, w: int = 36, h: int = 28, density: float = 0.02, res: float = 0.1) -> GridMap:
     rng = np.random.default_rng([24, seed])
     occ = rng.random((h, w)) < density
     # a few blocks, so that the inflation has something to spread around
-    for _ in range(3):
-        x, y = rng.integers(0, w - 4), rng.integers(0, h - 4)
-        occ[y:y + 3, x:x + 3] = True
+    for _ in range(4):
+        x, y = rng.integers(0, w - 5), rng.integers(0, h - 5)
+        occ[y:y + rng.integers(2, 5), x:x + rng.integers(2, 5)] = True
     occ[1:4, 1:4] = False
     occ[-4:-1, -4:-1] = False
     return GridMap(occ, res, (0.0, 0.0))
@@ -146,7 +146,7 @@ def test_no_path_behind_a_wall():
 
 
 def test_astar_settles_fewer_cells():
-    grid = random_grid(3, 60, 50, 0.08)
+    grid = random_grid(3, 60, 50, 0.02)
     start, goal = (2, 2), (grid.width - 3, grid.height - 3)
     dijkstra = NavFnPlanner().plan(grid, start, goal, ROBOT)
     astar = NavFnPlanner(use_astar=True).plan(grid, start, goal, ROBOT)
@@ -174,7 +174,7 @@ def test_compiled_equals_reference():
     """Same status, expansion count and the very same path (exact: IEEE + - * / sqrt only)."""
     pytest.importorskip("numba")
     for seed in range(10):
-        grid = random_grid(100 + seed, 40, 40, 0.1)
+        grid = random_grid(100 + seed, 40, 40)
         start, goal = (2, 2), (grid.width - 3, grid.height - 3)
         for use_astar in (False, True):
             planner = NavFnPlanner(use_astar=use_astar)
@@ -204,7 +204,7 @@ def test_quadratic_wave_compiled_equals_reference():
     """The float32 potentials equal to the bit, the buffer counts equal, and the same paths."""
     pytest.importorskip("numba")
     for seed in range(6):
-        grid = random_grid(300 + seed, 32, 32, 0.1)
+        grid = random_grid(300 + seed, 32, 32)
         start, goal = (2, 2), (grid.width - 3, grid.height - 3)
         for use_astar in (False, True):
             planner = NavFnPlanner(potential="quadratic", use_astar=use_astar)

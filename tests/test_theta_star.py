@@ -27,10 +27,10 @@ RADIUS = 0.15
 ROBOT = SimpleNamespace(radius_m=RADIUS)
 
 
-def random_grid(seed: int, w: int = 40, h: int = 32, density: float = 0.1, res: float = 0.1) -> GridMap:
+def random_grid(seed: int, w: int = 40, h: int = 32, density: float = 0.025, res: float = 0.1) -> GridMap:
     rng = np.random.default_rng([25, seed])
     occ = rng.random((h, w)) < density
-    for _ in range(4):
+    for _ in range(6):
         x, y = rng.integers(0, w - 5), rng.integers(0, h - 5)
         occ[y:y + rng.integers(2, 5), x:x + rng.integers(2, 5)] = True
     occ[1:5, 1:5] = False

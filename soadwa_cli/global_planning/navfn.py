@@ -27,9 +27,10 @@ consistent because every step costs at least 50.
 planar-wave update of ``NavFn::updateCell`` (from the two lowest neighbours, ta-only when their
 difference dc >= hf, else ta + hf (0.7040 + 0.5307 r - 0.2301 r^2), r = dc / hf, hf the cell's
 cost), its three priority buffers with the threshold raised by 2 COST_NEUTRAL when the current one
-runs dry, at most max(cells / 20, nx + ny) rounds, on the map framed by one ring of COST_OBS
+runs dry, on the map framed by one ring of COST_OBS
 cells (navfn makes the map's own outer ring impassable instead), buffers as large as the map (nav2:
-10 000 entries, dropping the rest). It approximates the Euclidean (eikonal) distance; the default
+10 000 entries, dropping the rest), and at most one round per cell (nav2: max(cells / 20, nx + ny)
+rounds, which stops the wave before it crosses a maze of 30 x 30 cells). It approximates the Euclidean (eikonal) distance; the default
 graph Dijkstra gives the Manhattan-like one (larger along diagonals, up to sqrt 2 in open space) and
 is exact to compare (scipy's ``csgraph.dijkstra`` gives the same floats: tests/test_navfn.py). The
 path runs at any angle either way, since it descends the interpolated gradient.
@@ -368,7 +369,7 @@ class NavFnPlanner:
 
     def potential(self, grid: GridMap, start, robot, compiled: bool = True, cycles: int | None = None) -> np.ndarray:
         """The whole potential [y, x] from `start` (float64, inf where unreached), for tests; the
-        quadratic wave with `cycles` rounds (default navfn's limit)."""
+        quadratic wave with at most `cycles` rounds (default: one a cell)."""
         cost, blocked = navfn_costs(grid, robot.radius_m, self.inflation_radius, self.cost_scaling_factor,
                                     self.allow_unknown, tuple(start))
         if self.potential_kind == "quadratic":
@@ -385,8 +386,8 @@ class NavFnPlanner:
         framed = np.full((ny, nx), COST_OBS, np.uint8)
         framed[1:-1, 1:-1] = np.where(blocked, COST_OBS, cost).astype(np.uint8)
         source = (start[1] + 1) * nx + start[0] + 1
-        if cycles is None:
-            cycles = max(nx * ny // 20, nx + ny)  # NavFn::calcNavFnDijkstra / calcNavFnAstar
+        if cycles is None:  # nav2: max(nx * ny / 20, nx + ny) (calcNavFnDijkstra), too few on small maps
+            cycles = nx * ny
         args = (framed.ravel(), nx, ny, source, goal[0] + 1, goal[1] + 1, bool(use_astar), int(cycles), bool(stop_at_goal))
         if compiled:
             from soadwa_cli.global_planning import navfn_kernel

@@ -2,8 +2,9 @@
 
 The map: :func:`soadwa_cli.global_planning.bench.block_grid` (200 x 200 cells of 5 cm, 1 m blocks
 on a 1 m lattice, 20 % of them occupied), a robot of radius 0.22 m (nav2_params.yaml), from cell
-(2, 2) to (197, 197). Each row: the median over repeats of one ``plan`` call (``time.perf_counter``;
-the reference with at most 3 repeats, it takes about a second). Run it on one core.
+(10, 10) to (189, 189) (half a metre from the border, which the inflated grid keeps the robot
+away from). Each row: the median over repeats of one ``plan`` call (``time.perf_counter``; the
+reference with at most 3 repeats, it takes up to seconds). Run it on one core.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def _median_time(fn, repeats: int) -> tuple[float, object]:
 def bench_rows(repeats: int = 20) -> list[dict]:
     """Rows (name, reference_s, compiled_s, ratio, note) for NavFn (Dijkstra and A*) and Theta*."""
     grid = block_grid(200, 0)
-    start, goal = (2, 2), (197, 197)
+    start, goal = (10, 10), (189, 189)
     rows = []
     for name, planner in (("navfn", NavFnPlanner()), ("navfn use_astar", NavFnPlanner(use_astar=True)),
                           ("theta_star", ThetaStarPlanner())):
