@@ -14,7 +14,7 @@ import time
 from types import SimpleNamespace
 
 from soadwa_cli.global_planning.bench import block_grid
-from soadwa_cli.global_planning.navfn import NavFnPlanner
+from soadwa_cli.global_planning.navfn import NavFnPlanner, navfn_costs
 from soadwa_cli.global_planning.theta_star import ThetaStarPlanner
 
 ROBOT = SimpleNamespace(radius_m=0.22)
@@ -30,11 +30,13 @@ def _median_time(fn, repeats: int) -> tuple[float, object]:
 
 
 def bench_rows(repeats: int = 20) -> list[dict]:
-    """Rows (name, reference_s, compiled_s, ratio, note) for NavFn (Dijkstra and A*) and Theta*."""
+    """Rows (name, reference_s, compiled_s, ratio, note) for NavFn (Dijkstra, A*, navfn's quadratic wave) and Theta*."""
     grid = block_grid(200, 0)
     start, goal = (10, 10), (189, 189)
     rows = []
+    setup_s, _ = _median_time(lambda: navfn_costs(grid, ROBOT.radius_m, 0.7, 3.0, True, start), repeats)
     for name, planner in (("navfn", NavFnPlanner()), ("navfn use_astar", NavFnPlanner(use_astar=True)),
+                          ("navfn potential=quadratic", NavFnPlanner(potential="quadratic")),
                           ("theta_star", ThetaStarPlanner())):
         planner._plan(grid, start, goal, ROBOT, True)  # load / compile the kernels before timing
         compiled_s, res = _median_time(lambda: planner._plan(grid, start, goal, ROBOT, True), repeats)
@@ -43,7 +45,8 @@ def bench_rows(repeats: int = 20) -> list[dict]:
         rows.append({"name": name, "reference_s": reference_s, "compiled_s": compiled_s,
                      "ratio": reference_s / compiled_s,
                      "note": f"200 x 200 cells of 5 cm, {res.status}, {res.expanded} expanded, "
-                             f"{'same as' if same else 'DIFFERS from'} the reference"})
+                             f"{'same as' if same else 'DIFFERS from'} the reference; both include the costmap "
+                             f"and inflated grid (numpy / scipy, {setup_s * 1e3:.1f} ms)"})
     return rows
 
 

@@ -2,8 +2,8 @@
 most 20 us a step compiled).
 
 The observations of one closed loop (the reference driving a unicycle along a curved path through
-a 10 m x 10 m map of 5 cm cells with scattered blocks, two standing pedestrians beside the path,
-dt 0.1 s) are recorded once; each repeat replays all of them through a fresh controller (the same
+a 10 m x 10 m map of 5 cm cells with scattered blocks, two standing pedestrians a metre beside
+the path, dt 0.1 s, until the robot is within 0.1 m of the path's end) are recorded once; each repeat replays all of them through a fresh controller (the same
 pruning states step after step), timing the whole replay with ``time.perf_counter``; a row gives
 the median over repeats of the time per step. Run it on one core (``NUMBA_NUM_THREADS=1``).
 """
@@ -41,7 +41,7 @@ def _scene(seed: int = 24):
 def _observations(steps: int = 400):
     field, path = _scene()
     robot = RobotConfig()
-    peds = np.array([[4.0, 2.2, 0.3], [8.0, 5.2, 0.3]])
+    peds = np.array([[5.5, 1.2, 0.3], [6.36, 4.5, 0.3]])  # about 1 m beside the path, one each side
     controller = RPPController(compiled=False)
     state = RobotState(1.0, 1.0, 0.0)
     out = []
@@ -72,6 +72,15 @@ def _per_step(observations, compiled: bool, repeats: int) -> tuple[float, int]:
     return statistics.median(times), fallbacks
 
 
+def _modes(observations) -> str:
+    controller = RPPController(compiled=True)
+    counts = [0, 0, 0]
+    for obs in observations:
+        controller.plan(obs)
+        counts[controller.last_mode] += 1
+    return f"{counts[0]} tracking, {counts[1]} rotating, {counts[2]} stopped"
+
+
 def bench_rows(repeats: int = 20) -> list[dict]:
     """One row: RPP's step, reference and compiled, seconds a step (medians over `repeats` replays)."""
     observations = _observations()
@@ -80,7 +89,7 @@ def bench_rows(repeats: int = 20) -> list[dict]:
     reference_s, _ = _per_step(observations, False, max(1, min(repeats, 5)))
     return [{"name": "rpp step", "reference_s": reference_s, "compiled_s": compiled_s,
              "ratio": reference_s / compiled_s,
-             "note": f"{len(observations)} steps of one closed loop, 2 pedestrians, 200 x 200 cells of 5 cm; "
+             "note": f"{len(observations)} steps of one closed loop ({_modes(observations)}), 2 pedestrians, 200 x 200 cells of 5 cm; "
                      f"{fallbacks} steps fell back to the reference; target <= 20 us compiled"}]
 
 
