@@ -5,7 +5,9 @@
   same free space: ``grid.inflated(robot radius)``, the same corner rule) within 1e-9 m;
 * with nav2's default weights too, every segment is free: every cell that the closed segment
   between two vertex cell centres touches (an exact integer test) is free of
-  ``grid.inflated(robot.radius_m)``; the path runs from the start cell's centre to the goal's;
+  ``grid.inflated(robot.radius_m)``, and every line of sight keeps the robot radius from the
+  occupied squares (``segments_clearance``, exact); the path runs from the start cell's centre to
+  the goal's; on scenario1 (1 m cells) too;
 * the traversal cost of a cell, nav2's w (26 + 0.9 c)^2 / 252^2, by hand; a wall: "no_path";
 * compiled against reference (`kernel_contract`): the same vertices, expansion count and path
   (exact: the search uses + - * / and sqrt of exact integers only).
@@ -20,6 +22,7 @@ import pytest
 
 from soadwa_cli.global_planning import plan_global
 from soadwa_cli.global_planning.theta_star import NAV2_PARAMETERS, ThetaStarPlanner, theta_star_costs
+from soadwa_cli.grids.geometry import segments_clearance
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.inflation import inflation_costs
 
@@ -74,11 +77,19 @@ def test_traversal_cost_by_hand():
 
 
 def _segments_free(grid, cells):
+    """Every touched cell free of the inflated grid; every line of sight (a segment longer than one
+    move) keeps the robot radius from the occupied squares and the border, exactly."""
     blocked = grid.inflated(RADIUS)
     blocked[cells[0][1], cells[0][0]] = False  # the start cell is cleared, as nav2 does
     for a, b in zip(cells[:-1], cells[1:]):
         for i, j in touched_cells(a, b):
             assert not blocked[j, i], (a, b, (i, j))
+    pts = grid.cells_to_world(np.array(cells))
+    lines = np.hypot(*np.diff(np.array(cells), axis=0).T) > 1.5
+    lines[0] = False  # a line from the start cell may pass closer (the robot is there)
+    if lines.any():
+        gaps = segments_clearance(grid, pts[:-1][lines], pts[1:][lines], reach=1.0)
+        assert gaps.min() >= RADIUS - 1e-9
 
 
 def test_never_longer_than_astar_and_segments_free():
@@ -134,3 +145,17 @@ def test_compiled_equals_reference():
             b = planner._plan(grid, start, goal, ROBOT, False)
             assert a.status == b.status and a.expanded == b.expanded and a.cells == b.cells
             assert np.array_equal(a.path, b.path)
+
+
+def test_scenario1_lines_keep_the_radius():
+    from soadwa_cli.experiments.resources import resolve_path
+    from soadwa_cli.grids.formats import load_map
+
+    grid = load_map(resolve_path("scenario1", "maps", (".txt",)))
+    robot = SimpleNamespace(radius_m=0.3)
+    result = ThetaStarPlanner().plan(grid, (0, 0), (29, 29), robot)
+    assert result.status == "found"
+    pts = np.asarray(result.key_points)
+    gaps = segments_clearance(grid, pts[1:-1], pts[2:], reach=1.0)  # the lines after the first
+    long = np.hypot(*np.diff(pts[1:], axis=0).T) > 1.5
+    assert gaps[long].min() >= 0.3 - 1e-9

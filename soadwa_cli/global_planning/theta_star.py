@@ -11,11 +11,11 @@ The search (``ThetaStar::generatePath``, ``theta_star.cpp``), in cells:
   gets g(n) + w_euc |m - n| + T(m) if that lowers its f, with n as its parent;
 * the traversal cost of a cell of costmap cost c is T = w_traversal_cost * (26 + 0.9 c)^2 / 252^2
   (``getTraversalCost``; an unknown cell allowed by ``allow_unknown`` has c = 255 there);
-* the line of sight (``losCheck``) walks Bresenham's line from n to p'': every cell but p'' must be
-  safe for a line, 26 + 0.9 c <= 252 (so c <= 251; an allowed unknown cell counts 253 directly),
-  and where the line steps diagonally both cells beside the step must be safe for a move; the
-  line's cost is the sum of T over the cells walked but p''. Bresenham's cells with both cells
-  beside every diagonal step hold every cell the segment between the two centres touches;
+* the line of sight (``losCheck``) walks Bresenham's line from n to p'': every cell must be safe
+  for a line, 26 + 0.9 c <= 252 (so c <= 251; an allowed unknown cell counts 253 directly), and
+  where the line steps diagonally both cells beside the step too; the line's cost is the sum of T
+  over the cells walked but p''. Bresenham's cells with both cells beside every diagonal step hold
+  every cell the segment between the two centres touches;
 * a cell is safe for a move if c <= 252 (or unknown, allowed); the start cell is cleared first
   (``clearStart``: cost 0).
 
@@ -26,6 +26,14 @@ the robot's radius as the inscribed radius, ``inflation_radius`` 0.7 m and ``cos
 so every segment keeps the robot's clearance; cost 253 and 254 cells are among them.
 
 Differences from nav2, and why:
+
+* a line of sight crosses only cells whose centre keeps robot radius + res / sqrt 2 from the
+  occupied squares (``grid.inflated`` of that, the start cell excepted), checked at p'' and beside
+  diagonal steps too (nav2 skips p'' and checks the cells beside with its move rule): every point
+  of such a cell keeps the robot radius, so every segment longer than one move does. nav2's rule
+  (cells beyond the inscribed radius, on its 5 cm costmap) leaves lines up to half a cell closer;
+  on the coarse maps here (1 m cells, a 0.3 m robot) a line could pass 0.2 m from a corner, which
+  Regulated Pure Pursuit's collision check then refused to drive along (scenario1: stuck);
 
 * no diagonal move past a blocked orthogonal cell (nav2's neighbours do not check the corner, so
   a two-cell path could cut an obstacle's corner; its lines of sight do check it);
@@ -104,8 +112,11 @@ def theta_star_costs(grid: GridMap, robot_radius: float, inflation_radius: float
     scaled = 26 + 0.9 * raw  # ThetaStar::getCost
     fits = ~grid.inflated(robot_radius)
     fits[sy, sx] = True
+    # a line may cross only cells every point of which keeps the robot radius (module docstring)
+    clear_cell = ~grid.inflated(robot_radius + grid.resolution * math.sqrt(0.5))
+    clear_cell[sy, sx] = True
     step_ok = fits & ((unknown & allow_unknown) | (raw <= MAX_NON_OBSTACLE_COST))
-    los_ok = fits & ((unknown & allow_unknown) | (scaled <= MAX_NON_OBSTACLE_COST))
+    los_ok = fits & clear_cell & ((unknown & allow_unknown) | (scaled <= MAX_NON_OBSTACLE_COST))
     step_cost = w_traversal_cost * scaled * scaled / MAX_NON_OBSTACLE_COST / MAX_NON_OBSTACLE_COST
     line = np.where(unknown, float(OCCUPIED_COST - 1), scaled)
     los_cost = w_traversal_cost * line * line / MAX_NON_OBSTACLE_COST / MAX_NON_OBSTACLE_COST
@@ -127,14 +138,14 @@ def line_of_sight_reference(los_ok, los_cost, step_ok, width, x0, y0, x1, y1):
         cost += los_cost[k]
         e2 = 2 * e
         if e2 > -dy and e2 <= dx:
-            if not step_ok[cy * width + cx + sx] or not step_ok[(cy + sy) * width + cx]:
+            if not los_ok[cy * width + cx + sx] or not los_ok[(cy + sy) * width + cx]:
                 return False, cost
             cx, cy, e = cx + sx, cy + sy, e + dx - dy
         elif e2 > -dy:
             cx, e = cx + sx, e - dy
         else:
             cy, e = cy + sy, e + dx
-    return True, cost
+    return bool(los_ok[y1 * width + x1]), cost
 
 
 def search_reference(step_ok, los_ok, step_cost, los_cost, width, height, sx, sy, gx, gy, corners, w_euc, w_h):

@@ -23,9 +23,10 @@ MOVE_DY = np.array([1, -1, 0, 0, -1, 1, 1, -1], np.int64)
 
 @njit(cache=True)
 def _line_of_sight(los_ok, los_cost, step_ok, width, x0, y0, x1, y1):
-    """nav2 ThetaStar::losCheck: Bresenham from (x0, y0) to (x1, y1); every cell but the last must
-    be safe (``los_ok``), and at a diagonal step both cells beside it too (``step_ok``). Returns
-    (clear, the sum of the visited cells' traversal costs)."""
+    """nav2 ThetaStar::losCheck: Bresenham from (x0, y0) to (x1, y1); every cell must be safe for a
+    line (``los_ok``), and at a diagonal step both cells beside it too (soadwa: the last cell and the
+    cells beside a step are checked with ``los_ok``; nav2 skips the last and checks those beside with
+    its move rule). Returns (clear, the sum of the visited cells' traversal costs but the last's)."""
     cost = 0.0
     dx = abs(x1 - x0)
     dy = abs(y1 - y0)
@@ -41,7 +42,7 @@ def _line_of_sight(los_ok, los_cost, step_ok, width, x0, y0, x1, y1):
         cost += los_cost[k]
         e2 = 2 * e
         if e2 > -dy and e2 <= dx:
-            if not step_ok[cy * width + cx + sx] or not step_ok[(cy + sy) * width + cx]:
+            if not los_ok[cy * width + cx + sx] or not los_ok[(cy + sy) * width + cx]:
                 return False, cost
             cx += sx
             cy += sy
@@ -52,7 +53,7 @@ def _line_of_sight(los_ok, los_cost, step_ok, width, x0, y0, x1, y1):
         else:
             cy += sy
             e += dx
-    return True, cost
+    return los_ok[y1 * width + x1], cost
 
 
 @njit(cache=True)
