@@ -112,12 +112,12 @@ def densify(points: np.ndarray, spacing: float = PATH_SPACING_M) -> tuple[np.nda
     pts = pts[keep]
     if len(pts) < 2:
         pts = np.vstack([pts, pts])
-    out = [pts[:1]]
-    for a, b in zip(pts[:-1], pts[1:]):
-        k = max(1, int(math.ceil(math.hypot(*(b - a)) / spacing)))
-        t = (np.arange(1, k + 1) / k)[:, None]
-        out.append(a + (b - a) * t)
-    dense = np.vstack(out)
+    seg = np.diff(pts, axis=0)
+    k = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing)).astype(np.int64)  # poses a segment
+    which = np.repeat(np.arange(len(seg)), k)
+    j = np.arange(len(which)) - np.repeat(np.cumsum(k) - k, k) + 1  # 1 .. k along each segment
+    t = (j / k[which])[:, None]
+    dense = np.vstack([pts[:1], pts[which] + seg[which] * t])
     return np.ascontiguousarray(dense[:, 0]), np.ascontiguousarray(dense[:, 1])
 
 
