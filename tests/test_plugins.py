@@ -37,7 +37,7 @@ SCENARIOS = textwrap.dedent("""\
 PLUGIN_CONFIG = "name: plugins\ntrials: 2\nbase_seed: 5\n" + SCENARIOS + textwrap.dedent("""\
     algorithms:
       - improved_astar
-      - {name: theta_star, global_planner_plugin: theta_star}
+      - {name: example_theta, global_planner_plugin: example_theta_star}
       - soa_dwa
       - {name: theta_dwa, base: soa_dwa, global_planner_plugin: "soadwa_example_plugins.theta_star:ThetaStar"}
       - {name: pursuit, base: soa_dwa, local_planner_plugin: pure_pursuit, local_planner_options: {lookahead_m: 0.8}}
@@ -62,7 +62,7 @@ def plugin_runs(tmp_path_factory, example_plugins):
 
 def test_entry_points_are_found():
     plugins = installed_plugins()
-    assert plugins["theta_star"] == "soadwa_example_plugins.theta_star:ThetaStar"
+    assert plugins["example_theta_star"] == "soadwa_example_plugins.theta_star:ThetaStar"
     assert plugins["pure_pursuit"] == "soadwa_example_plugins.pure_pursuit:PurePursuit"
 
 
@@ -70,9 +70,9 @@ def test_plugin_rows_in_trials_csv(plugin_runs):
     run, folder = plugin_runs[1]
     t = pd.read_csv(folder / "trials.csv")
     known = t[t["scenario"] == "s1_known"]
-    assert set(known["algorithm"]) == {"improved_astar", "theta_star", "soa_dwa", "theta_dwa", "pursuit"}
+    assert set(known["algorithm"]) == {"improved_astar", "example_theta", "soa_dwa", "theta_dwa", "pursuit"}
     assert set(t[t["scenario"] == "s1_dynamic"]["algorithm"]) == {"soa_dwa", "theta_dwa", "pursuit"}
-    theta = known[known["algorithm"] == "theta_star"]
+    theta = known[known["algorithm"] == "example_theta"]
     assert (theta["outcome"] == "found").all() and theta["success"].all()
     assert (theta["global_planning_time_s"] > 0).all() and (theta["local_planning_time_s"] == 0).all()
     # any-angle paths are shorter than the 4-connected A* the improved A* starts from
@@ -86,7 +86,7 @@ def test_plugin_rows_in_trials_csv(plugin_runs):
     assert known[known["algorithm"] == "pursuit"]["success"].all()
     # the plugin's rows are summarised like the built-ins'
     summary = pd.read_csv(folder / "summary.csv")
-    assert {"theta_star", "pursuit"} <= set(summary["algorithm"])
+    assert {"example_theta", "pursuit"} <= set(summary["algorithm"])
 
 
 def test_plugin_runs_are_the_same_for_any_worker_count(plugin_runs):
@@ -103,7 +103,7 @@ def test_manifest_records_plugins(plugin_runs):
                             "soadwa_example_plugins.pure_pursuit:PurePursuit"}
     assert all(len(p["sha256"]) == 64 and p["version"] == "0.1.0" for p in plugins.values())
     specs = {s["name"]: s for s in manifest["config"]["algorithm_specs"]}
-    assert specs["theta_star"]["global_planner_plugin"] == "soadwa_example_plugins.theta_star:ThetaStar"
+    assert specs["example_theta"]["global_planner_plugin"] == "soadwa_example_plugins.theta_star:ThetaStar"
     assert specs["pursuit"]["local_planner_options"] == {"lookahead_m": 0.8}
     assert manifest["executor"]["kind"] == "local"
 
@@ -265,21 +265,24 @@ LOAD_ERRORS = {
                            "'not_installed_anywhere')"),
     "no_entry_point": ('{name: x, global_planner_plugin: nosuch}',
                        "no plugin named 'nosuch' in the entry-point group soadwa.planners (broken_import, "
-                       "pure_pursuit, theta_star)"),
+                       "dwb, example_theta_star, mppi, navfn, pure_pursuit, rpp, theta_star)"),
     "no_attribute": ('{name: x, global_planner_plugin: "soadwa_example_plugins.theta_star:Nope"}',
                      "'soadwa_example_plugins.theta_star' has no attribute 'Nope'"),
     "not_a_planner": ('{name: x, global_planner_plugin: "soadwa_example_plugins.broken:NOT_A_PLANNER"}',
                       "is 42, not a class, a factory or an object with a plan method"),
-    "wrong_kind": ('{name: x, base: soa_dwa, local_planner_plugin: theta_star}',
+    "wrong_kind": ('{name: x, base: soa_dwa, local_planner_plugin: example_theta_star}',
                    "cannot take (observation); it looks like a global planner"),
     "missing_option": ('{name: x, base: soa_dwa, local_planner_plugin: "soadwa_example_plugins.broken:NeedsGain"}',
                        "creating it with options {} raised TypeError"),
     "bad_option": ('{name: x, base: soa_dwa, local_planner_plugin: pure_pursuit, '
-                   'local_planner_options: {look: 1}}', "raised TypeError"),
+                   'local_planner_options: {look: 1}}',
+                   "key 'algorithms[1].local_planner_options.look': local planner plugin "
+                   "'soadwa_example_plugins.pure_pursuit:PurePursuit' of algorithm 'x': unknown option 'look' (its "
+                   "options: lookahead_m, speed, slow_clearance_m)"),
     "no_file": ('{name: x, global_planner_plugin: "nowhere/planner.py:P"}', "no such file"),
     "terms_with_plugin": ('{name: x, base: dwa, local_planner_plugin: pure_pursuit, terms: [heading]}',
                           "a local_planner_plugin takes none"),
-    "global_plugin_guidance": ('{name: x, base: fusion_keynode, global_planner_plugin: theta_star}',
+    "global_plugin_guidance": ('{name: x, base: fusion_keynode, global_planner_plugin: example_theta_star}',
                                "the guidance is key_points"),
 }
 

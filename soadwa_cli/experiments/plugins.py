@@ -9,19 +9,26 @@ A plugin is a Python object that soadwa loads by reference, from an algorithm of
          local_planner_options: {lookahead_m: 1.5}}
 
 A reference is ``module:attribute`` (an importable module), ``path/to/file.py:attribute`` (a
-file, relative to the config's folder), or the name of an entry point of the group
-:data:`ENTRY_POINT_GROUP` (``soadwa.planners``) that an installed package declares. The
-attribute is called with the algorithm's ``*_planner_options`` as keyword arguments, once for
+file, relative to the config's folder), the name of one of soadwa's own planners (nav2's
+``dwb``, ``mppi``, ``rpp``, ``navfn``, ``theta_star``:
+:data:`~soadwa_cli.experiments.builtin_plugins.BUILTIN_PLUGINS`), or the name of an entry point
+of the group :data:`ENTRY_POINT_GROUP` (``soadwa.planners``) that an installed package declares.
+The attribute is called with the algorithm's ``*_planner_options`` as keyword arguments, once for
 every global plan and once for every episode, so a plugin may keep state without it leaking
 between trials; it must return an object with a ``plan`` method (a class is the usual
 attribute; an object that is not callable and has ``plan`` is used as it is, without options).
+An option the attribute's signature has no keyword for is refused when the config is loaded. A
+local planner whose attribute takes a ``seed`` keyword gets, every episode, a seed made from the
+trial's seed and the algorithm's name (:func:`~soadwa_cli.experiments.builtin_plugins.plugin_seed`),
+so a seeded planner's trial is reproducible.
 
 Global planner (:class:`GlobalPlanner`): ``plan(grid, start, goal, robot)`` gets the known map
 (:class:`~soadwa_cli.grids.grid.GridMap`), the start and goal cells (x, y) and the robot
 (:class:`~soadwa_cli.robot.RobotConfig`) and returns a :class:`GlobalPlanResult`: a status
 (``"found"``, or a short word of the plugin's for why not, such as ``"no_path"``), a path in
 metres from the start cell's centre to the goal cell's centre, and optionally key points (the
-local goals of ``guidance: key_points``; default: the path). Its CPU time is the global
+local goals of ``guidance: key_points``; default: the path), and a work count ``expanded``. Any
+object with these attributes will do: a plugin need not import :class:`GlobalPlanResult`. Its CPU time is the global
 planning time. Alone (no guidance) its path is the algorithm's result and is measured like a
 built-in global planner's; with ``guidance: key_points`` the DWA (or a local plugin) follows it.
 
@@ -71,6 +78,8 @@ from typing import Any, Callable, Literal, Mapping, Protocol, runtime_checkable
 import numpy as np
 
 from soadwa_cli.errors import InputError, short
+from soadwa_cli.experiments.builtin_plugins import (PluginOptionError, accepts_seed, builtin_target, check_options,
+                                                    plugin_seed)
 from soadwa_cli.grids.grid import Cell, GridMap
 from soadwa_cli.robot import RobotConfig
 
@@ -187,6 +196,7 @@ class PluginRef:
 
     @classmethod
     def make(cls, target: str, options: Mapping[str, Any], kind: Kind, algorithm: str = "") -> "PluginRef":
+        target = builtin_target(target) or target  # a built-in's name, as the registry writes it
         return cls(target, json.dumps(_plain(options), sort_keys=True), kind, algorithm)
 
     @property
@@ -197,10 +207,12 @@ class PluginRef:
         who = f" of algorithm {self.algorithm!r}" if self.algorithm else ""
         return f"{self.kind} planner plugin {self.target!r}{who}"
 
-    def create(self):
-        """A fresh planner object (import, call with the options, check its kind)."""
+    def create(self, seed: int | None = None):
+        """A fresh planner object (import, check the options, call with them and with `seed` if it
+        takes a ``seed`` keyword, check its kind)."""
         obj = load_target(self.target, self.label())
-        planner = instantiate(obj, self.options, self.label())
+        check_options(obj, self.options, self.label())
+        planner = instantiate(obj, self.options, self.label(), seed)
         check_kind(planner, self.kind, self.label())
         return planner
 
@@ -214,12 +226,16 @@ def _plain(value: Any) -> Any:
 
 
 def installed_plugins() -> dict[str, str]:
-    """The entry points of the group ``soadwa.planners``: name -> ``module:attribute``."""
+    """The plugins a reference can name: the entry points of the group ``soadwa.planners``, name
+    -> ``module:attribute``, with soadwa's own planners in place of any other of their names."""
     from importlib.metadata import entry_points
+
+    from soadwa_cli.experiments.builtin_plugins import BUILTIN_PLUGINS
 
     out: dict[str, str] = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         out.setdefault(ep.name, ep.value)
+    out.update(BUILTIN_PLUGINS)
     return dict(sorted(out.items()))
 
 
@@ -230,6 +246,8 @@ def _is_file_target(module: str) -> bool:
 def resolve_target(ref: str, base_dir: str | Path = ".") -> str:
     """A reference as written -> the target soadwa imports (raises PluginError naming it)."""
     ref = ref.strip()
+    if ":" not in ref and builtin_target(ref) is not None:
+        ref = builtin_target(ref)
     if ":" not in ref:
         plugins = installed_plugins()
         if ref not in plugins:
@@ -285,11 +303,15 @@ def load_target(target: str, label: str):
     return obj
 
 
-def instantiate(obj, options: Mapping[str, Any], label: str):
-    """The planner object: ``obj(**options)`` for a class or factory, `obj` itself for a ready object."""
+def instantiate(obj, options: Mapping[str, Any], label: str, seed: int | None = None):
+    """The planner object: ``obj(**options)`` for a class or factory (with ``seed=seed`` too when
+    `seed` is given and it takes a ``seed`` keyword), `obj` itself for a ready object."""
     if callable(obj) and not hasattr(obj, "plan") or inspect.isclass(obj):
+        kwargs = dict(options)
+        if seed is not None and accepts_seed(obj):
+            kwargs["seed"] = int(seed)
         try:
-            planner = obj(**options)
+            planner = obj(**kwargs)
         except Exception as exc:
             raise PluginError(f"{label}: creating it with options {short(dict(options), 80)} raised "
                               f"{type(exc).__name__}: {_cut(exc, 120)}") from None
@@ -344,6 +366,9 @@ def resolve_config_plugins(cfg):
             try:
                 target = resolve_target(ref, cfg.base_dir)
                 PluginRef.make(target, getattr(spec, f"{kind}_planner_options"), kind, name).create()
+            except PluginOptionError as exc:
+                raise PluginError(f"key 'algorithms[{i}].{kind}_planner_options.{exc.key[:40]}': {exc}",
+                                  source=cfg.source) from None
             except InputError as exc:
                 raise PluginError(f"{where}: {exc}", source=cfg.source) from None
             changes[key] = target
@@ -369,6 +394,7 @@ def plugin_provenance(cfg) -> dict[str, dict]:
     for name in cfg.algorithms:
         spec = cfg.algorithm(name)
         for target in (spec.global_planner_plugin, spec.local_planner_plugin):
+            target = target if target is None else builtin_target(target) or target
             if target is None or target in out:
                 continue
             module, _, _ = target.rpartition(":")
@@ -452,7 +478,7 @@ class PluginLocalPlanner:
     observation, calls the plugin, checks and clips its command."""
 
     def __init__(self, ref: PluginRef, robot: RobotConfig, config, grid: GridMap, goal: np.ndarray,
-                 global_path: np.ndarray | None, where: str):
+                 global_path: np.ndarray | None, where: str, trial_seed: int | None = None):
         self.ref = ref
         self.robot = robot
         self.config = config  # the DWAConfig: its dt is the control period
@@ -460,7 +486,9 @@ class PluginLocalPlanner:
         self.goal = np.asarray(goal, float)
         self.global_path = None if global_path is None else np.asarray(global_path, float)
         self.where = where
-        self.plugin = ref.create()
+        # the plugin's own stream: from the trial's seed and the algorithm's name (builtin_plugins)
+        self.seed = None if trial_seed is None else plugin_seed(trial_seed, ref.algorithm)
+        self.plugin = ref.create(self.seed)
         self.steps = 0
 
     def plan(self, state, obstacles, local_goal, segment_start):
@@ -494,11 +522,13 @@ class PluginLocalPlanner:
         return Decision(v, omega, False, 0)
 
 
-def make_local_planner(cfg, spec, dwa, grid: GridMap, goal: np.ndarray, global_path, where: str):
-    """The local planner of `spec`: the built-in DWA, or its plugin behind the adapter."""
+def make_local_planner(cfg, spec, dwa, grid: GridMap, goal: np.ndarray, global_path, where: str,
+                       trial_seed: int | None = None):
+    """The local planner of `spec`: the built-in DWA, or its plugin behind the adapter (seeded from
+    `trial_seed`, the trial's ``seed`` column, when the plugin takes a seed)."""
     from soadwa_cli.local_planning.dwa import DWAPlanner
 
     if spec.local_planner_plugin is None:
         return DWAPlanner(cfg.robot, dwa, spec.terms)
     ref = PluginRef.make(spec.local_planner_plugin, spec.local_planner_options, "local", spec.name)
-    return PluginLocalPlanner(ref, cfg.robot, dwa, grid, goal, global_path, where)
+    return PluginLocalPlanner(ref, cfg.robot, dwa, grid, goal, global_path, where, trial_seed)

@@ -5,7 +5,10 @@ Seeds: trial i of scenario s draws all its randomness (the random map, perturbat
 the scenarios as the config writes them (those left out by ``unavailable_models: skip`` keep
 theirs; a child's stream depends on s and i only, not on the counts). Every algorithm in a trial
 sees the same world, so trials are paired across algorithms, and a trial's result depends only on
-(config, s, i): the same whatever the number of workers or the order in which they finish.
+(config, s, i): the same whatever the number of workers or the order in which they finish. An
+algorithm's row does not depend on the other algorithms of the config either: the world is drawn
+before any of them runs, and a seeded local planner plugin draws from a stream of its own, made
+from the trial's seed and the algorithm's name (experiments/builtin_plugins.py: plugin_seed).
 
 The runner takes any :class:`concurrent.futures.Executor`; ``workers=1`` runs in-process.
 With a :class:`~soadwa_cli.experiments.checkpoint.Checkpoint`, every finished trial is recorded
@@ -157,7 +160,8 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
             if ("navigation", spec.name) not in settings:
                 settings["navigation", spec.name] = navigation_settings(cfg, spec)
             row, artifact = _run_closed_loop(cfg, sc, spec, setup, lambda m, _gp=gp: plan_for(m, _gp), dwa,
-                                             trial=key.trial, gp=gp, nav=settings["navigation", spec.name])
+                                             trial=key.trial, gp=gp, nav=settings["navigation", spec.name],
+                                             seed=base["seed"])
             row = {**crowd_fields(sc), **row}
         else:
             row, artifact = _global_row(cfg, plan_for(spec.global_key, gp))
@@ -242,9 +246,11 @@ def resample_by_arc_length(curve: np.ndarray, spacing: float) -> np.ndarray:
 
 def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: EpisodeSetup,
                      plan_for, dwa, trial: int | None = None, gp: GlobalPlannerConfig | None = None,
-                     nav=None) -> tuple[dict, dict]:
+                     nav=None, seed: int | None = None) -> tuple[dict, dict]:
     """One closed-loop row. With the algorithm's ``navigation`` on, the episode replans (algorithms
-    guided by a built-in planner's key points: the soa_dwa family) and recovers (any algorithm)."""
+    guided by a built-in planner's key points: the soa_dwa family) and recovers (any algorithm).
+    `seed`: the trial's (its ``seed`` column), from which a local planner plugin that takes a seed
+    gets its own (:func:`~soadwa_cli.experiments.builtin_plugins.plugin_seed`)."""
     world = setup.world
     global_time = 0.0
     expanded = 0
@@ -270,7 +276,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
         guidance = WaypointGuidance(waypoints, cfg.simulation.switch_radius_m)
         global_path = plan.path
     planner = make_local_planner(cfg, spec, dwa, world.known, setup.goal, global_path,
-                                 f"scenario {sc.name!r}, trial {trial}")
+                                 f"scenario {sc.name!r}, trial {trial}", trial_seed=seed)
     nav = navigation_settings(cfg, spec) if nav is None else nav
     replanner = None
     if nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, str):
