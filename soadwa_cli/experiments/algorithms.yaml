@@ -82,3 +82,33 @@ soa_dwa_plus:
   guidance: key_points
   terms: [heading, velocity, clearance, path_distance, path_heading, dynamic]
   profile: soadwa
+
+# The field's planners (issue 24): nav2's global planners and controllers, soadwa's own planner
+# plugins (experiments/builtin_plugins.py; their code in global_planning/ and local_planning/).
+# Their options are nav2's parameters, under nav2's names, with nav2's defaults (`soadwa algorithms`
+# lists them; a config sets them with global_planner_options / local_planner_options). Each
+# controller follows NavFn's path, as nav2's default bringup pairs them: guidance key_points (the
+# planner's key points, else its path, as local goals) and the path itself in the observation.
+# Another global planner: {name: x, base: mppi, global_planner_plugin: theta_star}, or the
+# shorthand {global: theta_star, local: mppi} (registry.py: parse_algorithm_list).
+navfn:
+  description: "nav2's NavFn: Dijkstra over the inflation cost of the map (nav2_navfn_planner)"
+  global_planner_plugin: navfn
+theta_star:
+  description: "nav2's Theta*: any-angle A* over the inflation cost (nav2_theta_star_planner)"
+  global_planner_plugin: theta_star
+dwb:
+  description: "nav2's DWB controller (dwb_core, nav2's default critics and scales), following NavFn's path"
+  global_planner_plugin: navfn
+  guidance: key_points
+  local_planner_plugin: dwb
+mppi:
+  description: "nav2's MPPI controller (nav2_mppi_controller, differential drive, seeded from the trial), following NavFn's path"
+  global_planner_plugin: navfn
+  guidance: key_points
+  local_planner_plugin: mppi
+rpp:
+  description: "nav2's Regulated Pure Pursuit controller (nav2_regulated_pure_pursuit_controller), following NavFn's path"
+  global_planner_plugin: navfn
+  guidance: key_points
+  local_planner_plugin: rpp

@@ -14,6 +14,12 @@ algorithm has two slots: its global planner (``global_method``, or a
 ``global_planner_plugin``) and its local planner (the DWA with its ``terms``, or a
 ``local_planner_plugin``); filling a slot in a variant replaces what the base had there. The
 plugins are described in :mod:`soadwa_cli.experiments.plugins`.
+
+The shorthand ``{global: G, local: L}`` pairs the global planner of a global-only algorithm G
+(``navfn``, ``theta_star``, ``improved_astar``, ...) with the local planner of a closed-loop
+algorithm L (``mppi``, ``dwb``, ``soa_dwa``, ...): L's algorithm with G's global slot, guided by
+G's key points (``guidance: key_points``), named ``G+L`` unless it has a ``name``; it may add
+``global_planner_options`` and ``local_planner_options`` (on top of G's and L's own).
 """
 
 from __future__ import annotations
@@ -253,6 +259,8 @@ def parse_algorithm_list(items: Any, key: str, source: str) -> tuple[list[str], 
                 raise InputError(f"key '{where}': unknown algorithm {item!r} (known: {', '.join(ALGORITHMS)}; "
                                  "or define one here with name: and base:)", source=source)
             spec = ALGORITHMS[item]
+        elif isinstance(item, dict) and ("global" in item or "local" in item):
+            spec = inline_spec(pair_item(item, where, specs, source), where, specs, source)
         elif isinstance(item, dict):
             spec = inline_spec(item, where, specs, source)
         else:
@@ -261,6 +269,61 @@ def parse_algorithm_list(items: Any, key: str, source: str) -> tuple[list[str], 
         names.append(spec.name)
         specs[spec.name] = spec
     return names, tuple(specs.values())
+
+
+PAIR_KEYS = ("global", "local", "name", "description", "global_planner_options", "local_planner_options")
+
+
+def pair_item(item: dict, where: str, defined: Mapping[str, AlgorithmSpec], source: str) -> dict:
+    """The shorthand ``{global: G, local: L}`` (see the module docstring) as the mapping of a
+    variant of L for :func:`inline_spec`; errors name ``algorithms[i].<key>``."""
+    unknown = [k for k in item if k not in PAIR_KEYS]
+    if unknown:
+        raise InputError(f"unknown key '{where}.{str(unknown[0])[:40]}' (the {{global: ..., local: ...}} shorthand "
+                         f"takes {', '.join(PAIR_KEYS)}; for more, define the algorithm with name: and base:)",
+                         source=source)
+    found = {}
+    for slot, want in (("global", False), ("local", True)):
+        if slot not in item:
+            raise InputError(f"key '{where}.{slot}': the {{global: ..., local: ...}} shorthand needs both "
+                             "global: and local:", source=source)
+        name = item[slot]
+        spec = (defined.get(name) or ALGORITHMS.get(name)) if isinstance(name, str) else None
+        if spec is None:
+            known = list(ALGORITHMS) + [n for n in defined if n not in ALGORITHMS]
+            raise InputError(f"key '{where}.{slot}': unknown algorithm {str(name)[:40]!r} (a built-in or one defined "
+                             f"earlier in the list: {', '.join(known)})", source=source)
+        if spec.closed_loop != want:
+            kind = "a closed-loop algorithm (e.g. mppi, dwb, soa_dwa)" if want else "a global-only algorithm (e.g. navfn, theta_star, improved_astar)"
+            raise InputError(f"key '{where}.{slot}': {name!r} is not {kind}", source=source)
+        found[slot] = spec
+    glob, local = found["global"], found["local"]
+    if glob.profile is not None and glob.profile != local.profile:
+        theirs = repr(local.profile) if local.profile else "the config's"
+        raise InputError(f"key '{where}.global': {glob.name!r} runs profile {glob.profile!r} and {local.name!r} "
+                         f"{theirs}; define the pair with name:, base: and profile:", source=source)
+    for key in ("global_planner_options", "local_planner_options"):
+        if key in item and not isinstance(item[key], dict):
+            raise InputError(f"key '{where}.{key}': expected a mapping", source=source)
+    out: dict[str, Any] = {"name": item.get("name", f"{glob.name}+{local.name}"), "base": local.name,
+                           "description": item.get("description", f"{glob.name}'s global path, {local.name}'s "
+                                                                  "local planner"),
+                           "guidance": "key_points"}
+    if glob.global_planner_plugin is not None:
+        out["global_planner_plugin"] = glob.global_planner_plugin
+        out["global_planner_options"] = {**glob.global_planner_options, **item.get("global_planner_options", {})}
+    else:
+        if "global_planner_options" in item:
+            raise InputError(f"key '{where}.global_planner_options': {glob.name!r} is a built-in method, not a "
+                             "global planner plugin; its settings are the config's global_planner section",
+                             source=source)
+        out["global_method"] = glob.global_method
+        out["global_planner_options"] = {}
+        if glob.global_planner:
+            out["global_planner"] = dict(glob.global_planner)
+    if "local_planner_options" in item:
+        out["local_planner_options"] = {**local.local_planner_options, **item["local_planner_options"]}
+    return out
 
 
 def inline_spec(item: dict, where: str, defined: Mapping[str, AlgorithmSpec], source: str) -> AlgorithmSpec:
