@@ -24,7 +24,9 @@ def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> di
 
     out: dict = {"entry_point_group": ENTRY_POINT_GROUP, "plugins": installed_plugins()}
     if config is None:
-        out["algorithms"] = [{**spec.as_dict(), "defined_in": "built-in"} for spec in ALGORITHMS.values()]
+        out["algorithms"] = [{**spec.as_dict(), "defined_in": "built-in",
+                              "parameters": plugin_parameter_tables(spec.as_dict(), out["plugins"])}
+                             for spec in ALGORITHMS.values()]
         return out
     from soadwa_cli.experiments.config import ExperimentConfig, algorithm_settings, load_config
 
@@ -34,8 +36,30 @@ def algorithm_listing(config: str | Path | ExperimentConfig | None = None) -> di
         spec = cfg.algorithm(name)
         gp, dwa = algorithm_settings(cfg, spec)
         rows.append({**spec.as_dict(), "defined_in": "built-in" if name in ALGORITHMS else cfg.source,
-                     "effective": {"global_planner": to_dict(gp), "dwa": to_dict(dwa)}})
+                     "effective": {"global_planner": to_dict(gp), "dwa": to_dict(dwa)},
+                     "parameters": plugin_parameter_tables(spec.as_dict(), out["plugins"])})
     out.update(config=cfg.name, config_file=cfg.source, algorithms=rows)
+    return out
+
+
+def plugin_parameter_tables(spec: dict, plugins: dict[str, str]) -> dict[str, list[dict]]:
+    """For each planner plugin of the algorithm `spec` (an ``AlgorithmSpec.as_dict()``) whose module
+    has a parameter table (``NAV2_PARAMETERS``): "global" / "local" -> its rows (name, default,
+    unit, source), each with the ``value`` the algorithm's options set, if they set it. Read from
+    the module's source, not imported (this stays a light command); a plugin without a table, or
+    whose module is not there, has no entry. `plugins`: the installed names -> targets."""
+    from soadwa_cli.experiments.builtin_plugins import plugin_parameters
+
+    out: dict[str, list[dict]] = {}
+    for kind in ("global", "local"):
+        ref = spec.get(f"{kind}_planner_plugin")
+        if not ref:
+            continue
+        rows = plugin_parameters(ref if ":" in ref else plugins.get(ref, ref))
+        if rows is None:
+            continue
+        options = spec.get(f"{kind}_planner_options") or {}
+        out[kind] = [{**row, **({"value": options[row["name"]]} if row["name"] in options else {})} for row in rows]
     return out
 
 

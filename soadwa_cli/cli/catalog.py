@@ -40,6 +40,28 @@ def _algorithm_line(spec: dict) -> list[str]:
     return [head] + ([f"  {'':<22} {desc}"] if desc else [])
 
 
+def _parameter_lines(spec: dict, listed: dict[str, str]) -> list[str]:
+    """The lines of an algorithm's plugin parameter tables (nav2's parameters: name = default unit,
+    where nav2 sets it; what the config sets instead). A global planner's table is printed with the
+    first algorithm that uses it; `listed` (target -> that algorithm) remembers which."""
+    lines = []
+    for kind in ("local", "global"):
+        rows = spec.get("parameters", {}).get(kind)
+        if not rows:
+            continue
+        target = spec[f"{kind}_planner_plugin"]
+        if kind == "global" and target in listed and not spec[f"{kind}_planner_options"]:
+            lines.append(f"  {'':<22} global planner options: those of {target}, listed with {listed[target]}")
+            continue
+        listed.setdefault(target, spec["name"])
+        lines.append(f"  {'':<22} {kind} planner options ({target}; default, unit, where nav2 sets it):")
+        for row in rows:
+            unit = f" {row['unit']}" if row["unit"] else ""
+            value = f" (this config: {json.dumps(row['value'])})" if "value" in row else ""
+            lines.append(f"  {'':<24} {row['name']} = {json.dumps(row['default'])}{unit}{value}  [{row['source']}]")
+    return lines
+
+
 def algorithms(config: Optional[str] = typer.Option(None, "--config", help="List this config's algorithms "
                                                                            "(built-in and its own) instead."),
                as_json: bool = typer.Option(False, "--json", help="Print the list as JSON.")):
@@ -51,8 +73,9 @@ def algorithms(config: Optional[str] = typer.Option(None, "--config", help="List
     out = make_console(False)
     where = f"algorithms of {listing['config_file']}" if config is not None else "built-in algorithms"
     out.print(f"{where}:", markup=False)
+    listed: dict[str, str] = {}
     for spec in listing["algorithms"]:
-        for line in _algorithm_line(spec):
+        for line in _algorithm_line(spec) + _parameter_lines(spec, listed):
             out.print(line, markup=False)
     plugins = listing["plugins"]
     out.print(f"planner plugins installed (entry-point group {listing['entry_point_group']}): "
