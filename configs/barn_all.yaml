@@ -8,7 +8,9 @@ name: barn_all
 description: "BARN, all 300 worlds, 10 runs each, BARN's success, time and score"
 base_seed: 2026
 profile: article
-algorithms: [dwa, soa_dwa, soa_dwa_plus]
+# nav2's controllers (issue 24) beside the DWA and SOA-DWA: each row depends only on the world and
+# seed of its trial, not on which other algorithms run (experiments/runner.py)
+algorithms: [dwa, soa_dwa, soa_dwa_plus, dwb, mppi, rpp]
 reference_algorithm: soa_dwa
 # The Jackal: the circumscribed disc of its footprint (costmap_common_params.yaml: 0.42 x 0.33 m,
 # hypot(0.21, 0.165) = 0.2671 m, rounded up), which every BARN A* path clears (up to 0.375 m);

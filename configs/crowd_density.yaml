@@ -11,11 +11,12 @@
 # - models linear (ignores the robot: one variant), social_force and orca, each with the robot
 #   seen and unseen (sees_robot true / false); at_end turn_back;
 # - 2 maps x 5 variants x 4 densities = 40 scenarios, named <map>_<variant>_<density>;
-# - dwa, soa_dwa and soa_dwa_plus, profile article, reference soa_dwa.
+# - dwa, soa_dwa and soa_dwa_plus, and nav2's dwb, mppi and rpp (added by issue 24), profile
+#   article, reference soa_dwa.
 # Trials: 30, by the criterion fixed in advance: at least 10, and a full `soadwa run
 # crowd_density` of at most about 4 minutes on 2 workers. Measured on the project's 2-core machine, with pyrvo and the social force step
 # compiled (tools/bench_crowd_speed.py): 1200 trials in 182 s, the whole command 3 min 13 s
-# (10 trials took 4 min 6 s with the step in numpy).
+# (10 trials took 4 min 6 s with the step in numpy), with the first three algorithms only.
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
 # the orca scenarios out with one note, recorded in the manifest (`refuse` would stop the run).
 name: crowd_density
@@ -23,7 +24,7 @@ description: "Beyond the article: success, collisions and social metrics against
 trials: 30
 base_seed: 2025
 profile: article
-algorithms: [dwa, soa_dwa, soa_dwa_plus]
+algorithms: [dwa, soa_dwa, soa_dwa_plus, dwb, mppi, rpp]
 reference_algorithm: soa_dwa
 keep_trajectories: 1
 unavailable_models: skip

@@ -245,7 +245,7 @@ def test_barn_configs_expand_to_one_scenario_per_world():
     assert (sc.barn.start_noise_m, sc.barn.sensor_noise_m, sc.perturbation.heading_deg) == (0.05, 0.01, 2.0)
     assert cfg.simulation.goal_tolerance_m == 1.0 and cfg.robot.max_speed == 0.5 and cfg.robot.radius_m == 0.268
     assert (cfg.robot.max_yaw_rate, cfg.robot.max_accel, cfg.robot.max_yaw_accel) == (1.57, 10.0, 20.0)
-    assert cfg.algorithms == ["dwa", "soa_dwa", "soa_dwa_plus"]
+    assert cfg.algorithms == ["dwa", "soa_dwa", "soa_dwa_plus", "dwb", "mppi", "rpp"]
     assert len(load_config("barn_all", validate_maps=False).scenarios) == 300
     sub = load_config("barn_test", validate_maps=False, overrides=["scenarios[0].barn.worlds=[5, 7]"])
     assert [s.name for s in sub.scenarios] == ["barn_5", "barn_7"]
@@ -308,7 +308,9 @@ def test_a_trials_noise_is_seeded_small_and_leaves_the_cached_fields_alone():
 # ----------------------------------------------------------------------------- a short barn_test run
 
 def test_a_short_barn_test_run(tmp_path):
+    # the article's DWA and SOA-DWA rows (nav2's controllers on BARN: test_field_planners_integration.py)
     code, out, err = main_in_process(["run", "barn_test", "--set", "scenarios[0].barn.worlds=[0, 6, 12]",
+                                      "--set", "algorithms=[dwa, soa_dwa, soa_dwa_plus]",
                                       "--trials", "1", "--workers", "1", "--out", str(tmp_path / "r")])
     assert code == 0, err
     trials = pd.read_csv(tmp_path / "r" / "trials.csv")

@@ -62,7 +62,8 @@ def test_the_forty_scenarios_their_counts_and_the_synced_walkers_first(with_pyrv
     library = read_yaml_file(ROOT / "configs" / "scenarios.yaml")
     names = [sc.name for sc in cfg.scenarios]
     assert names == [f"{m}_{v}_{n}" for m in ("s1", "s2") for v in VARIANTS for n in (2, 4, 8, 16)]
-    assert cfg.algorithms == ["dwa", "soa_dwa", "soa_dwa_plus"] and cfg.reference_algorithm == "soa_dwa"
+    assert cfg.algorithms == ["dwa", "soa_dwa", "soa_dwa_plus", "dwb", "mppi", "rpp"]
+    assert cfg.reference_algorithm == "soa_dwa"
     assert cfg.profile == "article" and cfg.trials >= 10 and cfg.unavailable_models == "skip"
     assert not cfg.skipped_scenarios
     for sc in cfg.scenarios:
@@ -164,7 +165,8 @@ def test_a_tiny_run_writes_the_section_and_the_density_figure(tmp_path, no_pyrvo
     config.write_text(head + "scenarios:\n" + "".join(kept))
     out = tmp_path / "run"
     code, stdout, stderr = main_in_process(["run", str(config), "--trials", "1", "--workers", "1", "--out", str(out),
-                                            "--set", "keep_trajectories=1"])
+                                            "--set", "keep_trajectories=1",
+                                            "--set", "algorithms=[dwa, soa_dwa, soa_dwa_plus]"])
     assert code == 0, stderr
     notes = [line for line in stderr.splitlines() if line.startswith("note:")]
     assert len(notes) == 1 and "pip install 'soadwa[crowds]'" in notes[0] and "1 scenario(s) of model orca" in notes[0]

@@ -15,7 +15,8 @@ experiment") say the same:
   ``at_end: turn_back`` (for the random walkers, and any walker without a mode of its own);
 * so 2 maps x 5 variants x 4 densities = 40 scenarios, ordered map, variant, density and named
   ``<map>_<variant>_<density>``: ``s1_linear_2``, ``s1_sf_seen_8``, ``s2_orca_unseen_16``, ...;
-* algorithms ``dwa``, ``soa_dwa`` and ``soa_dwa_plus``; profile article; reference ``soa_dwa``;
+* algorithms ``dwa``, ``soa_dwa`` and ``soa_dwa_plus``, and (issue 24) nav2's controllers ``dwb``,
+  ``mppi`` and ``rpp``; profile article; reference ``soa_dwa``;
   ``unavailable_models: skip``, so that the default install (no pyrvo) runs the linear and social
   force scenarios and leaves the orca ones out with one note.
 
@@ -44,7 +45,7 @@ DENSITIES = (2, 4, 8, 16)
 # (name part, model, sees_robot): linear never reacts to the robot, so it has one variant
 VARIANTS = (("linear", "linear", None), ("sf_seen", "social_force", True), ("sf_unseen", "social_force", False),
             ("orca_seen", "orca", True), ("orca_unseen", "orca", False))
-ALGORITHMS = ("dwa", "soa_dwa", "soa_dwa_plus")
+ALGORITHMS = ("dwa", "soa_dwa", "soa_dwa_plus", "dwb", "mppi", "rpp")
 TRIALS = 30
 BASE_SEED = 2025
 KEEP_TRAJECTORIES = 1  # one trajectory figure per scenario (40 scenarios)
@@ -105,7 +106,8 @@ HEADER = """\
 # - models linear (ignores the robot: one variant), social_force and orca, each with the robot
 #   seen and unseen (sees_robot true / false); at_end turn_back;
 # - 2 maps x 5 variants x 4 densities = 40 scenarios, named <map>_<variant>_<density>;
-# - dwa, soa_dwa and soa_dwa_plus, profile article, reference soa_dwa.
+# - dwa, soa_dwa and soa_dwa_plus, and nav2's dwb, mppi and rpp (added by issue 24), profile
+#   article, reference soa_dwa.
 # Trials: {trials}, by the criterion fixed in advance: at least 10, and a full `soadwa run
 # crowd_density` of at most about 4 minutes on 2 workers. Measured {measured}.
 # orca needs pyrvo (pip install 'soadwa[crowds]'); without it `unavailable_models: skip` leaves
@@ -113,7 +115,7 @@ HEADER = """\
 """
 MEASURED = ("on the project's 2-core machine, with pyrvo and the social force step\n# compiled "
             "(tools/bench_crowd_speed.py): 1200 trials in 182 s, the whole command 3 min 13 s\n# (10 trials "
-            "took 4 min 6 s with the step in numpy)")
+            "took 4 min 6 s with the step in numpy), with the first three algorithms only")
 
 
 def render(library: dict | None = None) -> str:

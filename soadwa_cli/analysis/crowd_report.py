@@ -28,10 +28,12 @@ def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path]
     collisions (k/n, Wilson 95 %) and the social metrics (mean ± std over successful trials)
     against density, per model and visibility and algorithm; the density figures. `tables` is
     :func:`crowd_tables` of these trials and config, if already made."""
+    names = [f"`{a}`" for a in (config.get("algorithms") or ["dwa", "soa_dwa", "soa_dwa_plus"])]
+    algorithms = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
     lines = ["This is **not an article table**: the article has no crowd experiment. It runs the article's two "
              "dynamic scenarios (s1, s2) with 2, 4, 8 and 16 pedestrians (the scenario's own synced walkers "
              "first, topped up with random walkers drawn per trial) under each pedestrian model, with the robot "
-             "seen and unseen by the pedestrians, for `dwa`, `soa_dwa` and `soa_dwa_plus` (design: docs/guide.md, "
+             f"seen and unseen by the pedestrians, for {algorithms} (design: docs/guide.md, "
              "\"Crowd experiment\").", ""]
     design, table = tables if tables is not None else crowd_tables(trials, config)
     if trials is None or design.empty:
