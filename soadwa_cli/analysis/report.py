@@ -83,7 +83,7 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
     trials_by = rep.trials if rep.trials is not None else {
         name: pd.read_csv(folder / "trials.csv") for name, folder in rep.folders.items()
         if (folder / "trials.csv").is_file()}
-    for label, name in EXPERIMENTS:
+    for label, name in rep.experiments or EXPERIMENTS:
         folder = rep.folders.get(name)
         if folder is None:
             continue

@@ -32,7 +32,8 @@ from soadwa_cli.analysis.claims import compare_tables, evaluate_claims, method_v
 from soadwa_cli.analysis.paper import TABLE_CONFIGS
 from soadwa_cli.analysis.report import report_markdown, report_parts
 from soadwa_cli.analysis.reporting import git_commit, package_sha256, package_versions
-from soadwa_cli.analysis.reproduction import EXPERIMENTS, QUICK_REASON, QUICK_SCENARIOS, QUICK_TRIALS, Reproduction
+from soadwa_cli.analysis.reproduction import (EXPERIMENTS, FIELD_EXPERIMENTS, QUICK_REASON, QUICK_SCENARIOS, QUICK_TRIALS,
+                                              Reproduction)
 from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.runner import make_executor, stop_executor
@@ -82,14 +83,18 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
               workers: int | None = None, executor: Executor | None = None, alpha: float = 0.05,
               progress: Callable[[str, int, int], None] | None = None, figures: bool = True, *,
               force: bool = False, resume: bool = False, notify: Callable[[str], None] | None = None,
-              argv: list[str] | None = None, sets: tuple[str, ...] | list[str] = ()) -> Reproduction:
+              argv: list[str] | None = None, sets: tuple[str, ...] | list[str] = (),
+              field_planners: bool = False) -> Reproduction:
     """Run every experiment into one results folder `out` (staged, locked and placed like a run's,
     see :mod:`soadwa_cli.outputs`). Each experiment is checkpointed in the staging folder as it
     runs and recorded when its statistics and figures are done; with `resume`, an interrupted
     reproduction skips the finished experiments and continues the unfinished one from its
     checkpoint. An interrupt raises :class:`~soadwa_cli.errors.Interrupted` counting the trials
     of all experiments. `sets` (``KEY=VALUE``, as ``--set``) change every experiment's config
-    and are recorded in each manifest and the reproduction's."""
+    and are recorded in each manifest and the reproduction's. With `field_planners`, the
+    :data:`~soadwa_cli.analysis.reproduction.FIELD_EXPERIMENTS` run after the others (the scenarios
+    of Tables 5 and 6 with nav2's planners beside SOA-DWA), each with its summary, statistics and a
+    section of the report; the article's tables, comparison and claims are the same without them."""
     import json
 
     from concurrent.futures import ProcessPoolExecutor
@@ -109,7 +114,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     out = Path(out)
     say = notify or (lambda message: None)
     sets = tuple(sets)
-    configs = [(label, name, experiment_config(name, sets, n_trials, quick)) for label, name in EXPERIMENTS]
+    experiments = EXPERIMENTS + (FIELD_EXPERIMENTS if field_planners else [])
+    configs = [(label, name, experiment_config(name, sets, n_trials, quick)) for label, name in experiments]
     from soadwa_cli.experiments.config import skipped_note
 
     for _, _, cfg in configs:
@@ -289,15 +295,16 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         finisher.shutdown(wait=True)
         if own:
             pool.shutdown(wait=True)
-        figs = {name: [out / name / rel for rel in state["finished"][name]["figures"]] for _, name in EXPERIMENTS}
+        figs = {name: [out / name / rel for rel in state["finished"][name]["figures"]] for _, name in experiments}
         atomic_write_csv(stage / "comparison.csv", comparison)
         atomic_write_csv(stage / "claims.csv", claims)
-        for label, name in EXPERIMENTS:
+        for label, name in experiments:
             src = stage / name / "summary.md"
             atomic_write_text(stage / f"{name}.md", src.read_text())
         rep = Reproduction(out, folders, comparison, claims, time.perf_counter() - t0, sets, trials_by,
                            {name: cfg.as_dict() for _, name, cfg in configs},
-                           {name: stage / name for name in folders}, report_parts=dict(parts))
+                           {name: stage / name for name in folders}, report_parts=dict(parts),
+                           experiments=list(experiments))
         used = n_trials if n_trials is not None else configs[0][2].trials
         atomic_write_text(stage / "report.md", report_markdown(rep, used, quick, figs))
         argv = list(sys.argv if argv is None else argv)
@@ -306,7 +313,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
         write_manifest(stage, {"tool": "soadwa", "kind": "reproduction", "version": __version__,
                                "command": "reproduce", "command_line": command_line(argv), "argv": argv,
                                "trials": used, "quick": quick, "alpha": alpha, "figures": figures, "sets": list(sets),
-                               "experiments": [{"label": label, "name": name} for label, name in EXPERIMENTS],
+                               "experiments": [{"label": label, "name": name} for label, name in experiments],
+                               "field_planners": field_planners,
                                "resume": {"resumed": rf.resumed, "experiments_skipped": skipped},
                                "executor": describe_executor(executor, workers),
                                "wall_time_s": round(now - t0, 3), "trials_wall_s": round(trials_end[0] - t0, 3),

@@ -14,6 +14,11 @@ EXPERIMENTS = [("Table 1", "table1_random_astar"), ("Table 3", "table3_ablation_
                ("Figure 15", "figure15_comparison"), ("Table 6", "table6_lab"),
                ("Beyond the article: local minima", "rooms_local_minima"),
                ("Beyond the article: crowds", "crowd_density")]
+# `reproduce --field-planners` runs these too, after the others: the scenarios of Tables 5 and 6 with
+# the field's planners (nav2's) beside SOA-DWA, each its own experiment with its own summary and
+# paired tests against soa_dwa, never part of the article's tables, comparison or claims.
+FIELD_EXPERIMENTS = [("Beyond the article: Table 5 with the field's planners", "table5_field"),
+                     ("Beyond the article: Table 6 with the field's planners", "table6_field")]
 QUICK_TRIALS = 3
 CROWD_EXPERIMENT = "crowd_density"
 # `reproduce --quick` runs these scenarios of an experiment only (the others are recorded as left
@@ -43,3 +48,6 @@ class Reproduction:
     after_trials_s: float | None = None
     # each experiment's report parts made when it finished (report.report_parts; None: made by the report)
     report_parts: dict[str, dict] | None = None
+    # the experiments run, (label, config name), in order (None: EXPERIMENTS; --field-planners adds
+    # FIELD_EXPERIMENTS)
+    experiments: list[tuple[str, str]] | None = None

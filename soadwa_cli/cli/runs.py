@@ -164,7 +164,13 @@ def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, hel
               readings: bool = typer.Option(False, "--readings",
                                             help="Then every claim under every defensible reading of what the "
                                                  "article leaves open (as `soadwa sensitivity`, reusing the "
-                                                 "reproduction's trials): sensitivity/ and a section of report.md.")):
+                                                 "reproduction's trials): sensitivity/ and a section of report.md."),
+              field_planners: bool = typer.Option(False, "--field-planners",
+                                                  help="Also run the scenarios of Tables 5 and 6 with nav2's planners "
+                                                       "(NavFn, Theta*, DWB, MPPI, RPP) beside SOA-DWA (configs "
+                                                       "table5_field, table6_field), as experiments of their own "
+                                                       "with their summaries and paired tests against soa_dwa; the "
+                                                       "article's tables, rows and verdicts are unchanged.")):
     """Rerun every table of the article, its statistics and claims, and write a report."""
     from soadwa_cli.analysis.reproduce import reproduce as run_reproduction
 
@@ -176,7 +182,8 @@ def reproduce(ctx: typer.Context, trials: Optional[int] = typer.Option(None, hel
     ensure_compiled()
     with ProgressReport() as report:
         rep = run_reproduction(out, trials=trials, quick=quick, workers=workers, progress=report.update,
-                               force=force, resume=resume, notify=note, argv=sys.argv, sets=tuple(sets))
+                               force=force, resume=resume, notify=note, argv=sys.argv, sets=tuple(sets),
+                               field_planners=field_planners)
     summary = reproduction_json(rep)
     a, b = summary["claims"], summary["soadwa_claims"]
     split = (f" (trials {rep.trials_wall_s:.1f} s, then {rep.after_trials_s:.1f} s)"
