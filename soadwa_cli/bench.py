@@ -15,7 +15,12 @@ Step times are the median over the replayed states of the best of three timings 
 * ``episode_s``: median wall time of one full SOA-DWA trial on scenario2 with pedestrians (its setup
   comes from the per-scenario cache after the first), ``episode_reference_s`` the same with every
   reference path (``SOADWA_REFERENCE=1``), timed alternately with it, and ``episode_speedup`` their
-  ratio.
+  ratio;
+* ``field_planners``: the rows of the field's planners (nav2's MPPI, DWB, RPP, NavFn and Theta*),
+  each module's compiled step beside its numpy reference timed in the same run, as their bench
+  modules give them (:data:`FIELD_BENCH_MODULES`: ``bench_rows()``, a list of dicts with
+  ``name``, ``reference_s``, ``compiled_s``, ``ratio`` and ``note``); ``field_planners_skipped``
+  says which modules are not there.
 """
 
 from __future__ import annotations
@@ -32,6 +37,10 @@ from soadwa_cli.grids.distance_field import DistanceField
 from soadwa_cli.local_planning.dwa import DWAPlanner, Obstacles
 from soadwa_cli.robot import RobotState
 
+# the field's planners' bench modules (issue 24), in the order their rows are printed
+FIELD_BENCH_MODULES = ("soadwa_cli.local_planning.mppi_bench", "soadwa_cli.local_planning.dwb_bench",
+                       "soadwa_cli.local_planning.rpp_bench", "soadwa_cli.global_planning.planners_bench")
+FIELD_ROW_KEYS = ("name", "reference_s", "compiled_s", "ratio", "note")
 BENCH_CONFIG = "table4_ablation_dwa"
 BENCH_SCENARIO = "s2_dynamic_unknown"
 
@@ -104,8 +113,33 @@ def _step_args(replayed, field):
     return state, Obstacles(field, pos, vel, rad), goal, seg
 
 
-def run_bench(step_repeats: int = 3, episodes: int = 5) -> dict:
-    """The three figures of the module docstring, plus what they were measured on."""
+def field_planner_rows(modules: tuple[str, ...] = FIELD_BENCH_MODULES) -> tuple[list[dict], list[str]]:
+    """The rows of each module's ``bench_rows()`` (each with the keys of :data:`FIELD_ROW_KEYS`,
+    plus ``module``), and a note for each module that is not there. A module that is there and
+    fails raises: that is a bug, not a missing planner."""
+    import importlib
+    import importlib.util
+
+    rows, skipped = [], []
+    for module in modules:
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except ModuleNotFoundError:  # its package is missing
+            found = False
+        if not found:
+            skipped.append(f"{module}: not installed, no rows")
+            continue
+        for row in importlib.import_module(module).bench_rows():
+            missing = [k for k in FIELD_ROW_KEYS if k not in row]
+            if missing:
+                raise ValueError(f"{module}.bench_rows(): a row without {', '.join(missing)}: {row!r}")
+            rows.append({**{k: row[k] for k in FIELD_ROW_KEYS}, "module": module})
+    return rows, skipped
+
+
+def run_bench(step_repeats: int = 3, episodes: int = 5, field_planners: bool = True) -> dict:
+    """The figures of the module docstring, plus what they were measured on (without
+    `field_planners`, not the field's planners' rows)."""
     from soadwa_cli.experiments.runner import build_episode_setup, guidance_waypoints, scenario_map, trial_seed_sequence
     from soadwa_cli.global_planning import plan_global
 
@@ -154,4 +188,6 @@ def run_bench(step_repeats: int = 3, episodes: int = 5) -> dict:
     out["steps_timed"] = len(states)
     out["default_window"] = f"{cfg.dwa.v_samples} x {cfg.dwa.omega_samples} samples, {cfg.dwa.steps + 1} states"
     out["dwa_step_compiled"] = planner.compiled
+    if field_planners:
+        out["field_planners"], out["field_planners_skipped"] = field_planner_rows()
     return out

@@ -44,3 +44,28 @@ def bench(as_json: bool = typer.Option(False, "--json", help="Print one JSON obj
     out.print(f"SOA-DWA episode on scenario2 with pedestrians: {figures['episode_s']:.3f} s "
               f"(numpy reference {figures['episode_reference_s']:.3f} s, {figures['episode_speedup']:.1f}x)")
     out.print(f"(median over {figures['steps_timed']} replayed steps with pedestrians in sensor range)")
+    for line in field_planner_lines(figures):
+        out.print(line, markup=False, highlight=False)
+
+
+def field_planner_lines(figures: dict) -> list[str]:
+    """The field's planners' rows of `soadwa bench` (compiled beside the numpy reference), then a
+    line for each bench module that is not there."""
+    rows, skipped = figures.get("field_planners", []), figures.get("field_planners_skipped", [])
+    lines = ["nav2's planners (compiled vs numpy reference, same run):"] if rows or skipped else []
+    for row in rows:
+        note = f"; {row['note']}" if row.get("note") else ""
+        ratio = f"{row['ratio']:.1f}x" if isinstance(row["ratio"], (int, float)) else str(row["ratio"])
+        lines.append(f"  {row['name']}: {_time(row['compiled_s'])} (numpy reference {_time(row['reference_s'])}, "
+                     f"{ratio}){note}")
+    lines += [f"  skipped: {line}" for line in skipped]
+    return lines
+
+
+def _time(seconds: float) -> str:
+    """A time in the unit that reads best: µs, ms or s."""
+    if not isinstance(seconds, (int, float)):
+        return str(seconds)
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.1f} µs"
+    return f"{seconds * 1e3:.3f} ms" if seconds < 1 else f"{seconds:.3f} s"
