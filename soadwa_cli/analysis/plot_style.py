@@ -14,6 +14,9 @@ ALG_STYLE = {
     "fusion_keynode": ("tab:purple", "-"), "fusion_bspline": ("tab:green", "-"),
     "astar_pruned_plus": ("darkolivegreen", ":"), "improved_astar_plus": ("navy", "--"),
     "soa_dwa_plus": ("darkred", "--"),
+    # the field's planners (nav2's, issue 24)
+    "navfn": ("slateblue", "-"), "theta_star": ("goldenrod", "--"), "dwb": ("darkorange", "-."),
+    "mppi": ("magenta", "-"), "rpp": ("teal", "-"),
 }
 # one marker per algorithm, so that two algorithms of close colours (soa_dwa and soa_dwa_plus) are told
 # apart by marker as well: on driven trajectories, key points, box-plot points and the crowd figure
@@ -21,6 +24,7 @@ ALG_MARKER = {
     "astar": ".", "astar_pruned": "s", "improved_astar": "o", "dwa": "v", "dwa_baseline": "<",
     "dwa_path_terms": ">", "dwa_dynamic_term": "h", "soa_dwa": "o", "fusion_keynode": "s",
     "fusion_bspline": "^", "astar_pruned_plus": "P", "improved_astar_plus": "D", "soa_dwa_plus": "D",
+    "navfn": "d", "theta_star": "8", "dwb": "X", "mppi": "*", "rpp": "H",
 }
 _FALLBACK_MARKERS = ("p", "*", "X", "d", "8", "H")
 # the line of the global path that guides a closed-loop algorithm: dotted for the article's method,

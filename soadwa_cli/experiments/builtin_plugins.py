@@ -104,7 +104,8 @@ def check_options(factory, options: Mapping[str, Any], label: str) -> None:
     for key in options:
         if key not in names:
             listed = ", ".join(names[:MAX_LISTED_OPTIONS]) or "none"
-            more = f", ... ({len(names)} in all: soadwa algorithms lists them)" if len(names) > MAX_LISTED_OPTIONS else ""
+            more = (f", ... ({len(names)} in all: soadwa algorithms lists them)"
+                    if len(names) > MAX_LISTED_OPTIONS else "")
             raise PluginOptionError(key, f"{label}: unknown option {key[:40]!r} (its options: {listed}{more})")
 
 

@@ -28,9 +28,10 @@ Global planner (:class:`GlobalPlanner`): ``plan(grid, start, goal, robot)`` gets
 (``"found"``, or a short word of the plugin's for why not, such as ``"no_path"``), a path in
 metres from the start cell's centre to the goal cell's centre, and optionally key points (the
 local goals of ``guidance: key_points``; default: the path), and a work count ``expanded``. Any
-object with these attributes will do: a plugin need not import :class:`GlobalPlanResult`. Its CPU time is the global
-planning time. Alone (no guidance) its path is the algorithm's result and is measured like a
-built-in global planner's; with ``guidance: key_points`` the DWA (or a local plugin) follows it.
+object with these attributes will do: a plugin need not import :class:`GlobalPlanResult`. Its
+CPU time is the global planning time. Alone (no guidance) its path is the algorithm's result and
+is measured like a built-in global planner's; with ``guidance: key_points`` the DWA (or a local
+plugin) follows it.
 
 Local planner (:class:`LocalPlanner`): ``plan(observation)`` gets a :class:`LocalObservation`
 every control period (``dwa.dt``) and returns ``(v, omega)``. It sees what the built-in DWA

@@ -294,7 +294,8 @@ def pair_item(item: dict, where: str, defined: Mapping[str, AlgorithmSpec], sour
             raise InputError(f"key '{where}.{slot}': unknown algorithm {str(name)[:40]!r} (a built-in or one defined "
                              f"earlier in the list: {', '.join(known)})", source=source)
         if spec.closed_loop != want:
-            kind = "a closed-loop algorithm (e.g. mppi, dwb, soa_dwa)" if want else "a global-only algorithm (e.g. navfn, theta_star, improved_astar)"
+            kind = ("a closed-loop algorithm (e.g. mppi, dwb, soa_dwa)" if want
+                    else "a global-only algorithm (e.g. navfn, theta_star, improved_astar)")
             raise InputError(f"key '{where}.{slot}': {name!r} is not {kind}", source=source)
         found[slot] = spec
     glob, local = found["global"], found["local"]
