@@ -21,8 +21,12 @@ from soadwa_cli.analysis.failure_report import failure_rows, why_trials_fail
 from soadwa_cli.analysis.glossary import glossary_section
 from soadwa_cli.analysis.paper import TABLE_CONFIGS
 from soadwa_cli.analysis.reporting import git_commit, package_versions
-from soadwa_cli.analysis.reproduction import CROWD_EXPERIMENT, EXPERIMENTS, QUICK_SCENARIOS, Reproduction
+from soadwa_cli.analysis.reproduction import (CROWD_EXPERIMENT, EXPERIMENTS, FIELD_EXPERIMENTS, QUICK_SCENARIOS,
+                                              Reproduction)
 from soadwa_cli.experiments.config import load_config
+
+
+FIELD_NAMES = frozenset(name for _, name in FIELD_EXPERIMENTS)
 
 
 def _config_dict(rep: "Reproduction", name: str) -> dict:
@@ -92,6 +96,11 @@ def report_markdown(rep: Reproduction, trials_arg: int, quick: bool, figures: di
             lines += crowd_section(trials_by.get(name), _config_dict(rep, name), figures.get(name, []), rep.out_dir,
                                    parts.get(name, {}).get("crowd"))
             continue
+        if name in FIELD_NAMES:
+            lines += [f"The field's planners (nav2's) beside `soa_dwa` on the same worlds: every trial of `{name}` meets "
+                      "the world of the same trial of the article's experiment, so its `soa_dwa` rows are that "
+                      "experiment's. These rows are not the article's and take no part in its tables or claims; "
+                      f"the paired tests against `soa_dwa` are in `{name}/stats_pairwise.csv`.", ""]
         lines += table_section(label, name, cmp_, trials_by.get(name), figures.get(name, []), rep.out_dir)
     lines += collision_section(trials_by, {name: p["collisions"] for name, p in parts.items() if "collisions" in p})
     lines += why_trials_fail(trials_by, {name: p["failures"] for name, p in parts.items() if "failures" in p})
