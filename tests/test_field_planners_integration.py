@@ -488,3 +488,17 @@ def test_the_field_planners_have_their_own_colour_and_marker():
     assert len({ALG_STYLE[a][0] for a in closed}) == len(closed)
     planners = ["astar", "improved_astar", "navfn", "theta_star"]
     assert len({ALG_STYLE[a][0] for a in planners}) == len({ALG_MARKER[a] for a in planners}) == len(planners)
+
+
+def test_a_built_in_planners_provenance_is_its_own_files():
+    """soadwa's own planner is hashed as its module and the files named after it beside it (its
+    kernel), not the whole package: a change elsewhere in soadwa leaves --resume possible."""
+    import importlib
+
+    from soadwa_cli.experiments.plugins import _source_files
+
+    where, files = _source_files(importlib.import_module("soadwa_cli.local_planning.dwa"))
+    assert where.endswith("dwa.py") and [f.name for f in files] == ["dwa.py", "dwa_kernel.py"]
+    example = types.ModuleType("some_plugin_package_xyz.planner")
+    example.__file__ = str(ROOT / "tests" / "plugin_example" / "src" / "soadwa_example_plugins" / "theta_star.py")
+    assert _source_files(example)[1] == [Path(example.__file__)]  # a plugin outside a package: its file

@@ -378,14 +378,20 @@ def resolve_config_plugins(cfg):
 
 
 def _source_files(module) -> tuple[str, list[Path]]:
-    """(what was hashed, the source files of a plugin's top-level package or its module file)."""
+    """(what was hashed, the source files of a plugin's top-level package or its module file). One
+    of soadwa's own planners is soadwa's code, like the DWA: its module and the files beside it
+    named after it (``mppi.py``, ``mppi_kernel.py``, ...), not the whole package, so that a change
+    elsewhere in soadwa does not refuse a ``--resume``."""
+    file = getattr(module, "__file__", None)
+    if module.__name__.startswith("soadwa_cli.") and file:
+        path = Path(file)
+        return str(path), sorted(path.parent.glob(f"{path.stem}*.py"))
     top = sys.modules.get(module.__name__.split(".")[0], module) if not module.__name__.startswith(
         "soadwa_plugin_") else module
     paths = list(getattr(top, "__path__", []) or [])
     if paths:
         files = sorted(p for root in paths for p in Path(root).rglob("*.py"))[:MAX_PLUGIN_FILES]
         return str(paths[0]), files
-    file = getattr(module, "__file__", None)
     return str(file), ([Path(file)] if file else [])
 
 
