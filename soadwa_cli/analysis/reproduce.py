@@ -32,17 +32,30 @@ from soadwa_cli.analysis.claims import compare_tables, evaluate_claims, method_v
 from soadwa_cli.analysis.paper import TABLE_CONFIGS
 from soadwa_cli.analysis.report import report_markdown, report_parts
 from soadwa_cli.analysis.reporting import git_commit, package_sha256, package_versions
-from soadwa_cli.analysis.reproduction import (EXPERIMENTS, FIELD_EXPERIMENTS, QUICK_REASON, QUICK_SCENARIOS, QUICK_TRIALS,
-                                              Reproduction)
+from soadwa_cli.analysis.reproduction import (CROWD_EXPERIMENT, EXPERIMENTS, FIELD_EXPERIMENTS,
+                                              FIELD_PLANNER_ALGORITHMS, QUICK_REASON, QUICK_SCENARIOS,
+                                              QUICK_TRIALS, Reproduction)
 from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.runner import make_executor, stop_executor
 from soadwa_cli.fileio import atomic_write_csv, atomic_write_text
 
 
-def experiment_config(name: str, sets: tuple[str, ...] = (), trials: int | None = None, quick: bool = False):
+def experiment_config(name: str, sets: tuple[str, ...] = (), trials: int | None = None, quick: bool = False,
+                      field_planners: bool = False):
     """The config an experiment of the reproduction runs: the bundled one with `sets` and
-    `trials`; with `quick`, only its :data:`QUICK_SCENARIOS` (those the config still has)."""
+    `trials`; with `quick`, only its :data:`QUICK_SCENARIOS` (those the config still has); the
+    crowd experiment without nav2's controllers (:data:`FIELD_PLANNER_ALGORITHMS`) unless
+    `field_planners`."""
+    cfg = _experiment_config(name, sets, trials, quick)
+    if name == CROWD_EXPERIMENT and not field_planners:
+        from soadwa_cli.experiments.config import without_algorithms
+
+        cfg = without_algorithms(cfg, FIELD_PLANNER_ALGORITHMS)
+    return cfg
+
+
+def _experiment_config(name: str, sets: tuple[str, ...], trials: int | None, quick: bool):
     from dataclasses import replace
 
     from soadwa_cli.experiments.config import keep_scenarios, map_notes, validate_scenario
@@ -115,7 +128,8 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
     say = notify or (lambda message: None)
     sets = tuple(sets)
     experiments = EXPERIMENTS + (FIELD_EXPERIMENTS if field_planners else [])
-    configs = [(label, name, experiment_config(name, sets, n_trials, quick)) for label, name in experiments]
+    configs = [(label, name, experiment_config(name, sets, n_trials, quick, field_planners))
+               for label, name in experiments]
     from soadwa_cli.experiments.config import skipped_note
 
     for _, _, cfg in configs:

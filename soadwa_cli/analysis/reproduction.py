@@ -21,6 +21,10 @@ FIELD_EXPERIMENTS = [("Beyond the article: Table 5 with the field's planners", "
                      ("Beyond the article: Table 6 with the field's planners", "table6_field")]
 QUICK_TRIALS = 3
 CROWD_EXPERIMENT = "crowd_density"
+# nav2's controllers in crowd_density.yaml: the default reproduction's crowd experiment leaves them
+# out (the main job stays the article's algorithms beyond the article: with them it would take
+# several times as long); `--field-planners` keeps them, `soadwa run crowd_density` runs them all
+FIELD_PLANNER_ALGORITHMS = ("dwb", "mppi", "rpp")
 # `reproduce --quick` runs these scenarios of an experiment only (the others are recorded as left
 # out; the kept ones keep their seeds, so their trials are the full run's). The crowd experiment's
 # subset, fixed for speed (about 20 s): map s1, the sparsest and the densest crowd, linear and

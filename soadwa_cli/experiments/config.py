@@ -130,6 +130,18 @@ def skipped_note(cfg: "ExperimentConfig") -> str | None:
             f"{len(cfg.scenarios)} of {total} scenarios; the manifest lists them")
 
 
+def without_algorithms(cfg: "ExperimentConfig", names: Sequence[str]) -> "ExperimentConfig":
+    """`cfg` without the algorithms called `names` (in the config's list and in every scenario's
+    own list): the others' trials are unchanged, since a trial's rows depend only on its
+    scenario, seed and algorithm. The reference algorithm cannot be dropped (ValueError)."""
+    drop = set(names)
+    if cfg.reference_algorithm in drop:
+        raise ValueError(f"cannot drop the reference algorithm {cfg.reference_algorithm!r} of {cfg.name}")
+    scenarios = [sc if sc.algorithms is None else replace(sc, algorithms=[a for a in sc.algorithms if a not in drop])
+                 for sc in cfg.scenarios]
+    return replace(cfg, algorithms=[a for a in cfg.algorithms if a not in drop], scenarios=scenarios)
+
+
 def keep_scenarios(cfg: "ExperimentConfig", names: Sequence[str], reason: str) -> "ExperimentConfig":
     """`cfg` with only the scenarios called `names` (a subset run, such as ``reproduce --quick``'s):
     the others are recorded in ``skipped_scenarios`` with `reason`, and every kept scenario keeps
