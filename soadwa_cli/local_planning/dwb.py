@@ -145,8 +145,8 @@ NAV2_PARAMETERS = (  # (name, default, unit, where nav2 sets it)
     ("PreferForward_strafe_theta", 0.2, "rad/s", _CRIT + "prefer_forward.cpp"),
     ("PreferForward_theta_scale", 10.0, "s/rad", _CRIT + "prefer_forward.cpp"),
 )
-GENERATORS = ("dwb_plugins::LimitedAccelGenerator", "dwb_plugins::StandardTrajectoryGenerator")
-EPSILON = 1e-5  # one_d_velocity_iterator.hpp
+GENERATORS = dc.GENERATORS
+EPSILON = dc.ITERATOR_EPSILON
 OK, NO_LEGAL, EMPTY_PLAN = 0, 1, 2
 
 

@@ -33,6 +33,9 @@ CRITICS = ("BaseObstacle", "ObstacleFootprint", "GoalAlign", "PathAlign", "GoalD
            "RotateToGoal", "Oscillation", "Twirling", "PreferForward")
 AGGREGATIONS = ("last", "sum", "product")  # map_grid.cpp aggregation_type
 FLOAT_EPSILON = float(np.finfo(np.float32).eps)  # std::numeric_limits<float>::epsilon()
+# shared with dwb and dwb_kernel (here, so that neither imports the other)
+GENERATORS = ("dwb_plugins::LimitedAccelGenerator", "dwb_plugins::StandardTrajectoryGenerator")
+ITERATOR_EPSILON = 1e-5  # one_d_velocity_iterator.hpp EPSILON
 
 
 def effective_scale(name: str, scale: float, resolution: float) -> float:

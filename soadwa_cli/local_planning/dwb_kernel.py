@@ -1,16 +1,14 @@
 """One DWB control step compiled: :meth:`DWBController.step_reference` in numba, in one call.
 
 Import this module only through :class:`soadwa_cli.local_planning.dwb.DWBController` (it imports
-numba). :func:`dwb_step` repeats the reference's parts (:mod:`dwb`, :mod:`dwb_critics`) in loops:
-the plan's transform and pruning (the same float operations in the same order, so the same
-indices), RotateToGoal's window, the grids of the map-grid critics, the twists of
-``XYThetaIterator`` (the same sums, so the same twists), every trajectory and every critic, and
-the first legal minimum of the weighted total. Where it differs in arithmetic, not in what it
-computes:
+numba). :func:`dwb_step` repeats the reference's parts in loops (the plan's transform, RotateToGoal's
+window, the map-grid critics' grids, the twists, every trajectory and critic, the first legal
+minimum of the total), with the same float operations in the same order where a discrete result
+rests on them (indices, twists, cells). Where its arithmetic differs:
 
-* the headings' cos / sin come from a rotation by (cos, sin) of omega dt per step, not from cos /
-  sin of the summed yaw (two calls a trajectory instead of two a pose): a few ulp of drift over
-  a trajectory, within the kernels' contract (positions agree within 1e-12 relative);
+* the headings' cos / sin come from rotations by (cos, sin) of omega dt, made once per yaw rate
+  and number of steps (:func:`_column`), and a pose is x + v dt sum_{j<k} cos theta_j, not the
+  sequential sum of v cos(theta_j) dt: a few ulp apart, within the kernels' contract;
 * exp, hypot, atan2, cos, sin are the C library's (numpy's may be its SIMD versions, an ulp apart);
 * PathDist's grid is flooded in two passes (the exact Manhattan distance transform of the grid:
   forward min(v, left + 1, below + 1), backward min(v, right + 1, above + 1)) instead of the
@@ -19,11 +17,11 @@ computes:
   max(inflation radius, robot radius) plus the robot radius: it cannot lower a distance below
   the inflation radius or the radius at any pose, so no cost or legality changes;
 * the distance at the poses is looked up only where it can matter: the table is 1-Lipschitz over
-  the cell centres (distances to sets, clipped, lowered by distances to squares, rounded to
-  float32; the DWA kernel relies on the same), every pose lies within max |v| sim_time of the
-  start, so the start's distance less that reach and a margin of 4 cells + 1 mm bounds every
-  pose's from below: above the robot radius no pose can be illegal (only the last pose's cost is
-  read, BaseObstacle's score), above the inflation radius every cost is 0 (none is read).
+  the cell centres (as the DWA kernel relies on), a pose lies within |v| sim_time of the start, so
+  the start's distance less that and a margin (4 cells + 1 mm) bounds a trajectory's from below:
+  above r no pose is illegal (only the last pose's cost is read), above R every cost is 0; and a
+  start far enough from the local grid's edges puts every pose on it (no pose before the last is
+  then visited, with the default aggregations).
 
 Distance-field look-ups read the table block of :meth:`DistanceField.block` with the index maths of
 :meth:`DistanceField.__call__` on float64 points (float32 origin and inverse spacing); a point
@@ -39,6 +37,7 @@ from numba import njit
 
 from soadwa_cli.local_planning import dwb_critics as dc
 
+EPSILON, GENERATORS = dc.ITERATOR_EPSILON, dc.GENERATORS
 # fcfg (float64) and icfg (int64) layouts
 (X, Y, THETA, V0, W0, ACC_TIME, SIM_TIME, TIME_GRAN, LIN_GRAN, ANG_GRAN, MIN_VX, MAX_VX, MAX_VTH, MIN_SPEED_XY,
  MAX_SPEED_XY, MIN_SPEED_TH, ACC_X, DECEL_X, ACC_TH, DECEL_TH, RADIUS, INFL, KSCALE, RES, ORIGIN_X, ORIGIN_Y,
@@ -48,7 +47,6 @@ from soadwa_cli.local_planning import dwb_critics as dc
  TH_POS, TH_NEG, AGG_GA, AGG_PA, AGG_GD, AGG_PD, SUM_BASE, SUM_FOOT) = range(21)
 BASE, FOOT, GA, PA, GD, PD, RTG, OSC, TWIRL, PF = range(10)  # dwb_critics.CRITICS order
 OUTSIDE = 3  # a look-up fell outside the table block
-EPSILON = 1e-5
 
 
 @njit(cache=True, no_cpython_wrapper=True)
@@ -102,10 +100,8 @@ def _adjust(px, py, res):
     """dwb.adjust_plan_resolution (counted, then written)."""
     n = px.size
     min_sq = res * res * 4.0
-    ax = np.empty(0)
-    ay = np.empty(0)
+    ax, ay = np.empty(0), np.empty(0)
     for fill in range(2):
-        count = 0
         if fill:
             ax[0] = px[0]
             ay[0] = py[0]
@@ -134,8 +130,7 @@ def _adjust(px, py, res):
 
 @njit(cache=True, no_cpython_wrapper=True)
 def _seed_walk(ax, ay, ox, oy, res, size, grid):
-    """dwb.plan_seeds: writes 0 into `grid` at PathDist's seeds (if grid.size) and returns
-    GoalDist's cell, (-1, -1) when no point is on the grid."""
+    """dwb.plan_seeds: 0 into `grid` at PathDist's seeds (if any grid); GoalDist's cell or (-1, -1)."""
     gx, gy = -1, -1
     for i in range(ax.size):
         mx, my = _cell(ax[i], ay[i], ox, oy, res, size)
@@ -154,20 +149,16 @@ def manhattan_flood(grid):
     n = grid.shape[0]
     for my in range(n):
         for mx in range(n):
-            v = grid[my, mx]
-            if mx > 0 and grid[my, mx - 1] + 1.0 < v:
-                v = grid[my, mx - 1] + 1.0
-            if my > 0 and grid[my - 1, mx] + 1.0 < v:
-                v = grid[my - 1, mx] + 1.0
-            grid[my, mx] = v
+            if mx > 0:
+                grid[my, mx] = min(grid[my, mx], grid[my, mx - 1] + 1.0)
+            if my > 0:
+                grid[my, mx] = min(grid[my, mx], grid[my - 1, mx] + 1.0)
     for my in range(n - 1, -1, -1):
         for mx in range(n - 1, -1, -1):
-            v = grid[my, mx]
-            if mx < n - 1 and grid[my, mx + 1] + 1.0 < v:
-                v = grid[my, mx + 1] + 1.0
-            if my < n - 1 and grid[my + 1, mx] + 1.0 < v:
-                v = grid[my + 1, mx] + 1.0
-            grid[my, mx] = v
+            if mx < n - 1:
+                grid[my, mx] = min(grid[my, mx], grid[my, mx + 1] + 1.0)
+            if my < n - 1:
+                grid[my, mx] = min(grid[my, mx], grid[my + 1, mx] + 1.0)
 
 
 @njit(cache=True, no_cpython_wrapper=True)
@@ -178,6 +169,25 @@ def _field_at(px, py, table, r0, c0, fx0, fy0, finv, rows, cols):
     if ix < 0 or iy < 0 or ix >= table.shape[1] or iy >= table.shape[0]:
         return np.nan
     return np.float64(table[iy, ix])
+
+
+@njit(cache=True, no_cpython_wrapper=True)
+def _column(col, b, th, cos_th, sin_th, w, dt, steps):
+    """The headings of yaw rate w over `steps` steps of dt: col[b] = (sum_{j<k} cos theta_j,
+    sum_{j<k} sin theta_j, cos theta_k, sin theta_k, theta_k) for k = 0 .. steps, theta_k summed
+    as the reference sums it, cos / sin by rotations of w dt."""
+    cd, sd = math.cos(w * dt), math.sin(w * dt)
+    cum_c, cum_s, c, s, yaw = 0.0, 0.0, cos_th, sin_th, th
+    for k in range(steps + 1):
+        col[b, 0, k] = cum_c
+        col[b, 1, k] = cum_s
+        col[b, 2, k] = c
+        col[b, 3, k] = s
+        col[b, 4, k] = yaw
+        cum_c += c
+        cum_s += s
+        yaw += w * dt
+        c, s = c * cd - s * sd, s * cd + c * sd
 
 
 @njit(cache=True, no_cpython_wrapper=True)
@@ -202,16 +212,9 @@ def _aggregate(score, value, mode):
     return score * value if score > 0 else score
 
 
-@njit(cache=True, no_cpython_wrapper=True)
-def _angle_between(a, b):
-    d = (b - a + math.pi) % (2 * math.pi) - math.pi
-    return abs(d)
-
-
 @njit(cache=True)
 def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, ped_rad):
-    """(status, v, omega, begin, in_window, rotating, legal count, best total) of one step
-    (:meth:`DWBController.step_reference`); status :data:`OUTSIDE`: run the reference."""
+    """:meth:`DWBController.step_reference`'s tuple (status :data:`OUTSIDE`: run the reference)."""
     x, y, th, v0, w0 = fcfg[X], fcfg[Y], fcfg[THETA], fcfg[V0], fcfg[W0]
     res, ox, oy, size = fcfg[RES], fcfg[ORIGIN_X], fcfg[ORIGIN_Y], icfg[SIZE]
     in_window, rotating = icfg[IN_WINDOW] != 0, icfg[ROTATING] != 0
@@ -285,25 +288,43 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
     big = float(size * size)
     pa_fpd, ga_fpd = fcfg[PA_FPD], fcfg[GA_FPD]
     fx0, fy0, finv = fcfg[FIELD_X0], fcfg[FIELD_Y0], fcfg[FIELD_INV]
-    # A lower bound of the distance at every pose of every trajectory: the table is 1-Lipschitz over
-    # the cell centres (module docstring), a pose is within `reach` of the start, and `lip` covers
-    # the cells' offsets and float32 rounding. Above r no pose is illegal for either obstacle
-    # critic (only the last pose's cost is needed); above R (R + r for the outline) every cost is 0.
-    check_all, free = True, False
-    if need_base or need_foot:
-        lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)
-        lower = _field_at(x, y, table, r0, c0, fx0, fy0, finv, rows, cols)
-        if lower != lower:
+    # Lower bounds of the distance at the poses: the table is 1-Lipschitz over the cell centres
+    # (module docstring), a pose of a trajectory of speeds up to |v| lies within |v| sim_time of the
+    # start, and `lip` covers the cells' offsets and float32 rounding. A trajectory whose bound from
+    # the field is above r needs no look-up of the field before its last pose (nor one from a
+    # pedestrian whose own bound is above r); above R (R + r for the outline) the last cost is 0.
+    lip = 4.0 / finv + 1e-3 + 1e-6 * (abs(x) + abs(y) + 100.0)
+    obstacles = need_base or need_foot
+    start_field = np.inf
+    if obstacles:
+        start_field = _field_at(x, y, table, r0, c0, fx0, fy0, finv, rows, cols)
+        if start_field != start_field:
             return OUTSIDE, 0.0, 0.0, begin, in_window, rotating, 0, 0.0
-        lower -= reach + lip
-        for q in range(n_near):
-            p = near[q]
-            lower = min(lower, math.hypot(x - ped_pos[p, 0], y - ped_pos[p, 1]) - ped_rad[p] - reach - 1e-6)
-        sums = (need_base and icfg[SUM_BASE] != 0) or (need_foot and icfg[SUM_FOOT] != 0)
-        free = lower > big_r + (r if need_foot else 0.0)
-        check_all = not (lower > r) or (sums and not free)
+    sums = (need_base and icfg[SUM_BASE] != 0) or (need_foot and icfg[SUM_FOOT] != 0)
+    free_above = big_r + (r if need_foot else 0.0)
+    # every pose's cell, outline box and forward points are on the grid when the start is far enough
+    # from its edges: then only the last pose needs them (aggregation "last")
+    ext = max(r if need_foot else 0.0, max(pa_fpd if need_pa else 0.0, ga_fpd if need_ga else 0.0))
+    edge = min(min(x - ox, ox + size * res - x), min(y - oy, oy + size * res - y))
+    cells_every_pose = ((need_pd and agg_pd != 0) or (need_gd and agg_gd != 0) or (need_pa and agg_pa != 0)
+                        or (need_ga and agg_ga != 0) or sums)
+    relevant = np.empty(n_near, np.int64)  # the pedestrians that may make a pose of this trajectory illegal
+    cos_th, sin_th = math.cos(th), math.sin(th)
+    ramp = icfg[RAMP] != 0
+    limit_cmd = icfg[LIMIT_CMD] != 0
+    acc_x, decel_x, acc_th, decel_th = fcfg[ACC_X], fcfg[DECEL_X], fcfg[ACC_TH], fcfg[DECEL_TH]
+    look = fcfg[LOOKAHEAD]
+    sum_base, sum_foot = icfg[SUM_BASE] != 0, icfg[SUM_FOOT] != 0
     raw = np.zeros(10)
     best_total, best_v, best_w, n_legal = 0.0, 0.0, 0.0, 0
+    # per yaw rate: the steps its headings were made for, and (cumulative cos, cumulative sin, cos,
+    # sin, yaw) of the poses (not for the Standard generator's ramp, which integrates each trajectory)
+    n_max = int(math.ceil(max(max(abs(xs[0]), abs(xs[-1])) * sim_time / fcfg[LIN_GRAN],
+                              max(abs(ths[0]), abs(ths[-1])) * sim_time / fcfg[ANG_GRAN]))) + 2
+    if icfg[BY_TIME]:
+        n_max = int(math.ceil(sim_time / fcfg[TIME_GRAN])) + 2
+    col = np.empty((ths.size, 5, n_max + 1))
+    col_n = np.full(ths.size, -1, np.int64)
     for a in range(xs.size):
         for b in range(ths.size):
             cx, cth = xs[a], ths[b]
@@ -323,38 +344,87 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
                                               abs(cth) * sim_time / fcfg[ANG_GRAN]))), 1)
             dt = sim_time / steps
             count = steps + 1 + icfg[INCLUDE_LAST]
+            traj_reach = (max(abs(cx), abs(v0)) if ramp else abs(cx)) * sim_time
+            fast = not cells_every_pose and edge - traj_reach - ext > 1e-6
+            if not ramp and col_n[b] != steps:  # this yaw rate's headings over `steps` steps
+                _column(col, b, th, cos_th, sin_th, cth, dt, steps)
+                col_n[b] = steps
+            vdt = cx * dt
+            # the bounds about the start, or tighter about the middle pose m (no pose is more than
+            # (steps - m) |v| dt of path from it)
+            centre_field, centre_x, centre_y, around = start_field, x, y, traj_reach
+            if obstacles and not ramp:
+                m = steps // 2
+                mid_x, mid_y = x + vdt * col[b, 0, m], y + vdt * col[b, 1, m]
+                mid_field = _field_at(mid_x, mid_y, table, r0, c0, fx0, fy0, finv, rows, cols)
+                if mid_field == mid_field:
+                    centre_field, centre_x, centre_y, around = mid_field, mid_x, mid_y, (steps - m) * abs(vdt)
+            lower = centre_field - around - lip
+            n_rel = 0
+            for q in range(n_near):
+                p = near[q]
+                ped_lower = math.hypot(centre_x - ped_pos[p, 0], centre_y - ped_pos[p, 1]) - ped_rad[p] - around - 1e-6
+                lower = min(lower, ped_lower)
+                if not ped_lower > r:
+                    relevant[n_rel] = q
+                    n_rel += 1
+            field_safe = centre_field - around - lip > r
+            free = obstacles and lower > free_above
+            check_all = obstacles and (not lower > r or (sums and not free))
             px, py, yaw = x, y, th
-            c, s = math.cos(th), math.sin(th)
+            c, s = cos_th, sin_th
             vel_x, vel_th = v0, w0
             cmd_x, cmd_th = cx, cth
             turn_w, cd, sd = np.nan, 1.0, 0.0
             legal = True
-            base, foot = 0.0, 0.0
-            pd = 1.0 if agg_pd == 2 else 0.0
-            gd = 1.0 if agg_gd == 2 else 0.0
-            pa = 1.0 if agg_pa == 2 else 0.0
-            ga = 1.0 if agg_ga == 2 else 0.0
-            look, la_yaw, prev_yaw = fcfg[LOOKAHEAD], th, th
-            for kk in range(count):
+            raw[BASE], raw[FOOT] = 0.0, 0.0
+            raw[PD], raw[GD] = (1.0 if agg_pd == 2 else 0.0), (1.0 if agg_gd == 2 else 0.0)
+            raw[PA], raw[GA] = (1.0 if agg_pa == 2 else 0.0), (1.0 if agg_ga == 2 else 0.0)
+            la_yaw, prev_yaw = th, th
+            kk = -1
+            while kk < count - 1:
+                kk += 1
                 if 0 < kk <= steps:
-                    if icfg[RAMP]:
-                        vel_x = _project(vel_x, fcfg[ACC_X], fcfg[DECEL_X], dt, cx)
-                        vel_th = _project(vel_th, fcfg[ACC_TH], fcfg[DECEL_TH], dt, cth)
-                        if kk == 1 and icfg[LIMIT_CMD] != 0:
+                    if ramp:
+                        vel_x = _project(vel_x, acc_x, decel_x, dt, cx)
+                        vel_th = _project(vel_th, acc_th, decel_th, dt, cth)
+                        if kk == 1 and limit_cmd:
                             cmd_x, cmd_th = vel_x, vel_th
-                    else:
-                        vel_x, vel_th = cx, cth
-                    px += vel_x * c * dt
-                    py += vel_x * s * dt
-                    prev_yaw = yaw
-                    yaw += vel_th * dt
-                    if vel_th != turn_w:  # the rotation of this step's heading change
-                        turn_w = vel_th
-                        cd, sd = math.cos(vel_th * dt), math.sin(vel_th * dt)
-                    c, s = c * cd - s * sd, s * cd + c * sd
+                        px += vel_x * c * dt
+                        py += vel_x * s * dt
+                        prev_yaw = yaw
+                        yaw += vel_th * dt
+                        if vel_th != turn_w:  # the rotation of this step's heading change
+                            turn_w = vel_th
+                            cd, sd = math.cos(vel_th * dt), math.sin(vel_th * dt)
+                        c, s = c * cd - s * sd, s * cd + c * sd
+                    else:  # the column's headings: pose k at x + v dt sum_{j<k} cos(theta_j)
+                        px, py = x + vdt * col[b, 0, kk], y + vdt * col[b, 1, kk]
+                        c, s, prev_yaw, yaw = col[b, 2, kk], col[b, 3, kk], col[b, 4, kk - 1], col[b, 4, kk]
                     if look >= 0.0 and (kk - 1) * dt <= look < kk * dt:
                         la_yaw = prev_yaw + (yaw - prev_yaw) * ((look - (kk - 1) * dt) / dt)
+                if fast and not ramp and not check_all and look < 0.0 and kk < count - 1:
+                    # nothing to check before the last pose: straight to it
+                    px, py = x + vdt * col[b, 0, steps], y + vdt * col[b, 1, steps]
+                    c, s, yaw = col[b, 2, steps], col[b, 3, steps], col[b, 4, steps]
+                    kk = count - 2
+                    continue
                 last = kk == count - 1
+                if fast and not last:  # on the grid (above): only the obstacle critics' legality
+                    if check_all:
+                        d = np.inf
+                        if not field_safe:
+                            d = _field_at(px, py, table, r0, c0, fx0, fy0, finv, rows, cols)
+                            if d != d:
+                                return OUTSIDE, 0.0, 0.0, begin, in_window, rotating, 0, 0.0
+                        for q in range(n_rel):
+                            p = near[relevant[q]]
+                            dx, dy = px - ped_pos[p, 0], py - ped_pos[p, 1]
+                            d = min(d, math.sqrt(dx * dx + dy * dy) - ped_rad[p])
+                        if d <= r:
+                            legal = False
+                            break
+                    continue
                 mx, my = _cell(px, py, ox, oy, res, size)
                 if (need_base or need_pd or need_gd) and mx < 0:
                     legal = False
@@ -365,7 +435,7 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
                     if fa < 0 or fc < 0:
                         legal = False
                         break
-                if (need_base or need_foot) and (check_all or (last and not free)):
+                if obstacles and (check_all or (last and not free)):
                     d = np.inf
                     if mx >= 0:
                         d = _field_at(px, py, table, r0, c0, fx0, fy0, finv, rows, cols)
@@ -373,40 +443,41 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
                             return OUTSIDE, 0.0, 0.0, begin, in_window, rotating, 0, 0.0
                     for q in range(n_near):
                         p = near[q]
-                        d = min(d, math.hypot(px - ped_pos[p, 0], py - ped_pos[p, 1]) - ped_rad[p])
+                        dx, dy = px - ped_pos[p, 0], py - ped_pos[p, 1]
+                        d = min(d, math.sqrt(dx * dx + dy * dy) - ped_rad[p])
                     if d <= r:  # BaseObstacle: inscribed or lethal; ObstacleFootprint: lethal on the outline
                         legal = False
                         break
-                    if need_base and (last or icfg[SUM_BASE] != 0):
+                    if need_base and (last or sum_base):
                         cost = _cost(d, r, big_r, k_scale)
-                        base = base + cost if icfg[SUM_BASE] != 0 else cost
-                    if need_foot and (last or icfg[SUM_FOOT] != 0):
+                        raw[BASE] = raw[BASE] + cost if sum_base else cost
+                    if need_foot and (last or sum_foot):
                         cost = _cost(d - r, r, big_r, k_scale)
-                        foot = foot + cost if icfg[SUM_FOOT] != 0 else cost
+                        raw[FOOT] = raw[FOOT] + cost if sum_foot else cost
                 if need_pd:
                     g = path_grid[my, mx]
                     if g >= big:
                         legal = False
                         break
-                    pd = _aggregate(pd, g, agg_pd)
+                    raw[PD] = _aggregate(raw[PD], g, agg_pd)
                 if need_gd:
                     if goal_mx < 0:
                         legal = False
                         break
-                    gd = _aggregate(gd, float(abs(mx - goal_mx) + abs(my - goal_my)), agg_gd)
+                    raw[GD] = _aggregate(raw[GD], float(abs(mx - goal_mx) + abs(my - goal_my)), agg_gd)
                 if need_pa and (last or agg_pa != 0):
                     fmx, fmy = _cell(px + pa_fpd * c, py + pa_fpd * s, ox, oy, res, size)
                     if fmx < 0:
                         legal = False
                         break
-                    pa = _aggregate(pa, path_grid[fmy, fmx], agg_pa)
+                    raw[PA] = _aggregate(raw[PA], path_grid[fmy, fmx], agg_pa)
                 if need_ga and (last or agg_ga != 0):
                     fmx, fmy = _cell(px + ga_fpd * c, py + ga_fpd * s, ox, oy, res, size)
                     if fmx < 0:
                         legal = False
                         break
                     value = unreachable if align_mx < 0 else float(abs(fmx - align_mx) + abs(fmy - align_my))
-                    ga = _aggregate(ga, value, agg_ga)
+                    raw[GA] = _aggregate(raw[GA], value, agg_ga)
             if not legal:
                 continue
             if look >= 0.0 and look >= steps * dt:
@@ -414,16 +485,10 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
             if look >= 0.0 and look <= 0.0:
                 la_yaw = th
             end_yaw = yaw if look < 0.0 else la_yaw
-            raw[BASE] = base
-            raw[FOOT] = foot
-            raw[PD] = pd
-            raw[GD] = gd
-            raw[PA] = pa
-            raw[GA] = ga
             # --- the velocity critics
             raw[RTG] = 0.0
             if in_window:
-                err = _angle_between(end_yaw, fcfg[GOAL_YAW])
+                err = abs((fcfg[GOAL_YAW] - end_yaw + math.pi) % (2 * math.pi) - math.pi)  # dwb_critics.angle_between
                 if not rotating:
                     v_sq = cmd_x * cmd_x
                     if eff[RTG] != 0.0 and not v_sq < speed_sq:
@@ -443,14 +508,10 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
                 raw[PF] = fcfg[PF_PENALTY]
             else:
                 raw[PF] = turn * fcfg[PF_THETA_SCALE]
-            total = 0.0
-            first = True
+            total = 0.0  # + the first term: that term (dwb_critics.weighted_score)
             for q in range(order.size):
-                sc = eff[order[q]]
-                if sc != 0.0:
-                    term = sc * raw[order[q]]
-                    total = term if first else total + term
-                    first = False
+                if eff[order[q]] != 0.0:
+                    total += eff[order[q]] * raw[order[q]]
             if n_legal == 0 or total < best_total:
                 best_total, best_v, best_w = total, cmd_x, cmd_th
             n_legal += 1
@@ -463,10 +524,7 @@ _AGG = {name: i for i, name in enumerate(dc.AGGREGATIONS)}
 
 
 def _constants(ctrl, obs):
-    """The kernel's inputs that stay the same over an episode (for this robot and period):
-    fcfg and icfg templates, the critics' order and the effective scales."""
-    from soadwa_cli.local_planning.dwb import GENERATORS
-
+    """The inputs that stay the same over an episode: fcfg and icfg templates, scales, order."""
     o = ctrl.options
     robot = obs.robot
     kin = ctrl.kinematics(robot)
@@ -474,32 +532,22 @@ def _constants(ctrl, obs):
     res = o["local_costmap_resolution"]
     size = int(round(o["local_costmap_width"] / res))
     ramp = o["trajectory_generator_name"] == GENERATORS[1]
-    fcfg = np.zeros(FIELD_INV + 1)
-    for index, value in (
-            (ACC_TIME, ctrl._acc_time(obs)), (SIM_TIME, o["sim_time"]), (TIME_GRAN, o["time_granularity"]),
-            (LIN_GRAN, o["linear_granularity"]), (ANG_GRAN, o["angular_granularity"]), (MIN_VX, kin["min_vel_x"]),
-            (MAX_VX, kin["max_vel_x"]), (MAX_VTH, kin["max_vel_theta"]), (MIN_SPEED_XY, kin["min_speed_xy"]),
-            (MAX_SPEED_XY, kin["max_speed_xy"]), (MIN_SPEED_TH, kin["min_speed_theta"]), (ACC_X, kin["acc_lim_x"]),
-            (DECEL_X, kin["decel_lim_x"]), (ACC_TH, kin["acc_lim_theta"]), (DECEL_TH, kin["decel_lim_theta"]),
-            (RADIUS, robot.radius_m), (INFL, o["inflation_radius"]), (KSCALE, o["cost_scaling_factor"]), (RES, res),
-            (PRUNE_DIST, o["prune_distance"]), (FWD_PRUNE_DIST, o["forward_prune_distance"]),
-            (XY_TOL, o["xy_goal_tolerance"]), (PATH_LEN_TOL, o["path_length_tolerance"]),
-            (STOPPED_V, o["trans_stopped_velocity"]), (PA_FPD, o["PathAlign_forward_point_distance"]),
-            (GA_FPD, o["GoalAlign_forward_point_distance"]), (SLOWING, o["RotateToGoal_slowing_factor"]),
-            (LOOKAHEAD, o["RotateToGoal_lookahead_time"]), (PF_PENALTY, o["PreferForward_penalty"]),
-            (PF_STRAFE_X, o["PreferForward_strafe_x"]), (PF_STRAFE_TH, o["PreferForward_strafe_theta"]),
-            (PF_THETA_SCALE, o["PreferForward_theta_scale"]), (FIELD_X0, float(np.float32(field.x0))),
-            (FIELD_Y0, float(np.float32(field.y0))), (FIELD_INV, float(np.float32(field.inv_h)))):
-        fcfg[index] = value
-    icfg = np.zeros(SUM_FOOT + 1, np.int64)
-    for index, value in (
-            (NX, o["vx_samples"]), (NTH, o["vtheta_samples"]), (SIZE, size), (BY_TIME, o["discretize_by_time"]),
-            (INCLUDE_LAST, o["include_last_point"]), (RAMP, ramp), (LIMIT_CMD, ramp and o["limit_vel_cmd_in_traj"]),
-            (PRUNE_PLAN, o["prune_plan"]), (SHORTEN, o["shorten_transformed_plan"]),
-            (AGG_GA, _AGG[o["GoalAlign_aggregation_type"]]), (AGG_PA, _AGG[o["PathAlign_aggregation_type"]]),
-            (AGG_GD, _AGG[o["GoalDist_aggregation_type"]]), (AGG_PD, _AGG[o["PathDist_aggregation_type"]]),
-            (SUM_BASE, o["BaseObstacle_sum_scores"]), (SUM_FOOT, o["ObstacleFootprint_sum_scores"])):
-        icfg[index] = int(value)
+    fcfg = np.array([  # in the layout's order; 0: set each step (run)
+        0, 0, 0, 0, 0, ctrl._acc_time(obs), o["sim_time"], o["time_granularity"], o["linear_granularity"],
+        o["angular_granularity"], kin["min_vel_x"], kin["max_vel_x"], kin["max_vel_theta"], kin["min_speed_xy"],
+        kin["max_speed_xy"], kin["min_speed_theta"], kin["acc_lim_x"], kin["decel_lim_x"], kin["acc_lim_theta"],
+        kin["decel_lim_theta"], robot.radius_m, o["inflation_radius"], o["cost_scaling_factor"], res, 0, 0,
+        o["prune_distance"], o["forward_prune_distance"], 0, o["xy_goal_tolerance"], o["path_length_tolerance"],
+        o["trans_stopped_velocity"], o["PathAlign_forward_point_distance"], o["GoalAlign_forward_point_distance"],
+        o["RotateToGoal_slowing_factor"], o["RotateToGoal_lookahead_time"], o["PreferForward_penalty"],
+        o["PreferForward_strafe_x"], o["PreferForward_strafe_theta"], o["PreferForward_theta_scale"],
+        np.float32(field.x0), np.float32(field.y0), np.float32(field.inv_h)], np.float64)
+    icfg = np.array([
+        o["vx_samples"], o["vtheta_samples"], size, o["discretize_by_time"], o["include_last_point"], ramp,
+        ramp and o["limit_vel_cmd_in_traj"], o["prune_plan"], o["shorten_transformed_plan"], 0, 0, 0, 0, 0, 0,
+        _AGG[o["GoalAlign_aggregation_type"]], _AGG[o["PathAlign_aggregation_type"]],
+        _AGG[o["GoalDist_aggregation_type"]], _AGG[o["PathDist_aggregation_type"]], o["BaseObstacle_sum_scores"],
+        o["ObstacleFootprint_sum_scores"]], np.int64)
     eff = np.zeros(len(dc.CRITICS))
     for name in o["critics"]:
         eff[dc.CRITICS.index(name)] = dc.effective_scale(name, o[f"{name}_scale"], res)
@@ -508,8 +556,7 @@ def _constants(ctrl, obs):
 
 
 def run(ctrl, obs):
-    """:func:`dwb_step` on this observation (state as :meth:`DWBController.step_reference` reads
-    it), or None where the kernel cannot run it (the caller runs the reference)."""
+    """:func:`dwb_step` on this observation and the controller's state, or None: run the reference."""
     o = ctrl.options
     field = obs.static_clearance
     key = (obs.robot, obs.dt, field.x0, field.y0, field.inv_h)
@@ -544,10 +591,8 @@ def run(ctrl, obs):
         eff = eff0.copy()
         eff[PA] = 0.0
     pos, rad = obs.pedestrian_pos, obs.pedestrian_radius
-    if not (isinstance(pos, np.ndarray) and pos.dtype == np.float64 and pos.ndim == 2 and pos.flags.c_contiguous):
-        pos = np.ascontiguousarray(pos, np.float64).reshape(-1, 2)
-    if not (isinstance(rad, np.ndarray) and rad.dtype == np.float64 and rad.ndim == 1):
-        rad = np.ascontiguousarray(rad, np.float64).reshape(-1)
+    pos = np.ascontiguousarray(pos, np.float64).reshape(-1, 2)  # no copy when it is so already
+    rad = np.ascontiguousarray(rad, np.float64).reshape(-1)
     out = dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, field.shape[0], field.shape[1], pos, rad)
     if out[0] == OUTSIDE:
         return None
