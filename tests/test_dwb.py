@@ -112,7 +112,7 @@ def test_manhattan_grid_is_nav2s_flood():
 
             grid = np.full((size, size), float(size * size + 1))
             grid[seeds[:, 1], seeds[:, 0]] = 0.0
-            dwb_kernel.manhattan_flood(grid)
+            dwb_kernel.manhattan_flood(grid, 0, size - 1, 0, size - 1)
             assert np.array_equal(grid, want)
     assert (dc.manhattan_grid(np.empty((0, 2)), 4) == 17).all()  # no seed: unreachable everywhere
 

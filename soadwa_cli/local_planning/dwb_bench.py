@@ -6,7 +6,7 @@ The step: nav2's default sampling (20 x 20 twists, sim_time 1.7 s, granularities
 0.025 rad, the seven default critics) on a 20 x 20 m map of 0.1 m cells with three boxes, the
 robot moving (0.2 m/s, 0.3 rad/s) 1 m from a box with three pedestrians near, a straight global
 path of 0.1 m steps to a goal 10 m away. Each timing is the median of `repeats` calls (each the
-best of three), on a controller that has already taken the path.
+best of three, after ten warm-up calls), on a controller that has already taken the path.
 """
 
 from __future__ import annotations
@@ -41,6 +41,8 @@ def bench_observation() -> SimpleNamespace:
 
 
 def _median_s(fn, repeats: int) -> float:
+    for _ in range(10):  # warm caches and branch predictors (the other implementation ran just before)
+        fn()
     times = []
     for _ in range(repeats):
         best = np.inf

@@ -59,10 +59,7 @@ def _project(v0, accel, decel, dt, target):
 @njit(cache=True, no_cpython_wrapper=True)
 def _one_d(current, vmin, vmax, accel, decel, acc_time, n):
     """dwb.one_d_samples: the OneDVelocityIterator's values (counted, then written)."""
-    if current < vmin:
-        current = vmin
-    elif current > vmax:
-        current = vmax
+    current = min(max(current, vmin), vmax)
     hi = _project(current, accel, decel, acc_time, vmax)
     lo = _project(current, accel, decel, acc_time, vmin)
     inc = 1.0 if abs(lo - hi) < EPSILON else (hi - lo) / max(1, max(2, n) - 1)
@@ -88,8 +85,7 @@ def _cell(x, y, ox, oy, res, size):
     """dwb_critics.LocalGrid.cells of one point: (mx, my), (-1, -1) off the grid."""
     if x < ox or y < oy:
         return -1, -1
-    fx = (x - ox) / res
-    fy = (y - oy) / res
+    fx, fy = (x - ox) / res, (y - oy) / res
     if not (fx < size and fy < size):
         return -1, -1
     return int(fx), int(fy)
@@ -130,34 +126,35 @@ def _adjust(px, py, res):
 
 @njit(cache=True, no_cpython_wrapper=True)
 def _seed_walk(ax, ay, ox, oy, res, size, grid):
-    """dwb.plan_seeds: 0 into `grid` at PathDist's seeds (if any grid); GoalDist's cell or (-1, -1)."""
-    gx, gy = -1, -1
+    """dwb.plan_seeds: 0 into `grid` at PathDist's seeds; GoalDist's cell or (-1, -1); the seeds' box."""
+    gx, gy, x_lo, x_hi, y_lo, y_hi = -1, -1, size, -1, size, -1
     for i in range(ax.size):
         mx, my = _cell(ax[i], ay[i], ox, oy, res, size)
         if mx >= 0:
             gx, gy = mx, my
+            x_lo, x_hi, y_lo, y_hi = min(x_lo, mx), max(x_hi, mx), min(y_lo, my), max(y_hi, my)
             if grid.size:
                 grid[my, mx] = 0.0
         elif gx >= 0:
             break
-    return gx, gy
+    return gx, gy, x_lo, x_hi, y_lo, y_hi
 
 
 @njit(cache=True)
-def manhattan_flood(grid):
-    """The exact Manhattan distance transform in place (two passes; module docstring)."""
-    n = grid.shape[0]
-    for my in range(n):
-        for mx in range(n):
-            if mx > 0:
+def manhattan_flood(grid, x_lo, x_hi, y_lo, y_hi):
+    """The exact Manhattan distance transform in place over cells x_lo..x_hi, y_lo..y_hi (two passes):
+    exact there when the box holds every seed (a monotone path between two of its cells stays in it)."""
+    for my in range(y_lo, y_hi + 1):
+        for mx in range(x_lo, x_hi + 1):
+            if mx > x_lo:
                 grid[my, mx] = min(grid[my, mx], grid[my, mx - 1] + 1.0)
-            if my > 0:
+            if my > y_lo:
                 grid[my, mx] = min(grid[my, mx], grid[my - 1, mx] + 1.0)
-    for my in range(n - 1, -1, -1):
-        for mx in range(n - 1, -1, -1):
-            if mx < n - 1:
+    for my in range(y_hi, y_lo - 1, -1):
+        for mx in range(x_hi, x_lo - 1, -1):
+            if mx < x_hi:
                 grid[my, mx] = min(grid[my, mx], grid[my, mx + 1] + 1.0)
-            if my < n - 1:
+            if my < y_hi:
                 grid[my, mx] = min(grid[my, mx], grid[my + 1, mx] + 1.0)
 
 
@@ -257,14 +254,12 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
     unreachable = float(size * size + 1)
     path_grid = np.full((size, size), unreachable)
     ax, ay = _adjust(lx, ly, res)
-    goal_mx, goal_my = _seed_walk(ax, ay, ox, oy, res, size, path_grid)
-    if goal_mx >= 0:
-        manhattan_flood(path_grid)
+    goal_mx, goal_my, sx_lo, sx_hi, sy_lo, sy_hi = _seed_walk(ax, ay, ox, oy, res, size, path_grid)
     angle = math.atan2(gy - y, gx - x)
     lx[-1] += fcfg[GA_FPD] * math.cos(angle)
     ly[-1] += fcfg[GA_FPD] * math.sin(angle)
     ax, ay = _adjust(lx, ly, res)
-    align_mx, align_my = _seed_walk(ax, ay, ox, oy, res, size, np.empty((0, 0)))
+    align_mx, align_my, _, _, _, _ = _seed_walk(ax, ay, ox, oy, res, size, np.empty((0, 0)))
     # --- the twists (dwb.twist_samples)
     xs = _one_d(v0, fcfg[MIN_VX], fcfg[MAX_VX], fcfg[ACC_X], fcfg[DECEL_X], fcfg[ACC_TIME], icfg[NX])
     ths = _one_d(w0, -fcfg[MAX_VTH], fcfg[MAX_VTH], fcfg[ACC_TH], fcfg[DECEL_TH], fcfg[ACC_TIME], icfg[NTH])
@@ -276,6 +271,11 @@ def dwb_step(plan, fcfg, icfg, order, eff, table, r0, c0, rows, cols, ped_pos, p
     sim_time = fcfg[SIM_TIME]
     # pedestrians that can matter (module docstring)
     reach = max(abs(v0), max(abs(xs[0]), abs(xs[-1]))) * sim_time
+    if goal_mx >= 0:  # PathDist's grid over the seeds and every cell a pose or forward point can read
+        mx0, my0 = _cell(x, y, ox, oy, res, size)
+        span = int(math.ceil((reach + max(fcfg[PA_FPD], fcfg[GA_FPD])) / res)) + 2
+        manhattan_flood(path_grid, max(0, min(sx_lo, mx0 - span)), min(size - 1, max(sx_hi, mx0 + span)),
+                        max(0, min(sy_lo, my0 - span)), min(size - 1, max(sy_hi, my0 + span)))
     near = np.empty(ped_rad.size, np.int64)
     n_near = 0
     for p in range(ped_rad.size):
