@@ -9,7 +9,8 @@
 * the scorer: weights, scale 0, illegal trajectories, the first of equal totals;
 * a closed loop of our own (the unicycle integrated) reaches a goal along a straight path in free
   space, every command inside the speed limits and the window of accelerations;
-* compiled against reference (``kernel_contract``): the same status, pruning, RotateToGoal state
+* compiled against reference (``kernel_contract``), on dense and tiled fields (a step over two tiles
+  runs the reference): the same status, pruning, RotateToGoal state
   and legal count at every step, the same twist, or, where the twists differ, the compiled one's
   reference total within the bound of the reference's best (a near tie: either decision is
   acceptable), and the best totals within the contract's bound (tests/contract.py: 1e-12
@@ -334,22 +335,26 @@ def test_controller_prunes_the_plan_and_a_new_path_resets():
 # ----------------------------------------------------------------------------- compiled vs reference
 
 
-def assert_same_step(ctrl, obs):
-    """The compiled step against the reference on the same state (module docstring's contract)."""
+def assert_same_step(ctrl, obs, fallback_ok=False):
+    """The compiled step against the reference on the same state (module docstring's contract);
+    returns False where the kernel declined the step (allowed with `fallback_ok`)."""
     from soadwa_cli.local_planning import dwb_kernel
 
     ctrl._take_path(obs)
     ref = ctrl.step_reference(obs, details=True)
     got = dwb_kernel.run(ctrl, obs)
+    if got is None and fallback_ok:
+        return False
     assert got is not None
     assert (got[0], got[3], bool(got[4]), bool(got[5]), got[6]) == (ref[0], ref[3], ref[4], ref[5], ref[6])
     if ref[0] != dwb.OK:
-        return
+        return True
     if (got[1], got[2]) != (ref[1], ref[2]):
         vx, vth, total, ok = ref[8]
         i = int(np.flatnonzero((vx == got[1]) & (vth == got[2]))[0])
         assert ok[i] and total[i] - ref[7] <= max(FLOAT_ATOL, FLOAT_RTOL * abs(ref[7])), "not a near tie"
     assert_floats_agree(got[7], ref[7], "best total")
+    return True
 
 
 @pytest.mark.kernel_contract
@@ -387,3 +392,32 @@ def test_compiled_matches_reference_along_closed_loops():
     grid, field = free_world(boxes=[(4.0, 4.4, 2.8, 3.3)])
     for start, goal in (((2.0, 2.0, 0.0), (5.0, 3.0)), ((2.0, 3.0, 0.5), (6.0, 3.0))):
         closed_loop(DWBController(), field, grid, start, goal, 200, False, check=assert_same_step)
+
+
+@pytest.mark.kernel_contract
+def test_tiled_field_and_its_fallback():
+    """A tiled field (tiles of 64 sub-cells: 3.2 m) gives the dense field's decisions; a step whose
+    local window spans two tiles runs the reference (counted in reference_steps)."""
+    if not accel.loop_compiled():
+        pytest.skip("no compiled loop")
+    grid, dense = free_world(boxes=[(4.0, 4.4, 2.8, 3.3)])
+    tiled = DistanceField(grid, grid.occupancy, tile=64)
+    path = straight((2.0, 3.0), (6.0, 3.0))
+    rng = np.random.default_rng(5)
+    fell_back = 0
+    for _ in range(20):
+        pose = (rng.uniform(2.0, 6.0), rng.uniform(2.5, 3.5), rng.uniform(-1.0, 1.0))
+        vel = (rng.uniform(0.0, 0.26), rng.uniform(-0.5, 0.5))
+        ref_dense = DWBController()
+        ref_dense._take_path(observation(dense, grid, pose, vel, path))
+        ctrl = DWBController()
+        obs = observation(tiled, grid, pose, vel, path)
+        if assert_same_step(ctrl, obs, fallback_ok=True):
+            # the tiles hold the dense table's values: the same step as on the dense field
+            on_dense = observation(dense, grid, pose, vel, path)
+            assert ctrl.step_reference(obs)[:7] == ref_dense.step_reference(on_dense)[:7]
+        else:
+            fell_back += 1
+            ctrl.plan(obs)
+            assert ctrl.reference_steps == 1
+    assert fell_back > 0  # a 3.6 m window does not fit a 3.2 m tile (plus overlap) everywhere
