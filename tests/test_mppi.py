@@ -115,6 +115,13 @@ def test_inflation_cost_matches_nav2_formula():
     dd = rng.uniform(r + 1e-6, big_r, 2000)
     want = np.array([int(252 * math.exp(-k * (v - r))) for v in dd])
     assert (mc.costs_of_distance(dd, r, big_r, thr) == want).all()
+    # the kernel's table look-up of the same count (mppi_critics.inflation_buckets), on the
+    # thresholds themselves and their float neighbours too
+    inv_w, above, inside = mc.inflation_buckets(r, thr)
+    edges = thr[thr <= big_r]
+    for d in (dd, edges, np.nextafter(edges, 0), np.nextafter(edges, 9)):
+        i = np.clip(((d - r) * inv_w).astype(np.int64), 0, len(above) - 1)
+        assert (above[i] + (d <= inside[i]) == len(thr) - np.searchsorted(thr, d, side="left")).all()
 
 
 def test_constraint_and_prefer_forward_critics():

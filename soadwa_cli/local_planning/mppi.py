@@ -280,6 +280,7 @@ class MPPIController:
         ratio = self._period / s.model_dt  # nav2: shift by one when period == model_dt, refuse a longer one
         self._shift = 0 if ratio + 1e-6 < 1.0 else max(1, int(round(ratio)))
         self._thresholds = mc.inflation_thresholds(robot.radius_m, s.inflation_radius, s.cost_scaling_factor)
+        self._buckets = mc.inflation_buckets(robot.radius_m, self._thresholds)
         self._limits_of = key
         self._reset()
 
@@ -534,15 +535,14 @@ class MPPIController:
             return None
         table, row0, col0 = block
         g = self._gates(path, furthest)
-        flags, fp, dp = k.pack(s, self.lim, g, path, fail, radius, s.inflation_radius)
+        inv_w, above, inside = self._buckets
+        flags, fp, dp = k.pack(s, self.lim, g, path, fail, radius, s.inflation_radius, inv_w)
         u_vx, u_wz = np.empty(T, F32), np.empty(T, F32)
         status = k.score(self._costs, cvx, cwz, vx, x, y, yaw, self._u[0], self._u[1], flags, fp, dp,
                          table, row0, col0, float(field.x0), float(field.y0), float(field.inv_h), field.shape[0],
                          field.shape[1], np.ascontiguousarray(ped_pos), np.ascontiguousarray(ped_rad),
-                         self._thresholds, path["x"], path["y"], path["yaw"], path["cum"],
+                         above, inside, path["x"], path["y"], path["yaw"], path["cum"],
                          np.ascontiguousarray(path["valid"], np.bool_), u_vx, u_wz)
-        if status < 0:  # cannot happen: the block holds the rollouts' box
-            raise RuntimeError("mppi_kernel.score: a look-up fell outside the table block")
         return furthest, status == 1 or fail, (u_vx, u_wz)
 
 

@@ -1,18 +1,21 @@
 """How fast one MPPI control step is: the compiled step against the numpy reference, same run.
 
 :func:`bench_rows` times :meth:`MPPIController.plan` (compiled) and
-:meth:`MPPIController.plan_reference` on the same state, alternately, each from a copy of the
-controller taken mid-run (a warm control sequence, every critic of the default set at work: a
-wall near the way, the path ahead): the median of `repeats` calls of each, one thread. Rows:
+:meth:`MPPIController.plan_reference` step by step in turn along one closed loop each (the same
+seed, so the same states: a warm control sequence, every critic of the default set at work, a
+wall beside the way and a box after it, the path ahead): the median of `repeats` steps of each,
+one thread. Rows:
 
 * ``mppi_2000x56``: nav2's example configuration (nav2_params.yaml: batch_size 2000, 56 steps);
 * ``mppi_1000x56``: nav2's source default (batch_size 1000);
 * ``mppi_1000x56_pedestrians``: the same with three pedestrians in the costmap.
+
+Each controller keeps its buffers between steps, as in an episode (a copy per call would time
+cold memory instead).
 """
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from types import SimpleNamespace
@@ -47,30 +50,25 @@ def _observation(field, pose, velocity, peds):
 _PATH = np.column_stack([np.linspace(1.0, 9.0, 161), np.full(161, 4.0)])
 
 
-def _warm(batch: int, peds, seed: int = 0):
-    """A controller after 15 steps of its own closed loop, and the observation of the next step."""
+def _time_pair(batch: int, peds, repeats: int) -> tuple[float, float]:
+    """Median seconds of :meth:`MPPIController.plan` and of :meth:`plan_reference`, each driving
+    its own controller (the same seed: the same decisions, so the same states) through one closed
+    loop, a step of each in turn; the first 10 steps (compiling, a cold start) are not counted."""
     field = _world()
-    ctrl = MPPIController(batch_size=batch, seed=seed)
-    x, y, th, v, w = 1.0, 4.0, 0.0, 0.0, 0.0
-    for _ in range(15):
-        obs = _observation(field, (x, y, th), (v, w), peds)
-        v, w = ctrl.plan(obs)
-        x, y, th = x + v * 0.1 * math.cos(th), y + v * 0.1 * math.sin(th), th + w * 0.1
-    return ctrl, _observation(field, (x, y, th), (v, w), peds)
-
-
-def _time_pair(ctrl, obs, repeats: int) -> tuple[float, float]:
-    ref_times, comp_times = [], []
-    for which in (0, 1) * 1:  # warm-up (compiles on first use)
-        getattr(copy.deepcopy(ctrl), "plan" if which else "plan_reference")(obs)
-    for _ in range(repeats):
-        for which, times in ((0, ref_times), (1, comp_times)):
-            c = copy.deepcopy(ctrl)
-            step = c.plan if which else c.plan_reference
+    ctrls = (MPPIController(batch_size=batch, seed=0), MPPIController(batch_size=batch, seed=0))
+    states = [[1.0, 4.0, 0.0, 0.0, 0.0], [1.0, 4.0, 0.0, 0.0, 0.0]]
+    times: tuple[list, list] = ([], [])
+    for step in range(10 + repeats):
+        for which, (ctrl, st) in enumerate(zip(ctrls, states)):
+            obs = _observation(field, st[:3], st[3:], peds)
+            plan = ctrl.plan_reference if which == 0 else ctrl.plan
             t0 = time.perf_counter()
-            step(obs)
-            times.append(time.perf_counter() - t0)
-    return float(np.median(ref_times)), float(np.median(comp_times))
+            v, w = plan(obs)
+            if step >= 10:
+                times[which].append(time.perf_counter() - t0)
+            x, y, th = st[:3]
+            st[:] = [x + v * 0.1 * math.cos(th), y + v * 0.1 * math.sin(th), th + w * 0.1, v, w]
+    return float(np.median(times[0])), float(np.median(times[1]))
 
 
 def bench_rows(repeats: int = 20) -> list[dict]:
@@ -81,8 +79,7 @@ def bench_rows(repeats: int = 20) -> list[dict]:
             ("mppi_2000x56", 2000, (), "nav2_params.yaml's batch 2000 x 56 steps; issue 24 target <= 10 ms"),
             ("mppi_1000x56", 1000, (), "nav2's default batch 1000 x 56 steps"),
             ("mppi_1000x56_pedestrians", 1000, peds, "1000 x 56 with 3 pedestrians in the costmap")):
-        ctrl, obs = _warm(batch, people)
-        ref, comp = _time_pair(ctrl, obs, repeats)
+        ref, comp = _time_pair(batch, people, repeats)
         rows.append({"name": name, "reference_s": ref, "compiled_s": comp, "ratio": ref / comp, "note": note})
     return rows
 

@@ -92,6 +92,26 @@ def inflation_thresholds(radius: float, inflation_radius: float, cost_scaling_fa
     return radius + np.log(252.0 / n) / cost_scaling_factor
 
 
+def inflation_buckets(radius: float, thresholds: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """The same count as a table look-up (for the kernel): bucket(d) = int64((d - r) * inv_w) is
+    monotone in d, and w is small enough that no two thresholds share a bucket, so for d in (r, R]
+    the count of thresholds >= d is ``above[i] + (d <= inside[i])`` with i = bucket(d), above[i]
+    the thresholds in later buckets and inside[i] the one in bucket i (or -inf). Exact."""
+    gap = float(np.diff(thresholds).min()) if len(thresholds) > 1 else 1.0
+    width = gap / 4
+    while True:
+        inv_w = 1.0 / width
+        buckets = ((thresholds - radius) * inv_w).astype(np.int64)
+        if (np.diff(buckets) > 0).all():
+            break
+        width /= 2
+    size = int(buckets[-1]) + 2
+    inside = np.full(size, -np.inf)
+    inside[buckets] = thresholds
+    above = (len(thresholds) - np.searchsorted(buckets, np.arange(size), side="right")).astype(np.int64)
+    return inv_w, above, inside
+
+
 def costs_of_distance(d: np.ndarray, radius: float, inflation_radius: float, thresholds: np.ndarray) -> np.ndarray:
     """nav2's inflation cost (float32 0..254) of float64 distances d (module docstring)."""
     count = len(thresholds) - np.searchsorted(thresholds, d, side="left")  # thresholds >= d

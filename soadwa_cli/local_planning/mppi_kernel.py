@@ -38,7 +38,7 @@ POWER0 = 8  # + critic index
 COST_STEP, ALIGN_STEP, USE_ORIENT, FURTHEST, FOLLOW_IDX, ANGLE_IDX, NEAR_GOAL, SKIP, WZ_NOISE = range(16, 25)
 WEIGHT0 = 0  # + critic index
 VX_MAX, VX_MIN, MODEL_DT, CRITICAL, COLLISION, NEAR_COLLISION, GAMMA_VX, GAMMA_WZ = range(8, 16)
-RADIUS, INFLATION, NEG_INV_TEMP = range(3)
+RADIUS, INFLATION, NEG_INV_TEMP, INV_W = range(4)
 _NAMES = ("ConstraintCritic", "CostCritic", "GoalCritic", "GoalAngleCritic", "PathAlignCritic",
           "PathFollowCritic", "PathAngleCritic", "PreferForwardCritic")
 
@@ -53,7 +53,7 @@ _FOUR_PI_F = np.float32(4.0) * mc.PI_F
 _EXP = np.array(mc.EXP_TAYLOR)
 
 
-def pack(s, lim, gates, path, fail, radius, inflation_radius):
+def pack(s, lim, gates, path, fail, radius, inflation_radius, inv_w):
     """The kernel's flags, float32 and float64 parameters of one iteration (layouts above)."""
     flags = np.zeros(25, np.int64)
     fp = np.zeros(16, np.float32)
@@ -75,7 +75,7 @@ def pack(s, lim, gates, path, fail, radius, inflation_radius):
     fp[NEAR_COLLISION] = F32(s.CostCritic_near_collision_cost)
     fp[GAMMA_VX] = F32(s.gamma) / (F32(s.vx_std) * F32(s.vx_std))
     fp[GAMMA_WZ] = F32(s.gamma) / (F32(s.wz_std) * F32(s.wz_std)) if s.wz_std > 0 else F32(0)
-    dp = np.array([radius, inflation_radius, -(1.0 / float(F32(s.temperature)))])
+    dp = np.array([radius, inflation_radius, -(1.0 / float(F32(s.temperature))), inv_w])
     return flags, fp, dp
 
 
@@ -104,10 +104,10 @@ def _cos_sin(yaw32):
     sv = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
     cv = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))))
     q = k - 4.0 * math.floor(k * 0.25)  # the quadrant k mod 4, as a float (exact): selects, no branches
-    swap = q == 1.0 or q == 3.0
+    swap = (q == 1.0) | (q == 3.0)
     c1 = sv if swap else cv
     s1 = cv if swap else sv
-    c2 = -c1 if (q == 1.0 or q == 2.0) else c1
+    c2 = -c1 if ((q == 1.0) | (q == 2.0)) else c1
     s2 = -s1 if q >= 2.0 else s1
     return np.float32(c2), np.float32(s2)
 
@@ -183,22 +183,24 @@ def rollouts(u_vx, u_wz, eps_vx, eps_wz, speed_vx, speed_wz, x0, y0, yaw0, dyn, 
         yaw[0, b] = np.float32(yaw0 + np.float32(speed_wz * dt))
         x[0, b] = np.float32(x0 + np.float32(np.float32(speed_vx * c0) * dt))
         y[0, b] = np.float32(y0 + np.float32(np.float32(speed_vx * s0) * dt))
+    cos_prev = np.empty(B, np.float32)  # cos / sin of the heading before the step, one loop each: vectorises
+    sin_prev = np.empty(B, np.float32)
     for t in range(1, T):
         for b in range(B):
             prev = vx[t - 1, b]
             up = prev > 0
             lo = np.float32(prev + min_dvx) if up else np.float32(prev - max_dvx)
             hi = np.float32(prev + max_dvx) if up else np.float32(prev - min_dvx)
-            v = _mn(_mx(cvx[t - 1, b], lo), hi)
-            vx[t, b] = v
+            vx[t, b] = _mn(_mx(cvx[t - 1, b], lo), hi)
             w = wz[t - 1, b]
-            w = _mn(_mx(cwz[t - 1, b], np.float32(w - max_dwz)), np.float32(w + max_dwz))
-            wz[t, b] = w
-            pyaw = yaw[t - 1, b]
-            c, s = _cos_sin(pyaw)
-            yaw[t, b] = np.float32(pyaw + np.float32(w * dt))
-            x[t, b] = np.float32(x[t - 1, b] + np.float32(np.float32(v * c) * dt))
-            y[t, b] = np.float32(y[t - 1, b] + np.float32(np.float32(v * s) * dt))
+            wz[t, b] = _mn(_mx(cwz[t - 1, b], np.float32(w - max_dwz)), np.float32(w + max_dwz))
+        for b in range(B):
+            cos_prev[b], sin_prev[b] = _cos_sin(yaw[t - 1, b])
+        for b in range(B):
+            yaw[t, b] = np.float32(yaw[t - 1, b] + np.float32(wz[t, b] * dt))
+            v = vx[t, b]
+            x[t, b] = np.float32(x[t - 1, b] + np.float32(np.float32(v * cos_prev[b]) * dt))
+            y[t, b] = np.float32(y[t - 1, b] + np.float32(np.float32(v * sin_prev[b]) * dt))
     x_lo, x_hi, y_lo, y_hi = x0, x0, y0, y0
     if want_box:
         for t in range(T):
@@ -257,53 +259,65 @@ def integrate_sequence(u_vx, u_wz, x0, y0, yaw0, dt):
 # ----------------------------------------------------------------------------- critics and update
 
 
-@njit(cache=True, inline="always")
-def _point_cost(xv, yv, table, r0, c0, fx0_32, fy0_32, finv32, rows, cols, ped_pos, ped_rad, radius, inflation,
-                thresholds):
-    """mppi_critics.point_costs of one float32 point; -1 when it falls outside the block."""
-    ix = np.int64(np.float32(np.float32(xv - fx0_32) * finv32))
-    iy = np.int64(np.float32(np.float32(yv - fy0_32) * finv32))
-    ix = min(max(ix, 0), cols - 1)
-    iy = min(max(iy, 0), rows - 1)
-    ti, tj = iy - r0, ix - c0
-    if ti < 0 or tj < 0 or ti >= table.shape[0] or tj >= table.shape[1]:
-        return np.float32(-1.0)
-    d = np.float64(table[ti, tj])
-    xd, yd = np.float64(xv), np.float64(yv)
-    for k in range(ped_rad.size):
-        dx = xd - ped_pos[k, 0]
-        dy = yd - ped_pos[k, 1]
-        dp = math.sqrt(dx * dx + dy * dy) - ped_rad[k]
-        d = d if d <= dp else dp
-    if d <= 0.0:
-        return np.float32(254.0)
-    if d <= radius:
-        return np.float32(253.0)
-    if not d <= inflation:
-        return np.float32(0.0)
-    lo, hi = 0, thresholds.size  # searchsorted left: the first threshold >= d
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if thresholds[mid] < d:
-            lo = mid + 1
-        else:
-            hi = mid
-    return np.float32(thresholds.size - lo)
+@njit(cache=True)
+def _point_costs(x, y, step, n_pts, table, r0, c0, fx0, fy0, finv, rows, cols, ped_pos, ped_rad, radius, inflation,
+                 inv_w, above, inside, out):
+    """mppi_critics.point_costs of every `step`-th pose into out (n_pts, B): the index of
+    DistanceField.__call__ (float32, clamped to the field; the caller's block holds every pose,
+    from the rollouts' box: a dense field's block is its whole table), the pedestrians' disc edges
+    in float64, the count of thresholds >= d by mppi_critics.inflation_buckets. One loop per
+    stage, the batch innermost: they vectorise."""
+    B = x.shape[1]
+    fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+    t_rows, t_cols = table.shape
+    flat = table.ravel()
+    last = above.size - 1
+    x_hi = min(cols - 1, c0 + t_cols - 1)
+    y_hi = min(rows - 1, r0 + t_rows - 1)
+    index = np.empty(B, np.int64)
+    dist = np.empty(B, np.float64)
+    for j in range(n_pts):
+        t = j * step
+        for b in range(B):
+            ix = np.int64(np.float32(np.float32(x[t, b] - fx0_32) * finv32))
+            iy = np.int64(np.float32(np.float32(y[t, b] - fy0_32) * finv32))
+            ix = min(max(ix, c0), x_hi) - c0
+            iy = min(max(iy, r0), y_hi) - r0
+            index[b] = iy * t_cols + ix
+        for b in range(B):
+            dist[b] = np.float64(flat[index[b]])
+        for k in range(ped_rad.size):
+            px, py, pr = ped_pos[k, 0], ped_pos[k, 1], ped_rad[k]
+            for b in range(B):
+                dx = np.float64(x[t, b]) - px
+                dy = np.float64(y[t, b]) - py
+                dp = math.sqrt(dx * dx + dy * dy) - pr
+                d = dist[b]
+                dist[b] = d if d <= dp else dp
+        for b in range(B):
+            d = dist[b]
+            i = np.int64((d - radius) * inv_w)
+            i = min(max(i, 0), last)
+            count = np.float32(above[i] + (1 if d <= inside[i] else 0))
+            c = np.float32(0.0) if not d <= inflation else count
+            c = np.float32(253.0) if d <= radius else c
+            out[j, b] = np.float32(254.0) if d <= 0.0 else c
 
 
 @njit(cache=True)
 def score(costs, cvx, cwz, vx, x, y, yaw, u_vx, u_wz, flags, fp, dp, table, r0, c0, fx0, fy0, finv, rows, cols,
-          ped_pos, ped_rad, thresholds, path_x, path_y, path_yaw, path_cum, path_valid, out_vx, out_wz):
+          ped_pos, ped_rad, above, inside, path_x, path_y, path_yaw, path_cum, path_valid, out_vx, out_wz):
     """The critics into `costs` (in place), the control cost, softmax and weighted means into
-    out_vx / out_wz. Returns 1 if CostCritic set the fail flag, -1 if a look-up fell outside the
-    block (costs untouched then), else 0."""
+    out_vx / out_wz. Returns 1 if CostCritic set the fail flag, else 0."""
     T, B = vx.shape
     zero = np.float32(0.0)
     add = np.zeros(B, np.float32)
-    if flags[SKIP] == 0 and flags[COST] == 1:  # first, so that `costs` is untouched on status -1
+    if flags[SKIP] == 0 and flags[COST] == 1:  # into `add`, added after ConstraintCritic's
         step = flags[COST_STEP]
         n_pts = (T - 1) // step + 1
-        fx0_32, fy0_32, finv32 = np.float32(fx0), np.float32(fy0), np.float32(finv)
+        pts = np.empty((n_pts, B), np.float32)
+        _point_costs(x, y, step, n_pts, table, r0, c0, fx0, fy0, finv, rows, cols, ped_pos, ped_rad,
+                     dp[RADIUS], dp[INFLATION], dp[INV_W], above, inside, pts)
         critical, collision, near = fp[CRITICAL], fp[COLLISION], fp[NEAR_COLLISION]
         near_goal = flags[NEAR_GOAL] == 1
         all_hit = True
@@ -311,10 +325,7 @@ def score(costs, cvx, cwz, vx, x, y, yaw, u_vx, u_wz, flags, fp, dp, table, r0, 
             acc = zero
             hit = False
             for j in range(n_pts):
-                c = _point_cost(x[j * step, b], y[j * step, b], table, r0, c0, fx0_32, fy0_32, finv32, rows, cols,
-                                ped_pos, ped_rad, dp[RADIUS], dp[INFLATION], thresholds)
-                if c < zero:
-                    return -1
+                c = pts[j, b]
                 if c < np.float32(1.0):
                     continue
                 if c >= np.float32(253.0):
