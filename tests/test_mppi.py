@@ -314,19 +314,32 @@ def _compare(ctrl, obs):
 
 @pytest.mark.kernel_contract
 @pytest.mark.skipif(not compiled_available(), reason="no compiled loop (numba missing or SOADWA_REFERENCE=1)")
-@pytest.mark.parametrize("case", ["walls", "pedestrians", "goal"])
+@pytest.mark.parametrize("case", ["walls", "pedestrians", "goal", "behind", "options"])
 def test_compiled_step_is_the_reference(case):
     """Bound: commands within 1e-6 (exact unless an atan2 differs by an ulp), sequences 1e-6, costs 1e-6 relative."""
     _compare.exact = _compare.steps = 0
+    options = {}
     if case == "walls":
         _, field = world([(3.0, 0.0, 3.5, 2.6), (4.5, 3.4, 5.0, 6.0)])
         start, goal, peds, steps = (1.0, 2.0, 0.0), (7.0, 3.0), (), 40
     elif case == "pedestrians":
         _, field = world()
-        start, goal, peds, steps = (1.0, 5.0, 0.0), (8.0, 5.0), ((2.6, 5.3, 0.3), (3.2, 4.4, 0.25)), 40
-    else:  # near the goal: GoalCritic, GoalAngleCritic, the near-goal CostCritic
+        # one on the path (its points blocked), two beside it (in the costmap, the path valid there)
+        peds = ((5.0, 5.1, 0.3), (2.6, 5.8, 0.3), (3.6, 4.2, 0.25))
+        start, goal, steps = (1.0, 5.0, 0.0), (8.0, 5.0), 50
+        options = dict(local_costmap_width=5.0)  # a path long enough for PathAlignCritic's 20 points
+    elif case == "goal":  # near the goal: GoalCritic, GoalAngleCritic, the near-goal CostCritic
         _, field = world([(4.0, 3.0, 4.5, 3.5)])
-        start, goal, peds, steps = (3.0, 4.0, 0.2), (4.2, 4.2), (), 30
-    ctrl = MPPIController(seed=11, **SMALL)
+        start, goal, peds, steps = (3.0, 4.0, 0.2), (4.2, 4.2), (), 60
+    elif case == "behind":  # facing away from the path: PathAngleCritic
+        _, field = world([(0.0, 6.0, 10.0, 10.0)])
+        start, goal, peds, steps = (2.0, 5.0, 3.0), (7.0, 5.0), ((3.0, 4.2, 0.3),), 30
+    else:  # the other branches: cost powers, path orientations, two iterations, fresh noise, order-1 smoothing
+        _, field = world([(3.0, 0.0, 3.5, 2.6)])
+        start, goal, peds, steps = (1.0, 2.0, 0.5), (6.0, 3.0), ((2.0, 3.0, 0.3),), 25
+        options = dict(PathAlignCritic_use_path_orientations=True, GoalCritic_cost_power=2, CostCritic_cost_power=2,
+                       PathAngleCritic_cost_power=2, ConstraintCritic_cost_power=3, iteration_count=2,
+                       regenerate_noises=True, sgf_order=1, PathAlignCritic_offset_from_furthest=5)
+    ctrl = MPPIController(seed=11, **SMALL, **options)
     closed_loop(ctrl, field, start, goal, steps, peds, reference=True, check=_compare)
     assert _compare.steps > 5
