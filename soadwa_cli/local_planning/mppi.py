@@ -371,8 +371,9 @@ class MPPIController:
         s, gates = self.s, self._active(path)
         n = len(path["x"])
         if gates["PathAlignCritic"]:
-            gates["PathAlignCritic"] = mc.path_align_applies(
-                path["valid"], furthest, s.PathAlignCritic_offset_from_furthest, s.PathAlignCritic_max_path_occupancy_ratio)
+            gates["PathAlignCritic"] = mc.path_align_applies(path["valid"], furthest,
+                                                             s.PathAlignCritic_offset_from_furthest,
+                                                             s.PathAlignCritic_max_path_occupancy_ratio)
         gates["follow"] = mc.path_follow_target(path["valid"], furthest, s.PathFollowCritic_offset_from_furthest, n) \
             if gates["PathFollowCritic"] else 0
         gates["angle"] = i = min(furthest + s.PathAngleCritic_offset_from_furthest, n - 1)
@@ -521,12 +522,12 @@ class MPPIController:
         k, s = self._kernel_module(), self.s
         T, B = int(s.time_steps), int(s.batch_size)
         if getattr(self, "_buffers", None) is None or self._buffers[0].shape != (T, B):
-            self._buffers = tuple(np.empty((T, B), F32) for _ in range(7))
-        cvx, cwz, vx, wz, x, y, yaw = self._buffers
+            self._buffers = tuple(np.empty((T, B), F32) for _ in range(4))
+        vx, x, y, yaw = self._buffers
         want = furthest < 0 and not fail and self._path_critics_on(path)
         box = k.rollouts(self._u[0], self._u[1], self._eps[0], self._eps[1], self._speed[0], self._speed[1],
                          *self._pose, self._dynamics(), field.tiled, want, path["x"], path["y"], path["cum"],
-                         cvx, cwz, vx, wz, x, y, yaw)
+                         vx, x, y, yaw)
         if want:
             furthest = int(box[4])
         pad = 2 * field.h  # a dense field's block is its whole table, whatever the box
@@ -538,7 +539,7 @@ class MPPIController:
         inv_w, above, inside = self._buckets
         flags, fp, dp = k.pack(s, self.lim, g, path, fail, radius, s.inflation_radius, inv_w)
         u_vx, u_wz = np.empty(T, F32), np.empty(T, F32)
-        status = k.score(self._costs, cvx, cwz, vx, x, y, yaw, self._u[0], self._u[1], flags, fp, dp,
+        status = k.score(self._costs, self._eps[0], self._eps[1], vx, x, y, yaw, self._u[0], self._u[1], flags, fp, dp,
                          table, row0, col0, float(field.x0), float(field.y0), float(field.inv_h), field.shape[0],
                          field.shape[1], np.ascontiguousarray(ped_pos), np.ascontiguousarray(ped_rad),
                          above, inside, path["x"], path["y"], path["yaw"], path["cum"],

@@ -164,40 +164,39 @@ def _clamp_by_accel(last, curr, min_delta, max_delta):
 
 @njit(cache=True)
 def rollouts(u_vx, u_wz, eps_vx, eps_wz, speed_vx, speed_wz, x0, y0, yaw0, dyn, want_box, want_furthest, path_x,
-             path_y, path_cum, cvx, cwz, vx, wz, x, y, yaw):
-    """mppi_critics.rollouts into the (T, B) arrays cvx .. yaw (loops over the batch innermost,
-    without branches, so that they vectorise); returns (x_min, x_max, y_min, y_max) of every pose
-    (with `want_box`, else the start twice) and the furthest reached path point (-1 unless
-    `want_furthest`: mppi_critics.furthest_reached_point)."""
+             path_y, path_cum, vx, x, y, yaw):
+    """mppi_critics.rollouts into the (T, B) arrays vx, x, y, yaw (the noised controls eps + u
+    are recomputed where they are read, the same floats, rather than stored: less memory
+    traffic), one loop per stage with the batch innermost, without branches, so that they
+    vectorise; returns (x_min, x_max, y_min, y_max) of every pose (with `want_box`, else the start
+    twice) and the furthest reached path point (-1 unless `want_furthest`:
+    mppi_critics.furthest_reached_point)."""
     T, B = eps_vx.shape
     dt, max_dvx, min_dvx, max_dwz = dyn[0], dyn[1], dyn[2], dyn[3]
     c0, s0 = _cos_sin(yaw0)
-    for t in range(T):
-        ut, wt = u_vx[t], u_wz[t]
-        for b in range(B):
-            cvx[t, b] = eps_vx[t, b] + ut
-            cwz[t, b] = eps_wz[t, b] + wt
+    wz = np.empty(B, np.float32)
     for b in range(B):
         vx[0, b] = speed_vx
-        wz[0, b] = speed_wz
+        wz[b] = speed_wz
         yaw[0, b] = np.float32(yaw0 + np.float32(speed_wz * dt))
         x[0, b] = np.float32(x0 + np.float32(np.float32(speed_vx * c0) * dt))
         y[0, b] = np.float32(y0 + np.float32(np.float32(speed_vx * s0) * dt))
-    cos_prev = np.empty(B, np.float32)  # cos / sin of the heading before the step, one loop each: vectorises
+    cos_prev = np.empty(B, np.float32)  # cos / sin of the heading before the step
     sin_prev = np.empty(B, np.float32)
     for t in range(1, T):
+        ut, wt = u_vx[t - 1], u_wz[t - 1]
         for b in range(B):
             prev = vx[t - 1, b]
             up = prev > 0
             lo = np.float32(prev + min_dvx) if up else np.float32(prev - max_dvx)
             hi = np.float32(prev + max_dvx) if up else np.float32(prev - min_dvx)
-            vx[t, b] = _mn(_mx(cvx[t - 1, b], lo), hi)
-            w = wz[t - 1, b]
-            wz[t, b] = _mn(_mx(cwz[t - 1, b], np.float32(w - max_dwz)), np.float32(w + max_dwz))
+            vx[t, b] = _mn(_mx(np.float32(eps_vx[t - 1, b] + ut), lo), hi)
+            w = wz[b]
+            wz[b] = _mn(_mx(np.float32(eps_wz[t - 1, b] + wt), np.float32(w - max_dwz)), np.float32(w + max_dwz))
         for b in range(B):
             cos_prev[b], sin_prev[b] = _cos_sin(yaw[t - 1, b])
         for b in range(B):
-            yaw[t, b] = np.float32(yaw[t - 1, b] + np.float32(wz[t, b] * dt))
+            yaw[t, b] = np.float32(yaw[t - 1, b] + np.float32(wz[b] * dt))
             v = vx[t, b]
             x[t, b] = np.float32(x[t - 1, b] + np.float32(np.float32(v * cos_prev[b]) * dt))
             y[t, b] = np.float32(y[t - 1, b] + np.float32(np.float32(v * sin_prev[b]) * dt))
@@ -305,7 +304,7 @@ def _point_costs(x, y, step, n_pts, table, r0, c0, fx0, fy0, finv, rows, cols, p
 
 
 @njit(cache=True)
-def score(costs, cvx, cwz, vx, x, y, yaw, u_vx, u_wz, flags, fp, dp, table, r0, c0, fx0, fy0, finv, rows, cols,
+def score(costs, eps_vx, eps_wz, vx, x, y, yaw, u_vx, u_wz, flags, fp, dp, table, r0, c0, fx0, fy0, finv, rows, cols,
           ped_pos, ped_rad, above, inside, path_x, path_y, path_yaw, path_cum, path_valid, out_vx, out_wz):
     """The critics into `costs` (in place), the control cost, softmax and weighted means into
     out_vx / out_wz. Returns 1 if CostCritic set the fail flag, else 0."""
@@ -365,12 +364,13 @@ def score(costs, cvx, cwz, vx, x, y, yaw, u_vx, u_wz, flags, fp, dp, table, r0, 
     for which in range(2):
         if which == 1 and flags[WZ_NOISE] == 0:
             break
-        noised, u, g = (cvx, u_vx, fp[GAMMA_VX]) if which == 0 else (cwz, u_wz, fp[GAMMA_WZ])
+        eps, u, g = (eps_vx, u_vx, fp[GAMMA_VX]) if which == 0 else (eps_wz, u_wz, fp[GAMMA_WZ])
         control = np.zeros(B, np.float32)
         for t in range(T):
             ut = u[t]
             for b in range(B):
-                control[b] = np.float32(control[b] + np.float32(np.float32(noised[t, b] - ut) * ut))
+                noised = np.float32(eps[t, b] + ut)  # the noised control, as mppi_critics.rollouts makes it
+                control[b] = np.float32(control[b] + np.float32(np.float32(noised - ut) * ut))
         for b in range(B):
             costs[b] = np.float32(costs[b] + np.float32(g * control[b]))
     c_min = costs[0]
@@ -391,8 +391,8 @@ def score(costs, cvx, cwz, vx, x, y, yaw, u_vx, u_wz, flags, fp, dp, table, r0, 
     for b in range(B):
         wb = weights[b]
         for t in range(T):
-            acc_v[t] += np.float64(cvx[t, b]) * wb
-            acc_w[t] += np.float64(cwz[t, b]) * wb
+            acc_v[t] += np.float64(np.float32(eps_vx[t, b] + u_vx[t])) * wb
+            acc_w[t] += np.float64(np.float32(eps_wz[t, b] + u_wz[t])) * wb
     for t in range(T):
         out_vx[t] = np.float32(acc_v[t])
         out_wz[t] = np.float32(acc_w[t])
