@@ -45,7 +45,9 @@ Where this differs from nav2, and why:
   period is longer); ours is the config's ``dt`` (0.1 s by default). The sequence is shifted by
   round(dt / model_dt) places a step (nav2: one), and u_1 is sent as nav2 does, so a command moves
   at most model_dt times an acceleration from the speed (nav2's bound on u_1); dt < model_dt runs
-  nav2's unshifted mode (u_0 sent, clamped over dt);
+  nav2's unshifted mode (u_0 sent, clamped over dt). With two places a step the sequence's later
+  part is refined half as often as in nav2 before it is sent (free space, 0.5 m/s allowed: a
+  cruise of about 0.43 m/s at dt 0.1 s, 0.47 m/s at dt = model_dt);
 * **costmap**: exact distances (the distance field) instead of 5 cm cells, no rolling-window edge
   (outside the map is lethal), pedestrians marked as discs at their current position;
 * **path**: the global path (or, without one, the straight line from the first pose to the goal)

@@ -11,13 +11,14 @@ here and possibly numpy's SIMD one there, rounded to float32: equal unless the t
 values straddle a float32 rounding boundary). cos / sin / exp are the reference's polynomials.
 
 * :func:`rollouts`: noised controls, DiffDriveMotionModel::predict, integrateStateVelocities
-  (time-major (T, B) arrays, the loop over the batch innermost), the box of every pose (the
-  caller takes the distance field's table block from it) and, when asked, the furthest reached
-  path point (``utils::findPathFurthestReachedPoint``);
+  (time-major (T, B) arrays, one loop per stage with the batch innermost: they vectorise), the
+  box of every pose (the caller takes the distance field's table block from it) and, when asked,
+  the furthest reached path point (``utils::findPathFurthestReachedPoint``);
 * :func:`score`: the critics (in nav2_params.yaml's order, each switched on and given its path
   points by the caller, as the reference's gates), the control cost, the softmax and the
-  weighted mean of the noised controls; the costmap reads the table block as
-  ``DistanceField.__call__`` indexes it (float32) and each pedestrian disc's edge in float64;
+  weighted mean of the noised controls; the costmap (:func:`_point_costs`) reads the table block
+  as ``DistanceField.__call__`` indexes it (float32), each pedestrian disc's edge in float64, and
+  counts the inflation cost by mppi_critics.inflation_buckets (exactly the reference's count);
 * :func:`smooth_and_constrain`: the Savitzky-Golay filter with the history, then
   applyControlSequenceConstraints; :func:`integrate_sequence`: the optimal trajectory that the
   validator checks.
