@@ -343,3 +343,18 @@ def test_compiled_step_is_the_reference(case):
     ctrl = MPPIController(seed=11, **SMALL, **options)
     closed_loop(ctrl, field, start, goal, steps, peds, reference=True, check=_compare)
     assert _compare.steps > 5
+
+
+@pytest.mark.kernel_contract
+@pytest.mark.skipif(not compiled_available(), reason="no compiled loop (numba missing or SOADWA_REFERENCE=1)")
+def test_tiled_field_gives_the_dense_fields_commands():
+    """A field in tiles: the compiled steps read one tile (64 sub-cells: the rollouts fit), or run
+    the reference where the rollouts straddle two (16 sub-cells; counted in reference_steps), and
+    give the dense field's commands, exactly."""
+    grid, dense = world([(3.0, 0.0, 3.5, 2.6)])
+    runs = []
+    for field in (dense, DistanceField(grid, grid.occupancy, tile=64), DistanceField(grid, grid.occupancy, tile=16)):
+        ctrl = MPPIController(seed=2, **SMALL)
+        runs.append((closed_loop(ctrl, field, (1.0, 2.0, 0.0), (6.0, 3.0), 30)[1], ctrl.reference_steps))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][0], runs[2][0])
+    assert runs[0][1] == runs[1][1] == 0 and runs[2][1] > 0
