@@ -327,7 +327,7 @@ def test_compiled_step_is_the_reference(case):
         # one on the path (its points blocked), two beside it (in the costmap, the path valid there)
         peds = ((5.0, 5.1, 0.3), (2.6, 5.8, 0.3), (3.6, 4.2, 0.25))
         start, goal, steps = (1.0, 5.0, 0.0), (8.0, 5.0), 50
-        options = dict(local_costmap_width=5.0)  # a path long enough for PathAlignCritic's 20 points
+        options = dict(PathAlignCritic_offset_from_furthest=10)  # PathAlignCritic at work (20: faster rollouts)
     elif case == "goal":  # near the goal: GoalCritic, GoalAngleCritic, the near-goal CostCritic
         _, field = world([(4.0, 3.0, 4.5, 3.5)])
         start, goal, peds, steps = (3.0, 4.0, 0.2), (4.2, 4.2), (), 60
