@@ -19,7 +19,9 @@ argument types real runs pass:
   exact squared distance transform, grids/inflation_kernel.py), which soadwa's cost-aware A* plans on;
 * ``curvature``: soadwa's curvature smoother, whose kernels run at every map size;
 * ``crowds``: the social force pedestrians' step (sim/crowds_kernel.py) on a 12 x 12 map with a
-  wall, seeing the robot and not, and the nearest-obstacle kernel on its own.
+  wall, seeing the robot and not, and the nearest-obstacle kernel on its own;
+* ``nav2``: nav2's planners beside SOA-DWA: NavFn, Theta*, and a step of each controller (RPP, DWB,
+  MPPI), each module's own ``warm_up`` (the kernels of those that are installed).
 """
 
 from __future__ import annotations
@@ -31,14 +33,18 @@ from soadwa_cli import accel
 # the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s before the
 # whole-loop kernel, which took closed_loop to about 50 s: it alone now sets the first compile's wall
 # time, the other groups fit beside it in the second process): two processes take them in this order
-GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds")
+GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds", "nav2")
 PLANNING_GROUPS = ("astar", "pruning", "curvature")  # what a single global plan calls (soadwa plan)
 # a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
 PROBES = {"closed_loop": ("soadwa_cli.local_planning.dwa_kernel", "dwa_step"),
           "pruning": ("soadwa_cli.global_planning.pruning_kernel", "prune_two_pass"),
           "astar": ("soadwa_cli.global_planning.astar_kernel", "astar_grid"),
           "curvature": ("soadwa_cli.global_planning.curvature_lm_kernel", "solve_window"),
-          "crowds": ("soadwa_cli.sim.crowds_kernel", "social_force_finish")}
+          "crowds": ("soadwa_cli.sim.crowds_kernel", "social_force_finish"),
+          "nav2": ("soadwa_cli.local_planning.rpp_kernel", "rpp_step")}
+# the modules of nav2's planners whose warm_up the nav2 group runs
+NAV2_MODULES = ("soadwa_cli.global_planning.navfn", "soadwa_cli.global_planning.theta_star",
+                "soadwa_cli.local_planning.rpp", "soadwa_cli.local_planning.mppi")
 
 
 def loaded(group: str) -> bool:
@@ -137,10 +143,21 @@ def _crowds() -> None:
     crowds_kernel.nearest_obstacle_points(occ, 1.0, 0.0, 0.0, np.array([[3.0, 1.5]]), 2.0)
 
 
+def _nav2() -> None:
+    import importlib
+
+    for name in NAV2_MODULES:
+        importlib.import_module(name).warm_up()
+    from soadwa_cli.local_planning.dwb import DWBController
+    from soadwa_cli.local_planning.dwb_bench import bench_observation
+
+    DWBController().plan(bench_observation())  # the bench's step: three boxes, three pedestrians
+
+
 def run(group: str) -> None:
     """Run one group's problems (see the module docstring)."""
     {"closed_loop": _closed_loop, "pruning": _pruning, "astar": _astar, "curvature": _curvature,
-     "crowds": _crowds}[group]()
+     "crowds": _crowds, "nav2": _nav2}[group]()
 
 
 def _warm_group(group: str) -> None:

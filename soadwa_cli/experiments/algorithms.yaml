@@ -102,13 +102,20 @@ dwb:
   global_planner_plugin: navfn
   guidance: key_points
   local_planner_plugin: dwb
+  # nav2's speed defaults are a TurtleBot3's (0.26 m/s); lifted here so that the config's robot
+  # limits (which cap every controller, nav2's included) set the speed, as for the other algorithms
+  local_planner_options: {max_vel_x: 10.0, max_speed_xy: 10.0, max_vel_theta: 10.0}
 mppi:
   description: "nav2's MPPI controller (nav2_mppi_controller, differential drive, seeded from the trial), following NavFn's path"
   global_planner_plugin: navfn
   guidance: key_points
   local_planner_plugin: mppi
+  # nav2's vx_max 0.5 m/s and wz_max 1.9 rad/s lifted: the config's robot limits cap them (see dwb)
+  local_planner_options: {vx_max: 10.0, wz_max: 10.0}
 rpp:
   description: "nav2's Regulated Pure Pursuit controller (nav2_regulated_pure_pursuit_controller), following NavFn's path"
   global_planner_plugin: navfn
   guidance: key_points
   local_planner_plugin: rpp
+  # nav2's desired_linear_vel 0.5 m/s lifted: the robot's top speed and window cap it (see dwb)
+  local_planner_options: {desired_linear_vel: 10.0}
