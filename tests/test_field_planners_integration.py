@@ -259,7 +259,8 @@ def test_the_global_local_shorthand():
     pair, theta_dwb, astar_rpp, theta_dwa = specs
     assert (pair.global_planner_plugin, pair.guidance, pair.local_planner_plugin, pair.base) == (
         "navfn", "key_points", "mppi", "mppi")
-    assert theta_dwb.global_planner_plugin == "theta_star" and theta_dwb.local_planner_options == {"sim_time": 2.0}
+    assert theta_dwb.global_planner_plugin == "theta_star" and dict(theta_dwb.local_planner_options) == {
+        "max_vel_x": 10.0, "max_speed_xy": 10.0, "max_vel_theta": 10.0, "sim_time": 2.0}  # the base's, then the variant's
     assert (astar_rpp.global_method, astar_rpp.global_planner_plugin, astar_rpp.local_planner_plugin) == (
         "improved_astar", None, "rpp")
     assert (theta_dwa.global_planner_plugin, theta_dwa.guidance, theta_dwa.terms) == (
@@ -437,7 +438,8 @@ def test_each_modules_table_is_its_constructors_options(name):
     rows = plugin_parameters(name)
     assert rows, f"{target}: no literal NAV2_PARAMETERS"
     sig = inspect.signature(load_target(target, name))
-    options = {n: p.default for n, p in sig.parameters.items() if n != "seed"}
+    # seed comes from the trial, compiled is soadwa's switch between the kernel and the reference
+    options = {n: p.default for n, p in sig.parameters.items() if n not in ("seed", "compiled")}
     assert sorted(r["name"] for r in rows) == sorted(options)
     for row in rows:
         default = options[row["name"]]

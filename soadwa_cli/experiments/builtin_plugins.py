@@ -141,20 +141,53 @@ def module_source(module: str) -> Path | None:
 
 
 def _literal_table(path: Path) -> tuple | None:
-    """The literal value of the module-level ``NAV2_PARAMETERS = ...`` in `path`, or None."""
+    """The value of the module-level ``NAV2_PARAMETERS = ...`` in `path`, or None: literals, and
+    names of module-level literals (strings such as a source file's path), joined by ``+`` or in
+    f-strings; nothing is imported or run."""
     try:
         tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
     except (OSError, SyntaxError, ValueError):
         return None
+    names: dict[str, Any] = {}
     for node in tree.body:
         targets = node.targets if isinstance(node, ast.Assign) else [node.target] if isinstance(
             node, ast.AnnAssign) and node.value is not None else []
+        try:
+            value = _constant(node.value, names) if targets else None
+        except ValueError:
+            value = None
         if any(isinstance(t, ast.Name) and t.id == PARAMETER_TABLE for t in targets):
-            try:
-                return ast.literal_eval(node.value)
-            except ValueError:
-                return None
+            return value
+        for t in targets:
+            if isinstance(t, ast.Name) and value is not None:
+                names[t.id] = value
     return None
+
+
+def _constant(node: ast.AST, names: dict[str, Any]) -> Any:
+    """A literal expression's value, where a name stands for a module-level literal (ValueError
+    for anything else)."""
+    if isinstance(node, ast.Name) and node.id in names:
+        return names[node.id]
+    if isinstance(node, (ast.Tuple, ast.List)):
+        items = [_constant(e, names) for e in node.elts]
+        return tuple(items) if isinstance(node, ast.Tuple) else items
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Add):
+        left, right = _constant(node.left, names), _constant(node.right, names)
+        if isinstance(left, str) and isinstance(right, str):
+            return left + right
+        raise ValueError("only strings are joined")
+    if isinstance(node, ast.JoinedStr):
+        parts = []
+        for value in node.values:
+            if isinstance(value, ast.FormattedValue) and value.conversion == -1 and value.format_spec is None:
+                parts.append(str(_constant(value.value, names)))
+            elif isinstance(value, ast.Constant):
+                parts.append(str(value.value))
+            else:
+                raise ValueError("a formatted value")
+        return "".join(parts)
+    return ast.literal_eval(node)
 
 
 def plugin_parameters(target: str) -> list[dict] | None:
