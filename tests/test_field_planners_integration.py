@@ -504,3 +504,43 @@ def test_a_built_in_planners_provenance_is_its_own_files():
     example = types.ModuleType("some_plugin_package_xyz.planner")
     example.__file__ = str(ROOT / "tests" / "plugin_example" / "src" / "soadwa_example_plugins" / "theta_star.py")
     assert _source_files(example)[1] == [Path(example.__file__)]  # a plugin outside a package: its file
+
+
+def test_a_replan_of_a_plugin_controller_becomes_its_global_path():
+    """nav2's controllers follow the whole path: after a replan (the behaviour tree's, every second
+    on the map as sensed) the local planner plugin gets the new path; a failed replan keeps the old."""
+    from types import SimpleNamespace
+
+    from soadwa_cli.experiments.runner import path_following
+
+    planner = SimpleNamespace(global_path=np.zeros((2, 2)))
+    new = np.array([[0.0, 0.0], [1.0, 2.0], [3.0, 3.0]])
+    plans = iter([SimpleNamespace(found=True, path=new), SimpleNamespace(found=False, path=np.empty((0, 2)))])
+    replan = path_following(lambda occupancy, position: next(plans), planner)
+    assert replan(None, (0.0, 0.0)).found and np.array_equal(planner.global_path, new)
+    assert not replan(None, (0.0, 0.0)).found and np.array_equal(planner.global_path, new)
+
+
+def test_nav2_controllers_replan_and_recover_as_nav2s_default_tree():
+    from soadwa_cli.experiments.registry import get_algorithm
+
+    for name in ("dwb", "mppi", "rpp"):
+        nav = dict(get_algorithm(name).navigation)
+        assert nav == {"replan": True, "recoveries": ["spin", "wait", "back_up"]}, name
+
+
+def test_a_plugin_planner_replans_from_the_robots_cell_on_the_map_as_sensed(monkeypatch):
+    from soadwa_cli.experiments import runner
+    from soadwa_cli.grids.grid import GridMap
+    from soadwa_cli.robot import RobotConfig
+
+    seen = []
+    monkeypatch.setattr(runner, "plan_with_plugin", lambda ref, grid, start, goal, robot, where: seen.append(
+        (grid.occupancy.copy(), start, goal)) or "plan")
+    grid = GridMap(np.zeros((6, 6), bool), 1.0)
+    sensed = np.zeros((6, 6), bool)
+    sensed[2, 3] = True
+    replan = runner.plugin_replanner("ref", grid, (5, 5), RobotConfig(), "here")
+    assert replan(sensed, (1.1, 0.9)) == "plan"
+    occupancy, start, goal = seen[0]
+    assert occupancy[2, 3] and start == (1, 1) and goal == (5, 5)

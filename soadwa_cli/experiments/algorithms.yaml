@@ -102,6 +102,9 @@ dwb:
   global_planner_plugin: navfn
   guidance: key_points
   local_planner_plugin: dwb
+  # nav2's default behaviour tree (navigate_to_pose_w_replanning_and_recovery.xml): the path
+  # planned again at 1 Hz on the map as sensed, and its recoveries when progress stalls
+  navigation: {replan: true, recoveries: [spin, wait, back_up]}
   # nav2's speed defaults are a TurtleBot3's (0.26 m/s); lifted here so that the config's robot
   # limits (which cap every controller, nav2's included) set the speed, as for the other algorithms
   local_planner_options: {max_vel_x: 10.0, max_speed_xy: 10.0, max_vel_theta: 10.0}
@@ -110,6 +113,9 @@ mppi:
   global_planner_plugin: navfn
   guidance: key_points
   local_planner_plugin: mppi
+  # nav2's default behaviour tree (navigate_to_pose_w_replanning_and_recovery.xml): the path
+  # planned again at 1 Hz on the map as sensed, and its recoveries when progress stalls
+  navigation: {replan: true, recoveries: [spin, wait, back_up]}
   # nav2's vx_max 0.5 m/s and wz_max 1.9 rad/s lifted: the config's robot limits cap them (see dwb)
   local_planner_options: {vx_max: 10.0, wz_max: 10.0}
 rpp:
@@ -117,5 +123,8 @@ rpp:
   global_planner_plugin: navfn
   guidance: key_points
   local_planner_plugin: rpp
+  # nav2's default behaviour tree (navigate_to_pose_w_replanning_and_recovery.xml): the path
+  # planned again at 1 Hz on the map as sensed, and its recoveries when progress stalls
+  navigation: {replan: true, recoveries: [spin, wait, back_up]}
   # nav2's desired_linear_vel 0.5 m/s lifted: the robot's top speed and window cap it (see dwb)
   local_planner_options: {desired_linear_vel: 10.0}

@@ -40,7 +40,7 @@ from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import EPISODE_METRIC_NAMES, METRIC_NAMES, episode_metrics, measure_path
 from soadwa_cli.sim.episode import Outcome, run_episode
 from soadwa_cli.sim.failure import FAILURE_COLUMNS
-from soadwa_cli.sim.scenario import (EpisodeSetup, build_episode_setup, global_plan, replanner_for,  # noqa: F401
+from soadwa_cli.sim.scenario import (EpisodeSetup, build_episode_setup, fit_cell_near, global_plan, replanner_for,  # noqa: F401
                                     scenario_map)
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
@@ -281,6 +281,11 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
     replanner = None
     if nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, str):
         replanner = replanner_for(cfg, sc, world.known, spec.global_key, gp or cfg.global_planner)
+    elif nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, PluginRef):
+        replanner = plugin_replanner(spec.global_key, world.known, sc.goal, cfg.robot,
+                                     f"scenario {sc.name!r}, trial {trial}")
+    if replanner is not None and spec.local_planner_plugin is not None:
+        replanner = path_following(replanner, planner)
     ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields,
                      nav, replanner)
     if ep.navigation is not None:
@@ -500,3 +505,27 @@ def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], 
     tasks = ((cfg, task, keep_trials) for task in _tasks(keys, workers))
     for results in iter_results(executor, run_trials, tasks, max_in_flight):
         yield from results
+
+
+
+def plugin_replanner(ref: PluginRef, grid: GridMap, goal, robot, where: str):
+    """The replanner of an episode whose global planner is a plugin (as
+    :func:`soadwa_cli.sim.scenario.replanner_for` for the built-ins): the plugin plans again from
+    the robot's cell to the goal on the map as sensed."""
+    def replan(occupancy: np.ndarray, position: tuple[float, float]) -> GlobalPlan:
+        sensed = grid.with_occupancy(occupancy)
+        return plan_with_plugin(ref, sensed, fit_cell_near(sensed, position, robot.radius_m), goal, robot, where)
+
+    return replan
+
+
+def path_following(replanner, planner):
+    """`replanner` whose found plans also become the local planner plugin's global path: a
+    controller that follows the whole path (nav2's) gets the new one, as after nav2's replan."""
+    def replan(occupancy: np.ndarray, position: tuple[float, float]) -> GlobalPlan:
+        plan = replanner(occupancy, position)
+        if plan.found:
+            planner.global_path = np.asarray(plan.path, float)
+        return plan
+
+    return replan
