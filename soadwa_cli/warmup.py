@@ -8,10 +8,10 @@ modules. The problems
 go through the same Python wrappers as real runs, so the kernels are compiled for exactly the
 argument types real runs pass:
 
-* ``closed_loop``: two short episodes on a 12 x 12 map with an unknown obstacle and a pedestrian
-  (the DWA step with and without the curvature limit, sensing, the move checks), in the whole-loop
-  kernel (sim/loop_kernel.py), and one with the planner's field in tiles, which takes the per-step
-  loop (its kernels called from Python, as on maps too large for one table);
+* ``closed_loop``: short episodes on a 12 x 12 map with an unknown obstacle and a pedestrian (the
+  DWA step, sensing, the move checks): first one with the planner's field in tiles, which takes the
+  per-step loop (its kernels called from Python, as on maps too large for one table), then two, with
+  and without the curvature limit, in the whole-loop kernel (sim/loop_kernel.py);
 * ``pruning``: the article's B-spline after the three prunings on a 145 x 145 map (over
   ``accel.PLANNING_MIN_CELLS``, where their kernels run);
 * ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
@@ -30,7 +30,11 @@ from soadwa_cli import accel
 
 # the groups, longest first (compile CPU on 2 cores, quiet: about 21, 15, 14, 8 and 6 s before the
 # whole-loop kernel, which took closed_loop to about 50 s: it alone now sets the first compile's wall
-# time, the other groups fit beside it in the second process): two processes take them in this order
+# time, the other groups fit beside it in the second process): two processes take them in this order.
+# closed_loop is not split: most of it is one numba function (loop_kernel.run_loop, 27-31 s of one
+# core at a load of 1, the DWA step and ORCA compiled inside it), and the rest shares the DWA step's
+# inner kernels with it, which one process compiles once (its per-step episode first: 40 s against
+# 43 s); the other groups took 38 s in the second process beside it
 GROUPS = ("closed_loop", "pruning", "astar", "curvature", "crowds")
 PLANNING_GROUPS = ("astar", "pruning", "curvature")  # what a single global plan calls (soadwa plan)
 # a kernel each group calls from Python: once it has machine code in a process, the group is loaded there
@@ -113,7 +117,10 @@ def _closed_loop() -> None:
     tiled = WorldFields(DistanceField(world.truth, world.truth.occupancy, 10),
                         DistanceField(world.known, world.known.occupancy, 20, tile=64))
     curved = replace(DWAConfig(), min_turning_radius_m=0.5, normalization="minmax")
-    for dwa, fields in ((DWAConfig(), None), (curved, None), (DWAConfig(), tiled)):
+    # the tiled episode first: its per-step dwa_step compiles the step's inner kernels (the critics'
+    # score, the gaps, the free-arc filters, the brake), which the whole-loop kernel's compile then
+    # takes from this process instead of compiling them again (about 4 s less on 2 cores, quiet)
+    for dwa, fields in ((DWAConfig(), tiled), (DWAConfig(), None), (curved, None)):
         guidance = WaypointGuidance(np.array([[1.0, 1.0], [3.0, 9.0], [10.0, 10.0]]), sim.switch_radius_m)
         run_episode(world, RobotState(1.0, 1.0, 0.0), np.array([10.0, 10.0]), guidance,
                     DWAPlanner(robot, dwa, terms), sim, fields=fields)
