@@ -4,8 +4,10 @@ for a read-only install. In each set-up the first command compiles once and says
 commands neither compile nor say they do.
 
 Each set-up is a copy of the package in a temporary folder, run in fresh interpreters with a home
-and XDG_CACHE_HOME of their own; the commands check and warm up one small kernel module (MODULE),
-and numba's own statistics of its kernel say where numba looked and whether it compiled.
+and XDG_CACHE_HOME of their own; the commands check and warm up one tiny kernel module (MODULE, put
+into the copy's sim/ beside the real kernels: the cache's mechanics, not a real kernel's compile
+time, about 5 s a command), and numba's own statistics of its kernel say where numba looked and
+whether it compiled. The package's own kernels load from the cache in the last test.
 """
 
 from __future__ import annotations
@@ -23,7 +25,18 @@ import pytest
 from tests.limits import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULE = "soadwa_cli.sim.geodesic_kernel"  # grid_dijkstra (and astar_kernel's _grow): about 5 s to compile
+MODULE = "soadwa_cli.sim.tiny_cache_kernel"  # written into each copy by _copy_package
+TINY_KERNEL = """\
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def grid_dijkstra(free, w, h, start):
+    out = np.full(w * h, np.inf)
+    out[start] = 0.0
+    return out
+"""
 
 # One command: the compile check, a warm-up, the check again, a second warm-up, then the kernel's
 # own call, with accel watching MODULE alone and warm-up's one group calling its kernel.
@@ -36,7 +49,7 @@ accel.KERNEL_MODULES = ({MODULE!r},)
 warmup.GROUPS = ("geodesic",)
 
 def run(group):
-    from soadwa_cli.sim.geodesic_kernel import grid_dijkstra
+    from soadwa_cli.sim.tiny_cache_kernel import grid_dijkstra
     grid_dijkstra(np.ones(16, dtype=np.bool_), 4, 4, 0)
 
 warmup.run = run
@@ -47,9 +60,9 @@ pending_after = accel.compile_pending()
 again = warmup.warm_up(lines.append, workers=1)
 by_hand = accel._cached_by_hand(accel._kernel_source({MODULE!r}))
 run("command")
-from soadwa_cli.sim import geodesic_kernel
-stats = geodesic_kernel.grid_dijkstra.stats
-print(json.dumps({{"file": geodesic_kernel.__file__, "pending": pending, "compiled": compiled,
+from soadwa_cli.sim import tiny_cache_kernel
+stats = tiny_cache_kernel.grid_dijkstra.stats
+print(json.dumps({{"file": tiny_cache_kernel.__file__, "pending": pending, "compiled": compiled,
                   "pending_after": pending_after, "again": again, "by_hand": by_hand, "lines": lines,
                   "cache_path": stats.cache_path, "hits": sum(stats.cache_hits.values()),
                   "misses": sum(stats.cache_misses.values())}}))
@@ -57,8 +70,10 @@ print(json.dumps({{"file": geodesic_kernel.__file__, "pending": pending, "compil
 
 
 def _copy_package(folder: Path) -> Path:
-    """The package's source copied into `folder` (no __pycache__: no cache of this worktree's)."""
+    """The package's source copied into `folder` (no __pycache__: no cache of this worktree's), with
+    MODULE in its sim/."""
     shutil.copytree(ROOT / "soadwa_cli", folder / "soadwa_cli", ignore=shutil.ignore_patterns("__pycache__"))
+    (folder / "soadwa_cli" / "sim" / "tiny_cache_kernel.py").write_text(TINY_KERNEL)
     return folder
 
 
@@ -147,7 +162,7 @@ def test_the_first_command_compiles_once_and_later_ones_load_numbas_cache(tmp_pa
         second = command(prefix, env, tmp_path)
     finally:
         writable_again(package)
-    assert first["file"] == str(sim / "geodesic_kernel.py")  # the copy, not this worktree
+    assert first["file"] == str(sim / "tiny_cache_kernel.py")  # the copy, not this worktree
     assert first["cache_path"] == second["cache_path"] == str(expected)
     assert (first["pending"], first["compiled"], first["pending_after"], first["again"]) == (True, True, False, False)
     assert len(first["lines"]) == 1 and first["lines"][0].startswith("compiling soadwa's kernels")
@@ -155,7 +170,7 @@ def test_the_first_command_compiles_once_and_later_ones_load_numbas_cache(tmp_pa
     assert (second["pending"], second["compiled"], second["lines"]) == (False, False, [])
     assert (second["misses"], second["hits"]) == (0, 1)
     assert first["by_hand"] and second["by_hand"]  # the fallback finds what numba wrote
-    assert any(name.startswith("geodesic_kernel.grid_dijkstra-") for name in indexes(expected))
+    assert any(name.startswith("tiny_cache_kernel.grid_dijkstra-") for name in indexes(expected))
     for other in {sim / "__pycache__", user_wide} - {expected}:  # numba's first willing locator only
         assert indexes(other) == [], other
 
