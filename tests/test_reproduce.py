@@ -132,7 +132,8 @@ def test_the_crowd_experiment_has_its_section_figure_and_quick_subset(reproducti
     trials = pd.read_csv(folder / "trials.csv")
     quick = QUICK_SCENARIOS["crowd_density"]
     assert list(dict.fromkeys(trials["scenario"])) == list(quick)
-    assert set(trials["algorithm"]) == {"dwa", "soa_dwa", "soa_dwa_plus", "dwb", "mppi", "rpp"}
+    # nav2's controllers only with --field-planners (the main job stays the article's algorithms)
+    assert set(trials["algorithm"]) == {"dwa", "soa_dwa", "soa_dwa_plus"}
     manifest = json.loads((folder / "manifest.json").read_text())
     left_out = manifest["config"]["skipped_scenarios"]
     assert len(left_out) == 40 - len(quick) and {r["reason"] for r in left_out} == {QUICK_REASON}

@@ -256,7 +256,7 @@ def parse_algorithm_list(items: Any, key: str, source: str) -> tuple[list[str], 
             if item in specs:
                 raise InputError(f"key '{where}': algorithm {item!r} is listed twice", source=source)
             if item not in ALGORITHMS:
-                raise InputError(f"key '{where}': unknown algorithm {item!r} (known: {', '.join(ALGORITHMS)}; "
+                raise InputError(f"key '{where}': unknown algorithm {item!r} ({_known(item)}; "
                                  "or define one here with name: and base:)", source=source)
             spec = ALGORITHMS[item]
         elif isinstance(item, dict) and ("global" in item or "local" in item):
@@ -392,3 +392,13 @@ def inline_spec(item: dict, where: str, defined: Mapping[str, AlgorithmSpec], so
         fields["dwa"] = dwa
     fields = {k: v for k, v in fields.items() if not (v is None and k in ("global_planner", "dwa", "navigation"))}
     return spec_from_mapping(name, fields, where, source, base=base_name)
+
+
+def _known(name: str) -> str:
+    """The built-in names for an error line: the closest ones, and where the rest are listed (the
+    whole list no longer fits one line)."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(ALGORITHMS), n=3, cutoff=0.6)
+    hint = f"did you mean {' or '.join(close)}? " if close else ""
+    return f"{hint}{len(ALGORITHMS)} built in, listed by `soadwa algorithms`"

@@ -123,7 +123,7 @@ def run_trial(cfg: ExperimentConfig, key: TrialKey, keep_artifacts: bool = False
     """
     from soadwa_cli.warmup import load_kernels
 
-    load_kernels()  # before anything is timed (once per process; see warmup.load_kernels)
+    load_kernels(kernel_groups(cfg))  # before anything is timed (once per process; see warmup.load_kernels)
     sc = cfg.scenarios[key.scenario_index]
     # the scenario's place as the config writes it (one left out by unavailable_models: skip keeps
     # its place), so a scenario's trials do not depend on which optional packages are installed
@@ -529,3 +529,15 @@ def path_following(replanner, planner):
         return plan
 
     return replan
+
+
+def kernel_groups(cfg: ExperimentConfig) -> tuple[str, ...]:
+    """The warm-up groups a trial of `cfg` loads first: all of them, but nav2's planners only when
+    one of its algorithms uses them (their machine code is memory a DWA run does not need)."""
+    from soadwa_cli.experiments.builtin_plugins import BUILTIN_PLUGINS
+    from soadwa_cli.warmup import GROUPS
+
+    targets = set(BUILTIN_PLUGINS) | set(BUILTIN_PLUGINS.values())
+    specs = [cfg.algorithm(name) for name in cfg.algorithms]
+    nav2 = any(p in targets for s in specs for p in (s.global_planner_plugin, s.local_planner_plugin) if p)
+    return GROUPS if nav2 else tuple(g for g in GROUPS if g != "nav2")
