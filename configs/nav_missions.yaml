@@ -14,11 +14,11 @@
 # An entry may carry the map's settings: {file: plan.png, resolution: 0.05, unknown_as: free}.
 # Set robot.radius_m to your robot's, and missions.min_distance_m to what is "far" in your maps.
 name: nav_missions
-description: "Seeded far-apart missions (>= 10 m) on file maps: SOA-DWA, SOA-DWA+ and DWA, paired"
+description: "Seeded far-apart missions (>= 10 m) on file maps: SOA-DWA, SOA-DWA+, DWA and nav2's DWB, MPPI and RPP, paired"
 trials: 10
 base_seed: 2025
 profile: article
-algorithms: [soa_dwa, soa_dwa_plus, dwa]
+algorithms: [soa_dwa, soa_dwa_plus, dwa, dwb, mppi, rpp]  # nav2's controllers (issue 24) beside them
 reference_algorithm: soa_dwa
 robot:
   radius_m: 0.3
