@@ -93,13 +93,16 @@ def test_kernels_are_loaded_before_a_trial_times_anything(monkeypatch):
     monkeypatch.setattr(scenario, "CACHE", scenario.ScenarioCache())  # nothing planned yet in this process
     events = []
     real_load, real_plan = warmup.load_kernels, scenario.plan_global
-    monkeypatch.setattr(warmup, "load_kernels", lambda: (events.append("load"), real_load()))
+    monkeypatch.setattr(warmup, "load_kernels", lambda *groups: (events.append("load"), real_load(*groups)))
     monkeypatch.setattr(scenario, "plan_global", lambda *a, **k: (events.append("plan"), real_plan(*a, **k))[1])
-    runner.run_trial(load_config("table3_ablation_astar"), runner.TrialKey(0, 0))
+    cfg = load_config("table3_ablation_astar")
+    runner.run_trial(cfg, runner.TrialKey(0, 0))
     assert events and events[0] == "load" and "plan" in events
-    assert all(warmup.loaded(group) for group in warmup.GROUPS)
+    groups = runner.kernel_groups(cfg)  # every group but nav2's planners, which this config does not use
+    assert "nav2" not in groups and set(groups) == set(warmup.GROUPS) - {"nav2"}
+    assert all(warmup.loaded(group) for group in groups)
     monkeypatch.setattr(warmup, "run", lambda group: (_ for _ in ()).throw(AssertionError(group)))
-    real_load()  # everything loaded: runs nothing
+    real_load(groups)  # everything loaded: runs nothing
 
 
 def test_a_kernel_module_another_thread_is_importing_is_not_loaded(monkeypatch):

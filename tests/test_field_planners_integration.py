@@ -544,3 +544,10 @@ def test_a_plugin_planner_replans_from_the_robots_cell_on_the_map_as_sensed(monk
     assert replan(sensed, (1.1, 0.9)) == "plan"
     occupancy, start, goal = seen[0]
     assert occupancy[2, 3] and start == (1, 1) and goal == (5, 5)
+
+
+def test_a_config_with_nav2s_planners_loads_their_kernels_first():
+    from soadwa_cli.experiments.runner import kernel_groups
+
+    assert "nav2" in kernel_groups(load_config("barn_test", validate_maps=False))
+    assert "nav2" not in kernel_groups(load_config("table5_soa_dwa", validate_maps=False))

@@ -190,7 +190,8 @@ with contextlib.redirect_stderr(err):
     except SystemExit as exc:
         code = exc.code
 stats = {m: [(sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values()))
-             for d in vars(sys.modules[m]).values() if isinstance(d, CPUDispatcher)] for m in accel.KERNEL_MODULES}
+             for d in vars(sys.modules[m]).values() if isinstance(d, CPUDispatcher)]
+         for m in accel.KERNEL_MODULES if m in sys.modules}  # nav2's kernels load only for configs that use them
 print(json.dumps({"code": code, "stderr": err.getvalue(), "stats": stats, "pending": accel.compile_pending()}))
 """
 
@@ -213,7 +214,10 @@ def test_a_later_soadwa_run_compiles_no_kernel_and_says_nothing(tmp_path):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["code"] in (0, None), out["stderr"]
     assert "compiling" not in out["stderr"] and not out["pending"]
-    assert sorted(out["stats"]) == sorted(accel.KERNEL_MODULES)
+    # nav2's planners' kernels (warm-up group nav2) load only for a config that uses them
+    nav2 = {m for m in accel.KERNEL_MODULES if m.rpartition(".")[2] in
+            ("navfn_kernel", "theta_star_kernel", "rpp_kernel", "dwb_kernel", "mppi_kernel")}
+    assert len(nav2) == 5 and sorted(out["stats"]) == sorted(set(accel.KERNEL_MODULES) - nav2)
     for module, counts in out["stats"].items():
         assert sum(m for _, m in counts) == 0, module
-    assert sum(h for counts in out["stats"].values() for h, _ in counts) >= len(accel.KERNEL_MODULES)
+    assert sum(h for counts in out["stats"].values() for h, _ in counts) >= len(out["stats"])
