@@ -530,20 +530,25 @@ def test_nav2_controllers_replan_and_recover_as_nav2s_default_tree():
 
 
 def test_a_plugin_planner_replans_from_the_robots_cell_on_the_map_as_sensed(monkeypatch):
-    from soadwa_cli.experiments import runner
+    from types import SimpleNamespace
+
+    from soadwa_cli.experiments import plugins
     from soadwa_cli.grids.grid import GridMap
     from soadwa_cli.robot import RobotConfig
+    from soadwa_cli.sim import scenario
 
     seen = []
-    monkeypatch.setattr(runner, "plan_with_plugin", lambda ref, grid, start, goal, robot, where: seen.append(
-        (grid.occupancy.copy(), start, goal)) or "plan")
+    monkeypatch.setattr(plugins, "plan_with_plugin", lambda ref, grid, start, goal, robot, where: seen.append(
+        (ref, grid.occupancy.copy(), start, goal, where)) or "plan")
+    cfg = SimpleNamespace(robot=RobotConfig())
     grid = GridMap(np.zeros((6, 6), bool), 1.0)
     sensed = np.zeros((6, 6), bool)
     sensed[2, 3] = True
-    replan = runner.plugin_replanner("ref", grid, (5, 5), RobotConfig(), "here")
+    ref = PluginRef.make("navfn", {}, "global", "x")
+    replan = scenario.replanner_for(cfg, SimpleNamespace(goal=(5, 5)), grid, ref, None, "here")
     assert replan(sensed, (1.1, 0.9)) == "plan"
-    occupancy, start, goal = seen[0]
-    assert occupancy[2, 3] and start == (1, 1) and goal == (5, 5)
+    got_ref, occupancy, start, goal, where = seen[0]
+    assert got_ref == ref and occupancy[2, 3] and start == (1, 1) and goal == (5, 5) and where == "here"
 
 
 def test_a_config_with_nav2s_planners_loads_their_kernels_first():

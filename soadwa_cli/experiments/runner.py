@@ -40,7 +40,7 @@ from soadwa_cli.local_planning.guidance import GoalGuidance, WaypointGuidance
 from soadwa_cli.metrics import EPISODE_METRIC_NAMES, METRIC_NAMES, episode_metrics, measure_path
 from soadwa_cli.sim.episode import Outcome, run_episode
 from soadwa_cli.sim.failure import FAILURE_COLUMNS
-from soadwa_cli.sim.scenario import (EpisodeSetup, build_episode_setup, fit_cell_near, global_plan, replanner_for,  # noqa: F401
+from soadwa_cli.sim.scenario import (EpisodeSetup, build_episode_setup, global_plan, replanner_for,  # noqa: F401
                                     scenario_map)
 
 from soadwa_cli.errors import Interrupted  # noqa: E402  (kept apart from the planner imports above)
@@ -279,11 +279,9 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
                                  f"scenario {sc.name!r}, trial {trial}", trial_seed=seed)
     nav = navigation_settings(cfg, spec) if nav is None else nav
     replanner = None
-    if nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, str):
-        replanner = replanner_for(cfg, sc, world.known, spec.global_key, gp or cfg.global_planner)
-    elif nav.enabled and spec.guidance == "key_points" and isinstance(spec.global_key, PluginRef):
-        replanner = plugin_replanner(spec.global_key, world.known, sc.goal, cfg.robot,
-                                     f"scenario {sc.name!r}, trial {trial}")
+    if nav.enabled and spec.guidance == "key_points":
+        replanner = replanner_for(cfg, sc, world.known, spec.global_key, gp or cfg.global_planner,
+                                  f"scenario {sc.name!r}, trial {trial}")
     if replanner is not None and spec.local_planner_plugin is not None:
         replanner = path_following(replanner, planner)
     ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields,
@@ -506,17 +504,6 @@ def _completed(executor: Executor, cfg: ExperimentConfig, keys: list[TrialKey], 
     for results in iter_results(executor, run_trials, tasks, max_in_flight):
         yield from results
 
-
-
-def plugin_replanner(ref: PluginRef, grid: GridMap, goal, robot, where: str):
-    """The replanner of an episode whose global planner is a plugin (as
-    :func:`soadwa_cli.sim.scenario.replanner_for` for the built-ins): the plugin plans again from
-    the robot's cell to the goal on the map as sensed."""
-    def replan(occupancy: np.ndarray, position: tuple[float, float]) -> GlobalPlan:
-        sensed = grid.with_occupancy(occupancy)
-        return plan_with_plugin(ref, sensed, fit_cell_near(sensed, position, robot.radius_m), goal, robot, where)
-
-    return replan
 
 
 def path_following(replanner, planner):

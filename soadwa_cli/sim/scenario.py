@@ -231,14 +231,20 @@ def fit_cell_near(grid: GridMap, point: tuple[float, float], radius: float) -> t
     return int(cells[best, 0]), int(cells[best, 1])
 
 
-def replanner_for(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method: str, gp: GlobalPlannerConfig):
+def replanner_for(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap, method, gp: GlobalPlannerConfig,
+                  where: str = ""):
     """The replanner of an episode (:class:`~soadwa_cli.sim.navigation.Navigator`): plans `method`
-    with settings `gp`, as the trial's first plan, from the robot's cell (:func:`fit_cell_near`) to
-    the scenario's goal on `grid` with the occupancy as sensed. Never cached: the sensed map is
-    the episode's own."""
+    (a built-in method's name, with settings `gp`, or a global planner plugin's
+    :class:`~soadwa_cli.experiments.plugins.PluginRef`), as the trial's first plan, from the robot's
+    cell (:func:`fit_cell_near`) to the scenario's goal on `grid` with the occupancy as sensed.
+    Never cached: the sensed map is the episode's own."""
     def replan(occupancy: np.ndarray, position: tuple[float, float]) -> GlobalPlan:
         sensed = grid.with_occupancy(occupancy)
         start = fit_cell_near(sensed, position, cfg.robot.radius_m)
+        if not isinstance(method, str):
+            from soadwa_cli.experiments.plugins import plan_with_plugin
+
+            return plan_with_plugin(method, sensed, start, sc.goal, cfg.robot, where)
         return plan_with(sensed, start, sc.goal, method, gp, cfg.robot.radius_m, cfg.metrics.min_turning_radius_m)
 
     return replan
