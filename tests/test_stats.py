@@ -502,3 +502,34 @@ def test_a_memo_of_each_groups_rows_gives_the_whole_tables_statistics(trials):
     for a, b in zip(compute_stats(changed, reference="soa_dwa"), compute_stats(changed, reference="soa_dwa", memo=memo)):
         pd.testing.assert_frame_equal(a, b)
     assert len(memo) > filled  # the changed group's path-length rows were computed
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(-3, 3), st.integers(-3, 3), st.sampled_from([1.0, 0.5, 0.1])),
+                min_size=2, max_size=16))
+def test_wilcoxon_matches_scipy_with_ties_and_zeros(pairs):
+    """The signed-rank test's own exact permutation case (n <= 13 with ties or zero differences)
+    gives scipy.stats.wilcoxon's statistic and p exactly, as does every other case (scipy's)."""
+    from soadwa_cli.analysis.stat_tests import _quiet, wilcoxon
+
+    x = np.array([a * s for a, _, s in pairs])
+    y = np.array([b * 0.5 for _, b, _ in pairs])
+    if np.all(x == y):
+        return
+    ours, theirs = wilcoxon(x, y), _quiet(sps.wilcoxon, x, y)
+    assert (np.isnan(ours[0]) and np.isnan(theirs[0])) or ours == theirs
+
+
+def test_wilcoxon_permutation_case_made_without_scipy_permutations(monkeypatch):
+    """13 tied pairs: scipy would run its permutation test (a Python call per sign flip, about
+    half a second); ours gives the same p from the matrix of flips, without calling it."""
+    from soadwa_cli.analysis import stat_tests
+
+    x, y = np.array([1, 2, 2, 3, 3, 3, 0, 1, 4, 4, 2, 2, 1.0]), np.array([0, 1, 2, 1, 1, 2, 0, 3, 1, 2, 2, 0, 0.0])
+    expected = stat_tests._quiet(sps.wilcoxon, x, y)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("scipy's permutation test was called")
+
+    monkeypatch.setattr(sps, "permutation_test", refuse)
+    assert stat_tests.wilcoxon(x, y) == expected

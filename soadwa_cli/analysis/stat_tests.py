@@ -23,6 +23,8 @@ __all__ = [
     "cohens_dz",
     "unpaired_tests",
     "paired_tests",
+    "wilcoxon",
+    "signed_rank_exact",
     "mcnemar_exact",
 ]
 
@@ -115,6 +117,52 @@ def _quiet(fn, *args, **kwargs) -> tuple[float, float]:
     return stat, p
 
 
+# scipy's wilcoxon (method "auto") runs an exact permutation test of the 2^n sign flips for n <= 13
+# pairs with ties or zero differences, one Python call per flip (about 0.3-0.7 s a test);
+# :func:`signed_rank_exact` gives the same null distribution and p from one matrix product.
+_PERMUTATION_MAX_N = 13
+
+
+def _signed_ranks(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The average ranks of |d| over the non-zero differences (Wilcoxon's zero method) and the
+    mask of those differences."""
+    nonzero = d != 0
+    return sps.rankdata(np.abs(d[nonzero]), method="average"), nonzero
+
+
+def signed_rank_exact(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Wilcoxon's signed-rank test of the pairs (x, y), two-sided, by the exact null distribution
+    of R+ = sum of the ranks of |d| over the positive d = x - y (zeros dropped, ties averaged)
+    under every one of the 2^m sign flips of the m non-zero differences: p = min(1, 2 min(P(R+ <=
+    r+), P(R+ >= r+))), comparisons within 100 float64 eps of r+, as scipy's permutation test makes
+    them (the flips of zero differences only repeat each value 2^zeros times). Returns
+    (min(R+, R-), p), as scipy.stats.wilcoxon."""
+    d = np.asarray(x, dtype=float) - np.asarray(y, dtype=float)
+    ranks, nonzero = _signed_ranks(d)
+    m = ranks.size
+    if m == 0:
+        return _NAN, _NAN
+    positive = d[nonzero] > 0
+    r_plus, r_minus = float(ranks[positive].sum()), float(ranks[~positive].sum())
+    flips = (np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1  # each row: which ranks count as positive
+    null = flips @ ranks
+    gamma = abs(np.finfo(float).eps * 100 * r_plus)
+    less = np.count_nonzero(null <= r_plus + gamma) / null.size
+    greater = np.count_nonzero(null >= r_plus - gamma) / null.size
+    return min(r_plus, r_minus), float(np.clip(2 * min(less, greater), 0.0, 1.0))
+
+
+def wilcoxon(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """scipy.stats.wilcoxon(x, y) (two-sided, method "auto"): (statistic, p), NaN if not finite;
+    its exact permutation case (n <= 13 pairs with ties or zeros) by :func:`signed_rank_exact`."""
+    d = np.asarray(x, dtype=float) - np.asarray(y, dtype=float)
+    if 0 < d.size <= _PERMUTATION_MAX_N and np.all(np.isfinite(d)):
+        ranks, nonzero = _signed_ranks(d)
+        if ranks.size and (not np.all(nonzero) or np.unique(ranks).size < ranks.size):
+            return signed_rank_exact(x, y)
+    return _quiet(sps.wilcoxon, x, y)
+
+
 def _constant(x: np.ndarray) -> bool:
     return x.size > 0 and bool(np.all(x == x[0]))
 
@@ -145,10 +193,10 @@ def paired_tests(x: np.ndarray, y: np.ndarray, notes: list[str]) -> tuple:
         notes.append("paired differences all zero")
     elif _constant(d):
         notes.append("zero variance of paired differences")
-        w, p_w = _quiet(sps.wilcoxon, x, y)
+        w, p_w = wilcoxon(x, y)
     else:
         t, p_t = _quiet(sps.ttest_rel, x, y)
-        w, p_w = _quiet(sps.wilcoxon, x, y)
+        w, p_w = wilcoxon(x, y)
         dz = cohens_dz(d)
     n_zero = int(np.sum(d == 0))
     if 0 < n_zero < d.size:
