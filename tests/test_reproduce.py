@@ -13,7 +13,7 @@ from docs_tools import docs_tools
 
 from soadwa_cli.analysis import paper
 from soadwa_cli.analysis.reproduce import reproduce
-from soadwa_cli.analysis.reproduction import EXPERIMENTS
+from soadwa_cli.analysis.reproduction import EXPERIMENTS, PLOT_LATER
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -35,8 +35,11 @@ def test_every_experiment_folder_is_complete(reproduction):
         manifest = json.loads((folder / "manifest.json").read_text())
         assert manifest["trials"] == 3 and manifest["trial_seeds"]
         figures = sorted((folder / "figures").glob("*.png"))
-        assert any(f.name.startswith("box_") for f in figures), name
-        assert any(f.name.startswith("traj_") for f in figures), name
+        if name in PLOT_LATER:  # its density figures only; the report says how to draw the rest
+            assert figures and all(f.name.startswith("crowd_density_") for f in figures), name
+        else:
+            assert any(f.name.startswith("box_") for f in figures), name
+            assert any(f.name.startswith("traj_") for f in figures), name
         for fig in figures:
             assert fig.read_bytes()[:8] == PNG
         assert (reproduction.out_dir / f"{name}.md").is_file()
@@ -197,11 +200,20 @@ def test_what_was_made_while_the_trials_ran_is_what_the_trials_give(reproduction
         _, anova, pairwise = read_and_compute(folder, reference=reference)
         assert anova.to_csv(index=False, lineterminator="\n") == (folder / "stats_anova.csv").read_text(), name
         assert pairwise.to_csv(index=False, lineterminator="\n") == (folder / "stats_pairwise.csv").read_text(), name
-    folder = reproduction.out_dir / "crowd_density"
-    fresh = plot_results(folder, out_dir=tmp_path / "fresh")
-    assert sorted(p.name for p in fresh) == sorted(p.name for p in (folder / "figures").glob("*.png"))
-    for p in fresh:
-        assert p.read_bytes() == (folder / "figures" / p.name).read_bytes(), p.name
+    for name in ("table5_soa_dwa", "crowd_density"):  # per-scenario figures; the crowd's density figures only
+        folder = reproduction.out_dir / name
+        fresh = plot_results(folder, out_dir=tmp_path / name)
+        if name in PLOT_LATER:
+            fresh = [p for p in fresh if p.name.startswith("crowd_density_")]
+        assert fresh and sorted(p.name for p in fresh) == sorted(p.name for p in (folder / "figures").glob("*.png"))
+        for p in fresh:
+            assert p.read_bytes() == (folder / "figures" / p.name).read_bytes(), (name, p.name)
+
+
+def test_the_report_says_how_to_draw_the_figures_left_to_plot(reproduction):
+    text = (reproduction.out_dir / "report.md").read_text()
+    for name in PLOT_LATER:
+        assert f"`soadwa plot {reproduction.out_dir.as_posix()}/{name}`" in text
 
 
 def test_a_density_figure_drawn_ahead_is_taken_where_its_rows_are_the_same(reproduction, tmp_path, monkeypatch):

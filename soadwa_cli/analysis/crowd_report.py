@@ -39,7 +39,13 @@ def crowd_section(trials: pd.DataFrame | None, config: dict, figures: list[Path]
     if trials is None or design.empty:
         return lines + ["No crowd trials in this reproduction.", ""]
     lines += crowd_tables_markdown(table, design, config, figures, out_dir)
-    lines += [f"Trajectory and box-plot figures of every scenario are in `{CROWD_EXPERIMENT}/figures/`.", ""]
+    if any(Path(f).name.startswith(("box_", "traj_")) for f in figures):
+        lines += [f"Trajectory and box-plot figures of every scenario are in `{CROWD_EXPERIMENT}/figures/`.", ""]
+    else:  # the reproduction leaves them to soadwa plot (reproduction.PLOT_LATER)
+        n = len(design)
+        lines += [f"The reproduction draws no figure per scenario here ({n} scenarios: a trajectory figure and a "
+                  f"box plot each would take a quarter of its time); `soadwa plot {out_dir.as_posix()}/"
+                  f"{CROWD_EXPERIMENT}` draws them into `{CROWD_EXPERIMENT}/figures/`.", ""]
     return lines
 
 

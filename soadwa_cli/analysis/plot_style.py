@@ -40,13 +40,28 @@ METRIC_LABELS = {
 DPI = 110
 
 
-def save_figure(fig, path) -> Path:
-    """Lay `fig` out and write it to `path` (its folder made first)."""
-    fig.tight_layout()
+def save_figure(fig, path, tight: bool = True) -> Path:
+    """Lay `fig` out (matplotlib's tight layout, unless `tight` is False: the caller placed its
+    axes, see :func:`margins_in_inches`) and write it to `path` (its folder made first)."""
+    if tight:
+        fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
     return path
+
+
+def margins_in_inches(fig, left: float, right: float, bottom: float, top: float, wspace: float = 0.0,
+                      hspace: float = 0.0, ncols: int = 1, nrows: int = 1) -> None:
+    """Place a grid of subplots by fixed margins and gaps in inches (left, right, bottom, top;
+    `wspace` and `hspace` between the columns and rows of an `nrows` x `ncols` grid): one layout
+    pass less than :meth:`~matplotlib.figure.Figure.tight_layout`, which measures every text (a
+    quarter to a third of a box figure's drawing time)."""
+    width, height = fig.get_size_inches()
+    cell_w = (width - left - right - wspace * (ncols - 1)) / ncols
+    cell_h = (height - bottom - top - hspace * (nrows - 1)) / nrows
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
+                        wspace=wspace / cell_w if ncols > 1 else 0.2, hspace=hspace / cell_h if nrows > 1 else 0.2)
 
 
 _FONT = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "xtick.labelsize": 9,

@@ -33,7 +33,8 @@ from typing import Callable
 import numpy as np
 
 from soadwa_cli.analysis.figure_keys import digest
-from soadwa_cli.analysis.plot_style import METRIC_LABELS, _FONT, _marker, _pyplot, _style, _unique_stems, save_figure
+from soadwa_cli.analysis.plot_style import (METRIC_LABELS, _FONT, _marker, _pyplot, _style, _unique_stems,
+                                           margins_in_inches, save_figure)
 from soadwa_cli.analysis.trajectory_plots import LEGEND_FIELDS, trajectory_figure
 # re-exported for soadwa_cli.api (soadwa plan --plot, soadwa simulate --plot)
 from soadwa_cli.errors import InputError
@@ -128,8 +129,13 @@ def box_figure(path: str | Path, scenario_rows, title: str, metrics=BOX_METRICS,
                         ax.set_ylim(max(values.min() - 1, -0.5), values.max() + 1)
                 ax.set_title(METRIC_LABELS.get(m, m))
                 ax.grid(True, axis="y", alpha=0.35)
-            fig.suptitle(f"{title}\n{success_line}")
-            path = save_figure(fig, path)
+            fig.suptitle(f"{title}\n{success_line}", y=1 - 0.1 / fig.get_size_inches()[1], va="top")
+            # fixed margins (inches): two tick-label lines below each row (rotated with many
+            # algorithms), a subplot title above it, the two-line suptitle on top
+            below = 0.9 if many else 0.5
+            margins_in_inches(fig, left=0.6, right=0.15, bottom=below, top=0.95, wspace=0.65, hspace=below + 0.4,
+                              ncols=ncols, nrows=nrows)
+            path = save_figure(fig, path, tight=False)
         finally:
             plt.close(fig)
     return path

@@ -34,7 +34,7 @@ from soadwa_cli.analysis.report import report_markdown, report_parts
 from soadwa_cli.analysis.reporting import git_commit, package_sha256, package_versions
 from soadwa_cli.analysis.reproduction import (CROWD_EXPERIMENT, EXPERIMENTS, FIELD_EXPERIMENTS,
                                               FIELD_PLANNER_ALGORITHMS, QUICK_REASON, QUICK_SCENARIOS,
-                                              QUICK_TRIALS, Reproduction)
+                                              PLOT_LATER, QUICK_TRIALS, Reproduction)
 from soadwa_cli.analysis.stats import read_and_compute, write_stats_tables
 from soadwa_cli.experiments.config import load_config
 from soadwa_cli.experiments.runner import make_executor, stop_executor
@@ -199,8 +199,9 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
             except BaseException as exc:
                 views.set_exception(exc)
                 raise
-            drawing = [] if not figures else (pool.submit(experiment_figures, folder, drawn) if own
-                                              else experiment_figures(folder))
+            per_scenario = name not in PLOT_LATER
+            drawing = [] if not figures else (pool.submit(experiment_figures, folder, drawn, per_scenario) if own
+                                              else experiment_figures(folder, per_scenario=per_scenario))
             try:  # made by a worker since trials.csv was written, else here
                 job = parts_jobs.pop(name, None)
                 made = job.result() if job is not None else report_parts(label, name, frames[name], None, cfg.as_dict())
@@ -261,7 +262,7 @@ def reproduce(out: str | Path = "results/reproduction", trials: int | None = Non
                     if not (folder / MANIFEST).is_file():
                         cb = lambda done, tot, _l=label: report_progress(_l, done, tot)
                         jobs = ScenarioJobs(cfg, pool, rf.internal / "scenario_jobs" / name, alpha, figures,
-                                            name in CLAIMED) if early else None
+                                            name in CLAIMED, per_scenario=name not in PLOT_LATER) if early else None
                         with ResultsFolder(folder, resume=True, lock=False, label=f"{label} folder") as sub:
                             assist = ResultHelp(pool, jobs.density_drawn, trials_written(label, name, cfg)) \
                                 if early else None

@@ -25,6 +25,12 @@ CROWD_EXPERIMENT = "crowd_density"
 # out (the main job stays the article's algorithms beyond the article: with them it would take
 # several times as long); `--field-planners` keeps them, `soadwa run crowd_density` runs them all
 FIELD_PLANNER_ALGORITHMS = ("dwb", "mppi", "rpp")
+# The experiments whose per-scenario figures (a trajectory figure and a box plot per scenario) the
+# reproduction leaves to `soadwa plot`: the crowd experiment's 40 scenarios would add 80 figures that
+# report.md does not show, a quarter of the whole job's CPU time. Its folder holds what
+# `soadwa run crowd_density` writes (the density table and figures, which the report shows); the
+# report gives the command that draws the rest.
+PLOT_LATER = (CROWD_EXPERIMENT,)
 # `reproduce --quick` runs these scenarios of an experiment only (the others are recorded as left
 # out; the kept ones keep their seeds, so their trials are the full run's). The crowd experiment's
 # subset, fixed for speed (about 20 s): map s1, the sparsest and the densest crowd, linear and

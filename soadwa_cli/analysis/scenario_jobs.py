@@ -92,8 +92,12 @@ class ScenarioJobs:
     see the module's text. `figures` and `views` say whether to draw and whether the claims read
     this experiment (its method views are then computed too)."""
 
-    def __init__(self, cfg, pool: Executor, scratch: Path, alpha: float, figures: bool, views: bool):
-        self.pool, self.scratch, self.alpha, self.figures, self.views = pool, Path(scratch), alpha, figures, views
+    def __init__(self, cfg, pool: Executor, scratch: Path, alpha: float, figures: bool, views: bool,
+                 per_scenario: bool = True):
+        """`per_scenario`: whether the figures include each scenario's (False: a crowd run's density
+        figures only, as :func:`experiment_figures` with ``per_scenario=False`` draws)."""
+        self.pool, self.scratch, self.alpha, self.views = pool, Path(scratch), alpha, views
+        self.figures = figures and per_scenario
         self.trials = cfg.trials
         self.reference = cfg.reference_algorithm
         self.names = [str(sc.name) for sc in cfg.scenarios]
@@ -185,12 +189,13 @@ class ScenarioJobs:
             future.cancel()
 
 
-def experiment_figures(folder: Path, drawn: dict | None = None) -> list[Path]:
+def experiment_figures(folder: Path, drawn: dict | None = None, per_scenario: bool = True) -> list[Path]:
     """An experiment's figures (:func:`~soadwa_cli.analysis.plots.plot_results`) with those drawn
     ahead of time (`drawn`); a crowd run's density figures, which its run drew itself (its
-    manifest lists them), are taken as they are, not drawn again."""
+    manifest lists them), are taken as they are, not drawn again. Without `per_scenario`, only
+    those density figures (drawn here if the run did not)."""
     from soadwa_cli.analysis.crowd_outputs import FIGURE_PREFIX
-    from soadwa_cli.analysis.plots import plot_results
+    from soadwa_cli.analysis.plots import _read_trials, crowd_density_figures, plot_results
 
     folder = Path(folder)
     try:
@@ -199,6 +204,12 @@ def experiment_figures(folder: Path, drawn: dict | None = None) -> list[Path]:
         listed = []
     own = [folder / f for f in listed if isinstance(f, str) and f.startswith(f"figures/{FIGURE_PREFIX}")
            and f.endswith(".png") and (folder / f).is_file()]
+    if not per_scenario:
+        if own:
+            return sorted(own)
+        table = _read_trials(folder)
+        table["scenario"] = table["scenario"].astype(str)
+        return sorted(crowd_density_figures(folder, table, folder / "figures"))
     return sorted(plot_results(folder, drawn=drawn, density=not own) + own)
 
 

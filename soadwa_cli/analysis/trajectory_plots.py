@@ -290,7 +290,8 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
             ax.set_title(title)
             ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
                       framealpha=0.95)
-            fig.tight_layout()
+            # one layout pass: the saved box is the drawn artists' (the legend outside the axes
+            # included), so tight_layout's measuring pass before it would only cost time
             path = Path(path)
             path.parent.mkdir(parents=True, exist_ok=True)
             fig.savefig(path, dpi=DPI, bbox_inches="tight")
