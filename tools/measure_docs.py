@@ -415,6 +415,12 @@ def group_timings(rec: Recorder, args) -> dict:
         _, s_main_install = rec.run(["bash", "-c", "python3 -m venv .venv && .venv/bin/pip install --quiet '.[crowds]'"],
                                     cwd=src, env=env)
         _, s_main = rec.run([".venv/bin/soadwa", "reproduce", "--out", str(base / "reproduction")], cwd=src, env=env)
+        # the same job again, warm (its kernels compiled): the main job's own time (issue 23: at most 60 s)
+        warm = base / "reproduction-warm"
+        _, s_warm = rec.run([".venv/bin/soadwa", "reproduce", "--out", str(warm)], cwd=src, env=env)
+        after = json.loads((warm / "manifest.json").read_text()).get("after_trials_s")
+        values.update({"reproduce_warm_s": round(s_warm, 1),
+                       "reproduce_warm_after_trials_s": None if after is None else round(float(after), 1)})
         values.update({"main_install_s": round(s_main_install, 1), "reproduce_s": round(s_main, 1),
                        "compile_s": round(s_compile, 1), "main_install_first_s": round(s_install, 1)})
         shutil.rmtree(src / ".venv")
