@@ -415,12 +415,16 @@ def group_timings(rec: Recorder, args) -> dict:
         _, s_main_install = rec.run(["bash", "-c", "python3 -m venv .venv && .venv/bin/pip install --quiet '.[crowds]'"],
                                     cwd=src, env=env)
         _, s_main = rec.run([".venv/bin/soadwa", "reproduce", "--out", str(base / "reproduction")], cwd=src, env=env)
-        # the same job again, warm (its kernels compiled): the main job's own time (issue 23: at most 60 s)
-        warm = base / "reproduction-warm"
-        _, s_warm = rec.run([".venv/bin/soadwa", "reproduce", "--out", str(warm)], cwd=src, env=env)
-        after = json.loads((warm / "manifest.json").read_text()).get("after_trials_s")
-        values.update({"reproduce_warm_s": round(s_warm, 1),
-                       "reproduce_warm_after_trials_s": None if after is None else round(float(after), 1)})
+        # the same job again, warm (its kernels compiled), twice: the main job's own time (issue 23: at
+        # most 60 s, at most 5 s of it after the last trial), both runs given (the machine is shared)
+        warm_s, afters = [], []
+        for n in (1, 2):
+            warm = base / f"reproduction-warm-{n}"
+            _, s_warm = rec.run([".venv/bin/soadwa", "reproduce", "--out", str(warm)], cwd=src, env=env)
+            warm_s.append(s_warm)
+            afters.append(float(json.loads((warm / "manifest.json").read_text())["after_trials_s"]))
+        values.update({"reproduce_warm_s_min": round(min(warm_s), 1), "reproduce_warm_s_max": round(max(warm_s), 1),
+                       "reproduce_warm_after_trials_s_max": round(max(afters), 1)})
         values.update({"main_install_s": round(s_main_install, 1), "reproduce_s": round(s_main, 1),
                        "compile_s": round(s_compile, 1), "main_install_first_s": round(s_install, 1)})
         shutil.rmtree(src / ".venv")
