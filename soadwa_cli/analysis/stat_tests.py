@@ -138,7 +138,11 @@ def signed_rank_exact(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     them (the flips of zero differences only repeat each value 2^zeros times). Returns
     (min(R+, R-), p), as scipy.stats.wilcoxon."""
     d = np.asarray(x, dtype=float) - np.asarray(y, dtype=float)
-    ranks, nonzero = _signed_ranks(d)
+    return _signed_rank_exact(d, *_signed_ranks(d))
+
+
+def _signed_rank_exact(d: np.ndarray, ranks: np.ndarray, nonzero: np.ndarray) -> tuple[float, float]:
+    """:func:`signed_rank_exact` of the differences d with their :func:`_signed_ranks`."""
     m = ranks.size
     if m == 0:
         return _NAN, _NAN
@@ -159,7 +163,7 @@ def wilcoxon(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     if 0 < d.size <= _PERMUTATION_MAX_N and np.all(np.isfinite(d)):
         ranks, nonzero = _signed_ranks(d)
         if ranks.size and (not np.all(nonzero) or np.unique(ranks).size < ranks.size):
-            return signed_rank_exact(x, y)
+            return _signed_rank_exact(d, ranks, nonzero)
     return _quiet(sps.wilcoxon, x, y)
 
 
