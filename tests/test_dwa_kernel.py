@@ -406,6 +406,41 @@ def test_the_kernels_float_functions_are_numpys_within_the_contract():
             assert K._pairwise_sum(x, n) == x.sum(), (dtype, n)
 
 
+def test_the_heading_critics_atan2_is_within_an_ulp_of_the_c_librarys_and_odd():
+    """critics_kernel._atan2_many (fdlibm's algorithm, vectorised): within 1 ulp of the C library's
+    atan2 on every quadrant and scale, odd in y (mirrored candidates tie exactly, as with the C
+    library's), and the C library's own values at fdlibm's special cases (zeros, infinities, NaN,
+    quotients beyond 2^+-60)."""
+    from numba import njit
+
+    from soadwa_cli.local_planning import critics_kernel as K
+
+    @njit
+    def both(y, x):
+        ours, libm = np.empty(y.size), np.empty(y.size)
+        K._atan2_many(y, x, ours, y.size)
+        for i in range(y.size):
+            libm[i] = math.atan2(y[i], x[i])
+        return ours, libm
+
+    rng = np.random.default_rng(11)
+    for scale in (1e-3, 1.0, 30.0, 1e6):
+        y, x = rng.uniform(-scale, scale, 200_000), rng.uniform(-scale, scale, 200_000)
+        ours, libm = both(y, x)
+        assert ulps_apart(ours, libm).max() <= 1, scale
+        np.testing.assert_array_equal(both(-y, x)[0], -ours)
+    # each of s_atan.c's reduction intervals, at and beside its bounds
+    r = np.concatenate([[0.4375, 0.6875, 1.1875, 2.4375, 2.0 ** 59, 2.0 ** -59],
+                        np.nextafter([0.4375, 0.6875, 1.1875, 2.4375], 0.0)])
+    for sx in (1.0, -1.0):
+        ours, libm = both(r, np.full(r.size, sx))
+        assert ulps_apart(ours, libm).max() <= 1
+    special = np.array([0.0, -0.0, 1.0, -1.0, np.inf, -np.inf, np.nan, 1e-300, 1e300, 5e-324])
+    y, x = (a.ravel() for a in np.meshgrid(special, special))
+    ours, libm = both(y, x)
+    np.testing.assert_array_equal(ours, libm)
+
+
 # ----------------------------------------------------------------------------- standstill recovery
 
 def box_ahead() -> DistanceField:

@@ -11,9 +11,12 @@ promotion as in :mod:`dwa_kernel`):
 * :func:`_pairwise_sum`: numpy's pairwise summation of a contiguous array, in its precision (also
   the social force kernels' sums, :mod:`soadwa_cli.sim.crowds_kernel`);
 * :func:`_wrap_abs`: the critics' angle wrap |((angle + pi) mod 2 pi) - pi|, numpy's floored
-  remainder (arithmetic: the same floats on every CPU). The float64 atan2, cos and hypot of the
-  heading, path-distance and path-heading terms are the C library's; numpy's may be its own SIMD
-  versions, so those terms agree within the contract's bound (see :mod:`dwa_kernel`).
+  remainder (arithmetic: the same floats on every CPU);
+* :func:`_atan2_many`: the bearings of the heading term (and of the path-heading term towards the
+  goal itself), fdlibm's atan2 in plain arithmetic, within 1 ulp of the C library's. The other
+  float64 atan2, cos and hypot of the heading, path-distance and path-heading terms are the C
+  library's; numpy's may be its own SIMD versions, so those terms agree within the contract's
+  bound (see :mod:`dwa_kernel`).
 """
 
 from __future__ import annotations
@@ -27,13 +30,51 @@ from numba import njit
 HEADING, VELOCITY, CLEARANCE, PATH_DISTANCE, PATH_HEADING, DYNAMIC = range(6)
 
 
+@njit(["float32(float32[::1], int64, int64)", "float64(float64[::1], int64, int64)"], cache=True,
+      no_cpython_wrapper=True)  # called from kernels only
+def _block_sum(a, lo, m):
+    """numpy's pairwise sum of a block a[lo:lo + m], m <= 128: sequential below 8 elements, else 8
+    accumulators combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest."""
+    res = a[lo]
+    res = res - res  # a zero of a's dtype
+    if m < 8:
+        for i in range(m):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    end = m - m % 8
+    while i < end:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < m:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
 @njit(["float32(float32[::1], int64)", "float64(float64[::1], int64)"], cache=True)
 def _pairwise_sum(a, n):
     """numpy's sum of the contiguous a[:n] (its pairwise summation), in a's precision: a block of at
-    most 128 elements is summed sequentially below 8 elements, else with 8 accumulators combined as
-    ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest; a longer run is the sum of its
-    two halves, split at a multiple of 8. The recursion runs on an explicit stack (numba's cache does
-    not load recursive functions reliably)."""
+    most 128 elements is summed by :func:`_block_sum`; a longer run is the sum of its two halves,
+    split at a multiple of 8. Where both halves are blocks (the DWA window's 147 candidates) that
+    is one split, made directly; beyond, the recursion runs on an explicit stack (numba's cache does not load
+    recursive functions reliably)."""
+    if n <= 128:
+        return _block_sum(a, 0, n)
+    half = n // 2
+    half -= half % 8
+    if n - half <= 128:  # two blocks (to n = 240 at least)
+        return _block_sum(a, 0, half) + _block_sum(a, half, n - half)
     lo_s = np.empty(64, np.int64)
     n_s = np.empty(64, np.int64)
     phase = np.empty(64, np.int64)
@@ -44,31 +85,7 @@ def _pairwise_sum(a, n):
     while top >= 0:
         lo, m = lo_s[top], n_s[top]
         if m <= 128:  # a block
-            res = a[lo]
-            res = res - res  # a zero of a's dtype
-            if m < 8:
-                for i in range(m):
-                    res += a[lo + i]
-            else:
-                r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-                r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-                i = 8
-                end = m - m % 8
-                while i < end:
-                    r0 += a[lo + i]
-                    r1 += a[lo + i + 1]
-                    r2 += a[lo + i + 2]
-                    r3 += a[lo + i + 3]
-                    r4 += a[lo + i + 4]
-                    r5 += a[lo + i + 5]
-                    r6 += a[lo + i + 6]
-                    r7 += a[lo + i + 7]
-                    i += 8
-                res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-                while i < m:
-                    res += a[lo + i]
-                    i += 1
-            ret = res
+            ret = _block_sum(a, lo, m)
             top -= 1
             continue
         half = m // 2
@@ -86,6 +103,70 @@ def _pairwise_sum(a, n):
             ret = left[top] + ret
             top -= 1
     return ret
+
+
+# fdlibm's atan (s_atan.c): atan(0.5), atan(1), atan(1.5), atan(inf) in two parts each, and its polynomial
+ATAN_HI0, ATAN_HI1, ATAN_HI2, ATAN_HI3 = (4.63647609000806093515e-01, 7.85398163397448278999e-01,
+                                          9.82793723247329054082e-01, 1.57079632679489655800e+00)
+ATAN_LO0, ATAN_LO1, ATAN_LO2, ATAN_LO3 = (2.26987774529616870924e-17, 3.06161699786838301793e-17,
+                                          1.39033110312309984516e-17, 6.12323399573676603587e-17)
+AT0, AT1, AT2, AT3, AT4, AT5 = (3.33333333333329318027e-01, -1.99999999998764832476e-01, 1.42857142725034663711e-01,
+                                -1.11111104054623557880e-01, 9.09088713343650656196e-02, -7.69187620504482999495e-02)
+AT6, AT7, AT8, AT9, AT10 = (6.66107313738753120669e-02, -5.83357013379057348645e-02, 4.97687799461593236017e-02,
+                            -3.65315727442169155270e-02, 1.62858201153657823623e-02)
+PI, PI_LO = 3.1415926535897931160e+00, 1.2246467991473531772e-16
+ATAN2_MAX_RATIO = 2.0 ** 60  # fdlibm's own cases beyond (and at zeros, infinities, NaN): the C library's
+
+
+# error_model "numpy": a float division by zero gives inf / nan instead of raising (and so the loop
+# has no branch and vectorises); those elements take the C library's atan2 below
+@njit(cache=True, no_cpython_wrapper=True, error_model="numpy")  # called from kernels only
+def _atan2_many(y, x, out, n):
+    """out[:n] = atan2(y[:n], x[:n]) by fdlibm's algorithm (e_atan2.c, s_atan.c): atan(|y / x|) after
+    its reduction by interval, then the quadrant. Within 1 ulp of the true value, so of the C
+    library's too (measured: 1 ulp apart on 18 % of values, never more); plain arithmetic, so the
+    same bits on every CPU, and a loop the compiler vectorises (about 2.5 ns a value; the C
+    library's, called in a loop, 15 ns). Odd in y, as the C library's is, so mirror-symmetric
+    candidates still tie exactly. Zeros, infinities, NaN and quotients beyond 2^+-60 (fdlibm's
+    special cases) take the C library's atan2."""
+    for c in range(n):
+        yc, xc = y[c], x[c]
+        r = abs(yc) / abs(xc)
+        half, one, mid, big = r >= 0.4375, r >= 0.6875, r >= 1.1875, r >= 2.4375
+        # s_atan.c's reduction: r itself, (2 r - 1) / (2 + r), (r - 1) / (r + 1), (r - 1.5) / (1 + 1.5 r), -1 / r
+        num = 2.0 * r - 1.0 if half else r
+        num = r - 1.0 if one else num
+        num = r - 1.5 if mid else num
+        num = -1.0 if big else num
+        den = 2.0 + r if half else 1.0
+        den = r + 1.0 if one else den
+        den = 1.0 + 1.5 * r if mid else den
+        den = r if big else den
+        hi = ATAN_HI0 if half else 0.0
+        hi = ATAN_HI1 if one else hi
+        hi = ATAN_HI2 if mid else hi
+        hi = ATAN_HI3 if big else hi
+        lo = ATAN_LO0 if half else 0.0
+        lo = ATAN_LO1 if one else lo
+        lo = ATAN_LO2 if mid else lo
+        lo = ATAN_LO3 if big else lo
+        t = num / den
+        z = t * t
+        w = z * z
+        s1 = z * (AT0 + w * (AT2 + w * (AT4 + w * (AT6 + w * (AT8 + w * AT10)))))
+        s2 = w * (AT1 + w * (AT3 + w * (AT5 + w * (AT7 + w * AT9))))
+        a = (hi - ((t * (s1 + s2) - lo) - t)) if half else (t - t * (s1 + s2))  # atan(r)
+        a = (PI - (a - PI_LO)) if xc < 0.0 else a  # e_atan2.c's quadrants
+        out[c] = -a if yc < 0.0 else a
+    special = 0
+    for c in range(n):
+        r = abs(y[c]) / abs(x[c])
+        special += not (r > 1.0 / ATAN2_MAX_RATIO and r < ATAN2_MAX_RATIO)  # false for NaN too
+    if special:
+        for c in range(n):
+            r = abs(y[c]) / abs(x[c])
+            if not (r > 1.0 / ATAN2_MAX_RATIO and r < ATAN2_MAX_RATIO):
+                out[c] = math.atan2(y[c], x[c])
 
 
 @njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
@@ -112,12 +193,14 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     """critics.score over the admissible candidates; the flat index of the first maximum of G."""
     nv, nw = admissible.shape
     gx, gy, sx, sy = goal[0], goal[1], start[0], start[1]
-    chosen = np.empty(n_ok, np.int64)  # flat indices, in numpy's C order
+    chosen_i = np.empty(n_ok, np.int64)  # the admissible (i, j), in numpy's C order
+    chosen_j = np.empty(n_ok, np.int64)
     c = 0
     for i in range(nv):
         for j in range(nw):
             if admissible[i, j]:
-                chosen[c] = i * nw + j
+                chosen_i[c] = i
+                chosen_j[c] = j
                 c += 1
     d0, d1 = gx - sx, gy - sy
     length = math.hypot(d0, d1)
@@ -126,6 +209,10 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     vals32 = np.empty(n_ok, np.float32)
     walk, along, direction = 0.0, False, 0.0  # set per term below
     by_w = np.empty(nw)
+    bearing = np.empty(n_ok)  # atan2 of each candidate's end to the goal (the heading critic's), made once
+    dy = np.empty(n_ok)
+    dx = np.empty(n_ok)
+    have_bearing = False
     A = B = C = 0.0
     for t in range(terms.size):
         term, wt = terms[t], weights[t]
@@ -133,8 +220,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
             continue
         if term == CLEARANCE:  # float32 term: sum, scale and shift in float32
             for c in range(n_ok):
-                q = chosen[c]
-                vals32[c] = min(gap[q // nw, q % nw], clear_cap32)
+                vals32[c] = min(gap[chosen_i[c], chosen_j[c]], clear_cap32)
             if minmax:
                 lo32, hi32 = vals32[0], vals32[0]
                 for c in range(1, n_ok):
@@ -172,16 +258,22 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
         if term == PATH_DISTANCE and not length < 1e-9:
             A, B = d1, -d0
             C = -(A * sx + B * sy)
+        if term == HEADING or (term == PATH_HEADING and not per_w):  # the bearings to the goal, at once
+            if not have_bearing:
+                for c in range(n_ok):
+                    i, j = chosen_i[c], chosen_j[c]
+                    dy[c] = gy - np.float64(end_y[i, j])
+                    dx[c] = gx - np.float64(end_x[i, j])
+                _atan2_many(dy, dx, bearing, n_ok)
+                have_bearing = True
         for c in range(n_ok):
-            q = chosen[c]
-            i, j = q // nw, q % nw
+            i, j = chosen_i[c], chosen_j[c]
             if per_w:
                 vals[c] = by_w[j]
             elif term == VELOCITY:
                 vals[c] = v[i]
             elif term == HEADING:
-                bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
-                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing[c])
             elif term == PATH_DISTANCE:
                 if length < 1e-9:
                     dist = math.hypot(np.float64(end_x[i, j]) - gx, np.float64(end_y[i, j]) - gy)
@@ -189,8 +281,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                     dist = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
                 vals[c] = math.cos(dist) if dist <= np.pi / 2 else 0.0
             else:  # PATH_HEADING towards the goal itself (no segment)
-                bearing = math.atan2(gy - np.float64(end_y[i, j]), gx - np.float64(end_x[i, j]))
-                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing)
+                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing[c])
         if minmax:
             lo, hi = vals[0], vals[0]
             for c in range(1, n_ok):
@@ -209,4 +300,4 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     for c in range(1, n_ok):
         if total[c] > total[best]:
             best = c
-    return chosen[best]
+    return chosen_i[best] * nw + chosen_j[best]

@@ -13,8 +13,10 @@ float32), so its arithmetic is the reference's to the bit on every CPU. Part by 
   :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from the caller
   (:func:`soadwa_cli.robot.heading_cos_sin`: numpy's float64 cos / sin rounded to float32, the
   same on every CPU; numpy's float32 SIMD ones differ by an ulp between CPU feature sets).
-  The float64 sin, cos, atan2 and hypot used here are the C library's; numpy's may be its own
-  SIMD versions (atan2 with AVX-512: 1 ulp off on about 7 % of the values), so the heading and
+  The float64 sin, cos, atan2 and hypot used here are the C library's (the heading critic's
+  bearings: fdlibm's atan2 in plain arithmetic, :func:`critics_kernel._atan2_many`, within 1 ulp
+  of it); numpy's may be its own SIMD versions (atan2 with AVX-512: 1 ulp off on about 7 % of the
+  values), so the heading and
   path-heading critics agree within the contract's bound, and a decision could differ only where
   two candidates' scores tie within it (none in the tests' replays, under either feature set);
 * rollouts (``dwa_step``, :func:`_gaps`): ``x_k = float32(x) + L_i * C_kj`` in float32, L_i =
@@ -142,15 +144,25 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
     end_static = np.empty((nv, nw), np.float32)  # the static clearance at the rollout's end
     ped_near = np.zeros((nv, P), np.bool_)  # pedestrian p can bring the gaps of speed row i below the cap
     for p in range(P):
-        far = np.inf  # the pedestrian's nearest predicted centre to the start
+        # the pedestrian's nearest predicted centre to the start (a square root once, not a hypot
+        # per time: an ulp of difference is far inside lip, and only decides what is skipped)
+        d2_far = np.inf
         for k in range(K):
-            far = min(far, math.hypot(np.float64(ped_x[p, k]) - x, np.float64(ped_y[p, k]) - y))
+            dx = np.float64(ped_x[p, k]) - x
+            dy = np.float64(ped_y[p, k]) - y
+            d2_far = min(d2_far, dx * dx + dy * dy)
+        far = math.sqrt(d2_far)
         for i in range(nv):
             ped_near[i, p] = far - np.float64(step_len[i]) * K - ped_reach[p] - lip < np.float64(clear_cap32)
-    xs = np.empty(K, np.float32)  # one rollout's states
-    ys = np.empty(K, np.float32)
-    cell = np.empty(K, np.int32)  # their flat indices into the table block ...
-    col = np.empty(K, np.int32)  # ... and columns
+    # one speed's states, all its rollouts at once (each contiguous): one long loop vectorises
+    # better than 21 of K; their flat indices into the table block, columns and static clearances
+    xs_all = np.empty(nw * K, np.float32)
+    ys_all = np.empty(nw * K, np.float32)
+    cell_all = np.empty(nw * K, np.int32)
+    col_all = np.empty(nw * K, np.int32)
+    sval_all = np.empty(nw * K, np.float32)
+    cc_flat = cum_cos.ravel()
+    cs_flat = cum_sin.ravel()
     flat = table.ravel()
     whole_table = r0 == 0 and c0 == 0 and brows == rows and bcols == cols  # no index can fall outside
     block_size = np.int32(brows * bcols)
@@ -167,23 +179,27 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
         peds_near = False
         for p in range(P):
             peds_near = peds_near or ped_near[i, p]
+        for q in range(nw * K):
+            xk = cc_flat[q] * L32 + x32
+            yk = cs_flat[q] * L32 + y32
+            xs_all[q] = xk
+            ys_all[q] = yk
+            jx = min(max(np.int32(min(max((xk - fx0_32) * finv32, lo_f), x_hi)), zero), c_last) - c0_32
+            jy = min(max(np.int32(min(max((yk - fy0_32) * finv32, lo_f), y_hi)), zero), r_last) - r0_32
+            cell_all[q] = jy * bcols32 + jx
+            col_all[q] = jx
+        if not whole_table:  # a tile: every state must fall into it
+            for q in range(nw * K):
+                if col_all[q] < zero or col_all[q] >= bcols32 or cell_all[q] < zero or cell_all[q] >= block_size:
+                    return False, gap, end_x, end_y, end_static
+        for q in range(nw * K):  # the gather on its own (a loop that also computes indices does not vectorise)
+            sval_all[q] = flat[cell_all[q]]
         for j in range(nw):
-            for k in range(K):
-                xk = cum_cos[j, k] * L32 + x32
-                yk = cum_sin[j, k] * L32 + y32
-                xs[k] = xk
-                ys[k] = yk
-                jx = min(max(np.int32(min(max((xk - fx0_32) * finv32, lo_f), x_hi)), zero), c_last) - c0_32
-                jy = min(max(np.int32(min(max((yk - fy0_32) * finv32, lo_f), y_hi)), zero), r_last) - r0_32
-                cell[k] = jy * bcols32 + jx
-                col[k] = jx
-            if not whole_table:  # a tile: every state must fall into it
-                for k in range(K):
-                    if col[k] < zero or col[k] >= bcols32 or cell[k] < zero or cell[k] >= block_size:
-                        return False, gap, end_x, end_y, end_static
+            xs = xs_all[j * K:(j + 1) * K]
+            ys = ys_all[j * K:(j + 1) * K]
             smin = np.float32(np.inf)
             for k in range(K):
-                smin = min(smin, flat[cell[k]])
+                smin = min(smin, sval_all[j * K + k])
             g = smin - reach32
             if peds_near:
                 for p in range(P):
@@ -201,7 +217,7 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
             gap[i, j] = g
             end_x[i, j] = xs[K - 1]
             end_y[i, j] = ys[K - 1]
-            end_static[i, j] = flat[cell[K - 1]]
+            end_static[i, j] = sval_all[j * K + K - 1]
 
     return True, gap, end_x, end_y, end_static
 
