@@ -108,6 +108,8 @@ def _cached_by_numba(source: str) -> bool | None:
     try:
         from numba.core import caching, config
 
+        from soadwa_cli import kernel_cache  # noqa: F401 - the kernels' locators (their stamps)
+
         config.reload_config()  # this process's environment, as a process started now reads it
         namespace: dict = {}
         # a function whose code says it is from `source`: numba's locators look at nothing else

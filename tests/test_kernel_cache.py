@@ -221,3 +221,48 @@ def test_a_later_soadwa_run_compiles_no_kernel_and_says_nothing(tmp_path):
     for module, counts in out["stats"].items():
         assert sum(m for _, m in counts) == 0, module
     assert sum(h for counts in out["stats"].values() for h, _ in counts) >= len(out["stats"])
+
+
+# Two kernels in two files, as the closed loop calls the DWA step: the caller's machine code holds
+# the callee's. numba keys each cached function by its own file alone (kernel_cache: the whole set).
+CALLEE = "from soadwa_cli.kernel_cache import njit\n\n\n@njit(cache=True)\ndef value():\n    return {}\n"
+CALLER = """\
+from soadwa_cli.kernel_cache import njit
+from soadwa_cli.sim.tiny_callee_kernel import value
+
+
+@njit(cache=True)
+def call():
+    return value()
+"""
+CALL = """
+import json
+from soadwa_cli.sim import tiny_caller_kernel as k
+got = k.call()
+print(json.dumps({"value": got, "hits": sum(k.call.stats.cache_hits.values()),
+                  "misses": sum(k.call.stats.cache_misses.values())}))
+"""
+
+
+def test_a_changed_kernel_recompiles_the_kernels_of_other_files_that_call_it(tmp_path):
+    """A caller in one file, its callee in another, both cached: after the callee's file changes,
+    a fresh interpreter runs the new callee through the caller (numba alone would load the caller's
+    old machine code, whose file did not change, and return the old value). An unchanged package
+    loads both from the cache."""
+    package = _copy_package(tmp_path / "install")
+    sim = package / "soadwa_cli" / "sim"
+    (sim / "tiny_caller_kernel.py").write_text(CALLER)
+    env = _env(tmp_path, package, None)
+
+    def call() -> dict:
+        proc = subprocess.run([sys.executable, "-c", CALL], capture_output=True, text=True, env=env, cwd=tmp_path,
+                              timeout=HANG_GUARD_S)
+        assert proc.returncode == 0, proc.stderr
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+
+    (sim / "tiny_callee_kernel.py").write_text(CALLEE.format(1))
+    assert call() == {"value": 1, "hits": 0, "misses": 1}
+    assert call() == {"value": 1, "hits": 1, "misses": 0}
+    (sim / "tiny_callee_kernel.py").write_text(CALLEE.format(2))
+    assert call() == {"value": 2, "hits": 0, "misses": 1}
+    assert call() == {"value": 2, "hits": 1, "misses": 0}

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 
 # The open list of the A* kernel. The reference pops the smallest (f, h, flat index) from a binary

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 
 @njit(cache=True, inline="always")

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 from soadwa_cli.global_planning.bspline_kernel import _points_clearance_runs, _seg_from_ends
 from soadwa_cli.grids.geometry_kernel import _border_distance, _box_distance

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 COST_NEUTRAL = 50.0  # navfn.hpp: the cost of a free cell
 PATH_STEP = 0.5  # NavFn::pathStep, cells

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 from soadwa_cli.global_planning.cost_sight_kernel import range_max_table, shortcut_allowed, shortcut_allowed_table
 from soadwa_cli.grids.geometry_kernel import segment_clearance
 

@@ -31,7 +31,7 @@ reach, so :func:`inflation_lookup` runs with C = reach + 1; :func:`squared_edt` 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 
 @njit(cache=True)

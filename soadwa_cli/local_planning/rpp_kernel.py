@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 # params (float64) and flags (int64) layouts, filled by RPPController._setup_kernel
 (V_DES, LOOKAHEAD, LOOKAHEAD_MIN, LOOKAHEAD_MAX, LOOKAHEAD_TIME, MIN_RADIUS, MIN_REG_SPEED, COST_DIST, COST_GAIN,

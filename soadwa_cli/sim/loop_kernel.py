@@ -37,10 +37,11 @@ import math
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, objmode, types
+from numba import objmode, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 from soadwa_cli.local_planning import dwa_kernel
 from soadwa_cli.sim import crowds_kernel
 from soadwa_cli.sim import episode_kernel as ek

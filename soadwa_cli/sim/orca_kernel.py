@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 from soadwa_cli.sim.crowds_kernel import next_waypoints
 from soadwa_cli.sim.orca_tree_kernel import (CONVEX, EPS, F0, F1, HALF, INF, KD_ORDER, N_AGENT, NDIST, NEXT, NVX,

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 
 F0, F1, HALF = np.float32(0.0), np.float32(1.0), np.float32(0.5)
 EPS = np.float32(1e-5)  # RVO_EPSILON (0.00001F)
