@@ -285,7 +285,7 @@ def _run_closed_loop(cfg: ExperimentConfig, sc: ScenarioConfig, spec, setup: Epi
     if replanner is not None and spec.local_planner_plugin is not None:
         replanner = path_following(replanner, planner)
     ep = run_episode(world, setup.start, setup.goal, guidance, planner, cfg.simulation, setup.geodesic, setup.fields,
-                     nav, replanner)
+                     nav, replanner, setup.crowd_replay)
     if ep.navigation is not None:
         global_time += ep.navigation.replan_time_s
     reached = ep.outcome is Outcome.REACHED

@@ -82,7 +82,7 @@ class WorldFields:
 def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
                 sim: SimulationConfig, geodesic: np.ndarray | None = None,
                 fields: WorldFields | None = None, navigation: NavigationConfig | None = None,
-                replanner: Replanner | None = None) -> Episode:
+                replanner: Replanner | None = None, crowd_replay=None) -> Episode:
     """Drive from `start` to `goal` under `planner` and `guidance`; a pure function of its inputs.
 
     With the loop kernels (:func:`soadwa_cli.accel.loop_compiled`) and a true-obstacle field held
@@ -94,6 +94,9 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
     With `navigation` enabled (:class:`~soadwa_cli.sim.navigation.NavigationConfig`), the episode
     replans through `replanner` and tries recoveries when progress stalls (see
     :mod:`soadwa_cli.sim.navigation`); without it, the article's loop: one plan, no recovery.
+    `crowd_replay` (a :class:`~soadwa_cli.sim.crowd_replay.CrowdReplay` of `world`) lets the whole
+    loop replay a crowd that does not see the robot, stepped once for a trial's episodes: the same
+    episode.
     """
     fields = fields if fields is not None else WorldFields.build(world, sim)
     goal = np.asarray(goal, float)
@@ -102,7 +105,8 @@ def run_episode(world: World, start: RobotState, goal: np.ndarray, guidance, pla
     nav = navigation if navigation is not None and navigation.enabled else None
     if accel.loop_compiled() and _dense_table(fields.truth) is not None:
         if episode_loop.applies(world, guidance, planner, fields):
-            return episode_loop.run(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
+            return episode_loop.run(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner,
+                                    crowd_replay)
         return _run_episode_compiled(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
     return _run_episode_reference(world, start, goal, guidance, planner, sim, geodesic, fields, nav, replanner)
 

@@ -52,7 +52,7 @@ class _Loop:
     """One episode's kernel arguments and the handling of its events."""
 
     def __init__(self, world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner,
-                 sim: SimulationConfig, geodesic: np.ndarray, fields, navigation, replanner):
+                 sim: SimulationConfig, geodesic: np.ndarray, fields, navigation, replanner, replay=None):
         from soadwa_cli.sim import episode_kernel as ek
         from soadwa_cli.sim import loop_kernel as lk
 
@@ -94,8 +94,14 @@ class _Loop:
             nav.sensed(first)
         self.stall_time = sim.stuck_time_s if nav is None else nav.stall_time_s
 
-        self.model = model = make_crowd_model(world, dt, simulate=False)  # ORCA: stepped by orca_kernel
-        code = lp.crowd_code(model, lk)
+        # a crowd that does not see the robot: its recorded steps, read as linear walks are (crowd_replay)
+        self.track = track = None if replay is None else replay.track(dt, lk)
+        if track is not None:
+            self.model = model = track.model
+            code = lk.CROWD_LINEAR
+        else:
+            self.model = model = make_crowd_model(world, dt, simulate=False)  # ORCA: stepped by orca_kernel
+            code = lp.crowd_code(model, lk)
         peds_now, peds_vel = model.states_at_start()
         self.n_peds = n_peds = len(peds_now)
         self.ped_radius = np.ascontiguousarray(model.radius, dtype=float)
@@ -144,9 +150,16 @@ class _Loop:
         self.ped_gaps, self.sweep = np.empty(n_peds), np.empty((n_peds, 2))
         self.jumped = np.zeros(n_peds, dtype=bool)
         if code == lk.CROWD_LINEAR:
-            lp.linear_chunk(model, 0, dt, self.crowd, ist, lk)
+            self._crowd_chunk(0)
         self._nav_state()
         self._args = None
+
+    def _crowd_chunk(self, first: int) -> None:
+        """The walkers' states from step `first` on, a chunk of them: recorded, or linear walks."""
+        if self.track is not None:
+            self.track.chunk(first, self.max_steps, self.crowd, self.ist)
+        else:
+            lp.linear_chunk(self.model, first, self.dt, self.crowd, self.ist, self.lk)
 
     def _call(self) -> int:
         """The kernel from where it stopped; its arguments made anew only after an event that
@@ -221,7 +234,7 @@ class _Loop:
             elif event == lk.EV_REFERENCE:
                 self._reference_step(k)
             elif event == lk.EV_CROWD:
-                lp.linear_chunk(self.model, k - k % lp.CHUNK, self.dt, self.crowd, ist, lk)
+                self._crowd_chunk(k - k % lp.CHUNK)
                 self._args = None
             elif event == lk.EV_NOISE:
                 lp.noise_chunk(self.model, int(ist[lk.INOISE_FIRST] + ist[lk.INOISE_LEN]), self.crowd, ist, lk)
@@ -319,7 +332,8 @@ class _Loop:
 
 def run(world: World, start: RobotState, goal: np.ndarray, guidance, planner: DWAPlanner, sim: SimulationConfig,
         geodesic: np.ndarray, fields, navigation: NavigationConfig | None = None,
-        replanner: Replanner | None = None) -> Episode:
+        replanner: Replanner | None = None, replay=None) -> Episode:
     """The episode of ``episode._run_episode_compiled`` (`navigation`: an enabled config or None),
-    its loop compiled."""
-    return _Loop(world, start, goal, guidance, planner, sim, geodesic, fields, navigation, replanner).run()
+    its loop compiled; `replay`: the trial's :class:`~soadwa_cli.sim.crowd_replay.CrowdReplay`
+    (the same episode, an unseeing crowd's steps shared with the trial's other episodes)."""
+    return _Loop(world, start, goal, guidance, planner, sim, geodesic, fields, navigation, replanner, replay).run()

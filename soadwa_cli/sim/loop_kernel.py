@@ -207,6 +207,40 @@ def _social_force(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, 
 
 
 @njit(cache=True)
+def _reactive_step(k, model, track_pos, track_vel, robot, noise_k, crowd_i, crowd_f, jumped, sf_points, sf_target,
+                   sf_dir, sf_done, sf_start, sf_v0, sf_respawn, sf_npoints, sf_ends, occ, occ_f, sf_fp, orca_f,
+                   orca_i, orca_agents, orca_obst, orca_topo):
+    """Step k of a reactive crowd (social force or ORCA, `model`): row k of the track from row
+    k - 1, the robot's state (`robot`, read only where the walkers see it) and the step's noise;
+    `jumped` says who respawned within it."""
+    sees_robot, noisy = crowd_i[1] != 0, crowd_i[2] != 0
+    if model == CROWD_SOCIAL_FORCE:
+        _social_force(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done, sf_start, sf_v0,
+                      sf_respawn, sf_npoints, sf_ends, occ, occ_f, sf_fp, noise_k, noisy, sees_robot, crowd_f[0],
+                      crowd_f[1], jumped)
+    else:
+        orca_kernel.orca_advance(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done, sf_start,
+                                 sf_v0, sf_respawn, sf_npoints, sf_ends, noise_k, noisy, sees_robot, crowd_f[0],
+                                 crowd_f[1], jumped, orca_f, orca_i, orca_agents, orca_obst, orca_topo)
+
+
+@njit(cache=True)
+def crowd_steps(first, last, track_pos, track_vel, jumped_rows, noise, noise_first, crowd_i, crowd_f, sf_points,
+                sf_target, sf_dir, sf_done, sf_start, sf_v0, sf_respawn, sf_npoints, sf_ends, occ, occ_f, sf_fp,
+                orca_f, orca_i, orca_agents, orca_obst, orca_topo):
+    """Steps first .. last of a reactive crowd that does not see the robot, as :func:`run_loop`
+    makes them (:func:`_reactive_step`, the robot's array unread): rows of the track and of
+    `jumped_rows`; the noise of step k in row k - noise_first (:mod:`soadwa_cli.sim.crowd_replay`)."""
+    model = crowd_i[0]
+    noisy = crowd_i[2] != 0
+    robot = np.zeros(5)
+    for k in range(first, last + 1):
+        _reactive_step(k, model, track_pos, track_vel, robot, noise[k - noise_first if noisy else 0], crowd_i,
+                       crowd_f, jumped_rows[k], sf_points, sf_target, sf_dir, sf_done, sf_start, sf_v0, sf_respawn,
+                       sf_npoints, sf_ends, occ, occ_f, sf_fp, orca_f, orca_i, orca_agents, orca_obst, orca_topo)
+
+
+@njit(cache=True)
 def run_loop(ist, fst, st, par, nav_f, cells_xs, cells_ys, starts, revealed, cells_buf, sense_i, sense_f,
              points, g_start, g_goal, field_flat, table, klimits, k_dt, times32, kcfg, kicfg, kterms, kweights,
              dwa_i, dwa_f, truth_table, truth_occ, t_width, t_height, bounds, geodesic,
@@ -218,7 +252,6 @@ def run_loop(ist, fst, st, par, nav_f, cells_xs, cells_ys, starts, revealed, cel
     caller (module docstring); returns the event. Rows k of poses / vels / times / clear / rec /
     rec_v (v, omega) and of the track are written as in the Python loop."""
     model = crowd_i[0]
-    sees_robot = crowd_i[1] != 0
     noisy = crowd_i[2] != 0
     P = ped_radius.shape[0]
     radius = dwa_f[8]
@@ -307,15 +340,10 @@ def run_loop(ist, fst, st, par, nav_f, cells_xs, cells_ys, starts, revealed, cel
                     return EV_NOISE
                 speed = st[ST_V]
                 robot = np.array([st[0], st[1], speed * math.cos(st[2]), speed * math.sin(st[2]), radius])
-                if model == CROWD_SOCIAL_FORCE:
-                    _social_force(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done, sf_start,
-                                  sf_v0, sf_respawn, sf_npoints, sf_ends, occ, occ_f, sf_fp, noise[j if noisy else 0],
-                                  noisy, sees_robot, crowd_f[0], crowd_f[1], jumped)
-                else:
-                    orca_kernel.orca_advance(k, track_pos, track_vel, robot, sf_points, sf_target, sf_dir, sf_done,
-                                             sf_start, sf_v0, sf_respawn, sf_npoints, sf_ends,
-                                             noise[j if noisy else 0], noisy, sees_robot, crowd_f[0], crowd_f[1],
-                                             jumped, orca_f, orca_i, orca_agents, orca_obst, orca_topo)
+                _reactive_step(k, model, track_pos, track_vel, robot, noise[j if noisy else 0], crowd_i, crowd_f,
+                               jumped, sf_points, sf_target, sf_dir, sf_done, sf_start, sf_v0, sf_respawn,
+                               sf_npoints, sf_ends, occ, occ_f, sf_fp, orca_f, orca_i, orca_agents, orca_obst,
+                               orca_topo)
             ist[IPHASE] = phase = PH_ADVANCE
         if phase == PH_ADVANCE:
             # the sweep of every walker starts where it was (where it respawned, if it did)

@@ -44,6 +44,7 @@ from soadwa_cli.grids.formats.barn import is_barn_path
 from soadwa_cli.grids.grid import GridMap
 from soadwa_cli.grids.random_maps import random_map
 from soadwa_cli.robot import RobotState
+from soadwa_cli.sim.crowd_replay import CrowdReplay
 from soadwa_cli.sim.episode import WorldFields, geodesic_to_goal
 from soadwa_cli.grids.geometry import point_clearance, polyline_clearance
 from soadwa_cli.sim.world import CrowdSpec, Pedestrian, World
@@ -261,6 +262,7 @@ class EpisodeSetup:
     goal: np.ndarray
     geodesic: np.ndarray
     fields: WorldFields
+    crowd_replay: CrowdReplay | None = None  # an unseeing crowd's steps, shared by the trial's episodes
 
     def world_artifact(self) -> dict:
         """The unknown cells, and each walker's way as segments (x0, y0, x1, y1, radius)."""
@@ -332,7 +334,7 @@ def build_episode_setup(cfg: ExperimentConfig, sc: ScenarioConfig, grid: GridMap
     if sc.barn is not None:
         start_xy, fields = _barn_noise(sc.barn, start_xy, fields, rng)
     return EpisodeSetup(world, RobotState(float(start_xy[0]), float(start_xy[1]), float(heading)), goal, geodesic,
-                        fields)
+                        fields, CrowdReplay(world))
 
 
 def _barn_noise(spec, start_xy: np.ndarray, fields: WorldFields, rng: np.random.Generator
