@@ -441,6 +441,30 @@ def test_the_heading_critics_atan2_is_within_an_ulp_of_the_c_librarys_and_odd():
     np.testing.assert_array_equal(ours, libm)
 
 
+def test_the_wrap_of_many_angles_is_the_wrap_of_each():
+    """critics_kernel._wrap_abs_many (selects that vectorise) gives _wrap_abs's floats, to the bit,
+    within 4 pi of -pi and beyond it (where it calls _wrap_abs), at the bounds too."""
+    from numba import njit
+
+    from soadwa_cli.local_planning import critics_kernel as K
+
+    @njit
+    def both(a):
+        many, one = np.empty(a.size), np.empty(a.size)
+        K._wrap_abs_many(a, many, a.size)
+        for i in range(a.size):
+            one[i] = K._wrap_abs(a[i])
+        return many, one
+
+    rng = np.random.default_rng(5)
+    bounds = np.array([k * np.pi for k in (-5, -3, -1, 1, 3)])
+    a = np.concatenate([rng.uniform(-13, 13, 100_000), rng.uniform(-1e4, 1e4, 1000), bounds,
+                        np.nextafter(bounds, np.inf), np.nextafter(bounds, -np.inf), [0.0, -0.0]])
+    many, one = both(a)
+    np.testing.assert_array_equal(many, one)
+    np.testing.assert_array_equal(one, np.abs((a + np.pi) % (2 * np.pi) - np.pi))
+
+
 # ----------------------------------------------------------------------------- standstill recovery
 
 def box_ahead() -> DistanceField:

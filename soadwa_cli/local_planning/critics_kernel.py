@@ -11,7 +11,7 @@ promotion as in :mod:`dwa_kernel`):
 * :func:`_pairwise_sum`: numpy's pairwise summation of a contiguous array, in its precision (also
   the social force kernels' sums, :mod:`soadwa_cli.sim.crowds_kernel`);
 * :func:`_wrap_abs`: the critics' angle wrap |((angle + pi) mod 2 pi) - pi|, numpy's floored
-  remainder (arithmetic: the same floats on every CPU);
+  remainder (arithmetic: the same floats on every CPU); :func:`_wrap_abs_many` the same of many;
 * :func:`_atan2_many`: the bearings of the heading term (and of the path-heading term towards the
   goal itself), fdlibm's atan2 in plain arithmetic, within 1 ulp of the C library's. The other
   float64 atan2, cos and hypot of the heading, path-distance and path-heading terms are the C
@@ -170,6 +170,25 @@ def _atan2_many(y, x, out, n):
 
 
 @njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _wrap_abs_many(angle, out, n):
+    """out[:n] = _wrap_abs(angle[:n]): the same floats, in selects the compiler vectorises (where
+    |angle + pi| < 4 pi; beyond, _wrap_abs itself)."""
+    b = 2 * np.pi
+    far = 0
+    for c in range(n):
+        x = angle[c] + np.pi
+        ax = abs(x)
+        mod = x if ax < b else (x - b if x > 0 else x + b)
+        mod = mod + b if mod < 0 else mod
+        far += not ax < 2 * b
+        out[c] = abs(mod - np.pi)
+    if far:
+        for c in range(n):
+            if not abs(angle[c] + np.pi) < 2 * b:
+                out[c] = _wrap_abs(angle[c])
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _wrap_abs(angle):
     """critics._wrap_abs: |((angle + pi) mod 2 pi) - pi|, numpy's floored remainder: fmod, plus
     2 pi when negative. fmod(a, b) = a - n b exactly (n = trunc(a / b)): a itself when |a| < b,
@@ -266,22 +285,27 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                     dx[c] = gx - np.float64(end_x[i, j])
                 _atan2_many(dy, dx, bearing, n_ok)
                 have_bearing = True
-        for c in range(n_ok):
-            i, j = chosen_i[c], chosen_j[c]
-            if per_w:
-                vals[c] = by_w[j]
-            elif term == VELOCITY:
-                vals[c] = v[i]
-            elif term == HEADING:
-                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing[c])
-            elif term == PATH_DISTANCE:
+        # one loop per kind of term, none branching on the term inside (they vectorise)
+        if per_w:
+            for c in range(n_ok):
+                vals[c] = by_w[chosen_j[c]]
+        elif term == VELOCITY:
+            for c in range(n_ok):
+                vals[c] = v[chosen_i[c]]
+        elif term == PATH_DISTANCE:
+            for c in range(n_ok):
+                i, j = chosen_i[c], chosen_j[c]
                 if length < 1e-9:
                     dist = math.hypot(np.float64(end_x[i, j]) - gx, np.float64(end_y[i, j]) - gy)
                 else:
                     dist = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
                 vals[c] = math.cos(dist) if dist <= np.pi / 2 else 0.0
-            else:  # PATH_HEADING towards the goal itself (no segment)
-                vals[c] = np.pi - _wrap_abs(end_theta[j] - bearing[c])
+        else:  # HEADING, or PATH_HEADING towards the goal itself (no segment): pi - |wrap(end heading - bearing)|
+            for c in range(n_ok):
+                dy[c] = end_theta[chosen_j[c]] - bearing[c]  # dy: free once the bearings are made
+            _wrap_abs_many(dy, vals, n_ok)
+            for c in range(n_ok):
+                vals[c] = np.pi - vals[c]
         if minmax:
             lo, hi = vals[0], vals[0]
             for c in range(1, n_ok):
