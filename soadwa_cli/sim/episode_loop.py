@@ -17,7 +17,8 @@ the planner's field lowered by newly revealed cells (``DistanceField.add_cells``
 only when it can act, i.e. a recovery is active or a due replan is pending, as its ``step`` does
 nothing otherwise; told of progress only while it awaits it; asked at a stall), the DWA reference
 step where the compiled one cannot run, the chunks of linear walks and of random draws
-(:mod:`soadwa_cli.sim.loop_parts`), the arrays doubled when an episode outgrows them; and at the
+(:mod:`soadwa_cli.sim.loop_parts`) or of an unseeing crowd's recorded steps
+(:mod:`soadwa_cli.sim.crowd_replay`), the arrays doubled when an episode outgrows them; and at the
 end the :class:`~soadwa_cli.sim.episode_record.Episode`, with the failure explanation from the
 last steps' inputs as the loop recorded them.
 """

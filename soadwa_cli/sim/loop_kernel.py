@@ -19,7 +19,9 @@ resumes at the phase saved in ``ist[IPHASE]``. A step is, as in the Python loop:
    computes (``EV_CROWD`` when the chunk is used up), or the social force step
    (``crowds_kernel.social_force_exponents``, numpy's own ``np.exp`` of its exponents in object
    mode, ``crowds_kernel.social_force_finish``, then ``crowds_kernel.next_waypoints``), its random force from
-   a chunk of draws the caller makes (``EV_NOISE``), or ORCA (:mod:`soadwa_cli.sim.orca_kernel`);
+   a chunk of draws the caller makes (``EV_NOISE``), or ORCA (:mod:`soadwa_cli.sim.orca_kernel`),
+   both in :func:`_reactive_step`; a crowd that does not see the robot comes, like linear walks, in
+   chunks of its recorded steps (:func:`crowd_steps`, :mod:`soadwa_cli.sim.crowd_replay`);
 4. (``PH_ADVANCE``) ``episode_kernel.advance``: drive, check, record, decide.
 
 ``EV_GROW``: the episode's arrays are full; the caller doubles them. ``EV_DONE``: the episode
