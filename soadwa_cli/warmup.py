@@ -11,7 +11,8 @@ argument types real runs pass:
 * ``closed_loop``: short episodes on a 12 x 12 map with an unknown obstacle and a pedestrian (the
   DWA step, sensing, the move checks): first one with the planner's field in tiles, which takes the
   per-step loop (its kernels called from Python, as on maps too large for one table), then two, with
-  and without the curvature limit, in the whole-loop kernel (sim/loop_kernel.py);
+  and without the curvature limit, in the whole-loop kernel (sim/loop_kernel.py), and one whose
+  social-force crowd does not see the robot and is replayed (``loop_kernel.crowd_steps``);
 * ``pruning``: the article's B-spline after the three prunings on a 145 x 145 map (over
   ``accel.PLANNING_MIN_CELLS``, where their kernels run);
 * ``astar``: A* with both connectivities on a 330 x 330 map (over ``accel.COMPILED_MIN_CELLS``),
@@ -131,6 +132,17 @@ def _closed_loop() -> None:
         guidance = WaypointGuidance(np.array([[1.0, 1.0], [3.0, 9.0], [10.0, 10.0]]), sim.switch_radius_m)
         run_episode(world, RobotState(1.0, 1.0, 0.0), np.array([10.0, 10.0]), guidance,
                     DWAPlanner(robot, dwa, terms), sim, fields=fields)
+    # a crowd that does not see the robot, replayed (sim/crowd_replay.py): loop_kernel.crowd_steps,
+    # compiled here beside the whole-loop kernel whose crowd steps it shares
+    from soadwa_cli.sim.crowd_replay import CrowdReplay
+    from soadwa_cli.sim.crowds import SocialForceParams
+    from soadwa_cli.sim.world import CrowdSpec
+
+    unseeing = World(world.known, unknown, world.pedestrians,
+                     CrowdSpec("social_force", False, SocialForceParams(), np.random.SeedSequence(0)))
+    guidance = WaypointGuidance(np.array([[1.0, 1.0], [3.0, 9.0], [10.0, 10.0]]), sim.switch_radius_m)
+    run_episode(unseeing, RobotState(1.0, 1.0, 0.0), np.array([10.0, 10.0]), guidance,
+                DWAPlanner(robot, DWAConfig(), terms), sim, crowd_replay=CrowdReplay(unseeing))
 
 
 def _crowds() -> None:

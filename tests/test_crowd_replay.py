@@ -65,6 +65,8 @@ def test_a_replayed_unseeing_crowd_gives_the_same_episodes(model):
 
     assert steps[0] < 128 < 512 < steps[1]
     assert replay.track(0.1, lk).steps == steps[1]  # recorded as far as the longest episode needed
+    # one machine code for both models (their inputs typed alike), compiled or loaded by the warm-up
+    assert len(lk.crowd_steps.signatures) == 1
 
 
 @pytest.mark.parametrize("model, sees_robot", [("social_force", True), ("orca", True), ("linear", False)])

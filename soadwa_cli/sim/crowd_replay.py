@@ -73,11 +73,12 @@ class CrowdTrack:
                 rows = max(upto + 1, 2 * len(self.pos))
                 self.pos, self.vel, self.jumped = (np.concatenate([x, np.zeros((rows - len(x),) + x.shape[1:], x.dtype)])
                                                    for x in (self.pos, self.vel, self.jumped))
-            lk.crowd_steps(first, upto, self.pos, self.vel, self.jumped, a["noise"], int(ist[lk.INOISE_FIRST]),
-                           a["crowd_i"], a["crowd_f"], a["sf_points"], a["sf_target"], a["sf_dir"], a["sf_done"],
-                           a["sf_start"], a["sf_v0"], a["sf_respawn"], a["sf_npoints"], a["sf_ends"], a["occ"],
-                           a["occ_f"], a["sf_fp"], a["orca_f"], a["orca_i"], a["orca_agents"], a["orca_obst"],
-                           a["orca_topo"])
+            ro = lp.read_only  # the inputs as the loop hands them over: one compiled signature for both models
+            lk.crowd_steps(first, upto, self.pos, self.vel, self.jumped, ro(a["noise"]), int(ist[lk.INOISE_FIRST]),
+                           ro(a["crowd_i"]), ro(a["crowd_f"]), ro(a["sf_points"]), a["sf_target"], a["sf_dir"],
+                           a["sf_done"], ro(a["sf_start"]), ro(a["sf_v0"]), ro(a["sf_respawn"]), ro(a["sf_npoints"]),
+                           ro(a["sf_ends"]), ro(a["occ"]), ro(a["occ_f"]), ro(a["sf_fp"]), ro(a["orca_f"]),
+                           a["orca_i"], a["orca_agents"], a["orca_obst"], a["orca_topo"])
             self.steps = upto
 
     def chunk(self, first: int, max_steps: int, arrays: dict, ist: np.ndarray) -> None:
