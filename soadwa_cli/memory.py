@@ -43,8 +43,10 @@ GB = 1024 ** 3
 INTERPRETER_BYTES = 85 * MB  # python, numpy, scipy and soadwa imported
 PANDAS_BYTES = 40 * MB  # imported by the trial runner (closed-loop episodes, runs)
 NUMBA_BYTES = 60 * MB  # numba and llvmlite, imported by the first kernel
-KERNEL_CODE_BYTES = 80 * MB  # every kernel's machine code, all loaded before a process plans or runs a
-# trial (warmup.load_kernels): 70 MB measured with the warm-up problems' own arrays
+KERNEL_CODE_BYTES = 88 * MB  # every kernel's machine code, all loaded before a process plans or runs a
+# trial (warmup.load_kernels): 70 MB measured with the warm-up problems' own arrays, then 8 MB more with
+# the unseeing crowd's replay (loop_kernel.crowd_steps holds its own copy of both crowd steps; RSS of
+# loading every group but nav2: 108 -> 116 MB)
 GRID_BYTES_PER_CELL = 18  # the map as read, the occupancy and its inflated copy (plan)
 WORLD_BYTES_PER_CELL = 8  # a trial's true and known maps, the view, the reachability labels
 ASTAR_KERNEL_BYTES_PER_CELL = 12  # g (int32 or float64 with diagonals), turns (int32), flags (uint8)
