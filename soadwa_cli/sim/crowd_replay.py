@@ -75,10 +75,7 @@ class CrowdTrack:
                                                    for x in (self.pos, self.vel, self.jumped))
             ro = lp.read_only  # the inputs as the loop hands them over: one compiled signature for both models
             lk.crowd_steps(first, upto, self.pos, self.vel, self.jumped, ro(a["noise"]), int(ist[lk.INOISE_FIRST]),
-                           ro(a["crowd_i"]), ro(a["crowd_f"]), ro(a["sf_points"]), a["sf_target"], a["sf_dir"],
-                           a["sf_done"], ro(a["sf_start"]), ro(a["sf_v0"]), ro(a["sf_respawn"]), ro(a["sf_npoints"]),
-                           ro(a["sf_ends"]), ro(a["occ"]), ro(a["occ_f"]), ro(a["sf_fp"]), ro(a["orca_f"]),
-                           a["orca_i"], a["orca_agents"], a["orca_obst"], a["orca_topo"])
+                           ro(a["crowd_i"]), ro(a["crowd_f"]), *lp.reactive_arguments(a))
             self.steps = upto
 
     def chunk(self, first: int, max_steps: int, arrays: dict, ist: np.ndarray) -> None:

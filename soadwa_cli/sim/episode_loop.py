@@ -181,10 +181,7 @@ class _Loop:
             ro(self.geodesic), a["poses"], a["vels"], a["times"], a["clear"], a["rec"], a["rec_v"],
             ro(c["crowd_i"]), ro(c["crowd_f"]), ro(self.ped_radius), ro(self.ped_reach), self.ped_gaps,
             a["track_pos"], a["track_vel"], self.sweep, self.jumped, ro(c["lin_pos"]), ro(c["lin_vel"]),
-            ro(c["lin_jumped"]), ro(c["noise"]), ro(c["sf_points"]), c["sf_target"], c["sf_dir"], c["sf_done"],
-            ro(c["sf_start"]), ro(c["sf_v0"]), ro(c["sf_respawn"]), ro(c["sf_npoints"]), ro(c["sf_ends"]),
-            ro(c["occ"]), ro(c["occ_f"]), ro(c["sf_fp"]), ro(c["orca_f"]), c["orca_i"], c["orca_agents"],
-            c["orca_obst"], c["orca_topo"])
+            ro(c["lin_jumped"]), ro(c["noise"]), *lp.reactive_arguments(c))
 
     def _nav_state(self) -> None:
         """The navigator's state as the kernel reads it (nav_f), and the guidance's index as the

@@ -131,6 +131,16 @@ def crowd_arrays(model, code: int, lk, dt: float, n: int) -> dict:
     return a
 
 
+def reactive_arguments(arrays: dict) -> tuple:
+    """The reactive crowd model's state as the kernels take it (the tail of ``run_loop``'s and
+    ``crowd_steps``' arguments, sf_points .. orca_topo): what the step only reads as read-only
+    views, what it updates as it is; one compiled signature whichever model filled them."""
+    ro, a = read_only, arrays
+    return (ro(a["sf_points"]), a["sf_target"], a["sf_dir"], a["sf_done"], ro(a["sf_start"]), ro(a["sf_v0"]),
+            ro(a["sf_respawn"]), ro(a["sf_npoints"]), ro(a["sf_ends"]), ro(a["occ"]), ro(a["occ_f"]), ro(a["sf_fp"]),
+            ro(a["orca_f"]), a["orca_i"], a["orca_agents"], a["orca_obst"], a["orca_topo"])
+
+
 def linear_chunk(model: LinearCrowd, first: int, dt: float, arrays: dict, ist: np.ndarray, lk) -> None:
     """The linear walks' states at steps first .. first + CHUNK - 1 (``CrowdTimeline.at``'s: the
     same times k dt), and which walkers respawned within each of those steps (``LinearCrowd.advance``)."""
