@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from soadwa_cli.analysis.plot_style import _FONT, DPI, _pyplot
+from soadwa_cli.analysis.plot_style import _FONT, _pyplot, write_png
 from soadwa_cli.analysis.sensitivity_effects import CLASS_DEPENDS, CLASS_FAILS, CLASS_HOLDS, FAILS, HOLDS, UNDECIDED
 
 # claim families: one specification-curve figure each (by the claim's source in the article)
@@ -83,7 +83,7 @@ def spec_curve_figures(verdicts: pd.DataFrame, out: Path) -> list[Path]:
             fig.tight_layout(rect=(0, 0.9 / (2.5 * nrows + 0.6), 1, 1))  # room for the legend below
             path = out / f"spec_curve_{stem}.png"
             path.parent.mkdir(parents=True, exist_ok=True)
-            fig.savefig(path, dpi=DPI)
+            write_png(fig, path)
             paths.append(path)
             plt.close(fig)
     return paths

@@ -105,7 +105,7 @@ def _numeric(values: Sequence[Any]) -> bool:
 def sweep_figures(summary: pd.DataFrame, axes: Sequence[GridAxis], columns: Sequence[str],
                   folder: Path) -> list[Path]:
     """One PNG per swept key and scenario: each metric against the key (see the module docstring)."""
-    from soadwa_cli.analysis.plot_style import METRIC_LABELS, _pyplot, _unique_stems
+    from soadwa_cli.analysis.plot_style import METRIC_LABELS, _pyplot, _unique_stems, write_png
 
     if summary.empty:
         return []
@@ -157,7 +157,7 @@ def sweep_figures(summary: pd.DataFrame, axes: Sequence[GridAxis], columns: Sequ
                 fig.tight_layout(rect=(0, 0.04 + 0.025 * int(np.ceil(len(names) / 4)), 1, 0.96))
                 path = folder / f"sweep_{label}_{stems[scen]}.png"
                 tmp = path.with_name(f".{path.name}.part.png")
-                fig.savefig(tmp, dpi=100)
+                write_png(fig, tmp, dpi=100)
                 tmp.replace(path)
                 written.append(path)
             finally:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from soadwa_cli.analysis.plot_style import DPI, _FONT, _guide_style, _marker, _pyplot, _style
+from soadwa_cli.analysis.plot_style import _FONT, _guide_style, _marker, _pyplot, _style, write_png
 from soadwa_cli.errors import InputError
 
 GLOBAL_LABEL = {"astar": "A*", "astar_pruned": "pruned A*", "improved_astar": "improved A*"}
@@ -294,7 +294,7 @@ def trajectory_figure(path: str | Path, occupancy: np.ndarray, by_algorithm: dic
             # included), so tight_layout's measuring pass before it would only cost time
             path = Path(path)
             path.parent.mkdir(parents=True, exist_ok=True)
-            fig.savefig(path, dpi=DPI, bbox_inches="tight")
+            write_png(fig, path, bbox_inches="tight")
         finally:
             plt.close(fig)
     return path
