@@ -533,3 +533,25 @@ def test_wilcoxon_permutation_case_made_without_scipy_permutations(monkeypatch):
 
     monkeypatch.setattr(sps, "permutation_test", refuse)
     assert stat_tests.wilcoxon(x, y) == expected
+
+
+@pytest.mark.parametrize("test, samples", [
+    (sps.ttest_ind, 2), (sps.ttest_rel, 2), (sps.mannwhitneyu, 2), (sps.wilcoxon, 2), (sps.f_oneway, 3),
+    (sps.kruskal, 3)])
+def test_undecorated_scipy_tests_give_scipys_floats(test, samples):
+    """_quiet calls a test's own function on plain samples: the same floats as scipy's decorated
+    call; a sample with NaN or of one value still goes through the decorator (its NaN result)."""
+    from soadwa_cli.analysis.stat_tests import _plain_samples, _quiet
+
+    rng = np.random.default_rng(3)
+    for n in (2, 3, 7, 14, 40):
+        data = [np.round(rng.normal(i * 0.3, 1.0, n), 1) for i in range(samples)]  # rounded: ties
+        assert _plain_samples(data)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            expected = test(*data)
+        got = _quiet(test, *data)
+        assert [float(expected[0]), float(expected[1])] == pytest.approx(list(got), rel=0, abs=0, nan_ok=True)
+    with_nan = [np.array([1.0, np.nan, 2.0])] + [np.array([1.0, 2.0, 3.0])] * (samples - 1)
+    assert not _plain_samples(with_nan) and not _plain_samples([np.array([1.0])])
+    assert all(math.isnan(x) for x in _quiet(test, *with_nan))
