@@ -441,6 +441,33 @@ def test_the_heading_critics_atan2_is_within_an_ulp_of_the_c_librarys_and_odd():
     np.testing.assert_array_equal(ours, libm)
 
 
+def test_the_path_distance_critics_cos_is_within_an_ulp_of_the_c_librarys():
+    """critics_kernel._cos_many (fdlibm's cos, vectorised) on [0, pi/2]: within 1 ulp of the C
+    library's cos, on uniform values and at and beside each of fdlibm's bounds (0.3, 0.78125,
+    pi/4, the three-part pi/2 from 2^-26 below it, pi/2 itself), exact at 0."""
+    from numba import njit
+
+    from soadwa_cli.local_planning import critics_kernel as K
+
+    @njit
+    def both(x):
+        ours, libm = np.empty(x.size), np.empty(x.size)
+        K._cos_many(x, ours, x.size, np.empty(x.size, np.int64))
+        for i in range(x.size):
+            libm[i] = math.cos(x[i])
+        return ours, libm
+
+    rng = np.random.default_rng(13)
+    bounds = np.array([K.COS_SMALL_END, K.COS_QX_FIXED_FROM, K.COS_QUARTER_PI_END, K.COS_NEAR_PIO2_FROM,
+                       np.pi / 4, 0.3, 0.78125])
+    x = np.concatenate([rng.uniform(0.0, np.pi / 2, 400_000), rng.uniform(0.0, 1e-6, 1000),
+                        rng.uniform(K.COS_NEAR_PIO2_FROM, np.pi / 2, 1000), bounds, np.nextafter(bounds, 0.0),
+                        np.nextafter(bounds, 2.0), [0.0, 5e-324, 1e-300, np.pi / 2]])
+    ours, libm = both(x)
+    assert ulps_apart(ours, libm).max() <= 1
+    assert both(np.array([0.0, 5e-324]))[0].tolist() == [1.0, 1.0]
+
+
 def test_the_wrap_of_many_angles_is_the_wrap_of_each():
     """critics_kernel._wrap_abs_many (selects that vectorise) gives _wrap_abs's floats, to the bit,
     within 4 pi of -pi and beyond it (where it calls _wrap_abs), at the bounds too."""

@@ -13,10 +13,11 @@ promotion as in :mod:`dwa_kernel`):
 * :func:`_wrap_abs`: the critics' angle wrap |((angle + pi) mod 2 pi) - pi|, numpy's floored
   remainder (arithmetic: the same floats on every CPU); :func:`_wrap_abs_many` the same of many;
 * :func:`_atan2_many`: the bearings of the heading term (and of the path-heading term towards the
-  goal itself), fdlibm's atan2 in plain arithmetic, within 1 ulp of the C library's. The other
-  float64 atan2, cos and hypot of the heading, path-distance and path-heading terms are the C
-  library's; numpy's may be its own SIMD versions, so those terms agree within the contract's
-  bound (see :mod:`dwa_kernel`).
+  goal itself), fdlibm's atan2 in plain arithmetic, within 1 ulp of the C library's;
+  :func:`_cos_many`: the path-distance term's cos d, fdlibm's cos in plain arithmetic, within 1 ulp
+  of the C library's. The other float64 atan2 and hypot of the heading, path-distance and
+  path-heading terms are the C library's; numpy's may be its own SIMD versions, so those terms
+  agree within the contract's bound (see :mod:`dwa_kernel`).
 """
 
 from __future__ import annotations
@@ -169,6 +170,61 @@ def _atan2_many(y, x, out, n):
                 out[c] = math.atan2(y[c], x[c])
 
 
+# fdlibm's cos on [0, pi/2] (s_cos.c, k_cos.c, k_sin.c, e_rem_pio2.c): the polynomials of
+# __kernel_cos and __kernel_sin, and pi/2 in two parts (three within 2^-26 of it)
+COS_C1, COS_C2, COS_C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+COS_C4, COS_C5, COS_C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+SIN_S1, SIN_S2, SIN_S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+SIN_S4, SIN_S5, SIN_S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+PIO2_1, PIO2_1T = 1.57079632673412561417e+00, 6.07710050650619224932e-11
+PIO2_2, PIO2_2T = 6.07710050630396597660e-11, 2.02226624879595063154e-21
+
+
+def _high_word_start(high: int) -> float:
+    """The smallest non-negative double whose high 32 bits are `high` (fdlibm compares those)."""
+    return float(np.array([high << 32], np.int64).view(np.float64)[0])
+
+
+COS_QUARTER_PI_END = _high_word_start(0x3fe921fb + 1)  # |x| <= pi/4 by fdlibm's test: __kernel_cos
+COS_SMALL_END = _high_word_start(0x3fd33333)  # |x| < 0.3: __kernel_cos's plain form
+COS_QX_FIXED_FROM = _high_word_start(0x3fe90000 + 1)  # |x| > 0.78125: qx = 0.28125
+COS_NEAR_PIO2_FROM = _high_word_start(0x3ff921fb)  # x - pi/2 with pi/2 in three parts
+
+
+@njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
+def _cos_many(x, out, n, bits):
+    """out[:n] = cos(x[:n]) for 0 <= x <= pi/2 (the path-distance critic's d), by fdlibm's
+    algorithm: __kernel_cos(x, 0) up to pi/4, beyond it -__kernel_sin(y0, y1, 1) of
+    x - pi/2 = y0 + y1 (e_rem_pio2.c's first case). Within 1 ulp of the true value, so of the C
+    library's too (measured: 1 ulp apart on 3.3 % of uniform values, never more); plain
+    arithmetic, the same bits on every CPU, in a loop the compiler vectorises (2 ns a value
+    against the C library's 11). `bits`: int64 work space of n (__kernel_cos's qx, x / 4 cut to
+    its high word)."""
+    xb = x.view(np.int64)
+    for c in range(n):
+        bits[c] = ((xb[c] >> 32) - 0x00200000) << 32
+    quarter = bits.view(np.float64)
+    for c in range(n):
+        xc = x[c]
+        z = xc * xc
+        r = z * (COS_C1 + z * (COS_C2 + z * (COS_C3 + z * (COS_C4 + z * (COS_C5 + z * COS_C6)))))
+        qx = 0.28125 if xc >= COS_QX_FIXED_FROM else quarter[c]
+        plain = 1.0 - (0.5 * z - (z * r - 0.0))
+        shifted = (1.0 - qx) - ((0.5 * z - qx) - (z * r - 0.0))
+        kernel_cos = plain if xc < COS_SMALL_END else shifted
+        near = xc >= COS_NEAR_PIO2_FROM
+        zz = xc - PIO2_1
+        zz = zz - PIO2_2 if near else zz
+        tail = PIO2_2T if near else PIO2_1T
+        y0 = zz - tail
+        y1 = (zz - y0) - tail
+        z2 = y0 * y0
+        v = z2 * y0
+        r2 = SIN_S2 + z2 * (SIN_S3 + z2 * (SIN_S4 + z2 * (SIN_S5 + z2 * SIN_S6)))
+        kernel_sin = y0 - ((z2 * (0.5 * y1 - v * r2) - y1) - v * SIN_S1)
+        out[c] = kernel_cos if xc < COS_QUARTER_PI_END else -kernel_sin
+
+
 @njit(cache=True, no_cpython_wrapper=True)  # called from kernels only
 def _wrap_abs_many(angle, out, n):
     """out[:n] = _wrap_abs(angle[:n]): the same floats, in selects the compiler vectorises (where
@@ -231,6 +287,7 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     bearing = np.empty(n_ok)  # atan2 of each candidate's end to the goal (the heading critic's), made once
     dy = np.empty(n_ok)
     dx = np.empty(n_ok)
+    cos_bits = np.empty(n_ok, np.int64)
     have_bearing = False
     A = B = C = 0.0
     for t in range(terms.size):
@@ -293,13 +350,20 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
             for c in range(n_ok):
                 vals[c] = v[chosen_i[c]]
         elif term == PATH_DISTANCE:
+            if length < 1e-9:
+                for c in range(n_ok):
+                    i, j = chosen_i[c], chosen_j[c]
+                    dx[c] = math.hypot(np.float64(end_x[i, j]) - gx, np.float64(end_y[i, j]) - gy)
+            else:
+                for c in range(n_ok):
+                    i, j = chosen_i[c], chosen_j[c]
+                    dx[c] = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
+            # dx, dy: the bearings' work space, free outside their making; cos of d <= pi / 2 only
             for c in range(n_ok):
-                i, j = chosen_i[c], chosen_j[c]
-                if length < 1e-9:
-                    dist = math.hypot(np.float64(end_x[i, j]) - gx, np.float64(end_y[i, j]) - gy)
-                else:
-                    dist = abs(A * np.float64(end_x[i, j]) + B * np.float64(end_y[i, j]) + C) / length
-                vals[c] = math.cos(dist) if dist <= np.pi / 2 else 0.0
+                dy[c] = dx[c] if dx[c] <= np.pi / 2 else 0.0
+            _cos_many(dy, vals, n_ok, cos_bits)
+            for c in range(n_ok):
+                vals[c] = vals[c] if dx[c] <= np.pi / 2 else 0.0
         else:  # HEADING, or PATH_HEADING towards the goal itself (no segment): pi - |wrap(end heading - bearing)|
             for c in range(n_ok):
                 dy[c] = end_theta[chosen_j[c]] - bearing[c]  # dy: free once the bearings are made

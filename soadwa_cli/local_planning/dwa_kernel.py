@@ -13,12 +13,13 @@ float32), so its arithmetic is the reference's to the bit on every CPU. Part by 
   :func:`soadwa_cli.robot.rollout_time_major`. Their cosines and sines come from the caller
   (:func:`soadwa_cli.robot.heading_cos_sin`: numpy's float64 cos / sin rounded to float32, the
   same on every CPU; numpy's float32 SIMD ones differ by an ulp between CPU feature sets).
-  The float64 sin, cos, atan2 and hypot used here are the C library's (the heading critic's
-  bearings: fdlibm's atan2 in plain arithmetic, :func:`critics_kernel._atan2_many`, within 1 ulp
-  of it); numpy's may be its own SIMD versions (atan2 with AVX-512: 1 ulp off on about 7 % of the
-  values), so the heading and
-  path-heading critics agree within the contract's bound, and a decision could differ only where
-  two candidates' scores tie within it (none in the tests' replays, under either feature set);
+  The float64 sin, cos, atan2 and hypot used here are the C library's (except the heading
+  critic's bearings and the path-distance critic's cosines: fdlibm's atan2 and cos in plain
+  arithmetic, :func:`critics_kernel._atan2_many` and :func:`critics_kernel._cos_many`, within 1
+  ulp of it); numpy's may be its own SIMD versions (atan2 with AVX-512: 1 ulp off on about 7 % of
+  the values), so the heading, path-distance and path-heading critics agree within the
+  contract's bound, and a decision could differ only where two candidates' scores tie within it
+  (none in the tests' replays, under either feature set);
 * rollouts (``dwa_step``, :func:`_gaps`): ``x_k = float32(x) + L_i * C_kj`` in float32, L_i =
   float32(v_i dt), C the sequential float32 cumulative sums of the cosines (sines for y);
 * static clearance, :meth:`DistanceField.__call__` / :meth:`DistanceField.at`: their float32 /
