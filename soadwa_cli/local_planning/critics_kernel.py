@@ -268,8 +268,11 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
     """critics.score over the admissible candidates; the flat index of the first maximum of G."""
     nv, nw = admissible.shape
     gx, gy, sx, sy = goal[0], goal[1], start[0], start[1]
-    chosen_i = np.empty(n_ok, np.int64)  # the admissible (i, j), in numpy's C order
-    chosen_j = np.empty(n_ok, np.int64)
+    # two allocations for the candidates' work arrays, not ten (an allocation costs 20-60 ns)
+    ints = np.empty((3, n_ok), np.int64)
+    chosen_i, chosen_j = ints[0], ints[1]  # the admissible (i, j), in numpy's C order
+    cos_bits = ints[2]
+    floats = np.empty((5, n_ok))
     c = 0
     for i in range(nv):
         for j in range(nw):
@@ -279,15 +282,13 @@ def _score(v, w, admissible, n_ok, end_x, end_y, end_theta, gap, clear_cap32, th
                 c += 1
     d0, d1 = gx - sx, gy - sy
     length = math.hypot(d0, d1)
-    total = np.zeros(n_ok)
-    vals = np.empty(n_ok)
+    total, vals = floats[0], floats[1]
+    total[:] = 0.0
     vals32 = np.empty(n_ok, np.float32)
     walk, along, direction = 0.0, False, 0.0  # set per term below
     by_w = np.empty(nw)
-    bearing = np.empty(n_ok)  # atan2 of each candidate's end to the goal (the heading critic's), made once
-    dy = np.empty(n_ok)
-    dx = np.empty(n_ok)
-    cos_bits = np.empty(n_ok, np.int64)
+    bearing = floats[2]  # atan2 of each candidate's end to the goal (the heading critic's), made once
+    dy, dx = floats[3], floats[4]
     have_bearing = False
     A = B = C = 0.0
     for t in range(terms.size):

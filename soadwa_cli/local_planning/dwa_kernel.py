@@ -139,10 +139,10 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
     # the cap is skipped, exactly: each state is within K L of the start (L = v dt), so its
     # distance to the pedestrian's prediction at that time is at least (that prediction's distance
     # to the start) - K L, less float32 rounding (`lip`).
-    gap = np.empty((nv, nw), np.float32)
-    end_x = np.empty((nv, nw), np.float32)
-    end_y = np.empty((nv, nw), np.float32)
-    end_static = np.empty((nv, nw), np.float32)  # the static clearance at the rollout's end
+    # one allocation for four arrays, and below two for five (an allocation costs 20-60 ns)
+    per_rollout = np.empty((4, nv, nw), np.float32)
+    gap, end_x, end_y = per_rollout[0], per_rollout[1], per_rollout[2]
+    end_static = per_rollout[3]  # the static clearance at the rollout's end
     ped_near = np.zeros((nv, P), np.bool_)  # pedestrian p can bring the gaps of speed row i below the cap
     for p in range(P):
         # the pedestrian's nearest predicted centre to the start (a square root once, not a hypot
@@ -157,11 +157,10 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
             ped_near[i, p] = far - np.float64(step_len[i]) * K - ped_reach[p] - lip < np.float64(clear_cap32)
     # one speed's states, all its rollouts at once (each contiguous): one long loop vectorises
     # better than 21 of K; their flat indices into the table block, columns and static clearances
-    xs_all = np.empty(nw * K, np.float32)
-    ys_all = np.empty(nw * K, np.float32)
-    cell_all = np.empty(nw * K, np.int32)
-    col_all = np.empty(nw * K, np.int32)
-    sval_all = np.empty(nw * K, np.float32)
+    states = np.empty((3, nw * K), np.float32)
+    xs_all, ys_all, sval_all = states[0], states[1], states[2]
+    indices = np.empty((2, nw * K), np.int32)
+    cell_all, col_all = indices[0], indices[1]
     cc_flat = cum_cos.ravel()
     cs_flat = cum_sin.ravel()
     flat = table.ravel()
@@ -257,8 +256,8 @@ def _free_arc_filters(v, w, gap, end_x, end_y, end_static, end_theta, table, r0,
     excluded_yaw = 0
     # sin / cos of each end heading, made when a sample first needs them (the same values for
     # every speed; none at all where every sample is skipped)
-    sin_end = np.empty(nw)
-    cos_end = np.empty(nw)
+    end_sin_cos = np.empty((2, nw))
+    sin_end, cos_end = end_sin_cos[0], end_sin_cos[1]
     have_end = np.zeros(nw, np.bool_)
     for i in range(nv):
         vi = v[i]
@@ -388,16 +387,16 @@ def dwa_step(v, w, cos_t, sin_t, times, x, y, theta, v0, w0, goal, start, table,
             now = closest
     allowed = now - 1e-9 if now - 1e-9 < 0.0 else 0.0
     reach32 = np.float32(reach)
-    ped_x = np.empty((P, K), np.float32)
-    ped_y = np.empty((P, K), np.float32)
+    ped_xy = np.empty((2, P, K), np.float32)
+    ped_x, ped_y = ped_xy[0], ped_xy[1]
     for p in range(P):
         for k in range(K):
             ped_x[p, k] = np.float32(ped_pos[p, 0] + ped_vel[p, 0] * np.float64(times[k]))
             ped_y[p, k] = np.float32(ped_pos[p, 1] + ped_vel[p, 1] * np.float64(times[k]))
 
     # --- rollouts (rollout_time_major): sequential float32 cumulative sums of the heading table
-    cum_cos = np.empty((nw, K), np.float32)  # by omega: a rollout's states are contiguous
-    cum_sin = np.empty((nw, K), np.float32)
+    cum = np.empty((2, nw, K), np.float32)  # by omega: a rollout's states are contiguous
+    cum_cos, cum_sin = cum[0], cum[1]
     for j in range(nw):
         cc, cs = cos_t[0, j], sin_t[0, j]
         cum_cos[j, 0], cum_sin[j, 0] = cc, cs

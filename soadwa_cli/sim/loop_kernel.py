@@ -144,11 +144,11 @@ def heading_cos_sin(heading):
     rows, cols = heading.shape
     n_all = rows * cols
     flat = heading.ravel()
-    c = np.empty(n_all, np.float32)
-    s = np.empty(n_all, np.float32)
-    vc = np.empty(n_all)
-    vs = np.empty(n_all)
-    ve = np.empty(n_all)
+    # two allocations, not five (an allocation of a kilobyte or more costs about 50 ns)
+    cos_sin = np.empty((2, n_all), np.float32)
+    c, s = cos_sin[0], cos_sin[1]
+    approx = np.empty((3, n_all))
+    vc, vs, ve = approx[0], approx[1], approx[2]
     for i in range(n_all):
         x = np.float64(flat[i])
         fn = math.floor(x * INVPIO2 + 0.5)
