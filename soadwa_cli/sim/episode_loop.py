@@ -154,6 +154,7 @@ class _Loop:
             self._crowd_chunk(0)
         self._nav_state()
         self._args = None
+        self._read_only = lp.ReadOnlyViews()  # the inputs' read-only views, made once an episode
 
     def _crowd_chunk(self, first: int) -> None:
         """The walkers' states from step `first` on, a chunk of them: recorded, or linear walks."""
@@ -170,7 +171,7 @@ class _Loop:
         return self.lk.run_loop(*self._args)
 
     def _arguments(self) -> tuple:
-        ro, c, a, p = lp.read_only, self.crowd, self.arr, self.planner
+        ro, c, a, p = self._read_only, self.crowd, self.arr, self.planner
         field = self.static_field
         return (
             self.ist, self.fst, self.st, ro(self.par), self.nav_f, ro(self.cells_xs), ro(self.cells_ys),
@@ -181,7 +182,7 @@ class _Loop:
             ro(self.geodesic), a["poses"], a["vels"], a["times"], a["clear"], a["rec"], a["rec_v"],
             ro(c["crowd_i"]), ro(c["crowd_f"]), ro(self.ped_radius), ro(self.ped_reach), self.ped_gaps,
             a["track_pos"], a["track_vel"], self.sweep, self.jumped, ro(c["lin_pos"]), ro(c["lin_vel"]),
-            ro(c["lin_jumped"]), ro(c["noise"]), *lp.reactive_arguments(c))
+            ro(c["lin_jumped"]), ro(c["noise"]), *lp.reactive_arguments(c, ro))
 
     def _nav_state(self) -> None:
         """The navigator's state as the kernel reads it (nav_f), and the guidance's index as the

@@ -30,6 +30,24 @@ def read_only(a: np.ndarray) -> np.ndarray:
     return view
 
 
+class ReadOnlyViews:
+    """:func:`read_only` of each array once: the view made at an array's first call is returned
+    for it again (the kernel's arguments are made anew after every event, about six times an
+    episode, and most of them are the same arrays). An array replaced by a new one gets its own
+    view; every array seen is kept, so no other array can take its id."""
+
+    def __init__(self):
+        self._views: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, a: np.ndarray) -> np.ndarray:
+        seen = self._views.get(id(a))
+        if seen is not None and seen[0] is a:
+            return seen[1]
+        view = read_only(a)
+        self._views[id(a)] = (a, view)
+        return view
+
+
 def state_of(st: np.ndarray, lk) -> RobotState:
     """The robot's state from the kernel's ``st``."""
     return RobotState(float(st[0]), float(st[1]), float(st[2]), float(st[lk.ST_V]), float(st[lk.ST_W]))
@@ -131,11 +149,12 @@ def crowd_arrays(model, code: int, lk, dt: float, n: int) -> dict:
     return a
 
 
-def reactive_arguments(arrays: dict) -> tuple:
+def reactive_arguments(arrays: dict, ro=read_only) -> tuple:
     """The reactive crowd model's state as the kernels take it (the tail of ``run_loop``'s and
     ``crowd_steps``' arguments, sf_points .. orca_topo): what the step only reads as read-only
-    views, what it updates as it is; one compiled signature whichever model filled them."""
-    ro, a = read_only, arrays
+    views (made by `ro`), what it updates as it is; one compiled signature whichever model filled
+    them."""
+    a = arrays
     return (ro(a["sf_points"]), a["sf_target"], a["sf_dir"], a["sf_done"], ro(a["sf_start"]), ro(a["sf_v0"]),
             ro(a["sf_respawn"]), ro(a["sf_npoints"]), ro(a["sf_ends"]), ro(a["occ"]), ro(a["occ_f"]), ro(a["sf_fp"]),
             ro(a["orca_f"]), a["orca_i"], a["orca_agents"], a["orca_obst"], a["orca_topo"])
