@@ -38,8 +38,8 @@ METRIC_LABELS = {
     "path_points": "path points", "min_clearance_m": "min clearance (m)",
 }
 DPI = 110
-# zlib level of the PNG files: 1 instead of Pillow's 6 takes a third off a box figure's time
-# (0.36 s against 0.55 s, measured) for files about 7 % larger
+# zlib level of the PNG files: 1 instead of Pillow's 6 encodes a box figure in 29 ms instead of
+# 42 ms (measured in turn, 30 encodes each) for a file 7 % larger
 PNG_COMPRESS_LEVEL = 1
 
 
