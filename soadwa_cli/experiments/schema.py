@@ -10,6 +10,7 @@ quote at most a short prefix of a bad value.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -19,14 +20,20 @@ from soadwa_cli.errors import InputError, short
 from soadwa_cli.experiments import limits
 
 
+@functools.lru_cache(maxsize=None)
+def _layout(cls: type) -> tuple[dict, dict]:
+    """(type hints, init fields by name) of dataclass `cls`, once a class: resolving the hints of
+    postponed annotations was most of the time of building a config's algorithm settings."""
+    return get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls) if f.init}
+
+
 def build(cls: type, data: Any, key: str, source: str) -> Any:
     """Instantiate dataclass `cls` from mapping `data` (at dotted `key` of file `source`)."""
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise InputError(f"key '{key or '<top>'}': expected a mapping, got {_kind(data)}", source=source)
-    hints = get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints, fields = _layout(cls)
     unknown = [k for k in data if k not in fields]
     if unknown:
         name = str(unknown[0]) if len(str(unknown[0])) <= 40 else short(str(unknown[0]))
