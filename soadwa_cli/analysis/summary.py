@@ -111,8 +111,11 @@ def summarise(trials: pd.DataFrame, metrics: Iterable[str] = CSV_METRICS, rates:
         lo, hi = wilson_interval(len(ok), len(g))
         common = {**dict(zip(GROUP, key)), "n_trials": len(g), "n_failed": int(len(g) - len(ok)),
                   "success_rate": len(ok) / len(g), "success_ci_low": lo, "success_ci_high": hi}
-        for m in metrics:
-            vals = ok[m].astype(float).dropna()
+        # the metrics as one float block: numpy's mean and std of each column's values (pandas'
+        # own Series.mean / std, without bottleneck, are the same sums and quotients)
+        block = np.column_stack([ok[m].astype(float).to_numpy() for m in metrics]) if metrics else None
+        for c, m in enumerate(metrics):
+            vals = block[:, c][~np.isnan(block[:, c])]
             mean = float(vals.mean()) if len(vals) else np.nan
             std = float(vals.std(ddof=1)) if len(vals) > 1 else np.nan
             rows.append({**common, "metric": m, "n": len(vals), "mean": mean, "std": std,
