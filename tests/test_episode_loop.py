@@ -214,3 +214,19 @@ def test_the_whole_loop_gives_the_same_episodes(monkeypatch, case):
         assert ep.steps == 5000
     if case == "navigation":
         assert ep.recoveries > 0 and ep.replans > 0, ep.reason
+
+
+def test_read_only_views_are_made_once_an_array():
+    """loop_parts.ReadOnlyViews: one read-only view per array, handed out again for the same
+    array; a new array (a chunk, a replan's waypoints) gets its own; the data stay shared."""
+    from soadwa_cli.sim.loop_parts import ReadOnlyViews
+
+    views = ReadOnlyViews()
+    a, b = np.arange(4.0), np.arange(3.0)
+    first = views(a)
+    assert views(a) is first and not first.flags.writeable and a.flags.writeable
+    assert views(b) is not first and views(b) is views(b)
+    a[0] = 7.0
+    assert first[0] == 7.0
+    replaced = a[1:]
+    assert views(replaced) is not first and views(replaced).shape == (3,)
