@@ -45,6 +45,8 @@ from numba.extending import intrinsic
 
 from soadwa_cli.kernel_cache import njit  # numba's, its cache keyed by every kernel's source
 from soadwa_cli.local_planning import dwa_kernel
+from soadwa_cli.local_planning.critics_kernel import (COS_C1, COS_C2, COS_C3, COS_C4, COS_C5, COS_C6, PIO2_1, PIO2_1T,
+                                                      SIN_S1, SIN_S2, SIN_S3, SIN_S4, SIN_S5, SIN_S6)
 from soadwa_cli.sim import crowds_kernel
 from soadwa_cli.sim import episode_kernel as ek
 from soadwa_cli.sim import orca_kernel
@@ -115,12 +117,9 @@ def _float32_of_bits(typingctx, bits):
 
 
 # sin / cos of |y| <= pi/4 (fdlibm's __kernel_sin / __kernel_cos: |poly - f| < 2^-58 relative), after
-# Cody-Waite's reduction y = (x - n PIO2_1) - n PIO2_1T (PIO2_1: pi/2's first 33 bits)
-INVPIO2, PIO2_1, PIO2_1T = 6.36619772367581382433e-01, 1.57079632673412561417e+00, 6.07710050650619224932e-11
-S1, S2, S3, S4, S5, S6 = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
-                          2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
-C1, C2, C3, C4, C5, C6 = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
-                          -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+# Cody-Waite's reduction y = (x - n PIO2_1) - n PIO2_1T (PIO2_1: pi/2's first 33 bits); fdlibm's
+# constants are the critics' cos's (critics_kernel)
+INVPIO2 = 6.36619772367581382433e-01
 COS_SIN_REL = 2.0 ** -46  # the bound on |approximation - true value|: 64 ulp of the value ...
 COS_SIN_RED = 1e-24  # ... plus this much per unit of |n| (the reduction's error, about 2e-26 |n|)
 COS_SIN_MAX = 1e5  # beyond: the C library (the reduction above is exact for |x| < 2^20)
@@ -154,8 +153,8 @@ def heading_cos_sin(heading):
         fn = math.floor(x * INVPIO2 + 0.5)
         y = (x - fn * PIO2_1) - fn * PIO2_1T
         z = y * y
-        sp = y + y * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
-        cp = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))))
+        sp = y + y * z * (SIN_S1 + z * (SIN_S2 + z * (SIN_S3 + z * (SIN_S4 + z * (SIN_S5 + z * SIN_S6)))))
+        cp = 1.0 - 0.5 * z + z * z * (COS_C1 + z * (COS_C2 + z * (COS_C3 + z * (COS_C4 + z * (COS_C5 + z * COS_C6)))))
         q = np.int64(fn) & 3
         swap = (q & 1) == 1
         cv = sp if swap else cp
