@@ -55,6 +55,36 @@ def _success_mask(series):
         if not pd.api.types.is_numeric_dtype(series) else series.fillna(0).astype(float) > 0
 
 
+BOX_WIDTH = 0.55  # of a box, in x units (the algorithms are 1 apart)
+BOX_ALPHA = 0.45
+
+
+def _boxes(ax, samples: list[np.ndarray], positions: np.ndarray, colors: list[str]) -> None:
+    """Tukey box plots of `samples` at `positions` (each sample non-empty): the box from the first
+    to the third quartile, the median across it, whiskers to the furthest value within 1.5 IQR of
+    the box and caps half the box wide; no fliers (the figure plots every value itself). The
+    statistics are matplotlib's own (``cbook.boxplot_stats``, as ``Axes.boxplot`` computes them),
+    drawn as one collection of boxes and one of lines instead of six artists a box: a quarter of a
+    box figure's drawing time otherwise."""
+    from matplotlib import cbook
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.colors import to_rgba
+
+    half, cap = BOX_WIDTH / 2, BOX_WIDTH / 4
+    boxes, lines, widths = [], [], []
+    for x, st in zip(positions, cbook.boxplot_stats(samples, whis=1.5)):
+        q1, med, q3 = st["q1"], st["med"], st["q3"]
+        boxes.append([(x - half, q1), (x + half, q1), (x + half, q3), (x - half, q3)])
+        lines += [[(x, q1), (x, st["whislo"])], [(x, q3), (x, st["whishi"])],
+                  [(x - cap, st["whislo"]), (x + cap, st["whislo"])], [(x - cap, st["whishi"]), (x + cap, st["whishi"])],
+                  [(x - half, med), (x + half, med)]]
+        widths += [1.1, 1.1, 1.1, 1.1, 1.6]
+    ax.add_collection(PolyCollection(boxes, facecolors=[to_rgba(c, BOX_ALPHA) for c in colors],
+                                     edgecolors=[to_rgba("black", BOX_ALPHA)] * len(boxes), linewidths=1.0, zorder=2))
+    ax.add_collection(LineCollection(lines, colors="black", linewidths=widths, zorder=2.1))
+    ax.autoscale_view()
+
+
 def box_figure(path: str | Path, scenario_rows, title: str, metrics=BOX_METRICS,
                algorithms: list[str] | None = None) -> Path:
     """One figure, one subplot per metric: a box per algorithm over its successful trials.
@@ -100,12 +130,7 @@ def box_figure(path: str | Path, scenario_rows, title: str, metrics=BOX_METRICS,
                 pos = np.arange(1, len(algs) + 1)
                 filled = [i for i, d in enumerate(data) if len(d)]
                 if filled:
-                    bp = ax.boxplot([data[i] for i in filled], positions=pos[filled], widths=0.55, patch_artist=True,
-                                    showfliers=False, medianprops=dict(color="black", lw=1.6),
-                                    whiskerprops=dict(lw=1.1), capprops=dict(lw=1.1))
-                    for patch, i in zip(bp["boxes"], filled):
-                        patch.set_facecolor(_style(algs[i], i)[0])
-                        patch.set_alpha(0.45)
+                    _boxes(ax, [data[i] for i in filled], pos[filled], [_style(algs[i], i)[0] for i in filled])
                     for i in filled:
                         jitter = rng.uniform(-0.12, 0.12, len(data[i]))
                         ax.plot(pos[i] + jitter, data[i], _marker(algs[i], i), ms=3.5, color=_style(algs[i], i)[0], mec="black",
