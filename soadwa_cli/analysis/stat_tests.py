@@ -10,6 +10,7 @@ tests; scipy's warnings for degenerate input are suppressed and give NaN.
 from __future__ import annotations
 
 import functools
+import inspect
 import warnings
 from typing import Iterable, Sequence
 
@@ -116,11 +117,12 @@ def _quiet(fn, *args, **kwargs) -> tuple[float, float]:
     """Call a scipy test with warnings silenced; (statistic, p) as floats, NaN if not finite.
 
     On plain samples (:func:`_plain_samples`) the test's own function is called, without scipy's
-    axis / nan_policy decorator (``__wrapped__``): that decorator only broadcasts, checks for NaN
-    and too small samples, and inspects the signature, which was 40 % of the statistics' time; the
-    results are the same floats (checked on all 6053 tests of a reproduction)."""
+    axis / nan_policy decorator and any around it (``inspect.unwrap``: wilcoxon has two): that
+    decorator only broadcasts, checks for NaN and too small samples, and inspects the signature,
+    which was 40 % of the statistics' time; the results are the same floats (checked on all 6053
+    tests of a reproduction, and wilcoxon's 1521)."""
     if _plain_samples(args):
-        fn = getattr(fn, "__wrapped__", fn)
+        fn = inspect.unwrap(fn)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         res = fn(*args, **kwargs)
