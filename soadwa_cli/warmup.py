@@ -20,7 +20,8 @@ argument types real runs pass:
   exact squared distance transform, grids/inflation_kernel.py), which soadwa's cost-aware A* plans on;
 * ``curvature``: soadwa's curvature smoother, whose kernels run at every map size;
 * ``crowds``: the social force pedestrians' step (sim/crowds_kernel.py) on a 12 x 12 map with a
-  wall, seeing the robot and not, and the nearest-obstacle kernel on its own;
+  wall, seeing the robot and not, the nearest-obstacle kernel on its own, and the random walkers'
+  walk check;
 * ``nav2``: nav2's planners beside SOA-DWA: NavFn, Theta*, and a step of each controller (RPP, DWB,
   MPPI), each module's own ``warm_up`` (the kernels of those that are installed).
 """
@@ -161,6 +162,9 @@ def _crowds() -> None:
         for k in range(1, 4):
             crowd.advance(k, (5.0, 5.0), (0.3, 0.0), 0.3)
     crowds_kernel.nearest_obstacle_points(occ, 1.0, 0.0, 0.0, np.array([[3.0, 1.5]]), 2.0)
+    from soadwa_cli.sim.scenario import _WalkCheck
+
+    _WalkCheck(GridMap(occ, 1.0, name="warm-up"), 0.3).clear(2.0, 3.0, 9.0, 6.0)
 
 
 def _nav2() -> None:

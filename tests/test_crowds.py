@@ -690,6 +690,8 @@ def test_the_walk_check_is_the_same_compiled(monkeypatch, seed, res, origin):
     assert [scenario._WalkCheck(grid, r).clearance(a, b) for (a, b), r in zip(walks, radii)] == ref
     kept = [g >= r for g, r in zip(got, radii)]
     assert 0 < sum(kept) < len(kept)  # both decisions occur
+    # its decision, each piece searched only until a square closer than the radius: the same
+    assert [scenario._WalkCheck(grid, r).clear(*a, *b) for (a, b), r in zip(walks, radii)] == kept
 
 
 @pytest.mark.kernel_contract

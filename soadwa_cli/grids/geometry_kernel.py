@@ -144,6 +144,22 @@ def segments_clearance(occ, width, height, res, ox, oy, bounds, p, q, reach):
 
 
 @njit(cache=True)
+def walk_clear(occ, width, height, res, ox, oy, bounds, ax, ay, bx, by, fractions, reach, radius):
+    """Is the walk a-b, in pieces between the points a + f (b - a) of `fractions` f (0 to 1), at
+    least `radius` clear (``segments_clearance(...).min() >= radius``, pieces capped at `reach`)?
+    Each piece stops at the first square closer than `radius` (its ``stop_below``), and the answer
+    at the first such piece: the same decision."""
+    dx, dy = bx - ax, by - ay
+    px, py = ax + fractions[0] * dx, ay + fractions[0] * dy
+    for i in range(1, fractions.shape[0]):
+        qx, qy = ax + fractions[i] * dx, ay + fractions[i] * dy
+        if segment_clearance(occ, width, height, res, ox, oy, bounds, px, py, qx, qy, reach, radius) < radius:
+            return False
+        px, py = qx, qy
+    return True
+
+
+@njit(cache=True)
 def point_clearance(occ, width, height, res, ox, oy, bounds, pts, reach):
     """Exact distance of each point to the occupied squares and the border, capped at `reach`:
     the value of ``geometry.point_clearance`` (the (2k+1)^2 cells around the point's cell)."""

@@ -391,22 +391,22 @@ def random_walkers(truth: GridMap, spec, start_xy: np.ndarray, at_end: str, rng:
     if not len(free):
         raise InputError(f"key '{where}': the map has no free cell for random walkers", source=source)
     walk = _WalkCheck(truth, spec.radius)
-    width, (ox, oy), res = truth.width, truth.origin, truth.resolution
+    width, ox, oy, res = truth.width, float(truth.origin[0]), float(truth.origin[1]), float(truth.resolution)
+    sx, sy = float(start_xy[0]), float(start_xy[1])
     out = []
     for n in range(spec.count):
         for _ in range(RANDOM_WALKER_DRAWS):
             ia, ib = rng.integers(len(free), size=2)
             fa, fb = int(free[ia]), int(free[ib])
-            a = np.array((ox + (fa % width) * res, oy + (fa // width) * res))  # truth.cell_to_world
-            b = np.array((ox + (fb % width) * res, oy + (fb // width) * res))
-            length = float(np.hypot(*(b - a)))
-            if np.hypot(*(a - start_xy)) < spec.min_start_distance_m or length < max(spec.min_length_m, 1e-9):
+            ax, ay = ox + (fa % width) * res, oy + (fa // width) * res  # truth.cell_to_world
+            bx, by = ox + (fb % width) * res, oy + (fb // width) * res
+            length = float(np.hypot(bx - ax, by - ay))
+            if np.hypot(ax - sx, ay - sy) < spec.min_start_distance_m or length < max(spec.min_length_m, 1e-9):
                 continue
-            if walk.clearance(a, b) < spec.radius:
+            if not walk.clear(ax, ay, bx, by):
                 continue
             speed = float(rng.uniform(spec.speed[0], spec.speed[1]))
-            out.append(Pedestrian((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), speed, spec.radius,
-                                  at_end, 0.0))
+            out.append(Pedestrian((ax, ay), (bx, by), speed, spec.radius, at_end, 0.0))
             break
         else:
             raise InputError(f"key '{where}': no walk found for random walker {n} in {RANDOM_WALKER_DRAWS} draws "
@@ -432,24 +432,43 @@ class _WalkCheck:
     def __init__(self, truth: GridMap, radius: float):
         from soadwa_cli.accel import numba_available
 
-        self.truth, self.reach = truth, radius + truth.resolution
+        self.truth, self.reach, self.radius = truth, float(radius + truth.resolution), float(radius)
         self.compiled = numba_available()
         self.raw = (np.ascontiguousarray(truth.occupancy).ravel(), truth.width, truth.height, float(truth.resolution),
                     float(truth.origin[0]), float(truth.origin[1]), np.array(truth.bounds, dtype=float))
         self.fractions: dict[int, np.ndarray] = {}
+        self.flat: dict[int, np.ndarray] = {}  # id of a fractions column -> its values, flat (the kernel's)
 
-    def clearance(self, a: np.ndarray, b: np.ndarray) -> float:
-        length = float(np.hypot(*(b - a)))
+    def _fractions(self, ax: float, ay: float, bx: float, by: float) -> np.ndarray:
+        """The pieces' ends as fractions of the walk (pieces + 1, 1): ``np.linspace``'s, made once."""
+        length = float(np.hypot(bx - ax, by - ay))
         pieces = max(1, int(np.ceil(length / CLEARANCE_PIECE_M)))
         if pieces not in self.fractions:
             self.fractions[pieces] = np.linspace(0.0, 1.0, pieces + 1)[:, None]
-        ends = a + self.fractions[pieces] * (b - a)
+        return self.fractions[pieces]
+
+    def clearance(self, a: np.ndarray, b: np.ndarray) -> float:
+        ends = a + self._fractions(float(a[0]), float(a[1]), float(b[0]), float(b[1])) * (b - a)
         if not self.compiled:
             return polyline_clearance(self.truth, ends, self.reach)
         from soadwa_cli.grids import geometry_kernel
 
         return float(geometry_kernel.segments_clearance(*self.raw, np.ascontiguousarray(ends[:-1]),
                                                         np.ascontiguousarray(ends[1:]), float(self.reach)).min())
+
+    def clear(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """``clearance(a, b) >= radius``, the walk's test: compiled, each piece searched only until a
+        square closer than the radius is found (most drawn walks cross a wall: their search stops
+        there), the same decision."""
+        if not self.compiled:
+            return self.clearance(np.array((ax, ay)), np.array((bx, by))) >= self.radius
+        from soadwa_cli.grids import geometry_kernel
+
+        column = self._fractions(ax, ay, bx, by)
+        if id(column) not in self.flat:
+            self.flat[id(column)] = np.ascontiguousarray(column[:, 0])
+        return bool(geometry_kernel.walk_clear(*self.raw, ax, ay, bx, by, self.flat[id(column)], self.reach,
+                                               self.radius))
 
 
 def _sync_offset(pc, speed: float, path: np.ndarray, sync_speed: float) -> float:
