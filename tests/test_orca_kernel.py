@@ -95,6 +95,79 @@ def test_the_kernel_steps_the_agents_as_rvo2(seed, n_agents, n_rects, robot, nei
         np.testing.assert_array_equal(got, ref)
 
 
+def _lattice_agents(rng, n: int, neighbors: int):
+    """n agents on integer points of a 6 x 6 lattice (many equal distances), as do_step holds them."""
+    cells = rng.choice(36, size=n, replace=False)
+    agents = np.zeros((n, ot.N_AGENT), np.float32)
+    agents[:, ot.PX], agents[:, ot.PY] = cells % 6, cells // 6
+    agents[:, ot.NDIST] = NEIGHBOR_DIST
+    state = np.zeros(ot.KD_ORDER + n, np.int64)
+    state[ot.S_AGENTS], state[ot.S_MAX_NEIGHBORS] = n, neighbors
+    state[ot.KD_ORDER:] = rng.permutation(n)
+    return agents, state
+
+
+@pytest.mark.parametrize("neighbors", [1, 3, 10])
+def test_the_direct_neighbour_search_is_the_trees_or_defers_to_it(neighbors):
+    """agent_neighbors_direct (every agent in index order): the tree's list where all the distances
+    that decide it differ, and -1 (the tree decides) where two are equal; both cases occur."""
+    rng = np.random.default_rng(neighbors)
+    deferred = direct = 0
+    for _ in range(200):
+        n = int(rng.integers(2, 20))
+        agents, state = _lattice_agents(rng, n, neighbors)
+        if rng.random() < 0.5:  # off the lattice: distinct distances
+            agents[:, [ot.PX, ot.PY]] += rng.uniform(-0.3, 0.3, (n, 2)).astype(np.float32)
+        order = state[ot.KD_ORDER:].copy()
+        nodes = 2 * n - 1
+        t = [np.zeros(nodes, np.int64) for _ in range(4)] + [np.zeros((nodes, 4), np.float32)]
+        ot.build_agent_tree(agents, order, n, *t)
+        stack_n, stack_s, stack_f = np.empty(4 * n + 4, np.int64), np.empty(4 * n + 4, np.int64), np.empty(4 * n + 4, np.float32)
+        range_sq = np.float32(NEIGHBOR_DIST) * np.float32(NEIGHBOR_DIST)
+        for a in range(n):
+            tree_d, tree_i = np.zeros(neighbors + 1, np.float32), np.zeros(neighbors + 1, np.int64)
+            count = ot.agent_neighbors(agents, a, order, *t, range_sq, neighbors, tree_d, tree_i, stack_n, stack_s,
+                                       stack_f)
+            got_d, got_i = np.zeros(neighbors + 1, np.float32), np.zeros(neighbors + 1, np.int64)
+            got = ot.agent_neighbors_direct(agents, a, n, range_sq, neighbors, got_d, got_i)
+            kept = np.sort(tree_d[:count])
+            if got < 0:
+                deferred += 1
+                others = np.delete(np.hypot(*(agents[:, [ot.PX, ot.PY]] - agents[a, [ot.PX, ot.PY]]).T), a)
+                assert len(np.unique(kept)) < count or np.sum(others ** 2 <= kept[-1] + 1e-4) > count
+            else:
+                direct += 1
+                assert got == count and (got_i[:got] == tree_i[:count]).all() and (got_d[:got] == tree_d[:count]).all()
+    assert deferred > 50 and direct > 50
+
+
+def test_rvo2_is_matched_where_neighbours_are_equally_far():
+    """Agents on lattice points (equal distances everywhere): the steps stay RVO2's to the bit,
+    where the tree's visiting order decides which neighbour comes first or is kept."""
+    import pyrvo
+
+    rng = np.random.default_rng(7)
+    for neighbors in (2, 4):
+        agents, state = _lattice_agents(rng, 16, neighbors)
+        state[ot.KD_ORDER:], state[ot.S_ROOT] = np.arange(16), -1  # no obstacles
+        agents[:, ot.TH], agents[:, ot.THO], agents[:, ot.RAD], agents[:, ot.VMAX] = TIME_HORIZON, TIME_HORIZON_OBST, 0.3, 1.0
+        sim = pyrvo.RVOSimulator()
+        sim.set_time_step(DT)
+        for i in range(16):
+            sim.add_agent((float(agents[i, ot.PX]), float(agents[i, ot.PY])), NEIGHBOR_DIST, neighbors, TIME_HORIZON,
+                          TIME_HORIZON_OBST, 0.3, 1.0, (0.0, 0.0))
+        for _ in range(20):
+            pref = rng.uniform(-1, 1, (16, 2)).round(1)
+            for i in range(16):
+                sim.set_agent_pref_velocity(i, tuple(pref[i]))
+            agents[:, ot.PVX], agents[:, ot.PVY] = pref[:, 0], pref[:, 1]
+            sim.do_step()
+            ok.do_step(agents, state, np.zeros((0, 4), np.float32), np.full((0, 6), -1, np.int64), np.float32(DT))
+            ref = np.array([sim.get_agent_position(i).to_tuple() + sim.get_agent_velocity(i).to_tuple()
+                            for i in range(16)])
+            np.testing.assert_array_equal(agents[:, [ot.PX, ot.PY, ot.VX, ot.VY]].astype(float), ref)
+
+
 def test_an_orca_crowd_needs_no_rvo2_simulator_in_the_kernel():
     """OrcaCrowd(simulate=False) holds the state the kernel starts from: RVO2's float32 one."""
     from soadwa_cli.grids.grid import GridMap

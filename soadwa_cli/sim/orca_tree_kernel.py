@@ -220,30 +220,6 @@ def build_obstacle_tree(obst, topo, n):
 
 # ----------------------------------------------------------------------------- neighbours
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _insert_obstacle(agents, a, obst, topo, v, range_sq, nb_d, nb_i, count):
-    """``insertObstacleNeighbor``: returns the new count."""
-    px, py = agents[a, PX], agents[a, PY]
-    w = topo[v, NEXT]
-    ex, ey = obst[w, OX] - obst[v, OX], obst[w, OY] - obst[v, OY]
-    r = ((px - obst[v, OX]) * ex + (py - obst[v, OY]) * ey) / (ex * ex + ey * ey)
-    if r < F0:
-        dx, dy = px - obst[v, OX], py - obst[v, OY]
-    elif r > F1:
-        dx, dy = px - obst[w, OX], py - obst[w, OY]
-    else:
-        dx, dy = px - (obst[v, OX] + r * ex), py - (obst[v, OY] + r * ey)
-    dist_sq = dx * dx + dy * dy
-    if dist_sq < range_sq:
-        i = count
-        count += 1
-        while i != 0 and dist_sq < nb_d[i - 1]:
-            nb_d[i], nb_i[i] = nb_d[i - 1], nb_i[i - 1]
-            i -= 1
-        nb_d[i], nb_i[i] = dist_sq, v
-    return count
-
-
 @njit(cache=True, error_model="numpy")
 def obstacle_neighbors(agents, a, obst, topo, root, range_sq, nb_d, nb_i, stack_n, stack_s, stack_l):
     """``queryObstacleTreeRecursive`` from the root: the neighbours' count (sorted in nb_d, nb_i)."""
@@ -272,7 +248,24 @@ def obstacle_neighbors(agents, a, obst, topo, root, range_sq, nb_d, nb_i, stack_
             dist_sq_line = left * left / (ex * ex + ey * ey)
             if dist_sq_line < range_sq:
                 if left < F0:
-                    count = _insert_obstacle(agents, a, obst, topo, v, range_sq, nb_d, nb_i, count)
+                    # insertObstacleNeighbor, written out: a call taking the arrays costs their
+                    # reference counts at every edge, several times the distance itself
+                    ex, ey = obst[w, OX] - obst[v, OX], obst[w, OY] - obst[v, OY]
+                    r = ((px - obst[v, OX]) * ex + (py - obst[v, OY]) * ey) / (ex * ex + ey * ey)
+                    if r < F0:
+                        dx, dy = px - obst[v, OX], py - obst[v, OY]
+                    elif r > F1:
+                        dx, dy = px - obst[w, OX], py - obst[w, OY]
+                    else:
+                        dx, dy = px - (obst[v, OX] + r * ex), py - (obst[v, OY] + r * ey)
+                    dist_sq = dx * dx + dy * dy
+                    if dist_sq < range_sq:
+                        i = count
+                        count += 1
+                        while i != 0 and dist_sq < nb_d[i - 1]:
+                            nb_d[i], nb_i[i] = nb_d[i - 1], nb_i[i - 1]
+                            i -= 1
+                        nb_d[i], nb_i[i] = dist_sq, v
                 child = topo[node, NODE_RIGHT] if left >= F0 else topo[node, NODE_LEFT]
                 if child >= 0:
                     stack_n[sp], stack_s[sp] = child, 0
@@ -324,25 +317,6 @@ def build_agent_tree(agents, order, n, t_begin, t_end, t_left, t_right, t_box):
                 sp += 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _insert_agent(agents, a, b, range_sq, max_neighbors, nb_d, nb_i, count):
-    """``insertAgentNeighbor``: returns (count, range_sq)."""
-    if a != b:
-        dx, dy = agents[a, PX] - agents[b, PX], agents[a, PY] - agents[b, PY]
-        dist_sq = dx * dx + dy * dy
-        if dist_sq < range_sq:
-            if count < max_neighbors:
-                count += 1
-            i = count - 1
-            while i != 0 and dist_sq < nb_d[i - 1]:
-                nb_d[i], nb_i[i] = nb_d[i - 1], nb_i[i - 1]
-                i -= 1
-            nb_d[i], nb_i[i] = dist_sq, b
-            if count == max_neighbors:
-                range_sq = nb_d[count - 1]
-    return count, range_sq
-
-
 @njit(cache=True, error_model="numpy")
 def agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, range_sq, max_neighbors, nb_d, nb_i,
                      stack_n, stack_s, stack_d):
@@ -361,7 +335,23 @@ def agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, ra
             continue
         if t_end[node] - t_begin[node] <= MAX_LEAF:
             for i in range(t_begin[node], t_end[node]):
-                count, range_sq = _insert_agent(agents, a, order[i], range_sq, max_neighbors, nb_d, nb_i, count)
+                b = order[i]
+                if a == b:
+                    continue
+                # insertAgentNeighbor, written out: a call taking the arrays costs their reference
+                # counts at every agent, ten times the insertion itself
+                dx, dy = px - agents[b, PX], py - agents[b, PY]
+                dist_sq = dx * dx + dy * dy
+                if dist_sq < range_sq:
+                    if count < max_neighbors:
+                        count += 1
+                    j = count - 1
+                    while j != 0 and dist_sq < nb_d[j - 1]:
+                        nb_d[j], nb_i[j] = nb_d[j - 1], nb_i[j - 1]
+                        j -= 1
+                    nb_d[j], nb_i[j] = dist_sq, b
+                    if count == max_neighbors:
+                        range_sq = nb_d[count - 1]
             continue
         lft, rgt = t_left[node], t_right[node]
         d1 = _max(F0, t_box[lft, 2] - px)
@@ -385,4 +375,45 @@ def agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, ra
             sp += 2
     return count
 
+
+@njit(cache=True, error_model="numpy")
+def agent_neighbors_direct(agents, a, n, range_sq, max_neighbors, nb_d, nb_i):
+    """:func:`agent_neighbors` without the tree, when the tree's order cannot matter: every agent
+    inserted in index order (``insertAgentNeighbor``), then -1 if two of the agents it keeps are
+    equally far, or one it leaves out is as far as the last kept (the tree's visiting order then
+    decides which comes first or is kept), else the count. With distinct distances the list is the
+    tree's: the nearest ``max_neighbors`` within range, sorted, whatever the order of insertion (the
+    tree visits every node whose box is nearer than the range, and a box is never farther than an
+    agent in it, in float32 too)."""
+    count = 0
+    px, py = agents[a, PX], agents[a, PY]
+    for b in range(n):
+        if a == b:
+            continue
+        dx, dy = px - agents[b, PX], py - agents[b, PY]  # insertAgentNeighbor, as in agent_neighbors
+        dist_sq = dx * dx + dy * dy
+        if dist_sq < range_sq:
+            if count < max_neighbors:
+                count += 1
+            j = count - 1
+            while j != 0 and dist_sq < nb_d[j - 1]:
+                nb_d[j], nb_i[j] = nb_d[j - 1], nb_i[j - 1]
+                j -= 1
+            nb_d[j], nb_i[j] = dist_sq, b
+            if count == max_neighbors:
+                range_sq = nb_d[count - 1]
+    for i in range(1, count):
+        if nb_d[i] == nb_d[i - 1]:
+            return -1
+    if count == max_neighbors and count > 0:
+        last = nb_d[count - 1]
+        within = 0
+        for b in range(n):
+            if b != a:
+                dx, dy = px - agents[b, PX], py - agents[b, PY]
+                if dx * dx + dy * dy <= last:
+                    within += 1
+        if within > count:
+            return -1
+    return count
 
