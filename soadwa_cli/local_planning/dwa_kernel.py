@@ -195,8 +195,7 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
         for q in range(nw * K):  # the gather on its own (a loop that also computes indices does not vectorise)
             sval_all[q] = flat[cell_all[q]]
         for j in range(nw):
-            xs = xs_all[j * K:(j + 1) * K]
-            ys = ys_all[j * K:(j + 1) * K]
+            base = j * K  # rollout j's states (indices, not slices: a view costs its reference counts)
             smin = np.float32(np.inf)
             for k in range(K):
                 smin = min(smin, sval_all[j * K + k])
@@ -206,8 +205,8 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
                     if ped_near[i, p]:
                         d2min = np.float32(np.inf)
                         for k in range(K):
-                            dx = xs[k] - ped_x[p, k]
-                            dy = ys[k] - ped_y[p, k]
+                            dx = xs_all[base + k] - ped_x[p, k]
+                            dy = ys_all[base + k] - ped_y[p, k]
                             d2 = dx * dx
                             d2 += dy * dy
                             d2min = min(d2min, d2)
@@ -215,8 +214,8 @@ def _gaps(v, cum_cos, cum_sin, step_len, x, y, table, r0, c0, fx0, fy0, finv, ro
                         if other < np.float64(g):  # np.minimum in float64, rounded into the float32 gap
                             g = np.float32(other)
             gap[i, j] = g
-            end_x[i, j] = xs[K - 1]
-            end_y[i, j] = ys[K - 1]
+            end_x[i, j] = xs_all[base + K - 1]
+            end_y[i, j] = ys_all[base + K - 1]
             end_static[i, j] = sval_all[j * K + K - 1]
 
     return True, gap, end_x, end_y, end_static

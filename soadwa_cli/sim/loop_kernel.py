@@ -348,9 +348,9 @@ def run_loop(ist, fst, st, par, nav_f, cells_xs, cells_ys, starts, revealed, cel
             ist[IPHASE] = phase = PH_ADVANCE
         if phase == PH_ADVANCE:
             # the sweep of every walker starts where it was (where it respawned, if it did)
-            for p in range(P):
-                src = track_pos[k] if jumped[p] else track_pos[k - 1]
-                sweep[p, 0], sweep[p, 1] = src[p, 0], src[p, 1]
+            for p in range(P):  # indices, not a row view per walker (a view costs its reference counts)
+                row = k if jumped[p] else k - 1
+                sweep[p, 0], sweep[p, 1] = track_pos[row, p, 0], track_pos[row, p, 1]
             best_before = st[ek.ST_BEST_PROGRESS]
             status, hit = ek.advance(k, fst[FDV], fst[FDW], par, st, truth_table, truth_occ, t_width, t_height,
                                      bounds, sweep, track_pos[k], ped_reach, ped_gaps, geodesic, poses, vels, times,
