@@ -75,7 +75,7 @@ KERNEL_MODULES: tuple[str, ...] = (
     "soadwa_cli.sim.orca_tree_kernel", "soadwa_cli.sim.orca_kernel", "soadwa_cli.sim.loop_kernel",
     "soadwa_cli.global_planning.navfn_kernel", "soadwa_cli.global_planning.theta_star_kernel",
     "soadwa_cli.local_planning.rpp_kernel", "soadwa_cli.local_planning.dwb_kernel",
-    "soadwa_cli.local_planning.mppi_kernel",
+    "soadwa_cli.local_planning.mppi_kernel", "soadwa_cli.metrics_kernel",
 )
 # all kernels from an empty cache, 2 cores (docs/guide.md, "Speed"): 29 s wall; measured again in one session
 # with the social force kernels (sim/crowds_kernel.py) added: 37.1 s, against 33.7 s without them; with the

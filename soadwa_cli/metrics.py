@@ -59,6 +59,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from soadwa_cli.accel import numba_available
+
+# from this many points (pose x pedestrian pairs), _dedupe and min_time_to_collision run their
+# kernels (metrics_kernel.py, the same floats; a shorter path is not worth the kernel's call)
+COMPILED_MIN_POINTS = 64
+
 
 @dataclass(frozen=True)
 class MetricThresholds:
@@ -98,6 +104,12 @@ def _dedupe(points: np.ndarray, min_segment: float) -> np.ndarray:
     n = len(points)
     if n < 2:
         return points
+    if n >= COMPILED_MIN_POINTS and numba_available():
+        from soadwa_cli import metrics_kernel
+
+        keep = metrics_kernel.dedupe_keep(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]),
+                                          float(min_segment))
+        return points if keep.all() else points[keep]
     step = np.hypot(*np.diff(points, axis=0).T)  # step[i - 1]: from point i - 1 to point i
     short = np.flatnonzero(step < min_segment) + 1  # points whose own step is too short
     if not len(short):
@@ -263,6 +275,14 @@ def min_time_to_collision(poses: np.ndarray, speeds: np.ndarray, robot_radius: f
     best = np.inf
     if q.shape[1] == 0:
         return np.nan
+    if n * q.shape[1] >= COMPILED_MIN_POINTS and numba_available():
+        from soadwa_cli import metrics_kernel
+
+        best = metrics_kernel.min_time_to_collision(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]),
+                                                    np.ascontiguousarray(vr[:, 0]), np.ascontiguousarray(vr[:, 1]),
+                                                    np.ascontiguousarray(q), np.ascontiguousarray(u),
+                                                    np.ascontiguousarray(big_r[0]))
+        return best if np.isfinite(best) else np.nan
     for b in _blocks(n, q.shape[1]):
         d = q[b] - poses[b, None, :2]
         w = u[b] - vr[b, None, :]

@@ -20,8 +20,8 @@ argument types real runs pass:
   exact squared distance transform, grids/inflation_kernel.py), which soadwa's cost-aware A* plans on;
 * ``curvature``: soadwa's curvature smoother, whose kernels run at every map size;
 * ``crowds``: the social force pedestrians' step (sim/crowds_kernel.py) on a 12 x 12 map with a
-  wall, seeing the robot and not, the nearest-obstacle kernel on its own, and the random walkers'
-  walk check;
+  wall, seeing the robot and not, the nearest-obstacle kernel on its own, the random walkers'
+  walk check, and the episode metrics' kernels (metrics_kernel.py);
 * ``nav2``: nav2's planners beside SOA-DWA: NavFn, Theta*, and a step of each controller (RPP, DWB,
   MPPI), each module's own ``warm_up`` (the kernels of those that are installed).
 """
@@ -165,6 +165,12 @@ def _crowds() -> None:
     from soadwa_cli.sim.scenario import _WalkCheck
 
     _WalkCheck(GridMap(occ, 1.0, name="warm-up"), 0.3).clear(2.0, 3.0, 9.0, 6.0)
+    from soadwa_cli import metrics_kernel
+
+    xs = np.linspace(0.0, 3.0, 8)
+    metrics_kernel.dedupe_keep(xs, xs.copy(), 0.5)
+    metrics_kernel.min_time_to_collision(xs, xs.copy(), xs.copy(), xs.copy(), np.zeros((8, 2, 2)),
+                                         np.zeros((8, 2, 2)), np.full(2, 0.6))
 
 
 def _nav2() -> None:

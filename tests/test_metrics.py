@@ -400,3 +400,35 @@ def test_safety_distance_is_a_validated_config_key():
     assert cfg.metrics.safety_distance_m == 0.8 and MetricThresholds().safety_distance_m == 0.5
     with pytest.raises(InputError, match="metrics.safety_distance_m"):
         load_config("table5_soa_dwa", overrides=["metrics.safety_distance_m=-1"])
+
+
+@pytest.mark.kernel_contract
+@pytest.mark.skipif(not __import__("soadwa_cli.accel", fromlist=["x"]).numba_available(),
+                    reason="numba missing or SOADWA_REFERENCE set")
+def test_the_metrics_kernels_give_the_references_floats(monkeypatch):
+    """metrics_kernel's min_time_to_collision and _dedupe's mask: the numpy reference's very
+    floats, on random episodes in open crowds, dense ones (contact) and with a robot that stops and
+    turns on the spot (runs of short steps); both paths are taken."""
+    from soadwa_cli import accel, metrics
+
+    rng = np.random.default_rng(11)
+    cases = []
+    for k in range(60):
+        n, p = int(rng.integers(10, 300)), int(rng.integers(1, 17))
+        xy = np.cumsum(rng.normal(0, 0.05, (n, 2)) * (rng.random((n, 1)) < 0.7), axis=0)  # standing still now and then
+        theta = np.cumsum(rng.normal(0, 0.2, n))
+        poses = np.column_stack([xy, theta])
+        speeds = np.abs(rng.normal(0.4, 0.3, n))
+        spread = 0.5 if k % 3 == 0 else 6.0
+        crowd = xy[:, None, :] + rng.uniform(-spread, spread, (n, p, 2))
+        vel = rng.normal(0, 0.7, (n, p, 2))
+        cases.append((poses, speeds, crowd, vel, rng.uniform(0.2, 0.4, p)))
+    got = [(metrics.min_time_to_collision(*c[:2], 0.3, *c[2:]), metrics._dedupe(c[0][:, :2], 0.02)) for c in cases]
+    monkeypatch.setattr(metrics, "numba_available", lambda: False)
+    ref = [(metrics.min_time_to_collision(*c[:2], 0.3, *c[2:]), metrics._dedupe(c[0][:, :2], 0.02)) for c in cases]
+    for (t, pts), (t_ref, pts_ref) in zip(got, ref):
+        assert (t == t_ref or (np.isnan(t) and np.isnan(t_ref))) and np.array_equal(pts, pts_ref)
+    times = [t for t, _ in ref]
+    assert 0.0 in times and any(np.isfinite(t) and t > 0 for t in times)
+    assert any(len(pts) < len(c[0]) for (_, pts), c in zip(ref, cases))
+    assert accel.numba_available()
