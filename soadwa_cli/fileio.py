@@ -36,6 +36,25 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         raise
 
 
+NPZ_COMPRESS_LEVEL = 1  # zlib level of compressed .npz files: 1 instead of numpy's 6 (faster, a little larger)
+
+
+def npz_compressed_bytes(arrays: dict, level: int = NPZ_COMPRESS_LEVEL) -> bytes:
+    """``np.savez_compressed`` of `arrays` (name -> array) into bytes, at zlib `level`: the same
+    archive numpy writes (one ``<name>.npy`` member each, deflated, zip64), which ``np.load`` reads."""
+    import io
+    import zipfile
+
+    import numpy as np
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=level, allowZip64=True) as zf:
+        for name, value in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
+    return buf.getvalue()
+
+
 def fsync_dir(path: str | Path) -> None:
     """Flush a folder's entries (a rename or a new file in it) to disk; a folder that cannot be
     opened or synced (some filesystems) is left as it is."""

@@ -5,12 +5,11 @@ Keys are ``<scenario>/<trial>/<algorithm>/<field>``; every value is a numeric ar
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
-from soadwa_cli.fileio import atomic_write_bytes
+from soadwa_cli.fileio import atomic_write_bytes, npz_compressed_bytes
 
 
 def save_artifacts(path: str | Path, artifacts: dict[tuple[str, int], dict]) -> None:
@@ -20,9 +19,7 @@ def save_artifacts(path: str | Path, artifacts: dict[tuple[str, int], dict]) -> 
             for name, value in fields.items():
                 if value is not None:
                     arrays[f"{scenario}/{trial}/{alg}/{name}"] = np.asarray(value, dtype=float)
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, npz_compressed_bytes(arrays))
 
 
 def load_artifacts(path: str | Path) -> dict[tuple[str, int], dict[str, dict[str, np.ndarray]]]:
