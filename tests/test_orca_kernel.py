@@ -109,8 +109,9 @@ def _lattice_agents(rng, n: int, neighbors: int):
 
 @pytest.mark.parametrize("neighbors", [1, 3, 10])
 def test_the_direct_neighbour_search_is_the_trees_or_defers_to_it(neighbors):
-    """agent_neighbors_direct (every agent in index order): the tree's list where all the distances
-    that decide it differ, and -1 (the tree decides) where two are equal; both cases occur."""
+    """agent_neighbors without the tree (every agent in index order): the tree's list where the
+    distances that decide it differ, and equal_distances true (the tree decides) where two are
+    equal; both cases occur."""
     rng = np.random.default_rng(neighbors)
     deferred = direct = 0
     for _ in range(200):
@@ -122,16 +123,15 @@ def test_the_direct_neighbour_search_is_the_trees_or_defers_to_it(neighbors):
         nodes = 2 * n - 1
         t = [np.zeros(nodes, np.int64) for _ in range(4)] + [np.zeros((nodes, 4), np.float32)]
         ot.build_agent_tree(agents, order, n, *t)
-        stack_n, stack_s, stack_f = np.empty(4 * n + 4, np.int64), np.empty(4 * n + 4, np.int64), np.empty(4 * n + 4, np.float32)
+        stacks = (np.empty(4 * n + 4, np.int64), np.empty(4 * n + 4, np.int64), np.empty(4 * n + 4, np.float32))
         range_sq = np.float32(NEIGHBOR_DIST) * np.float32(NEIGHBOR_DIST)
         for a in range(n):
             tree_d, tree_i = np.zeros(neighbors + 1, np.float32), np.zeros(neighbors + 1, np.int64)
-            count = ot.agent_neighbors(agents, a, order, *t, range_sq, neighbors, tree_d, tree_i, stack_n, stack_s,
-                                       stack_f)
+            count = ot.agent_neighbors(agents, a, order, *t, range_sq, neighbors, tree_d, tree_i, *stacks, False)
             got_d, got_i = np.zeros(neighbors + 1, np.float32), np.zeros(neighbors + 1, np.int64)
-            got = ot.agent_neighbors_direct(agents, a, n, range_sq, neighbors, got_d, got_i)
+            got = ot.agent_neighbors(agents, a, order, *t, range_sq, neighbors, got_d, got_i, *stacks, True)
             kept = np.sort(tree_d[:count])
-            if got < 0:
+            if ot.equal_distances(agents, a, n, got, neighbors, got_d):
                 deferred += 1
                 others = np.delete(np.hypot(*(agents[:, [ot.PX, ot.PY]] - agents[a, [ot.PX, ot.PY]]).T), a)
                 assert len(np.unique(kept)) < count or np.sum(others ** 2 <= kept[-1] + 1e-4) > count

@@ -37,7 +37,7 @@ from soadwa_cli.sim.orca_tree_kernel import (CONVEX, EPS, F0, F1, HALF, INF, KD_
                                              NVY, ODX, ODY, OX, OY, PREV, PVX, PVY, PX, PY, RAD, S_AGENTS,
                                              S_MAX_NEIGHBORS, S_ROBOT, S_ROOT, S_VERTICES, S_WALKERS, TH, THO, VMAX,
                                              VX, VY, _det, _max, _min, _normalize, add_obstacles, agent_neighbors,
-                                             agent_neighbors_direct,
+                                             equal_distances,
                                              build_agent_tree, build_obstacle_tree, obstacle_neighbors)
 
 # params (float64, as OrcaCrowd passes them): neighbour distance, time horizons, safety space, dt
@@ -344,10 +344,11 @@ def do_step(agents, state, obst, topo, time_step):
         n_ag = 0
         if max_neighbors > 0:
             range_sq = agents[a, NDIST] * agents[a, NDIST]
-            n_ag = agent_neighbors_direct(agents, a, n, range_sq, max_neighbors, ag_d, ag_i)
-            if n_ag < 0:  # equal distances: the tree's order decides, as in RVO2
+            n_ag = agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, range_sq, max_neighbors,
+                                   ag_d, ag_i, stack_n, stack_s, stack_f, True)
+            if equal_distances(agents, a, n, n_ag, max_neighbors, ag_d):  # the tree's order decides, as in RVO2
                 n_ag = agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, range_sq,
-                                       max_neighbors, ag_d, ag_i, stack_n, stack_s, stack_f)
+                                       max_neighbors, ag_d, ag_i, stack_n, stack_s, stack_f, False)
         n_obst_lines = _obstacle_lines(agents, a, obst, topo, ob_i, n_ob, lines)
         n_lines = _agent_lines(agents, a, ag_i, n_ag, time_step, lines, n_obst_lines)
         vmax = agents[a, VMAX]

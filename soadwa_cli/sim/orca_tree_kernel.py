@@ -319,8 +319,13 @@ def build_agent_tree(agents, order, n, t_begin, t_end, t_left, t_right, t_box):
 
 @njit(cache=True, error_model="numpy")
 def agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, range_sq, max_neighbors, nb_d, nb_i,
-                     stack_n, stack_s, stack_d):
-    """``queryAgentTreeRecursive`` from the root (range_sq shrinks as the list fills): the count."""
+                    stack_n, stack_s, stack_d, direct):
+    """``queryAgentTreeRecursive`` from the root (range_sq shrinks as the list fills): the count.
+    With `direct`, no tree: every agent in index order, as if all were one leaf. With distinct
+    distances that gives the tree's list, the nearest ``max_neighbors`` within range, sorted,
+    whatever the order of insertion (the tree visits every node whose box is nearer than the
+    range, and a box is never farther than an agent in it, in float32 too); where two are equal
+    (:func:`equal_distances`) the tree's visiting order decides."""
     count = 0
     px, py = agents[a, PX], agents[a, PY]
     sp = 1
@@ -333,9 +338,10 @@ def agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, ra
                 stack_n[sp], stack_s[sp] = node, 0
                 sp += 1
             continue
-        if t_end[node] - t_begin[node] <= MAX_LEAF:
-            for i in range(t_begin[node], t_end[node]):
-                b = order[i]
+        if direct or t_end[node] - t_begin[node] <= MAX_LEAF:
+            lo, hi = (0, order.shape[0]) if direct else (t_begin[node], t_end[node])
+            for i in range(lo, hi):
+                b = i if direct else order[i]
                 if a == b:
                     continue
                 # insertAgentNeighbor, written out: a call taking the arrays costs their reference
@@ -377,43 +383,21 @@ def agent_neighbors(agents, a, order, t_begin, t_end, t_left, t_right, t_box, ra
 
 
 @njit(cache=True, error_model="numpy")
-def agent_neighbors_direct(agents, a, n, range_sq, max_neighbors, nb_d, nb_i):
-    """:func:`agent_neighbors` without the tree, when the tree's order cannot matter: every agent
-    inserted in index order (``insertAgentNeighbor``), then -1 if two of the agents it keeps are
-    equally far, or one it leaves out is as far as the last kept (the tree's visiting order then
-    decides which comes first or is kept), else the count. With distinct distances the list is the
-    tree's: the nearest ``max_neighbors`` within range, sorted, whatever the order of insertion (the
-    tree visits every node whose box is nearer than the range, and a box is never farther than an
-    agent in it, in float32 too)."""
-    count = 0
-    px, py = agents[a, PX], agents[a, PY]
-    for b in range(n):
-        if a == b:
-            continue
-        dx, dy = px - agents[b, PX], py - agents[b, PY]  # insertAgentNeighbor, as in agent_neighbors
-        dist_sq = dx * dx + dy * dy
-        if dist_sq < range_sq:
-            if count < max_neighbors:
-                count += 1
-            j = count - 1
-            while j != 0 and dist_sq < nb_d[j - 1]:
-                nb_d[j], nb_i[j] = nb_d[j - 1], nb_i[j - 1]
-                j -= 1
-            nb_d[j], nb_i[j] = dist_sq, b
-            if count == max_neighbors:
-                range_sq = nb_d[count - 1]
+def equal_distances(agents, a, n, count, max_neighbors, nb_d):
+    """Could the tree's visiting order change agent a's list of `count` neighbours (nb_d, sorted)?
+    True when two of the agents it keeps are equally far, or, with the list full, one it leaves
+    out is as far as the last kept."""
     for i in range(1, count):
         if nb_d[i] == nb_d[i - 1]:
-            return -1
+            return True
     if count == max_neighbors and count > 0:
         last = nb_d[count - 1]
+        px, py = agents[a, PX], agents[a, PY]
         within = 0
         for b in range(n):
             if b != a:
                 dx, dy = px - agents[b, PX], py - agents[b, PY]
                 if dx * dx + dy * dy <= last:
                     within += 1
-        if within > count:
-            return -1
-    return count
-
+        return within > count
+    return False
