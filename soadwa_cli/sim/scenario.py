@@ -437,18 +437,17 @@ class _WalkCheck:
         self.raw = (np.ascontiguousarray(truth.occupancy).ravel(), truth.width, truth.height, float(truth.resolution),
                     float(truth.origin[0]), float(truth.origin[1]), np.array(truth.bounds, dtype=float))
         self.fractions: dict[int, np.ndarray] = {}
-        self.flat: dict[int, np.ndarray] = {}  # id of a fractions column -> its values, flat (the kernel's)
 
     def _fractions(self, ax: float, ay: float, bx: float, by: float) -> np.ndarray:
-        """The pieces' ends as fractions of the walk (pieces + 1, 1): ``np.linspace``'s, made once."""
+        """The pieces' ends as fractions of the walk (pieces + 1,): ``np.linspace``'s, made once."""
         length = float(np.hypot(bx - ax, by - ay))
         pieces = max(1, int(np.ceil(length / CLEARANCE_PIECE_M)))
         if pieces not in self.fractions:
-            self.fractions[pieces] = np.linspace(0.0, 1.0, pieces + 1)[:, None]
+            self.fractions[pieces] = np.linspace(0.0, 1.0, pieces + 1)
         return self.fractions[pieces]
 
     def clearance(self, a: np.ndarray, b: np.ndarray) -> float:
-        ends = a + self._fractions(float(a[0]), float(a[1]), float(b[0]), float(b[1])) * (b - a)
+        ends = a + self._fractions(float(a[0]), float(a[1]), float(b[0]), float(b[1]))[:, None] * (b - a)
         if not self.compiled:
             return polyline_clearance(self.truth, ends, self.reach)
         from soadwa_cli.grids import geometry_kernel
@@ -464,10 +463,7 @@ class _WalkCheck:
             return self.clearance(np.array((ax, ay)), np.array((bx, by))) >= self.radius
         from soadwa_cli.grids import geometry_kernel
 
-        column = self._fractions(ax, ay, bx, by)
-        if id(column) not in self.flat:
-            self.flat[id(column)] = np.ascontiguousarray(column[:, 0])
-        return bool(geometry_kernel.walk_clear(*self.raw, ax, ay, bx, by, self.flat[id(column)], self.reach,
+        return bool(geometry_kernel.walk_clear(*self.raw, ax, ay, bx, by, self._fractions(ax, ay, bx, by), self.reach,
                                                self.radius))
 
 
