@@ -249,8 +249,7 @@ def obstacle_neighbors(agents, a, obst, topo, root, range_sq, nb_d, nb_i, stack_
             if dist_sq_line < range_sq:
                 if left < F0:
                     # insertObstacleNeighbor, written out: a call taking the arrays costs their
-                    # reference counts at every edge, several times the distance itself
-                    ex, ey = obst[w, OX] - obst[v, OX], obst[w, OY] - obst[v, OY]
+                    # reference counts at every edge, several times the distance itself (ex, ey: above)
                     r = ((px - obst[v, OX]) * ex + (py - obst[v, OY]) * ey) / (ex * ex + ey * ey)
                     if r < F0:
                         dx, dy = px - obst[v, OX], py - obst[v, OY]
