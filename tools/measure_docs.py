@@ -21,7 +21,8 @@ the bundled maps), reproduction (a full `soadwa reproduce`, 30 trials, seed 2025
 virtual environments: `pip install .` and `pip install '.[crowds]'`, an empty pip cache each, as
 a new user), timings (the README's two set-up lines from a fresh install: the main job and the
 test suite, with the kernels' first compile; install and timings use the committed tree, `git
-archive HEAD`: commit first). The values are computed by the functions below from
+archive HEAD`: commit first), job_speed (the warm main job in turn with the code issue 23 set its
+60-second bound against, and the ratio of their times). The values are computed by the functions below from
 the runs' own output files: nothing is typed in.
 """
 
@@ -446,6 +447,87 @@ def group_timings(rec: Recorder, args) -> dict:
     return rec.record(values)
 
 
+# Issue 23's bound on the warm main job is set against the code of its day: main when the issue was
+# filed (the start of the first stop that worked on it). The issue measured that code's warm
+# `soadwa reproduce` quietly, without ORCA, at 83 s, and asked for at most 60 s with ORCA included.
+# This host is shared and its speed varies from hour to hour, so a quiet hour is not ours to pick:
+# the job is timed in turn with that code, in the same hours, and the bound is read as the ratio
+# of the two times, at most 60 / 83 (the issue's numbers, not measurements of this tool).
+ISSUE23_BASE_COMMIT = "712a8f4a3df79cde9e0b3e2536c6f61646cb656a"
+ISSUE23_BASE_QUIET_S = 83.0
+ISSUE23_BOUND_S = 60.0
+
+
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    mid = len(ordered) // 2
+    return ordered[mid] if len(ordered) % 2 else (ordered[mid - 1] + ordered[mid]) / 2
+
+
+def _install_tree(rec: Recorder, where: Path, commit: str, spec: str) -> Path:
+    """`git archive COMMIT` in where/src, installed there with `pip install SPEC` in a new .venv."""
+    src = where / "src"
+    src.mkdir(parents=True)
+    archive = subprocess.run(["git", "archive", commit], cwd=ROOT, capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTEST_ADDOPTS")}
+    rec.run(["bash", "-c", f"python3 -m venv .venv && .venv/bin/pip install --quiet '{spec}'"], cwd=src, env=env)
+    return src
+
+
+def group_job_speed(rec: Recorder, args) -> dict:
+    """The warm main job in turn with issue 23's code (--rounds pairs, 4 at least): the time ratio."""
+    pairs = max(4, args.rounds)
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTEST_ADDOPTS")}
+    values: dict = {}
+    with tempfile.TemporaryDirectory(prefix="measure_docs_job_speed_") as tmp:
+        base = Path(tmp)
+        # the README's main line for today's code; issue 23's measurement for its code (no ORCA)
+        trees = {"new": _install_tree(rec, base / "new", "HEAD", ".[crowds]"),
+                 "base": _install_tree(rec, base / "base", ISSUE23_BASE_COMMIT, ".")}
+
+        def job(name: str, n: int) -> tuple[float, dict]:
+            out = base / f"out-{name}-{n}"
+            _, seconds = rec.run([".venv/bin/soadwa", "reproduce", "--out", str(out)], cwd=trees[name], env=env)
+            manifest = json.loads((out / "manifest.json").read_text())
+            shutil.rmtree(out)
+            return seconds, manifest
+
+        for name in trees:  # each tree's first run compiles its kernels: not timed
+            job(name, 0)
+        times: dict[str, list[float]] = {"new": [], "base": []}
+        afters, loads = [], []
+        for n in range(1, pairs + 1):
+            # the order alternates, so that neither side always runs first in a pair
+            for name in (("new", "base") if n % 2 else ("base", "new")):
+                loads.append(os.getloadavg()[0])
+                seconds, manifest = job(name, n)
+                times[name].append(seconds)
+                if name == "new":
+                    afters.append(float(manifest["after_trials_s"]))
+            loads.append(os.getloadavg()[0])
+        ratios = [a / b for a, b in zip(times["new"], times["base"])]
+    for name in times:
+        values[f"{name}_s_min"] = round(min(times[name]), 1)
+        values[f"{name}_s_median"] = round(_median(times[name]), 1)
+        values[f"{name}_s_max"] = round(max(times[name]), 1)
+        values[f"{name}_s_all"] = [round(t, 1) for t in times[name]]
+    values.update({
+        "pairs": pairs, "ratio_all": [round(r, 3) for r in ratios], "ratio_min": round(min(ratios), 3),
+        "ratio_median": round(_median(ratios), 3), "ratio_max": round(max(ratios), 3),
+        "bound_ratio": round(ISSUE23_BOUND_S / ISSUE23_BASE_QUIET_S, 3),
+        "quiet_equivalent_s_median": round(_median(ratios) * ISSUE23_BASE_QUIET_S, 1),
+        "quiet_equivalent_s_max": round(max(ratios) * ISSUE23_BASE_QUIET_S, 1),
+        "new_after_trials_s_max": round(max(afters), 1),
+        "load_min": round(min(loads), 1), "load_max": round(max(loads), 1),
+    })
+    rec.notes.append(f"new: git archive HEAD, pip install '.[crowds]'; base: git archive {ISSUE23_BASE_COMMIT} "
+                     "(issue 23's code), pip install . (no ORCA, as the issue measured it); one untimed run "
+                     f"each first (the kernels' compile), then {pairs} pairs in alternating order; ratio = new / base "
+                     "pair by pair; quiet equivalent = ratio x the issue's 83 s")
+    return rec.record(values)
+
+
 def timing_loads(load_before: list[float], load_after: list[float]) -> dict:
     """The load the README states beside its timings: the 1-minute load average before and after
     the run, lowest and highest (the timings group runs for about ten minutes)."""
@@ -455,7 +537,7 @@ def timing_loads(load_before: list[float], load_after: list[float]) -> dict:
 
 GROUPS = {"data": group_data, "plans": group_plans, "reproduction": group_reproduction,
           "barn_test": group_barn_test, "va": group_va, "bench": group_bench, "fusion_variants": group_fusion_variants, "bench_scale": group_bench_scale, "pruning_speed": group_pruning_speed, "crowd_speed": group_crowd_speed, "nav2": group_nav2, "movingai": group_movingai, "install": group_install,
-          "timings": group_timings}
+          "timings": group_timings, "job_speed": group_job_speed}
 
 
 def _write(group: str, record: dict) -> Path:
@@ -478,7 +560,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", help="comma-separated groups: " + ", ".join(GROUPS))
     parser.add_argument("--from-results", help="reproduction: read this results folder instead of running")
     parser.add_argument("--nav2-maps", help="nav2: the folder of nav2_bringup's tb3_sandbox, depot, warehouse maps")
-    parser.add_argument("--rounds", type=int, default=2, help="install: rounds of each install (default 2)")
+    parser.add_argument("--rounds", type=int, default=2, help="install: rounds of each install (default 2); job_speed: pairs (at least 4)")
     parser.add_argument("--sync-docs", action="store_true", help="rewrite the tagged numbers from the records")
     parser.add_argument("--check", action="store_true", help="only check the docs against the records")
     parser.add_argument("--list", action="store_true")
