@@ -341,10 +341,10 @@ def _fresh_venv(rec: Recorder, where: Path, spec: str, src: Path, loads: list) -
     return seconds, size
 
 
-def _source_copy(where: Path) -> None:
-    """The committed tree (git archive HEAD) in where/src: what a fresh clone installs."""
+def _source_copy(where: Path, commit: str = "HEAD") -> None:
+    """The committed tree (git archive COMMIT, HEAD by default) in where/src: what a fresh clone installs."""
     (where / "src").mkdir(parents=True)
-    archive = subprocess.run(["git", "archive", "HEAD"], cwd=ROOT, capture_output=True, check=True).stdout
+    archive = subprocess.run(["git", "archive", commit], cwd=ROOT, capture_output=True, check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(where / "src")], input=archive, check=True)
 
 
@@ -466,10 +466,8 @@ def _median(values: list[float]) -> float:
 
 def _install_tree(rec: Recorder, where: Path, commit: str, spec: str) -> Path:
     """`git archive COMMIT` in where/src, installed there with `pip install SPEC` in a new .venv."""
+    _source_copy(where, commit)
     src = where / "src"
-    src.mkdir(parents=True)
-    archive = subprocess.run(["git", "archive", commit], cwd=ROOT, capture_output=True, check=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTEST_ADDOPTS")}
     rec.run(["bash", "-c", f"python3 -m venv .venv && .venv/bin/pip install --quiet '{spec}'"], cwd=src, env=env)
     return src
