@@ -447,8 +447,9 @@ def group_timings(rec: Recorder, args) -> dict:
     return rec.record(values)
 
 
-# Issue 23's bound on the warm main job is set against the code of its day: main when the issue was
-# filed (the start of the first stop that worked on it). The issue measured that code's warm
+# Issue 23's bound on the warm main job is set against the code of its day: main at the start of the
+# first stop that worked on the issue (its claim counts, its 720 crowd trials and its README's main
+# line are those the issue describes). The issue measured that code's warm
 # `soadwa reproduce` quietly, without ORCA, at 83 s, and asked for at most 60 s with ORCA included.
 # This host is shared and its speed varies from hour to hour, so a quiet hour is not ours to pick:
 # the job is timed in turn with that code, in the same hours, and the bound is read as the ratio
