@@ -34,6 +34,7 @@ import json
 import os
 import platform
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -341,6 +342,12 @@ def _fresh_venv(rec: Recorder, where: Path, spec: str, src: Path, loads: list) -
     return seconds, size
 
 
+def _own_env() -> dict:
+    """This process's environment without the settings that would point an installed tree at
+    another numba cache or other pytest options."""
+    return {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTEST_ADDOPTS")}
+
+
 def _source_copy(where: Path, commit: str = "HEAD") -> None:
     """The committed tree (git archive COMMIT, HEAD by default) in where/src: what a fresh clone installs."""
     (where / "src").mkdir(parents=True)
@@ -401,9 +408,7 @@ def group_timings(rec: Recorder, args) -> dict:
     with tempfile.TemporaryDirectory(prefix="measure_docs_timings_") as tmp:
         base = Path(tmp)
         _source_copy(base)
-        env = {**os.environ, "PIP_CACHE_DIR": str(base / "pip-cache")}
-        env.pop("NUMBA_CACHE_DIR", None)
-        env.pop("PYTEST_ADDOPTS", None)
+        env = {**_own_env(), "PIP_CACHE_DIR": str(base / "pip-cache")}
         src = base / "src"
         # the main line: install with the crowds extra, then the whole job (its first compile included)
         _, s_install = rec.run(["bash", "-c", "python3 -m venv .venv && .venv/bin/pip install --quiet '.[crowds]'"],
@@ -459,17 +464,11 @@ ISSUE23_BASE_QUIET_S = 83.0
 ISSUE23_BOUND_S = 60.0
 
 
-def _median(values: list[float]) -> float:
-    ordered = sorted(values)
-    mid = len(ordered) // 2
-    return ordered[mid] if len(ordered) % 2 else (ordered[mid - 1] + ordered[mid]) / 2
-
-
 def _install_tree(rec: Recorder, where: Path, commit: str, spec: str) -> Path:
     """`git archive COMMIT` in where/src, installed there with `pip install SPEC` in a new .venv."""
     _source_copy(where, commit)
     src = where / "src"
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTEST_ADDOPTS")}
+    env = _own_env()
     rec.run(["bash", "-c", f"python3 -m venv .venv && .venv/bin/pip install --quiet '{spec}'"], cwd=src, env=env)
     return src
 
@@ -477,7 +476,7 @@ def _install_tree(rec: Recorder, where: Path, commit: str, spec: str) -> Path:
 def group_job_speed(rec: Recorder, args) -> dict:
     """The warm main job in turn with issue 23's code (--rounds pairs, 4 at least): the time ratio."""
     pairs = max(4, args.rounds)
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "PYTEST_ADDOPTS")}
+    env = _own_env()
     values: dict = {}
     with tempfile.TemporaryDirectory(prefix="measure_docs_job_speed_") as tmp:
         base = Path(tmp)
@@ -508,14 +507,14 @@ def group_job_speed(rec: Recorder, args) -> dict:
         ratios = [a / b for a, b in zip(times["new"], times["base"])]
     for name in times:
         values[f"{name}_s_min"] = round(min(times[name]), 1)
-        values[f"{name}_s_median"] = round(_median(times[name]), 1)
+        values[f"{name}_s_median"] = round(statistics.median(times[name]), 1)
         values[f"{name}_s_max"] = round(max(times[name]), 1)
         values[f"{name}_s_all"] = [round(t, 1) for t in times[name]]
     values.update({
         "pairs": pairs, "ratio_all": [round(r, 3) for r in ratios], "ratio_min": round(min(ratios), 3),
-        "ratio_median": round(_median(ratios), 3), "ratio_max": round(max(ratios), 3),
+        "ratio_median": round(statistics.median(ratios), 3), "ratio_max": round(max(ratios), 3),
         "bound_ratio": round(ISSUE23_BOUND_S / ISSUE23_BASE_QUIET_S, 3),
-        "quiet_equivalent_s_median": round(_median(ratios) * ISSUE23_BASE_QUIET_S, 1),
+        "quiet_equivalent_s_median": round(statistics.median(ratios) * ISSUE23_BASE_QUIET_S, 1),
         "quiet_equivalent_s_max": round(max(ratios) * ISSUE23_BASE_QUIET_S, 1),
         "new_after_trials_s_max": round(max(afters), 1),
         "load_min": round(min(loads), 1), "load_max": round(max(loads), 1),
